@@ -1,0 +1,45 @@
+from __future__ import annotations
+
+from fastapi import APIRouter, Request, Response
+
+from backend.api.deps import CSRF_COOKIE, SESSION_COOKIE, CurrentUser, SessionDep, SettingsDep
+from backend.schemas import LoginRequest, UserPublic
+from backend.services import users
+
+router = APIRouter(prefix="/auth", tags=["auth"])
+
+
+@router.post("/login", response_model=UserPublic)
+def login(body: LoginRequest, response: Response, db: SessionDep, settings: SettingsDep) -> UserPublic:
+    """Log in a browser: sets an http-only session cookie and a readable CSRF cookie whose
+    value must come back in the ``X-CSRF-Token`` header of unsafe requests."""
+    try:
+        user = users.authenticate(db, username=body.username, password=body.password, settings=settings)
+    except Exception:
+        db.commit()  # keep the failure count even though the request fails
+        raise
+    token, session = users.start_session(db, user=user, settings=settings)
+    db.commit()
+    max_age = int(settings.session_hours * 3600)
+    response.set_cookie(SESSION_COOKIE, token, max_age=max_age, httponly=True, secure=settings.cookie_secure,
+                        samesite="strict", path="/")
+    response.set_cookie(CSRF_COOKIE, session.csrf_token, max_age=max_age, httponly=False,
+                        secure=settings.cookie_secure, samesite="strict", path="/")
+    return UserPublic.model_validate(user)
+
+
+@router.post("/logout", status_code=204)
+def logout(request: Request, response: Response, db: SessionDep, _user: CurrentUser) -> Response:
+    cookie = request.cookies.get(SESSION_COOKIE)
+    if cookie:
+        users.end_session(db, cookie)
+    db.commit()
+    response = Response(status_code=204)
+    response.delete_cookie(SESSION_COOKIE, path="/")
+    response.delete_cookie(CSRF_COOKIE, path="/")
+    return response
+
+
+@router.get("/me", response_model=UserPublic)
+def me(user: CurrentUser) -> UserPublic:
+    return UserPublic.model_validate(user)

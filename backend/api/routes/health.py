@@ -1,0 +1,49 @@
+from __future__ import annotations
+
+from fastapi import APIRouter, Request
+from sqlalchemy import text
+
+from backend.schemas import ComponentHealth, HealthPublic
+
+router = APIRouter(tags=["health"])
+
+
+def _check(fn) -> ComponentHealth:  # type: ignore[no-untyped-def]
+    try:
+        return ComponentHealth(ok=True, detail=str(fn()))
+    except Exception as exc:  # health reports every failure instead of raising
+        return ComponentHealth(ok=False, detail=f"{type(exc).__name__}: {exc}"[:300])
+
+
+@router.get("/health", response_model=HealthPublic)
+def health(request: Request) -> HealthPublic:
+    """Database, broker, storage and Celery workers, each ok or not with a reason."""
+    from backseat import __version__
+    from backend.storage import Storage
+
+    state = request.app.state
+
+    def database() -> str:
+        with state.engine.connect() as conn:
+            conn.execute(text("SELECT 1"))
+        return state.engine.dialect.name
+
+    def broker() -> str:
+        with state.celery.connection_for_write() as conn:
+            conn.ensure_connection(max_retries=1, timeout=2)
+            return conn.as_uri()
+
+    def storage() -> str:
+        return Storage.from_settings(state.settings).probe()
+
+    def workers() -> str:
+        replies = state.celery.control.ping(timeout=1.0) or []
+        names = sorted(name for reply in replies for name in reply)
+        if not names:
+            raise RuntimeError("no worker answered a ping within 1 s")
+        return ", ".join(names)
+
+    components = {"database": _check(database), "broker": _check(broker), "storage": _check(storage),
+                  "workers": _check(workers)}
+    status = "ok" if all(c.ok for c in components.values()) else "degraded"
+    return HealthPublic(status=status, version=__version__, components=components)

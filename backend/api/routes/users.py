@@ -1,0 +1,40 @@
+from __future__ import annotations
+
+from fastapi import APIRouter
+from sqlalchemy import select
+
+from backend.api.deps import AdminUser, SessionDep
+from backend.errors import not_found
+from backend.models import User
+from backend.schemas import UserCreate, UserPublic, UsersPublic, UserUpdate
+from backend.services import users
+
+router = APIRouter(prefix="/users", tags=["users"])
+
+
+@router.get("", response_model=UsersPublic)
+def list_users(db: SessionDep, _admin: AdminUser) -> UsersPublic:
+    rows = db.scalars(select(User).order_by(User.id)).all()
+    return UsersPublic(items=[UserPublic.model_validate(u) for u in rows])
+
+
+@router.post("", response_model=UserPublic, status_code=201)
+def create_user(body: UserCreate, db: SessionDep, _admin: AdminUser) -> UserPublic:
+    user = users.create_user(db, username=body.username, password=body.password, role=body.role)
+    db.commit()
+    return UserPublic.model_validate(user)
+
+
+@router.patch("/{user_id}", response_model=UserPublic)
+def update_user(user_id: int, body: UserUpdate, db: SessionDep, _admin: AdminUser) -> UserPublic:
+    user = db.get(User, user_id)
+    if user is None:
+        raise not_found(f"user {user_id}")
+    if body.role is not None:
+        user.role = body.role
+    if body.is_active is not None:
+        user.is_active = body.is_active
+    if body.password is not None:
+        users.set_password(db, user=user, password=body.password)
+    db.commit()
+    return UserPublic.model_validate(user)

@@ -1,0 +1,78 @@
+"""All settings in one place, read from the environment (prefix ``BACKSEAT_``).
+
+The defaults are the embedded set-up: everything under ``var/`` of the working
+directory, nothing to install. Production sets the URLs to PostgreSQL, Redis and
+S3-compatible storage (see docker-compose.yml)."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+PLACEHOLDER_SECRET = "change-me"
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="BACKSEAT_", env_file=None, extra="ignore")
+
+    env: Literal["development", "test", "production"] = "development"
+    """development and test accept the placeholder secret; production refuses it."""
+    data_dir: Path = Path("var")
+    """Root of everything the embedded set-up writes (database, broker folders, storage)."""
+    database_url: str = ""
+    """SQLAlchemy URL; default: SQLite at <data_dir>/backseat.sqlite. PostgreSQL: postgresql+psycopg://..."""
+    broker_url: str = ""
+    """Celery broker; default: the filesystem broker under <data_dir>/broker. Production: redis://..."""
+    result_backend: str = ""
+    """Celery result backend (only ping uses it; job state lives in the database)."""
+    storage_url: str = ""
+    """fsspec URL for frames and artifacts; default: <data_dir>/storage. Production: s3://bucket/prefix."""
+    storage_options: dict[str, str] = Field(default_factory=dict)
+    """Extra fsspec options, e.g. {"endpoint_url": "http://minio:9000"} as JSON."""
+    secret_key: str = PLACEHOLDER_SECRET
+    """Signs nothing reversible today but keys CSRF/session derivations; must be set in production."""
+    theta_max_deg: float = Field(50.0, gt=0, le=90)
+    """Default maximum steering angle for new drives (each drive keeps its own)."""
+    log_level: str = "INFO"
+    cookie_secure: bool = True
+    """Session cookies carry the Secure flag (browsers accept it on http://localhost too)."""
+    session_hours: float = Field(12.0, gt=0)
+    login_max_failures: int = Field(5, ge=1)
+    """Failed logins in a row before the account is locked for ``login_lock_seconds``."""
+    login_lock_seconds: int = Field(60, ge=1)
+    frontend_dir: Path = Path(__file__).resolve().parents[2] / "frontend" / "dist"
+    broker_visibility_timeout_s: int = 12 * 3600
+    """Redis only: longer than the longest job, so an unacked job is redelivered only if its worker died."""
+
+    @model_validator(mode="after")
+    def _derive_and_check(self) -> Settings:
+        data = self.data_dir.resolve()
+        if not self.database_url:
+            self.database_url = f"sqlite:///{data / 'backseat.sqlite'}"
+        if not self.broker_url:
+            self.broker_url = "filesystem://"
+        if not self.result_backend:
+            self.result_backend = (f"file://{data / 'celery-results'}" if self.broker_url.startswith("filesystem")
+                                   else self.broker_url)
+        if not self.storage_url:
+            self.storage_url = str(data / "storage")
+        if self.env == "production" and self.secret_key in (PLACEHOLDER_SECRET, "", "changeme"):
+            raise ValueError("BACKSEAT_SECRET_KEY is a placeholder; set a long random value in production")
+        return self
+
+    @property
+    def broker_folder(self) -> Path:
+        return self.data_dir.resolve() / "broker"
+
+    @property
+    def is_sqlite(self) -> bool:
+        return self.database_url.startswith("sqlite")
+
+
+@lru_cache
+def get_settings() -> Settings:
+    return Settings()

@@ -1,0 +1,55 @@
+"""The Celery app. JSON only, two queues (``train`` and ``eval``), broker from settings:
+the filesystem broker under var/ by default, Redis in production.
+
+Measured here (see DESIGN.md): the filesystem broker answers in ~110 ms at a 0.1 s
+polling interval and supports revoke and ping; Redis redelivers an unacked task
+only after ``visibility_timeout``, which must exceed the longest job."""
+
+from __future__ import annotations
+
+from celery import Celery
+from kombu import Queue
+
+from backend.core.config import Settings, get_settings
+
+
+def broker_options(settings: Settings) -> dict[str, object]:
+    if settings.broker_url.startswith("filesystem"):
+        folder = settings.broker_folder
+        for sub in ("queue", "processed"):
+            (folder / sub).mkdir(parents=True, exist_ok=True)
+        return {"data_folder_in": str(folder / "queue"), "data_folder_out": str(folder / "queue"),
+                "processed_folder": str(folder / "processed"), "store_processed": False,
+                "polling_interval": 0.1}
+    if settings.broker_url.startswith(("redis", "rediss")):
+        return {"visibility_timeout": settings.broker_visibility_timeout_s}
+    return {}
+
+
+def make_celery(settings: Settings | None = None) -> Celery:
+    settings = settings or get_settings()
+    if settings.result_backend.startswith("file://"):
+        from pathlib import Path
+
+        Path(settings.result_backend[len("file://"):]).mkdir(parents=True, exist_ok=True)
+    app = Celery("backseat", broker=settings.broker_url, backend=settings.result_backend,
+                 include=["worker.tasks"])
+    app.conf.update(
+        task_serializer="json",
+        result_serializer="json",
+        accept_content=["json"],
+        broker_transport_options=broker_options(settings),
+        broker_connection_retry_on_startup=True,
+        task_queues=[Queue("train"), Queue("eval"), Queue("celery")],
+        task_default_queue="celery",
+        task_routes={"backseat.train": {"queue": "train"}, "backseat.evaluate": {"queue": "eval"}},
+        worker_prefetch_multiplier=1,
+        worker_max_tasks_per_child=20,  # torch/simulator processes: hand memory back now and then
+        result_expires=3600,
+        task_track_started=True,
+        timezone="UTC",
+    )
+    return app
+
+
+app = make_celery()
