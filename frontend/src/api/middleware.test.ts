@@ -1,0 +1,71 @@
+import createClient from "openapi-fetch";
+import { describe, expect, it, vi } from "vitest";
+import { CSRF_HEADER, createAuthMiddleware, readCookie } from "./middleware";
+import type { paths } from "./schema";
+
+// A fake fetch stands in for the server: these tests are about what the
+// client sends and how it reacts, not about the backend.
+function clientWith(status: number, cookies = "") {
+  const seen: Request[] = [];
+  const fetch = vi.fn(async (request: Request) => {
+    seen.push(request);
+    if (status === 204) return new Response(null, { status });
+    return new Response(JSON.stringify({ error: { code: "x", message: "m", details: [] } }), {
+      status,
+      headers: { "Content-Type": "application/json" },
+    });
+  });
+  const onAuthError = vi.fn();
+  const client = createClient<paths>({ baseUrl: "http://backseat.test", fetch });
+  client.use(createAuthMiddleware({ getCookies: () => cookies, onAuthError }));
+  return { client, seen, onAuthError };
+}
+
+describe("readCookie", () => {
+  it("finds a cookie among others and decodes it", () => {
+    expect(readCookie("a=1; backseat_csrf=t%2Bk; b=2", "backseat_csrf")).toBe("t+k");
+  });
+  it("does not match a cookie whose name only ends the same", () => {
+    expect(readCookie("xbackseat_csrf=no", "backseat_csrf")).toBeNull();
+  });
+  it("is null without cookies", () => {
+    expect(readCookie("", "backseat_csrf")).toBeNull();
+  });
+});
+
+describe("auth middleware", () => {
+  it("echoes the CSRF cookie on unsafe methods", async () => {
+    const { client, seen } = clientWith(204, "backseat_csrf=abc123");
+    await client.POST("/api/auth/logout");
+    expect(seen[0]?.headers.get(CSRF_HEADER)).toBe("abc123");
+  });
+
+  it("sends no CSRF header on safe methods", async () => {
+    const { client, seen } = clientWith(200, "backseat_csrf=abc123");
+    await client.GET("/api/health");
+    expect(seen[0]?.headers.has(CSRF_HEADER)).toBe(false);
+  });
+
+  it("reports 401 and 403 once each", async () => {
+    for (const status of [401, 403] as const) {
+      const { client, onAuthError } = clientWith(status);
+      await client.GET("/api/auth/me");
+      expect(onAuthError).toHaveBeenCalledTimes(1);
+      expect(onAuthError.mock.calls[0]?.[0]).toBe(status);
+    }
+  });
+
+  it("leaves a wrong-password 401 from the login endpoint to the form", async () => {
+    const { client, onAuthError } = clientWith(401);
+    const { error, response } = await client.POST("/api/auth/login", { body: { username: "u", password: "p" } });
+    expect(response.status).toBe(401);
+    expect(error?.error.message).toBe("m");
+    expect(onAuthError).not.toHaveBeenCalled();
+  });
+
+  it("ignores other errors", async () => {
+    const { client, onAuthError } = clientWith(500);
+    await client.GET("/api/health");
+    expect(onAuthError).not.toHaveBeenCalled();
+  });
+});

@@ -1,0 +1,49 @@
+// The one place that knows how the browser authenticates against the API:
+// the session is an http-only cookie the browser sends by itself, and every
+// unsafe request echoes the readable CSRF cookie in a header (double submit).
+// Nothing is kept in localStorage.
+import type { Middleware } from "openapi-fetch";
+
+export const CSRF_COOKIE = "backseat_csrf";
+export const CSRF_HEADER = "X-CSRF-Token";
+
+const UNSAFE_METHODS = new Set(["POST", "PUT", "PATCH", "DELETE"]);
+
+// A 401 from these means "wrong credentials", which the login form shows itself.
+const NO_REDIRECT_PATHS = new Set(["/api/auth/login"]);
+
+/** The value of cookie `name` in a `document.cookie` string, or null. */
+export function readCookie(cookies: string, name: string): string | null {
+  for (const part of cookies.split(";")) {
+    const eq = part.indexOf("=");
+    if (eq < 0) continue;
+    if (part.slice(0, eq).trim() === name) {
+      return decodeURIComponent(part.slice(eq + 1).trim());
+    }
+  }
+  return null;
+}
+
+export interface AuthMiddlewareOptions {
+  /** Returns the current cookie string (document.cookie in the browser). */
+  getCookies: () => string;
+  /** Called on 401 (no or expired session) and 403 (forbidden or CSRF refused). */
+  onAuthError: (status: 401 | 403, request: Request) => void;
+}
+
+export function createAuthMiddleware({ getCookies, onAuthError }: AuthMiddlewareOptions): Middleware {
+  return {
+    onRequest({ request }) {
+      if (!UNSAFE_METHODS.has(request.method.toUpperCase())) return undefined;
+      const token = readCookie(getCookies(), CSRF_COOKIE);
+      if (token !== null) request.headers.set(CSRF_HEADER, token);
+      return request;
+    },
+    onResponse({ request, response }) {
+      if (response.status !== 401 && response.status !== 403) return undefined;
+      if (NO_REDIRECT_PATHS.has(new URL(request.url).pathname)) return undefined;
+      onAuthError(response.status, request);
+      return undefined;
+    },
+  };
+}

@@ -1,0 +1,78 @@
+// Who is logged in. The session itself is the http-only cookie; this only
+// mirrors /api/auth/me so the UI knows the user and role.
+import type { ComponentChildren } from "preact";
+import { createContext } from "preact";
+import { useCallback, useContext, useEffect, useMemo, useState } from "preact/hooks";
+import { api, onAuthError, type UserPublic } from "../api/client";
+import { errorMessage } from "../api/errors";
+import { navigate } from "../router";
+
+export type SessionState =
+  | { status: "loading" }
+  | { status: "anonymous" }
+  | { status: "authenticated"; user: UserPublic };
+
+export interface Session {
+  state: SessionState;
+  /** Resolves to null on success, or the message to show under the form. */
+  login: (username: string, password: string) => Promise<string | null>;
+  logout: () => Promise<void>;
+}
+
+const SessionContext = createContext<Session | null>(null);
+
+function toLogin(): void {
+  const here = window.location.pathname + window.location.search;
+  if (window.location.pathname === "/login") return;
+  navigate(`/login?next=${encodeURIComponent(here)}`, { replace: true });
+}
+
+export function SessionProvider({ children }: { children: ComponentChildren }) {
+  const [state, setState] = useState<SessionState>({ status: "loading" });
+
+  const refresh = useCallback(async () => {
+    const { data } = await api.GET("/api/auth/me");
+    setState(data ? { status: "authenticated", user: data } : { status: "anonymous" });
+  }, []);
+
+  useEffect(() => {
+    void refresh();
+    return onAuthError((status) => {
+      if (status === 401) {
+        setState({ status: "anonymous" });
+        toLogin();
+      } else {
+        // 403: a missing or stale CSRF cookie means the session is gone, and
+        // /me then answers 401 (handled above); a role refusal keeps the
+        // session and the caller shows the error body's message.
+        void refresh();
+      }
+    });
+  }, [refresh]);
+
+  const login = useCallback(async (username: string, password: string) => {
+    const { data, error, response } = await api.POST("/api/auth/login", { body: { username, password } });
+    if (data) {
+      setState({ status: "authenticated", user: data });
+      return null;
+    }
+    if (response.status === 401) return errorMessage(error, "Wrong username or password.");
+    if (response.status === 429) return errorMessage(error, "Too many failed attempts. Try again later.");
+    return errorMessage(error, `Login failed (HTTP ${response.status}).`);
+  }, []);
+
+  const logout = useCallback(async () => {
+    await api.POST("/api/auth/logout");
+    setState({ status: "anonymous" });
+    navigate("/login", { replace: true });
+  }, []);
+
+  const value = useMemo(() => ({ state, login, logout }), [state, login, logout]);
+  return <SessionContext.Provider value={value}>{children}</SessionContext.Provider>;
+}
+
+export function useSession(): Session {
+  const session = useContext(SessionContext);
+  if (!session) throw new Error("useSession() outside <SessionProvider>");
+  return session;
+}
