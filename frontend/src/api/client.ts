@@ -5,15 +5,15 @@ import { createAuthMiddleware } from "./middleware";
 import type { components, paths } from "./schema";
 
 export type UserPublic = components["schemas"]["UserPublic"];
-export type Health = components["schemas"]["Health"];
+export type Health = components["schemas"]["HealthPublic"];
 
 export const api = createClient<paths>({ baseUrl: "", credentials: "same-origin" });
 
-type AuthErrorListener = (status: 401 | 403) => void;
-const listeners = new Set<AuthErrorListener>();
+type Listener = () => void;
+const listeners = new Set<Listener>();
 
-/** Subscribe to 401/403 answers (the session provider sends the user to the login page). */
-export function onAuthError(listener: AuthErrorListener): () => void {
+/** Subscribe to "log in again" (see middleware.ts); the session provider shows the login page. */
+export function onSessionLost(listener: Listener): () => void {
   listeners.add(listener);
   return () => listeners.delete(listener);
 }
@@ -21,6 +21,6 @@ export function onAuthError(listener: AuthErrorListener): () => void {
 api.use(
   createAuthMiddleware({
     getCookies: () => document.cookie,
-    onAuthError: (status) => listeners.forEach((listener) => listener(status)),
+    onSessionLost: () => listeners.forEach((listener) => listener()),
   }),
 );

@@ -1,7 +1,17 @@
-// The backend's error body: {"error": {"code", "message", "details"}}.
-import type { components } from "./schema";
+// The backend's error body (backend/errors.py). Written by hand because the
+// OpenAPI document does not declare it yet; 422 bodies have the same shape.
+export interface ApiError {
+  error: { code: string; message: string; details: Record<string, unknown>[] };
+}
 
-export type ApiError = components["schemas"]["ErrorResponse"];
+/** The error code of an API error body, or null if `body` is not one. */
+export function errorCode(body: unknown): string | null {
+  if (body && typeof body === "object" && "error" in body) {
+    const inner = (body as { error?: { code?: unknown } }).error;
+    if (inner && typeof inner.code === "string") return inner.code;
+  }
+  return null;
+}
 
 /** A message a person can read, from whatever an API call returned as its error. */
 export function errorMessage(error: unknown, fallback = "Something went wrong"): string {

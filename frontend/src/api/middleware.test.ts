@@ -1,24 +1,25 @@
 import createClient from "openapi-fetch";
 import { describe, expect, it, vi } from "vitest";
 import { CSRF_HEADER, createAuthMiddleware, readCookie } from "./middleware";
+import type { ApiError } from "./errors";
 import type { paths } from "./schema";
 
 // A fake fetch stands in for the server: these tests are about what the
 // client sends and how it reacts, not about the backend.
-function clientWith(status: number, cookies = "") {
+function clientWith(status: number, cookies = "", code = "x") {
   const seen: Request[] = [];
   const fetch = vi.fn(async (request: Request) => {
     seen.push(request);
     if (status === 204) return new Response(null, { status });
-    return new Response(JSON.stringify({ error: { code: "x", message: "m", details: [] } }), {
+    return new Response(JSON.stringify({ error: { code, message: "m", details: [] } }), {
       status,
       headers: { "Content-Type": "application/json" },
     });
   });
-  const onAuthError = vi.fn();
+  const onSessionLost = vi.fn();
   const client = createClient<paths>({ baseUrl: "http://backseat.test", fetch });
-  client.use(createAuthMiddleware({ getCookies: () => cookies, onAuthError }));
-  return { client, seen, onAuthError };
+  client.use(createAuthMiddleware({ getCookies: () => cookies, onSessionLost }));
+  return { client, seen, onSessionLost };
 }
 
 describe("readCookie", () => {
@@ -46,26 +47,33 @@ describe("auth middleware", () => {
     expect(seen[0]?.headers.has(CSRF_HEADER)).toBe(false);
   });
 
-  it("reports 401 and 403 once each", async () => {
-    for (const status of [401, 403] as const) {
-      const { client, onAuthError } = clientWith(status);
+  it("reports a lost session on 401 and on a refused CSRF token", async () => {
+    for (const [status, code] of [[401, "unauthorized"], [403, "csrf_failed"]] as const) {
+      const { client, onSessionLost } = clientWith(status, "", code);
       await client.GET("/api/auth/me");
-      expect(onAuthError).toHaveBeenCalledTimes(1);
-      expect(onAuthError.mock.calls[0]?.[0]).toBe(status);
+      expect(onSessionLost).toHaveBeenCalledTimes(1);
+      expect(onSessionLost.mock.calls[0]?.[0]).toBe(status);
     }
   });
 
+  it("keeps the session on a role refusal", async () => {
+    const { client, onSessionLost } = clientWith(403, "", "forbidden");
+    const { error } = await client.GET("/api/users");
+    expect((error as unknown as ApiError).error.code).toBe("forbidden");
+    expect(onSessionLost).not.toHaveBeenCalled();
+  });
+
   it("leaves a wrong-password 401 from the login endpoint to the form", async () => {
-    const { client, onAuthError } = clientWith(401);
+    const { client, onSessionLost } = clientWith(401);
     const { error, response } = await client.POST("/api/auth/login", { body: { username: "u", password: "p" } });
     expect(response.status).toBe(401);
-    expect(error?.error.message).toBe("m");
-    expect(onAuthError).not.toHaveBeenCalled();
+    expect((error as unknown as ApiError).error.message).toBe("m");
+    expect(onSessionLost).not.toHaveBeenCalled();
   });
 
   it("ignores other errors", async () => {
-    const { client, onAuthError } = clientWith(500);
+    const { client, onSessionLost } = clientWith(500);
     await client.GET("/api/health");
-    expect(onAuthError).not.toHaveBeenCalled();
+    expect(onSessionLost).not.toHaveBeenCalled();
   });
 });

@@ -3,6 +3,7 @@
 // unsafe request echoes the readable CSRF cookie in a header (double submit).
 // Nothing is kept in localStorage.
 import type { Middleware } from "openapi-fetch";
+import { errorCode } from "./errors";
 
 export const CSRF_COOKIE = "backseat_csrf";
 export const CSRF_HEADER = "X-CSRF-Token";
@@ -27,11 +28,21 @@ export function readCookie(cookies: string, name: string): string | null {
 export interface AuthMiddlewareOptions {
   /** Returns the current cookie string (document.cookie in the browser). */
   getCookies: () => string;
-  /** Called on 401 (no or expired session) and 403 (forbidden or CSRF refused). */
-  onAuthError: (status: 401 | 403, request: Request) => void;
+  /**
+   * Called when the browser has to log in again: a 401 (no, expired or revoked
+   * session) or a 403 `csrf_failed` (the CSRF cookie is gone, so every write
+   * would fail). A 403 `forbidden` (the role is too low) keeps the session; the
+   * caller shows its message.
+   */
+  onSessionLost: (status: 401 | 403, request: Request) => void;
 }
 
-export function createAuthMiddleware({ getCookies, onAuthError }: AuthMiddlewareOptions): Middleware {
+/** Whether an answer means the session is unusable, from its status and error code. */
+export function sessionLost(status: number, code: string | null): boolean {
+  return status === 401 || (status === 403 && code === "csrf_failed");
+}
+
+export function createAuthMiddleware({ getCookies, onSessionLost }: AuthMiddlewareOptions): Middleware {
   return {
     onRequest({ request }) {
       if (!UNSAFE_METHODS.has(request.method.toUpperCase())) return undefined;
@@ -39,10 +50,16 @@ export function createAuthMiddleware({ getCookies, onAuthError }: AuthMiddleware
       if (token !== null) request.headers.set(CSRF_HEADER, token);
       return request;
     },
-    onResponse({ request, response }) {
+    async onResponse({ request, response }) {
       if (response.status !== 401 && response.status !== 403) return undefined;
       if (NO_REDIRECT_PATHS.has(new URL(request.url).pathname)) return undefined;
-      onAuthError(response.status, request);
+      let code: string | null = null;
+      try {
+        code = errorCode(await response.clone().json());
+      } catch {
+        // not a JSON error body (a proxy's page, say): judge by the status alone
+      }
+      if (sessionLost(response.status, code)) onSessionLost(response.status, request);
       return undefined;
     },
   };

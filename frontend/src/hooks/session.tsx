@@ -3,7 +3,7 @@
 import type { ComponentChildren } from "preact";
 import { createContext } from "preact";
 import { useCallback, useContext, useEffect, useMemo, useState } from "preact/hooks";
-import { api, onAuthError, type UserPublic } from "../api/client";
+import { api, onSessionLost, type UserPublic } from "../api/client";
 import { errorMessage } from "../api/errors";
 import { navigate } from "../router";
 
@@ -37,16 +37,9 @@ export function SessionProvider({ children }: { children: ComponentChildren }) {
 
   useEffect(() => {
     void refresh();
-    return onAuthError((status) => {
-      if (status === 401) {
-        setState({ status: "anonymous" });
-        toLogin();
-      } else {
-        // 403: a missing or stale CSRF cookie means the session is gone, and
-        // /me then answers 401 (handled above); a role refusal keeps the
-        // session and the caller shows the error body's message.
-        void refresh();
-      }
+    return onSessionLost(() => {
+      setState({ status: "anonymous" });
+      toLogin();
     });
   }, [refresh]);
 
