@@ -1,0 +1,147 @@
+"""ReNeg losses: regression with positive and negative examples.
+
+Every loss is one function in :data:`LOSSES` returning the per-example loss;
+:func:`reneg_loss` shapes the feedback (threshold, then alpha, the paper's
+order) and averages over the whole batch, as the paper does.
+
+D = |theta - theta_hat|. Losses that divide by D or raise it to a negative
+power use ``max(D, d_floor)`` so negative examples stay finite: with the
+default floor 1e-2 a negative example's exponential loss is at most
+1e-2 ** -2 = 1e4 per unit of |f|, and its gradient is zero below the floor.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, Protocol
+
+import torch
+
+D_FLOOR = 1e-2
+"""Floor on D for the exponential and inverse losses (in normalized-theta units)."""
+
+
+class LossFn(Protocol):
+    def __call__(
+        self, pred: torch.Tensor, theta: torch.Tensor, f: torch.Tensor, **kw: Any
+    ) -> torch.Tensor: ...
+
+
+def scalar_loss(pred: torch.Tensor, theta: torch.Tensor, f: torch.Tensor, **_: Any) -> torch.Tensor:
+    """f * D^2: the paper's best loss; MSE when f = 1."""
+    return f * (theta - pred) ** 2
+
+
+def exponential_loss(
+    pred: torch.Tensor, theta: torch.Tensor, f: torch.Tensor, *, d_floor: float = D_FLOOR, **_: Any
+) -> torch.Tensor:
+    """D^(2f): negative examples have their largest loss at D = d_floor."""
+    d = torch.clamp((theta - pred).abs(), min=d_floor)
+    return d ** (2.0 * f)
+
+
+def inverse_loss(
+    pred: torch.Tensor, theta: torch.Tensor, f: torch.Tensor, *, d_floor: float = D_FLOOR, **_: Any
+) -> torch.Tensor:
+    """|f| * D^(2 sign f) (appendix): positive examples pull quadratically,
+    negative examples push with a loss that falls off as 1/D^2."""
+    d = (theta - pred).abs()
+    pos = f.abs() * d**2
+    neg = f.abs() / torch.clamp(d, min=d_floor) ** 2
+    return torch.where(f >= 0, pos, neg)
+
+
+def absolute_loss(
+    pred: torch.Tensor, theta: torch.Tensor, f: torch.Tensor, **_: Any
+) -> torch.Tensor:
+    """f * D (appendix)."""
+    return f * (theta - pred).abs()
+
+
+def weighted_loss(
+    pred: torch.Tensor,
+    theta: torch.Tensor,
+    f: torch.Tensor,
+    *,
+    beta: float = 1.0,
+    w_max: float = 20.0,
+    **_: Any,
+) -> torch.Tensor:
+    """Beyond the paper (AWR-style): w * D^2 with w = min(exp(f / beta), w_max).
+    Every example pulls; good ones pull harder. Bounded, so it cannot diverge."""
+    w = torch.clamp(torch.exp(f / beta), max=w_max)
+    return w * (theta - pred) ** 2
+
+
+def corrected_loss(
+    pred: torch.Tensor,
+    theta: torch.Tensor,
+    f: torch.Tensor,
+    *,
+    correction: torch.Tensor | None = None,
+    k: float = 1.0,
+    **_: Any,
+) -> torch.Tensor:
+    """Beyond the paper (D-COACH-style): regress toward clip(theta + k * c), with
+    c the correction in normalized-theta units (degrees / theta_max_deg)."""
+    if correction is None:
+        raise ValueError("the 'corrected' loss needs the batch field 'correction'")
+    target = torch.clamp(theta + k * correction, -1.0, 1.0)
+    return (target - pred) ** 2
+
+
+LOSSES: dict[str, Callable[..., torch.Tensor]] = {
+    "scalar": scalar_loss,
+    "exponential": exponential_loss,
+    "inverse": inverse_loss,
+    "absolute": absolute_loss,
+    "weighted": weighted_loss,
+    "corrected": corrected_loss,
+}
+"""Policy-network losses by name; each returns the per-example loss."""
+
+PAPER_LOSSES = ("scalar", "exponential", "inverse", "absolute")
+
+BEHAVIORAL_CLONING: dict[str, Any] = {"loss": "scalar", "threshold": True, "alpha": 0.0}
+"""The preset that recovers behavioral cloning (MSE on positive frames)."""
+
+
+def shape_feedback(f: torch.Tensor, *, threshold: bool = False, alpha: float = 1.0) -> torch.Tensor:
+    """Threshold (f := sign f), then alpha (f := max(f, alpha * f))."""
+    if threshold:
+        f = torch.sign(f)
+    return torch.maximum(f, alpha * f)
+
+
+def reneg_loss(
+    name: str,
+    pred: torch.Tensor,
+    theta: torch.Tensor,
+    f: torch.Tensor,
+    *,
+    threshold: bool = False,
+    alpha: float = 1.0,
+    **kw: Any,
+) -> torch.Tensor:
+    """Shaped feedback, then the named loss, averaged over the whole batch."""
+    try:
+        fn = LOSSES[name]
+    except KeyError:
+        raise ValueError(f"loss {name!r} is not one of {sorted(LOSSES)} (or 'fnet')") from None
+    shaped = shape_feedback(f, threshold=threshold, alpha=alpha)
+    return fn(pred, theta, shaped, **kw).mean()
+
+
+def fnet_loss(pred_f: torch.Tensor, f: torch.Tensor) -> torch.Tensor:
+    """FNet regresses the feedback itself: MSE between predicted and given f."""
+    return ((pred_f - f) ** 2).mean()
+
+
+def cloning_error_deg(
+    pred: torch.Tensor, theta: torch.Tensor, f: torch.Tensor, theta_max_deg: float = 50.0
+) -> torch.Tensor:
+    """Mean |theta_hat - theta| * theta_max over the frames with f > 0 (NaN if none)."""
+    pos = f > 0
+    if not bool(pos.any()):
+        return torch.tensor(float("nan"))
+    return (pred[pos] - theta[pos]).abs().mean() * theta_max_deg

@@ -1,0 +1,120 @@
+"""Load a trained model for inference: ``policy(obs) -> steering``.
+
+``obs`` is one (H, W, 3) uint8 RGB front-camera frame of any size (the
+built-in simulator renders 120x160); the policy crops and resizes it as in
+training and returns steering in [-1, 1] (normalized by theta_max).
+
+An FNet's policy is the argmax of its predicted feedback over the candidate
+angles in its config (default the authors' 21 angles within +-15 degrees).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from backseat.datasets import PREPROCESS, Preprocess
+from backseat.nets import build_net
+from backseat.train import CHECKPOINT_FORMAT, MODEL_FORMAT, TrainConfig
+
+
+class Policy:
+    """A callable steering policy around a trained network."""
+
+    def __init__(
+        self,
+        net: torch.nn.Module,
+        config: TrainConfig,
+        preprocess: Preprocess,
+        device: torch.device | str = "cpu",
+    ) -> None:
+        self.device = torch.device(device)
+        self.net = net.to(self.device).eval()
+        self.config = config
+        self.preprocess = preprocess
+        self.is_fnet = config.is_fnet
+        self.angles = torch.tensor(
+            [a / config.theta_max_deg for a in config.fnet_angles_deg],
+            dtype=torch.float32,
+            device=self.device,
+        )
+        if self.is_fnet and len(self.angles) == 0:
+            raise ValueError("an FNet policy needs at least one candidate angle (fnet_angles_deg)")
+
+    @torch.no_grad()
+    def steer_batch(self, obs: np.ndarray) -> np.ndarray:
+        """(B, H, W, 3) uint8 RGB -> (B,) float32 steering in [-1, 1]."""
+        x = torch.from_numpy(self.preprocess(obs)).to(self.device)
+        if not self.is_fnet:
+            return self.net(x).clamp(-1, 1).cpu().numpy().astype(np.float32)
+        b, k = x.shape[0], len(self.angles)
+        xs = x.repeat_interleave(k, dim=0)
+        angles = self.angles.repeat(b)
+        scores = self.net(xs, angles).reshape(b, k)
+        return self.angles[scores.argmax(dim=1)].clamp(-1, 1).cpu().numpy().astype(np.float32)
+
+    def feedback(self, obs: np.ndarray) -> np.ndarray:
+        """FNet only: (K,) predicted feedback of each candidate angle for one frame."""
+        if not self.is_fnet:
+            raise ValueError("feedback() needs an FNet (a model trained with loss='fnet')")
+        x = torch.from_numpy(self.preprocess(obs)).to(self.device)
+        with torch.no_grad():
+            out = self.net(x.repeat(len(self.angles), 1, 1, 1), self.angles)
+        return out.cpu().numpy()
+
+    def __call__(self, obs: np.ndarray) -> float:
+        arr = np.asarray(obs)
+        if arr.ndim != 3 or arr.shape[-1] != 3:
+            raise ValueError(f"obs: expected one (H, W, 3) uint8 RGB frame, got shape {arr.shape}")
+        return float(self.steer_batch(arr[None])[0])
+
+
+def _preprocess_from(doc: Any, net: str, input_hw: Any) -> Preprocess:
+    if isinstance(doc, dict):
+        return Preprocess(**doc)
+    pre = PREPROCESS.get(net, PREPROCESS["pilotnet"])
+    if input_hw is not None:
+        pre = Preprocess(int(input_hw[0]), int(input_hw[1]), pre.crop_top, pre.crop_bottom)
+    return pre
+
+
+def load_policy(path: str | Path, *, device: str = "cpu") -> Policy:
+    """Load an exported model directory (model.pt + config.json, from
+    ``Trainer.export``) or a training checkpoint file (``.pt``) as a Policy.
+    Weights are read with ``torch.load(weights_only=True)``."""
+    p = Path(path)
+    if p.is_dir():
+        cfg_path = p / "config.json"
+        try:
+            doc = json.loads(cfg_path.read_text())
+        except FileNotFoundError as e:
+            raise FileNotFoundError(
+                f"{cfg_path}: missing; expected an export from Trainer.export"
+            ) from e
+        if doc.get("format") != MODEL_FORMAT:
+            raise ValueError(
+                f"{cfg_path}: field 'format' is {doc.get('format')!r}, expected {MODEL_FORMAT!r}"
+            )
+        config = TrainConfig.from_dict(doc["config"])
+        state = torch.load(p / "model.pt", map_location="cpu", weights_only=True)
+        pre = _preprocess_from(doc.get("preprocess"), config.net, doc.get("input_hw"))
+    else:
+        ckpt = torch.load(p, map_location="cpu", weights_only=True)
+        if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
+            raise ValueError(
+                f"{p}: not a backseat checkpoint (field 'format' should be "
+                f"{CHECKPOINT_FORMAT!r}) nor an export directory"
+            )
+        config = TrainConfig.from_dict(json.loads(ckpt["config"]))
+        state = ckpt["model"]
+        pre_doc = json.loads(ckpt["preprocess"]) if "preprocess" in ckpt else None
+        pre = _preprocess_from(pre_doc, config.net, ckpt.get("input_hw"))
+    net = build_net(
+        config.net, fnet=config.is_fnet, input_hw=(pre.height, pre.width), **config.net_kwargs
+    )
+    net.load_state_dict(state)
+    return Policy(net, config, pre, device=device)
