@@ -90,7 +90,7 @@ def _as_1d(name: str, values: Any, *, allow_nan: bool = False) -> np.ndarray:
         bad = ~np.isfinite(arr)
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
-            raise FeedbackError(f"row {i}: field {name!r} is {arr[i]!r}; expected a finite number")
+            raise FeedbackError(f"row {i}: field {name!r} is {float(arr[i])}; expected a finite number")
     return arr
 
 
@@ -125,7 +125,7 @@ def compute_feedback(
     if out_of_range.any():
         i = int(np.flatnonzero(out_of_range)[0])
         raise FeedbackError(
-            f"row {i}: theta={th[i]!r} is outside [-1, 1]; "
+            f"row {i}: theta={float(th[i])} is outside [-1, 1]; "
             "normalize steering by theta_max_deg first"
         )
     if not (np.isfinite(eps_deg) and eps_deg >= 0):
@@ -199,7 +199,7 @@ def axis_to_degrees(axis: Any, range_deg: float = DEFAULT_DEVICE_RANGE_DEG) -> n
     a = np.asarray(axis, dtype=np.float64)
     if np.any(~np.isfinite(a)) or np.any(np.abs(a) > 1.0):
         i = int(np.flatnonzero(~np.isfinite(a.ravel()) | (np.abs(a.ravel()) > 1.0))[0])
-        raise FeedbackError(f"row {i}: axis={a.ravel()[i]!r} is outside [-1, 1]")
+        raise FeedbackError(f"row {i}: axis={float(a.ravel()[i])} is outside [-1, 1]")
     return a * float(range_deg)
 
 
@@ -266,7 +266,7 @@ def disagreement(
             rs_out.append(_r(a[i][outside], a[j][outside]))
     beyond = np.abs(a) > eps_deg
     signs = np.where(beyond, np.sign(a), 0.0)
-    same_dir = ~((signs > 0).any(axis=0) & (signs < 0).any(axis=0))
+    same_dir = np.asarray(~((signs > 0).any(axis=0) & (signs < 0).any(axis=0)), dtype=bool)
     per_frame_std = np.full(arr.shape[1], np.nan)
     per_frame_std[both] = a.std(axis=0)
     report: dict[str, Any] = {
