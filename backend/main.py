@@ -27,8 +27,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     settings = settings or get_settings()
     logging.basicConfig(level=settings.log_level.upper())
-    app = FastAPI(title="Backseat", version=__version__, docs_url="/api/docs", redoc_url=None,
-                  openapi_url="/api/openapi.json", generate_unique_id_function=_operation_id)
+    app = FastAPI(
+        title="Backseat",
+        version=__version__,
+        docs_url="/api/docs",
+        redoc_url=None,
+        openapi_url="/api/openapi.json",
+        generate_unique_id_function=_operation_id,
+    )
     app.state.settings = settings
     app.state.engine = make_engine(settings.database_url)
     app.state.celery = make_celery(settings)
@@ -45,7 +51,7 @@ def _mount_frontend(app: FastAPI, dist: Path) -> None:
         app.mount("/assets", StaticFiles(directory=dist / "assets"), name="assets")
 
     @app.get("/{path:path}", include_in_schema=False)
-    def spa(path: str, request: Request):  # type: ignore[no-untyped-def]
+    def spa(path: str, request: Request):
         if path.startswith("api/") or path == "api":
             return JSONResponse(error_body("not_found", f"no API route {request.url.path}"), 404)
         target = (dist / path).resolve()
@@ -53,8 +59,16 @@ def _mount_frontend(app: FastAPI, dist: Path) -> None:
             return FileResponse(target)
         if index.is_file():
             return FileResponse(index, headers={"Cache-Control": "no-cache"})
-        return JSONResponse(error_body("not_found", "frontend not built: run `make run` or "
-                                       "`npm --prefix frontend run build`"), 404)
+        return JSONResponse(
+            error_body(
+                "not_found",
+                "frontend not built: run `make run` or `npm --prefix frontend run build`",
+            ),
+            404,
+        )
+
+
+app: FastAPI  # created lazily by __getattr__ below
 
 
 def __getattr__(name: str) -> FastAPI:

@@ -105,7 +105,9 @@ class Project(Base):
     description: Mapped[str] = mapped_column(Text, default="")
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
 
-    members: Mapped[list[ProjectMember]] = relationship(back_populates="project", cascade="all, delete-orphan")
+    members: Mapped[list[ProjectMember]] = relationship(
+        back_populates="project", cascade="all, delete-orphan"
+    )
 
 
 class ProjectMember(Base):
@@ -138,8 +140,9 @@ class Drive(Base):
     deleted_at: Mapped[datetime | None] = mapped_column(default=None)
     """Soft delete: drives with labels are never dropped, an admin can restore them."""
 
-    frames: Mapped[list[Frame]] = relationship(back_populates="drive", cascade="all, delete-orphan",
-                                               order_by="Frame.index")
+    frames: Mapped[list[Frame]] = relationship(
+        back_populates="drive", cascade="all, delete-orphan", order_by="Frame.index"
+    )
 
 
 class Frame(Base):

@@ -8,11 +8,19 @@ import importlib
 
 import typer
 
-app = typer.Typer(help="Backseat: learn to steer from demonstrations with continuous human feedback.",
-                  no_args_is_help=True)
+app = typer.Typer(
+    help="Backseat: learn to steer from demonstrations with continuous human feedback.",
+    no_args_is_help=True,
+)
 
 # (module under backseat.commands, sub-command name); a module that is not there yet is skipped
-_SUBAPPS = [("serve", None), ("admin", "admin"), ("train", None), ("sim", "sim"), ("drives", "drives")]
+_SUBAPPS = [
+    ("serve", None),
+    ("admin", "admin"),
+    ("train", None),
+    ("sim", "sim"),
+    ("drives", "drives"),
+]
 
 for _module, _name in _SUBAPPS:
     try:

@@ -89,8 +89,16 @@ class Drive:
             w.writerow(TELEMETRY_FIELDS)
             for i in range(len(self)):
                 x, y, yaw = (float(v) for v in self.pose[i])
-                w.writerow([f"{self.t[i]:.6f}", f"{self.theta[i]:.6f}", f"{self.speed[i]:.4f}",
-                            f"{x:.4f}", f"{y:.4f}", f"{yaw:.6f}"])
+                w.writerow(
+                    [
+                        f"{self.t[i]:.6f}",
+                        f"{self.theta[i]:.6f}",
+                        f"{self.speed[i]:.4f}",
+                        f"{x:.4f}",
+                        f"{y:.4f}",
+                        f"{yaw:.6f}",
+                    ]
+                )
         if self.frames is not None:
             params = [cv2.IMWRITE_JPEG_QUALITY, jpeg_quality]
             for i, frame in enumerate(self.frames):
@@ -98,8 +106,13 @@ class Drive:
                 if not ok:
                     raise DriveFormatError(f"frame {i}: JPEG encoding failed")
                 (root / "frames" / f"{i:06d}.jpg").write_bytes(buf.tobytes())
-        doc = {"format": FORMAT, "theta_max_deg": self.theta_max_deg, "fps": self.fps,
-               "frames": self.frames is not None, "meta": self.meta}
+        doc = {
+            "format": FORMAT,
+            "theta_max_deg": self.theta_max_deg,
+            "fps": self.fps,
+            "frames": self.frames is not None,
+            "meta": self.meta,
+        }
         (root / "drive.json").write_text(json.dumps(doc, indent=2))
         return root
 
@@ -114,23 +127,29 @@ class Drive:
         except json.JSONDecodeError as e:
             raise DriveFormatError(f"{doc_path}: not JSON ({e})") from e
         if doc.get("format") != FORMAT:
-            raise DriveFormatError(f"{doc_path}: field 'format' is {doc.get('format')!r}, expected {FORMAT!r}")
+            raise DriveFormatError(
+                f"{doc_path}: field 'format' is {doc.get('format')!r}, expected {FORMAT!r}"
+            )
         cols = read_telemetry(root / "telemetry.csv")
         imgs = None
         if frames and doc.get("frames"):
             imgs = load_frames(root / "frames", len(cols["t"]))
-        return cls(theta=cols["theta"], t=cols["t"], speed=cols["speed"],
-                   pose=np.stack([cols["x"], cols["y"], cols["yaw"]], axis=1), frames=imgs,
-                   theta_max_deg=float(doc.get("theta_max_deg", 50.0)), meta=doc.get("meta", {}))
+        return cls(
+            theta=cols["theta"],
+            t=cols["t"],
+            speed=cols["speed"],
+            pose=np.stack([cols["x"], cols["y"], cols["yaw"]], axis=1),
+            frames=imgs,
+            theta_max_deg=float(doc.get("theta_max_deg", 50.0)),
+            meta=doc.get("meta", {}),
+        )
 
 
 def read_telemetry(path: Path) -> dict[str, np.ndarray]:
     """Read telemetry.csv, naming the row and field of the first bad value."""
-    try:
-        fh = open(path, newline="")
-    except FileNotFoundError as e:
-        raise DriveFormatError(f"{path}: missing") from e
-    with fh:
+    if not path.is_file():
+        raise DriveFormatError(f"{path}: missing")
+    with open(path, newline="") as fh:
         reader = csv.reader(fh)
         header = next(reader, None)
         if header is None or tuple(h.strip() for h in header) != TELEMETRY_FIELDS:
@@ -138,13 +157,17 @@ def read_telemetry(path: Path) -> dict[str, np.ndarray]:
         rows: list[list[float]] = []
         for lineno, row in enumerate(reader, start=2):
             if len(row) != len(TELEMETRY_FIELDS):
-                raise DriveFormatError(f"{path} line {lineno}: {len(row)} fields, expected {len(TELEMETRY_FIELDS)}")
+                raise DriveFormatError(
+                    f"{path} line {lineno}: {len(row)} fields, expected {len(TELEMETRY_FIELDS)}"
+                )
             vals = []
             for name, raw in zip(TELEMETRY_FIELDS, row, strict=True):
                 try:
                     v = float(raw)
                 except ValueError as e:
-                    raise DriveFormatError(f"{path} line {lineno}, field {name!r}: {raw!r} is not a number") from e
+                    raise DriveFormatError(
+                        f"{path} line {lineno}, field {name!r}: {raw!r} is not a number"
+                    ) from e
                 if not math.isfinite(v):
                     raise DriveFormatError(f"{path} line {lineno}, field {name!r}: {raw!r} is not finite")
                 vals.append(v)

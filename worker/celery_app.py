@@ -18,9 +18,13 @@ def broker_options(settings: Settings) -> dict[str, object]:
         folder = settings.broker_folder
         for sub in ("queue", "processed"):
             (folder / sub).mkdir(parents=True, exist_ok=True)
-        return {"data_folder_in": str(folder / "queue"), "data_folder_out": str(folder / "queue"),
-                "processed_folder": str(folder / "processed"), "store_processed": False,
-                "polling_interval": 0.1}
+        return {
+            "data_folder_in": str(folder / "queue"),
+            "data_folder_out": str(folder / "queue"),
+            "processed_folder": str(folder / "processed"),
+            "store_processed": False,
+            "polling_interval": 0.1,
+        }
     if settings.broker_url.startswith(("redis", "rediss")):
         return {"visibility_timeout": settings.broker_visibility_timeout_s}
     return {}
@@ -31,9 +35,13 @@ def make_celery(settings: Settings | None = None) -> Celery:
     if settings.result_backend.startswith("file://"):
         from pathlib import Path
 
-        Path(settings.result_backend[len("file://"):]).mkdir(parents=True, exist_ok=True)
-    app = Celery("backseat", broker=settings.broker_url, backend=settings.result_backend,
-                 include=["worker.tasks"])
+        Path(settings.result_backend[len("file://") :]).mkdir(parents=True, exist_ok=True)
+    app = Celery(
+        "backseat",
+        broker=settings.broker_url,
+        backend=settings.result_backend,
+        include=["worker.tasks"],
+    )
     app.conf.update(
         task_serializer="json",
         result_serializer="json",

@@ -49,8 +49,12 @@ def get_current_user(request: Request, db: SessionDep) -> User:
     if auth.lower().startswith("bearer "):
         user = users.user_for_api_token(db, auth[7:].strip())
         if user is None:
-            raise ApiError(401, "unauthorized", "invalid, expired or revoked API token",
-                           headers={"WWW-Authenticate": "Bearer"})
+            raise ApiError(
+                401,
+                "unauthorized",
+                "invalid, expired or revoked API token",
+                headers={"WWW-Authenticate": "Bearer"},
+            )
         return user
     cookie = request.cookies.get(SESSION_COOKIE)
     if not cookie:

@@ -56,8 +56,11 @@ class Settings(BaseSettings):
         if not self.broker_url:
             self.broker_url = "filesystem://"
         if not self.result_backend:
-            self.result_backend = (f"file://{data / 'celery-results'}" if self.broker_url.startswith("filesystem")
-                                   else self.broker_url)
+            self.result_backend = (
+                f"file://{data / 'celery-results'}"
+                if self.broker_url.startswith("filesystem")
+                else self.broker_url
+            )
         if not self.storage_url:
             self.storage_url = str(data / "storage")
         if self.env == "production" and self.secret_key in (PLACEHOLDER_SECRET, "", "changeme"):

@@ -21,8 +21,12 @@ def _aware(dt: datetime | None) -> datetime | None:
 
 def create_user(db: Session, *, username: str, password: str, role: Role = Role.annotator) -> User:
     if db.scalar(select(User).where(User.username == username)) is not None:
-        raise ApiError(409, "conflict", f"user {username!r} already exists", details=[{"field": "username",
-                       "message": "already taken"}])
+        raise ApiError(
+            409,
+            "conflict",
+            f"user {username!r} already exists",
+            details=[{"field": "username", "message": "already taken"}],
+        )
     user = User(username=username, password_hash=security.hash_password(password), role=role)
     db.add(user)
     db.flush()
@@ -44,8 +48,12 @@ def authenticate(db: Session, *, username: str, password: str, settings: Setting
     locked_until = _aware(user.locked_until) if user else None
     if user is not None and locked_until is not None and locked_until > now:
         wait = int((locked_until - now).total_seconds()) + 1
-        raise ApiError(429, "rate_limited", f"too many failed logins; try again in {wait} s",
-                       headers={"Retry-After": str(wait)})
+        raise ApiError(
+            429,
+            "rate_limited",
+            f"too many failed logins; try again in {wait} s",
+            headers={"Retry-After": str(wait)},
+        )
     if not security.verify_password(user.password_hash if user else None, password) or user is None:
         if user is not None:
             user.failed_logins += 1
@@ -62,13 +70,17 @@ def authenticate(db: Session, *, username: str, password: str, settings: Setting
 
 def start_session(db: Session, *, user: User, settings: Settings) -> tuple[str, BrowserSession]:
     token = security.new_token()
-    row = BrowserSession(user_id=user.id, token_hash=security.token_hash(token),
-                         csrf_token=security.new_token(),
-                         expires_at=utcnow() + timedelta(hours=settings.session_hours))
+    row = BrowserSession(
+        user_id=user.id,
+        token_hash=security.token_hash(token),
+        csrf_token=security.new_token(),
+        expires_at=utcnow() + timedelta(hours=settings.session_hours),
+    )
     db.add(row)
     # Housekeeping: drop this user's expired sessions.
-    db.execute(delete(BrowserSession).where(BrowserSession.user_id == user.id,
-                                            BrowserSession.expires_at < utcnow()))
+    db.execute(
+        delete(BrowserSession).where(BrowserSession.user_id == user.id, BrowserSession.expires_at < utcnow())
+    )
     db.flush()
     return token, row
 
@@ -84,11 +96,18 @@ def end_session(db: Session, token: str) -> None:
     db.execute(delete(BrowserSession).where(BrowserSession.token_hash == security.token_hash(token)))
 
 
-def create_api_token(db: Session, *, user: User, name: str, expires_in_days: float | None) -> tuple[str, ApiToken]:
+def create_api_token(
+    db: Session, *, user: User, name: str, expires_in_days: float | None
+) -> tuple[str, ApiToken]:
     token = security.new_token(security.API_TOKEN_PREFIX)
     expires = utcnow() + timedelta(days=expires_in_days) if expires_in_days else None
-    row = ApiToken(user_id=user.id, name=name, token_hash=security.token_hash(token),
-                   prefix=token[:10], expires_at=expires)
+    row = ApiToken(
+        user_id=user.id,
+        name=name,
+        token_hash=security.token_hash(token),
+        prefix=token[:10],
+        expires_at=expires,
+    )
     db.add(row)
     db.flush()
     return token, row

@@ -8,8 +8,11 @@ app = typer.Typer(help="Accounts: create users, reset passwords.", no_args_is_he
 
 
 @app.command("create-user")
-def create_user(username: str, role: str = typer.Option("annotator", help="admin, annotator or viewer"),
-                password: str = typer.Option(None, help="default: generate and print one")) -> None:
+def create_user(
+    username: str,
+    role: str = typer.Option("annotator", help="admin, annotator or viewer"),
+    password: str = typer.Option(None, help="default: generate and print one"),
+) -> None:
     """Create a user."""
     from backend.core.security import generate_password
     from backend.db import write_session
@@ -32,8 +35,10 @@ def create_user(username: str, role: str = typer.Option("annotator", help="admin
 
 
 @app.command("reset-password")
-def reset_password(username: str = typer.Argument("admin"),
-                   password: str = typer.Option(None, help="default: generate and print one")) -> None:
+def reset_password(
+    username: str = typer.Argument("admin"),
+    password: str = typer.Option(None, help="default: generate and print one"),
+) -> None:
     """Set a new password (and log out every browser of that user)."""
     from sqlalchemy import select
 

@@ -41,8 +41,12 @@ def setup(demo: bool = typer.Option(True, help="seed the demo project")) -> None
         if demo:
             seed_demo(db)
     if password:
-        typer.secho(f"\n  Admin account created: user 'admin', password: {password}\n"
-                    "  (shown once; `backseat admin reset-password` sets a new one)\n", fg="green", bold=True)
+        typer.secho(
+            f"\n  Admin account created: user 'admin', password: {password}\n"
+            "  (shown once; `backseat admin reset-password` sets a new one)\n",
+            fg="green",
+            bold=True,
+        )
 
 
 def openapi(path: Path = typer.Argument(None, help="output file; default stdout")) -> None:
@@ -58,26 +62,64 @@ def openapi(path: Path = typer.Argument(None, help="output file; default stdout"
 
 
 def _worker_cmd(queue: str, concurrency: int) -> list[str]:
-    return [sys.executable, "-m", "celery", "-A", "worker.celery_app", "worker", "-Q", queue,
-            "-n", f"{queue}@%h", "-c", str(concurrency), "--pool", "prefork", "--loglevel", "INFO"]
+    return [
+        sys.executable,
+        "-m",
+        "celery",
+        "-A",
+        "worker.celery_app",
+        "worker",
+        "-Q",
+        queue,
+        "-n",
+        f"{queue}@%h",
+        "-c",
+        str(concurrency),
+        "--pool",
+        "prefork",
+        "--loglevel",
+        "INFO",
+    ]
 
 
-def worker(queue: str = typer.Option("train,eval,celery", help="comma-separated queues"),
-           concurrency: int = 1) -> None:
+def worker(
+    queue: str = typer.Option("train,eval,celery", help="comma-separated queues"),
+    concurrency: int = 1,
+) -> None:
     """Run one Celery worker in the foreground."""
     os.execv(sys.executable, _worker_cmd(queue, concurrency))
 
 
-def serve(host: str = "127.0.0.1", port: int = 8000, workers: bool = typer.Option(True, help="start Celery workers"),
-          api_workers: int = typer.Option(1, help="uvicorn worker processes")) -> None:
+def serve(
+    host: str = "127.0.0.1",
+    port: int = 8000,
+    workers: bool = typer.Option(True, help="start Celery workers"),
+    api_workers: int = typer.Option(1, help="uvicorn worker processes"),
+) -> None:
     """Start the API and the workers; Ctrl-C stops every process started here."""
-    cmds = {"api": [sys.executable, "-m", "uvicorn", "backend.main:app", "--host", host, "--port", str(port),
-                    "--workers", str(api_workers), "--proxy-headers"]}
+    cmds = {
+        "api": [
+            sys.executable,
+            "-m",
+            "uvicorn",
+            "backend.main:app",
+            "--host",
+            host,
+            "--port",
+            str(port),
+            "--workers",
+            str(api_workers),
+            "--proxy-headers",
+        ]
+    }
     if workers:
         cmds["worker-train"] = _worker_cmd("train,celery", 1)
         cmds["worker-eval"] = _worker_cmd("eval", 1)
     procs = {name: subprocess.Popen(cmd, start_new_session=True) for name, cmd in cmds.items()}
-    typer.secho(f"Backseat is serving on http://{host}:{port}  (API docs: /api/docs; Ctrl-C stops)", fg="green")
+    typer.secho(
+        f"Backseat is serving on http://{host}:{port}  (API docs: /api/docs; Ctrl-C stops)",
+        fg="green",
+    )
 
     stopping = False
 
@@ -92,7 +134,11 @@ def serve(host: str = "127.0.0.1", port: int = 8000, workers: bool = typer.Optio
         while not stopping:
             for name, proc in procs.items():
                 if proc.poll() is not None:
-                    typer.secho(f"{name} exited with code {proc.returncode}; stopping the rest", fg="red", err=True)
+                    typer.secho(
+                        f"{name} exited with code {proc.returncode}; stopping the rest",
+                        fg="red",
+                        err=True,
+                    )
                     exit_code = proc.returncode or 1
                     stopping = True
             time.sleep(0.3)

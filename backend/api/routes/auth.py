@@ -21,10 +21,24 @@ def login(body: LoginRequest, response: Response, db: SessionDep, settings: Sett
     token, session = users.start_session(db, user=user, settings=settings)
     db.commit()
     max_age = int(settings.session_hours * 3600)
-    response.set_cookie(SESSION_COOKIE, token, max_age=max_age, httponly=True, secure=settings.cookie_secure,
-                        samesite="strict", path="/")
-    response.set_cookie(CSRF_COOKIE, session.csrf_token, max_age=max_age, httponly=False,
-                        secure=settings.cookie_secure, samesite="strict", path="/")
+    response.set_cookie(
+        SESSION_COOKIE,
+        token,
+        max_age=max_age,
+        httponly=True,
+        secure=settings.cookie_secure,
+        samesite="strict",
+        path="/",
+    )
+    response.set_cookie(
+        CSRF_COOKIE,
+        session.csrf_token,
+        max_age=max_age,
+        httponly=False,
+        secure=settings.cookie_secure,
+        samesite="strict",
+        path="/",
+    )
     return UserPublic.model_validate(user)
 
 

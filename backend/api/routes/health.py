@@ -8,7 +8,7 @@ from backend.schemas import ComponentHealth, HealthPublic
 router = APIRouter(tags=["health"])
 
 
-def _check(fn) -> ComponentHealth:  # type: ignore[no-untyped-def]
+def _check(fn) -> ComponentHealth:
     try:
         return ComponentHealth(ok=True, detail=str(fn()))
     except Exception as exc:  # health reports every failure instead of raising
@@ -18,8 +18,8 @@ def _check(fn) -> ComponentHealth:  # type: ignore[no-untyped-def]
 @router.get("/health", response_model=HealthPublic)
 def health(request: Request) -> HealthPublic:
     """Database, broker, storage and Celery workers, each ok or not with a reason."""
-    from backseat import __version__
     from backend.storage import Storage
+    from backseat import __version__
 
     state = request.app.state
 
@@ -43,7 +43,11 @@ def health(request: Request) -> HealthPublic:
             raise RuntimeError("no worker answered a ping within 1 s")
         return ", ".join(names)
 
-    components = {"database": _check(database), "broker": _check(broker), "storage": _check(storage),
-                  "workers": _check(workers)}
+    components = {
+        "database": _check(database),
+        "broker": _check(broker),
+        "storage": _check(storage),
+        "workers": _check(workers),
+    }
     status = "ok" if all(c.ok for c in components.values()) else "degraded"
     return HealthPublic(status=status, version=__version__, components=components)

@@ -1,0 +1,82 @@
+# The two commands a user needs:  make run   and   make test
+# Everything else here is what they are made of. Re-running is safe and fast:
+# each step is redone only when its inputs changed.
+
+SHELL := /bin/bash
+VENV ?= .venv
+PY := $(VENV)/bin/python
+PIP := $(PY) -m pip
+PYTHON ?= python3.11
+# Which torch build: the default takes the CPU wheel this project is developed on.
+# For a CUDA or CPU-only build from PyTorch's own wheel index, pass its URL:
+#   make run TORCH_INDEX_URL=<PyTorch wheel index for your CUDA version>
+TORCH_SPEC ?= torch==2.13.0
+TORCH_INDEX_URL ?=
+TORCH_ARGS := $(if $(TORCH_INDEX_URL),--index-url $(TORCH_INDEX_URL),)
+FRONTEND_SRC := $(shell find frontend/src frontend/index.html frontend/vite.config.ts frontend/tsconfig.json -type f 2>/dev/null)
+HOST ?= 127.0.0.1
+PORT ?= 8000
+
+.PHONY: run test lint typecheck pytest frontend install install-test chromium clean help
+
+help:
+	@echo "make run   - install, migrate, seed the demo and start the service on http://$(HOST):$(PORT)"
+	@echo "make test  - install test tools, lint, type-check and run every test"
+
+run: install frontend
+	$(VENV)/bin/backseat setup
+	$(VENV)/bin/backseat serve --host $(HOST) --port $(PORT)
+
+test: install-test frontend chromium lint typecheck
+	cd frontend && npm test --silent
+	$(VENV)/bin/pytest $(PYTEST_ARGS)
+
+install: $(VENV)/.installed
+install-test: $(VENV)/.installed-test
+
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+	$(PIP) install --quiet --upgrade pip
+
+# torch first, so the range in pyproject.toml is already satisfied and pip never
+# reaches for another (multi-GB CUDA) build on its own.
+$(VENV)/.torch: | $(PY)
+	$(PIP) install --quiet $(TORCH_ARGS) "$(TORCH_SPEC)"
+	@touch $@
+
+$(VENV)/.installed: pyproject.toml $(VENV)/.torch
+	$(PIP) install --quiet -e .
+	@touch $@
+
+$(VENV)/.installed-test: pyproject.toml $(VENV)/.installed
+	$(PIP) install --quiet -e ".[test]"
+	@touch $@
+
+frontend: frontend/dist/index.html
+
+frontend/node_modules/.installed: frontend/package.json frontend/package-lock.json
+	cd frontend && npm ci --no-audit --no-fund --loglevel=error
+	@touch $@
+
+frontend/dist/index.html: frontend/node_modules/.installed $(FRONTEND_SRC)
+	cd frontend && npm run build --silent
+
+# Debian's chromium for the browser tests, when this machine can install it
+# (tests that need it skip with a reason otherwise, and fail under CI=true).
+chromium:
+	@if [ ! -x /usr/bin/chromium ]; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null) \
+	      || echo "could not install chromium; browser tests will skip"; \
+	  else echo "chromium not installed and cannot be installed here; browser tests will skip"; fi; \
+	fi
+
+lint: install-test
+	$(VENV)/bin/ruff check backseat backend worker tests bench migrations
+	$(VENV)/bin/ruff format --check backseat backend worker tests bench migrations
+
+typecheck: install-test
+	$(VENV)/bin/mypy
+
+clean:
+	rm -rf $(VENV) frontend/node_modules frontend/dist

@@ -1,0 +1,125 @@
+from __future__ import annotations
+
+from backend.models import Role
+
+
+def test_login_sets_secure_httponly_session_and_csrf_cookies(client, make_user):
+    make_user("ann")
+    r = client.post("/api/auth/login", json={"username": "ann", "password": "correct horse"})
+    assert r.status_code == 200
+    assert r.json()["username"] == "ann"
+    cookies = r.headers.get_list("set-cookie")
+    session = next(c for c in cookies if c.startswith("backseat_session="))
+    csrf = next(c for c in cookies if c.startswith("backseat_csrf="))
+    assert "HttpOnly" in session and "Secure" in session and "samesite=strict" in session.lower()
+    assert "HttpOnly" not in csrf  # the page must read it to echo it in a header
+    assert client.get("/api/auth/me").json()["username"] == "ann"
+
+
+def test_wrong_password_and_unknown_user_give_the_same_401(client, make_user):
+    make_user("ann")
+    wrong = client.post("/api/auth/login", json={"username": "ann", "password": "nope"})
+    unknown = client.post("/api/auth/login", json={"username": "bob", "password": "nope"})
+    assert wrong.status_code == unknown.status_code == 401
+    assert wrong.json() == unknown.json()
+    assert wrong.json()["error"]["code"] == "unauthorized"
+
+
+def test_repeated_failures_lock_the_account_even_for_the_right_password(client, make_user, settings):
+    make_user("ann")
+    for _ in range(settings.login_max_failures):
+        assert client.post("/api/auth/login", json={"username": "ann", "password": "x"}).status_code == 401
+    r = client.post("/api/auth/login", json={"username": "ann", "password": "correct horse"})
+    assert r.status_code == 429
+    assert int(r.headers["Retry-After"]) > 0
+
+
+def test_unsafe_request_without_csrf_header_is_refused(login):
+    c = login("ann")
+    token = c.headers.pop("X-CSRF-Token")
+    r = c.post("/api/tokens", json={"name": "script"})
+    assert r.status_code == 403 and r.json()["error"]["code"] == "csrf_failed"
+    c.headers["X-CSRF-Token"] = "forged"
+    assert c.post("/api/tokens", json={"name": "script"}).status_code == 403
+    c.headers["X-CSRF-Token"] = token
+    assert c.post("/api/tokens", json={"name": "script"}).status_code == 201
+
+
+def test_logout_ends_the_session_server_side(login):
+    c = login("ann")
+    stolen = c.cookies["backseat_session"]
+    assert c.post("/api/auth/logout").status_code == 204
+    c.cookies.set("backseat_session", stolen, domain="testserver")
+    r = c.get("/api/auth/me")
+    assert r.status_code == 401
+
+
+def test_api_token_works_without_cookies_and_stops_after_revocation(login, client):
+    c = login("ann")
+    created = c.post("/api/tokens", json={"name": "ci", "expires_in_days": 1}).json()
+    assert created["token"].startswith("bst_")
+    bearer = {"Authorization": f"Bearer {created['token']}"}
+    assert client.get("/api/auth/me", headers=bearer).json()["username"] == "ann"
+    # A bearer token needs no CSRF header: it is not sent automatically by browsers.
+    assert client.post("/api/tokens", json={"name": "second"}, headers=bearer).status_code == 201
+    listed = c.get("/api/tokens").json()["items"]
+    assert all("token" not in item for item in listed)
+    assert c.delete(f"/api/tokens/{created['id']}").status_code == 200
+    r = client.get("/api/auth/me", headers=bearer)
+    assert r.status_code == 401 and "revoked" in r.json()["error"]["message"]
+
+
+def test_expired_api_token_is_refused(login, client, db):
+    from datetime import timedelta
+
+    from backend.models import ApiToken, utcnow
+
+    c = login("ann")
+    created = c.post("/api/tokens", json={"name": "short"}).json()
+    row = db.get(ApiToken, created["id"])
+    row.expires_at = utcnow() - timedelta(minutes=1)
+    db.commit()
+    r = client.get("/api/auth/me", headers={"Authorization": f"Bearer {created['token']}"})
+    assert r.status_code == 401
+
+
+def test_tokens_are_stored_hashed(login, db):
+    from sqlalchemy import select
+
+    from backend.models import ApiToken
+
+    c = login("ann")
+    token = c.post("/api/tokens", json={"name": "x"}).json()["token"]
+    stored = db.scalars(select(ApiToken.token_hash)).all()
+    assert token not in stored and len(stored[0]) == 64
+
+
+def test_roles_are_enforced(login):
+    annotator = login("ann", Role.annotator)
+    admin = login("root", Role.admin)
+    r = annotator.get("/api/users")
+    assert r.status_code == 403 and "admin" in r.json()["error"]["message"]
+    assert [u["username"] for u in admin.get("/api/users").json()["items"]] == ["ann", "root"]
+    r = admin.post("/api/users", json={"username": "vic", "password": "long enough", "role": "viewer"})
+    assert r.status_code == 201 and r.json()["role"] == "viewer"
+
+
+def test_validation_errors_name_the_field(login):
+    admin = login("root", Role.admin)
+    r = admin.post("/api/users", json={"username": "bad name!", "password": "short"})
+    assert r.status_code == 422
+    body = r.json()["error"]
+    assert body["code"] == "validation_error"
+    fields = {d["field"] for d in body["details"]}
+    assert {"body.username", "body.password"} <= fields
+
+
+def test_unauthenticated_requests_get_json_401(client):
+    r = client.get("/api/projects")
+    assert r.status_code == 401
+    assert r.json()["error"]["message"].startswith("log in")
+
+
+def test_unknown_api_path_is_a_json_404_not_the_spa(client):
+    r = client.get("/api/nope")
+    assert r.status_code == 404 and r.json()["error"]["code"] == "not_found"
