@@ -57,7 +57,7 @@ export function Login() {
         </button>
       </form>
       <div class="card login__health">
-        <HealthPanel />
+        <HealthPanel compact />
       </div>
     </main>
   );

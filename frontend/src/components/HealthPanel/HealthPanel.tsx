@@ -8,8 +8,11 @@ function isHealth(value: unknown): value is Health {
   return !!value && typeof value === "object" && "components" in value && "status" in value;
 }
 
-/** /api/health as a table: one row per component (database, broker, storage, workers). */
-export function HealthPanel() {
+/**
+ * /api/health as a table: one row per component (database, broker, storage, workers).
+ * `compact` leaves out the detail column (URLs, paths, host names), for the login page.
+ */
+export function HealthPanel({ compact = false }: { compact?: boolean }) {
   const [health, setHealth] = useState<Health | null>(null);
   const [failure, setFailure] = useState<string | null>(null);
 
@@ -55,7 +58,7 @@ export function HealthPanel() {
             <tr>
               <th scope="col">Component</th>
               <th scope="col">Status</th>
-              <th scope="col">Detail</th>
+              {!compact && <th scope="col">Detail</th>}
             </tr>
           </thead>
           <tbody>
@@ -65,7 +68,7 @@ export function HealthPanel() {
                 <td>
                   <span class={`badge badge--${component.ok ? "ok" : "bad"}`}>{component.ok ? "ok" : "down"}</span>
                 </td>
-                <td>{component.detail}</td>
+                {!compact && <td>{component.detail}</td>}
               </tr>
             ))}
           </tbody>

@@ -1,0 +1,221 @@
+"""A real Backseat in a temporary data directory, and Debian's Chromium driving it.
+
+The server is the one users run: migrations and the account come from the
+``backseat`` CLI, uvicorn serves the API and the built frontend, and one Celery
+worker on the filesystem broker answers the health check's ping. Nothing is
+mocked."""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+import signal
+import subprocess
+import sys
+import time
+import urllib.error
+import urllib.request
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from tests.conftest import ROOT, free_port, need
+
+FRONTEND = ROOT / "frontend"
+DIST = FRONTEND / "dist"
+SCREENSHOTS = ROOT / "docs" / "screenshots"
+
+# Without the background-networking flags Chromium keeps calling the closed network (DESIGN.md).
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+
+
+def _stale(dist_index: Path) -> bool:
+    if not dist_index.is_file():
+        return True
+    built = dist_index.stat().st_mtime
+    sources = [FRONTEND / "index.html", *(p for p in (FRONTEND / "src").rglob("*") if p.is_file())]
+    return any(p.stat().st_mtime > built for p in sources)
+
+
+@pytest.fixture(scope="session")
+def frontend_dist() -> Path:
+    """frontend/dist, rebuilt first when a source is newer and node_modules is there."""
+    index = DIST / "index.html"
+    if _stale(index) and (FRONTEND / "node_modules").is_dir():
+        subprocess.run(["npm", "run", "build"], cwd=FRONTEND, check=True, capture_output=True)
+    need(
+        index.is_file(),
+        "frontend/dist is not built (npm --prefix frontend ci && npm --prefix frontend run build)",
+    )
+    return DIST
+
+
+@dataclass
+class LiveServer:
+    url: str
+    username: str
+    password: str
+    data_dir: Path
+    logs: list[Path] = field(default_factory=list)
+
+    def get_json(self, path: str) -> tuple[int, Any]:
+        try:
+            with urllib.request.urlopen(self.url + path, timeout=10) as resp:
+                return resp.status, json.load(resp)
+        except urllib.error.HTTPError as exc:
+            return exc.code, json.load(exc)
+
+    def log_tail(self, chars: int = 3000) -> str:
+        return "\n".join(f"--- {log.name}\n{log.read_text(errors='replace')[-chars:]}" for log in self.logs)
+
+
+def _stop(proc: subprocess.Popen[bytes]) -> None:
+    if proc.poll() is not None:
+        return
+    os.killpg(proc.pid, signal.SIGTERM)
+    try:
+        proc.wait(10)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(5)
+
+
+@pytest.fixture(scope="session")
+def live_server(tmp_path_factory: pytest.TempPathFactory, frontend_dist: Path) -> Iterator[LiveServer]:
+    data = tmp_path_factory.mktemp("backseat-e2e")
+    env = dict(os.environ)
+    env.update(
+        {
+            "BACKSEAT_ENV": "test",
+            "BACKSEAT_DATA_DIR": str(data),
+            "BACKSEAT_DATABASE_URL": f"sqlite:///{data / 'db.sqlite'}",
+            "BACKSEAT_BROKER_URL": "filesystem://",
+            "BACKSEAT_RESULT_BACKEND": f"file://{data / 'celery-results'}",
+            "BACKSEAT_STORAGE_URL": str(data / "storage"),
+            "BACKSEAT_FRONTEND_DIR": str(frontend_dist),
+            "BACKSEAT_LOG_LEVEL": "WARNING",
+        }
+    )
+    cli = [sys.executable, "-m", "backseat.cli"]
+    for args in (["db", "upgrade"],):
+        subprocess.run(cli + args, cwd=ROOT, env=env, check=True, capture_output=True)
+    username, password = "e2e-admin", secrets.token_urlsafe(12)
+    subprocess.run(
+        cli + ["admin", "create-user", username, "--role", "admin", "--password", password],
+        cwd=ROOT,
+        env=env,
+        check=True,
+        capture_output=True,
+    )
+
+    port = free_port()
+    server = LiveServer(url=f"http://127.0.0.1:{port}", username=username, password=password, data_dir=data)
+    commands = {
+        "api": [
+            sys.executable,
+            "-m",
+            "uvicorn",
+            "backend.main:app",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            str(port),
+            "--log-level",
+            "warning",
+        ],
+        "worker": [
+            sys.executable,
+            "-m",
+            "celery",
+            "-A",
+            "worker.celery_app",
+            "worker",
+            "-Q",
+            "celery",
+            "-n",
+            f"e2e-{port}@%h",
+            "-c",
+            "1",
+            "--pool",
+            "solo",
+            "--loglevel",
+            "WARNING",
+        ],
+    }
+    procs = []
+    try:
+        for name, cmd in commands.items():
+            log = data / f"{name}.log"
+            server.logs.append(log)
+            with open(log, "wb") as out:
+                procs.append(
+                    subprocess.Popen(
+                        cmd,
+                        cwd=ROOT,
+                        env=env,
+                        stdout=out,
+                        stderr=subprocess.STDOUT,
+                        start_new_session=True,
+                    )
+                )
+        # Up means /api/health answers; ok means the worker has also answered a ping.
+        deadline, health = time.time() + 90, None
+        while time.time() < deadline:
+            if any(p.poll() is not None for p in procs):
+                raise AssertionError(f"a server process exited early\n{server.log_tail()}")
+            try:
+                status, health = server.get_json("/api/health")
+                if status == 200 and health["status"] == "ok":
+                    break
+            except (urllib.error.URLError, ConnectionError):
+                pass
+            time.sleep(0.5)
+        else:
+            raise AssertionError(f"/api/health not ok after 90 s: {health}\n{server.log_tail()}")
+        yield server
+    finally:
+        for proc in procs:
+            _stop(proc)
+
+
+@pytest.fixture(scope="session")
+def browser(chromium_path: str) -> Iterator[Any]:
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=chromium_path, headless=True, args=CHROMIUM_ARGS)
+        yield browser
+        browser.close()
+
+
+@pytest.fixture
+def page(browser: Any) -> Iterator[Any]:
+    """A fresh browser profile per test: no cookies or storage carried over."""
+    context = browser.new_context(viewport={"width": 1280, "height": 800})
+    context.set_default_timeout(10_000)
+    page = context.new_page()
+    yield page
+    context.close()
+
+
+@pytest.fixture
+def screenshot() -> Any:
+    def save(page: Any, name: str) -> Path:
+        SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+        path = SCREENSHOTS / f"{name}.png"
+        page.screenshot(path=str(path))
+        return path
+
+    return save

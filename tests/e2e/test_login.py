@@ -1,0 +1,73 @@
+"""Logging in through the page, in real Chromium against the real server."""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+import pytest
+from playwright.sync_api import expect
+
+pytestmark = pytest.mark.browser
+
+NAV = ["Label", "Dashboard", "Datasets", "Jobs", "Models", "Admin"]
+COMPONENTS = ["database", "broker", "storage", "workers"]
+
+
+def log_in(page: Any, username: str, password: str) -> None:
+    page.get_by_label("Username").fill(username)
+    page.get_by_label("Password").fill(password)
+    page.get_by_role("button", name="Log in").click()
+
+
+def test_login_shows_the_shell_with_the_user(page: Any, live_server: Any, screenshot: Any) -> None:
+    # A deep link while logged out lands on the login page and remembers where it was going.
+    page.goto(live_server.url + "/datasets")
+    expect(page).to_have_url(re.compile(r"/login\?next=%2Fdatasets$"))
+    expect(page.get_by_role("heading", name="Log in to Backseat")).to_be_visible()
+    health = page.get_by_role("region", name="System health")
+    for name in COMPONENTS:
+        expect(health.get_by_role("row", name=re.compile(name, re.I))).to_contain_text("ok")
+    screenshot(page, "login")
+
+    log_in(page, live_server.username, "not-the-password")
+    expect(page.get_by_role("alert")).to_have_text("wrong username or password")
+    expect(page).to_have_url(re.compile(r"/login"))
+
+    log_in(page, live_server.username, live_server.password)
+    expect(page).to_have_url(live_server.url + "/datasets")
+    expect(page.get_by_role("heading", name="Datasets", level=1)).to_be_visible()
+    expect(page.get_by_role("group", name="Account")).to_contain_text(f"Signed in as {live_server.username}")
+    nav = page.get_by_role("navigation", name="Main")
+    for name in NAV:
+        expect(nav.get_by_role("link", name=name)).to_be_visible()
+    expect(nav.get_by_role("link", name="Datasets")).to_have_attribute("aria-current", "page")
+
+    page.get_by_role("link", name="Backseat").click()
+    expect(page).to_have_url(live_server.url + "/")
+    expect(page.get_by_role("status").filter(has_text="All systems ok")).to_be_visible()
+    for name in COMPONENTS:
+        expect(page.get_by_role("row", name=re.compile(name, re.I))).to_contain_text("ok")
+    screenshot(page, "shell")
+
+    # The session survives a reload and lives only in an http-only cookie.
+    page.reload()
+    expect(page.get_by_role("group", name="Account")).to_contain_text(live_server.username)
+    cookies = {c["name"]: c for c in page.context.cookies()}
+    assert cookies["backseat_session"]["httpOnly"] is True
+    assert "backseat_session" not in page.evaluate("document.cookie")
+    assert page.evaluate("window.localStorage.length") == 0
+
+
+def test_logout_ends_the_session(page: Any, live_server: Any) -> None:
+    page.goto(live_server.url + "/login")
+    log_in(page, live_server.username, live_server.password)
+    expect(page.get_by_role("group", name="Account")).to_contain_text(live_server.username)
+
+    # Logout is a POST: it only succeeds if the client sent the CSRF header.
+    page.get_by_role("button", name="Log out").click()
+    expect(page.get_by_role("heading", name="Log in to Backseat")).to_be_visible()
+    assert "backseat_session" not in {c["name"] for c in page.context.cookies()}
+
+    page.goto(live_server.url + "/jobs")
+    expect(page).to_have_url(re.compile(r"/login\?next=%2Fjobs$"))
