@@ -1,0 +1,309 @@
+"""``backseat/LaneFollow-v0``: follow the road with a front camera, headless."""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict, deque
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from backseat.sim.camera import Camera, CameraParams, RoadMap
+from backseat.sim.dynamics import CarState, VehicleParams, limit_steering, step_bicycle, wheel_positions
+from backseat.sim.track import PRESETS, Track, generate_track
+
+FPS = 20.0
+"""Simulation and camera rate (steps per simulated second)."""
+SPEED_MPS = 10.0
+"""Default constant speed (36 km/h)."""
+TIME_LIMIT_S = 300.0
+"""Episodes are truncated after this much simulated time."""
+NO_PROGRESS_S = 5.0
+"""An episode fails when the car has not advanced ``NO_PROGRESS_M`` in this long."""
+NO_PROGRESS_M = 2.0
+OFF_ROAD_REWARD = -10.0
+"""Reward on the step that ends the episode by leaving the road or stalling."""
+
+TRAIN_SEEDS = (0, 1_000_000)
+"""Track seeds ``[lo, hi)`` drawn for ``split="train"`` (recording demonstrations)."""
+EVAL_SEEDS = (1_000_000, 2_000_000)
+"""Track seeds drawn for ``split="eval"``: disjoint from training tracks."""
+
+
+@dataclass(frozen=True)
+class Disturbances:
+    """Seeded stochastic disturbances; all randomness comes from the env's ``np_random``."""
+
+    steer_noise: float = 0.02
+    """Std of white noise added to the commanded steering (fraction of θ_max) each step."""
+    actuator_lag_s: float = 0.08
+    """Time constant of a first-order lag between command and steering (0 = none)."""
+    gust_mps: float = 0.35
+    """Stationary std of a side gust's lateral velocity (Ornstein–Uhlenbeck), m/s."""
+    gust_tau_s: float = 2.0
+    """Correlation time of the gust."""
+    speed_var: float = 0.05
+    """Stationary relative std of the speed around its nominal value (Ornstein–Uhlenbeck)."""
+    speed_tau_s: float = 5.0
+    """Correlation time of the speed variation."""
+
+    @classmethod
+    def none(cls) -> Disturbances:
+        return cls(0.0, 0.0, 0.0, 2.0, 0.0, 5.0)
+
+
+def _ou_step(x: float, tau: float, std: float, dt: float, rng: np.random.Generator) -> float:
+    if std <= 0:
+        return 0.0
+    a = math.exp(-dt / tau)
+    return a * x + std * math.sqrt(1 - a * a) * float(rng.standard_normal())
+
+
+_CACHE: OrderedDict[tuple, tuple[Track, RoadMap]] = OrderedDict()
+_CACHE_SIZE = 6
+
+
+def make_track(name: str, seed: int) -> Track:
+    """A named track: a difficulty preset with a seed, or a fixed named track."""
+    if name in PRESETS:
+        return generate_track(seed, name)
+    if name == "reneg-unity":
+        from backseat.sim.reneg import reneg_unity_track
+
+        return reneg_unity_track()
+    raise ValueError(f"track {name!r} is not one of {sorted([*PRESETS, 'reneg-unity'])}")
+
+
+def _track_and_map(name: str, seed: int) -> tuple[Track, RoadMap]:
+    key = (name, seed)
+    if key in _CACHE:
+        _CACHE.move_to_end(key)
+        return _CACHE[key]
+    track = make_track(name, seed)
+    pair = (track, RoadMap(track, seed=seed))
+    _CACHE[key] = pair
+    while len(_CACHE) > _CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    return pair
+
+
+class LaneFollowEnv(gym.Env):
+    """
+    ## Description
+    A car drives at (nearly) constant speed around a closed two-lane road and must stay on it,
+    steering from a front camera only. The car is a kinematic bicycle with a steering-rate
+    limit; the camera view is the top-down road map warped by the ground-plane homography.
+    Tracks are generated from a seed with a stated difficulty (see ``backseat.sim.track``), or
+    fixed (``"reneg-unity"``, the paper authors' track).
+
+    ## Action Space
+    ``Box(-1, 1, (1,), float32)``: steering as a fraction of θ_max (default 50°); positive
+    steers right. The wheels move toward the command no faster than the steering rate limit.
+
+    ## Observation Space
+    ``Box(0, 255, (height, width, 3), uint8)``: the RGB front-camera frame, 120×160 by default.
+
+    ## Rewards
+    Metres of progress along the centreline each step, minus ``0.1 · |lateral offset|``
+    per second; ``-10`` on the step the car leaves the road or stalls.
+
+    ## Starting State
+    A uniformly random point of the track (or ``options["start_s"]``), within ±0.5 m of the
+    centre and ±3° of its direction (or ``options["lateral"]``, ``options["heading"]``),
+    wheels straight.
+
+    ## Episode Termination
+    Terminated when all four wheels are off the road (exact distance to the centreline
+    polyline > half-width) or when the car has advanced less than 2 m in 5 s; both count as
+    failures (``info["reason"]`` is ``"off_road"`` / ``"no_progress"``). Truncated at the time
+    limit (``"time_limit"``).
+
+    ## Arguments
+    ``track`` preset name (``"easy"``, ``"paper-like"``, ``"hard"``) or ``"reneg-unity"``;
+    ``track_seed`` fixed seed, or ``None`` to draw one per reset from the ``split``'s seed range
+    (``"train"`` or ``"eval"``, disjoint); ``width``, ``height``, ``supersample``, ``camera``
+    (:class:`CameraParams`); ``fps``; ``speed`` (m/s); ``time_limit_s``; ``vehicle``
+    (:class:`VehicleParams`, including ``theta_max_deg``); ``disturbances``
+    (:class:`Disturbances` or ``None`` for none); ``render_mode`` (``"rgb_array"``).
+
+    ``info``: ``lateral`` (m, + right), ``heading_error`` (rad, + car points left of the road),
+    ``s`` (m along the lap), ``distance`` (m of progress), ``laps``, ``wheels_off`` (0–4),
+    ``t`` (s), ``theta`` (actual steering), ``speed``, ``x``, ``y``, ``yaw``, ``reason``.
+
+    ## Version History
+    - v0: initial version.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": int(FPS)}
+
+    def __init__(self, *, track: str = "easy", track_seed: int | None = None, split: str = "train",
+                 width: int = 160, height: int = 120, supersample: int = 1,
+                 camera: CameraParams | None = None, fps: float = FPS, speed: float = SPEED_MPS,
+                 time_limit_s: float = TIME_LIMIT_S, vehicle: VehicleParams | None = None,
+                 disturbances: Disturbances | None = Disturbances(),
+                 render_mode: str | None = None) -> None:
+        if split not in ("train", "eval"):
+            raise ValueError(f"split {split!r} must be 'train' or 'eval'")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode {render_mode!r} is not one of {self.metadata['render_modes']}")
+        self.track_name = track
+        self.track_seed = track_seed
+        self.split = split
+        self.camera_params = camera or CameraParams(width=width, height=height,
+                                                    supersample=supersample)
+        self.fps = float(fps)
+        self.dt = 1.0 / self.fps
+        self.nominal_speed = float(speed)
+        self.time_limit_s = float(time_limit_s)
+        self.vehicle = vehicle or VehicleParams()
+        self.disturbances = disturbances or Disturbances.none()
+        self.render_mode = render_mode
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        p = self.camera_params
+        self.observation_space = spaces.Box(0, 255, shape=(p.height, p.width, 3), dtype=np.uint8)
+        self.track: Track | None = None
+        self.camera: Camera | None = None
+        self.car = CarState(speed=self.nominal_speed)
+        self._obs: np.ndarray | None = None
+        # when a fixed track is given, build it now so construction errors show early
+        if track_seed is not None or track not in PRESETS:
+            self._load_track(track_seed if track_seed is not None else 0)
+
+    # ---- helpers ---------------------------------------------------------------------------
+    def _load_track(self, seed: int) -> None:
+        track, roadmap = _track_and_map(self.track_name, seed)
+        if self.track is not track:
+            self.track = track
+            self.camera = Camera(roadmap, self.camera_params)
+
+    def _project_car(self) -> tuple[int, float, float, int]:
+        assert self.track is not None
+        pts = np.vstack([[self.car.x, self.car.y], wheel_positions(self.car, self.vehicle)])
+        proj = self.track.project(pts, self._hint)
+        wheels_off = int(np.sum(np.abs(proj.lateral[1:]) > self.track.half_width))
+        return int(proj.index[0]), float(proj.s[0]), float(proj.lateral[0]), wheels_off
+
+    def _info(self) -> dict[str, Any]:
+        assert self.track is not None
+        i = self._hint
+        heading_error = (self.car.yaw - self.track.heading[i] + math.pi) % (2 * math.pi) - math.pi
+        return {"lateral": self._lateral, "heading_error": float(heading_error), "s": self._s,
+                "distance": self._distance, "laps": int(self._distance // self.track.length),
+                "wheels_off": self._wheels_off, "t": self._t, "theta": float(self.car.theta),
+                "speed": float(self.car.speed), "x": float(self.car.x), "y": float(self.car.y),
+                "yaw": float(self.car.yaw), "reason": self._reason,
+                "track": self.track.name, "track_seed": self.track.seed}
+
+    def _observe(self) -> np.ndarray:
+        assert self.camera is not None
+        self._obs = self.camera.render(self.car.x, self.car.y, self.car.yaw)
+        return self._obs
+
+    # ---- gymnasium API -------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        rng = self.np_random
+        if self.track_seed is None and self.track_name in PRESETS:
+            lo, hi = TRAIN_SEEDS if self.split == "train" else EVAL_SEEDS
+            self._load_track(int(options.get("track_seed", rng.integers(lo, hi))))
+        elif self.track is None:
+            self._load_track(0)
+        assert self.track is not None
+        length = self.track.length
+        s0 = float(options["start_s"]) if "start_s" in options else float(rng.uniform(0, length))
+        lat = float(options.get("lateral", rng.uniform(-0.5, 0.5)))
+        dh = float(options.get("heading", rng.uniform(-1, 1) * math.radians(3)))
+        x, y, h = self.track.point_at(s0, lat)
+        self.car = CarState(x=x, y=y, yaw=h + dh, speed=self.nominal_speed, theta=0.0)
+        self._cmd = 0.0
+        self._gust = 0.0
+        self._speed_dev = 0.0
+        self._t = 0.0
+        self._distance = 0.0
+        self._hint = int(self.track.project(np.array([[x, y]])).index[0])
+        self._hint, self._s, self._lateral, self._wheels_off = self._project_car()
+        self._progress_log: deque[tuple[float, float]] = deque([(0.0, 0.0)])
+        self._reason: str | None = None
+        return self._observe(), self._info()
+
+    def step(self, action):
+        assert self.track is not None, "call reset() first"
+        a = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0], -1.0, 1.0))
+        d, dt, rng = self.disturbances, self.dt, self.np_random
+        cmd = a + (d.steer_noise * float(rng.standard_normal()) if d.steer_noise > 0 else 0.0)
+        if d.actuator_lag_s > 0:
+            self._cmd += (1 - math.exp(-dt / d.actuator_lag_s)) * (cmd - self._cmd)
+        else:
+            self._cmd = cmd
+        self._gust = _ou_step(self._gust, d.gust_tau_s, d.gust_mps, dt, rng)
+        self._speed_dev = _ou_step(self._speed_dev, d.speed_tau_s, d.speed_var, dt, rng)
+        self.car.speed = self.nominal_speed * max(0.0, 1.0 + self._speed_dev)
+        self.car.theta = limit_steering(self.car.theta, self._cmd, self.vehicle, dt)
+        step_bicycle(self.car, self.vehicle, dt, lateral_velocity=self._gust)
+        self._t += dt
+        s_prev = self._s
+        self._hint, self._s, self._lateral, self._wheels_off = self._project_car()
+        progress = self.track.ds(s_prev, self._s)
+        self._distance += progress
+        reward = progress - 0.1 * abs(self._lateral) * dt
+
+        terminated = truncated = False
+        self._progress_log.append((self._t, self._distance))
+        while self._progress_log and self._progress_log[0][0] < self._t - NO_PROGRESS_S - 1e-9:
+            self._progress_log.popleft()
+        if self._wheels_off == 4:
+            terminated, self._reason = True, "off_road"
+        elif (self._t >= NO_PROGRESS_S - 1e-9
+              and self._distance - self._progress_log[0][1] < NO_PROGRESS_M):
+            terminated, self._reason = True, "no_progress"
+        elif self._t >= self.time_limit_s - 1e-9:
+            truncated, self._reason = True, "time_limit"
+        if terminated:
+            reward += OFF_ROAD_REWARD
+        return self._observe(), float(reward), terminated, truncated, self._info()
+
+    def render(self):
+        if self.render_mode == "rgb_array":
+            return None if self._obs is None else self._obs.copy()
+        return None
+
+    # ---- beyond gymnasium: for demonstrators, evaluation and replay ------------------------
+    @property
+    def time_s(self) -> float:
+        """Simulated seconds since reset."""
+        return self._t
+
+    @property
+    def hint(self) -> int:
+        """Index of the centreline segment nearest the car (a search hint for projections)."""
+        return self._hint
+
+    def intervene(self) -> None:
+        """Put the car back on the centreline where it is, pointing along the road (a safety
+        driver taking over); the episode clock and distance go on."""
+        assert self.track is not None
+        x, y, h = self.track.point_at(self._s, 0.0)
+        self.car = CarState(x=x, y=y, yaw=h, speed=self.car.speed, theta=0.0)
+        self._cmd = 0.0
+        self._gust = 0.0
+        self._hint, self._s, self._lateral, self._wheels_off = self._project_car()
+        self._reason = None
+        self._progress_log = deque([(self._t, self._distance)])
+        self._observe()
+
+    def render_pose(self, x: float, y: float, yaw: float) -> np.ndarray:
+        """The camera frame at an arbitrary pose (to give logged drives images)."""
+        assert self.camera is not None, "call reset() first"
+        return self.camera.render(x, y, yaw)
+
+    def config(self) -> dict[str, Any]:
+        """The parameters that define this environment's behaviour (for a drive's meta)."""
+        return {"env_id": "backseat/LaneFollow-v0", "track": self.track_name,
+                "track_seed": None if self.track is None else self.track.seed,
+                "fps": self.fps, "speed": self.nominal_speed, "time_limit_s": self.time_limit_s,
+                "vehicle": asdict(self.vehicle), "disturbances": asdict(self.disturbances),
+                "camera": asdict(self.camera_params)}
