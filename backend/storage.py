@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import posixpath
 from dataclasses import dataclass
+from pathlib import Path
 
 import fsspec
 from fsspec.core import url_to_fs
@@ -47,6 +48,28 @@ class Storage:
 
     def delete(self, key: str) -> None:
         self.fs.rm(self.path(key), recursive=True)
+
+    def is_local(self) -> bool:
+        proto = self.fs.protocol if isinstance(self.fs.protocol, str) else self.fs.protocol[0]
+        return proto in ("file", "local")
+
+    def local_dir(self, prefix: str, cache_dir: Path) -> Path:
+        """A local directory holding ``prefix``: the storage folder itself when storage is
+        local, else a copy downloaded once into ``cache_dir`` (workers read drives this way)."""
+        if self.is_local():
+            return Path(self.path(prefix))
+        target = cache_dir / prefix.strip("/")
+        done = target / ".complete"
+        if not done.exists():
+            target.mkdir(parents=True, exist_ok=True)
+            self.fs.get(self.path(prefix).rstrip("/") + "/", str(target) + "/", recursive=True)
+            done.touch()
+        return target
+
+    def put_dir(self, local: Path, prefix: str) -> None:
+        """Upload a local directory tree under ``prefix``."""
+        for file in sorted(p for p in local.rglob("*") if p.is_file()):
+            self.write_bytes(f"{prefix.strip('/')}/{file.relative_to(local).as_posix()}", file.read_bytes())
 
     def probe(self) -> str:
         """Round-trip a small object; raises if storage is unusable."""

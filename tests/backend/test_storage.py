@@ -68,3 +68,25 @@ def test_s3_storage(tmp_path, s3_endpoint, monkeypatch):
     _exercise(storage)
     keys = boto3.client("s3", endpoint_url=s3_endpoint).list_objects_v2(Bucket="backseat")["Contents"]
     assert "prod/drives/1/frames/000000.jpg" in {k["Key"] for k in keys}
+
+
+def test_directories_round_trip_through_s3_into_a_local_cache(tmp_path, s3_endpoint, monkeypatch):
+    import boto3
+
+    monkeypatch.setenv("AWS_ACCESS_KEY_ID", "test")
+    monkeypatch.setenv("AWS_SECRET_ACCESS_KEY", "test")
+    monkeypatch.setenv("AWS_DEFAULT_REGION", "us-east-1")
+    boto3.client("s3", endpoint_url=s3_endpoint).create_bucket(Bucket="backseat")
+    storage = Storage.from_settings(
+        Settings(
+            data_dir=tmp_path, storage_url="s3://backseat/p", storage_options={"endpoint_url": s3_endpoint}
+        )
+    )
+    src = tmp_path / "drive"
+    (src / "frames").mkdir(parents=True)
+    (src / "drive.json").write_text("{}")
+    (src / "frames" / "000000.jpg").write_bytes(b"jpg")
+    storage.put_dir(src, "drives/7")
+    local = storage.local_dir("drives/7", tmp_path / "cache")
+    assert (local / "frames" / "000000.jpg").read_bytes() == b"jpg"
+    assert (local / "drive.json").read_text() == "{}"
