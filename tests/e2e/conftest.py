@@ -145,7 +145,7 @@ def live_server(tmp_path_factory: pytest.TempPathFactory, frontend_dist: Path) -
             "-Q",
             "celery",
             "-n",
-            f"e2e-{port}@%h",
+            "e2e-worker@%h",
             "-c",
             "1",
             "--pool",
