@@ -134,15 +134,13 @@ def read_authors_csv(
                 continue
             if len(row) != N_COLUMNS:
                 raise AuthorsCsvError(
-                    f"{p} line {lineno}: {len(row)} fields, expected {N_COLUMNS} "
-                    f"({', '.join(COLUMNS)})"
+                    f"{p} line {lineno}: {len(row)} fields, expected {N_COLUMNS} ({', '.join(COLUMNS)})"
                 )
             name = row[0].replace("\\", "/").rsplit("/", 1)[-1]
             stamp = _parse_stamp(name)
             if stamp is None:
                 raise AuthorsCsvError(
-                    f"{p} line {lineno}, field 'center': {name!r} has no timestamp "
-                    "YYYY_MM_DD_HH_MM_SS_mmm"
+                    f"{p} line {lineno}, field 'center': {name!r} has no timestamp YYYY_MM_DD_HH_MM_SS_mmm"
                 )
             vals: list[float] = []
             for col in range(3, N_COLUMNS):
@@ -154,9 +152,7 @@ def read_authors_csv(
                         f"{p} line {lineno}, field {COLUMNS[col]!r}: {raw!r} is not a number"
                     ) from None
                 if not math.isfinite(v):
-                    raise AuthorsCsvError(
-                        f"{p} line {lineno}, field {COLUMNS[col]!r}: {raw!r} is not finite"
-                    )
+                    raise AuthorsCsvError(f"{p} line {lineno}, field {COLUMNS[col]!r}: {raw!r} is not finite")
                 vals.append(v)
             if abs(vals[0]) > 1.0:
                 raise AuthorsCsvError(

@@ -57,9 +57,7 @@ class Preprocess:
         top = int(round(self.crop_top * h))
         bottom = h - int(round(self.crop_bottom * h))
         if bottom - top < 1:
-            raise DatasetError(
-                f"crop_top={self.crop_top}, crop_bottom={self.crop_bottom} leave no rows"
-            )
+            raise DatasetError(f"crop_top={self.crop_top}, crop_bottom={self.crop_bottom} leave no rows")
         out = np.empty((len(arr), 3, self.height, self.width), np.uint8)
         for i, img in enumerate(arr):
             r = cv2.resize(img[top:bottom], (self.width, self.height), interpolation=cv2.INTER_AREA)
@@ -79,9 +77,7 @@ def preprocess_for(net: str) -> Preprocess:
     try:
         return PREPROCESS[net]
     except KeyError:
-        raise DatasetError(
-            f"no preprocessing for net {net!r}; known: {sorted(PREPROCESS)}"
-        ) from None
+        raise DatasetError(f"no preprocessing for net {net!r}; known: {sorted(PREPROCESS)}") from None
 
 
 def subsample_indices(t: np.ndarray, fps: float | None = 2.0) -> np.ndarray:
@@ -170,8 +166,7 @@ class FeedbackDataset:
         self.images = torch.as_tensor(images)
         if self.images.dtype != torch.uint8 or self.images.ndim != 4 or self.images.shape[1] != 3:
             raise DatasetError(
-                f"images: expected (N, 3, H, W) uint8, got "
-                f"{tuple(self.images.shape)} {self.images.dtype}"
+                f"images: expected (N, 3, H, W) uint8, got {tuple(self.images.shape)} {self.images.dtype}"
             )
         n = len(self.images)
         self.theta = torch.as_tensor(np.asarray(theta, dtype=np.float32))
@@ -214,9 +209,7 @@ class FeedbackDataset:
     def input_hw(self) -> tuple[int, int]:
         return int(self.images.shape[2]), int(self.images.shape[3])
 
-    def subset(
-        self, idx: Sequence[int] | np.ndarray, *, flip: bool | None = None
-    ) -> FeedbackDataset:
+    def subset(self, idx: Sequence[int] | np.ndarray, *, flip: bool | None = None) -> FeedbackDataset:
         i = torch.as_tensor(np.asarray(idx, dtype=np.int64))
         return FeedbackDataset(
             self.images[i],
@@ -302,21 +295,15 @@ class FeedbackDataset:
         for k, d in enumerate(drives):
             name = d.meta.get("name", f"drive {k}")
             if d.frames is None:
-                raise DatasetError(
-                    f"{name}: has no frames (a telemetry-only drive cannot train a net)"
-                )
+                raise DatasetError(f"{name}: has no frames (a telemetry-only drive cannot train a net)")
             fk = np.asarray(feedback[k], dtype=np.float32)
             if fk.shape != (len(d),):
-                raise DatasetError(
-                    f"{name}: feedback has shape {fk.shape}, drive has {len(d)} frames"
-                )
+                raise DatasetError(f"{name}: feedback has shape {fk.shape}, drive has {len(d)} frames")
             idx = subsample_indices(d.t, fps)
             if masks is not None:
                 m = np.asarray(masks[k], dtype=bool)
                 if m.shape != (len(d),):
-                    raise DatasetError(
-                        f"{name}: mask has shape {m.shape}, drive has {len(d)} frames"
-                    )
+                    raise DatasetError(f"{name}: mask has shape {m.shape}, drive has {len(d)} frames")
                 idx = idx[m[idx]]
             jobs.append((d, idx))
             thetas.append(d.theta[idx])
@@ -333,11 +320,7 @@ class FeedbackDataset:
         def _prep(job: tuple[Drive, np.ndarray]) -> np.ndarray:
             d, idx = job
             assert d.frames is not None
-            return (
-                pre(d.frames[idx])
-                if len(idx)
-                else np.zeros((0, 3, pre.height, pre.width), np.uint8)
-            )
+            return pre(d.frames[idx]) if len(idx) else np.zeros((0, 3, pre.height, pre.width), np.uint8)
 
         # cv2.resize releases the GIL: threads overlap the drives' preprocessing
         with ThreadPoolExecutor(max_workers=max(1, workers)) as ex:
@@ -379,16 +362,12 @@ def read_labels(
         reader = csv.reader(fh)
         header = [h.strip() for h in next(reader, [])]
         if tuple(header[:2]) != LABELS_FIELDS or header[2:] not in ([], ["annotator"]):
-            raise DatasetError(
-                f"{path}: header must be frame,correction_deg[,annotator], got {header}"
-            )
+            raise DatasetError(f"{path}: header must be frame,correction_deg[,annotator], got {header}")
         for lineno, row in enumerate(reader, start=2):
             if not any(cell.strip() for cell in row):
                 continue
             if len(row) != len(header):
-                raise DatasetError(
-                    f"{path} line {lineno}: {len(row)} fields, expected {len(header)}"
-                )
+                raise DatasetError(f"{path} line {lineno}: {len(row)} fields, expected {len(header)}")
             try:
                 frame = int(row[0])
             except ValueError:
@@ -396,9 +375,7 @@ def read_labels(
                     f"{path} line {lineno}, field 'frame': {row[0]!r} is not an integer"
                 ) from None
             if not 0 <= frame < n_frames:
-                raise DatasetError(
-                    f"{path} line {lineno}, field 'frame': {frame} is not in [0, {n_frames})"
-                )
+                raise DatasetError(f"{path} line {lineno}, field 'frame': {frame} is not in [0, {n_frames})")
             try:
                 c = float(row[1])
             except ValueError:
@@ -406,9 +383,7 @@ def read_labels(
                     f"{path} line {lineno}, field 'correction_deg': {row[1]!r} is not a number"
                 ) from None
             if not np.isfinite(c):
-                raise DatasetError(
-                    f"{path} line {lineno}, field 'correction_deg': {row[1]!r} is not finite"
-                )
+                raise DatasetError(f"{path} line {lineno}, field 'correction_deg': {row[1]!r} is not finite")
             ann = row[2] if len(row) > 2 else ""
             arr = per.setdefault(ann, np.full(n_frames, np.nan))
             arr[frame] = c

@@ -125,8 +125,7 @@ def compute_feedback(
     if out_of_range.any():
         i = int(np.flatnonzero(out_of_range)[0])
         raise FeedbackError(
-            f"row {i}: theta={float(th[i])} is outside [-1, 1]; "
-            "normalize steering by theta_max_deg first"
+            f"row {i}: theta={float(th[i])} is outside [-1, 1]; normalize steering by theta_max_deg first"
         )
     if not (np.isfinite(eps_deg) and eps_deg >= 0):
         raise FeedbackError(f"eps_deg={eps_deg!r}: expected a number >= 0")
@@ -150,9 +149,7 @@ def compute_feedback(
     else:
         garr = np.asarray(groups)
         if garr.shape != (len(c),):
-            raise FeedbackError(
-                f"groups has shape {garr.shape}, expected ({len(c)},): one label per row"
-            )
+            raise FeedbackError(f"groups has shape {garr.shape}, expected ({len(c)},): one label per row")
         uniq, keys = np.unique(garr, return_inverse=True)
         names = [str(u) for u in uniq]
 
@@ -245,9 +242,7 @@ def disagreement(
     """
     arr = np.asarray(corrections, dtype=np.float64)
     if arr.ndim != 2 or arr.shape[0] < 2:
-        raise FeedbackError(
-            f"corrections: expected (>=2 annotators, frames), got shape {arr.shape}"
-        )
+        raise FeedbackError(f"corrections: expected (>=2 annotators, frames), got shape {arr.shape}")
     both = ~np.isnan(arr).any(axis=0)
     a = arr[:, both]
     n_ann = a.shape[0]

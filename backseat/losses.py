@@ -51,9 +51,7 @@ def inverse_loss(
     return torch.where(f >= 0, pos, neg)
 
 
-def absolute_loss(
-    pred: torch.Tensor, theta: torch.Tensor, f: torch.Tensor, **_: Any
-) -> torch.Tensor:
+def absolute_loss(pred: torch.Tensor, theta: torch.Tensor, f: torch.Tensor, **_: Any) -> torch.Tensor:
     """f * D (appendix)."""
     return f * (theta - pred).abs()
 

@@ -92,9 +92,7 @@ def load_policy(path: str | Path, *, device: str = "cpu") -> Policy:
         try:
             doc = json.loads(cfg_path.read_text())
         except FileNotFoundError as e:
-            raise FileNotFoundError(
-                f"{cfg_path}: missing; expected an export from Trainer.export"
-            ) from e
+            raise FileNotFoundError(f"{cfg_path}: missing; expected an export from Trainer.export") from e
         if doc.get("format") != MODEL_FORMAT:
             raise ValueError(
                 f"{cfg_path}: field 'format' is {doc.get('format')!r}, expected {MODEL_FORMAT!r}"
@@ -113,8 +111,6 @@ def load_policy(path: str | Path, *, device: str = "cpu") -> Policy:
         state = ckpt["model"]
         pre_doc = json.loads(ckpt["preprocess"]) if "preprocess" in ckpt else None
         pre = _preprocess_from(pre_doc, config.net, ckpt.get("input_hw"))
-    net = build_net(
-        config.net, fnet=config.is_fnet, input_hw=(pre.height, pre.width), **config.net_kwargs
-    )
+    net = build_net(config.net, fnet=config.is_fnet, input_hw=(pre.height, pre.width), **config.net_kwargs)
     net.load_state_dict(state)
     return Policy(net, config, pre, device=device)

@@ -82,13 +82,9 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         if self.loss != "fnet" and self.loss not in losses.LOSSES:
-            raise ValueError(
-                f"loss={self.loss!r}: expected one of {sorted(losses.LOSSES)} or 'fnet'"
-            )
+            raise ValueError(f"loss={self.loss!r}: expected one of {sorted(losses.LOSSES)} or 'fnet'")
         if self.batch_size < 1 or self.epochs < 0:
-            raise ValueError(
-                f"batch_size={self.batch_size}, epochs={self.epochs}: must be >= 1 and >= 0"
-            )
+            raise ValueError(f"batch_size={self.batch_size}, epochs={self.epochs}: must be >= 1 and >= 0")
         if not (self.lr > 0):
             raise ValueError(f"lr={self.lr}: must be > 0")
 
@@ -135,6 +131,8 @@ class Progress:
     metrics: dict[str, float]
     eta_s: float
     samples_per_s: float
+    kind: str = "step"
+    """'step' after each optimizer step; 'epoch' at an epoch end (metrics = validation row)."""
 
 
 @dataclass
@@ -221,16 +219,12 @@ class Trainer:
         self.step += 1
         out = {"train_loss": float(loss.detach())}
         if not self.config.is_fnet:
-            err = losses.cloning_error_deg(
-                pred.detach(), b["theta"], b["f"], self.config.theta_max_deg
-            )
+            err = losses.cloning_error_deg(pred.detach(), b["theta"], b["f"], self.config.theta_max_deg)
             out["train_cloning_error_deg"] = float(err)
         return out
 
     @torch.no_grad()
-    def evaluate(
-        self, ds: FeedbackDataset | None = None, batch_size: int = 256
-    ) -> dict[str, float]:
+    def evaluate(self, ds: FeedbackDataset | None = None, batch_size: int = 256) -> dict[str, float]:
         """Validation loss and cloning error (degrees, on f > 0 frames), without flips."""
         ds = ds if ds is not None else self.val_ds
         if ds is None or ds.n_frames == 0:
@@ -250,9 +244,7 @@ class Trainer:
                 n_pos += int(pos.sum())
         out = {"val_loss": total / n}
         if not self.config.is_fnet:
-            out["cloning_error_deg"] = (
-                abs_err / n_pos * self.config.theta_max_deg if n_pos else float("nan")
-            )
+            out["cloning_error_deg"] = abs_err / n_pos * self.config.theta_max_deg if n_pos else float("nan")
         return out
 
     # -- the loop ------------------------------------------------------------
@@ -333,6 +325,7 @@ class Trainer:
                             metrics=row,
                             eta_s=0.0,
                             samples_per_s=0.0,
+                            kind="epoch",
                         )
                     )
                 if ckpt_dir is not None:
@@ -364,8 +357,7 @@ class Trainer:
     def load_state_dict(self, state: dict[str, Any]) -> None:
         if state.get("format") != CHECKPOINT_FORMAT:
             raise ValueError(
-                f"checkpoint field 'format' is {state.get('format')!r}, "
-                f"expected {CHECKPOINT_FORMAT!r}"
+                f"checkpoint field 'format' is {state.get('format')!r}, expected {CHECKPOINT_FORMAT!r}"
             )
         saved = json.loads(state["config"])
         if saved.get("net") != self.config.net or saved.get("loss") != self.config.loss:

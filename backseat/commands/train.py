@@ -18,17 +18,13 @@ def train(
     drives: list[Path] = typer.Option(
         ..., "--drives", help="Drive directories (with frames and labels.csv)."
     ),
-    out: Path = typer.Option(
-        Path("runs/model"), "--out", help="Export directory (model.pt + config.json)."
-    ),
+    out: Path = typer.Option(Path("runs/model"), "--out", help="Export directory (model.pt + config.json)."),
     loss: str = typer.Option(
         "scalar", help="scalar, exponential, inverse, absolute, weighted, corrected, fnet."
     ),
     alpha: float = typer.Option(1.0, help="Negative-feedback scale (after thresholding)."),
     threshold: bool = typer.Option(False, help="Replace f by sign(f)."),
-    bc: bool = typer.Option(
-        False, "--bc", help="Behavioral cloning preset: scalar, threshold, alpha 0."
-    ),
+    bc: bool = typer.Option(False, "--bc", help="Behavioral cloning preset: scalar, threshold, alpha 0."),
     lr: float = typer.Option(1e-5),
     batch_size: int = typer.Option(100),
     epochs: int = typer.Option(5),
@@ -66,9 +62,7 @@ def train(
     import numpy as np
 
     fb = (
-        compute_feedback(
-            np.concatenate(theta_all), np.concatenate(c_all), eps_deg=eps_deg, normalize=norm
-        )
+        compute_feedback(np.concatenate(theta_all), np.concatenate(c_all), eps_deg=eps_deg, normalize=norm)
         if groups
         else None
     )
@@ -116,13 +110,11 @@ def train(
     bar = tqdm(total=trainer.total_steps, initial=trainer.step, unit="step")
 
     def on_progress(p: Progress) -> None:
-        if "val_loss" in p.metrics or "epoch" in p.metrics:
+        if p.kind == "epoch":
             tqdm.write(json.dumps({k: round(v, 5) for k, v in p.metrics.items()}))
             return
         bar.update(p.step - bar.n)
-        bar.set_postfix(
-            loss=f"{p.metrics['train_loss']:.4f}", epoch=p.epoch, sps=f"{p.samples_per_s:.0f}"
-        )
+        bar.set_postfix(loss=f"{p.metrics['train_loss']:.4f}", epoch=p.epoch, sps=f"{p.samples_per_s:.0f}")
 
     result = trainer.fit(progress=on_progress, checkpoint_dir=out / "checkpoints")
     bar.close()

@@ -23,9 +23,13 @@ torch.set_num_threads(1)
 
 def make_drive(n=40, fps=20.0, h=24, w=32, seed=0, frames=True):
     rng = np.random.default_rng(seed)
-    return Drive(theta=rng.uniform(-1, 1, n), t=np.arange(n) / fps, speed=np.full(n, 5.0),
-                 pose=np.zeros((n, 3)),
-                 frames=rng.integers(0, 256, (n, h, w, 3), dtype=np.uint8) if frames else None)
+    return Drive(
+        theta=rng.uniform(-1, 1, n),
+        t=np.arange(n) / fps,
+        speed=np.full(n, 5.0),
+        pose=np.zeros((n, 3)),
+        frames=rng.integers(0, 256, (n, h, w, 3), dtype=np.uint8) if frames else None,
+    )
 
 
 def test_subsample_to_about_two_fps():
@@ -66,8 +70,7 @@ def test_flip_augmentation_mirrors_image_and_steering_keeps_feedback(n, seed):
 
 
 def test_batches_depend_only_on_seed_and_epoch_and_resume_mid_epoch():
-    ds = FeedbackDataset(torch.zeros(10, 3, 2, 2, dtype=torch.uint8), np.linspace(-1, 1, 10),
-                         np.ones(10))
+    ds = FeedbackDataset(torch.zeros(10, 3, 2, 2, dtype=torch.uint8), np.linspace(-1, 1, 10), np.ones(10))
     a = [b["theta"] for b in ds.batches(4, seed=1, epoch=2)]
     b = [b["theta"] for b in ds.batches(4, seed=1, epoch=2, start=2)]
     assert len(a) == 5 and all(torch.equal(x, y) for x, y in zip(a[2:], b, strict=True))
@@ -89,10 +92,14 @@ def test_from_drives_subsamples_masks_and_checks_shapes():
     d1, d2 = make_drive(40, seed=1), make_drive(20, seed=2)
     mask = np.ones(40, bool)
     mask[10] = False
-    ds = FeedbackDataset.from_drives([d1, d2], [np.ones(40), np.zeros(20)],
-                                     corrections_deg=[np.full(40, 5.0), np.zeros(20)],
-                                     preprocess=Preprocess(8, 10), fps=2.0,
-                                     masks=[mask, np.ones(20, bool)])
+    ds = FeedbackDataset.from_drives(
+        [d1, d2],
+        [np.ones(40), np.zeros(20)],
+        corrections_deg=[np.full(40, 5.0), np.zeros(20)],
+        preprocess=Preprocess(8, 10),
+        fps=2.0,
+        masks=[mask, np.ones(20, bool)],
+    )
     assert ds.n_frames == 3 + 2  # frames 0, 20, 30 of d1 (10 is unlabeled); 0, 10 of d2
     assert ds.images.shape == (5, 3, 8, 10)
     np.testing.assert_allclose(ds.correction[:3].numpy(), 0.1)  # 5 deg / 50
@@ -106,8 +113,7 @@ def test_from_drives_subsamples_masks_and_checks_shapes():
 
 
 def test_read_labels_aggregates_annotators(tmp_path):
-    (tmp_path / "labels.csv").write_text(
-        "\ufeffframe,correction_deg,annotator\n0,4,a\n0,8,b\n2,-3,a\n,,\n")
+    (tmp_path / "labels.csv").write_text("\ufeffframe,correction_deg,annotator\n0,4,a\n0,8,b\n2,-3,a\n,,\n")
     c, mask = read_labels(tmp_path, 4)
     np.testing.assert_allclose(c, [6.0, 0.0, -3.0, 0.0])
     assert mask.tolist() == [True, False, True, False]

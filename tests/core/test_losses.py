@@ -56,17 +56,11 @@ def test_negative_examples_stay_finite_at_zero_distance(name):
 
 
 @settings(max_examples=50, deadline=None)
-@given(
-    st.lists(
-        st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1)), min_size=1, max_size=20
-    )
-)
+@given(st.lists(st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1)), min_size=1, max_size=20))
 def test_behavioral_cloning_is_mse_on_positive_frames_times_their_share(rows):
     pred, theta, f = (torch.tensor(col, dtype=torch.float64) for col in zip(*rows, strict=True))
     bc = losses.BEHAVIORAL_CLONING
-    got = losses.reneg_loss(
-        bc["loss"], pred, theta, f, threshold=bc["threshold"], alpha=bc["alpha"]
-    )
+    got = losses.reneg_loss(bc["loss"], pred, theta, f, threshold=bc["threshold"], alpha=bc["alpha"])
     pos = f > 0
     share = pos.double().mean()
     mse = ((pred[pos] - theta[pos]) ** 2).mean() if pos.any() else torch.tensor(0.0)
@@ -88,9 +82,7 @@ def test_weighted_and_corrected_losses():
     pred, theta = torch.zeros(2), torch.tensor([0.5, 0.5])
     w = losses.weighted_loss(pred, theta, torch.tensor([1.0, -1.0]), beta=1.0, w_max=2.0)
     assert w.tolist() == pytest.approx([2.0 * 0.25, torch.exp(torch.tensor(-1.0)).item() * 0.25])
-    c = losses.corrected_loss(
-        pred, theta, torch.ones(2), correction=torch.tensor([0.2, 0.9]), k=1.0
-    )
+    c = losses.corrected_loss(pred, theta, torch.ones(2), correction=torch.tensor([0.2, 0.9]), k=1.0)
     assert c.tolist() == pytest.approx([0.49, 1.0])  # target clipped to 1
     with pytest.raises(ValueError, match="correction"):
         losses.reneg_loss("corrected", pred, theta, torch.ones(2))

@@ -57,15 +57,28 @@ def test_inception_trunk_names_match_torchvision():
     sd = InceptionTrunk().state_dict()
     for name, shape in TORCHVISION_SHAPES.items():
         assert tuple(sd[name].shape) == shape, name
-    assert all(k.split(".")[0] in {"Conv2d_1a_3x3", "Conv2d_2a_3x3", "Conv2d_2b_3x3",
-                                   "Conv2d_3b_1x1", "Conv2d_4a_3x3", "Mixed_5b", "Mixed_5c",
-                                   "Mixed_5d"} for k in sd)
+    assert all(
+        k.split(".")[0]
+        in {
+            "Conv2d_1a_3x3",
+            "Conv2d_2a_3x3",
+            "Conv2d_2b_3x3",
+            "Conv2d_3b_1x1",
+            "Conv2d_4a_3x3",
+            "Mixed_5b",
+            "Mixed_5c",
+            "Mixed_5d",
+        }
+        for k in sd
+    )
 
 
 def test_inception_loads_a_torchvision_state_dict_strictly(tmp_path):
     net = InceptionNet(pool=2, freeze_trunk=True)
-    full = {k: torch.full_like(v, 0.5) if v.is_floating_point() else v
-            for k, v in InceptionTrunk().state_dict().items()}
+    full = {
+        k: torch.full_like(v, 0.5) if v.is_floating_point() else v
+        for k, v in InceptionTrunk().state_dict().items()
+    }
     # keys beyond Mixed_5d, as in a full torchvision file
     full["Mixed_6a.branch3x3.conv.weight"] = torch.zeros(384, 288, 3, 3)
     full["AuxLogits.fc.weight"] = torch.zeros(1000, 768)

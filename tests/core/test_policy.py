@@ -1,0 +1,72 @@
+"""Loading a trained model as ``policy(obs) -> steering`` for the simulator."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from backseat.datasets import FeedbackDataset, Preprocess
+from backseat.drive import Drive
+from backseat.policy import load_policy
+from backseat.train import TrainConfig, Trainer
+
+torch.set_num_threads(1)
+
+
+def tiny_dataset(seed=0):
+    rng = np.random.default_rng(seed)
+    n = 12
+    d = Drive(
+        theta=rng.uniform(-1, 1, n),
+        t=np.arange(n) / 2.0,
+        speed=np.ones(n),
+        pose=np.zeros((n, 3)),
+        frames=rng.integers(0, 256, (n, 120, 160, 3), dtype=np.uint8),
+    )
+    return FeedbackDataset.from_drives(
+        [d], [rng.uniform(-1, 1, n)], preprocess=Preprocess(66, 200, crop_top=0.25), fps=None
+    )
+
+
+@pytest.mark.parametrize("loss", ["scalar", "fnet"])
+def test_export_and_checkpoint_load_as_a_policy(tmp_path, loss):
+    ds = tiny_dataset()
+    trainer = Trainer(TrainConfig(loss=loss, batch_size=6, epochs=1, threads=1), ds)
+    trainer.fit(checkpoint_dir=tmp_path / "ckpt")
+    trainer.export(tmp_path / "model")
+    obs = np.random.default_rng(1).integers(0, 256, (120, 160, 3), dtype=np.uint8)
+    from_export = load_policy(tmp_path / "model")
+    from_ckpt = load_policy(tmp_path / "ckpt" / "last.pt")
+    a, b = from_export(obs), from_ckpt(obs)
+    assert isinstance(a, float) and -1.0 <= a <= 1.0
+    assert a == pytest.approx(b)
+    assert from_export.preprocess == Preprocess(66, 200, crop_top=0.25)
+    if loss == "fnet":
+        candidates = np.array(trainer.config.fnet_angles_deg) / 50.0
+        assert np.isclose(candidates, a).any()  # the argmax is one of the 21 angles
+        scores = from_export.feedback(obs)
+        assert scores.shape == (21,) and candidates[scores.argmax()] == pytest.approx(a)
+    else:
+        with torch.no_grad():
+            x = torch.from_numpy(from_export.preprocess(obs))
+            assert float(trainer.net.eval()(x)[0]) == pytest.approx(a, abs=1e-6)
+    batch = from_export.steer_batch(np.stack([obs, obs[:, ::-1].copy()]))
+    assert batch.shape == (2,) and batch[0] == pytest.approx(a)
+
+
+def test_load_policy_errors(tmp_path):
+    with pytest.raises(FileNotFoundError, match="config.json: missing"):
+        load_policy(tmp_path)
+    torch.save({"weights": torch.zeros(1)}, tmp_path / "w.pt")
+    with pytest.raises(ValueError, match="not a backseat checkpoint"):
+        load_policy(tmp_path / "w.pt")
+
+
+def test_policy_refuses_a_batch_in_call(tmp_path):
+    ds = tiny_dataset()
+    trainer = Trainer(TrainConfig(batch_size=6, epochs=0, threads=1), ds)
+    trainer.export(tmp_path / "m")
+    policy = load_policy(tmp_path / "m")
+    with pytest.raises(ValueError, match=r"one \(H, W, 3\) uint8 RGB frame"):
+        policy(np.zeros((2, 120, 160, 3), np.uint8))

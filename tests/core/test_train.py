@@ -1,0 +1,146 @@
+"""Training loop: a PilotNet smoke run, exact resume, progress, cancel, CLI."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+import typer
+from typer.testing import CliRunner
+
+from backseat.datasets import FeedbackDataset
+from backseat.drive import Drive
+from backseat.train import TrainConfig, Trainer
+
+torch.set_num_threads(1)
+
+
+def bar_dataset(n=32, seed=0, hw=(66, 200)):
+    """Frames with a bright vertical bar whose position encodes theta, so a net can learn it."""
+    rng = np.random.default_rng(seed)
+    theta = rng.uniform(-0.8, 0.8, n).astype(np.float32)
+    images = np.full((n, 3, *hw), 40, np.uint8)
+    cols = ((theta + 1) / 2 * (hw[1] - 20)).astype(int)
+    for i, c in enumerate(cols):
+        images[i, :, :, c : c + 20] = 220
+    f = np.where(rng.uniform(size=n) < 0.8, 1.0, -0.5).astype(np.float32)
+    return FeedbackDataset(torch.from_numpy(images), theta, f)
+
+
+def params(net):
+    return torch.cat([p.detach().flatten() for p in net.parameters()])
+
+
+def test_pilotnet_smoke_loss_decreases():
+    ds = bar_dataset()
+    ds_eval = ds.subset(np.arange(ds.n_frames), flip=False)
+    cfg = TrainConfig(lr=1e-3, batch_size=16, epochs=6, seed=0, threads=1)
+    trainer = Trainer(cfg, ds, ds_eval)
+    before = trainer.evaluate()
+    result = trainer.fit()
+    after = trainer.evaluate()
+    assert result.step == trainer.total_steps == 24 and not result.cancelled
+    assert after["val_loss"] < 0.5 * before["val_loss"]
+    assert len(result.history) == 6 and {"val_loss", "cloning_error_deg"} <= set(result.history[0])
+
+
+def test_resume_matches_an_uninterrupted_run(tmp_path):
+    ds = bar_dataset(24, seed=1)
+    cfg = TrainConfig(lr=1e-3, batch_size=16, epochs=2, seed=7, threads=1)  # 3 steps/epoch
+    full = Trainer(cfg, ds)
+    full.fit()
+
+    first = Trainer(cfg, ds)
+    seen = []
+    res = first.fit(
+        progress=lambda p: seen.append(p), should_cancel=lambda: first.step >= 4, checkpoint_dir=tmp_path
+    )
+    assert res.cancelled and res.step == 4 and res.checkpoint
+    assert [p.step for p in seen if p.kind == "step"][:4] == [1, 2, 3, 4]
+    assert seen[0].total_steps == 6 and seen[0].eta_s >= 0
+
+    resumed = Trainer(cfg, ds)
+    resumed.load_checkpoint(res.checkpoint)
+    assert resumed.step == 4
+    assert resumed.fit().step == 6
+    assert torch.allclose(params(resumed.net), params(full.net), atol=1e-6)
+    assert not torch.allclose(params(first.net), params(full.net), atol=1e-6)
+
+
+def test_fnet_trains_and_bad_config_is_refused():
+    ds = bar_dataset(16)
+    trainer = Trainer(TrainConfig(loss="fnet", lr=1e-3, batch_size=8, epochs=1, threads=1), ds)
+    m = trainer.train_step(next(ds.batches(8)))
+    assert np.isfinite(m["train_loss"])
+    with pytest.raises(ValueError, match="loss='huber'"):
+        TrainConfig(loss="huber")
+    with pytest.raises(ValueError, match="unknown config fields"):
+        TrainConfig.from_dict({"lossy": 1})
+
+
+@pytest.mark.parametrize("loss", ["exponential", "inverse", "absolute", "weighted", "corrected"])
+def test_every_loss_runs_a_step(loss):
+    ds = bar_dataset(8)
+    trainer = Trainer(TrainConfig(loss=loss, alpha=0.1, lr=1e-4, batch_size=8, threads=1), ds)
+    assert np.isfinite(trainer.train_step(next(ds.batches(8)))["train_loss"])
+
+
+def test_cli_train_and_feedback(tmp_path):
+    from backseat.commands.train import register
+
+    app = typer.Typer()
+    register(app)
+    rng = np.random.default_rng(0)
+    n = 30
+    for k in range(2):
+        d = Drive(
+            theta=rng.uniform(-0.5, 0.5, n),
+            t=np.arange(n) / 4.0,
+            speed=np.ones(n),
+            pose=np.zeros((n, 3)),
+            frames=rng.integers(0, 256, (n, 60, 80, 3), dtype=np.uint8),
+        )
+        root = d.save(tmp_path / f"drive{k}")
+        rows = "".join(f"{i},{rng.uniform(-10, 10):.2f}\n" for i in range(0, n, 2))
+        (root / "labels.csv").write_text("frame,correction_deg\n" + rows)
+    out = tmp_path / "model"
+    r = CliRunner().invoke(
+        app,
+        [
+            "train",
+            "--drives",
+            str(tmp_path / "drive0"),
+            "--drives",
+            str(tmp_path / "drive1"),
+            "--out",
+            str(out),
+            "--batch-size",
+            "8",
+            "--epochs",
+            "1",
+            "--max-steps",
+            "2",
+            "--threads",
+            "1",
+            "--lr",
+            "1e-4",
+        ],
+    )
+    assert r.exit_code == 0, r.output
+    doc = json.loads((out / "config.json").read_text())
+    assert doc["step"] == 2 and doc["config"]["loss"] == "scalar"
+
+    csv = tmp_path / "a.csv"
+    csv.write_text(
+        "".join(
+            f"C:\\x\\IMG\\center(theta=0)_2018_03_21_19_00_{i:02d}_000.jpg,null,null,{th},{c},1,0,15,"
+            f"{i},1.6,0,1,0,0,0\n"
+            for i, (th, c) in enumerate([(0.1, 10), (0.1, -10), (-0.2, 0)])
+        )
+    )
+    r = CliRunner().invoke(app, ["feedback", str(csv), "--second-pass", str(csv)])
+    assert r.exit_code == 0, r.output
+    row = json.loads(r.output.strip().splitlines()[-1])
+    assert row["negative"] == pytest.approx(1 / 3) and row["agreement"]["pearson_r"] == 1.0
