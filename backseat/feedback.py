@@ -158,10 +158,8 @@ def compute_feedback(
     normalizers: dict[str, float] = {}
     for k, name in enumerate(names):
         sel = keys == k
-        if normalize == "max":
-            m = float(absc[sel].max()) if sel.any() else 0.0
-        else:
-            m = float(normalize)
+        fixed = normalize != "max"
+        m = float(normalize) if fixed else (float(absc[sel].max()) if sel.any() else 0.0)
         normalizers[name] = m
         # all-zero corrections: any positive denominator gives c_norm = 0, f = 1
         denom[sel] = m if m > 0 else 1.0
