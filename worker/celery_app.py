@@ -16,12 +16,13 @@ from backend.core.config import Settings, get_settings
 def broker_options(settings: Settings) -> dict[str, object]:
     if settings.broker_url.startswith("filesystem"):
         folder = settings.broker_folder
-        for sub in ("queue", "processed"):
+        for sub in ("queue", "processed", "control"):
             (folder / sub).mkdir(parents=True, exist_ok=True)
         return {
             "data_folder_in": str(folder / "queue"),
             "data_folder_out": str(folder / "queue"),
             "processed_folder": str(folder / "processed"),
+            "control_folder": str(folder / "control"),  # fanout (ping, revoke); default is ./control
             "store_processed": False,
             "polling_interval": 0.1,
         }
