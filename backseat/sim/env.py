@@ -223,6 +223,7 @@ class LaneFollowEnv(gym.Env):
         self._gust = 0.0
         self._speed_dev = 0.0
         self._t = 0.0
+        self._steps = 0
         self._distance = 0.0
         self._hint = int(self.track.project(np.array([[x, y]])).index[0])
         self._hint, self._s, self._lateral, self._wheels_off = self._project_car()
@@ -244,7 +245,8 @@ class LaneFollowEnv(gym.Env):
         self.car.speed = self.nominal_speed * max(0.0, 1.0 + self._speed_dev)
         self.car.theta = limit_steering(self.car.theta, self._cmd, self.vehicle, dt)
         step_bicycle(self.car, self.vehicle, dt, lateral_velocity=self._gust)
-        self._t += dt
+        self._steps += 1
+        self._t = self._steps * dt  # not a running sum: no drift over long episodes
         s_prev = self._s
         self._hint, self._s, self._lateral, self._wheels_off = self._project_car()
         progress = self.track.ds(s_prev, self._s)
