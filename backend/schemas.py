@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from datetime import datetime
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -11,6 +12,23 @@ from backend.models import Role
 
 class Public(BaseModel):
     model_config = ConfigDict(from_attributes=True)
+
+
+class FieldError(BaseModel):
+    field: str = Field(description="where the problem is, e.g. body.epochs or a file/row/field")
+    message: str
+
+
+class ErrorDetail(BaseModel):
+    code: str = Field(description="machine-readable, e.g. not_found, validation_error, csrf_failed")
+    message: str
+    details: list[FieldError] = []
+
+
+class ErrorResponse(BaseModel):
+    """The body of every error response."""
+
+    error: ErrorDetail
 
 
 class LoginRequest(BaseModel):
@@ -81,6 +99,6 @@ class ComponentHealth(BaseModel):
 
 
 class HealthPublic(BaseModel):
-    status: str = Field(description="ok when every component is ok, else degraded")
+    status: Literal["ok", "degraded"] = Field(description="ok when every component is ok, else degraded")
     version: str
     components: dict[str, ComponentHealth]

@@ -1,7 +1,21 @@
+from typing import Any
+
 from fastapi import APIRouter
 
 from backend.api.routes import auth, health, projects, tokens, users
+from backend.schemas import ErrorResponse
 
-api_router = APIRouter(prefix="/api")
+# Every route documents the shared error body, so the generated client types it.
+_ERRORS: dict[int | str, dict[str, Any]] = {
+    code: {"model": ErrorResponse, "description": text}
+    for code, text in [
+        (401, "not logged in"),
+        (403, "forbidden or CSRF failure"),
+        (404, "not found"),
+        (422, "invalid input; details name each field"),
+    ]
+}
+
+api_router = APIRouter(prefix="/api", responses=_ERRORS)
 for module in (health, auth, users, tokens, projects):
     api_router.include_router(module.router)

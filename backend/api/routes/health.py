@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+from typing import Literal
+
 from fastapi import APIRouter, Request
 from sqlalchemy import text
 
@@ -17,7 +19,8 @@ def _check(fn) -> ComponentHealth:
 
 @router.get("/health", response_model=HealthPublic)
 def health(request: Request) -> HealthPublic:
-    """Database, broker, storage and Celery workers, each ok or not with a reason."""
+    """Database, broker, storage and Celery workers, each ok or not. The reasons (hosts,
+    paths, errors) are shown to logged-in users only; anyone may see the ok flags."""
     from backend.storage import Storage
     from backseat import __version__
 
@@ -49,5 +52,25 @@ def health(request: Request) -> HealthPublic:
         "storage": _check(storage),
         "workers": _check(workers),
     }
-    status = "ok" if all(c.ok for c in components.values()) else "degraded"
+    if not _is_logged_in(request):
+        components = {name: ComponentHealth(ok=c.ok, detail="") for name, c in components.items()}
+    status: Literal["ok", "degraded"] = "ok" if all(c.ok for c in components.values()) else "degraded"
     return HealthPublic(status=status, version=__version__, components=components)
+
+
+def _is_logged_in(request: Request) -> bool:
+    from backend.api.deps import SESSION_COOKIE
+    from backend.db import session_factory
+    from backend.services import users
+
+    auth = request.headers.get("Authorization", "")
+    cookie = request.cookies.get(SESSION_COOKIE)
+    if not cookie and not auth.lower().startswith("bearer "):
+        return False
+    try:
+        with session_factory(request.app.state.engine, write=False)() as db:
+            if auth.lower().startswith("bearer "):
+                return users.user_for_api_token(db, auth[7:].strip()) is not None
+            return cookie is not None and users.session_for(db, cookie) is not None
+    except Exception:
+        return False
