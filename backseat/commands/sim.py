@@ -22,7 +22,7 @@ def record(out: Path = typer.Argument(..., help="Directory to write the drive to
            driver: str = typer.Option("optimal", help="optimal, swerve or lane_change."),
            side: str | None = typer.Option(None, help="left or right (swerve, lane_change)."),
            minutes: float = typer.Option(1.0, help="Simulated minutes to drive."),
-           track: str = typer.Option("paper-like", help="easy, paper-like, hard or reneg-unity."),
+           track: str = typer.Option("paper-like", help="easy, paper-like or hard."),
            track_seed: int = typer.Option(0, help="Track seed (training tracks)."),
            seed: int = typer.Option(0, help="Seed of start position and disturbances."),
            annotators: int = typer.Option(0, help="Also label with this many synthetic annotators."),
@@ -72,7 +72,7 @@ def label(drive_dir: Path = typer.Argument(..., help="A drive recorded by `backs
 @app.command()
 def evaluate(driver: str = typer.Option("optimal", help="Scripted driver, or 'zero' (steer 0)."),
              side: str | None = typer.Option(None, help="left or right (swerve, lane_change)."),
-             track: str = typer.Option("paper-like", help="easy, paper-like, hard or reneg-unity."),
+             track: str = typer.Option("paper-like", help="easy, paper-like or hard."),
              trials: int = typer.Option(8), seed: int = typer.Option(0),
              seconds: float = typer.Option(300.0, help="Time cap per trial."),
              video_dir: Path | None = typer.Option(None, help="Write one WebM per trial here."),

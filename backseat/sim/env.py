@@ -71,10 +71,9 @@ def make_track(name: str, seed: int) -> Track:
     if name in PRESETS:
         return generate_track(seed, name)
     if name == "reneg-unity":
-        from backseat.sim.reneg import reneg_unity_track
-
-        return reneg_unity_track()
-    raise ValueError(f"track {name!r} is not one of {sorted([*PRESETS, 'reneg-unity'])}")
+        raise NotImplementedError("track 'reneg-unity' (the authors' Unity track rebuilt from "
+                                  "their logged poses) is not built yet")
+    raise ValueError(f"track {name!r} is not one of {sorted(PRESETS)}")
 
 
 def _track_and_map(name: str, seed: int) -> tuple[Track, RoadMap]:
@@ -96,8 +95,7 @@ class LaneFollowEnv(gym.Env):
     A car drives at (nearly) constant speed around a closed two-lane road and must stay on it,
     steering from a front camera only. The car is a kinematic bicycle with a steering-rate
     limit; the camera view is the top-down road map warped by the ground-plane homography.
-    Tracks are generated from a seed with a stated difficulty (see ``backseat.sim.track``), or
-    fixed (``"reneg-unity"``, the paper authors' track).
+    Tracks are generated from a seed with a stated difficulty (see ``backseat.sim.track``).
 
     ## Action Space
     ``Box(-1, 1, (1,), float32)``: steering as a fraction of θ_max (default 50°); positive
@@ -122,7 +120,7 @@ class LaneFollowEnv(gym.Env):
     limit (``"time_limit"``).
 
     ## Arguments
-    ``track`` preset name (``"easy"``, ``"paper-like"``, ``"hard"``) or ``"reneg-unity"``;
+    ``track`` preset name (``"easy"``, ``"paper-like"``, ``"hard"``);
     ``track_seed`` fixed seed, or ``None`` to draw one per reset from the ``split``'s seed range
     (``"train"`` or ``"eval"``, disjoint); ``width``, ``height``, ``supersample``, ``camera``
     (:class:`CameraParams`); ``fps``; ``speed`` (m/s); ``time_limit_s``; ``vehicle``

@@ -26,8 +26,8 @@ def test_suboptimal_demos_stay_on_the_road_yet_deviate_to_their_side(kind, side)
     drive = record(make_driver(kind, side), seconds=30, seed=2, frames=False,
                    track="paper-like")
     assert drive.meta["reason"] == "time_limit" and len(drive) == 600
-    from backseat.sim.labeler import track_for_drive
     from backseat.sim.dynamics import CarState, VehicleParams, wheel_positions
+    from backseat.sim.labeler import track_for_drive
 
     track = track_for_drive(drive)
     vp = VehicleParams()
