@@ -165,3 +165,113 @@ class Frame(Base):
 
 
 Index("ix_frames_drive_t", Frame.drive_id, Frame.t)
+
+
+# --- labeling, feedback, dataset snapshots (issue 5) ---
+
+
+class DriveAssignment(Base):
+    """An admin assigned this drive to this annotator: it is in their labeling queue."""
+
+    __tablename__ = "drive_assignments"
+
+    drive_id: Mapped[int] = mapped_column(ForeignKey("drives.id", ondelete="CASCADE"), primary_key=True)
+    user_id: Mapped[int] = mapped_column(ForeignKey("users.id", ondelete="CASCADE"), primary_key=True)
+    assigned_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+class LabelingPass(Base):
+    """One annotator's pass over one drive, with the input device it declared."""
+
+    __tablename__ = "labeling_passes"
+    __table_args__ = (UniqueConstraint("drive_id", "user_id", "number", name="uq_labeling_passes_key"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    drive_id: Mapped[int] = mapped_column(ForeignKey("drives.id", ondelete="CASCADE"), index=True)
+    user_id: Mapped[int] = mapped_column(ForeignKey("users.id", ondelete="CASCADE"), index=True)
+    number: Mapped[int] = mapped_column(Integer, default=1)
+    """1, 2, ... per (drive, annotator): a later pass supersedes an earlier one frame by frame."""
+    device: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    range_deg: Mapped[float | None] = mapped_column(Float, default=22.0)
+    """Corrections beyond +-range_deg are refused; None (imported labels): no range check."""
+    source: Mapped[str] = mapped_column(String(32), default="app")
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    completed_at: Mapped[datetime | None] = mapped_column(default=None)
+
+
+class LabelBatch(Base):
+    """A batch of corrections as the client sent it; (pass, client batch id) makes retries idempotent."""
+
+    __tablename__ = "label_batches"
+    __table_args__ = (
+        UniqueConstraint("pass_id", "client_batch_id", name="uq_label_batches_client_id"),
+        UniqueConstraint("pass_id", "seq", name="uq_label_batches_seq"),
+    )
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    pass_id: Mapped[int] = mapped_column(ForeignKey("labeling_passes.id", ondelete="CASCADE"))
+    client_batch_id: Mapped[str] = mapped_column(String(64))
+    seq: Mapped[int] = mapped_column(Integer)
+    n_samples: Mapped[int] = mapped_column(Integer)
+    digest: Mapped[str] = mapped_column(String(64))
+    received_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+class Correction(Base):
+    """One correction sample. Never deleted: a newer sample for the same (drive, annotator,
+    frame) clears ``current`` on the older one, which stays as history."""
+
+    __tablename__ = "corrections"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    batch_id: Mapped[int] = mapped_column(ForeignKey("label_batches.id", ondelete="CASCADE"))
+    pass_id: Mapped[int] = mapped_column(ForeignKey("labeling_passes.id", ondelete="CASCADE"))
+    drive_id: Mapped[int] = mapped_column(ForeignKey("drives.id", ondelete="CASCADE"))
+    user_id: Mapped[int] = mapped_column(ForeignKey("users.id", ondelete="CASCADE"))
+    frame_index: Mapped[int] = mapped_column(Integer)
+    c_deg: Mapped[float] = mapped_column(Float)
+    client_t: Mapped[float] = mapped_column(Float, default=0.0)
+    order_key: Mapped[int] = mapped_column(Integer)
+    """pass number, batch seq and position packed so a larger key is the newer sample."""
+    current: Mapped[bool] = mapped_column(default=True)
+
+
+Index("ix_corrections_drive_user_frame", Correction.drive_id, Correction.user_id, Correction.frame_index)
+Index("ix_corrections_drive_current", Correction.drive_id, Correction.current)
+
+
+class FeedbackSetting(Base):
+    """Named, versioned feedback parameters of a project (a new version on every change)."""
+
+    __tablename__ = "feedback_settings"
+    __table_args__ = (UniqueConstraint("project_id", "name", "version", name="uq_feedback_settings_key"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    project_id: Mapped[int] = mapped_column(ForeignKey("projects.id", ondelete="CASCADE"), index=True)
+    name: Mapped[str] = mapped_column(String(100))
+    version: Mapped[int] = mapped_column(Integer, default=1)
+    params: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    created_by: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"), default=None)
+
+
+class DatasetSnapshot(Base):
+    """An immutable, named dataset: drives, label version, feedback parameters with the
+    normalizer frozen in degrees, sampling and split. Files under ``storage_prefix``
+    (``snapshots/<id>/``, see :mod:`backseat.snapshot`)."""
+
+    __tablename__ = "dataset_snapshots"
+    __table_args__ = (UniqueConstraint("project_id", "name", name="uq_dataset_snapshots_name"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    project_id: Mapped[int] = mapped_column(ForeignKey("projects.id", ondelete="CASCADE"), index=True)
+    name: Mapped[str] = mapped_column(String(100))
+    params: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    """feedback params, drive ids, label_version, fps, split."""
+    normalizer_deg: Mapped[float | None] = mapped_column(Float, default=None)
+    n_frames: Mapped[int] = mapped_column(Integer, default=0)
+    storage_prefix: Mapped[str] = mapped_column(String(500), default="")
+    status: Mapped[str] = mapped_column(String(16), default="building")
+    """building | ready | failed"""
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    created_by: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"), default=None)
