@@ -71,9 +71,11 @@ chromium:
 	  else echo "chromium not installed and cannot be installed here; browser tests will skip"; fi; \
 	fi
 
+PY_DIRS := $(wildcard backseat backend worker tests bench migrations)
+
 lint: install-test
-	$(VENV)/bin/ruff check backseat backend worker tests bench migrations
-	$(VENV)/bin/ruff format --check backseat backend worker tests bench migrations
+	$(VENV)/bin/ruff check $(PY_DIRS)
+	$(VENV)/bin/ruff format --check $(PY_DIRS)
 
 typecheck: install-test
 	$(VENV)/bin/mypy
