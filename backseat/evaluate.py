@@ -23,8 +23,14 @@ import numpy as np
 
 Policy = Callable[[np.ndarray], float]
 
-METRICS = ("time_lasted_s", "distance_m", "mean_abs_lateral_m", "interventions_per_km",
-           "smoothness", "saturated_share")
+METRICS = (
+    "time_lasted_s",
+    "distance_m",
+    "mean_abs_lateral_m",
+    "interventions_per_km",
+    "smoothness",
+    "saturated_share",
+)
 FAILURES = ("off_road", "no_progress")
 
 
@@ -67,8 +73,12 @@ class EvaluationResult:
             v = np.array([getattr(t, m) for t in self.trials], dtype=np.float64)
             if len(v) == 0:
                 continue
-            out[m] = {"mean": float(v.mean()), "std": float(v.std()), "min": float(v.min()),
-                      "max": float(v.max())}
+            out[m] = {
+                "mean": float(v.mean()),
+                "std": float(v.std()),
+                "min": float(v.min()),
+                "max": float(v.max()),
+            }
         return out
 
     def to_dict(self) -> dict[str, Any]:
@@ -78,8 +88,10 @@ class EvaluationResult:
         s = self.summary().get("time_lasted_s")
         if not s:
             return "no trials"
-        return (f"time lasted {s['mean']:.1f} ± {s['std']:.1f} s (min {s['min']:.1f}, "
-                f"max {s['max']:.1f}) over {len(self.trials)} trials")
+        return (
+            f"time lasted {s['mean']:.1f} ± {s['std']:.1f} s (min {s['min']:.1f}, "
+            f"max {s['max']:.1f}) over {len(self.trials)} trials"
+        )
 
 
 def trial_seeds(seed: int, trials: int) -> list[int]:
@@ -105,11 +117,18 @@ def _open_video(path: Path, fps: float, size: tuple[int, int]):
     return writer
 
 
-def evaluate(policy: Policy, env_factory: Callable[[], Any] | None = None, *, trials: int = 8,
-             seed: int = 0, max_seconds: float | None = None, interventions: bool = False,
-             video_dir: str | Path | None = None,
-             progress: Callable[[int, int], None] | None = None,
-             **env_kwargs: Any) -> EvaluationResult:
+def evaluate(
+    policy: Policy,
+    env_factory: Callable[[], Any] | None = None,
+    *,
+    trials: int = 8,
+    seed: int = 0,
+    max_seconds: float | None = None,
+    interventions: bool = False,
+    video_dir: str | Path | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    **env_kwargs: Any,
+) -> EvaluationResult:
     """Drive ``policy`` for ``trials`` independent trials and measure it.
 
     ``env_factory()`` builds the environment (default: ``LaneFollowEnv(split="eval",
@@ -155,15 +174,19 @@ def evaluate(policy: Policy, env_factory: Callable[[], Any] | None = None, *, tr
                     raise ValueError(f"trial {k}: the policy returned {raw!r}")
                 outs.append(raw)
                 obs, _, terminated, truncated, info = env.step(
-                    np.array([np.clip(raw, -1.0, 1.0)], np.float32))
+                    np.array([np.clip(raw, -1.0, 1.0)], np.float32)
+                )
                 t = float(info.get("t", t + 1.0 / fps))
                 lats.append(abs(float(info.get("lateral", 0.0))))
                 if terminated:
                     n_fail += 1
                     if first_fail is None:
-                        first_fail = (t, float(info.get("s", 0.0)),
-                                      (float(info.get("x", 0.0)), float(info.get("y", 0.0))),
-                                      str(info.get("reason") or "off_road"))
+                        first_fail = (
+                            t,
+                            float(info.get("s", 0.0)),
+                            (float(info.get("x", 0.0)), float(info.get("y", 0.0))),
+                            str(info.get("reason") or "off_road"),
+                        )
                     if interventions and hasattr(base, "intervene") and t < limit - 1e-9:
                         base.intervene()
                         obs = base._obs
@@ -181,15 +204,26 @@ def evaluate(policy: Policy, env_factory: Callable[[], Any] | None = None, *, tr
             else:
                 lasted, end_s = t, float(info.get("s", 0.0))
                 end_xy = (float(info.get("x", 0.0)), float(info.get("y", 0.0)))
-            results.trials.append(TrialResult(
-                trial=k, seed=trial_seed, time_lasted_s=lasted, distance_m=distance,
-                mean_abs_lateral_m=float(np.mean(lats)) if lats else 0.0,
-                interventions=n_fail,
-                interventions_per_km=n_fail / max(distance / 1000.0, 1e-3),
-                smoothness=float(np.mean(np.abs(np.diff(outs_a)))) if len(outs_a) > 1 else 0.0,
-                saturated_share=float(np.mean(np.abs(outs_a) > 0.95)) if len(outs_a) else 0.0,
-                reason=reason, end_s=end_s, end_xy=end_xy, track=info.get("track"),
-                track_seed=info.get("track_seed"), steps=len(outs), video=video))
+            results.trials.append(
+                TrialResult(
+                    trial=k,
+                    seed=trial_seed,
+                    time_lasted_s=lasted,
+                    distance_m=distance,
+                    mean_abs_lateral_m=float(np.mean(lats)) if lats else 0.0,
+                    interventions=n_fail,
+                    interventions_per_km=n_fail / max(distance / 1000.0, 1e-3),
+                    smoothness=float(np.mean(np.abs(np.diff(outs_a)))) if len(outs_a) > 1 else 0.0,
+                    saturated_share=float(np.mean(np.abs(outs_a) > 0.95)) if len(outs_a) else 0.0,
+                    reason=reason,
+                    end_s=end_s,
+                    end_xy=end_xy,
+                    track=info.get("track"),
+                    track_seed=info.get("track_seed"),
+                    steps=len(outs),
+                    video=video,
+                )
+            )
             if progress is not None:
                 progress(k + 1, trials)
     finally:

@@ -27,8 +27,14 @@ def _rate(fn, seconds: float) -> float:
 
 
 def bench_env(width: int, height: int, supersample: int, seconds: float) -> tuple[float, float]:
-    env = LaneFollowEnv(track="paper-like", track_seed=0, width=width, height=height,
-                        supersample=supersample, time_limit_s=1e9)
+    env = LaneFollowEnv(
+        track="paper-like",
+        track_seed=0,
+        width=width,
+        height=height,
+        supersample=supersample,
+        time_limit_s=1e9,
+    )
     env.reset(seed=0)
     assert env.camera is not None
     car = env.car
@@ -77,8 +83,10 @@ def main() -> None:
     cv2.setNumThreads(1)
     for w, h, ss in [(160, 120, 1), (160, 120, 2), (320, 240, 1)]:
         render, steps = bench_env(w, h, ss, args.seconds)
-        print(f"{w}x{h} supersample {ss}: render {render:7.0f} fps   "
-              f"physics+render+optimal driver {steps:7.0f} steps/s")
+        print(
+            f"{w}x{h} supersample {ss}: render {render:7.0f} fps   "
+            f"physics+render+optimal driver {steps:7.0f} steps/s"
+        )
     rate = bench_pilotnet(args.seconds)
     if rate is None:
         print("PilotNet evaluation loop: skipped (backseat.nets.PilotNet not available)")

@@ -20,5 +20,15 @@ if ENV_ID not in registry:
 if CARRACING_ID not in registry:
     register(id=CARRACING_ID, entry_point="backseat.sim.carracing:make_carracing")
 
-__all__ = ["ENV_ID", "CARRACING_ID", "CarState", "Difficulty", "Disturbances", "LaneFollowEnv",
-           "PRESETS", "Track", "VehicleParams", "generate_track"]
+__all__ = [
+    "ENV_ID",
+    "CARRACING_ID",
+    "CarState",
+    "Difficulty",
+    "Disturbances",
+    "LaneFollowEnv",
+    "PRESETS",
+    "Track",
+    "VehicleParams",
+    "generate_track",
+]

@@ -39,12 +39,14 @@ PIXELS_PER_M = 8.0
 MAX_MAP_PX = 4096
 
 
-def _texture(rng: np.random.Generator, shape: tuple[int, int], base: tuple[int, int, int],
-             amp: float) -> np.ndarray:
+def _texture(
+    rng: np.random.Generator, shape: tuple[int, int], base: tuple[int, int, int], amp: float
+) -> np.ndarray:
     """A tile of smooth colour noise around ``base`` (so the ground has visible motion cues)."""
     small = rng.normal(0.0, 1.0, size=(shape[0] // 4 + 1, shape[1] // 4 + 1)).astype(np.float32)
     tile: np.ndarray = cv2.GaussianBlur(
-        cv2.resize(small, (shape[1], shape[0]), interpolation=cv2.INTER_LINEAR), (0, 0), 1.2)
+        cv2.resize(small, (shape[1], shape[0]), interpolation=cv2.INTER_LINEAR), (0, 0), 1.2
+    )
     out = np.asarray(base, np.float32)[None, None, :] * (1.0 + amp * tile[..., None])
     return np.clip(out, 0, 255).astype(np.uint8)
 
@@ -52,8 +54,9 @@ def _texture(rng: np.random.Generator, shape: tuple[int, int], base: tuple[int, 
 class RoadMap:
     """The track drawn top-down; ``px_from_world`` / ``world_from_px`` are 3x3 homogeneous maps."""
 
-    def __init__(self, track: Track, *, pixels_per_m: float = PIXELS_PER_M, seed: int = 0,
-                 margin_m: float = 40.0) -> None:
+    def __init__(
+        self, track: Track, *, pixels_per_m: float = PIXELS_PER_M, seed: int = 0, margin_m: float = 40.0
+    ) -> None:
         self.track = track
         x0, y0, x1, y1 = track.bounds(margin=margin_m)
         ppm = min(pixels_per_m, MAX_MAP_PX / max(x1 - x0, y1 - y0))
@@ -84,8 +87,9 @@ class RoadMap:
         homog = np.c_[pts, np.ones(len(pts))] @ self.px_from_world.T
         return np.round(homog[:, :2] * 8).astype(np.int32)  # 3 fractional bits
 
-    def _polyline(self, img: np.ndarray, pts: np.ndarray, width_m: float, colour,
-                  closed: bool = True) -> None:
+    def _polyline(
+        self, img: np.ndarray, pts: np.ndarray, width_m: float, colour, closed: bool = True
+    ) -> None:
         thickness = max(1, int(round(width_m * self.pixels_per_m)))
         cv2.polylines(img, [self._to_px(pts)], closed, colour, thickness, cv2.LINE_AA, shift=3)
 
@@ -164,26 +168,33 @@ class Camera:
 
     def render(self, x: float, y: float, yaw: float) -> np.ndarray:
         """A new (height, width, 3) uint8 RGB frame."""
-        ground = cv2.warpPerspective(self.roadmap.image, self.homography(x, y, yaw),
-                                     (self.w, self.h - self.v0), flags=cv2.INTER_LINEAR,
-                                     borderMode=cv2.BORDER_CONSTANT,
-                                     borderValue=self.roadmap.ground_colour)
-        self._out[self.v0:] = cv2.blendLinear(ground, self._fog, self._w_ground, self._w_fog)
+        ground = cv2.warpPerspective(
+            self.roadmap.image,
+            self.homography(x, y, yaw),
+            (self.w, self.h - self.v0),
+            flags=cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_CONSTANT,
+            borderValue=self.roadmap.ground_colour,
+        )
+        self._out[self.v0 :] = cv2.blendLinear(ground, self._fog, self._w_ground, self._w_fog)
         if self.params.supersample > 1:
-            return cv2.resize(self._out, (self.params.width, self.params.height),
-                              interpolation=cv2.INTER_AREA)
+            return cv2.resize(
+                self._out, (self.params.width, self.params.height), interpolation=cv2.INTER_AREA
+            )
         return self._out.copy()
 
 
-def topdown(roadmap: RoadMap, x: float, y: float, yaw: float, *, size_px: int = 400,
-            span_m: float = 80.0) -> np.ndarray:
+def topdown(
+    roadmap: RoadMap, x: float, y: float, yaw: float, *, size_px: int = 400, span_m: float = 80.0
+) -> np.ndarray:
     """A north-up top-down crop of the map centred on the car, with the car drawn in red."""
     ppm = size_px / span_m
     scale = ppm / roadmap.pixels_per_m
     cx, cy, _ = roadmap.px_from_world @ np.array([x, y, 1.0])
     m = np.array([[scale, 0, size_px / 2 - scale * cx], [0, scale, size_px / 2 - scale * cy]])
-    img = cv2.warpAffine(roadmap.image, m, (size_px, size_px), flags=cv2.INTER_AREA,
-                         borderValue=roadmap.ground_colour)
+    img = cv2.warpAffine(
+        roadmap.image, m, (size_px, size_px), flags=cv2.INTER_AREA, borderValue=roadmap.ground_colour
+    )
     c, s = math.cos(yaw), math.sin(yaw)
     body = np.array([[-1.0, -0.9], [3.6, -0.9], [3.6, 0.9], [-1.0, 0.9]])
     world = np.stack([x + body[:, 0] * c - body[:, 1] * s, y + body[:, 0] * s + body[:, 1] * c], 1)

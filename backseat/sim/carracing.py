@@ -36,15 +36,21 @@ def box2d_available() -> bool:
 class CarRacingFourWheel(gym.Wrapper):
     """CarRacing-v3 with steering-only actions, the four-wheel off-road rule and a front view."""
 
-    def __init__(self, env: gym.Env, *, observation: str = "front", width: int = 160,
-                 height: int = 120, target_speed: float = 30.0) -> None:
+    def __init__(
+        self,
+        env: gym.Env,
+        *,
+        observation: str = "front",
+        width: int = 160,
+        height: int = 120,
+        target_speed: float = 30.0,
+    ) -> None:
         super().__init__(env)
         if observation not in ("front", "topdown"):
             raise ValueError(f"observation {observation!r} must be 'front' or 'topdown'")
         self.observation = observation
         self.target_speed = float(target_speed)
-        self.camera_params = CameraParams(width=width, height=height, height_m=1.3,
-                                          forward_m=0.0)
+        self.camera_params = CameraParams(width=width, height=height, height_m=1.3, forward_m=0.0)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         if observation == "front":
             self.observation_space = spaces.Box(0, 255, (height, width, 3), np.uint8)
@@ -81,10 +87,20 @@ class CarRacingFourWheel(gym.Wrapper):
         x, y, yaw, speed = self._pose()
         assert self.track is not None
         proj = self.track.project(np.array([[x, y]]))
-        return {**info, "x": x, "y": y, "yaw": yaw, "speed": speed, "t": self._t,
-                "lateral": float(proj.lateral[0]), "s": float(proj.s[0]),
-                "distance": self._distance, "wheels_off": self._wheels_off(),
-                "track": "carracing", "track_seed": None}
+        return {
+            **info,
+            "x": x,
+            "y": y,
+            "yaw": yaw,
+            "speed": speed,
+            "t": self._t,
+            "lateral": float(proj.lateral[0]),
+            "s": float(proj.s[0]),
+            "distance": self._distance,
+            "wheels_off": self._wheels_off(),
+            "track": "carracing",
+            "track_seed": None,
+        }
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         native, info = self.env.reset(seed=seed, options=options)
@@ -105,8 +121,7 @@ class CarRacingFourWheel(gym.Wrapper):
         err = self.target_speed - speed
         gas = float(np.clip(0.1 * err, 0.0, 1.0))
         brake = float(np.clip(-0.05 * err, 0.0, 0.8))
-        native, reward, terminated, truncated, info = self.env.step(
-            np.array([steer, gas, brake], np.float32))
+        native, reward, terminated, truncated, info = self.env.step(np.array([steer, gas, brake], np.float32))
         self._t += 1.0 / self.fps
         out = self._info(info)
         assert self.track is not None
@@ -123,13 +138,26 @@ class CarRacingFourWheel(gym.Wrapper):
         return self._observe(native), reward, terminated, truncated, out
 
 
-def make_carracing(*, observation: str = "front", width: int = 160, height: int = 120,
-                   target_speed: float = 30.0, max_episode_steps: int = 15_000,
-                   render_mode: str | None = None, **kwargs: Any) -> CarRacingFourWheel:
+def make_carracing(
+    *,
+    observation: str = "front",
+    width: int = 160,
+    height: int = 120,
+    target_speed: float = 30.0,
+    max_episode_steps: int = 15_000,
+    render_mode: str | None = None,
+    **kwargs: Any,
+) -> CarRacingFourWheel:
     """``CarRacing-v3`` (continuous) wrapped with the four-wheel rule; needs Box2D."""
     if not box2d_available():
         raise ImportError('CarRacing needs Box2D: pip install "gymnasium[box2d]"')
-    env = gym.make("CarRacing-v3", continuous=True, render_mode=render_mode,
-                   max_episode_steps=max_episode_steps, **kwargs)
-    return CarRacingFourWheel(env, observation=observation, width=width, height=height,
-                              target_speed=target_speed)
+    env = gym.make(
+        "CarRacing-v3",
+        continuous=True,
+        render_mode=render_mode,
+        max_episode_steps=max_episode_steps,
+        **kwargs,
+    )
+    return CarRacingFourWheel(
+        env, observation=observation, width=width, height=height, target_speed=target_speed
+    )

@@ -31,10 +31,19 @@ LOOKAHEAD_S = 0.6
 MIN_LOOKAHEAD_M = 4.0
 
 
-def pure_pursuit(track: Track, x: float, y: float, yaw: float, speed: float,
-                 vehicle: VehicleParams, *, lateral: float | Callable[[float], float] = 0.0,
-                 lookahead_s: float = LOOKAHEAD_S, min_lookahead_m: float = MIN_LOOKAHEAD_M,
-                 hint: int | None = None) -> float:
+def pure_pursuit(
+    track: Track,
+    x: float,
+    y: float,
+    yaw: float,
+    speed: float,
+    vehicle: VehicleParams,
+    *,
+    lateral: float | Callable[[float], float] = 0.0,
+    lookahead_s: float = LOOKAHEAD_S,
+    min_lookahead_m: float = MIN_LOOKAHEAD_M,
+    hint: int | None = None,
+) -> float:
     """Normalized steering (+ right, clipped to [-1, 1]) that arcs the rear axle through the
     reference point ``lookahead`` metres ahead along the track at ``lateral`` metres right of
     the centre (a number, or a function of the look-ahead distance in metres)."""
@@ -49,8 +58,15 @@ def pure_pursuit(track: Track, x: float, y: float, yaw: float, speed: float,
     return float(np.clip(vehicle.theta_for_curvature(kappa), -1.0, 1.0))
 
 
-def optimal_theta(track: Track, x: float, y: float, yaw: float, speed: float,
-                  vehicle: VehicleParams | None = None, hint: int | None = None) -> float:
+def optimal_theta(
+    track: Track,
+    x: float,
+    y: float,
+    yaw: float,
+    speed: float,
+    vehicle: VehicleParams | None = None,
+    hint: int | None = None,
+) -> float:
     """The optimal controller's steering at a pose: pure pursuit to the middle of the road."""
     return pure_pursuit(track, x, y, yaw, speed, vehicle or VehicleParams(), hint=hint)
 
@@ -89,9 +105,17 @@ class Driver:
         car = e.car
         t = e.time_s
         v = max(car.speed, 0.5)
-        return pure_pursuit(e.track, car.x, car.y, car.yaw, car.speed, e.vehicle,
-                            lateral=lambda ahead: self.offset(t + ahead / v),
-                            lookahead_s=self.lookahead_s, hint=e.hint)
+        return pure_pursuit(
+            e.track,
+            car.x,
+            car.y,
+            car.yaw,
+            car.speed,
+            e.vehicle,
+            lateral=lambda ahead: self.offset(t + ahead / v),
+            lookahead_s=self.lookahead_s,
+            hint=e.hint,
+        )
 
     def describe(self) -> dict[str, Any]:
         """Name and parameters, for a drive's meta."""
@@ -161,8 +185,11 @@ class LaneChangeDriver(Driver):
         return self._sign * self.offset_m * frac
 
 
-DRIVERS: dict[str, type[Driver]] = {"optimal": OptimalDriver, "swerve": SwerveDriver,
-                                    "lane_change": LaneChangeDriver}
+DRIVERS: dict[str, type[Driver]] = {
+    "optimal": OptimalDriver,
+    "swerve": SwerveDriver,
+    "lane_change": LaneChangeDriver,
+}
 
 
 def make_driver(name: str, side: str | None = None, **params: Any) -> Driver:

@@ -76,8 +76,7 @@ def limit_steering(theta_now: float, theta_cmd: float, params: VehicleParams, dt
     return theta_now + min(max_step, max(-max_step, theta_cmd - theta_now))
 
 
-def step_bicycle(state: CarState, params: VehicleParams, dt: float,
-                 lateral_velocity: float = 0.0) -> None:
+def step_bicycle(state: CarState, params: VehicleParams, dt: float, lateral_velocity: float = 0.0) -> None:
     """Advance ``state`` by ``dt`` seconds along the exact arc of its current curvature.
 
     ``lateral_velocity`` (m/s, positive = to the car's left) is an external disturbance such

@@ -71,8 +71,9 @@ def make_track(name: str, seed: int) -> Track:
     if name in PRESETS:
         return generate_track(seed, name)
     if name == "reneg-unity":
-        raise NotImplementedError("track 'reneg-unity' (the authors' Unity track rebuilt from "
-                                  "their logged poses) is not built yet")
+        raise NotImplementedError(
+            "track 'reneg-unity' (the authors' Unity track rebuilt from their logged poses) is not built yet"
+        )
     raise ValueError(f"track {name!r} is not one of {sorted(PRESETS)}")
 
 
@@ -137,12 +138,23 @@ class LaneFollowEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": int(FPS)}
 
-    def __init__(self, *, track: str = "easy", track_seed: int | None = None, split: str = "train",
-                 width: int = 160, height: int = 120, supersample: int = 1,
-                 camera: CameraParams | None = None, fps: float = FPS, speed: float = SPEED_MPS,
-                 time_limit_s: float = TIME_LIMIT_S, vehicle: VehicleParams | None = None,
-                 disturbances: Disturbances | None = Disturbances(),
-                 render_mode: str | None = None) -> None:
+    def __init__(
+        self,
+        *,
+        track: str = "easy",
+        track_seed: int | None = None,
+        split: str = "train",
+        width: int = 160,
+        height: int = 120,
+        supersample: int = 1,
+        camera: CameraParams | None = None,
+        fps: float = FPS,
+        speed: float = SPEED_MPS,
+        time_limit_s: float = TIME_LIMIT_S,
+        vehicle: VehicleParams | None = None,
+        disturbances: Disturbances | None = Disturbances(),
+        render_mode: str | None = None,
+    ) -> None:
         if split not in ("train", "eval"):
             raise ValueError(f"split {split!r} must be 'train' or 'eval'")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -150,8 +162,7 @@ class LaneFollowEnv(gym.Env):
         self.track_name = track
         self.track_seed = track_seed
         self.split = split
-        self.camera_params = camera or CameraParams(width=width, height=height,
-                                                    supersample=supersample)
+        self.camera_params = camera or CameraParams(width=width, height=height, supersample=supersample)
         self.fps = float(fps)
         self.dt = 1.0 / self.fps
         self.nominal_speed = float(speed)
@@ -188,12 +199,23 @@ class LaneFollowEnv(gym.Env):
         assert self.track is not None
         i = self._hint
         heading_error = (self.car.yaw - self.track.heading[i] + math.pi) % (2 * math.pi) - math.pi
-        return {"lateral": self._lateral, "heading_error": float(heading_error), "s": self._s,
-                "distance": self._distance, "laps": int(self._distance // self.track.length),
-                "wheels_off": self._wheels_off, "t": self._t, "theta": float(self.car.theta),
-                "speed": float(self.car.speed), "x": float(self.car.x), "y": float(self.car.y),
-                "yaw": float(self.car.yaw), "reason": self._reason,
-                "track": self.track.name, "track_seed": self.track.seed}
+        return {
+            "lateral": self._lateral,
+            "heading_error": float(heading_error),
+            "s": self._s,
+            "distance": self._distance,
+            "laps": int(self._distance // self.track.length),
+            "wheels_off": self._wheels_off,
+            "t": self._t,
+            "theta": float(self.car.theta),
+            "speed": float(self.car.speed),
+            "x": float(self.car.x),
+            "y": float(self.car.y),
+            "yaw": float(self.car.yaw),
+            "reason": self._reason,
+            "track": self.track.name,
+            "track_seed": self.track.seed,
+        }
 
     def _observe(self) -> np.ndarray:
         assert self.camera is not None
@@ -257,8 +279,7 @@ class LaneFollowEnv(gym.Env):
             self._progress_log.popleft()
         if self._wheels_off == 4:
             terminated, self._reason = True, "off_road"
-        elif (self._t >= NO_PROGRESS_S - 1e-9
-              and self._distance - self._progress_log[0][1] < NO_PROGRESS_M):
+        elif self._t >= NO_PROGRESS_S - 1e-9 and self._distance - self._progress_log[0][1] < NO_PROGRESS_M:
             terminated, self._reason = True, "no_progress"
         elif self._t >= self.time_limit_s - 1e-9:
             truncated, self._reason = True, "time_limit"
@@ -302,8 +323,14 @@ class LaneFollowEnv(gym.Env):
 
     def config(self) -> dict[str, Any]:
         """The parameters that define this environment's behaviour (for a drive's meta)."""
-        return {"env_id": "backseat/LaneFollow-v0", "track": self.track_name,
-                "track_seed": None if self.track is None else self.track.seed,
-                "fps": self.fps, "speed": self.nominal_speed, "time_limit_s": self.time_limit_s,
-                "vehicle": asdict(self.vehicle), "disturbances": asdict(self.disturbances),
-                "camera": asdict(self.camera_params)}
+        return {
+            "env_id": "backseat/LaneFollow-v0",
+            "track": self.track_name,
+            "track_seed": None if self.track is None else self.track.seed,
+            "fps": self.fps,
+            "speed": self.nominal_speed,
+            "time_limit_s": self.time_limit_s,
+            "vehicle": asdict(self.vehicle),
+            "disturbances": asdict(self.disturbances),
+            "camera": asdict(self.camera_params),
+        }

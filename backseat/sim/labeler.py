@@ -100,11 +100,17 @@ def annotators(n: int = 3, seed: int = 0) -> list[Annotator]:
     base = Annotator()
     out = []
     for i in range(n):
-        out.append(replace(base, name=f"synthetic-{i}", seed=int(rng.integers(2**31)),
-                           gain=float(base.gain * rng.uniform(0.7, 1.4)),
-                           delay_s=float(rng.uniform(0.2, 0.5)),
-                           smoothing_s=float(rng.uniform(0.08, 0.3)),
-                           noise_deg=float(rng.uniform(0.5, 2.0))))
+        out.append(
+            replace(
+                base,
+                name=f"synthetic-{i}",
+                seed=int(rng.integers(2**31)),
+                gain=float(base.gain * rng.uniform(0.7, 1.4)),
+                delay_s=float(rng.uniform(0.2, 0.5)),
+                smoothing_s=float(rng.uniform(0.08, 0.3)),
+                noise_deg=float(rng.uniform(0.5, 2.0)),
+            )
+        )
     return out
 
 

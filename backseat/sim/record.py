@@ -23,9 +23,16 @@ LABELS_DIR = "labels"
 the drive format ignores the folder, so labels stay per-annotator data beside the drive."""
 
 
-def record(driver: Driver, *, env: LaneFollowEnv | None = None, seconds: float = 60.0,
-           seed: int = 0, frames: bool = True, progress: Callable[[int, int], None] | None = None,
-           **env_kwargs: Any) -> Drive:
+def record(
+    driver: Driver,
+    *,
+    env: LaneFollowEnv | None = None,
+    seconds: float = 60.0,
+    seed: int = 0,
+    frames: bool = True,
+    progress: Callable[[int, int], None] | None = None,
+    **env_kwargs: Any,
+) -> Drive:
     """Drive ``driver`` for ``seconds`` of simulated time and return the drive.
 
     ``env`` defaults to ``LaneFollowEnv(track_seed=seed, time_limit_s=seconds, **env_kwargs)``
@@ -59,11 +66,23 @@ def record(driver: Driver, *, env: LaneFollowEnv | None = None, seconds: float =
             reason = info["reason"]
             if terminated:
                 break
-    meta = {**env.config(), **driver.describe(), "seed": seed, "seconds": seconds,
-            "reason": reason, "simulator": "backseat/LaneFollow-v0"}
-    return Drive(theta=np.asarray(thetas), t=np.asarray(ts), speed=np.asarray(speeds),
-                 pose=np.asarray(poses), frames=np.stack(imgs) if frames and imgs else None,
-                 theta_max_deg=env.vehicle.theta_max_deg, meta=meta)
+    meta = {
+        **env.config(),
+        **driver.describe(),
+        "seed": seed,
+        "seconds": seconds,
+        "reason": reason,
+        "simulator": "backseat/LaneFollow-v0",
+    }
+    return Drive(
+        theta=np.asarray(thetas),
+        t=np.asarray(ts),
+        speed=np.asarray(speeds),
+        pose=np.asarray(poses),
+        frames=np.stack(imgs) if frames and imgs else None,
+        theta_max_deg=env.vehicle.theta_max_deg,
+        meta=meta,
+    )
 
 
 def save_labels(drive_dir: str | Path, name: str, drive: Drive, corrections: np.ndarray) -> Path:

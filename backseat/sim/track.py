@@ -118,15 +118,15 @@ class Track:
         scale = lateral / np.maximum(cos_half, 0.2)
         return self.centre + np.stack([t[:, 1], -t[:, 0]], axis=1) * scale[:, None]
 
-    def corner_radius_ratios(self, params: VehicleParams | None = None,
-                             smooth_m: float = 5.0) -> np.ndarray:
+    def corner_radius_ratios(self, params: VehicleParams | None = None, smooth_m: float = 5.0) -> np.ndarray:
         """Radius of curvature along the track (every vertex, curvature smoothed over
         ``smooth_m``) divided by the car's minimum turning radius."""
         params = params or VehicleParams()
         k = max(1, int(round(smooth_m / VERTEX_SPACING_M)))
         kernel = np.ones(k) / k
-        curv = np.convolve(np.concatenate([self.curvature[-k:], self.curvature, self.curvature[:k]]),
-                           kernel, mode="same")[k:-k]
+        curv = np.convolve(
+            np.concatenate([self.curvature[-k:], self.curvature, self.curvature[:k]]), kernel, mode="same"
+        )[k:-k]
         return 1.0 / np.maximum(np.abs(curv), 1e-9) / params.min_turn_radius_m
 
     def bounds(self, margin: float = 0.0) -> tuple[float, float, float, float]:
@@ -175,8 +175,9 @@ class Track:
 
 
 # ---- procedural generation ----------------------------------------------------------------
-def _polar_curvature(phi: np.ndarray, amps: np.ndarray, phases: np.ndarray, ks: np.ndarray,
-                     lam: float, r0: float) -> tuple[np.ndarray, np.ndarray]:
+def _polar_curvature(
+    phi: np.ndarray, amps: np.ndarray, phases: np.ndarray, ks: np.ndarray, lam: float, r0: float
+) -> tuple[np.ndarray, np.ndarray]:
     arg = ks[:, None] * phi[None, :] + phases[:, None]
     a = (lam * amps)[:, None]
     r = r0 * (1.0 + np.sum(a * np.cos(arg), axis=0))
@@ -210,9 +211,13 @@ def min_separation(track: Track, step: int = 4) -> float:
     return float(dist[far].min()) if np.any(far) else math.inf
 
 
-def generate_track(seed: int, difficulty: str | Difficulty = "easy", *,
-                   vehicle: VehicleParams | None = None,
-                   half_width: float = LANE_WIDTH_M + EDGE_LINE_M) -> Track:
+def generate_track(
+    seed: int,
+    difficulty: str | Difficulty = "easy",
+    *,
+    vehicle: VehicleParams | None = None,
+    half_width: float = LANE_WIDTH_M + EDGE_LINE_M,
+) -> Track:
     """A smooth closed loop from ``seed``: a star-shaped curve r(φ) = R0 (1 + λ Σ a_k cos(kφ + p_k))
     whose harmonic strength λ is found by bisection so that its tightest corner has exactly the
     radius drawn from ``difficulty``. Deterministic for a seed (its own generator, independent of
@@ -249,8 +254,13 @@ def generate_track(seed: int, difficulty: str | Difficulty = "easy", *,
         pts = np.stack([r * np.cos(phi), r * np.sin(phi)], axis=1)
         if rng.random() < 0.5:
             pts = pts[::-1]  # drive clockwise
-        track = Track(resample_closed(pts), half_width=half_width, name=name, seed=int(seed),
-                      meta={"corner_radius_ratio": float(ratio), "mean_radius_m": float(r0)})
+        track = Track(
+            resample_closed(pts),
+            half_width=half_width,
+            name=name,
+            seed=int(seed),
+            meta={"corner_radius_ratio": float(ratio), "mean_radius_m": float(r0)},
+        )
         if min_separation(track) > 2 * (half_width + SHOULDER_M + 2.0):
             return track
     raise RuntimeError(f"could not generate a {name} track for seed {seed}")

@@ -23,8 +23,7 @@ def test_optimal_driver_lasts_to_the_time_cap_on_easy_tracks_but_zero_steering_l
 @pytest.mark.parametrize("kind", ["swerve", "lane_change"])
 @pytest.mark.parametrize("side", ["left", "right"])
 def test_suboptimal_demos_stay_on_the_road_yet_deviate_to_their_side(kind, side):
-    drive = record(make_driver(kind, side), seconds=30, seed=2, frames=False,
-                   track="paper-like")
+    drive = record(make_driver(kind, side), seconds=30, seed=2, frames=False, track="paper-like")
     assert drive.meta["reason"] == "time_limit" and len(drive) == 600
     from backseat.sim.dynamics import CarState, VehicleParams, wheel_positions
     from backseat.sim.labeler import track_for_drive

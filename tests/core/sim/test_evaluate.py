@@ -29,8 +29,14 @@ def test_trials_are_independent_and_reproducible():
 def test_summary_and_metrics():
     res = evaluate(make_driver("optimal"), trials=2, seed=0, time_limit_s=10)
     s = res.summary()
-    for m in ("time_lasted_s", "distance_m", "mean_abs_lateral_m", "interventions_per_km",
-              "smoothness", "saturated_share"):
+    for m in (
+        "time_lasted_s",
+        "distance_m",
+        "mean_abs_lateral_m",
+        "interventions_per_km",
+        "smoothness",
+        "saturated_share",
+    ):
         assert set(s[m]) == {"mean", "std", "min", "max"}
     assert s["time_lasted_s"]["mean"] == pytest.approx(10.0)
     assert s["distance_m"]["mean"] == pytest.approx(100.0, rel=0.1)
@@ -41,8 +47,7 @@ def test_summary_and_metrics():
 
 
 def test_interventions_mode_drives_on_and_counts(tmp_path):
-    res = evaluate(lambda obs: 0.0, trials=1, seed=0, time_limit_s=15, interventions=True,
-                   video_dir=tmp_path)
+    res = evaluate(lambda obs: 0.0, trials=1, seed=0, time_limit_s=15, interventions=True, video_dir=tmp_path)
     t = res.trials[0]
     assert t.interventions >= 2 and t.steps == 300
     assert t.time_lasted_s < 15 and t.interventions_per_km > 0

@@ -14,15 +14,15 @@ from backseat.sim.record import load_labels, record, save_labels
 
 
 def _swerve(side="left", seconds=20.0, frames=False):
-    return record(make_driver("swerve", side), seconds=seconds, seed=4, frames=frames,
-                  track="paper-like")
+    return record(make_driver("swerve", side), seconds=seconds, seed=4, frames=frames, track="paper-like")
 
 
 def test_corrections_point_toward_the_optimal_steering():
     drive = _swerve("left")
     track = track_for_drive(drive)
-    opt = np.array([optimal_theta(track, *map(float, p), float(v))
-                    for p, v in zip(drive.pose, drive.speed, strict=True)])
+    opt = np.array(
+        [optimal_theta(track, *map(float, p), float(v)) for p, v in zip(drive.pose, drive.speed, strict=True)]
+    )
     want = (opt - drive.theta) * drive.theta_max_deg
     ideal = Annotator(delay_s=0.0, smoothing_s=0.0, noise_deg=0.0, gain=1.0)
     c = ideal.label(drive, track)

@@ -23,8 +23,9 @@ def test_tightest_corner_matches_the_difficulty(preset):
 
 
 def test_harder_presets_have_tighter_corners():
-    med = {p: np.median([generate_track(s, p).corner_radius_ratios().min() for s in range(3)])
-           for p in PRESETS}
+    med = {
+        p: np.median([generate_track(s, p).corner_radius_ratios().min() for s in range(3)]) for p in PRESETS
+    }
     assert med["hard"] < med["paper-like"] < med["easy"]
 
 
