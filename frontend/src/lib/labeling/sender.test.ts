@@ -1,0 +1,218 @@
+import "fake-indexeddb/auto";
+import { IDBFactory } from "fake-indexeddb";
+import { describe, expect, it } from "vitest";
+import { backoffDelay } from "./backoff";
+import type { Sample } from "./sampler";
+import { type PostResult, SampleSender, type SenderStatus, type Timers } from "./sender";
+import { type Batch, IdbSampleStore } from "./store";
+
+const scope = { driveId: 3, passId: 7 };
+
+function samples(from: number, to: number, c = 0.1): Sample[] {
+  return Array.from({ length: to - from + 1 }, (_, i) => ({ frame: from + i, c, t: 1000 + from + i }));
+}
+
+/** Timers under the test's control: run() fires everything due. */
+function fakeTimers() {
+  let now = 0;
+  let next = 1;
+  const due = new Map<number, { at: number; fn: () => void }>();
+  const timers: Timers = {
+    now: () => now,
+    setTimeout: (fn, ms) => {
+      const id = next++;
+      due.set(id, { at: now + ms, fn });
+      return id;
+    },
+    clearTimeout: (h) => void due.delete(h as number),
+  };
+  async function advance(ms: number) {
+    const end = now + ms;
+    for (;;) {
+      const first = [...due.entries()].sort((a, b) => a[1].at - b[1].at)[0];
+      if (!first || first[1].at > end) break;
+      due.delete(first[0]);
+      now = first[1].at;
+      first[1].fn();
+      // let the async flush settle (IndexedDB callbacks are macrotasks in fake-indexeddb)
+      for (let i = 0; i < 20; i++) await new Promise((r) => setTimeout(r, 0));
+    }
+    now = end;
+  }
+  return { timers, advance, pending: () => due.size };
+}
+
+async function newStore() {
+  return IdbSampleStore.open(1, new IDBFactory());
+}
+
+describe("backoffDelay", () => {
+  it("doubles from the base up to the cap, with jitter below the nominal delay", () => {
+    const opts = { baseMs: 1000, maxMs: 8000, jitter: 0 };
+    expect([1, 2, 3, 4, 5, 9].map((n) => backoffDelay(n, opts))).toEqual([1000, 2000, 4000, 8000, 8000, 8000]);
+    const jittered = { ...opts, jitter: 0.5 };
+    expect(backoffDelay(3, jittered, () => 0)).toBe(4000);
+    expect(backoffDelay(3, jittered, () => 1)).toBe(2000);
+  });
+});
+
+describe("IdbSampleStore", () => {
+  it("keeps one pending sample per frame, the newest", async () => {
+    const store = await newStore();
+    await store.add(scope, samples(0, 4, 0.1));
+    await store.add(scope, samples(2, 3, 0.9));
+    expect(await store.count()).toBe(5);
+    const batch = await store.cutBatch(100, () => "b1");
+    expect(batch?.samples.map((s) => s.c)).toEqual([0.1, 0.1, 0.9, 0.9, 0.1]);
+    expect(batch?.seq).toBe(1);
+  });
+
+  it("cuts batches of one scope with increasing seq, kept until acknowledged", async () => {
+    const store = await newStore();
+    await store.add(scope, samples(0, 9));
+    await store.add({ driveId: 4, passId: 8 }, [{ frame: 0, c: 0, t: 99999 }]);
+    const a = await store.cutBatch(6, () => "a");
+    const b = await store.cutBatch(6, () => "b");
+    expect(a?.samples.map((s) => s.frame)).toEqual([0, 1, 2, 3, 4, 5]);
+    expect(b?.samples.map((s) => s.frame)).toEqual([6, 7, 8, 9]);
+    expect([a?.seq, b?.seq]).toEqual([1, 2]);
+    expect((await store.batches()).map((x) => x.clientBatchId)).toEqual(["a", "b"]);
+    expect(await store.count()).toBe(11);
+    await store.ack("a");
+    expect(await store.count()).toBe(5);
+    const c = await store.cutBatch(6, () => "c");
+    expect(c).toMatchObject({ driveId: 4, passId: 8, seq: 1 });
+  });
+
+  it("survives closing and reopening (a reload)", async () => {
+    const factory = new IDBFactory();
+    const first = await IdbSampleStore.open(1, factory);
+    await first.add(scope, samples(0, 2));
+    await first.cutBatch(2, () => "kept");
+    first.close();
+    const second = await IdbSampleStore.open(1, factory);
+    expect((await second.batches()).map((b) => b.clientBatchId)).toEqual(["kept"]);
+    expect(await second.count()).toBe(3);
+    expect(await second.lastSeq(scope)).toBe(1);
+  });
+});
+
+describe("SampleSender", () => {
+  function recordingPost(results: PostResult["kind"][]) {
+    const sent: Batch[] = [];
+    const post = async (batch: Batch): Promise<PostResult> => {
+      sent.push(structuredClone(batch));
+      const kind = results.shift() ?? "ok";
+      return kind === "ok" ? { kind } : { kind, reason: kind === "retry" ? "HTTP 503" : "frame 99 out of range" };
+    };
+    return { sent, post };
+  }
+
+  it("sends what is buffered every interval, then reports saved", async () => {
+    const store = await newStore();
+    const { timers, advance } = fakeTimers();
+    const { sent, post } = recordingPost([]);
+    const statuses: SenderStatus[] = [];
+    const sender = new SampleSender({ store, post, timers, onStatus: (s) => statuses.push(s), newId: () => `id${sent.length}` });
+    sender.start();
+    await store.add(scope, samples(0, 29));
+    await advance(1000);
+    expect(sent).toHaveLength(1);
+    expect(sent[0]?.samples).toHaveLength(30);
+    await store.add(scope, samples(30, 59));
+    await advance(1000);
+    expect(sent).toHaveLength(2);
+    expect(sent[1]?.seq).toBe(2);
+    expect(statuses.at(-1)).toMatchObject({ state: "saved", buffered: 0 });
+    sender.stop();
+  });
+
+  it("keeps the batch on failure and retries the same batch id with backoff", async () => {
+    const store = await newStore();
+    const { timers, advance } = fakeTimers();
+    const { sent, post } = recordingPost(["retry", "retry", "ok"]);
+    let id = 0;
+    const sender = new SampleSender({
+      store,
+      post,
+      timers,
+      backoff: { baseMs: 1000, maxMs: 30_000, jitter: 0 },
+      newId: () => `b${++id}`,
+    });
+    await store.add(scope, samples(0, 9));
+    sender.start();
+    await advance(0);
+    expect(sent).toHaveLength(1);
+    expect(sender.current).toMatchObject({ state: "unsaved", buffered: 10, failures: 1, reason: "HTTP 503" });
+    await advance(999);
+    expect(sent).toHaveLength(1); // waits out the backoff
+    await advance(1);
+    expect(sent).toHaveLength(2);
+    expect(sender.current.failures).toBe(2);
+    await advance(1999);
+    expect(sent).toHaveLength(2);
+    await advance(1);
+    expect(sent.map((b) => b.clientBatchId)).toEqual(["b1", "b1", "b1"]);
+    expect(sender.current).toMatchObject({ state: "saved", buffered: 0 });
+    sender.stop();
+  });
+
+  it("resends a buffer left by an earlier page before cutting new batches", async () => {
+    const factory = new IDBFactory();
+    const before = await IdbSampleStore.open(1, factory);
+    await before.add(scope, samples(0, 4));
+    await before.cutBatch(3, () => "left-over");
+    before.close();
+    const store = await IdbSampleStore.open(1, factory);
+    const { timers, advance } = fakeTimers();
+    const { sent, post } = recordingPost([]);
+    const sender = new SampleSender({ store, post, timers, newId: () => "new" });
+    sender.start();
+    await advance(0);
+    expect(sent.map((b) => [b.clientBatchId, b.seq, b.samples.map((s) => s.frame)])).toEqual([
+      ["left-over", 1, [0, 1, 2]],
+      ["new", 2, [3, 4]],
+    ]);
+    sender.stop();
+  });
+
+  it("stops on a rejected batch and keeps it", async () => {
+    const store = await newStore();
+    const { timers, advance, pending } = fakeTimers();
+    const { sent, post } = recordingPost(["rejected"]);
+    const sender = new SampleSender({ store, post, timers });
+    await store.add(scope, samples(0, 1));
+    sender.start();
+    await advance(0);
+    expect(sender.current).toMatchObject({ state: "rejected", reason: "frame 99 out of range", buffered: 2 });
+    expect(pending()).toBe(0);
+    await advance(10_000);
+    expect(sent).toHaveLength(1);
+  });
+
+  it("treats a thrown error (offline) as retryable and nudge() skips the wait", async () => {
+    const store = await newStore();
+    const { timers, advance } = fakeTimers();
+    let offline = true;
+    let calls = 0;
+    const sender = new SampleSender({
+      store,
+      timers,
+      post: async () => {
+        calls++;
+        if (offline) throw new TypeError("Failed to fetch");
+        return { kind: "ok" };
+      },
+    });
+    await store.add(scope, samples(0, 1));
+    sender.start();
+    await advance(0);
+    expect(sender.current).toMatchObject({ state: "unsaved", reason: "Failed to fetch" });
+    offline = false;
+    sender.nudge();
+    await advance(0);
+    expect(calls).toBe(2);
+    expect(sender.current.state).toBe("saved");
+    sender.stop();
+  });
+});

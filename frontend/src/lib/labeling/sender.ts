@@ -1,0 +1,175 @@
+// Sends the buffered samples to the server, at least every second, through the
+// idempotent batch API; on failure keeps them and retries with backoff.
+//
+// Outcomes of one POST, as `post` reports them:
+// - "ok": stored (or already stored: a retried batch id is idempotent), drop it;
+// - "retry": offline, timeout, 401 (logged out), 429 or 5xx: keep it, back off;
+// - "rejected": the server refused the batch for good (a 4xx naming a bad
+//   field). It stays in the buffer so nothing is silently lost, the sender
+//   stops, and the UI shows the server's message.
+
+import { backoffDelay, type BackoffOptions, DEFAULT_BACKOFF } from "./backoff";
+import type { Batch, SampleStore } from "./store";
+
+export type PostResult = { kind: "ok" } | { kind: "retry"; reason: string } | { kind: "rejected"; reason: string };
+
+export interface SenderStatus {
+  /** Samples in the buffer (pending + unacknowledged batches). */
+  buffered: number;
+  /** "saved": nothing buffered; "saving": buffered, the last try worked; "unsaved": the last try failed. */
+  state: "saved" | "saving" | "unsaved" | "rejected";
+  /** Why the last try failed. */
+  reason: string | null;
+  /** When the next retry is due (ms since the epoch), while unsaved. */
+  retryAt: number | null;
+  failures: number;
+}
+
+export interface Timers {
+  now: () => number;
+  setTimeout: (fn: () => void, ms: number) => unknown;
+  clearTimeout: (handle: unknown) => void;
+}
+
+export interface SenderOptions {
+  store: SampleStore;
+  post: (batch: Batch) => Promise<PostResult>;
+  onStatus?: (status: SenderStatus) => void;
+  intervalMs?: number;
+  maxBatch?: number;
+  backoff?: BackoffOptions;
+  timers?: Timers;
+  newId?: () => string;
+  random?: () => number;
+}
+
+const realTimers: Timers = {
+  now: () => Date.now(),
+  setTimeout: (fn, ms) => setTimeout(fn, ms),
+  clearTimeout: (h) => clearTimeout(h as ReturnType<typeof setTimeout>),
+};
+
+export function newBatchId(): string {
+  return crypto.randomUUID();
+}
+
+export class SampleSender {
+  private readonly o: Required<Omit<SenderOptions, "onStatus">> & Pick<SenderOptions, "onStatus">;
+  private timer: unknown = null;
+  private running = false;
+  private flushing: Promise<void> | null = null;
+  private status: SenderStatus = { buffered: 0, state: "saved", reason: null, retryAt: null, failures: 0 };
+
+  constructor(opts: SenderOptions) {
+    this.o = {
+      intervalMs: 1000,
+      maxBatch: 500,
+      backoff: DEFAULT_BACKOFF,
+      timers: realTimers,
+      newId: newBatchId,
+      random: Math.random,
+      ...opts,
+    };
+  }
+
+  get current(): SenderStatus {
+    return this.status;
+  }
+
+  /** Starts sending: at once (a reload resends what the last page left), then every interval. */
+  start(): void {
+    if (this.running) return;
+    this.running = true;
+    this.schedule(0);
+  }
+
+  stop(): void {
+    this.running = false;
+    if (this.timer !== null) this.o.timers.clearTimeout(this.timer);
+    this.timer = null;
+  }
+
+  /** Try now (coming back online, leaving the page), ignoring the backoff. */
+  nudge(): void {
+    if (!this.running || this.status.state === "rejected") return;
+    this.schedule(0);
+  }
+
+  /** Sends everything that is buffered now; resolves when done or when a try failed. */
+  flush(): Promise<void> {
+    if (!this.flushing) {
+      this.flushing = this.sendAll().finally(() => {
+        this.flushing = null;
+      });
+    }
+    return this.flushing;
+  }
+
+  private schedule(ms: number): void {
+    if (!this.running) return;
+    if (this.timer !== null) this.o.timers.clearTimeout(this.timer);
+    this.timer = this.o.timers.setTimeout(() => {
+      this.timer = null;
+      void this.tick();
+    }, ms);
+  }
+
+  private async tick(): Promise<void> {
+    let delay = this.o.intervalMs;
+    try {
+      await this.flush();
+      if (this.status.state === "unsaved" && this.status.retryAt !== null) {
+        delay = Math.max(0, this.status.retryAt - this.o.timers.now());
+      }
+    } catch (e) {
+      this.update({ state: "unsaved", reason: e instanceof Error ? e.message : String(e) });
+    }
+    if (this.status.state !== "rejected") this.schedule(delay);
+  }
+
+  private async sendAll(): Promise<void> {
+    const { store } = this.o;
+    for (;;) {
+      let batches = await store.batches();
+      if (batches.length === 0) {
+        const cut = await store.cutBatch(this.o.maxBatch, this.o.newId);
+        if (!cut) break;
+        batches = [cut];
+      }
+      for (const batch of batches) {
+        let result: PostResult;
+        try {
+          result = await this.o.post(batch);
+        } catch (e) {
+          result = { kind: "retry", reason: e instanceof Error ? e.message : String(e) };
+        }
+        if (result.kind === "ok") {
+          await store.ack(batch.clientBatchId);
+          this.update({ state: "saving", reason: null, retryAt: null, failures: 0 });
+          continue;
+        }
+        if (result.kind === "rejected") {
+          this.update({ state: "rejected", reason: result.reason, retryAt: null });
+          await this.refreshCount();
+          return;
+        }
+        const failures = this.status.failures + 1;
+        const wait = backoffDelay(failures, this.o.backoff, this.o.random);
+        this.update({ state: "unsaved", reason: result.reason, failures, retryAt: this.o.timers.now() + wait });
+        await this.refreshCount();
+        return;
+      }
+    }
+    await this.refreshCount();
+    if (this.status.buffered === 0) this.update({ state: "saved", reason: null, retryAt: null, failures: 0 });
+  }
+
+  private async refreshCount(): Promise<void> {
+    this.update({ buffered: await this.o.store.count() });
+  }
+
+  private update(patch: Partial<SenderStatus>): void {
+    this.status = { ...this.status, ...patch };
+    this.o.onStatus?.(this.status);
+  }
+}
