@@ -70,8 +70,8 @@ PAIRS = [
 
 
 @pytest.mark.shared_data
-@pytest.mark.skipif(not AUTHORS.is_dir(), reason=f"authors' data not found at {AUTHORS}")
-def test_real_authors_labels(capsys):
+def test_real_authors_labels(capsys, shared_data):
+    # shared_data skips on a fresh clone and fails under CI=true when the data is missing.
     report = {}
     for first, second in PAIRS:
         a = read_authors_csv(AUTHORS / f"{first}.csv")
