@@ -18,7 +18,7 @@ CARRACING_ID = "backseat/CarRacingFourWheel-v0"
 if ENV_ID not in registry:
     register(id=ENV_ID, entry_point="backseat.sim.env:LaneFollowEnv", max_episode_steps=None)
 if CARRACING_ID not in registry:
-    register(id=CARRACING_ID, entry_point="backseat.sim.carracing:make_carracing")
+    register(id=CARRACING_ID, entry_point="backseat.sim.carracing:CarRacingFourWheel", max_episode_steps=None)
 
 __all__ = [
     "ENV_ID",

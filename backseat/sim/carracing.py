@@ -1,12 +1,14 @@
 """gymnasium ``CarRacing-v3`` behind the same interface as ``backseat/LaneFollow-v0``.
 
-CarRacing ends an episode only when the car is far outside the playfield; this adapter adds
-the paper's rule — the episode fails when **all four wheels are off the road**, read from
-each wheel's road-tile contacts (``car.wheels[i].tiles``) — takes steering only (a speed
-controller works gas and brake), and observes either a front view rendered by our camera
-from CarRacing's own track (``observation="front"``, the default) or CarRacing's native
-96×96 top-down image (``observation="topdown"``). With the front view, CarRacing's per-step
-pygame drawing is skipped, so evaluation does not pay for it.
+CarRacing ends an episode only when the car is far outside the playfield (or has finished a
+lap); this adapter ends it when **all four wheels are off the road**, read from each wheel's
+road-tile contacts (``car.wheels[i].tiles``, kept by CarRacing's contact listener), or when
+the car makes no progress along the track for a few seconds, and drives on past the end of
+a lap. It takes steering only — a speed controller works gas and brake — with the sign of
+``backseat/LaneFollow-v0`` (positive steers left), and observes either a front view rendered
+by our camera from CarRacing's own track (``observation="front"``, the default) or
+CarRacing's native 96×96 top-down image (``observation="topdown"``). With the front view,
+CarRacing's per-step pygame drawing is skipped, so evaluation does not pay for it.
 
 Box2D is an optional dependency (``pip install "gymnasium[box2d]"``); it is imported only
 when an adapter is made.
@@ -15,6 +17,8 @@ when an adapter is made.
 from __future__ import annotations
 
 import math
+from collections import deque
+from dataclasses import asdict
 from typing import Any
 
 import gymnasium as gym
@@ -22,142 +26,268 @@ import numpy as np
 from gymnasium import spaces
 
 from backseat.sim.camera import Camera, CameraParams, RoadMap
+from backseat.sim.env import NO_PROGRESS_M, NO_PROGRESS_S, TIME_LIMIT_S
 from backseat.sim.track import Track
+
+OFF_ROAD_REWARD = -100.0
+"""Added to the reward on a failure (CarRacing's own penalty for leaving the playfield)."""
 
 
 def box2d_available() -> bool:
+    """Whether CarRacing can run here (Box2D and pygame importable)."""
     try:
         import Box2D  # noqa: F401
+        import pygame  # noqa: F401
     except ImportError:
         return False
     return True
 
 
-class CarRacingFourWheel(gym.Wrapper):
-    """CarRacing-v3 with steering-only actions, the four-wheel off-road rule and a front view."""
+class CarRacingFourWheel(gym.Env):
+    """CarRacing-v3 with steering-only actions, the four-wheel off-road rule and a front view.
+
+    ## Action space
+    ``Box(-1, 1, (1,), float32)``: steering as a fraction of CarRacing's full lock, positive
+    to the left (CarRacing's own sign is the opposite). Gas and brake come from a
+    proportional controller holding ``target_speed`` (CarRacing units/s, about m/s).
+
+    ## Observation space
+    ``observation="front"``: ``Box(0, 255, (height, width, 3), uint8)``, our camera's view of
+    CarRacing's road (same width, drawn with our road markings). ``observation="topdown"``:
+    CarRacing's native ``Box(0, 255, (96, 96, 3), uint8)`` image.
+
+    ## Episode end
+    Terminated when all four wheels touch no road tile (``info["reason"] == "off_road"``), the
+    car leaves CarRacing's playfield (``"off_road"``), or it gains less than
+    ``NO_PROGRESS_M`` along the track in ``NO_PROGRESS_S`` (``"no_progress"``); truncated at
+    ``time_limit_s`` of simulated time (``"time_limit"``). Finishing a lap does not end it.
+
+    ## Reward
+    CarRacing's (+1000/N per new tile, -0.1 per step) plus ``OFF_ROAD_REWARD`` on a failure.
+
+    ## Info
+    ``x, y, yaw, speed, t, lateral`` (metres right of the centreline), ``heading_error``,
+    ``s, distance, laps, wheels_off, reason, track, track_seed`` (the reset seed).
+
+    ## Arguments
+    ``observation``, ``width``, ``height`` (front view size), ``target_speed``,
+    ``time_limit_s``, ``camera`` (:class:`CameraParams`, overrides width/height),
+    ``render_mode`` (``"rgb_array"``: the last observation), and keyword arguments passed to
+    ``CarRacing`` (``domain_randomize``, ``lap_complete_percent``).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
 
     def __init__(
         self,
-        env: gym.Env,
         *,
         observation: str = "front",
         width: int = 160,
         height: int = 120,
-        target_speed: float = 30.0,
+        target_speed: float = 20.0,
+        time_limit_s: float = TIME_LIMIT_S,
+        camera: CameraParams | None = None,
+        render_mode: str | None = None,
+        **carracing_kwargs: Any,
     ) -> None:
-        super().__init__(env)
+        if not box2d_available():
+            raise ImportError('CarRacing needs Box2D and pygame: pip install "gymnasium[box2d]"')
         if observation not in ("front", "topdown"):
             raise ValueError(f"observation {observation!r} must be 'front' or 'topdown'")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode {render_mode!r} is not one of {self.metadata['render_modes']}")
+        from gymnasium.envs.box2d import car_racing
+
+        self._cr_module = car_racing
+        self.carracing = car_racing.CarRacing(render_mode=None, continuous=True, **carracing_kwargs)
         self.observation = observation
+        self.render_mode = render_mode
         self.target_speed = float(target_speed)
-        self.camera_params = CameraParams(width=width, height=height, height_m=1.3, forward_m=0.0)
+        self.time_limit_s = float(time_limit_s)
+        self.fps = float(car_racing.FPS)
+        # CarRacing's road is 13.3 m wide for a 2.2 m car: a wider, steeper view than
+        # LaneFollow's keeps both edges in sight
+        self.camera_params = camera or CameraParams(
+            width=width, height=height, hfov_deg=90.0, pitch_deg=10.0, height_m=1.6, forward_m=0.5
+        )
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         if observation == "front":
-            self.observation_space = spaces.Box(0, 255, (height, width, 3), np.uint8)
-            base = env.unwrapped
-            # the native state image is drawn with pygame every step; the front view does not
-            # need it (CarRacing only stores it as the observation)
-            base._render = lambda *a, **k: None  # type: ignore[attr-defined]
+            p = self.camera_params
+            self.observation_space = spaces.Box(0, 255, (p.height, p.width, 3), np.uint8)
+            # CarRacing draws its 96x96 state image with pygame every step only to return it;
+            # the front view does not need it
+            self.carracing._render = lambda *a, **k: None  # type: ignore[method-assign]
         else:
-            self.observation_space = env.observation_space
+            self.observation_space = self.carracing.observation_space
         self.camera: Camera | None = None
         self.track: Track | None = None
-        self.fps = float(env.metadata.get("render_fps", 50))
+        self._obs: np.ndarray | None = None
+        self._seed: int | None = None
         self._t = 0.0
+        self._steps = 0
         self._distance = 0.0
+        self._s = 0.0
+        self._hint = 0
+        self._reason: str | None = None
+        self._progress_log: deque[tuple[float, float]] = deque()
 
-    def _pose(self) -> tuple[float, float, float, float]:
-        car = self.env.unwrapped.car  # type: ignore[attr-defined]
-        x, y = car.hull.position
-        v = car.hull.linearVelocity
-        return float(x), float(y), float(car.hull.angle) + math.pi / 2, float(math.hypot(v[0], v[1]))
+    # ---- state ------------------------------------------------------------------------------
+    @property
+    def car(self) -> Any:
+        """CarRacing's Box2D car (``hull``, ``wheels``)."""
+        return self.carracing.car
+
+    def pose(self) -> tuple[float, float, float, float]:
+        """``(x, y, yaw, speed)``: hull centre, heading (radians from +x, counterclockwise)."""
+        car: Any = self.carracing.car
+        hull = car.hull
+        x, y = hull.position
+        v = hull.linearVelocity
+        return float(x), float(y), float(hull.angle) + math.pi / 2, float(math.hypot(v[0], v[1]))
+
+    def wheels_off(self) -> int:
+        """How many wheels touch no road tile."""
+        car: Any = self.carracing.car
+        return sum(1 for w in car.wheels if not w.tiles)
 
     def _observe(self, native: Any) -> np.ndarray:
         if self.observation == "topdown":
-            return native
-        assert self.camera is not None
-        x, y, yaw, _ = self._pose()
-        return self.camera.render(x, y, yaw)
+            obs = np.asarray(native, dtype=np.uint8)
+        else:
+            assert self.camera is not None
+            x, y, yaw, _ = self.pose()
+            obs = self.camera.render(x, y, yaw)
+        self._obs = obs
+        return obs
 
-    def _wheels_off(self) -> int:
-        wheels = self.env.unwrapped.car.wheels  # type: ignore[attr-defined]
-        return sum(int(len(w.tiles) == 0) for w in wheels)
-
-    def _info(self, info: dict[str, Any]) -> dict[str, Any]:
-        x, y, yaw, speed = self._pose()
+    def _project(self) -> tuple[float, float, float]:
         assert self.track is not None
-        proj = self.track.project(np.array([[x, y]]))
+        x, y, yaw, _ = self.pose()
+        proj = self.track.project(np.array([[x, y]]), hint=self._hint)
+        self._hint = int(proj.index[0])
+        heading_error = math.remainder(yaw - float(self.track.heading[self._hint]), math.tau)
+        return float(proj.s[0]), float(proj.lateral[0]), heading_error
+
+    def _info(self, lateral: float, heading_error: float, extra: dict[str, Any]) -> dict[str, Any]:
+        assert self.track is not None
+        x, y, yaw, speed = self.pose()
         return {
-            **info,
+            **extra,
             "x": x,
             "y": y,
             "yaw": yaw,
             "speed": speed,
             "t": self._t,
-            "lateral": float(proj.lateral[0]),
-            "s": float(proj.s[0]),
+            "lateral": lateral,
+            "heading_error": heading_error,
+            "s": self._s,
             "distance": self._distance,
-            "wheels_off": self._wheels_off(),
+            "laps": int(self._distance // self.track.length),
+            "wheels_off": self.wheels_off(),
+            "reason": self._reason,
             "track": "carracing",
-            "track_seed": None,
+            "track_seed": self._seed,
         }
 
+    # ---- gymnasium ----------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        native, info = self.env.reset(seed=seed, options=options)
-        base: Any = self.env.unwrapped
-        centre = np.array([[p[2], p[3]] for p in base.track], dtype=np.float64)
-        from gymnasium.envs.box2d.car_racing import TRACK_WIDTH
-
-        self.track = Track(centre, half_width=float(TRACK_WIDTH), name="carracing")
-        self.camera = Camera(RoadMap(self.track, pixels_per_m=4.0), self.camera_params)
+        super().reset(seed=seed)
+        native, extra = self.carracing.reset(seed=seed, options=options)
+        self._seed = seed
+        cr: Any = self.carracing
+        centre = np.array([[p[2], p[3]] for p in cr.track], dtype=np.float64)
+        self.track = Track(centre, half_width=float(self._cr_module.TRACK_WIDTH), name="carracing")
+        self.camera = Camera(RoadMap(self.track, pixels_per_m=6.0), self.camera_params)
         self._t = 0.0
+        self._steps = 0
         self._distance = 0.0
-        self._s = float(self.track.project(centre[:1]).s[0])
-        return self._observe(native), self._info(info)
+        self._hint = int(self.track.project(centre[:1]).index[0])
+        self._s, lateral, heading_error = self._project()
+        self._reason = None
+        self._progress_log = deque([(0.0, 0.0)])
+        return self._observe(native), self._info(lateral, heading_error, extra)
 
     def step(self, action):
-        steer = float(np.clip(np.asarray(action, np.float64).reshape(-1)[0], -1, 1))
-        _, _, _, speed = self._pose()
+        assert self.track is not None, "call reset() first"
+        steer = float(np.clip(np.asarray(action, np.float64).reshape(-1)[0], -1.0, 1.0))
+        speed = self.pose()[3]
         err = self.target_speed - speed
         gas = float(np.clip(0.1 * err, 0.0, 1.0))
         brake = float(np.clip(-0.05 * err, 0.0, 0.8))
-        native, reward, terminated, truncated, info = self.env.step(np.array([steer, gas, brake], np.float32))
-        self._t += 1.0 / self.fps
-        out = self._info(info)
+        native, reward, _, _, extra = self.carracing.step(np.array([-steer, gas, brake], np.float64))
+        extra.pop("lap_finished", None)
+        self._steps += 1
+        self._t = self._steps / self.fps
+        s_prev = self._s
+        self._s, lateral, heading_error = self._project()
+        self._distance += self.track.ds(s_prev, self._s)
+        self._progress_log.append((self._t, self._distance))
+        while self._progress_log and self._progress_log[0][0] < self._t - NO_PROGRESS_S - 1e-9:
+            self._progress_log.popleft()
+
+        x, y, _, _ = self.pose()
+        playfield = float(self._cr_module.PLAYFIELD)
+        terminated = truncated = False
+        if self.wheels_off() == 4 or abs(x) > playfield or abs(y) > playfield:
+            terminated, self._reason = True, "off_road"
+        elif self._t >= NO_PROGRESS_S - 1e-9 and self._distance - self._progress_log[0][1] < NO_PROGRESS_M:
+            terminated, self._reason = True, "no_progress"
+        elif self._t >= self.time_limit_s - 1e-9:
+            truncated, self._reason = True, "time_limit"
+        reward = float(reward) + (OFF_ROAD_REWARD if terminated else 0.0)
+        return self._observe(native), reward, terminated, truncated, self._info(lateral, heading_error, extra)
+
+    def render(self):
+        if self.render_mode == "rgb_array":
+            return None if self._obs is None else self._obs.copy()
+        return None
+
+    def close(self) -> None:
+        self.carracing.close()
+
+    # ---- beyond gymnasium: for evaluation and tests ---------------------------------------------
+    @property
+    def time_s(self) -> float:
+        """Simulated seconds since reset."""
+        return self._t
+
+    def intervene(self) -> None:
+        """Put the car back on the centreline where it is, pointing along the road, at rest
+        (a safety driver taking over); the episode clock and distance go on."""
         assert self.track is not None
-        self._distance += self.track.ds(self._s, out["s"])
-        self._s = out["s"]
-        out["distance"] = self._distance
-        out["reason"] = None
-        if out["wheels_off"] == 4:
-            terminated, out["reason"] = True, "off_road"
-        elif terminated:
-            out["reason"] = "off_road"
-        elif truncated:
-            out["reason"] = "time_limit"
-        return self._observe(native), reward, terminated, truncated, out
+        from gymnasium.envs.box2d.car_dynamics import Car
+
+        x, y, h = self.track.point_at(self._s, 0.0)
+        cr: Any = self.carracing
+        cr.car.destroy()
+        cr.car = Car(cr.world, h - math.pi / 2, x, y)
+        cr.world.Step(0.0, 6 * 30, 2 * 30)  # a zero-length step: only finds the tile contacts
+        self._s, _, _ = self._project()
+        self._reason = None
+        self._progress_log = deque([(self._t, self._distance)])
+        if self.observation == "front":
+            self._observe(None)
+        else:
+            self._observe(cr._render("state_pixels"))
+
+    def render_pose(self, x: float, y: float, yaw: float) -> np.ndarray:
+        """The front camera's frame at an arbitrary pose on the current track."""
+        assert self.camera is not None, "call reset() first"
+        return self.camera.render(x, y, yaw)
+
+    def config(self) -> dict[str, Any]:
+        """The parameters that define this environment's behaviour (for a drive's meta)."""
+        return {
+            "env_id": "backseat/CarRacingFourWheel-v0",
+            "observation": self.observation,
+            "track_seed": self._seed,
+            "fps": self.fps,
+            "target_speed": self.target_speed,
+            "time_limit_s": self.time_limit_s,
+            "camera": asdict(self.camera_params),
+        }
 
 
-def make_carracing(
-    *,
-    observation: str = "front",
-    width: int = 160,
-    height: int = 120,
-    target_speed: float = 30.0,
-    max_episode_steps: int = 15_000,
-    render_mode: str | None = None,
-    **kwargs: Any,
-) -> CarRacingFourWheel:
-    """``CarRacing-v3`` (continuous) wrapped with the four-wheel rule; needs Box2D."""
-    if not box2d_available():
-        raise ImportError('CarRacing needs Box2D: pip install "gymnasium[box2d]"')
-    env = gym.make(
-        "CarRacing-v3",
-        continuous=True,
-        render_mode=render_mode,
-        max_episode_steps=max_episode_steps,
-        **kwargs,
-    )
-    return CarRacingFourWheel(
-        env, observation=observation, width=width, height=height, target_speed=target_speed
-    )
+def make_carracing(**kwargs: Any) -> CarRacingFourWheel:
+    """``CarRacingFourWheel(**kwargs)``; needs Box2D."""
+    return CarRacingFourWheel(**kwargs)

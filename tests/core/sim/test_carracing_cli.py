@@ -1,23 +1,9 @@
-"""CarRacing adapter (when Box2D is present) and the ``backseat sim`` commands."""
+"""The ``backseat sim`` commands (the CarRacing adapter is tested in ``test_carracing.py``)."""
 
 from __future__ import annotations
 
 import numpy as np
-import pytest
 from typer.testing import CliRunner
-
-from backseat.sim.carracing import box2d_available
-
-
-@pytest.mark.skipif(
-    not box2d_available(), reason="Box2D is not installed here (pip install 'gymnasium[box2d]')"
-)
-def test_carracing_four_wheel_rule_ends_the_episode():
-    from backseat.evaluate import evaluate
-    from backseat.sim.carracing import make_carracing
-
-    res = evaluate(lambda obs: 1.0, lambda: make_carracing(), trials=1, max_seconds=30)
-    assert res.trials[0].reason == "off_road"
 
 
 def test_cli_record_label_render_evaluate(tmp_path):
