@@ -145,7 +145,9 @@ def serve(
     finally:
         for proc in procs.values():
             if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGTERM)
+                # SIGTERM to the leader only: uvicorn and Celery then shut their own children down
+                # cleanly (a warm Celery shutdown); the whole group is killed only if that hangs.
+                proc.terminate()
         deadline = time.time() + 10
         for proc in procs.values():
             try:
