@@ -113,12 +113,12 @@ export function normalizeSettings(value: unknown): InputSettings {
   }
   return {
     deviceId: typeof v.deviceId === "string" && v.deviceId ? v.deviceId : null,
-    axis: Math.round(num(v.axis, DEFAULT_SETTINGS.axis, 0, 31)),
+    axis: Math.round(num(v.axis, DEFAULT_SETTINGS.axis, 0, 15)),
     invert: typeof v.invert === "boolean" ? v.invert : DEFAULT_SETTINGS.invert,
     deadZone: num(v.deadZone, DEFAULT_SETTINGS.deadZone, 0, 0.9),
     gain: num(v.gain, DEFAULT_SETTINGS.gain, 0.1, 10),
     calibration,
-    rangeDeg: num(v.rangeDeg, DEFAULT_SETTINGS.rangeDeg, 1, 180),
+    rangeDeg: num(v.rangeDeg, DEFAULT_SETTINGS.rangeDeg, 1, 90),
     keyRampPerS: num(v.keyRampPerS, DEFAULT_SETTINGS.keyRampPerS, 0.1, 20),
   };
 }

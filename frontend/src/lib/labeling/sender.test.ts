@@ -64,7 +64,7 @@ describe("IdbSampleStore", () => {
     expect(await store.count()).toBe(5);
     const batch = await store.cutBatch(100, () => "b1");
     expect(batch?.samples.map((s) => s.c)).toEqual([0.1, 0.1, 0.9, 0.9, 0.1]);
-    expect(batch?.seq).toBe(1);
+    expect(batch?.seq).toBe(0);
   });
 
   it("cuts batches of one scope with increasing seq, kept until acknowledged", async () => {
@@ -75,13 +75,13 @@ describe("IdbSampleStore", () => {
     const b = await store.cutBatch(6, () => "b");
     expect(a?.samples.map((s) => s.frame)).toEqual([0, 1, 2, 3, 4, 5]);
     expect(b?.samples.map((s) => s.frame)).toEqual([6, 7, 8, 9]);
-    expect([a?.seq, b?.seq]).toEqual([1, 2]);
+    expect([a?.seq, b?.seq]).toEqual([0, 1]);
     expect((await store.batches()).map((x) => x.clientBatchId)).toEqual(["a", "b"]);
     expect(await store.count()).toBe(11);
     await store.ack("a");
     expect(await store.count()).toBe(5);
     const c = await store.cutBatch(6, () => "c");
-    expect(c).toMatchObject({ driveId: 4, passId: 8, seq: 1 });
+    expect(c).toMatchObject({ driveId: 4, passId: 8, seq: 0 });
   });
 
   it("survives closing and reopening (a reload)", async () => {
@@ -93,17 +93,18 @@ describe("IdbSampleStore", () => {
     const second = await IdbSampleStore.open(1, factory);
     expect((await second.batches()).map((b) => b.clientBatchId)).toEqual(["kept"]);
     expect(await second.count()).toBe(3);
-    expect(await second.lastSeq(scope)).toBe(1);
+    expect(await second.nextSeq(scope)).toBe(1);
   });
 });
 
 describe("SampleSender", () => {
-  function recordingPost(results: PostResult["kind"][]) {
+  function recordingPost(results: ("ok" | "retry" | "rejected")[]) {
     const sent: Batch[] = [];
     const post = async (batch: Batch): Promise<PostResult> => {
       sent.push(structuredClone(batch));
       const kind = results.shift() ?? "ok";
-      return kind === "ok" ? { kind } : { kind, reason: kind === "retry" ? "HTTP 503" : "frame 99 out of range" };
+      if (kind === "ok") return { kind };
+      return { kind, reason: kind === "retry" ? "HTTP 503" : "frame 99 out of range" };
     };
     return { sent, post };
   }
@@ -122,7 +123,7 @@ describe("SampleSender", () => {
     await store.add(scope, samples(30, 59));
     await advance(1000);
     expect(sent).toHaveLength(2);
-    expect(sent[1]?.seq).toBe(2);
+    expect(sent[1]?.seq).toBe(1);
     expect(statuses.at(-1)).toMatchObject({ state: "saved", buffered: 0 });
     sender.stop();
   });
@@ -170,9 +171,33 @@ describe("SampleSender", () => {
     sender.start();
     await advance(0);
     expect(sent.map((b) => [b.clientBatchId, b.seq, b.samples.map((s) => s.frame)])).toEqual([
-      ["left-over", 1, [0, 1, 2]],
-      ["new", 2, [3, 4]],
+      ["left-over", 0, [0, 1, 2]],
+      ["new", 1, [3, 4]],
     ]);
+    sender.stop();
+  });
+
+  it("renumbers a batch whose seq another tab took, keeping its id", async () => {
+    const store = await newStore();
+    const { timers, advance } = fakeTimers();
+    const sent: [string, number][] = [];
+    const sender = new SampleSender({
+      store,
+      timers,
+      newId: () => "mine",
+      post: async (b) => {
+        sent.push([b.clientBatchId, b.seq]);
+        return b.seq === 0 ? { kind: "renumber", seq: 5 } : { kind: "ok" };
+      },
+    });
+    await store.add(scope, samples(0, 1));
+    sender.start();
+    await advance(0);
+    expect(sent).toEqual([
+      ["mine", 0],
+      ["mine", 5],
+    ]);
+    expect(await store.nextSeq(scope)).toBe(6);
     sender.stop();
   });
 

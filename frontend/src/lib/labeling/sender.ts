@@ -4,6 +4,8 @@
 // Outcomes of one POST, as `post` reports them:
 // - "ok": stored (or already stored: a retried batch id is idempotent), drop it;
 // - "retry": offline, timeout, 401 (logged out), 429 or 5xx: keep it, back off;
+// - "renumber": the sequence number was taken by a batch from another tab:
+//   the same batch id goes again under the next free number;
 // - "rejected": the server refused the batch for good (a 4xx naming a bad
 //   field). It stays in the buffer so nothing is silently lost, the sender
 //   stops, and the UI shows the server's message.
@@ -11,7 +13,12 @@
 import { backoffDelay, type BackoffOptions, DEFAULT_BACKOFF } from "./backoff";
 import type { Batch, SampleStore } from "./store";
 
-export type PostResult = { kind: "ok" } | { kind: "retry"; reason: string } | { kind: "rejected"; reason: string };
+export type PostResult =
+  | { kind: "ok" }
+  | { kind: "retry"; reason: string }
+  | { kind: "rejected"; reason: string }
+  /** The seq was taken by another batch (another tab on the same pass): resend under `seq`. */
+  | { kind: "renumber"; seq: number };
 
 export interface SenderStatus {
   /** Samples in the buffer (pending + unacknowledged batches). */
@@ -129,7 +136,8 @@ export class SampleSender {
 
   private async sendAll(): Promise<void> {
     const { store } = this.o;
-    for (;;) {
+    let renumbers = 0;
+    outer: for (;;) {
       let batches = await store.batches();
       if (batches.length === 0) {
         const cut = await store.cutBatch(this.o.maxBatch, this.o.newId);
@@ -148,8 +156,13 @@ export class SampleSender {
           this.update({ state: "saving", reason: null, retryAt: null, failures: 0 });
           continue;
         }
-        if (result.kind === "rejected") {
-          this.update({ state: "rejected", reason: result.reason, retryAt: null });
+        if (result.kind === "renumber" && renumbers++ < 5) {
+          await store.renumber(batch.clientBatchId, result.seq);
+          continue outer;
+        }
+        if (result.kind === "renumber" || result.kind === "rejected") {
+          const reason = result.kind === "rejected" ? result.reason : `seq ${result.seq} conflict keeps recurring`;
+          this.update({ state: "rejected", reason, retryAt: null });
           await this.refreshCount();
           return;
         }

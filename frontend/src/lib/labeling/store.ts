@@ -44,10 +44,12 @@ export interface SampleStore {
   ack(clientBatchId: string): Promise<void>;
   /** Samples waiting in the buffer: pending plus those in unacknowledged batches. */
   count(): Promise<number>;
-  /** The last sequence number used for a scope (0 if none): the next batch takes the next one. */
-  lastSeq(scope: Scope): Promise<number>;
-  /** Starts the scope's sequence after `seq` (the server's highest for the pass, say). */
+  /** The sequence number the scope's next batch takes (0 for a new pass, as the server counts). */
+  nextSeq(scope: Scope): Promise<number>;
+  /** Moves the scope's sequence up to at least `seq` (the server's last seq + 1, say). */
   raiseSeq(scope: Scope, seq: number): Promise<void>;
+  /** Gives an unacknowledged batch another sequence number (the server had its number from another tab). */
+  renumber(clientBatchId: string, seq: number): Promise<void>;
 }
 
 const DB_VERSION = 1;
@@ -117,8 +119,8 @@ export class IdbSampleStore implements SampleStore {
     const rows = all.filter((s) => s.scope === oldest.scope).sort((a, b) => a.frame - b.frame).slice(0, max);
     const meta = tx.objectStore("meta");
     const seqKey = `seq:${oldest.scope}`;
-    const seq = (((await req(meta.get(seqKey))) as number | undefined) ?? 0) + 1;
-    meta.put(seq, seqKey);
+    const seq = ((await req(meta.get(seqKey))) as number | undefined) ?? 0;
+    meta.put(seq + 1, seqKey);
     const batch: Batch = {
       driveId: oldest.driveId,
       passId: oldest.passId,
@@ -154,7 +156,7 @@ export class IdbSampleStore implements SampleStore {
     return pending + batches.reduce((n, b) => n + b.samples.length, 0);
   }
 
-  async lastSeq(scope: Scope): Promise<number> {
+  async nextSeq(scope: Scope): Promise<number> {
     const tx = this.db.transaction("meta", "readonly");
     const seq = (await req(tx.objectStore("meta").get(`seq:${scopeKey(scope)}`))) as number | undefined;
     await done(tx);
@@ -167,6 +169,20 @@ export class IdbSampleStore implements SampleStore {
     const key = `seq:${scopeKey(scope)}`;
     const cur = ((await req(meta.get(key))) as number | undefined) ?? 0;
     if (seq > cur) meta.put(seq, key);
+    await done(tx);
+  }
+
+  async renumber(clientBatchId: string, seq: number): Promise<void> {
+    const tx = this.db.transaction(["batches", "meta"], "readwrite");
+    const batches = tx.objectStore("batches");
+    const batch = (await req(batches.get(clientBatchId))) as Batch | undefined;
+    if (batch) {
+      batches.put({ ...batch, seq });
+      const meta = tx.objectStore("meta");
+      const key = `seq:${scopeKey(batch)}`;
+      const cur = ((await req(meta.get(key))) as number | undefined) ?? 0;
+      if (seq + 1 > cur) meta.put(seq + 1, key);
+    }
     await done(tx);
   }
 
