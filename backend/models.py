@@ -9,6 +9,7 @@ from typing import Any
 
 from sqlalchemy import (
     JSON,
+    BigInteger,
     DateTime,
     Enum,
     Float,
@@ -231,7 +232,7 @@ class Correction(Base):
     frame_index: Mapped[int] = mapped_column(Integer)
     c_deg: Mapped[float] = mapped_column(Float)
     client_t: Mapped[float] = mapped_column(Float, default=0.0)
-    order_key: Mapped[int] = mapped_column(Integer)
+    order_key: Mapped[int] = mapped_column(BigInteger)
     """pass number, batch seq and position packed so a larger key is the newer sample."""
     current: Mapped[bool] = mapped_column(default=True)
 

@@ -3,7 +3,10 @@ from typing import Any
 from fastapi import APIRouter
 
 from backend.api.routes import auth, health, projects, tokens, users
+from backend.api.routes import datasets, drives, export, feedback, frames, labels, members
 from backend.schemas import ErrorResponse
+
+ISSUE5_ROUTERS = (members, drives, frames, labels, feedback, datasets, export)
 
 # Every route documents the shared error body, so the generated client types it.
 _ERRORS: dict[int | str, dict[str, Any]] = {
@@ -17,5 +20,5 @@ _ERRORS: dict[int | str, dict[str, Any]] = {
 }
 
 api_router = APIRouter(prefix="/api", responses=_ERRORS)
-for module in (health, auth, users, tokens, projects):
+for module in (health, auth, users, tokens, projects, *ISSUE5_ROUTERS):
     api_router.include_router(module.router)

@@ -141,7 +141,7 @@ def upgrade() -> None:
         sa.Column("frame_index", sa.Integer(), nullable=False),
         sa.Column("c_deg", sa.Float(), nullable=False),
         sa.Column("client_t", sa.Float(), nullable=False),
-        sa.Column("order_key", sa.Integer(), nullable=False),
+        sa.Column("order_key", sa.BigInteger(), nullable=False),
         sa.Column("current", sa.Boolean(), nullable=False),
         sa.ForeignKeyConstraint(
             ["batch_id"],

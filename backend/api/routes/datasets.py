@@ -1,0 +1,53 @@
+"""Dataset snapshots: immutable, named; created from the current labels and a feedback
+setting, frozen (normalizer in degrees) into storage for training workers."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Request
+from sqlalchemy import select
+
+from backend.api.deps import CurrentUser, SessionDep
+from backend.api.routes.drives import storage_of
+from backend.models import DatasetSnapshot, Role
+from backend.schemas import DatasetCreate, DatasetPublic, DatasetsPublic
+from backend.services import access
+from backend.services import datasets as dataset_service
+
+router = APIRouter(tags=["datasets"])
+
+
+@router.get("/projects/{project_id}/datasets", response_model=DatasetsPublic)
+def list_datasets(project_id: int, db: SessionDep, user: CurrentUser) -> DatasetsPublic:
+    access.require_project(db, user, project_id)
+    rows = db.scalars(
+        select(DatasetSnapshot).where(DatasetSnapshot.project_id == project_id).order_by(DatasetSnapshot.id)
+    )
+    return DatasetsPublic(items=[DatasetPublic.model_validate(r) for r in rows])
+
+
+@router.post("/projects/{project_id}/datasets", response_model=DatasetPublic, status_code=201)
+def create_dataset(
+    project_id: int, body: DatasetCreate, request: Request, db: SessionDep, user: CurrentUser
+) -> DatasetPublic:
+    """Admins: freeze a snapshot of the chosen drives' current labels and feedback."""
+    project = access.require_project(db, user, project_id, Role.admin)
+    snap = dataset_service.create_snapshot(
+        db,
+        storage_of(request),
+        project=project,
+        user=user,
+        name=body.name,
+        drive_ids=body.drive_ids,
+        setting_name=body.feedback_setting,
+        setting_version=body.feedback_version,
+        params=None,
+        fps=body.fps,
+        split=body.split.model_dump(),
+    )
+    db.commit()
+    return DatasetPublic.model_validate(snap)
+
+
+@router.get("/datasets/{dataset_id}", response_model=DatasetPublic)
+def get_dataset(dataset_id: int, db: SessionDep, user: CurrentUser) -> DatasetPublic:
+    return DatasetPublic.model_validate(access.require_snapshot(db, user, dataset_id))

@@ -1,0 +1,280 @@
+"""Drives: upload (every supported format), list, read, soft delete, restore, assignments."""
+
+from __future__ import annotations
+
+import queue
+import tempfile
+import threading
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from fastapi import APIRouter, File, Form, Query, Request, UploadFile
+from fastapi.responses import StreamingResponse
+from sqlalchemy import select
+
+from backend.api.deps import CurrentUser, SessionDep
+from backend.db import session_factory
+from backend.errors import ApiError, not_found
+from backend.importers import ImportFailed, ImportOptions, authors_labels_for
+from backend.models import Drive, DriveAssignment, Project, Role, User
+from backend.schemas import (
+    AssignmentCreate,
+    AssignmentPublic,
+    AssignmentsPublic,
+    DeleteResult,
+    DriveImportProgress,
+    DrivePublic,
+    DrivesPublic,
+    PassPublic,
+)
+from backend.services import access
+from backend.services import drives as drive_service
+from backend.services import labels as label_service
+from backend.storage import Storage
+
+router = APIRouter(tags=["drives"])
+
+MAX_UPLOAD_BYTES = 4 * 1024**3
+
+
+def _check_sign(sign: int) -> None:
+    if sign not in (1, -1):
+        raise ApiError(
+            422, "validation_error", "body.steering_sign: must be 1 or -1",
+            details=[{"field": "body.steering_sign", "message": "must be 1 or -1"}],
+        )
+
+
+def storage_of(request: Request) -> Storage:
+    st = getattr(request.app.state, "storage", None)
+    if st is None:
+        st = request.app.state.storage = Storage.from_settings(request.app.state.settings)
+    return st
+
+
+def public(drive: Drive) -> DrivePublic:
+    out = DrivePublic.model_validate(drive)
+    return out
+
+
+@router.get("/projects/{project_id}/drives", response_model=DrivesPublic)
+def list_drives(
+    project_id: int, db: SessionDep, user: CurrentUser, include_deleted: bool = False
+) -> DrivesPublic:
+    """Drives of a project. ``include_deleted`` (admins): soft-deleted drives too."""
+    access.require_project(db, user, project_id, Role.admin if include_deleted else Role.viewer)
+    q = select(Drive).where(Drive.project_id == project_id).order_by(Drive.id)
+    if not include_deleted:
+        q = q.where(Drive.deleted_at.is_(None))
+    return DrivesPublic(items=[public(d) for d in db.scalars(q)])
+
+
+@router.post(
+    "/projects/{project_id}/drives",
+    response_model=DrivePublic,
+    status_code=201,
+    responses={200: {"content": {"application/x-ndjson": {}}, "description": "with stream=true"}},
+)
+def upload_drive(
+    project_id: int,
+    request: Request,
+    db: SessionDep,
+    user: CurrentUser,
+    file: Annotated[list[UploadFile], File(description="an archive (zip/tar) or a CSV; video: video + CSV")],
+    format: Annotated[Literal["backseat", "udacity", "authors", "donkey", "video"], Form()] = "backseat",
+    name: Annotated[str, Form(max_length=200)] = "",
+    theta_max_deg: Annotated[float | None, Form(gt=0, le=90)] = None,
+    steering_units: Annotated[Literal["normalized", "degrees", "radians"] | None, Form()] = None,
+    steering_sign: Annotated[int, Form(description="1, or -1 when positive means left")] = 1,
+    fps: Annotated[float, Form(ge=0)] = 0.0,
+    annotator: Annotated[str, Form(max_length=64)] = "",
+    stream: bool = Query(False, description="answer with NDJSON progress lines, the last one has the drive"),
+) -> Any:
+    """Import a drive (admins). Validation errors are 4xx naming the file, row and field;
+    a failed import leaves nothing behind."""
+    project = access.require_project(db, user, project_id, Role.admin)
+    _check_sign(steering_sign)
+    settings = request.app.state.settings
+    opts = ImportOptions(
+        format=format,
+        name=name,
+        theta_max_deg=theta_max_deg or settings.theta_max_deg,
+        steering_units=steering_units,
+        steering_sign=steering_sign,  # type: ignore[arg-type]
+        fps=fps,
+        annotator=annotator,
+    )
+    storage = storage_of(request)
+    tmp = Path(tempfile.mkdtemp(prefix="backseat-upload-"))
+    try:
+        paths = []
+        for k, f in enumerate(file):
+            fname = Path(f.filename or f"upload-{k}").name or f"upload-{k}"
+            paths.append(drive_service.copy_to_tmp(f.file, MAX_UPLOAD_BYTES, tmp / fname))
+        src = paths[0] if len(paths) == 1 else tmp
+    except BaseException:
+        drive_service.remove_tree(tmp)
+        raise
+    if not stream:
+        try:
+            drive = drive_service.ingest(db, storage, project=project, source=src, options=opts)
+            db.commit()
+            return public(drive)
+        finally:
+            drive_service.remove_tree(tmp)
+    db.commit()  # end this request's transaction: the import thread takes its own write lock
+    return StreamingResponse(
+        _stream_import(request, project.id, src, tmp, opts, storage), media_type="application/x-ndjson"
+    )
+
+
+def _stream_import(
+    request: Request, project_id: int, src: Path, tmp: Path, opts: ImportOptions, storage: Storage
+) -> Iterator[bytes]:
+    events: queue.Queue[DriveImportProgress | None] = queue.Queue()
+
+    def progress(stage: str, done: int, total: int) -> None:
+        events.put(DriveImportProgress(stage=stage, done=done, total=total))
+
+    def work() -> None:
+        try:
+            with session_factory(request.app.state.engine, write=True)() as db:
+                project = db.get(Project, project_id)
+                assert project is not None
+                try:
+                    drive = drive_service.ingest(
+                        db, storage, project=project, source=src, options=opts, progress=progress
+                    )
+                    db.commit()
+                    events.put(DriveImportProgress(stage="done", done=1, total=1, drive=public(drive)))
+                except ApiError as e:
+                    db.rollback()
+                    events.put(
+                        DriveImportProgress(
+                            stage="error",
+                            error={"code": e.code, "message": e.message, "details": e.details},  # type: ignore[arg-type]
+                        )
+                    )
+                except Exception as e:  # noqa: BLE001 - reported to the client, nothing half-written
+                    db.rollback()
+                    events.put(DriveImportProgress(stage="error", error={"code": "error", "message": str(e)}))  # type: ignore[arg-type]
+        finally:
+            drive_service.remove_tree(tmp)
+            events.put(None)
+
+    threading.Thread(target=work, daemon=True).start()
+    while True:
+        ev = events.get()
+        if ev is None:
+            return
+        yield (ev.model_dump_json() + "\n").encode()
+
+
+@router.get("/drives/{drive_id}", response_model=DrivePublic)
+def get_drive(drive_id: int, db: SessionDep, user: CurrentUser) -> DrivePublic:
+    return public(access.require_drive(db, user, drive_id))
+
+
+@router.delete("/drives/{drive_id}", response_model=DeleteResult)
+def delete_drive(drive_id: int, request: Request, db: SessionDep, user: CurrentUser) -> DeleteResult:
+    """Admins. A drive with labels is soft-deleted (restorable); one without is removed."""
+    drive = access.require_drive(db, user, drive_id, Role.admin)
+    how = drive_service.delete_drive(db, storage_of(request), drive)
+    db.commit()
+    return DeleteResult(drive_id=drive_id, deleted=how)  # type: ignore[arg-type]
+
+
+@router.post("/drives/{drive_id}/restore", response_model=DrivePublic)
+def restore_drive(drive_id: int, db: SessionDep, user: CurrentUser) -> DrivePublic:
+    """Admins: bring back a soft-deleted drive with its labels."""
+    drive = access.require_drive(db, user, drive_id, Role.admin, include_deleted=True)
+    drive_service.restore_drive(drive)
+    db.commit()
+    return public(drive)
+
+
+@router.post("/drives/{drive_id}/labels/import", response_model=PassPublic, status_code=201)
+def import_drive_labels(
+    drive_id: int,
+    db: SessionDep,
+    user: CurrentUser,
+    file: Annotated[UploadFile, File(description="an authors' 15-column CSV of this drive")],
+    annotator: Annotated[str, Form(min_length=1, max_length=64)],
+    steering_sign: Annotated[int, Form(description="1, or -1 when positive means left")] = 1,
+) -> PassPublic:
+    """Admins: attach another labeling pass of an imported authors' drive, matched frame by
+    frame by image timestamp, as annotator ``annotator``."""
+    drive = access.require_drive(db, user, drive_id, Role.admin)
+    _check_sign(steering_sign)
+    if "timestamp0" not in drive.meta:
+        raise ApiError(
+            422, "validation_error", f"drive {drive_id} was not imported from the authors' CSV format"
+        )
+    with tempfile.TemporaryDirectory() as tmp:
+        path = drive_service.copy_to_tmp(
+            file.file, MAX_UPLOAD_BYTES, Path(tmp) / (Path(file.filename or "x.csv").name)
+        )
+        from backend.services.feedback import drive_telemetry
+
+        t, _ = drive_telemetry(db, drive.id)
+        try:
+            corr = authors_labels_for(float(drive.meta["timestamp0"]), t, path, sign=steering_sign)
+        except ImportFailed as e:
+            raise drive_service.import_failed_to_api(e) from None
+    lp = label_service.import_labels(
+        db, drive=drive, user=drive_service.annotator_user(db, annotator), corrections_deg=corr
+    )
+    db.commit()
+    return PassPublic.model_validate(lp)
+
+
+@router.get("/drives/{drive_id}/assignments", response_model=AssignmentsPublic)
+def list_assignments(drive_id: int, db: SessionDep, user: CurrentUser) -> AssignmentsPublic:
+    access.require_drive(db, user, drive_id)
+    rows = db.execute(
+        select(DriveAssignment, User.username)
+        .join(User, User.id == DriveAssignment.user_id)
+        .where(DriveAssignment.drive_id == drive_id)
+    ).all()
+    return AssignmentsPublic(
+        items=[
+            AssignmentPublic(drive_id=a.drive_id, user_id=a.user_id, username=n, assigned_at=a.assigned_at)
+            for a, n in rows
+        ]
+    )
+
+
+@router.post("/drives/{drive_id}/assignments", response_model=AssignmentPublic, status_code=201)
+def assign_drive(
+    drive_id: int, body: AssignmentCreate, db: SessionDep, user: CurrentUser
+) -> AssignmentPublic:
+    """Admins: put the drive in an annotator's queue (they must be a project member)."""
+    drive = access.require_drive(db, user, drive_id, Role.admin)
+    target = db.get(User, body.user_id)
+    if target is None or access.project_role(db, target, drive.project_id) is None:
+        raise ApiError(
+            422,
+            "validation_error",
+            f"body.user_id: user {body.user_id} is not a member of this project",
+            details=[{"field": "body.user_id", "message": "not a project member"}],
+        )
+    a = db.get(DriveAssignment, (drive_id, body.user_id))
+    if a is None:
+        a = DriveAssignment(drive_id=drive_id, user_id=body.user_id)
+        db.add(a)
+        db.flush()
+    db.commit()
+    return AssignmentPublic(
+        drive_id=drive_id, user_id=target.id, username=target.username, assigned_at=a.assigned_at
+    )
+
+
+@router.delete("/drives/{drive_id}/assignments/{user_id}", status_code=204)
+def unassign_drive(drive_id: int, user_id: int, db: SessionDep, user: CurrentUser) -> None:
+    access.require_drive(db, user, drive_id, Role.admin)
+    a = db.get(DriveAssignment, (drive_id, user_id))
+    if a is None:
+        raise not_found(f"assignment of drive {drive_id} to user {user_id}")
+    db.delete(a)
+    db.commit()

@@ -1,0 +1,87 @@
+"""REST export for training elsewhere, streamed in constant memory. Bearer tokens work:
+
+    curl -H "Authorization: Bearer $TOKEN" -o labels.csv \
+      "http://127.0.0.1:8000/api/projects/1/export?format=csv&flip=true"
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from fastapi import APIRouter, Query, Request
+from fastapi.responses import StreamingResponse
+from sqlalchemy import select
+
+from backend.api.deps import CurrentUser, SessionDep
+from backend.api.routes.drives import storage_of
+from backend.errors import ApiError
+from backend.models import Drive
+from backend.services import access
+from backend.services import export as export_service
+from backend.services import feedback as feedback_service
+
+router = APIRouter(tags=["export"])
+
+MEDIA = {"csv": "text/csv", "jsonl": "application/x-ndjson", "webdataset": "application/x-tar"}
+EXT = {"csv": "csv", "jsonl": "jsonl", "webdataset": "tar"}
+
+
+@router.get(
+    "/projects/{project_id}/export",
+    response_class=StreamingResponse,
+    responses={200: {"content": {m: {} for m in MEDIA.values()}}},
+)
+def export_project(
+    project_id: int,
+    request: Request,
+    db: SessionDep,
+    user: CurrentUser,
+    format: Literal["csv", "jsonl", "parquet", "webdataset"] = "csv",
+    dataset_id: int | None = Query(
+        None, description="export a snapshot's frozen feedback instead of live labels"
+    ),
+    drive_id: list[int] | None = Query(None, description="only these drives (repeatable)"),
+    split: Literal["train", "val"] | None = None,
+    flip: bool = Query(
+        False, description="add a left-right flipped copy of every row (θ, c negated, f kept)"
+    ),
+    setting: str = "default",
+    version: int | None = None,
+) -> StreamingResponse:
+    """Rows of (drive_id, drive, frame, t, theta, c_<annotator>..., c_agg, f, split, flipped)
+    over labeled frames; ``webdataset``: a tar shard of ``<drive>_<frame>.jpg`` + ``.json``."""
+    project = access.require_project(db, user, project_id)
+    if format == "parquet":
+        raise ApiError(
+            501,
+            "not_implemented",
+            "Parquet export needs pyarrow, which this installation does not have; use csv or jsonl",
+        )
+    q = select(Drive).where(Drive.project_id == project.id, Drive.deleted_at.is_(None)).order_by(Drive.id)
+    if drive_id:
+        q = q.where(Drive.id.in_(drive_id))
+    drives = list(db.scalars(q))
+    snapshot = None
+    params = None
+    if dataset_id is not None:
+        snapshot = access.require_snapshot(db, user, dataset_id)
+        if snapshot.project_id != project.id:
+            raise ApiError(404, "not_found", f"dataset {dataset_id} not found")
+    else:
+        params = feedback_service.get_setting(db, project, setting, version).params
+    body = export_service.export(
+        db,
+        storage_of(request),
+        fmt=format,
+        drives=drives,
+        params=params,
+        snapshot=snapshot,
+        split=split,
+        flip=flip,
+    )
+    name = f"project-{project.id}" + (f"-dataset-{dataset_id}" if dataset_id else "")
+    return StreamingResponse(
+        body,
+        media_type=MEDIA[format],
+        headers={"Content-Disposition": f'attachment; filename="{name}.{EXT[format]}"'},
+    )

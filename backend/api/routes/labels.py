@@ -1,0 +1,199 @@
+"""Labeling: passes, idempotent correction batches, labels and their history, coverage,
+the annotator's queue and input settings."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Query
+from sqlalchemy import func, select
+
+from backend.api.deps import CurrentUser, SessionDep
+from backend.models import Correction, Drive, DriveAssignment, LabelBatch, LabelingPass, Role, User, utcnow
+from backend.schemas import (
+    BatchResult,
+    CorrectionBatch,
+    CorrectionHistoryItem,
+    CoveragePublic,
+    DriveCoveragePublic,
+    DrivePublic,
+    InputSettings,
+    LabelHistoryPublic,
+    LabelsPublic,
+    PassCreate,
+    PassesPublic,
+    PassPublic,
+    QueueItem,
+    QueuePublic,
+)
+from backend.services import access
+from backend.services import labels as label_service
+
+router = APIRouter(tags=["labels"])
+
+
+@router.post("/drives/{drive_id}/passes", response_model=PassPublic, status_code=201)
+def create_pass(drive_id: int, body: PassCreate, db: SessionDep, user: CurrentUser) -> PassPublic:
+    """Start a labeling pass over an assigned drive with the input device it declares;
+    corrections are then checked against ``device.range_deg``."""
+    drive = access.require_labeler(db, user, drive_id)
+    lp = label_service.create_pass(
+        db, drive=drive, user=user, device=body.device.model_dump(), range_deg=body.device.range_deg
+    )
+    db.commit()
+    return PassPublic.model_validate(lp)
+
+
+@router.get("/drives/{drive_id}/passes", response_model=PassesPublic)
+def list_passes(drive_id: int, db: SessionDep, user: CurrentUser, mine: bool = False) -> PassesPublic:
+    access.require_drive(db, user, drive_id)
+    q = select(LabelingPass).where(LabelingPass.drive_id == drive_id).order_by(LabelingPass.id)
+    if mine:
+        q = q.where(LabelingPass.user_id == user.id)
+    return PassesPublic(items=[PassPublic.model_validate(p) for p in db.scalars(q)])
+
+
+@router.post("/passes/{pass_id}/batches", response_model=BatchResult)
+def post_batch(pass_id: int, body: CorrectionBatch, db: SessionDep, user: CurrentUser) -> BatchResult:
+    """Store a batch of corrections of the caller's own pass. Idempotent by ``batch_id``:
+    a retry returns the original result with ``duplicate: true`` and stores nothing."""
+    lp, drive = access.require_pass(db, user, pass_id)
+    if not access.can_label(db, user, drive):
+        from backend.errors import ApiError
+
+        raise ApiError(403, "forbidden", f"drive {drive.id} is no longer assigned to you")
+    samples = [label_service.Sample(s.frame, s.c_deg, s.client_t) for s in body.samples]
+    result = label_service.add_batch(
+        db, lp=lp, drive=drive, client_batch_id=body.batch_id, seq=body.seq, samples=samples
+    )
+    db.commit()
+    return BatchResult(**result)
+
+
+@router.post("/passes/{pass_id}/complete", response_model=PassPublic)
+def complete_pass(pass_id: int, db: SessionDep, user: CurrentUser) -> PassPublic:
+    """Mark the caller's pass complete (the drive counts as labeled by them)."""
+    lp, _drive = access.require_pass(db, user, pass_id)
+    if lp.completed_at is None:
+        lp.completed_at = utcnow()
+    db.commit()
+    return PassPublic.model_validate(lp)
+
+
+@router.get("/drives/{drive_id}/labels", response_model=LabelsPublic)
+def get_labels(drive_id: int, db: SessionDep, user: CurrentUser) -> LabelsPublic:
+    """Each annotator's current correction per frame, in degrees (null: unlabeled)."""
+    drive = access.require_drive(db, user, drive_id)
+    per = label_service.current_corrections(db, [drive.id]).get(drive.id, {})
+    names = dict(db.execute(select(User.id, User.username).where(User.id.in_(list(per) or [-1]))).all())
+    return LabelsPublic(
+        drive_id=drive_id,
+        annotators={names[u]: [None if v != v else float(v) for v in arr] for u, arr in per.items()},
+    )
+
+
+@router.get("/drives/{drive_id}/labels/history", response_model=LabelHistoryPublic)
+def label_history(
+    drive_id: int,
+    db: SessionDep,
+    user: CurrentUser,
+    start: int = Query(0, ge=0),
+    count: int = Query(100, ge=1, le=5000),
+) -> LabelHistoryPublic:
+    """Every sample ever received for frames [start, start+count), superseded ones too."""
+    access.require_drive(db, user, drive_id)
+    rows = db.execute(
+        select(Correction, LabelingPass.number, LabelBatch.seq, User.username)
+        .join(LabelingPass, LabelingPass.id == Correction.pass_id)
+        .join(LabelBatch, LabelBatch.id == Correction.batch_id)
+        .join(User, User.id == Correction.user_id)
+        .where(
+            Correction.drive_id == drive_id,
+            Correction.frame_index >= start,
+            Correction.frame_index < start + count,
+        )
+        .order_by(Correction.frame_index, Correction.order_key)
+    ).all()
+    return LabelHistoryPublic(
+        drive_id=drive_id,
+        items=[
+            CorrectionHistoryItem(
+                frame=c.frame_index,
+                c_deg=c.c_deg,
+                client_t=c.client_t,
+                pass_number=n,
+                seq=s,
+                current=c.current,
+                username=u,
+            )
+            for c, n, s, u in rows
+        ],
+    )
+
+
+@router.get("/drives/{drive_id}/coverage", response_model=DriveCoveragePublic)
+def drive_coverage(drive_id: int, db: SessionDep, user: CurrentUser) -> DriveCoveragePublic:
+    """Frames labeled and completion per annotator."""
+    drive = access.require_drive(db, user, drive_id)
+    return DriveCoveragePublic(
+        drive_id=drive_id, items=[CoveragePublic(**c) for c in label_service.coverage(db, drive)]
+    )
+
+
+@router.get("/me/queue", response_model=QueuePublic)
+def my_queue(db: SessionDep, user: CurrentUser) -> QueuePublic:
+    """The drives assigned to the caller, with how far they got."""
+    rows = db.execute(
+        select(Drive, DriveAssignment.assigned_at)
+        .join(DriveAssignment, DriveAssignment.drive_id == Drive.id)
+        .where(DriveAssignment.user_id == user.id, Drive.deleted_at.is_(None))
+        .order_by(DriveAssignment.assigned_at, Drive.id)
+    ).all()
+    ids = [d.id for d, _ in rows]
+    counts = dict(
+        db.execute(
+            select(Correction.drive_id, func.count(func.distinct(Correction.frame_index)))
+            .where(
+                Correction.user_id == user.id,
+                Correction.current.is_(True),
+                Correction.drive_id.in_(ids or [-1]),
+            )
+            .group_by(Correction.drive_id)
+        ).all()
+    )
+    done = set(
+        db.scalars(
+            select(LabelingPass.drive_id).where(
+                LabelingPass.user_id == user.id,
+                LabelingPass.completed_at.is_not(None),
+                LabelingPass.drive_id.in_(ids or [-1]),
+            )
+        )
+    )
+    items = []
+    for d, at in rows:
+        if access.project_role(db, user, d.project_id) not in (Role.annotator, Role.admin):
+            continue
+        n = int(counts.get(d.id, 0))
+        items.append(
+            QueueItem(
+                drive=DrivePublic.model_validate(d),
+                labeled_frames=n,
+                fraction=n / d.n_frames if d.n_frames else 0.0,
+                completed=d.id in done,
+                assigned_at=at,
+            )
+        )
+    return QueuePublic(items=items)
+
+
+@router.get("/me/input-settings", response_model=InputSettings)
+def get_input_settings(user: CurrentUser) -> InputSettings:
+    """The caller's labeling input calibration (defaults until saved)."""
+    return InputSettings(**(user.settings or {}).get("input", {}))
+
+
+@router.put("/me/input-settings", response_model=InputSettings)
+def put_input_settings(body: InputSettings, db: SessionDep, user: CurrentUser) -> InputSettings:
+    user.settings = {**(user.settings or {}), "input": body.model_dump()}
+    db.add(user)
+    db.commit()
+    return body

@@ -1,0 +1,264 @@
+"""Drives: atomic ingest into storage + database, frame chunks and thumbnails for the
+browser, soft delete and restore.
+
+Storage layout per drive (``drives/<id>/``): the core drive format (drive.json,
+telemetry.csv, frames/%06d.jpg) that workers read with ``Storage.local_dir``, plus
+``chunks/index.json`` and ``chunks/%05d.bin`` (consecutive frames' JPEGs concatenated; the
+index gives each frame's byte offsets) and ``thumbs.jpg`` (a horizontal strip).
+
+Ingest is all-or-nothing: the import is validated completely in a scratch folder, then
+uploaded, then the rows are inserted; any failure removes what was uploaded and rolls the
+transaction back.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from sqlalchemy import func, insert, select
+from sqlalchemy.orm import Session
+
+from backend.errors import ApiError
+from backend.importers import Imported, ImportFailed, ImportOptions, import_source, is_archive, safe_extract
+from backend.models import Correction, Drive, Frame, Project, Role, User, utcnow
+from backend.services import labels as label_service
+from backend.storage import Storage
+
+CHUNK_FRAMES = 32
+"""Frames per chunk: 1.6 s at 20 fps, so a few chunks in flight keep 1x replay fed."""
+THUMB_WIDTH = 96
+MAX_THUMBS = 240
+
+Progress = Callable[[str, int, int], None]
+
+
+def drive_prefix(drive_id: int) -> str:
+    return f"drives/{drive_id}"
+
+
+def import_failed_to_api(e: ImportFailed) -> ApiError:
+    return ApiError(
+        e.status,
+        "invalid_drive" if e.status == 422 else ("too_large" if e.status == 413 else "bad_request"),
+        str(e),
+        details=[{"field": e.location or "file", "message": str(e)}],
+    )
+
+
+def build_chunks(drive_dir: Path, n: int) -> dict[str, Any]:
+    """Write chunks/ and thumbs.jpg beside the frames; returns the chunk index."""
+    import cv2
+
+    frames = drive_dir / "frames"
+    out = drive_dir / "chunks"
+    out.mkdir(exist_ok=True)
+    chunks = []
+    for k, start in enumerate(range(0, n, CHUNK_FRAMES)):
+        count = min(CHUNK_FRAMES, n - start)
+        parts = [(frames / f"{i:06d}.jpg").read_bytes() for i in range(start, start + count)]
+        blob = b"".join(parts)
+        offsets = np.concatenate([[0], np.cumsum([len(p) for p in parts])]).tolist()
+        (out / f"{k:05d}.bin").write_bytes(blob)
+        chunks.append(
+            {
+                "index": k,
+                "start": start,
+                "count": count,
+                "bytes": len(blob),
+                "offsets": offsets,
+                "etag": hashlib.sha256(blob).hexdigest()[:32],
+            }
+        )
+    index = {"chunk_frames": CHUNK_FRAMES, "n_frames": n, "chunks": chunks}
+    (out / "index.json").write_text(json.dumps(index))
+    # thumbnail strip: every `every`-th frame, THUMB_WIDTH wide
+    every = max(1, -(-n // MAX_THUMBS))
+    thumbs = []
+    for i in range(0, n, every):
+        img = cv2.imread(str(frames / f"{i:06d}.jpg"), cv2.IMREAD_COLOR)
+        h = max(1, round(img.shape[0] * THUMB_WIDTH / img.shape[1]))
+        thumbs.append(cv2.resize(img, (THUMB_WIDTH, h), interpolation=cv2.INTER_AREA))
+    strip = np.concatenate(thumbs, axis=1)
+    ok, buf = cv2.imencode(".jpg", strip, [cv2.IMWRITE_JPEG_QUALITY, 80])
+    (drive_dir / "thumbs.jpg").write_bytes(buf.tobytes())
+    index["thumbnails"] = {
+        "every": every,
+        "count": len(thumbs),
+        "width": THUMB_WIDTH,
+        "height": int(strip.shape[0]),
+        "etag": hashlib.sha256(buf.tobytes()).hexdigest()[:32],
+    }
+    (out / "index.json").write_text(json.dumps(index))
+    return index
+
+
+def annotator_user(db: Session, name: str) -> User:
+    """The (inactive, login-less) account that imported labels of ``name`` belong to."""
+    username = name[:64]
+    user = db.scalar(select(User).where(User.username == username))
+    if user is None:
+        user = User(
+            username=username,
+            password_hash="!imported",  # not an argon2 hash: nobody can log in as it
+            role=Role.annotator,
+            is_active=False,
+            settings={"imported": True},
+        )
+        db.add(user)
+        db.flush()
+    return user
+
+
+def ingest(
+    db: Session,
+    storage: Storage,
+    *,
+    project: Project,
+    source: Path,
+    options: ImportOptions,
+    progress: Progress | None = None,
+) -> Drive:
+    """Import ``source`` (an archive, a folder, or a single CSV) as a new drive of ``project``.
+    Raises ApiError (4xx naming file/row/field) and leaves nothing behind on failure."""
+    report = progress or (lambda stage, done, total: None)
+    with tempfile.TemporaryDirectory(prefix="backseat-import-") as tmp:
+        work = Path(tmp)
+        src = source
+        try:
+            if source.is_file() and is_archive(source) and source.suffix.lower() not in (".csv",):
+                report("unpack", 0, 1)
+                src = safe_extract(source, work / "src")
+                report("unpack", 1, 1)
+            imp = import_source(src, work / "drive", options, report)
+        except ImportFailed as e:
+            raise import_failed_to_api(e) from None
+        return _commit_import(db, storage, project=project, imp=imp, report=report)
+
+
+def _commit_import(
+    db: Session, storage: Storage, *, project: Project, imp: Imported, report: Progress
+) -> Drive:
+    d = imp.drive
+    has_images = any((imp.path / "frames").glob("*.jpg"))
+    index = build_chunks(imp.path, len(d)) if has_images else None
+    meta = dict(imp.meta)
+    if index is not None:
+        meta["thumbnails"] = index["thumbnails"]
+        meta["n_chunks"] = len(index["chunks"])
+    drive = Drive(
+        project_id=project.id,
+        name=str(meta.get("name") or "drive")[:200],
+        theta_max_deg=d.theta_max_deg,
+        fps=d.fps,
+        n_frames=len(d),
+        duration_s=d.duration_s,
+        has_images=has_images,
+        source_format=imp.source_format,
+        meta=meta,
+    )
+    db.add(drive)
+    db.flush()
+    prefix = drive_prefix(drive.id)
+    drive.storage_prefix = prefix
+    uploaded = False
+    try:
+        report("upload", 0, 1)
+        storage.put_dir(imp.path, prefix)
+        uploaded = True
+        report("upload", 1, 1)
+        rows = [
+            {
+                "drive_id": drive.id,
+                "index": i,
+                "t": float(d.t[i]),
+                "theta": float(d.theta[i]),
+                "speed": float(d.speed[i]),
+                "x": float(d.pose[i, 0]),
+                "y": float(d.pose[i, 1]),
+                "yaw": float(d.pose[i, 2]),
+                "image_key": f"{prefix}/frames/{i:06d}.jpg" if has_images else None,
+            }
+            for i in range(len(d))
+        ]
+        for start in range(0, len(rows), 5000):
+            db.execute(insert(Frame), rows[start : start + 5000])
+            report("rows", min(start + 5000, len(rows)), len(rows))
+        for name, corr in imp.labels.items():
+            label_service.import_labels(db, drive=drive, user=annotator_user(db, name), corrections_deg=corr)
+        db.flush()
+    except BaseException:
+        if uploaded or storage.exists(prefix):
+            try:
+                storage.delete(prefix)
+            except FileNotFoundError:
+                pass
+        raise
+    return drive
+
+
+def has_labels(db: Session, drive: Drive) -> bool:
+    return db.scalar(select(func.count()).select_from(Correction).where(Correction.drive_id == drive.id)) != 0
+
+
+def delete_drive(db: Session, storage: Storage, drive: Drive) -> str:
+    """Soft-delete a drive with labels (restorable); drop an unlabeled one. Returns which."""
+    if has_labels(db, drive):
+        drive.deleted_at = utcnow()
+        return "soft"
+    prefix = drive.storage_prefix
+    db.delete(drive)
+    db.flush()
+    if prefix and storage.exists(prefix):
+        storage.delete(prefix)
+    return "hard"
+
+
+def restore_drive(drive: Drive) -> None:
+    if drive.deleted_at is None:
+        raise ApiError(409, "conflict", f"drive {drive.id} is not deleted")
+    drive.deleted_at = None
+
+
+def chunk_index(storage: Storage, drive: Drive) -> dict[str, Any]:
+    if not drive.has_images:
+        raise ApiError(404, "no_frames", f"drive {drive.id} is telemetry-only: it has no frames to serve")
+    data: dict[str, Any] = json.loads(storage.read_bytes(f"{drive.storage_prefix}/chunks/index.json"))
+    return data
+
+
+def copy_to_tmp(upload_file: Any, limit: int, dest: Path) -> Path:
+    """Stream an upload to disk, refusing more than ``limit`` bytes."""
+    total = 0
+    with open(dest, "wb") as out:
+        while True:
+            block = upload_file.read(1 << 20)
+            if not block:
+                break
+            total += len(block)
+            if total > limit:
+                raise ApiError(
+                    413,
+                    "too_large",
+                    f"the upload is larger than {limit} bytes",
+                    details=[{"field": "file", "message": "too large"}],
+                )
+            out.write(block)
+    if total == 0:
+        raise ApiError(
+            422,
+            "invalid_drive",
+            "the uploaded file is empty (0 bytes)",
+            details=[{"field": "file", "message": "empty"}],
+        )
+    return dest
+
+
+def remove_tree(path: Path) -> None:
+    shutil.rmtree(path, ignore_errors=True)

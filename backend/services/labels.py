@@ -1,0 +1,313 @@
+"""Labeling passes and correction batches.
+
+A batch is identified by (pass, client batch id) and ordered by its sequence number: a
+retried batch (same id, same content) is stored once and answered with the original
+result; the same id with other content, or a sequence number reused by another batch, is a
+409. Samples are never deleted: for each (drive, annotator, frame) the newest sample by
+(pass number, batch seq, position in batch) is ``current``, older ones stay as history,
+so a batch that arrives late never overwrites a newer one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from sqlalchemy import func, insert, select, update
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
+
+from backend.errors import ApiError
+from backend.models import Correction, Drive, LabelBatch, LabelingPass, User, utcnow
+
+MAX_BATCH_SAMPLES = 2000
+_SEQ_BITS, _POS_BITS = 24, 16
+
+
+def order_key(pass_number: int, seq: int, pos: int) -> int:
+    return (pass_number << (_SEQ_BITS + _POS_BITS)) | (seq << _POS_BITS) | pos
+
+
+@dataclass
+class Sample:
+    frame: int
+    c_deg: float
+    client_t: float = 0.0
+
+
+def create_pass(
+    db: Session,
+    *,
+    drive: Drive,
+    user: User,
+    device: dict[str, Any] | None = None,
+    range_deg: float | None = 22.0,
+    source: str = "app",
+) -> LabelingPass:
+    last = db.scalar(
+        select(func.max(LabelingPass.number)).where(
+            LabelingPass.drive_id == drive.id, LabelingPass.user_id == user.id
+        )
+    )
+    lp = LabelingPass(
+        drive_id=drive.id,
+        user_id=user.id,
+        number=(last or 0) + 1,
+        device=device or {},
+        range_deg=range_deg,
+        source=source,
+    )
+    db.add(lp)
+    db.flush()
+    return lp
+
+
+def _digest(samples: Sequence[Sample]) -> str:
+    body = json.dumps([[s.frame, round(s.c_deg, 6), round(s.client_t, 6)] for s in samples])
+    return hashlib.sha256(body.encode()).hexdigest()
+
+
+def validate_samples(lp: LabelingPass, drive: Drive, samples: Sequence[Sample]) -> None:
+    errors = []
+    for k, s in enumerate(samples):
+        if not 0 <= s.frame < drive.n_frames:
+            errors.append(
+                {"field": f"body.samples.{k}.frame", "message": f"{s.frame} is not in [0, {drive.n_frames})"}
+            )
+        if not math.isfinite(s.c_deg):
+            errors.append({"field": f"body.samples.{k}.c_deg", "message": "must be a finite number"})
+        elif lp.range_deg is not None and abs(s.c_deg) > lp.range_deg + 1e-9:
+            errors.append(
+                {
+                    "field": f"body.samples.{k}.c_deg",
+                    "message": f"{s.c_deg} is outside the declared device range ±{lp.range_deg}°",
+                }
+            )
+        if not math.isfinite(s.client_t):
+            errors.append({"field": f"body.samples.{k}.client_t", "message": "must be a finite number"})
+        if len(errors) >= 20:
+            break
+    if errors:
+        raise ApiError(
+            422, "validation_error", f"{errors[0]['field']}: {errors[0]['message']}", details=errors
+        )
+
+
+def batch_result(
+    db: Session, lp: LabelingPass, batch: LabelBatch, *, duplicate: bool, superseded: int = 0
+) -> dict[str, Any]:
+    seqs = sorted(db.scalars(select(LabelBatch.seq).where(LabelBatch.pass_id == lp.id)))
+    have = set(seqs)
+    last = seqs[-1] if seqs else -1
+    missing = [s for s in range(0, last) if s not in have][:100]
+    labeled = db.scalar(
+        select(func.count(func.distinct(Correction.frame_index))).where(
+            Correction.pass_id == lp.id, Correction.current.is_(True)
+        )
+    )
+    return {
+        "pass_id": lp.id,
+        "batch_id": batch.client_batch_id,
+        "seq": batch.seq,
+        "accepted": batch.n_samples,
+        "duplicate": duplicate,
+        "superseded": superseded,
+        "last_seq": last,
+        "missing_seqs": missing,
+        "received_at": batch.received_at,
+        "pass_labeled_frames": int(labeled or 0),
+    }
+
+
+def add_batch(
+    db: Session,
+    *,
+    lp: LabelingPass,
+    drive: Drive,
+    client_batch_id: str,
+    seq: int,
+    samples: Sequence[Sample],
+    validate: bool = True,
+) -> dict[str, Any]:
+    """Store one batch idempotently; returns the batch result (see module doc)."""
+    if len(samples) > MAX_BATCH_SAMPLES:
+        raise ApiError(
+            413, "too_large", f"a batch holds at most {MAX_BATCH_SAMPLES} samples, got {len(samples)}"
+        )
+    if not 0 <= seq < (1 << _SEQ_BITS):
+        raise ApiError(
+            422,
+            "validation_error",
+            f"body.seq: {seq} is not in [0, {1 << _SEQ_BITS})",
+            details=[{"field": "body.seq", "message": "out of range"}],
+        )
+    digest = _digest(samples)
+    existing = db.scalar(
+        select(LabelBatch).where(LabelBatch.pass_id == lp.id, LabelBatch.client_batch_id == client_batch_id)
+    )
+    if existing is not None:
+        if existing.digest != digest or existing.seq != seq:
+            raise ApiError(
+                409,
+                "batch_conflict",
+                f"batch {client_batch_id!r} was already stored with different content or seq; "
+                "send new samples under a new batch id",
+            )
+        return batch_result(db, lp, existing, duplicate=True)
+    if validate:
+        validate_samples(lp, drive, samples)
+    other = db.scalar(
+        select(LabelBatch.client_batch_id).where(LabelBatch.pass_id == lp.id, LabelBatch.seq == seq)
+    )
+    if other is not None:
+        raise ApiError(409, "seq_conflict", f"seq {seq} of pass {lp.id} was already used by batch {other!r}")
+    batch = LabelBatch(
+        pass_id=lp.id, client_batch_id=client_batch_id, seq=seq, n_samples=len(samples), digest=digest
+    )
+    try:
+        with db.begin_nested():
+            db.add(batch)
+            db.flush()
+    except IntegrityError:
+        # a concurrent retry of the same batch won the race: answer as a duplicate
+        existing = db.scalar(
+            select(LabelBatch).where(
+                LabelBatch.pass_id == lp.id, LabelBatch.client_batch_id == client_batch_id
+            )
+        )
+        if existing is None or existing.digest != digest:
+            raise ApiError(409, "seq_conflict", f"seq {seq} of pass {lp.id} is taken") from None
+        return batch_result(db, lp, existing, duplicate=True)
+
+    superseded = _store(db, lp=lp, drive=drive, batch=batch, samples=samples)
+    return batch_result(db, lp, batch, duplicate=False, superseded=superseded)
+
+
+def _store(
+    db: Session, *, lp: LabelingPass, drive: Drive, batch: LabelBatch, samples: Sequence[Sample]
+) -> int:
+    if not samples:
+        return 0
+    keys = [order_key(lp.number, batch.seq, k) for k in range(len(samples))]
+    newest: dict[int, int] = {}  # frame -> key of its newest sample in this batch
+    for s, key in zip(samples, keys, strict=True):
+        newest[s.frame] = max(newest.get(s.frame, -1), key)
+    frames = list(newest)
+    current_old: dict[int, tuple[int, int]] = {}
+    for chunk in range(0, len(frames), 500):
+        rows = db.execute(
+            select(Correction.id, Correction.frame_index, Correction.order_key).where(
+                Correction.drive_id == drive.id,
+                Correction.user_id == lp.user_id,
+                Correction.current.is_(True),
+                Correction.frame_index.in_(frames[chunk : chunk + 500]),
+            )
+        ).all()
+        for cid, frame, key in rows:
+            current_old[frame] = (cid, key)
+    to_clear = []
+    for frame, key in newest.items():
+        old = current_old.get(frame)
+        if old is not None:
+            if old[1] > key:
+                newest[frame] = -1  # a newer sample already arrived: this batch is history only
+            else:
+                to_clear.append(old[0])
+    if to_clear:
+        db.execute(update(Correction).where(Correction.id.in_(to_clear)).values(current=False))
+    db.execute(
+        insert(Correction),
+        [
+            {
+                "batch_id": batch.id,
+                "pass_id": lp.id,
+                "drive_id": drive.id,
+                "user_id": lp.user_id,
+                "frame_index": s.frame,
+                "c_deg": float(s.c_deg),
+                "client_t": float(s.client_t),
+                "order_key": key,
+                "current": newest[s.frame] == key,
+            }
+            for s, key in zip(samples, keys, strict=True)
+        ],
+    )
+    return len(to_clear)
+
+
+def import_labels(
+    db: Session, *, drive: Drive, user: User, corrections_deg: np.ndarray, source: str = "import"
+) -> LabelingPass:
+    """Store a whole drive's labels (NaN = unlabeled) as one new pass without a range check
+    (the authors' corrections exceed any gamepad range)."""
+    lp = create_pass(db, drive=drive, user=user, device={"device": source}, range_deg=None, source=source)
+    idx = np.flatnonzero(~np.isnan(corrections_deg))
+    samples = [Sample(int(i), float(corrections_deg[i]), 0.0) for i in idx]
+    for seq, start in enumerate(range(0, max(len(samples), 1), MAX_BATCH_SAMPLES)):
+        part = samples[start : start + MAX_BATCH_SAMPLES]
+        add_batch(
+            db, lp=lp, drive=drive, client_batch_id=f"{source}-{seq}", seq=seq, samples=part, validate=False
+        )
+    lp.completed_at = utcnow()
+    return lp
+
+
+def current_corrections(db: Session, drive_ids: Sequence[int]) -> dict[int, dict[int, np.ndarray]]:
+    """drive id -> {user id -> (n_frames,) degrees, NaN where that annotator has no label}."""
+    out: dict[int, dict[int, np.ndarray]] = {}
+    if not drive_ids:
+        return out
+    sizes = dict(db.execute(select(Drive.id, Drive.n_frames).where(Drive.id.in_(drive_ids))).all())
+    rows = db.execute(
+        select(Correction.drive_id, Correction.user_id, Correction.frame_index, Correction.c_deg).where(
+            Correction.drive_id.in_(drive_ids), Correction.current.is_(True)
+        )
+    ).all()
+    for d, u, i, c in rows:
+        per = out.setdefault(d, {})
+        arr = per.get(u)
+        if arr is None:
+            arr = per[u] = np.full(sizes[d], np.nan)
+        arr[i] = c
+    return out
+
+
+def label_version(db: Session, drive_ids: Sequence[int]) -> int:
+    """A number that grows whenever a label of these drives changes (the newest sample id)."""
+    if not drive_ids:
+        return 0
+    return int(db.scalar(select(func.max(Correction.id)).where(Correction.drive_id.in_(drive_ids))) or 0)
+
+
+def coverage(db: Session, drive: Drive) -> list[dict[str, Any]]:
+    rows = db.execute(
+        select(Correction.user_id, func.count(func.distinct(Correction.frame_index)))
+        .where(Correction.drive_id == drive.id, Correction.current.is_(True))
+        .group_by(Correction.user_id)
+    ).all()
+    done = dict(
+        db.execute(
+            select(LabelingPass.user_id, func.max(LabelingPass.completed_at))
+            .where(LabelingPass.drive_id == drive.id)
+            .group_by(LabelingPass.user_id)
+        ).all()
+    )
+    names = dict(
+        db.execute(select(User.id, User.username).where(User.id.in_([r[0] for r in rows] or [-1]))).all()
+    )
+    return [
+        {
+            "user_id": u,
+            "username": names.get(u, "?"),
+            "labeled_frames": int(n),
+            "n_frames": drive.n_frames,
+            "fraction": (n / drive.n_frames) if drive.n_frames else 0.0,
+            "completed": done.get(u) is not None,
+        }
+        for u, n in rows
+    ]
