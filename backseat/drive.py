@@ -15,9 +15,11 @@ from __future__ import annotations
 import csv
 import json
 import math
+from collections.abc import Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -41,8 +43,9 @@ class Drive:
     """(N,) float32 speed in m/s."""
     pose: np.ndarray
     """(N, 3) float32 x [m], y [m], yaw [rad]."""
-    frames: np.ndarray | None = None
-    """(N, H, W, 3) uint8 RGB front-camera frames, or None for telemetry-only drives."""
+    frames: np.ndarray | LazyFrames | None = None
+    """(N, H, W, 3) uint8 RGB front-camera frames (in memory, or decoded on access by
+    :class:`LazyFrames`), or None for telemetry-only drives."""
     theta_max_deg: float = 50.0
     """The vehicle's maximum steering angle: theta = 1 means this many degrees."""
     meta: dict[str, Any] = field(default_factory=dict)
@@ -117,7 +120,10 @@ class Drive:
         return root
 
     @classmethod
-    def load(cls, path: str | Path, *, frames: bool = True) -> Drive:
+    def load(cls, path: str | Path, *, frames: bool | Literal["lazy"] = True) -> Drive:
+        """``frames``: True decodes every frame into memory, "lazy" decodes only the frames
+        indexed later (in parallel; a 20 Hz hour is ~4 GB decoded, and training samples 2 fps),
+        False skips them."""
         root = Path(path)
         doc_path = root / "drive.json"
         try:
@@ -131,8 +137,10 @@ class Drive:
                 f"{doc_path}: field 'format' is {doc.get('format')!r}, expected {FORMAT!r}"
             )
         cols = read_telemetry(root / "telemetry.csv")
-        imgs = None
-        if frames and doc.get("frames"):
+        imgs: np.ndarray | LazyFrames | None = None
+        if frames == "lazy" and doc.get("frames"):
+            imgs = LazyFrames(root / "frames", len(cols["t"]))
+        elif frames and doc.get("frames"):
             imgs = load_frames(root / "frames", len(cols["t"]))
         return cls(
             theta=cols["theta"],
@@ -176,14 +184,58 @@ def read_telemetry(path: Path) -> dict[str, np.ndarray]:
     return {name: arr[:, i] for i, name in enumerate(TELEMETRY_FIELDS)}
 
 
-def load_frames(folder: Path, n: int) -> np.ndarray:
+def _decode(path: Path) -> np.ndarray:
     import cv2
 
-    out: list[np.ndarray] = []
-    for i in range(n):
-        p = folder / f"{i:06d}.jpg"
-        img = cv2.imread(str(p), cv2.IMREAD_COLOR)
-        if img is None:
-            raise DriveFormatError(f"{p}: missing or not a decodable image")
-        out.append(cv2.cvtColor(img, cv2.COLOR_BGR2RGB))
-    return np.stack(out) if out else np.zeros((0, 1, 1, 3), np.uint8)
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if img is None:
+        raise DriveFormatError(f"{path}: missing or not a decodable image")
+    return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+
+
+def load_frames(
+    folder: Path, n: int, indices: Sequence[int] | np.ndarray | None = None, workers: int = 4
+) -> np.ndarray:
+    """Decode frames (all, or those at ``indices``) with a thread pool: OpenCV's JPEG
+    decoder releases the GIL, so threads decode in parallel."""
+    idx = range(n) if indices is None else [int(i) for i in indices]
+    paths = [folder / f"{i:06d}.jpg" for i in idx]
+    if not paths:
+        return np.zeros((0, 1, 1, 3), np.uint8)
+    if len(paths) < 8 or workers <= 1:
+        return np.stack([_decode(p) for p in paths])
+    with ThreadPoolExecutor(max_workers=workers) as ex:
+        return np.stack(list(ex.map(_decode, paths)))
+
+
+class LazyFrames:
+    """A drive's frames, decoded from JPEG only when indexed: ``frames[i]`` is one
+    (H, W, 3) frame, ``frames[index_array]`` or ``frames[a:b]`` a decoded (K, H, W, 3)
+    stack. Lets a dataset read the 2 fps it trains on from a 20 Hz drive."""
+
+    def __init__(self, folder: Path, n: int, *, workers: int = 4) -> None:
+        self.folder, self.n, self.workers = Path(folder), int(n), workers
+
+    def __len__(self) -> int:
+        return self.n
+
+    def __getitem__(self, key: int | slice | Sequence[int] | np.ndarray) -> np.ndarray:
+        if isinstance(key, int | np.integer):
+            i = int(key) + (self.n if key < 0 else 0)
+            if not 0 <= i < self.n:
+                raise IndexError(f"frame {key} out of range for {self.n} frames")
+            return _decode(self.folder / f"{i:06d}.jpg")
+        idx = np.arange(self.n)[key] if isinstance(key, slice) else np.asarray(key, dtype=np.int64)
+        if idx.dtype == bool:
+            idx = np.flatnonzero(idx)
+        if len(idx) and (idx.min() < 0 or idx.max() >= self.n):
+            raise IndexError(f"frame indices out of range for {self.n} frames")
+        return load_frames(self.folder, self.n, idx, workers=self.workers)
+
+    def __iter__(self) -> Iterator[np.ndarray]:
+        for i in range(self.n):
+            yield self[i]
+
+    def __array__(self, dtype: Any = None, copy: Any = None) -> np.ndarray:
+        arr = self[:]
+        return arr if dtype is None else arr.astype(dtype)

@@ -50,7 +50,7 @@ def train(
     norm: Any = normalize if normalize in ("max", "authors") else float(normalize)
     loaded, fbs, corrs, masks = [], [], [], []
     for d in drives:
-        drive = Drive.load(d)
+        drive = Drive.load(d, frames="lazy")  # decode only the frames the 2 fps sampling keeps
         drive.meta.setdefault("name", d.name)
         c, mask = read_labels(d, len(drive))
         loaded.append(drive)
