@@ -1,0 +1,1 @@
+"""Benchmark scripts; their figures are recorded in bench/results/."""
