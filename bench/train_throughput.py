@@ -1,0 +1,129 @@
+"""Training throughput and inference latency of PilotNet (the default policy network).
+
+    .venv/bin/python bench/train_throughput.py [--seconds 5] [--device auto|cpu|cuda] [--json PATH]
+
+CPU: training samples/s (batch 100, Adam, scalar loss through the core's Trainer.train_step)
+at 1 and 2 torch threads, and single-frame inference latency (what the evaluation loop pays
+per step). CUDA, when a GPU is present: the same with bf16 autocast and channels_last.
+With ``--device cuda`` on a machine without a GPU it says so and exits cleanly (status 0).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+if __package__ in (None, ""):
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+from backseat.datasets import FeedbackDataset  # noqa: E402
+from backseat.nets import PilotNet  # noqa: E402
+from backseat.train import TrainConfig  # noqa: E402
+from bench.reproduce import BenchTrainer  # noqa: E402
+
+
+def _dataset(n: int = 400) -> FeedbackDataset:
+    rng = np.random.default_rng(0)
+    images = torch.from_numpy(rng.integers(0, 256, size=(n, 3, 66, 200), dtype=np.uint8))
+    return FeedbackDataset(images, rng.uniform(-0.5, 0.5, n), rng.uniform(-1, 1, n), flip=True)
+
+
+def train_rate(device: str, threads: int | None, seconds: float, batch: int = 100) -> float:
+    if threads:
+        torch.set_num_threads(threads)
+    ds = _dataset()
+    trainer = BenchTrainer(TrainConfig(loss="scalar", batch_size=batch, device=device), ds)
+    batches = list(ds.batches(batch, seed=0))
+    for b in batches[:2]:  # warm-up (cudnn autotune, allocator)
+        trainer.train_step(b)
+    if device == "cuda":
+        torch.cuda.synchronize()
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        trainer.train_step(batches[n % len(batches)])
+        n += 1
+    if device == "cuda":
+        torch.cuda.synchronize()
+    return n * batch / (time.perf_counter() - t0)
+
+
+@torch.inference_mode()
+def infer_latency_ms(device: str, threads: int | None, seconds: float, batch: int = 1) -> float:
+    if threads:
+        torch.set_num_threads(threads)
+    net = PilotNet().to(device).eval()
+    x = torch.randint(0, 256, (batch, 3, 66, 200), dtype=torch.uint8, device=device)
+    ctx: Any = torch.autocast("cuda", dtype=torch.bfloat16) if device == "cuda" else _Null()
+    if device == "cuda":
+        net = net.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
+        x = x.contiguous(memory_format=torch.channels_last)
+    with ctx:
+        for _ in range(5):
+            net(x)
+        n, t0 = 0, time.perf_counter()
+        while time.perf_counter() - t0 < seconds:
+            float(net(x)[0])  # the evaluation loop needs the value on the host every step
+            n += 1
+    return (time.perf_counter() - t0) / n * 1000.0
+
+
+class _Null:
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, *a: object) -> None:
+        return None
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seconds", type=float, default=5.0, help="wall seconds per measurement")
+    ap.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
+    ap.add_argument("--json", type=Path, default=None, help="also write the figures here")
+    args = ap.parse_args(argv)
+    cuda = torch.cuda.is_available()
+    if args.device == "cuda" and not cuda:
+        print("train_throughput: --device cuda, but torch sees no CUDA GPU on this machine; skipped.")
+        return 0
+    out: dict[str, Any] = {"torch": torch.__version__, "cuda": cuda}
+    if args.device in ("auto", "cpu"):
+        for th in (1, 2):
+            rate = train_rate("cpu", th, args.seconds)
+            lat = infer_latency_ms("cpu", th, args.seconds / 2)
+            out[f"cpu_{th}t_train_samples_per_s"] = round(rate, 1)
+            out[f"cpu_{th}t_infer_ms"] = round(lat, 2)
+            print(
+                f"PilotNet CPU {th} thread(s): train {rate:7.1f} samples/s (batch 100)   "
+                f"inference {lat:6.2f} ms/frame (batch 1)"
+            )
+    if cuda and args.device in ("auto", "cuda"):
+        out["gpu"] = torch.cuda.get_device_name(0)
+        rate = train_rate("cuda", None, args.seconds, batch=100)
+        rate_big = train_rate("cuda", None, args.seconds, batch=512)
+        lat = infer_latency_ms("cuda", None, args.seconds / 2)
+        out.update(
+            cuda_train_samples_per_s=round(rate, 1),
+            cuda_train_samples_per_s_b512=round(rate_big, 1),
+            cuda_infer_ms=round(lat, 3),
+        )
+        print(
+            f"PilotNet CUDA ({out['gpu']}, bf16 autocast, channels_last): train {rate:.0f} samples/s "
+            f"(batch 100), {rate_big:.0f} samples/s (batch 512); inference {lat:.3f} ms/frame"
+        )
+    elif args.device == "auto":
+        print("PilotNet CUDA: no CUDA GPU on this machine; skipped.")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(out, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
