@@ -276,3 +276,179 @@ class DatasetSnapshot(Base):
     """building | ready | failed"""
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     created_by: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"), default=None)
+
+
+# --- jobs, models, evaluations (worker/) -------------------------------------------------
+
+
+class JobKind(enum.StrEnum):
+    train = "train"
+    evaluate = "evaluate"
+
+
+class JobStatus(enum.StrEnum):
+    queued = "queued"
+    running = "running"
+    succeeded = "succeeded"
+    failed = "failed"
+    cancelled = "cancelled"
+
+
+TERMINAL_JOB_STATUSES = (JobStatus.succeeded, JobStatus.failed, JobStatus.cancelled)
+
+
+class Grid(Base):
+    """An experiment grid: one request that queued many training jobs (losses x alpha x lr x
+    seeds), each evaluated; its results are grouped by the axes that vary."""
+
+    __tablename__ = "grids"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(String(200), default="")
+    spec: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    created_by_id: Mapped[int | None] = mapped_column(
+        ForeignKey("users.id", ondelete="SET NULL"), default=None
+    )
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+class Job(Base):
+    """A training or evaluation job. The API reads this row; the worker keeps it current
+    (Celery signals and the tasks' progress callbacks), never the Celery result backend."""
+
+    __tablename__ = "jobs"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    kind: Mapped[JobKind] = mapped_column(Enum(JobKind, native_enum=False, length=16))
+    status: Mapped[JobStatus] = mapped_column(
+        Enum(JobStatus, native_enum=False, length=16), default=JobStatus.queued, index=True
+    )
+    name: Mapped[str] = mapped_column(String(200), default="")
+    config: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    """The validated job config (backend.schemas.TrainJobConfig / EvalJobConfig)."""
+    snapshot_id: Mapped[int | None] = mapped_column(
+        ForeignKey("dataset_snapshots.id", ondelete="SET NULL"), default=None, index=True
+    )
+    grid_id: Mapped[int | None] = mapped_column(
+        ForeignKey("grids.id", ondelete="SET NULL"), default=None, index=True
+    )
+    parent_id: Mapped[int | None] = mapped_column(
+        ForeignKey("jobs.id", ondelete="SET NULL"), default=None, index=True
+    )
+    """For an evaluation queued by a training job: that job."""
+    queue: Mapped[str] = mapped_column(String(32), default="train")
+    progress: Mapped[float] = mapped_column(Float, default=0.0)
+    """0..1."""
+    step: Mapped[int] = mapped_column(Integer, default=0)
+    total_steps: Mapped[int] = mapped_column(Integer, default=0)
+    epoch: Mapped[int] = mapped_column(Integer, default=0)
+    eta_s: Mapped[float | None] = mapped_column(Float, default=None)
+    message: Mapped[str] = mapped_column(String(500), default="")
+    cancel_requested: Mapped[bool] = mapped_column(default=False)
+    attempts: Mapped[int] = mapped_column(Integer, default=0)
+    """Times a worker has started this job (a redelivery or a sweep re-queue adds one)."""
+    max_attempts: Mapped[int] = mapped_column(Integer, default=3)
+    celery_task_id: Mapped[str | None] = mapped_column(String(64), default=None)
+    worker: Mapped[str | None] = mapped_column(String(200), default=None)
+    """host:pid of the worker process running (or that last ran) the job."""
+    heartbeat_at: Mapped[datetime | None] = mapped_column(default=None)
+    checkpoint_step: Mapped[int | None] = mapped_column(Integer, default=None)
+    """Step of the last checkpoint saved to storage (jobs/<id>/checkpoint.pt)."""
+    resumed_from_step: Mapped[int | None] = mapped_column(Integer, default=None)
+    result: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    error: Mapped[str | None] = mapped_column(Text, default=None)
+    created_by_id: Mapped[int | None] = mapped_column(
+        ForeignKey("users.id", ondelete="SET NULL"), default=None
+    )
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    started_at: Mapped[datetime | None] = mapped_column(default=None)
+    finished_at: Mapped[datetime | None] = mapped_column(default=None)
+
+
+class JobMetric(Base):
+    """Metric history of a job: step rows (throttled) and one row per epoch end."""
+
+    __tablename__ = "job_metrics"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    job_id: Mapped[int] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"))
+    kind: Mapped[str] = mapped_column(String(16))
+    """'step', 'epoch' or 'trial'."""
+    step: Mapped[int] = mapped_column(Integer, default=0)
+    epoch: Mapped[int] = mapped_column(Integer, default=0)
+    metrics: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+Index("ix_job_metrics_job_id_id", JobMetric.job_id, JobMetric.id)
+
+
+class TrainedModel(Base):
+    """A trained policy registered by a training job; the artifact is Trainer.export's
+    directory (model.pt + config.json) in storage."""
+
+    __tablename__ = "models"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str] = mapped_column(String(200), default="")
+    job_id: Mapped[int | None] = mapped_column(
+        ForeignKey("jobs.id", ondelete="SET NULL"), default=None, unique=True
+    )
+    snapshot_id: Mapped[int | None] = mapped_column(Integer, default=None, index=True)
+    grid_id: Mapped[int | None] = mapped_column(
+        ForeignKey("grids.id", ondelete="SET NULL"), default=None, index=True
+    )
+    config: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    metrics: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    """Final epoch's validation metrics plus the per-epoch history."""
+    artifact_key: Mapped[str] = mapped_column(String(500))
+    code_version: Mapped[str] = mapped_column(String(100), default="")
+    created_by_id: Mapped[int | None] = mapped_column(
+        ForeignKey("users.id", ondelete="SET NULL"), default=None
+    )
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+class Evaluation(Base):
+    """A model evaluated on one simulator and track for N trials."""
+
+    __tablename__ = "evaluations"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    model_id: Mapped[int] = mapped_column(ForeignKey("models.id", ondelete="CASCADE"), index=True)
+    job_id: Mapped[int | None] = mapped_column(
+        ForeignKey("jobs.id", ondelete="SET NULL"), default=None, unique=True
+    )
+    simulator: Mapped[str] = mapped_column(String(32))
+    track: Mapped[str] = mapped_column(String(64))
+    trials: Mapped[int] = mapped_column(Integer)
+    seed: Mapped[int] = mapped_column(Integer, default=0)
+    max_seconds: Mapped[float | None] = mapped_column(Float, default=None)
+    summary: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    """Per metric: mean, std, min, max over trials (empty until the job succeeds)."""
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    finished_at: Mapped[datetime | None] = mapped_column(default=None)
+
+    trial_rows: Mapped[list[EvalTrial]] = relationship(
+        back_populates="evaluation", cascade="all, delete-orphan", order_by="EvalTrial.trial"
+    )
+
+
+class EvalTrial(Base):
+    __tablename__ = "eval_trials"
+    __table_args__ = (UniqueConstraint("evaluation_id", "trial", name="uq_eval_trials_evaluation_trial"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    evaluation_id: Mapped[int] = mapped_column(ForeignKey("evaluations.id", ondelete="CASCADE"))
+    trial: Mapped[int] = mapped_column(Integer)
+    seed: Mapped[int] = mapped_column(BigInteger)
+    time_lasted_s: Mapped[float] = mapped_column(Float)
+    distance_m: Mapped[float] = mapped_column(Float)
+    mean_abs_lateral_m: Mapped[float] = mapped_column(Float)
+    interventions_per_km: Mapped[float] = mapped_column(Float)
+    reason: Mapped[str] = mapped_column(String(32))
+    result: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    """Every field of backseat.evaluate.TrialResult."""
+    video_key: Mapped[str | None] = mapped_column(String(500), default=None)
+
+    evaluation: Mapped[Evaluation] = relationship(back_populates="trial_rows")

@@ -5,7 +5,7 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
 from backend.models import Role
 
@@ -102,6 +102,246 @@ class HealthPublic(BaseModel):
     status: Literal["ok", "degraded"] = Field(description="ok when every component is ok, else degraded")
     version: str
     components: dict[str, ComponentHealth]
+
+
+# --- jobs, models, evaluations, grids (worker/) -------------------------------------------
+
+TrainLoss = Literal["scalar", "exponential", "inverse", "absolute", "weighted", "corrected", "fnet"]
+NetName = Literal["pilotnet", "inception"]
+Simulator = Literal["lanefollow", "carracing"]
+TRACKS = ("easy", "paper-like", "hard", "reneg-unity")
+"""Tracks of the built-in simulator (backseat.sim.env.make_track)."""
+
+
+class EvalSpec(BaseModel):
+    """Where and how long to evaluate a model."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    simulator: Simulator = Field("lanefollow", description="built-in LaneFollow-v0, or CarRacing-v3 (Box2D)")
+    track: str = Field(
+        "paper-like",
+        validate_default=True,
+        description=f"built-in simulator: one of {', '.join(TRACKS)}; CarRacing: 'carracing'",
+    )
+    track_seed: int | None = Field(
+        None, ge=0, description="a fixed track; null: a new eval-split track per trial"
+    )
+    trials: int = Field(8, ge=1, le=100, description="independent trials (the paper: 8)")
+    seed: int = Field(0, ge=0, description="spawns the per-trial seeds")
+    max_seconds: float | None = Field(None, gt=0, le=3600, description="cap on each trial (s)")
+    video: bool = Field(True, description="record a VP8 .webm per trial")
+
+    @field_validator("track")
+    @classmethod
+    def _check_track(cls, track: str, info: ValidationInfo) -> str:
+        simulator = info.data.get("simulator", "lanefollow")
+        if simulator == "carracing":
+            return "carracing"
+        if track not in TRACKS:
+            raise ValueError(f"{track!r} is not one of {list(TRACKS)}")
+        return track
+
+
+class TrainJobConfig(BaseModel):
+    """A training job's config (backseat.train.TrainConfig plus the data it reads)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    snapshot_id: int = Field(ge=1, description="the dataset snapshot to train on (must be ready)")
+    loss: TrainLoss = Field("scalar", description="a ReNeg loss, or 'fnet'")
+    alpha: float = Field(1.0, ge=0, le=1, description="negative-feedback scale: f := max(f, alpha*f)")
+    threshold: bool = Field(
+        False, description="f := sign(f) first (threshold + alpha 0 = behavioral cloning)"
+    )
+    lr: float = Field(1e-5, gt=0, le=1, description="Adam learning rate")
+    weight_decay: float = Field(0.0, ge=0, le=1)
+    epochs: int = Field(5, ge=1, le=1000)
+    batch_size: int = Field(100, ge=1, le=4096)
+    net: NetName = "pilotnet"
+    seed: int = Field(0, ge=0, le=2**31 - 1)
+    device: str = Field(
+        "auto", pattern=r"^(auto|cpu|mps|cuda(:\d+)?)$", description="auto: the GPU when present"
+    )
+    max_frames: int | None = Field(None, ge=10, description="use at most this many snapshot frames")
+    max_steps: int | None = Field(None, ge=1, description="stop after this many optimizer steps")
+
+
+PRESETS: dict[str, dict[str, object]] = {
+    "smoke": {"epochs": 1, "batch_size": 32, "max_frames": 200},
+    "paper": {"epochs": 5, "batch_size": 100, "lr": 1e-5},
+}
+EVAL_PRESETS: dict[str, dict[str, object]] = {
+    "smoke": {"trials": 1, "max_seconds": 20.0},
+    "paper": {"trials": 8},
+}
+
+
+class JobCreate(BaseModel):
+    """Queue a training job; ``evaluate`` lists the evaluations to queue when it succeeds."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field("", max_length=200)
+    preset: Literal["smoke", "paper"] | None = Field(
+        None,
+        description="fills config fields the request leaves out (smoke: ~200 frames, 1 epoch, 1 trial, 20 s)",
+    )
+    config: TrainJobConfig
+    evaluate: list[EvalSpec] = Field(default_factory=list, max_length=20)
+
+
+class EvaluationCreate(EvalSpec):
+    preset: Literal["smoke", "paper"] | None = None
+
+
+class JobPublic(Public):
+    id: int
+    kind: str
+    status: str
+    name: str
+    config: dict[str, object]
+    snapshot_id: int | None
+    grid_id: int | None
+    parent_id: int | None
+    queue: str
+    progress: float
+    step: int
+    total_steps: int
+    epoch: int
+    eta_s: float | None
+    message: str
+    cancel_requested: bool
+    attempts: int
+    max_attempts: int
+    worker: str | None
+    heartbeat_at: datetime | None
+    checkpoint_step: int | None
+    resumed_from_step: int | None
+    result: dict[str, object]
+    error: str | None
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+    model_id: int | None = None
+    evaluation_id: int | None = None
+
+
+class JobsPublic(BaseModel):
+    items: list[JobPublic]
+    total: int
+
+
+class JobMetricPublic(Public):
+    id: int
+    kind: str
+    step: int
+    epoch: int
+    metrics: dict[str, object]
+    created_at: datetime
+
+
+class JobMetricsPublic(BaseModel):
+    items: list[JobMetricPublic]
+
+
+class EvalTrialPublic(Public):
+    trial: int
+    seed: int
+    time_lasted_s: float
+    distance_m: float
+    mean_abs_lateral_m: float
+    interventions_per_km: float
+    reason: str
+    result: dict[str, object]
+    video_url: str | None = None
+
+
+class EvaluationPublic(Public):
+    id: int
+    model_id: int
+    job_id: int | None
+    status: str = "queued"
+    simulator: str
+    track: str
+    trials: int
+    seed: int
+    max_seconds: float | None
+    summary: dict[str, object]
+    created_at: datetime
+    finished_at: datetime | None
+    trial_rows: list[EvalTrialPublic] = Field(default_factory=list)
+
+
+class EvaluationsPublic(BaseModel):
+    items: list[EvaluationPublic]
+
+
+class ModelPublic(Public):
+    id: int
+    name: str
+    job_id: int | None
+    snapshot_id: int | None
+    grid_id: int | None
+    config: dict[str, object]
+    metrics: dict[str, object]
+    artifact_key: str
+    code_version: str
+    created_at: datetime
+    evaluations: list[EvaluationPublic] = Field(default_factory=list)
+
+
+class ModelsPublic(BaseModel):
+    items: list[ModelPublic]
+
+
+class GridAxes(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    loss: list[TrainLoss] = Field(default_factory=list, max_length=10)
+    alpha: list[float] = Field(default_factory=list, max_length=20)
+    lr: list[float] = Field(default_factory=list, max_length=20)
+    threshold: list[bool] = Field(default_factory=list, max_length=2)
+    seed: list[int] = Field(default_factory=list, max_length=20)
+
+
+class GridCreate(BaseModel):
+    """One request, many jobs: every combination of the axes over ``base``, each evaluated on
+    ``evaluate`` when it succeeds. The paper's comparison is ``loss: [scalar], alpha: [0, 1],
+    lr: [1e-6, 1e-5], seed: [0, 1, 2]`` with 8 trials each."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field("", max_length=200)
+    preset: Literal["smoke", "paper"] | None = None
+    base: TrainJobConfig
+    axes: GridAxes
+    evaluate: list[EvalSpec] = Field(min_length=1, max_length=10)
+    max_jobs: int = Field(200, ge=1, le=1000, description="refuse grids larger than this")
+
+
+class GridGroup(BaseModel):
+    """The results of one cell of the grid (one combination of the varying axes except seed)."""
+
+    params: dict[str, object]
+    jobs: list[int]
+    models: list[int]
+    status: dict[str, int]
+    results: dict[str, dict[str, object]]
+    """Per track: time lasted over models (mean, std, min, max of each model's mean) and trials."""
+
+
+class GridPublic(Public):
+    id: int
+    name: str
+    spec: dict[str, object]
+    created_at: datetime
+    jobs: list[JobPublic] = Field(default_factory=list)
+    groups: list[GridGroup] = Field(default_factory=list)
+
+
+class GridsPublic(BaseModel):
+    items: list[GridPublic]
 
 
 # --- drives, frames, labeling, feedback, datasets (issue 5) ---

@@ -3,7 +3,8 @@ the filesystem broker under var/ by default, Redis in production.
 
 Measured here (see DESIGN.md): the filesystem broker answers in ~110 ms at a 0.1 s
 polling interval and supports revoke and ping; Redis redelivers an unacked task
-only after ``visibility_timeout``, which must exceed the longest job."""
+only after ``visibility_timeout``, which must exceed the longest job. Neither redelivers
+the job of a killed worker soon: worker.sweep does."""
 
 from __future__ import annotations
 
@@ -27,7 +28,16 @@ def broker_options(settings: Settings) -> dict[str, object]:
             "polling_interval": 0.1,
         }
     if settings.broker_url.startswith(("redis", "rediss")):
-        return {"visibility_timeout": settings.broker_visibility_timeout_s}
+        from worker.settings import get_worker_settings
+
+        # Redis redelivers an unacked (acks_late) job only when it is older than the
+        # visibility timeout, found by a scan every unacked_restore_interval s (throttle 1:
+        # every scan is real). The orphan sweep re-queues dead workers' jobs much sooner.
+        return {
+            "visibility_timeout": settings.broker_visibility_timeout_s,
+            "unacked_restore_interval": get_worker_settings().broker_unacked_restore_interval_s,
+            "unacked_restore_throttle": 1,
+        }
     return {}
 
 
@@ -53,7 +63,9 @@ def make_celery(settings: Settings | None = None) -> Celery:
         task_default_queue="celery",
         task_routes={"backseat.train": {"queue": "train"}, "backseat.evaluate": {"queue": "eval"}},
         worker_prefetch_multiplier=1,
-        worker_max_tasks_per_child=20,  # torch/simulator processes: hand memory back now and then
+        # one job per child process: torch / simulator memory (and a GPU context) is handed
+        # back after every job
+        worker_max_tasks_per_child=1,
         result_expires=3600,
         task_track_started=True,
         timezone="UTC",

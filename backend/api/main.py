@@ -2,8 +2,26 @@ from typing import Any
 
 from fastapi import APIRouter
 
-from backend.api.routes import auth, health, projects, tokens, users
-from backend.api.routes import datasets, drives, export, feedback, frames, labels, members
+from backend.api.routes import (
+    auth,
+    dashboard,
+    datasets,
+    drives,
+    evaluations,
+    export,
+    feedback,
+    frames,
+    grids,
+    health,
+    jobs,
+    labels,
+    me_settings,
+    members,
+    models,
+    projects,
+    tokens,
+    users,
+)
 from backend.schemas import ErrorResponse
 
 ISSUE5_ROUTERS = (members, drives, frames, labels, feedback, datasets, export)
@@ -20,5 +38,18 @@ _ERRORS: dict[int | str, dict[str, Any]] = {
 }
 
 api_router = APIRouter(prefix="/api", responses=_ERRORS)
-for module in (health, auth, users, tokens, projects, *ISSUE5_ROUTERS):
+for module in (
+    health,
+    auth,
+    users,
+    tokens,
+    projects,
+    jobs,
+    models,
+    evaluations,
+    grids,
+    *ISSUE5_ROUTERS,
+    me_settings,
+    dashboard,
+):
     api_router.include_router(module.router)

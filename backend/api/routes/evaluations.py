@@ -1,0 +1,56 @@
+"""Evaluation results: summary, per-trial rows and trial videos (.webm, Range requests)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fastapi import APIRouter, Request
+from fastapi.responses import FileResponse, Response
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from backend.api.deps import CurrentUser, SessionDep
+from backend.errors import not_found
+from backend.models import EvalTrial, Evaluation, Job
+from backend.schemas import EvalTrialPublic, EvaluationPublic
+from backend.storage import Storage
+
+router = APIRouter(prefix="/evaluations", tags=["evaluations"])
+
+
+def evaluation_public(db: Session, ev: Evaluation, *, trials: bool = True) -> EvaluationPublic:
+    out = EvaluationPublic.model_validate(ev, from_attributes=True)
+    job = db.get(Job, ev.job_id) if ev.job_id else None
+    out.status = job.status.value if job is not None else "succeeded"
+    out.trial_rows = []
+    if trials:
+        for t in ev.trial_rows:
+            row = EvalTrialPublic.model_validate(t)
+            if t.video_key:
+                row.video_url = f"/api/evaluations/{ev.id}/trials/{t.trial}/video"
+            out.trial_rows.append(row)
+    return out
+
+
+@router.get("/{evaluation_id}", response_model=EvaluationPublic)
+def read_evaluation(evaluation_id: int, db: SessionDep, user: CurrentUser) -> EvaluationPublic:
+    ev = db.get(Evaluation, evaluation_id)
+    if ev is None:
+        raise not_found(f"evaluation {evaluation_id}")
+    return evaluation_public(db, ev)
+
+
+@router.get("/{evaluation_id}/trials/{trial}/video", response_class=Response)
+def trial_video(
+    evaluation_id: int, trial: int, request: Request, db: SessionDep, user: CurrentUser
+) -> Response:
+    """The trial's VP8 WebM (seekable: local storage answers Range requests)."""
+    row = db.scalar(
+        select(EvalTrial).where(EvalTrial.evaluation_id == evaluation_id, EvalTrial.trial == trial)
+    )
+    if row is None or not row.video_key:
+        raise not_found(f"video of trial {trial} of evaluation {evaluation_id}")
+    storage = Storage.from_settings(request.app.state.settings)
+    if storage.is_local():
+        return FileResponse(Path(storage.path(row.video_key)), media_type="video/webm")
+    return Response(storage.read_bytes(row.video_key), media_type="video/webm")

@@ -1,0 +1,61 @@
+"""Experiment grids: one request queues losses x alpha x lr x seeds training jobs, each
+evaluated when it succeeds; the grid's results are grouped per cell."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Request
+from sqlalchemy import select
+
+from backend.api.deps import AnnotatorUser, CurrentUser, SessionDep
+from backend.api.routes.jobs import job_public, queue_committed
+from backend.errors import not_found
+from backend.models import TERMINAL_JOB_STATUSES, Grid, Job
+from backend.schemas import GridCreate, GridGroup, GridPublic, GridsPublic
+from backend.services import jobs as service
+
+router = APIRouter(prefix="/grids", tags=["grids"])
+
+
+def grid_public(db: SessionDep, grid: Grid, *, details: bool = True) -> GridPublic:
+    out = GridPublic.model_validate(grid)
+    if details:
+        jobs = db.scalars(select(Job).where(Job.grid_id == grid.id).order_by(Job.id)).all()
+        out.jobs = [job_public(j) for j in jobs]
+        out.groups = [GridGroup.model_validate(g) for g in service.grid_groups(db, grid)]
+    return out
+
+
+@router.post("", response_model=GridPublic, status_code=201)
+def create_grid(body: GridCreate, request: Request, db: SessionDep, user: AnnotatorUser) -> GridPublic:
+    grid, jobs = service.create_grid(db, body=body, user_id=user.id)
+    queue_committed(request, db, jobs)
+    return grid_public(db, grid)
+
+
+@router.get("", response_model=GridsPublic)
+def list_grids(db: SessionDep, user: CurrentUser) -> GridsPublic:
+    grids = db.scalars(select(Grid).order_by(Grid.id.desc())).all()
+    return GridsPublic(items=[grid_public(db, g, details=False) for g in grids])
+
+
+@router.get("/{grid_id}", response_model=GridPublic)
+def read_grid(grid_id: int, db: SessionDep, user: CurrentUser) -> GridPublic:
+    """Jobs and results grouped by the varying axes (seeds pooled): per track, the spread of
+    the models' mean time lasted and of all trials."""
+    grid = db.get(Grid, grid_id)
+    if grid is None:
+        raise not_found(f"grid {grid_id}")
+    return grid_public(db, grid)
+
+
+@router.post("/{grid_id}/cancel", response_model=GridPublic)
+def cancel_grid(grid_id: int, request: Request, db: SessionDep, user: AnnotatorUser) -> GridPublic:
+    """Cancel every unfinished job of the grid (its evaluations included)."""
+    grid = db.get(Grid, grid_id)
+    if grid is None:
+        raise not_found(f"grid {grid_id}")
+    for job in db.scalars(select(Job).where(Job.grid_id == grid_id).with_for_update()).all():
+        if job.status not in TERMINAL_JOB_STATUSES:
+            service.cancel_job(db, job, sender=request.app.state.celery)
+    db.commit()
+    return grid_public(db, grid)

@@ -1,0 +1,96 @@
+"""Trained models: list, details with their evaluations, artifact download, evaluate."""
+
+from __future__ import annotations
+
+import io
+import posixpath
+import zipfile
+
+from fastapi import APIRouter, Request
+from fastapi.responses import Response
+from sqlalchemy import select
+
+from backend.api.deps import AnnotatorUser, CurrentUser, SessionDep
+from backend.api.routes.evaluations import evaluation_public
+from backend.api.routes.jobs import queue_committed
+from backend.errors import not_found
+from backend.models import Evaluation, TrainedModel
+from backend.schemas import (
+    EvalSpec,
+    EvaluationCreate,
+    EvaluationPublic,
+    EvaluationsPublic,
+    ModelPublic,
+    ModelsPublic,
+)
+from backend.services import jobs as service
+from backend.storage import Storage
+
+router = APIRouter(prefix="/models", tags=["models"])
+
+
+def _get(db: SessionDep, model_id: int) -> TrainedModel:
+    model = db.get(TrainedModel, model_id)
+    if model is None:
+        raise not_found(f"model {model_id}")
+    return model
+
+
+@router.get("", response_model=ModelsPublic)
+def list_models(db: SessionDep, user: CurrentUser, grid_id: int | None = None) -> ModelsPublic:
+    q = select(TrainedModel).order_by(TrainedModel.id.desc())
+    if grid_id is not None:
+        q = q.where(TrainedModel.grid_id == grid_id)
+    return ModelsPublic(items=[ModelPublic.model_validate(m) for m in db.scalars(q).all()])
+
+
+@router.get("/{model_id}", response_model=ModelPublic)
+def read_model(model_id: int, db: SessionDep, user: CurrentUser) -> ModelPublic:
+    """The model with its config, metrics history and every evaluation (per track)."""
+    model = _get(db, model_id)
+    out = ModelPublic.model_validate(model)
+    evs = db.scalars(select(Evaluation).where(Evaluation.model_id == model.id).order_by(Evaluation.id)).all()
+    out.evaluations = [evaluation_public(db, e, trials=False) for e in evs]
+    return out
+
+
+@router.get("/{model_id}/artifact", response_class=Response)
+def download_model(model_id: int, request: Request, db: SessionDep, user: CurrentUser) -> Response:
+    """A zip of the exported model (model.pt + config.json) for ``backseat.policy.load_policy``."""
+    model = _get(db, model_id)
+    storage = Storage.from_settings(request.app.state.settings)
+    base = storage.path(model.artifact_key).rstrip("/")
+    files = sorted(storage.fs.find(base))
+    if not files:
+        raise not_found(f"artifact of model {model_id} ({model.artifact_key})")
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
+        for f in files:
+            rel = posixpath.relpath(f, base)
+            zf.writestr(f"model-{model_id}/{rel}", storage.read_bytes(f"{model.artifact_key}/{rel}"))
+    return Response(
+        buf.getvalue(),
+        media_type="application/zip",
+        headers={"Content-Disposition": f'attachment; filename="model-{model_id}.zip"'},
+    )
+
+
+@router.get("/{model_id}/evaluations", response_model=EvaluationsPublic)
+def list_model_evaluations(model_id: int, db: SessionDep, user: CurrentUser) -> EvaluationsPublic:
+    _get(db, model_id)
+    evs = db.scalars(select(Evaluation).where(Evaluation.model_id == model_id).order_by(Evaluation.id)).all()
+    return EvaluationsPublic(items=[evaluation_public(db, e) for e in evs])
+
+
+@router.post("/{model_id}/evaluations", response_model=EvaluationPublic, status_code=201)
+def evaluate_model(
+    model_id: int, body: EvaluationCreate, request: Request, db: SessionDep, user: AnnotatorUser
+) -> EvaluationPublic:
+    """Queue an evaluation of the model on a simulator and track (N trials, default 8)."""
+    model = _get(db, model_id)
+    spec = service.apply_eval_preset(
+        EvalSpec.model_validate(body.model_dump(exclude={"preset"})), body.preset
+    )
+    job, ev = service.create_eval_job(db, model=model, spec=spec, user_id=user.id)
+    queue_committed(request, db, [job])
+    return evaluation_public(db, ev)

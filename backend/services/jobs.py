@@ -1,0 +1,323 @@
+"""Jobs, models, evaluations and grids: create, queue, cancel, group results.
+
+Keyword-only functions that know nothing about HTTP; the API and the workers (a training job
+queues its evaluations, the sweep re-queues orphans) both call them. A job is queued by
+committing its row first and then sending the Celery message (the worker re-reads the row),
+so ``dispatch`` is called after the commit."""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import uuid
+from collections.abc import Iterable, Sequence
+from datetime import UTC, datetime
+from typing import Any, Protocol
+
+import numpy as np
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from backend.errors import ApiError, not_found
+from backend.models import (
+    TERMINAL_JOB_STATUSES,
+    DatasetSnapshot,
+    Evaluation,
+    Grid,
+    Job,
+    JobKind,
+    JobStatus,
+    TrainedModel,
+    utcnow,
+)
+from backend.schemas import (
+    EVAL_PRESETS,
+    PRESETS,
+    EvalSpec,
+    GridCreate,
+    TrainJobConfig,
+)
+
+log = logging.getLogger(__name__)
+
+TASK_FOR_KIND = {JobKind.train: "backseat.train", JobKind.evaluate: "backseat.evaluate"}
+QUEUE_FOR_KIND = {JobKind.train: "train", JobKind.evaluate: "eval"}
+DEFAULT_MAX_ATTEMPTS = 3
+
+
+class Sender(Protocol):
+    def send_task(self, name: str, *args: Any, **kwargs: Any) -> Any: ...
+
+
+def aware(dt: datetime | None) -> datetime | None:
+    """SQLite hands datetimes back naive; every stored one is UTC."""
+    if dt is None:
+        return None
+    return dt if dt.tzinfo is not None else dt.replace(tzinfo=UTC)
+
+
+# -- configs -------------------------------------------------------------------------------
+def apply_preset(config: TrainJobConfig, preset: str | None) -> TrainJobConfig:
+    """Fill the fields the request left out from a named preset."""
+    if not preset:
+        return config
+    values = {k: v for k, v in PRESETS[preset].items() if k not in config.model_fields_set}
+    return config.model_copy(update=values)
+
+
+def apply_eval_preset(spec: EvalSpec, preset: str | None) -> EvalSpec:
+    if not preset:
+        return spec
+    values = {k: v for k, v in EVAL_PRESETS[preset].items() if k not in spec.model_fields_set}
+    return spec.model_copy(update=values)
+
+
+def check_snapshot(
+    db: Session, snapshot_id: int, *, field: str = "body.config.snapshot_id"
+) -> DatasetSnapshot:
+    snap = db.get(DatasetSnapshot, snapshot_id)
+    if snap is None:
+        raise ApiError(
+            422,
+            "validation_error",
+            f"{field}: dataset snapshot {snapshot_id} does not exist",
+            details=[{"field": field, "message": f"dataset snapshot {snapshot_id} does not exist"}],
+        )
+    if snap.status != "ready":
+        msg = f"dataset snapshot {snapshot_id} is {snap.status}, not ready"
+        raise ApiError(422, "validation_error", f"{field}: {msg}", details=[{"field": field, "message": msg}])
+    return snap
+
+
+# -- creating and queueing -----------------------------------------------------------------
+def create_train_job(
+    db: Session,
+    *,
+    config: TrainJobConfig,
+    evaluate: Sequence[EvalSpec] = (),
+    name: str = "",
+    user_id: int | None = None,
+    grid_id: int | None = None,
+    max_attempts: int = DEFAULT_MAX_ATTEMPTS,
+) -> Job:
+    check_snapshot(db, config.snapshot_id)
+    doc = config.model_dump()
+    doc["evaluate"] = [s.model_dump() for s in evaluate]
+    job = Job(
+        kind=JobKind.train,
+        status=JobStatus.queued,
+        name=name or default_train_name(config),
+        config=doc,
+        snapshot_id=config.snapshot_id,
+        grid_id=grid_id,
+        queue=QUEUE_FOR_KIND[JobKind.train],
+        celery_task_id=str(uuid.uuid4()),
+        max_attempts=max_attempts,
+        created_by_id=user_id,
+        message="queued",
+    )
+    db.add(job)
+    db.flush()
+    return job
+
+
+def default_train_name(config: TrainJobConfig) -> str:
+    bc = " threshold" if config.threshold else ""
+    return f"{config.loss}{bc} α={config.alpha:g} lr={config.lr:g} seed={config.seed}"
+
+
+def create_eval_job(
+    db: Session,
+    *,
+    model: TrainedModel,
+    spec: EvalSpec,
+    user_id: int | None = None,
+    parent_id: int | None = None,
+    grid_id: int | None = None,
+    max_attempts: int = DEFAULT_MAX_ATTEMPTS,
+) -> tuple[Job, Evaluation]:
+    job = Job(
+        kind=JobKind.evaluate,
+        status=JobStatus.queued,
+        name=f"evaluate model {model.id} on {spec.simulator}/{spec.track}",
+        config={"model_id": model.id, **spec.model_dump()},
+        snapshot_id=None,
+        grid_id=grid_id,
+        parent_id=parent_id,
+        queue=QUEUE_FOR_KIND[JobKind.evaluate],
+        celery_task_id=str(uuid.uuid4()),
+        max_attempts=max_attempts,
+        created_by_id=user_id,
+        message="queued",
+    )
+    db.add(job)
+    db.flush()
+    ev = Evaluation(
+        model_id=model.id,
+        job_id=job.id,
+        simulator=spec.simulator,
+        track=spec.track,
+        trials=spec.trials,
+        seed=spec.seed,
+        max_seconds=spec.max_seconds,
+    )
+    db.add(ev)
+    db.flush()
+    job.config = {**job.config, "evaluation_id": ev.id}
+    return job, ev
+
+
+def dispatch(sender: Sender, jobs: Iterable[Job]) -> None:
+    """Send the Celery message of each (committed) queued job. Tasks take only the job id."""
+    for job in jobs:
+        sender.send_task(
+            TASK_FOR_KIND[JobKind(job.kind)],
+            kwargs={"job_id": job.id},
+            queue=job.queue,
+            task_id=job.celery_task_id,
+        )
+
+
+def requeue(db: Session, job: Job, *, message: str) -> Job:
+    """Back to queued with a fresh Celery task id (the caller dispatches after commit)."""
+    job.status = JobStatus.queued
+    job.celery_task_id = str(uuid.uuid4())
+    job.message = message[:500]
+    job.heartbeat_at = None
+    return job
+
+
+# -- cancel --------------------------------------------------------------------------------
+def get_job(db: Session, job_id: int) -> Job:
+    job = db.get(Job, job_id)
+    if job is None:
+        raise not_found(f"job {job_id}")
+    return job
+
+
+def cancel_job(db: Session, job: Job, *, sender: Any = None) -> Job:
+    """A queued job is cancelled at once; a running one gets the flag its task checks between
+    steps (through its heartbeat) and ends as cancelled within a heartbeat."""
+    if job.status in TERMINAL_JOB_STATUSES:
+        raise ApiError(409, "conflict", f"job {job.id} is already {job.status.value}")
+    job.cancel_requested = True
+    if job.status == JobStatus.queued:
+        job.status = JobStatus.cancelled
+        job.finished_at = utcnow()
+        job.message = "cancelled before it started"
+        if sender is not None and job.celery_task_id:
+            try:  # a courtesy: the task also sees the row is cancelled and exits
+                sender.control.revoke(job.celery_task_id)
+            except Exception:  # noqa: BLE001 (the broker may be down; the row is what counts)
+                log.warning("revoke of %s failed", job.celery_task_id, exc_info=True)
+    else:
+        job.message = "cancel requested"
+    return job
+
+
+# -- grids ---------------------------------------------------------------------------------
+GRID_AXES = ("loss", "alpha", "lr", "threshold", "seed")
+
+
+def grid_configs(body: GridCreate) -> list[TrainJobConfig]:
+    base = apply_preset(body.base, body.preset)
+    axes = {a: getattr(body.axes, a) for a in GRID_AXES if getattr(body.axes, a)}
+    names = list(axes)
+    out = []
+    for combo in itertools.product(*(axes[n] for n in names)):
+        out.append(
+            TrainJobConfig.model_validate({**base.model_dump(), **dict(zip(names, combo, strict=True))})
+        )
+    return out
+
+
+def create_grid(db: Session, *, body: GridCreate, user_id: int | None = None) -> tuple[Grid, list[Job]]:
+    configs = grid_configs(body)
+    if len(configs) > body.max_jobs:
+        msg = f"the grid has {len(configs)} jobs, more than max_jobs={body.max_jobs}"
+        raise ApiError(
+            422, "validation_error", f"body.axes: {msg}", details=[{"field": "body.axes", "message": msg}]
+        )
+    check_snapshot(db, body.base.snapshot_id, field="body.base.snapshot_id")
+    specs = [apply_eval_preset(s, body.preset) for s in body.evaluate]
+    grid = Grid(
+        name=body.name or f"grid of {len(configs)}", spec=body.model_dump(mode="json"), created_by_id=user_id
+    )
+    db.add(grid)
+    db.flush()
+    jobs = [create_train_job(db, config=c, evaluate=specs, user_id=user_id, grid_id=grid.id) for c in configs]
+    return grid, jobs
+
+
+def _stats(values: Sequence[float]) -> dict[str, float]:
+    v = np.asarray(values, dtype=np.float64)
+    if len(v) == 0:
+        return {}
+    return {
+        "mean": float(v.mean()),
+        "std": float(v.std()),
+        "min": float(v.min()),
+        "max": float(v.max()),
+        "n": len(v),
+    }
+
+
+def grid_groups(db: Session, grid: Grid) -> list[dict[str, Any]]:
+    """Results per cell of the grid: the varying axes other than seed; within a cell, each
+    training run (seed) is one model, evaluated for N trials per track. Reports the spread of
+    the models' mean time lasted (the paper's error bars) and over all trials pooled."""
+    jobs = db.scalars(
+        select(Job).where(Job.grid_id == grid.id, Job.kind == JobKind.train).order_by(Job.id)
+    ).all()
+    axes = [a for a in GRID_AXES if a != "seed" and len(grid.spec.get("axes", {}).get(a) or []) > 1]
+    models = {
+        m.job_id: m for m in db.scalars(select(TrainedModel).where(TrainedModel.grid_id == grid.id)).all()
+    }
+    evals: dict[int, list[Evaluation]] = {}
+    if models:
+        for ev in db.scalars(
+            select(Evaluation).where(Evaluation.model_id.in_([m.id for m in models.values()]))
+        ).all():
+            evals.setdefault(ev.model_id, []).append(ev)
+    groups: dict[tuple[Any, ...], dict[str, Any]] = {}
+    for job in jobs:
+        key = tuple(job.config.get(a) for a in axes)
+        g = groups.setdefault(
+            key,
+            {
+                "params": dict(zip(axes, key, strict=True)),
+                "jobs": [],
+                "models": [],
+                "status": {},
+                "_per_track": {},
+            },
+        )
+        g["jobs"].append(job.id)
+        g["status"][job.status.value] = g["status"].get(job.status.value, 0) + 1
+        model = models.get(job.id)
+        if model is None:
+            continue
+        g["models"].append(model.id)
+        for ev in evals.get(model.id, []):
+            s = (ev.summary or {}).get("time_lasted_s")
+            if not s:
+                continue
+            per = g["_per_track"].setdefault(f"{ev.simulator}/{ev.track}", {"model_means": [], "trials": []})
+            per["model_means"].append(s["mean"])
+            per["trials"].extend(t.time_lasted_s for t in ev.trial_rows)
+    out = []
+    for g in groups.values():
+        per_track = g.pop("_per_track")
+        g["results"] = {
+            track: {
+                "time_lasted_s_over_models": _stats(v["model_means"]),
+                "time_lasted_s_over_trials": _stats(v["trials"]),
+            }
+            for track, v in per_track.items()
+        }
+        out.append(g)
+    return out
+
+
+def count_jobs(db: Session, *filters: Any) -> int:
+    return int(db.scalar(select(func.count()).select_from(Job).where(*filters)) or 0)

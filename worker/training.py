@@ -1,0 +1,206 @@
+"""The train task's body: snapshot -> Trainer.fit -> checkpoints -> registered model.
+
+Checkpoints go to storage at every epoch end (``jobs/<id>/checkpoint.pt``), so a redelivered
+or re-queued job resumes from its last finished epoch instead of starting over."""
+
+from __future__ import annotations
+
+import logging
+import math
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from backend.core.config import get_settings
+from backend.db import write_session
+from backend.models import DatasetSnapshot, JobStatus, TrainedModel, utcnow
+from backend.schemas import EvalSpec
+from backend.services.jobs import create_eval_job, dispatch
+from backend.storage import Storage
+from worker.jobs import Claim, JobCancelled
+from worker.version import code_version
+
+log = logging.getLogger(__name__)
+
+TRAIN_FIELDS = (
+    "loss",
+    "alpha",
+    "threshold",
+    "lr",
+    "weight_decay",
+    "batch_size",
+    "epochs",
+    "net",
+    "seed",
+    "device",
+    "max_steps",
+)
+
+
+def checkpoint_key(job_id: int) -> str:
+    return f"jobs/{job_id}/checkpoint.pt"
+
+
+def model_key(job_id: int) -> str:
+    return f"jobs/{job_id}/model"
+
+
+def cache_dir() -> Path:
+    return get_settings().data_dir.resolve() / "cache"
+
+
+def load_dataset(storage: Storage, snapshot_prefix: str, config: dict[str, Any]) -> Any:
+    from backseat.datasets import preprocess_for
+    from backseat.snapshot import load_snapshot
+
+    cache = cache_dir()
+    snap_dir = storage.local_dir(snapshot_prefix, cache)
+    if storage.is_local():
+        drive_root = Path(storage.path(""))
+        snap = load_snapshot(snap_dir, drive_root)
+    else:  # download each drive once into the worker's cache
+        snap = load_snapshot(snap_dir, cache)
+        for d in snap.drives:
+            storage.local_dir(d.path, cache)
+    ds = snap.dataset(preprocess=preprocess_for(config["net"]), workers=1)
+    max_frames = config.get("max_frames")
+    if max_frames and ds.n_frames > max_frames:
+        import numpy as np
+
+        ds = ds.subset(np.linspace(0, ds.n_frames - 1, max_frames).round().astype(np.int64))
+    train_ds, val_ds = ds.split(**snap.split_params)
+    theta_max = snap.drives[0].theta_max_deg if snap.drives else 50.0
+    return train_ds, val_ds, theta_max
+
+
+def _finite(metrics: dict[str, Any]) -> dict[str, Any]:
+    """JSON has no NaN/inf: store them as null."""
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in metrics.items()}
+
+
+def run_train(claim: Claim, sender: Any) -> dict[str, Any]:
+    from backseat.train import Progress, TrainConfig, Trainer
+
+    settings = get_settings()
+    storage = Storage.from_settings(settings)
+    cfg = claim.config
+    with write_session() as db:
+        job = claim.locked_job(db)
+        snap_row = db.get(DatasetSnapshot, job.snapshot_id) if job.snapshot_id else None
+        if snap_row is None:
+            raise ValueError(
+                f"job {claim.job_id}: dataset snapshot {cfg.get('snapshot_id')} no longer exists"
+            )
+        prefix = snap_row.storage_prefix or f"snapshots/{snap_row.id}/"
+        job.message = "loading the dataset"
+    train_ds, val_ds, theta_max = load_dataset(storage, prefix, cfg)
+    claim.check()
+    tc = TrainConfig(**{k: cfg[k] for k in TRAIN_FIELDS if k in cfg}, theta_max_deg=theta_max)
+    trainer = Trainer(tc, train_ds, val_ds)
+    work = Path(tempfile.mkdtemp(prefix=f"backseat-job-{claim.job_id}-"))
+    try:
+        resumed: int | None = None
+        if storage.exists(checkpoint_key(claim.job_id)):
+            local = work / "resume.pt"
+            local.write_bytes(storage.read_bytes(checkpoint_key(claim.job_id)))
+            trainer.load_checkpoint(local)
+            resumed = trainer.step
+            log.info("job %s: resuming from step %s", claim.job_id, resumed)
+        claim.report(
+            force=True,
+            total_steps=trainer.total_steps,
+            step=trainer.step,
+            resumed_from_step=resumed,
+            message=f"training (resumed from step {resumed})" if resumed else "training",
+            result={"train_frames": train_ds.n_frames, "val_frames": val_ds.n_frames},
+        )
+
+        def on_progress(p: Progress) -> None:
+            frac = p.step / p.total_steps if p.total_steps else 1.0
+            eta = p.eta_s if math.isfinite(p.eta_s) else None
+            if p.kind == "epoch":
+                # Trainer.fit saves its own checkpoint right after this call; save here so the
+                # upload and the row saying which step it holds are written together.
+                ckpt = trainer.save_checkpoint(work / "last.pt")
+                storage.write_bytes(checkpoint_key(claim.job_id), ckpt.read_bytes())
+                claim.report(
+                    force=True,
+                    metrics=("epoch", p.step, p.epoch, _finite(p.metrics)),
+                    step=p.step,
+                    epoch=p.epoch + 1,
+                    progress=frac,
+                    checkpoint_step=p.step,
+                    eta_s=eta,
+                )
+            else:
+                claim.report(
+                    force=p.step >= p.total_steps,
+                    metrics=(
+                        "step",
+                        p.step,
+                        p.epoch,
+                        _finite({**p.metrics, "samples_per_s": p.samples_per_s}),
+                    ),
+                    step=p.step,
+                    epoch=p.epoch,
+                    progress=frac,
+                    eta_s=eta,
+                )
+
+        result = trainer.fit(progress=on_progress, should_cancel=claim.should_stop)
+        claim.check()
+        if result.cancelled:  # should_stop said so, but neither flag is set: cannot happen
+            raise JobCancelled(f"job {claim.job_id} stopped")
+        trainer.export(work / "model")
+        storage.put_dir(work / "model", model_key(claim.job_id))
+        history = [_finite(r) for r in result.history]
+        final = history[-1] if history else {}
+        to_send = []
+        with write_session() as db:
+            job = claim.locked_job(db)
+            model = db.query(TrainedModel).filter_by(job_id=job.id).one_or_none()
+            if model is None:
+                model = TrainedModel(
+                    name=job.name,
+                    job_id=job.id,
+                    snapshot_id=job.snapshot_id,
+                    grid_id=job.grid_id,
+                    config={
+                        **tc.to_dict(),
+                        "max_frames": cfg.get("max_frames"),
+                        "snapshot_id": cfg.get("snapshot_id"),
+                    },
+                    metrics={"final": final, "history": history, "steps": result.step},
+                    artifact_key=model_key(job.id),
+                    code_version=code_version(),
+                    created_by_id=job.created_by_id,
+                )
+                db.add(model)
+                db.flush()
+            for spec_doc in cfg.get("evaluate", []):
+                ev_job, _ = create_eval_job(
+                    db,
+                    model=model,
+                    spec=EvalSpec.model_validate(spec_doc),
+                    user_id=job.created_by_id,
+                    parent_id=job.id,
+                    grid_id=job.grid_id,
+                )
+                to_send.append(ev_job)
+            job.status = JobStatus.succeeded
+            job.finished_at = utcnow()
+            job.progress = 1.0
+            job.step = result.step
+            job.eta_s = 0.0
+            job.message = f"model {model.id} registered"
+            job.result = {**(job.result or {}), "model_id": model.id, "final": final}
+            model_id = model.id
+        dispatch(sender, to_send)
+        return {"job_id": claim.job_id, "model_id": model_id, "steps": result.step}
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def mark_cancelled(claim: Claim) -> None:
+    claim.finish(JobStatus.cancelled, message="cancelled")
