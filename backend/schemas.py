@@ -405,7 +405,9 @@ class ChunkPublic(BaseModel):
     start: int = Field(description="first frame index in the chunk")
     count: int
     bytes: int
-    offsets: list[int] = Field(description="count + 1 byte offsets: frame start+i is bytes [offsets[i], offsets[i+1])")
+    offsets: list[int] = Field(
+        description="count + 1 byte offsets: frame start+i is bytes [offsets[i], offsets[i+1])"
+    )
     etag: str
     url: str
 
@@ -487,12 +489,16 @@ class PassesPublic(BaseModel):
 
 class CorrectionSample(BaseModel):
     frame: int = Field(ge=0, description="frame index in the drive")
-    c_deg: float = Field(description="correction in degrees, |c_deg| <= the pass's range_deg; + = steer more right")
+    c_deg: float = Field(
+        description="correction in degrees, |c_deg| <= the pass's range_deg; + = steer more right"
+    )
     client_t: float = Field(0.0, description="client clock (seconds) when sampled; stored, not interpreted")
 
 
 class CorrectionBatch(BaseModel):
-    batch_id: str = Field(min_length=1, max_length=64, description="client-chosen unique id (a UUID); the retry key")
+    batch_id: str = Field(
+        min_length=1, max_length=64, description="client-chosen unique id (a UUID); the retry key"
+    )
     seq: int = Field(ge=0, description="0, 1, 2, ... per pass in sending order; newer seq wins per frame")
     samples: list[CorrectionSample] = Field(max_length=2000)
 
@@ -501,7 +507,9 @@ class BatchResult(BaseModel):
     pass_id: int
     batch_id: str
     seq: int
-    accepted: int = Field(description="samples stored by this batch (also on a duplicate: the original count)")
+    accepted: int = Field(
+        description="samples stored by this batch (also on a duplicate: the original count)"
+    )
     duplicate: bool = Field(description="true: this batch id was stored before; nothing new was written")
     superseded: int = Field(description="older current samples this batch replaced (kept as history)")
     last_seq: int = Field(description="highest seq the server holds for the pass")
@@ -538,7 +546,9 @@ class QueuePublic(BaseModel):
 
 class LabelsPublic(BaseModel):
     drive_id: int
-    annotators: dict[str, list[float | None]] = Field(description="username -> per-frame current c_deg (null: unlabeled)")
+    annotators: dict[str, list[float | None]] = Field(
+        description="username -> per-frame current c_deg (null: unlabeled)"
+    )
 
 
 class CorrectionHistoryItem(BaseModel):

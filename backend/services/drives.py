@@ -13,6 +13,7 @@ transaction back.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import shutil
@@ -83,6 +84,7 @@ def build_chunks(drive_dir: Path, n: int) -> dict[str, Any]:
     thumbs = []
     for i in range(0, n, every):
         img = cv2.imread(str(frames / f"{i:06d}.jpg"), cv2.IMREAD_COLOR)
+        assert img is not None  # validated at import
         h = max(1, round(img.shape[0] * THUMB_WIDTH / img.shape[1]))
         thumbs.append(cv2.resize(img, (THUMB_WIDTH, h), interpolation=cv2.INTER_AREA))
     strip = np.concatenate(thumbs, axis=1)
@@ -195,10 +197,8 @@ def _commit_import(
         db.flush()
     except BaseException:
         if uploaded or storage.exists(prefix):
-            try:
+            with contextlib.suppress(FileNotFoundError):
                 storage.delete(prefix)
-            except FileNotFoundError:
-                pass
         raise
     return drive
 

@@ -19,6 +19,7 @@ from sqlalchemy.orm import Session
 
 from backend.models import DatasetSnapshot, Drive, User
 from backend.services import feedback as feedback_service
+from backend.services.labels import as_dict
 from backend.storage import Storage
 from backseat.datasets import split_indices
 
@@ -65,7 +66,7 @@ def _rows(
         assert params is not None
         result = feedback_service.compute(db, drives, params)
         ids = sorted({u for df in result.drives.values() for u in df.per_annotator})
-        names = dict(db.execute(select(User.id, User.username).where(User.id.in_(ids or [-1]))).all())
+        names = as_dict(db.execute(select(User.id, User.username).where(User.id.in_(ids or [-1]))).all())
         annotators = [names[u] for u in ids]
         split_cfg = {"val_frac": 0.15, "how": "blocks", "seed": 0}
 
@@ -95,7 +96,7 @@ def _rows(
             for k, i in enumerate(frames):
                 if split_filter and split[k] != split_filter:
                     continue
-                cvals = {n: None for n in annotators}
+                cvals: dict[str, float | None] = {n: None for n in annotators}
                 for n, arr in cols:
                     v = arr[i]
                     cvals[n] = None if np.isnan(v) else float(v)
@@ -175,10 +176,8 @@ def stream_csv(annotators: list[str], rows: Iterator[Row]) -> Iterator[bytes]:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(columns(annotators))
-    n = 0
-    for r in rows:
+    for n, r in enumerate(rows, 1):
         w.writerow(["" if v is None else v for v in _values(r, annotators)])
-        n += 1
         if n % ROWS_PER_YIELD == 0:
             yield buf.getvalue().encode()
             buf.seek(0)
@@ -219,7 +218,7 @@ def stream_webdataset(
     import cv2
 
     sink = _Sink()
-    tf = tarfile.open(fileobj=sink, mode="w|")  # type: ignore[call-overload]
+    tf = tarfile.open(fileobj=sink, mode="w|")  # type: ignore[call-overload]  # noqa: SIM115 - closed below, after the last yield
     cols = columns(annotators)
     for r in rows:
         d = drives[r.drive_id]
@@ -229,6 +228,7 @@ def stream_webdataset(
         img = storage.read_bytes(f"{d.storage_prefix}/frames/{r.frame:06d}.jpg")
         if r.flipped:
             arr = cv2.imdecode(np.frombuffer(img, np.uint8), cv2.IMREAD_COLOR)
+            assert arr is not None
             img = cv2.imencode(".jpg", cv2.flip(arr, 1), [cv2.IMWRITE_JPEG_QUALITY, 92])[1].tobytes()
         meta = json.dumps(dict(zip(cols, _values(r, annotators), strict=True))).encode()
         for ext, data in (("jpg", img), ("json", meta)):

@@ -29,6 +29,11 @@ MAX_BATCH_SAMPLES = 2000
 _SEQ_BITS, _POS_BITS = 24, 16
 
 
+def as_dict(rows: Any) -> dict[Any, Any]:
+    """Two-column result rows as a dict."""
+    return {r[0]: r[1] for r in rows}
+
+
 def order_key(pass_number: int, seq: int, pos: int) -> int:
     return (pass_number << (_SEQ_BITS + _POS_BITS)) | (seq << _POS_BITS) | pos
 
@@ -262,7 +267,7 @@ def current_corrections(db: Session, drive_ids: Sequence[int]) -> dict[int, dict
     out: dict[int, dict[int, np.ndarray]] = {}
     if not drive_ids:
         return out
-    sizes = dict(db.execute(select(Drive.id, Drive.n_frames).where(Drive.id.in_(drive_ids))).all())
+    sizes = as_dict(db.execute(select(Drive.id, Drive.n_frames).where(Drive.id.in_(drive_ids))).all())
     rows = db.execute(
         select(Correction.drive_id, Correction.user_id, Correction.frame_index, Correction.c_deg).where(
             Correction.drive_id.in_(drive_ids), Correction.current.is_(True)
@@ -290,14 +295,14 @@ def coverage(db: Session, drive: Drive) -> list[dict[str, Any]]:
         .where(Correction.drive_id == drive.id, Correction.current.is_(True))
         .group_by(Correction.user_id)
     ).all()
-    done = dict(
+    done = as_dict(
         db.execute(
             select(LabelingPass.user_id, func.max(LabelingPass.completed_at))
             .where(LabelingPass.drive_id == drive.id)
             .group_by(LabelingPass.user_id)
         ).all()
     )
-    names = dict(
+    names = as_dict(
         db.execute(select(User.id, User.username).where(User.id.in_([r[0] for r in rows] or [-1]))).all()
     )
     return [

@@ -3,12 +3,15 @@ and the demo project."""
 
 from __future__ import annotations
 
-from sqlalchemy import select
+from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
+from backend.core.config import get_settings
 from backend.core.security import generate_password
-from backend.models import Project, ProjectMember, Role, User
+from backend.models import Drive as DriveRow
+from backend.models import DriveAssignment, Project, ProjectMember, Role, User
 from backend.services import users
+from backend.storage import Storage
 
 DEMO_PROJECT = "Demo"
 
@@ -23,15 +26,67 @@ def ensure_admin(db: Session, *, username: str = "admin") -> str | None:
     return password
 
 
-def seed_demo(db: Session) -> Project:
-    """A demo project every user belongs to. Idempotent."""
+DEMO_DRIVES: tuple[tuple[str, str | None], ...] = (
+    ("optimal", None),
+    ("swerve", "left"),
+    ("swerve", "right"),
+    ("lane_change", "left"),
+    ("lane_change", "right"),
+)
+"""The paper's kinds of drives: optimal, swerving and lane changes on either side."""
+
+
+def seed_demo(
+    db: Session, *, storage: Storage | None = None, seconds: float = 30.0, drives: bool = True
+) -> Project:
+    """A demo project every user belongs to, with one simulated drive of each kind assigned
+    to every annotator and one synthetic backseat driver's labels. Idempotent."""
     project = db.scalar(select(Project).where(Project.name == DEMO_PROJECT))
     if project is None:
         project = Project(name=DEMO_PROJECT, description="Simulated drives to try labeling on.")
         db.add(project)
         db.flush()
     member_ids = set(db.scalars(select(ProjectMember.user_id).where(ProjectMember.project_id == project.id)))
-    for user in db.scalars(select(User)):
+    for user in db.scalars(select(User).where(User.is_active.is_(True))):
         if user.id not in member_ids:
             db.add(ProjectMember(project_id=project.id, user_id=user.id, role=user.role))
+    db.flush()
+    if (
+        drives
+        and db.scalar(select(func.count()).select_from(DriveRow).where(DriveRow.project_id == project.id))
+        == 0
+    ):
+        _seed_drives(db, project, storage or Storage.from_settings(get_settings()), seconds)
+    labelers = db.scalars(
+        select(ProjectMember.user_id).where(
+            ProjectMember.project_id == project.id, ProjectMember.role.in_([Role.annotator, Role.admin])
+        )
+    ).all()
+    for drive in db.scalars(
+        select(DriveRow).where(DriveRow.project_id == project.id, DriveRow.deleted_at.is_(None))
+    ):
+        for uid in labelers:
+            if db.get(DriveAssignment, (drive.id, uid)) is None:
+                db.add(DriveAssignment(drive_id=drive.id, user_id=uid))
     return project
+
+
+def _seed_drives(db: Session, project: Project, storage: Storage, seconds: float) -> None:
+    import tempfile
+    from pathlib import Path
+
+    from backend.importers import ImportOptions
+    from backend.services.drives import ingest
+    from backseat.sim.demonstrators import make_driver
+    from backseat.sim.labeler import Annotator, track_for_drive
+    from backseat.sim.record import record, save_labels
+
+    annotator = Annotator(name="synthetic-0")
+    with tempfile.TemporaryDirectory(prefix="backseat-demo-") as tmp:
+        for k, (kind, side) in enumerate(DEMO_DRIVES):
+            drive = record(make_driver(kind, side), seconds=seconds, seed=k)
+            name = kind.replace("_", " ") + (f" ({side})" if side else "")
+            drive.meta["name"] = f"demo: {name}"
+            folder = drive.save(Path(tmp) / f"drive-{k}")
+            save_labels(folder, annotator.name, drive, annotator.label(drive, track_for_drive(drive)))
+            ingest(db, storage, project=project, source=folder, options=ImportOptions(format="backseat"))

@@ -45,7 +45,9 @@ def jpeg(seed: int = 0) -> bytes:
     return cv2.imencode(".jpg", img)[1].tobytes()
 
 
-def udacity_zip(n: int = 6, *, steering=None, corrupt_row: int | None = None, zero_row: int | None = None) -> bytes:
+def udacity_zip(
+    n: int = 6, *, steering=None, corrupt_row: int | None = None, zero_row: int | None = None
+) -> bytes:
     buf = io.BytesIO()
     steer = steering if steering is not None else np.linspace(-0.3, 0.3, n)
     with zipfile.ZipFile(buf, "w") as zf:
@@ -69,11 +71,30 @@ def donkey_zip(n: int = 6, deleted: tuple[int, ...] = (2,)) -> bytes:
         recs = []
         for i in range(n):
             zf.writestr(f"tub/images/{i}_cam_image_array_.jpg", jpeg(i))
-            recs.append(json.dumps({"_index": i, "_timestamp_ms": 1000 + 50 * i, "cam/image_array": f"{i}_cam_image_array_.jpg",
-                                    "user/angle": 0.1 * (i % 3), "user/throttle": 0.3}))
+            recs.append(
+                json.dumps(
+                    {
+                        "_index": i,
+                        "_timestamp_ms": 1000 + 50 * i,
+                        "cam/image_array": f"{i}_cam_image_array_.jpg",
+                        "user/angle": 0.1 * (i % 3),
+                        "user/throttle": 0.3,
+                    }
+                )
+            )
         zf.writestr("tub/catalog_0.catalog", "\n".join(recs) + "\n")
-        manifest = [["cam/image_array", "user/angle", "user/throttle"], ["image_array", "float", "float"], {}, {},
-                    {"paths": ["catalog_0.catalog"], "current_index": n, "max_len": 1000, "deleted_indexes": list(deleted)}]
+        manifest = [
+            ["cam/image_array", "user/angle", "user/throttle"],
+            ["image_array", "float", "float"],
+            {},
+            {},
+            {
+                "paths": ["catalog_0.catalog"],
+                "current_index": n,
+                "max_len": 1000,
+                "deleted_indexes": list(deleted),
+            },
+        ]
         zf.writestr("tub/manifest.json", "\n".join(json.dumps(x) for x in manifest))
     return buf.getvalue()
 
@@ -97,7 +118,13 @@ AUTHORS_ROW = (
 
 def authors_csv(n: int = 8, c_scale: float = 3.0, bom: bool = False) -> bytes:
     lines = [
-        AUTHORS_ROW.format(s=40 + i // 10, ms=100 * (i % 10), theta=-0.08 + 0.01 * i, c=c_scale * ((i % 5) - 2), x=179.6 + 0.5 * i)
+        AUTHORS_ROW.format(
+            s=40 + i // 10,
+            ms=100 * (i % 10),
+            theta=-0.08 + 0.01 * i,
+            c=c_scale * ((i % 5) - 2),
+            x=179.6 + 0.5 * i,
+        )
         for i in range(n)
     ]
     body = "\n".join(lines) + "\n"

@@ -22,11 +22,19 @@ C = [0.0, 3.0, -8.0, 10.0, -2.0, 6.0]
 def labeled(login, tmp_path):
     admin = login("root", Role.admin)
     pid = admin.post("/api/projects", json={"name": "P"}).json()["id"]
-    did = admin.post(f"/api/projects/{pid}/drives", data={"format": "backseat"},
-                     files=[("file", ("d.zip", core_zip(tmp_path, n=10)))]).json()["id"]
+    did = admin.post(
+        f"/api/projects/{pid}/drives",
+        data={"format": "backseat"},
+        files=[("file", ("d.zip", core_zip(tmp_path, n=10)))],
+    ).json()["id"]
     lp = admin.post(f"/api/drives/{did}/passes", json={}).json()["id"]
     samples = [{"frame": i, "c_deg": c} for i, c in enumerate(C)]
-    assert admin.post(f"/api/passes/{lp}/batches", json={"batch_id": "x", "seq": 0, "samples": samples}).status_code == 200
+    assert (
+        admin.post(
+            f"/api/passes/{lp}/batches", json={"batch_id": "x", "seq": 0, "samples": samples}
+        ).status_code
+        == 200
+    )
     theta = np.array([f["theta"] for f in admin.get(f"/api/drives/{did}/frames").json()["items"]])
     return admin, pid, did, theta
 
@@ -38,10 +46,15 @@ def test_feedback_is_the_cores_and_versioned(labeled):
     assert [i["frame"] for i in fb["items"]] == list(range(6))
     np.testing.assert_allclose([i["f"] for i in fb["items"]], want, atol=1e-6)
     assert fb["normalizer_deg"] == 10.0 and fb["setting_version"] == 0 and fb["label_version"] > 0
-    s = admin.post(f"/api/projects/{pid}/feedback-settings", json={"name": "default", "params": {"eps_deg": 0, "normalize": 22}})
+    s = admin.post(
+        f"/api/projects/{pid}/feedback-settings",
+        json={"name": "default", "params": {"eps_deg": 0, "normalize": 22}},
+    )
     assert s.status_code == 201 and s.json()["version"] == 1
     fb2 = admin.get(f"/api/drives/{did}/feedback").json()
-    np.testing.assert_allclose([i["f"] for i in fb2["items"]], compute_feedback(theta[:6], C, eps_deg=0, normalize=22.0), atol=1e-6)
+    np.testing.assert_allclose(
+        [i["f"] for i in fb2["items"]], compute_feedback(theta[:6], C, eps_deg=0, normalize=22.0), atol=1e-6
+    )
     assert fb2["normalizer_deg"] == 22.0 and fb2["setting_version"] == 1
     assert admin.get(f"/api/drives/{did}/feedback?version=0").json()["normalizer_deg"] == 10.0
     versions = admin.get(f"/api/projects/{pid}/feedback-settings").json()["items"]
@@ -59,7 +72,9 @@ def test_snapshot_freezes_normalizer_and_loads_for_training(labeled, settings):
     assert snap["storage_prefix"] == f"snapshots/{snap['id']}" and snap["params"]["drive_ids"] == [did]
     # more labels later do not change the snapshot
     lp = admin.post(f"/api/drives/{did}/passes", json={}).json()["id"]
-    admin.post(f"/api/passes/{lp}/batches", json={"batch_id": "y", "seq": 0, "samples": [{"frame": 9, "c_deg": -20}]})
+    admin.post(
+        f"/api/passes/{lp}/batches", json={"batch_id": "y", "seq": 0, "samples": [{"frame": 9, "c_deg": -20}]}
+    )
     assert admin.get(f"/api/drives/{did}/feedback").json()["normalizer_deg"] == 20.0
     loaded = load_snapshot(f"{settings.storage_url}/{snap['storage_prefix']}", settings.storage_url)
     assert loaded.normalizer_deg == 10.0 and loaded.n_frames == 6
@@ -77,17 +92,32 @@ def test_export_csv_jsonl_webdataset(labeled):
     r = admin.get(f"/api/projects/{pid}/export?format=csv&flip=true")
     assert r.status_code == 200 and r.headers["content-type"].startswith("text/csv")
     rows = list(csv.DictReader(io.StringIO(r.text)))
-    assert list(rows[0]) == ["drive_id", "drive", "frame", "t", "theta", "c_root", "c_agg", "f", "split", "flipped"]
+    assert list(rows[0]) == [
+        "drive_id",
+        "drive",
+        "frame",
+        "t",
+        "theta",
+        "c_root",
+        "c_agg",
+        "f",
+        "split",
+        "flipped",
+    ]
     assert len(rows) == 12 and {r["split"] for r in rows} <= {"train", "val"}
     assert float(rows[2]["c_root"]) == 3.0 and float(rows[3]["c_root"]) == -3.0 and rows[3]["flipped"] == "1"
     for part in ("train", "val"):
         lines = admin.get(f"/api/projects/{pid}/export?format=jsonl&split={part}").text.splitlines()
         assert len(lines) == sum(r["split"] == part for r in rows[::2])
         assert all(json.loads(x)["split"] == part for x in lines)
-    tar = tarfile.open(fileobj=io.BytesIO(admin.get(f"/api/projects/{pid}/export?format=webdataset").content))
-    names = tar.getnames()
+    with tarfile.open(
+        fileobj=io.BytesIO(admin.get(f"/api/projects/{pid}/export?format=webdataset").content)
+    ) as tar:
+        names = tar.getnames()
     assert len(names) == 12 and names[0].endswith(".jpg") and names[1].endswith(".json")
     assert admin.get(f"/api/projects/{pid}/export?format=parquet").status_code == 501
     snap = admin.post(f"/api/projects/{pid}/datasets", json={"name": "frozen"}).json()
-    rows = list(csv.DictReader(io.StringIO(admin.get(f"/api/projects/{pid}/export?dataset_id={snap['id']}").text)))
+    rows = list(
+        csv.DictReader(io.StringIO(admin.get(f"/api/projects/{pid}/export?dataset_id={snap['id']}").text))
+    )
     assert len(rows) == 6 and "c_root" not in rows[0]

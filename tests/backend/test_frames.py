@@ -14,7 +14,11 @@ from tests.backend.drive_helpers import core_zip
 def drive(login, tmp_path):
     c = login("root", Role.admin)
     pid = c.post("/api/projects", json={"name": "P"}).json()["id"]
-    r = c.post(f"/api/projects/{pid}/drives", data={"format": "backseat"}, files=[("file", ("d.zip", core_zip(tmp_path, n=40)))])
+    r = c.post(
+        f"/api/projects/{pid}/drives",
+        data={"format": "backseat"},
+        files=[("file", ("d.zip", core_zip(tmp_path, n=40)))],
+    )
     assert r.status_code == 201, r.text
     return c, r.json()["id"]
 

@@ -70,12 +70,21 @@ def test_udacity_errors_name_file_row_field_and_leave_nothing(admin, settings, k
     assert admin.get(f"/api/projects/{admin.project_id}/drives").json()["items"] == []
     from pathlib import Path
 
-    assert not list((Path(settings.storage_url) / "drives").glob("*")) if (Path(settings.storage_url) / "drives").exists() else True
+    assert (
+        not list((Path(settings.storage_url) / "drives").glob("*"))
+        if (Path(settings.storage_url) / "drives").exists()
+        else True
+    )
 
 
 def test_steering_units_option(admin):
-    r = upload(admin, udacity_zip(6, steering=[10, -20, 0, 5, 25, -25]), "udacity", steering_units="degrees",
-               steering_sign=-1)
+    r = upload(
+        admin,
+        udacity_zip(6, steering=[10, -20, 0, 5, 25, -25]),
+        "udacity",
+        steering_units="degrees",
+        steering_sign=-1,
+    )
     assert r.status_code == 201, r.text
     frames = admin.get(f"/api/drives/{r.json()['id']}/frames").json()["items"]
     assert frames[0]["theta"] == pytest.approx(-0.2) and frames[4]["theta"] == pytest.approx(-0.5)
@@ -84,13 +93,19 @@ def test_steering_units_option(admin):
 def test_non_monotonic_timestamps_and_frame_mismatch(admin, tmp_path):
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w") as zf:
-        zf.writestr("driving_log.csv", "IMG/center_2016_12_01_13_30_12_287.jpg,,,0.1,0,0,1\n"
-                                       "IMG/center_2016_12_01_13_30_11_287.jpg,,,0.1,0,0,1\n")
+        zf.writestr(
+            "driving_log.csv",
+            "IMG/center_2016_12_01_13_30_12_287.jpg,,,0.1,0,0,1\n"
+            "IMG/center_2016_12_01_13_30_11_287.jpg,,,0.1,0,0,1\n",
+        )
     r = upload(admin, buf.getvalue(), "udacity")
     assert r.status_code == 422 and "row 2, field 'center': timestamp" in r.json()["error"]["message"]
     video, tel = video_files(tmp_path, n=8, rows=6)
-    r = admin.post(f"/api/projects/{admin.project_id}/drives", data={"format": "video"},
-                   files=[("file", ("drive.avi", video)), ("file", ("telemetry.csv", tel))])
+    r = admin.post(
+        f"/api/projects/{admin.project_id}/drives",
+        data={"format": "video"},
+        files=[("file", ("drive.avi", video)), ("file", ("telemetry.csv", tel))],
+    )
     assert r.status_code == 422 and "more frames than telemetry.csv has rows" in r.json()["error"]["message"]
 
 
@@ -109,8 +124,11 @@ def test_donkey_skips_deleted_and_video_imports(admin, tmp_path):
     assert r.status_code == 201, r.text
     assert r.json()["n_frames"] == 5 and r.json()["meta"]["skipped"] == 1
     video, tel = video_files(tmp_path, n=8)
-    r = admin.post(f"/api/projects/{admin.project_id}/drives", data={"format": "video"},
-                   files=[("file", ("drive.avi", video)), ("file", ("telemetry.csv", tel))])
+    r = admin.post(
+        f"/api/projects/{admin.project_id}/drives",
+        data={"format": "video"},
+        files=[("file", ("drive.avi", video)), ("file", ("telemetry.csv", tel))],
+    )
     assert r.status_code == 201, r.text
     assert r.json()["n_frames"] == 8 and r.json()["has_images"]
 
@@ -123,26 +141,37 @@ def test_authors_csv_imports_labels_and_a_second_pass(admin):
     labels = admin.get(f"/api/drives/{d['id']}/labels").json()["annotators"]
     assert labels["jake"][:3] == [-6.0, -3.0, 0.0]
     # a second file of the same drive, larger corrections than any gamepad: no range check
-    r = admin.post(f"/api/drives/{d['id']}/labels/import", data={"annotator": "jake-no-eps"},
-                   files={"file": ("no_eps_swerve_left.csv", authors_csv(8, c_scale=15.0))})
+    r = admin.post(
+        f"/api/drives/{d['id']}/labels/import",
+        data={"annotator": "jake-no-eps"},
+        files={"file": ("no_eps_swerve_left.csv", authors_csv(8, c_scale=15.0))},
+    )
     assert r.status_code == 201, r.text
     labels = admin.get(f"/api/drives/{d['id']}/labels").json()["annotators"]
     assert labels["jake-no-eps"][0] == -30.0
     cov = admin.get(f"/api/drives/{d['id']}/coverage").json()["items"]
-    assert sorted(c["username"] for c in cov) == ["jake", "jake-no-eps"] and all(c["fraction"] == 1 for c in cov)
+    assert sorted(c["username"] for c in cov) == ["jake", "jake-no-eps"] and all(
+        c["fraction"] == 1 for c in cov
+    )
     assert admin.get(f"/api/drives/{d['id']}/chunks").status_code == 404  # telemetry-only
 
 
 def test_streamed_progress(admin, tmp_path):
-    r = admin.post(f"/api/projects/{admin.project_id}/drives?stream=true", data={"format": "backseat"},
-                   files=[("file", ("d.zip", core_zip(tmp_path, n=60)))])
+    r = admin.post(
+        f"/api/projects/{admin.project_id}/drives?stream=true",
+        data={"format": "backseat"},
+        files=[("file", ("d.zip", core_zip(tmp_path, n=60)))],
+    )
     assert r.status_code == 200 and r.headers["content-type"].startswith("application/x-ndjson")
     events = [json.loads(line) for line in r.text.splitlines()]
     stages = [e["stage"] for e in events]
     assert "frames" in stages and "upload" in stages and stages[-1] == "done"
     assert events[-1]["drive"]["n_frames"] == 60
-    r = admin.post(f"/api/projects/{admin.project_id}/drives?stream=true", data={"format": "udacity"},
-                   files=[("file", ("d.zip", udacity_zip(6, corrupt_row=2)))])
+    r = admin.post(
+        f"/api/projects/{admin.project_id}/drives?stream=true",
+        data={"format": "udacity"},
+        files=[("file", ("d.zip", udacity_zip(6, corrupt_row=2)))],
+    )
     last = json.loads(r.text.splitlines()[-1])
     assert last["stage"] == "error" and "row 3" in last["error"]["message"]
 

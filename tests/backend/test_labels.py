@@ -15,14 +15,24 @@ def setup(login, tmp_path):
     ann = login("ann", Role.annotator)
     pid = admin.post("/api/projects", json={"name": "P"}).json()["id"]
     ann_id = ann.get("/api/auth/me").json()["id"]
-    assert admin.put(f"/api/projects/{pid}/members", json={"user_id": ann_id, "role": "annotator"}).status_code == 200
-    did = admin.post(f"/api/projects/{pid}/drives", data={"format": "backseat"},
-                     files=[("file", ("d.zip", core_zip(tmp_path, n=20)))]).json()["id"]
+    assert (
+        admin.put(f"/api/projects/{pid}/members", json={"user_id": ann_id, "role": "annotator"}).status_code
+        == 200
+    )
+    did = admin.post(
+        f"/api/projects/{pid}/drives",
+        data={"format": "backseat"},
+        files=[("file", ("d.zip", core_zip(tmp_path, n=20)))],
+    ).json()["id"]
     return admin, ann, pid, did, ann_id
 
 
 def batch(bid, seq, frames, c=1.0):
-    return {"batch_id": bid, "seq": seq, "samples": [{"frame": f, "c_deg": c, "client_t": f / 20} for f in frames]}
+    return {
+        "batch_id": bid,
+        "seq": seq,
+        "samples": [{"frame": f, "c_deg": c, "client_t": f / 20} for f in frames],
+    }
 
 
 def test_assignment_is_required_then_batches_are_idempotent(setup):
@@ -40,20 +50,44 @@ def test_assignment_is_required_then_batches_are_idempotent(setup):
     r2 = ann.post(f"/api/passes/{lp['id']}/batches", json=batch("b0", 0, range(0, 10))).json()
     assert r2["duplicate"] and r2["accepted"] == 10 and r2["pass_labeled_frames"] == 10
     # same id, other content: refused; seq reused by another id: refused
-    assert ann.post(f"/api/passes/{lp['id']}/batches", json=batch("b0", 0, [1], 2.0)).json()["error"]["code"] == "batch_conflict"
-    assert ann.post(f"/api/passes/{lp['id']}/batches", json=batch("bX", 0, [1])).json()["error"]["code"] == "seq_conflict"
+    assert (
+        ann.post(f"/api/passes/{lp['id']}/batches", json=batch("b0", 0, [1], 2.0)).json()["error"]["code"]
+        == "batch_conflict"
+    )
+    assert (
+        ann.post(f"/api/passes/{lp['id']}/batches", json=batch("bX", 0, [1])).json()["error"]["code"]
+        == "seq_conflict"
+    )
     # seq 2 before seq 1: the gap is reported, and the late seq 1 does not overwrite seq 2
     r3 = ann.post(f"/api/passes/{lp['id']}/batches", json=batch("b2", 2, [5, 6], -3.0)).json()
     assert r3["missing_seqs"] == [1] and r3["superseded"] == 2
     r4 = ann.post(f"/api/passes/{lp['id']}/batches", json=batch("b1", 1, [5, 6, 10], 4.0)).json()
     assert r4["missing_seqs"] == [] and r4["superseded"] == 0
     labels = ann.get(f"/api/drives/{did}/labels").json()["annotators"]["ann"]
-    assert labels[5] == -3.0 and labels[6] == -3.0 and labels[10] == 4.0 and labels[0] == 1.0 and labels[11] is None
+    assert (
+        labels[5] == -3.0
+        and labels[6] == -3.0
+        and labels[10] == 4.0
+        and labels[0] == 1.0
+        and labels[11] is None
+    )
     hist = ann.get(f"/api/drives/{did}/labels/history?start=5&count=1").json()["items"]
-    assert [(h["seq"], h["c_deg"], h["current"]) for h in hist] == [(0, 1.0, False), (1, 4.0, False), (2, -3.0, True)]
+    assert [(h["seq"], h["c_deg"], h["current"]) for h in hist] == [
+        (0, 1.0, False),
+        (1, 4.0, False),
+        (2, -3.0, True),
+    ]
     cov = admin.get(f"/api/drives/{did}/coverage").json()["items"]
-    assert cov == [{"user_id": ann_id, "username": "ann", "labeled_frames": 11, "n_frames": 20, "fraction": 0.55,
-                    "completed": False}]
+    assert cov == [
+        {
+            "user_id": ann_id,
+            "username": "ann",
+            "labeled_frames": 11,
+            "n_frames": 20,
+            "fraction": 0.55,
+            "completed": False,
+        }
+    ]
     assert ann.post(f"/api/passes/{lp['id']}/complete").json()["completed_at"]
     assert ann.get("/api/me/queue").json()["items"][0]["completed"] is True
 

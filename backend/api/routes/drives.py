@@ -41,7 +41,9 @@ MAX_UPLOAD_BYTES = 4 * 1024**3
 def _check_sign(sign: int) -> None:
     if sign not in (1, -1):
         raise ApiError(
-            422, "validation_error", "body.steering_sign: must be 1 or -1",
+            422,
+            "validation_error",
+            "body.steering_sign: must be 1 or -1",
             details=[{"field": "body.steering_sign", "message": "must be 1 or -1"}],
         )
 
@@ -101,7 +103,7 @@ def upload_drive(
         name=name,
         theta_max_deg=theta_max_deg or settings.theta_max_deg,
         steering_units=steering_units,
-        steering_sign=steering_sign,  # type: ignore[arg-type]
+        steering_sign=1 if steering_sign == 1 else -1,
         fps=fps,
         annotator=annotator,
     )
@@ -153,12 +155,12 @@ def _stream_import(
                     events.put(
                         DriveImportProgress(
                             stage="error",
-                            error={"code": e.code, "message": e.message, "details": e.details},  # type: ignore[arg-type]
+                            error={"code": e.code, "message": e.message, "details": e.details},
                         )
                     )
                 except Exception as e:  # noqa: BLE001 - reported to the client, nothing half-written
                     db.rollback()
-                    events.put(DriveImportProgress(stage="error", error={"code": "error", "message": str(e)}))  # type: ignore[arg-type]
+                    events.put(DriveImportProgress(stage="error", error={"code": "error", "message": str(e)}))
         finally:
             drive_service.remove_tree(tmp)
             events.put(None)
@@ -182,7 +184,7 @@ def delete_drive(drive_id: int, request: Request, db: SessionDep, user: CurrentU
     drive = access.require_drive(db, user, drive_id, Role.admin)
     how = drive_service.delete_drive(db, storage_of(request), drive)
     db.commit()
-    return DeleteResult(drive_id=drive_id, deleted=how)  # type: ignore[arg-type]
+    return DeleteResult(drive_id=drive_id, deleted=how)
 
 
 @router.post("/drives/{drive_id}/restore", response_model=DrivePublic)

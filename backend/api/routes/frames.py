@@ -5,6 +5,7 @@ binary response is ``Cache-Control: public, max-age=31536000, immutable``."""
 from __future__ import annotations
 
 import re
+from typing import Any
 
 from fastapi import APIRouter, Query, Request, Response
 from sqlalchemy import select
@@ -22,7 +23,7 @@ router = APIRouter(tags=["frames"])
 
 IMMUTABLE = "private, max-age=31536000, immutable"
 _RANGE = re.compile(r"^bytes=(\d*)-(\d*)$")
-BINARY = {
+BINARY: dict[int | str, dict[str, Any]] = {
     200: {"content": {"image/jpeg": {}, "application/octet-stream": {}}},
     206: {"description": "a byte range"},
     304: {"description": "not modified"},

@@ -26,6 +26,7 @@ from backend.schemas import (
 )
 from backend.services import access
 from backend.services import labels as label_service
+from backend.services.labels import as_dict
 
 router = APIRouter(tags=["labels"])
 
@@ -83,7 +84,7 @@ def get_labels(drive_id: int, db: SessionDep, user: CurrentUser) -> LabelsPublic
     """Each annotator's current correction per frame, in degrees (null: unlabeled)."""
     drive = access.require_drive(db, user, drive_id)
     per = label_service.current_corrections(db, [drive.id]).get(drive.id, {})
-    names = dict(db.execute(select(User.id, User.username).where(User.id.in_(list(per) or [-1]))).all())
+    names = as_dict(db.execute(select(User.id, User.username).where(User.id.in_(list(per) or [-1]))).all())
     return LabelsPublic(
         drive_id=drive_id,
         annotators={names[u]: [None if v != v else float(v) for v in arr] for u, arr in per.items()},
@@ -148,7 +149,7 @@ def my_queue(db: SessionDep, user: CurrentUser) -> QueuePublic:
         .order_by(DriveAssignment.assigned_at, Drive.id)
     ).all()
     ids = [d.id for d, _ in rows]
-    counts = dict(
+    counts = as_dict(
         db.execute(
             select(Correction.drive_id, func.count(func.distinct(Correction.frame_index)))
             .where(

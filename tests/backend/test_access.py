@@ -1,0 +1,150 @@
+"""Access matrix: every drives/frames/labels/feedback/datasets/export/members endpoint
+for each role, including a user of another project (404: ids do not leak) and anonymous."""
+
+from __future__ import annotations
+
+from fastapi.testclient import TestClient
+
+from backend.models import Role
+from tests.backend.drive_helpers import core_zip
+
+OK = "ok"
+ROLES = ("annotator", "viewer", "outsider", "anonymous", "admin")  # admin last: its DELETEs change state
+
+
+def test_access_matrix(app, login, tmp_path):
+    admin = login("root", Role.admin)
+    ann = login("ann", Role.annotator)
+    viewer = login("vic", Role.viewer)
+    outsider = login("out", Role.annotator)
+    anon = TestClient(app, base_url="https://testserver")
+    pid = admin.post("/api/projects", json={"name": "P"}).json()["id"]
+    other_pid = admin.post("/api/projects", json={"name": "Other"}).json()["id"]
+    ids = {
+        n: c.get("/api/auth/me").json()["id"] for n, c in (("ann", ann), ("vic", viewer), ("out", outsider))
+    }
+    admin.put(f"/api/projects/{pid}/members", json={"user_id": ids["ann"], "role": "annotator"})
+    admin.put(f"/api/projects/{pid}/members", json={"user_id": ids["vic"], "role": "viewer"})
+    admin.put(f"/api/projects/{other_pid}/members", json={"user_id": ids["out"], "role": "annotator"})
+    zipped = core_zip(tmp_path, n=6)
+    did = admin.post(
+        f"/api/projects/{pid}/drives", data={"format": "backseat"}, files=[("file", ("d.zip", zipped))]
+    ).json()["id"]
+    admin.post(f"/api/drives/{did}/assignments", json={"user_id": ids["ann"]})
+    ann_pass = ann.post(f"/api/drives/{did}/passes", json={}).json()["id"]
+    ann.post(
+        f"/api/passes/{ann_pass}/batches",
+        json={"batch_id": "a", "seq": 0, "samples": [{"frame": 1, "c_deg": 3}]},
+    )
+    ds = admin.post(f"/api/projects/{pid}/datasets", json={"name": "d", "fps": None}).json()["id"]
+
+    members_read = {"admin": OK, "annotator": OK, "viewer": OK, "outsider": 404, "anonymous": 401}
+    admin_only = {"admin": OK, "annotator": 403, "viewer": 403, "outsider": 404, "anonymous": 401}
+    labelers = {"admin": OK, "annotator": OK, "viewer": 403, "outsider": 404, "anonymous": 401}
+    own_pass = {"admin": 403, "annotator": OK, "viewer": 403, "outsider": 404, "anonymous": 401}
+    anyone = {"admin": OK, "annotator": OK, "viewer": OK, "outsider": OK, "anonymous": 401}
+    batch = {"batch_id": "m-{role}", "seq": "{seq}", "samples": [{"frame": 2, "c_deg": 1}]}
+    upload = {"data": {"format": "backseat"}, "files": [("file", ("d.zip", zipped))]}
+    cases = [
+        ("GET", f"/api/projects/{pid}/drives", None, members_read),
+        ("GET", f"/api/projects/{pid}/drives?include_deleted=true", None, admin_only),
+        ("POST", f"/api/projects/{pid}/drives", upload, admin_only),
+        ("GET", f"/api/drives/{did}", None, members_read),
+        ("DELETE", "/api/drives/999999", None, {r: 404 for r in ROLES} | {"anonymous": 401}),
+        ("POST", f"/api/drives/{did}/restore", None, admin_only | {"admin": 409}),
+        (
+            "POST",
+            f"/api/drives/{did}/labels/import",
+            {"data": {"annotator": "x"}, "files": {"file": ("a.csv", b"1")}},
+            admin_only | {"admin": 422},
+        ),
+        ("GET", f"/api/drives/{did}/assignments", None, members_read),
+        ("POST", f"/api/drives/{did}/assignments", {"json": {"user_id": ids["vic"]}}, admin_only),
+        ("DELETE", f"/api/drives/{did}/assignments/{ids['vic']}", None, admin_only | {"admin": 204}),
+        ("GET", f"/api/drives/{did}/frames", None, members_read),
+        ("GET", f"/api/drives/{did}/chunks", None, members_read),
+        ("GET", f"/api/drives/{did}/chunks/0", None, members_read),
+        ("GET", f"/api/drives/{did}/frames/0/image", None, members_read),
+        ("GET", f"/api/drives/{did}/thumbnails", None, members_read),
+        ("POST", f"/api/drives/{did}/passes", {"json": {}}, labelers),
+        ("GET", f"/api/drives/{did}/passes", None, members_read),
+        ("POST", f"/api/passes/{ann_pass}/batches", {"json": batch}, own_pass),
+        ("POST", f"/api/passes/{ann_pass}/complete", None, own_pass),
+        ("GET", f"/api/drives/{did}/labels", None, members_read),
+        ("GET", f"/api/drives/{did}/labels/history", None, members_read),
+        ("GET", f"/api/drives/{did}/coverage", None, members_read),
+        ("GET", "/api/me/queue", None, anyone),
+        ("GET", "/api/me/input-settings", None, anyone),
+        ("PUT", "/api/me/input-settings", {"json": {"device": "keyboard"}}, anyone),
+        ("GET", f"/api/projects/{pid}/feedback-settings", None, members_read),
+        ("POST", f"/api/projects/{pid}/feedback-settings", {"json": {"name": "s", "params": {}}}, admin_only),
+        ("GET", f"/api/drives/{did}/feedback", None, members_read),
+        ("GET", f"/api/projects/{pid}/datasets", None, members_read),
+        ("POST", f"/api/projects/{pid}/datasets", {"json": {"name": "n-{role}"}}, admin_only),
+        ("GET", f"/api/datasets/{ds}", None, members_read),
+        ("GET", f"/api/projects/{pid}/export", None, members_read),
+        ("GET", f"/api/projects/{pid}/export?dataset_id={ds}", None, members_read),
+        ("GET", f"/api/projects/{pid}/members", None, members_read),
+        (
+            "PUT",
+            f"/api/projects/{pid}/members",
+            {"json": {"user_id": ids["vic"], "role": "viewer"}},
+            admin_only,
+        ),
+        ("DELETE", f"/api/projects/{pid}/members/999999", None, admin_only | {"admin": 404}),
+        ("POST", "/api/projects", {"json": {"name": "new-{role}"}}, admin_only | {"outsider": 403}),
+        ("DELETE", f"/api/drives/{did}", None, admin_only),  # last: soft-deletes the labeled drive
+    ]
+    clients = {"admin": admin, "annotator": ann, "viewer": viewer, "outsider": outsider, "anonymous": anon}
+    covered = set()
+    failures = []
+    seq = 10
+    for method, path, kw, expect in cases:
+        covered.add((method, path.split("?")[0]))
+        for role in ROLES:
+            seq += 1
+            args = dict(kw or {})
+            if "json" in args:
+                args["json"] = {
+                    k: (int(v.format(seq=seq)) if v == "{seq}" else v.format(role=role))
+                    if isinstance(v, str)
+                    else v
+                    for k, v in args["json"].items()
+                }
+            r = clients[role].request(method, path, **args)
+            want = expect[role]
+            ok = 200 <= r.status_code < 300 if want == OK else r.status_code == want
+            if not ok:
+                failures.append(f"{role:9} {method} {path}: {r.status_code} (want {want}) {r.text[:120]}")
+    assert not failures, "\n".join(failures)
+    # every route of these modules is in the matrix
+    routes = {
+        (m, r.path)
+        for r in app.routes
+        if getattr(r, "tags", None)
+        and r.tags[0] in ("drives", "frames", "labels", "feedback", "datasets", "export", "members")
+        for m in r.methods
+    }
+    norm = {(m, _template(p)) for m, p in covered}
+    assert {(m, p) for m, p in routes} <= norm, sorted({(m, p) for m, p in routes} - norm)
+    anon.close()
+
+
+def _template(path: str) -> str:
+    import re
+
+    parts = path.split("/")
+    names = {
+        "projects": "{project_id}",
+        "drives": "{drive_id}",
+        "passes": "{pass_id}",
+        "datasets": "{dataset_id}",
+        "chunks": "{chunk}",
+        "assignments": "{user_id}",
+        "members": "{user_id}",
+        "frames": "{index}",
+    }
+    out = []
+    for i, p in enumerate(parts):
+        out.append(names.get(parts[i - 1], p) if re.fullmatch(r"\d+", p) else p)
+    return "/".join(out)
