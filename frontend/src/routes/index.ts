@@ -2,8 +2,13 @@
 // placeholders here; the shell builds its navigation from this list.
 import type { ComponentType } from "preact";
 import type { UserPublic } from "../api/client";
+import { Admin } from "./Admin";
+import { Dashboard } from "./Dashboard";
+import { Datasets } from "./Datasets";
 import { Home } from "./Home";
-import { placeholder } from "./Placeholder";
+import { Jobs } from "./Jobs";
+import { Label } from "./Label";
+import { Models } from "./Models";
 
 export interface Page {
   path: string;
@@ -16,12 +21,12 @@ export interface Page {
 export const HOME: Page = { path: "/", title: "Overview", component: Home };
 
 export const PAGES: Page[] = [
-  { path: "/label", title: "Label", component: placeholder("Label", "Replay assigned drives and record corrections with a gamepad.") },
-  { path: "/dashboard", title: "Dashboard", component: placeholder("Dashboard", "Labeling progress and agreement between annotators.") },
-  { path: "/datasets", title: "Datasets", component: placeholder("Datasets", "Snapshots of drives and feedback parameters.") },
-  { path: "/jobs", title: "Jobs", component: placeholder("Jobs", "Training and evaluation jobs with live progress.") },
-  { path: "/models", title: "Models", component: placeholder("Models", "Trained models and the evaluation leaderboard.") },
-  { path: "/admin", title: "Admin", component: placeholder("Admin", "Users, roles, projects and API tokens."), roles: ["admin"] },
+  { path: "/label", title: "Label", component: Label },
+  { path: "/dashboard", title: "Dashboard", component: Dashboard },
+  { path: "/datasets", title: "Datasets", component: Datasets },
+  { path: "/jobs", title: "Jobs", component: Jobs },
+  { path: "/models", title: "Models", component: Models },
+  { path: "/admin", title: "Admin", component: Admin, roles: ["admin"] },
 ];
 
 export function visiblePages(role: UserPublic["role"]): Page[] {

@@ -46,7 +46,9 @@ export class PlaybackClock {
 
   mediaTime(now: number): number {
     if (!this._playing) return this.anchorMedia;
-    return this.anchorMedia + ((now - this.anchorWall) / 1000) * this._speed;
+    // A requestAnimationFrame timestamp can be a little earlier than the performance.now()
+    // that play() was called with: never run backwards from the anchor.
+    return this.anchorMedia + (Math.max(0, now - this.anchorWall) / 1000) * this._speed;
   }
 
   /** The frame on screen at `now`; stops playback when it reaches `stopAt`. */

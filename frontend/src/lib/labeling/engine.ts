@@ -69,6 +69,8 @@ export class LabelingEngine {
   private seekStart: number | null = null;
   private seekFrame = -1;
   private view: EngineView;
+  private lastTick = 0;
+  private resumeFrame = -1;
 
   constructor(private readonly o: EngineOptions) {
     this.clock = new PlaybackClock(o.drive.times);
@@ -96,22 +98,35 @@ export class LabelingEngine {
     return this.view.frame;
   }
 
+  /**
+   * The clock's "now" for play, pause and speed changes: the last animation frame's time,
+   * so pausing freezes the frame that was on screen and polled (rule 4 of sampler.ts), not
+   * one the clock reached between two animation frames that no poll saw.
+   */
+  private clockNow(): number {
+    return this.lastTick || performance.now();
+  }
+
   togglePlay(): void {
     if (this.clock.playing) this.pause();
     else this.play();
   }
 
   play(): void {
-    const now = performance.now();
+    const now = this.clockNow();
     const r = this.activeRange();
     // At (or past) the end of the range, play it again from its start.
     if (this.view.frame >= r.end || this.view.frame < r.start) this.seek(r.start);
     this.clock.stopAt = r.end;
     this.clock.play(now);
+    // The segment starts with the frame on screen when play is pressed, even if the
+    // clock is past it by the first animation frame (rule 4 of sampler.ts).
+    this.resumeFrame = this.clock.playing ? this.view.frame : -1;
   }
 
   pause(): void {
-    this.clock.pause(performance.now());
+    this.resumeFrame = -1;
+    this.clock.pause(this.clockNow());
     this.sampler.end();
   }
 
@@ -129,7 +144,7 @@ export class LabelingEngine {
   }
 
   setSpeed(speed: number): void {
-    this.clock.setSpeed(speed, performance.now());
+    this.clock.setSpeed(speed, this.clockNow());
   }
 
   speedStep(direction: 1 | -1): void {
@@ -152,14 +167,19 @@ export class LabelingEngine {
 
   /** One animation frame (exported for tests that drive it by hand). */
   tick(now: number): void {
+    this.lastTick = now;
     const input = pollInput(now);
     const wasPlaying = this.clock.playing;
     const frame = this.clock.frameAt(now);
     const playing = this.clock.playing;
     const r = this.activeRange();
-    if (wasPlaying && this.recording && frame >= r.start && frame <= r.end) {
-      this.sampler.poll(frame, input.value, Date.now());
+    if (wasPlaying && this.recording) {
+      const t = Date.now();
+      const first = this.resumeFrame;
+      if (first >= r.start && first < frame) this.sampler.poll(first, input.value, t);
+      if (frame >= r.start && frame <= r.end) this.sampler.poll(frame, input.value, t);
     }
+    if (wasPlaying) this.resumeFrame = -1;
     if (wasPlaying && !playing) this.sampler.end(); // reached the end of the range
     this.draw(frame, wasPlaying);
     this.view = {

@@ -119,6 +119,13 @@ describe("PlaybackClock", () => {
     expect(clock.frameAt(5100)).toBe(3); // 0.11 + 0.05
   });
 
+  it("never runs backwards from where play() anchored it", () => {
+    const clock = new PlaybackClock(times);
+    clock.seek(3);
+    clock.play(1000);
+    expect(clock.frameAt(990)).toBe(3); // a rAF timestamp from just before the keypress
+  });
+
   it("seeks to a frame, clamped, and pauses", () => {
     const clock = new PlaybackClock(times);
     clock.play(0);

@@ -12,10 +12,13 @@
 //    at 2× on a 60 Hz display) gets the LINEAR INTERPOLATION, by frame index,
 //    between the two nearest polled frames on either side in the same
 //    recording segment.
-// 4. A segment is one uninterrupted stretch of playback while recording: it
-//    ends at pause, seek, the end of the selected range or the end of the
-//    drive. Its last frame is always shown (the clock stops on it), so rule 3
-//    never has to extrapolate. Samples are never interpolated across segments.
+// 4. A segment is one uninterrupted stretch of playback while recording. It
+//    starts with the frame on screen when play is pressed (that frame gets at
+//    least the first poll) and ends at pause, seek, the end of the selected
+//    range or the end of the drive. Pausing freezes the clock at the last
+//    animation frame, so the frame left on screen is the last one polled, and
+//    the end of a range is clamped so it is always shown: rule 3 never has to
+//    extrapolate. Samples are never interpolated across segments.
 // 5. Labeling a frame again (a new segment over it, or a relabeled range)
 //    produces a new sample for the same frame index that supersedes the old
 //    one; the buffer keeps only the newest per frame until it is sent.

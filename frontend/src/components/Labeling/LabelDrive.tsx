@@ -1,0 +1,416 @@
+import { useCallback, useEffect, useRef, useState } from "preact/hooks";
+import type { UserPublic } from "../../api/client";
+import { errorMessage } from "../../api/errors";
+import { labelingApi } from "../../lib/labeling/client";
+import type { DriveInfo } from "../../lib/labeling/api";
+import { SPEEDS } from "../../lib/labeling/clock";
+import { LabelingEngine, type Range } from "../../lib/labeling/engine";
+import { FrameCache } from "../../lib/labeling/frames";
+import { keyDown, keyUp, releaseAll, setInputSettings } from "../../lib/labeling/input";
+import { clamp, DEFAULT_SETTINGS, type InputSettings, normalizeSettings } from "../../lib/labeling/mapping";
+import type { Sample } from "../../lib/labeling/sampler";
+import { SampleSender, type SenderStatus } from "../../lib/labeling/sender";
+import { IdbSampleStore, type Scope } from "../../lib/labeling/store";
+import { Link } from "../Link/Link";
+import { HelpOverlay } from "./HelpOverlay";
+import { InputSettingsDialog } from "./InputSettingsDialog";
+import { SaveIndicator } from "./SaveIndicator";
+import { SteeringWheel, type WheelHandle } from "./SteeringWheel";
+import { Timeline, type TimelineHandle } from "./Timeline";
+import "./labeling.css";
+
+interface Props {
+  driveId: number;
+  user: UserPublic;
+}
+
+interface Session {
+  drive: DriveInfo;
+  scope: Scope;
+  rangeDeg: number;
+  store: IdbSampleStore;
+  sender: SampleSender;
+  /** Corrections in degrees per frame (server's, then this page's), NaN = unlabeled. */
+  correctionDeg: Float32Array;
+  feedback: Float32Array;
+}
+
+interface ViewState {
+  frame: number;
+  playing: boolean;
+  speed: number;
+  recording: boolean;
+  range: Range | null;
+  source: string;
+}
+
+const INITIAL_STATUS: SenderStatus = { buffered: 0, state: "saved", reason: null, retryAt: null, failures: 0 };
+
+function drawNoImage(drive: DriveInfo) {
+  return (ctx: CanvasRenderingContext2D, frame: number) => {
+    const { canvas } = ctx;
+    if (canvas.width !== 640) {
+      canvas.width = 640;
+      canvas.height = 360;
+    }
+    ctx.fillStyle = "#2b3440";
+    ctx.fillRect(0, 0, 640, 360);
+    ctx.fillStyle = "#cfd6df";
+    ctx.font = "20px system-ui, sans-serif";
+    ctx.fillText("Telemetry-only drive: no camera frames", 24, 40);
+    ctx.fillText(`frame ${frame}  θ ${((drive.theta[frame] ?? 0) * drive.thetaMaxDeg).toFixed(1)}°`, 24, 72);
+  };
+}
+
+function isTyping(target: EventTarget | null): boolean {
+  const el = target as HTMLElement | null;
+  if (!el || !el.tagName) return false;
+  return el.isContentEditable || ["INPUT", "SELECT", "TEXTAREA"].includes(el.tagName);
+}
+
+/** Replays one drive and records the annotator's corrections frame by frame. */
+export function LabelDrive({ driveId, user }: Props) {
+  const [session, setSession] = useState<Session | null>(null);
+  const [error, setError] = useState<string | null>(null);
+  const [settings, setSettings] = useState<InputSettings>(DEFAULT_SETTINGS);
+  const [status, setStatus] = useState<SenderStatus>(INITIAL_STATUS);
+  const [view, setView] = useState<ViewState>({ frame: 0, playing: false, speed: 1, recording: true, range: null, source: "none" });
+  const [version, setVersion] = useState(0);
+  const [help, setHelp] = useState(false);
+  const [inputOpen, setInputOpen] = useState(false);
+  const [stats, setStats] = useState({ late: 0, seekMs: null as number | null, maxSeekMs: 0 });
+  const [now, setNow] = useState(Date.now());
+
+  const canvas = useRef<HTMLCanvasElement>(null);
+  const engine = useRef<LabelingEngine | null>(null);
+  const wheel = useRef<WheelHandle | null>(null);
+  const timeline = useRef<TimelineHandle | null>(null);
+
+  // Load the drive, the annotator's settings and labels, open the buffer and start sending.
+  useEffect(() => {
+    let cancelled = false;
+    let started: Session | null = null;
+    const onOnline = () => started?.sender.nudge();
+    (async () => {
+      try {
+        const [drive, saved] = await Promise.all([labelingApi.drive(driveId), labelingApi.loadSettings()]);
+        const s = normalizeSettings(saved);
+        setInputSettings(s);
+        setSettings(s);
+        const store = await IdbSampleStore.open(user.id);
+        // Continue this browser's open pass (its seq numbers are ours), else start a new one.
+        const pass = await labelingApi.openPassFor(driveId, s, async (passId) => (await store.nextSeq({ driveId, passId })) > 0);
+        const scope = { driveId, passId: pass.passId };
+        await store.raiseSeq(scope, pass.nextSeq);
+        const [correctionDeg, feedback] = await Promise.all([
+          labelingApi.corrections(driveId, drive.nFrames),
+          labelingApi.feedback(driveId, drive.nFrames),
+        ]);
+        const sender = new SampleSender({ store, post: (b) => labelingApi.postBatch(b), onStatus: setStatus });
+        if (cancelled) {
+          store.close();
+          return;
+        }
+        started = { drive, scope, rangeDeg: pass.rangeDeg, store, sender, correctionDeg, feedback };
+        sender.start();
+        window.addEventListener("online", onOnline);
+        setSession(started);
+      } catch (e) {
+        if (!cancelled) setError(errorMessage(e, `Could not open drive ${driveId}.`));
+      }
+    })();
+    return () => {
+      cancelled = true;
+      window.removeEventListener("online", onOnline);
+      if (started) {
+        const s = started;
+        // A last send on the way out; what does not make it stays in IndexedDB for next time.
+        void s.sender.flush().finally(() => {
+          s.sender.stop();
+          s.store.close();
+        });
+      }
+    };
+  }, [driveId, user.id]);
+
+  const onSamples = useCallback(
+    (samples: Sample[]) => {
+      const s = session;
+      if (!s || samples.length === 0) return;
+      const inDeg = samples.map((x) => ({ ...x, c: clamp(x.c) * s.rangeDeg }));
+      for (const x of inDeg) s.correctionDeg[x.frame] = x.c;
+      void s.store.add(s.scope, inDeg);
+    },
+    [session],
+  );
+
+  // The player: created once the drive and the canvas are there.
+  useEffect(() => {
+    const s = session;
+    const c = canvas.current;
+    if (!s || !c) return;
+    let frames: FrameCache | null = null;
+    let disposed = false;
+    let lastUi = 0;
+    const create = (cache: FrameCache | null) => {
+      const e = new LabelingEngine({
+        drive: { nFrames: s.drive.nFrames, times: s.drive.times, theta: s.drive.theta, thetaMaxDeg: s.drive.thetaMaxDeg, fps: s.drive.fps },
+        frames: cache,
+        canvas: c,
+        onSamples,
+        drawPlaceholder: drawNoImage(s.drive),
+        onFrame: (v) => {
+          const theta = (s.drive.theta[v.frame] ?? 0) * s.drive.thetaMaxDeg;
+          wheel.current?.update(theta, v.input.value * s.rangeDeg);
+          timeline.current?.setFrame(v.frame);
+          const t = performance.now();
+          if (t - lastUi > 100) {
+            lastUi = t;
+            setView((old) =>
+              old.frame === v.frame && old.playing === v.playing && old.speed === v.speed && old.recording === v.recording && old.range === v.range && old.source === v.input.source
+                ? old
+                : { frame: v.frame, playing: v.playing, speed: v.speed, recording: v.recording, range: v.range, source: v.input.source },
+            );
+          }
+        },
+      });
+      engine.current = e;
+      e.start();
+      e.seek(0);
+    };
+    if (s.drive.hasImages) {
+      void labelingApi.chunkIndex(s.drive.id).then(
+        (index) => {
+          if (disposed) return;
+          frames = new FrameCache({
+            nFrames: s.drive.nFrames,
+            chunkSize: index.chunkFrames,
+            load: (chunk, signal) => labelingApi.chunk(s.drive.id, chunk, index, signal),
+          });
+          create(frames);
+        },
+        (e) => setError(errorMessage(e, "Could not load the frame index.")),
+      );
+    } else {
+      create(null);
+    }
+    return () => {
+      disposed = true;
+      engine.current?.destroy();
+      engine.current = null;
+    };
+  }, [session, onSamples]);
+
+  // Timeline traces and diagnostics, a few times a second.
+  useEffect(() => {
+    const id = setInterval(() => {
+      setVersion((v) => v + 1);
+      setNow(Date.now());
+      const st = engine.current?.stats;
+      if (st) setStats({ late: st.lateFrames, seekMs: st.lastSeekMs, maxSeekMs: st.maxSeekMs });
+    }, 500);
+    return () => clearInterval(id);
+  }, []);
+
+  // Keyboard: shortcuts and the arrow-key fallback.
+  useEffect(() => {
+    const down = (e: KeyboardEvent) => {
+      if (isTyping(e.target) || help || inputOpen || e.ctrlKey || e.metaKey || e.altKey) return;
+      if (e.key === "?") {
+        e.preventDefault();
+        setHelp(true);
+        return;
+      }
+      const eng = engine.current;
+      if (!eng) return;
+      if (e.key === "ArrowLeft" || e.key === "ArrowRight") {
+        e.preventDefault();
+        if (eng.clock.playing) keyDown(e.key);
+        else eng.step(e.key === "ArrowLeft" ? -1 : 1);
+        return;
+      }
+      const actions: Record<string, () => void> = {
+        " ": () => eng.togglePlay(),
+        ",": () => eng.step(-1),
+        ".": () => eng.step(1),
+        "[": () => eng.speedStep(-1),
+        "]": () => eng.speedStep(1),
+        Home: () => eng.seek(0),
+        End: () => eng.seek(eng.clock.length - 1),
+        r: () => labelRange(),
+        R: () => labelRange(),
+      };
+      const act = actions[e.key];
+      if (act) {
+        e.preventDefault();
+        if (e.key === " " && e.repeat) return;
+        act();
+      }
+    };
+    const up = (e: KeyboardEvent) => {
+      if (keyUp(e.key)) e.preventDefault();
+      // Space is play/pause even on a focused button (a button activates on keyup).
+      else if (e.key === " " && !isTyping(e.target)) e.preventDefault();
+    };
+    const blur = () => releaseAll();
+    window.addEventListener("keydown", down);
+    window.addEventListener("keyup", up);
+    window.addEventListener("blur", blur);
+    return () => {
+      window.removeEventListener("keydown", down);
+      window.removeEventListener("keyup", up);
+      window.removeEventListener("blur", blur);
+      releaseAll();
+    };
+  }, [help, inputOpen]);
+
+  const labelRange = () => {
+    const eng = engine.current;
+    if (!eng) return;
+    const r = eng.range ?? { start: 0, end: eng.clock.length - 1 };
+    eng.setRecording(true);
+    eng.seek(r.start);
+    eng.play();
+  };
+
+  const saveSettings = async (next: InputSettings): Promise<string | null> => {
+    try {
+      await labelingApi.saveSettings(next);
+      setSettings(next);
+      setInputSettings(next);
+      return null;
+    } catch (e) {
+      return errorMessage(e, "Could not save the settings.");
+    }
+  };
+
+  if (error) {
+    return (
+      <section class="page" aria-labelledby="page-title">
+        <h1 id="page-title">Label</h1>
+        <p role="alert" class="error">
+          {error}
+        </p>
+        <Link href="/label">Back to the queue</Link>
+      </section>
+    );
+  }
+  if (!session) {
+    return (
+      <p class="loading" role="status">
+        Loading drive…
+      </p>
+    );
+  }
+
+  const { drive } = session;
+  const eng = engine.current;
+  const correctionNorm = new Float32Array(session.correctionDeg.length);
+  for (let i = 0; i < correctionNorm.length; i++) correctionNorm[i] = (session.correctionDeg[i] as number) / session.rangeDeg;
+  const labeled = session.correctionDeg.reduce((n, v) => (Number.isNaN(v) ? n : n + 1), 0);
+
+  return (
+    <section class="page label" aria-labelledby="page-title">
+      <header class="label__header">
+        <h1 id="page-title">{drive.name}</h1>
+        <SaveIndicator status={status} now={now} />
+      </header>
+      <div class="label__main">
+        <div class="label__video">
+          <canvas ref={canvas} class="label__canvas" role="img" aria-label={`Frame ${view.frame} of ${drive.nFrames}`} width={640} height={360} />
+        </div>
+        <aside class="label__side">
+          <SteeringWheel handle={(h) => (wheel.current = h)} rangeDeg={session.rangeDeg} />
+          <p class="muted">Input: {view.source === "none" ? "no input (connect a gamepad, or use ← →)" : view.source}</p>
+          <div class="label__buttons">
+            <button type="button" class="button button--quiet" onClick={() => setInputOpen(true)}>
+              Input settings
+            </button>
+            <button type="button" class="button button--quiet" onClick={() => setHelp(true)} aria-keyshortcuts="?">
+              Help
+            </button>
+          </div>
+        </aside>
+      </div>
+
+      <div class="controls" role="toolbar" aria-label="Playback">
+        <button type="button" class="button button--quiet" aria-label="Step back one frame" aria-keyshortcuts="," onClick={() => eng?.step(-1)}>
+          ◀︎|
+        </button>
+        <button type="button" class="button" aria-keyshortcuts="Space" onClick={() => eng?.togglePlay()}>
+          {view.playing ? "Pause" : "Play"}
+        </button>
+        <button type="button" class="button button--quiet" aria-label="Step forward one frame" aria-keyshortcuts="." onClick={() => eng?.step(1)}>
+          |▶︎
+        </button>
+        <label class="controls__speed">
+          Speed{" "}
+          <select
+            aria-label="Speed"
+            value={String(view.speed)}
+            onChange={(e) => eng?.setSpeed(Number((e.currentTarget as HTMLSelectElement).value))}
+          >
+            {SPEEDS.map((s) => (
+              <option key={s} value={String(s)}>
+                {s}×
+              </option>
+            ))}
+          </select>
+        </label>
+        <label class="controls__check">
+          <input type="checkbox" checked={view.recording} onChange={(e) => eng?.setRecording((e.currentTarget as HTMLInputElement).checked)} />
+          Record corrections
+        </label>
+        <span class="controls__pos" aria-live="off">
+          Frame <output aria-label="Current frame">{view.frame}</output> / {drive.nFrames - 1} · {(view.frame / drive.fps).toFixed(2)} s
+        </span>
+      </div>
+
+      <Timeline
+        nFrames={drive.nFrames}
+        fps={drive.fps}
+        theta={drive.theta}
+        correction={correctionNorm}
+        feedback={session.feedback}
+        version={version}
+        range={view.range}
+        handle={(h) => (timeline.current = h)}
+        onSeek={(f) => eng?.seek(f)}
+        onSelect={(r) => eng?.setRange(r)}
+      />
+
+      <div class="range" role="group" aria-label="Range">
+        <button type="button" class="button button--quiet" onClick={() => eng?.setRange({ start: view.frame, end: eng.range?.end ?? drive.nFrames - 1 })}>
+          Range start here
+        </button>
+        <button type="button" class="button button--quiet" onClick={() => eng?.setRange({ start: eng.range?.start ?? 0, end: view.frame })}>
+          Range end here
+        </button>
+        <button type="button" class="button button--quiet" disabled={!view.range} onClick={() => eng?.setRange(null)}>
+          Clear range
+        </button>
+        <button type="button" class="button" aria-keyshortcuts="R" onClick={labelRange}>
+          {view.range ? `Label frames ${view.range.start}–${view.range.end}` : "Label from the start"}
+        </button>
+        <span class="muted">
+          Labeled {labeled} of {drive.nFrames} frames
+        </span>
+      </div>
+
+      <details class="diagnostics">
+        <summary>Playback diagnostics</summary>
+        <dl aria-label="Playback diagnostics">
+          <dt>Late frames</dt>
+          <dd data-testid="late-frames">{stats.late}</dd>
+          <dt>Last seek</dt>
+          <dd data-testid="seek-ms">{stats.seekMs === null ? "–" : `${stats.seekMs.toFixed(0)} ms`}</dd>
+          <dt>Slowest seek</dt>
+          <dd data-testid="max-seek-ms">{`${stats.maxSeekMs.toFixed(0)} ms`}</dd>
+        </dl>
+      </details>
+
+      <HelpOverlay open={help} onClose={() => setHelp(false)} />
+      <InputSettingsDialog open={inputOpen} settings={settings} onClose={() => setInputOpen(false)} onSave={saveSettings} />
+    </section>
+  );
+}

@@ -1,0 +1,58 @@
+import { useEffect, useState } from "preact/hooks";
+import { errorMessage } from "../../api/errors";
+import type { QueueItem } from "../../lib/labeling/api";
+import { labelingApi } from "../../lib/labeling/client";
+import { Link } from "../Link/Link";
+
+/** The annotator's queue: the drives assigned to them, with how much is labeled. */
+export function Queue() {
+  const [items, setItems] = useState<QueueItem[] | null>(null);
+  const [error, setError] = useState<string | null>(null);
+
+  useEffect(() => {
+    labelingApi.queue().then(setItems, (e) => setError(errorMessage(e, "Could not load your queue.")));
+  }, []);
+
+  return (
+    <section class="page" aria-labelledby="page-title">
+      <h1 id="page-title">Label</h1>
+      <p>Replay a drive and hold the stick toward where the car should steer more. Zero stick: the driver is doing fine.</p>
+      {error && (
+        <p role="alert" class="error">
+          {error}
+        </p>
+      )}
+      {!items && !error && <p role="status">Loading your queue…</p>}
+      {items && items.length === 0 && <p>No drives are assigned to you yet. An admin assigns drives in a project.</p>}
+      {items && items.length > 0 && (
+        <table class="table queue" aria-label="Your labeling queue">
+          <thead>
+            <tr>
+              <th scope="col">Drive</th>
+              <th scope="col">Project</th>
+              <th scope="col">Length</th>
+              <th scope="col">Labeled</th>
+            </tr>
+          </thead>
+          <tbody>
+            {items.map((item) => (
+              <tr key={item.driveId}>
+                <th scope="row">
+                  <Link href={`/label/${item.driveId}`}>{item.name}</Link>
+                </th>
+                <td>{item.project}</td>
+                <td>
+                  {item.durationS.toFixed(1)} s · {item.nFrames} frames
+                </td>
+                <td>
+                  <progress max={Math.max(1, item.nFrames)} value={item.labeledFrames} aria-label={`${item.name} labeled`} />{" "}
+                  {Math.round((item.labeledFrames / Math.max(1, item.nFrames)) * 100)} %{item.completed ? " · done" : ""}
+                </td>
+              </tr>
+            ))}
+          </tbody>
+        </table>
+      )}
+    </section>
+  );
+}

@@ -1,0 +1,176 @@
+// The labeling app's server calls over the typed client (src/api/client.ts):
+// the only module of the feature that knows URLs and response shapes.
+
+import { api } from "../../api/client";
+import { errorCode, errorMessage } from "../../api/errors";
+import type { ChunkIndex, DriveInfo, LabelingApi, PassInfo, QueueItem } from "./api";
+import { splitChunk } from "./api";
+import { DEFAULT_SETTINGS, type InputSettings, normalizeSettings } from "./mapping";
+import type { PostResult } from "./sender";
+import type { Batch } from "./store";
+
+/** Throws the API's error (with its message) when a call failed. */
+function must<T>(result: { data?: T; error?: unknown; response: Response }, what: string): T {
+  if (result.data !== undefined) return result.data;
+  throw new Error(`${what}: ${errorMessage(result.error, `HTTP ${result.response.status}`)}`);
+}
+
+/** The server's input settings (snake_case, the fields it validates) to and from ours. */
+type ServerInput = { device?: string; axis?: number; invert?: boolean; dead_zone?: number; gain?: number; range_deg?: number };
+
+function toServerInput(s: InputSettings): Required<ServerInput> & { device: "gamepad" } {
+  return { device: "gamepad", axis: Math.min(15, s.axis), invert: s.invert, dead_zone: s.deadZone, gain: s.gain, range_deg: Math.min(90, s.rangeDeg) };
+}
+
+/** The batch result's status, classified for the sender (sender.ts). */
+export function classify(status: number, body: unknown, batch: Batch): PostResult {
+  if (status >= 200 && status < 300) return { kind: "ok" };
+  const code = errorCode(body);
+  if (status === 409 && code === "seq_conflict") return { kind: "renumber", seq: batch.seq + 1 };
+  // 401: the middleware sends the browser to the login page; the buffer waits in IndexedDB.
+  if (status === 401 || status === 408 || status === 429 || status >= 500) {
+    return { kind: "retry", reason: `HTTP ${status}` };
+  }
+  return { kind: "rejected", reason: errorMessage(body, `HTTP ${status}`) };
+}
+
+let me: Promise<string> | null = null;
+function myUsername(): Promise<string> {
+  me ??= api.GET("/api/auth/me").then((r) => must(r, "who am I").username);
+  return me;
+}
+
+export const labelingApi: LabelingApi & {
+  openPassFor(driveId: number, s: InputSettings, knows: (passId: number) => Promise<boolean>): Promise<PassInfo>;
+} = {
+  async queue(): Promise<QueueItem[]> {
+    const [queue, projects] = await Promise.all([api.GET("/api/me/queue"), api.GET("/api/projects")]);
+    const names = new Map((projects.data?.items ?? []).map((p) => [p.id, p.name]));
+    return must(queue, "your queue").items.map((item) => ({
+      driveId: item.drive.id,
+      name: item.drive.name,
+      project: names.get(item.drive.project_id) ?? `project ${item.drive.project_id}`,
+      nFrames: item.drive.n_frames,
+      fps: item.drive.fps,
+      durationS: item.drive.duration_s,
+      labeledFrames: item.labeled_frames,
+      completed: item.completed,
+    }));
+  },
+
+  async drive(driveId: number): Promise<DriveInfo> {
+    const d = must(await api.GET("/api/drives/{drive_id}", { params: { path: { drive_id: driveId } } }), `drive ${driveId}`);
+    const times = new Float64Array(d.n_frames);
+    const theta = new Float32Array(d.n_frames);
+    const page = 20000;
+    for (let start = 0; start < d.n_frames; start += page) {
+      const r = must(
+        await api.GET("/api/drives/{drive_id}/frames", { params: { path: { drive_id: driveId }, query: { start, count: page } } }),
+        `drive ${driveId} telemetry`,
+      );
+      for (const f of r.items) {
+        times[f.index] = f.t;
+        theta[f.index] = f.theta;
+      }
+    }
+    return { id: d.id, name: d.name, nFrames: d.n_frames, fps: d.fps || 20, thetaMaxDeg: d.theta_max_deg, hasImages: d.has_images, times, theta };
+  },
+
+  async chunkIndex(driveId: number): Promise<ChunkIndex> {
+    const r = must(await api.GET("/api/drives/{drive_id}/chunks", { params: { path: { drive_id: driveId } } }), "frame index");
+    return { chunkFrames: r.chunk_frames, chunks: r.chunks.map((c) => ({ index: c.index, start: c.start, count: c.count, offsets: c.offsets })) };
+  },
+
+  async chunk(driveId: number, chunk: number, index: ChunkIndex, signal: AbortSignal): Promise<Blob[]> {
+    const meta = index.chunks[chunk];
+    if (!meta) throw new Error(`chunk ${chunk} is not in the index`);
+    const r = await api.GET("/api/drives/{drive_id}/chunks/{chunk}", {
+      params: { path: { drive_id: driveId, chunk } },
+      parseAs: "arrayBuffer",
+      signal,
+    });
+    if (!r.response.ok || !r.data) throw new Error(`chunk ${chunk}: HTTP ${r.response.status}`);
+    return splitChunk(r.data as ArrayBuffer, meta.offsets);
+  },
+
+  async openPass(driveId: number, device: Record<string, unknown>, rangeDeg: number): Promise<PassInfo> {
+    const body = { device: { ...toServerInput({ ...DEFAULT_SETTINGS, rangeDeg }), ...device } as ReturnType<typeof toServerInput> };
+    const p = must(await api.POST("/api/drives/{drive_id}/passes", { params: { path: { drive_id: driveId } }, body }), "start a labeling pass");
+    return { passId: p.id, nextSeq: 0, rangeDeg: p.range_deg ?? rangeDeg };
+  },
+
+  /**
+   * The pass to label in: this annotator's latest open pass with the same device range if
+   * this browser has sent batches on it (so our seq numbers continue the server's),
+   * else a new pass (a later pass supersedes an earlier one frame by frame).
+   */
+  async openPassFor(driveId: number, s: InputSettings, knows: (passId: number) => Promise<boolean>): Promise<PassInfo> {
+    const list = must(await api.GET("/api/drives/{drive_id}/passes", { params: { path: { drive_id: driveId }, query: { mine: true } } }), "your passes");
+    const range = toServerInput(s).range_deg;
+    const open = list.items.filter((p) => p.completed_at === null && p.source === "app" && p.range_deg === range).at(-1);
+    if (open && (await knows(open.id))) return { passId: open.id, nextSeq: 0, rangeDeg: range };
+    const p = must(
+      await api.POST("/api/drives/{drive_id}/passes", { params: { path: { drive_id: driveId } }, body: { device: toServerInput(s) } }),
+      "start a labeling pass",
+    );
+    return { passId: p.id, nextSeq: 0, rangeDeg: p.range_deg ?? range };
+  },
+
+  async postBatch(batch: Batch): Promise<PostResult> {
+    const { response, error } = await api.POST("/api/passes/{pass_id}/batches", {
+      params: { path: { pass_id: batch.passId } },
+      body: {
+        batch_id: batch.clientBatchId,
+        seq: batch.seq,
+        samples: batch.samples.map((x) => ({ frame: x.frame, c_deg: x.c, client_t: x.t / 1000 })),
+      },
+    });
+    return classify(response.status, error, batch);
+  },
+
+  async corrections(driveId: number, nFrames: number): Promise<Float32Array> {
+    const [labels, username] = await Promise.all([
+      api.GET("/api/drives/{drive_id}/labels", { params: { path: { drive_id: driveId } } }),
+      myUsername(),
+    ]);
+    const out = new Float32Array(nFrames).fill(Number.NaN);
+    const mine = must(labels, "your labels").annotators[username] ?? [];
+    mine.forEach((c, i) => {
+      if (c !== null && i < nFrames) out[i] = c;
+    });
+    return out;
+  },
+
+  async feedback(driveId: number, nFrames: number): Promise<Float32Array> {
+    const out = new Float32Array(nFrames).fill(Number.NaN);
+    const r = await api.GET("/api/drives/{drive_id}/feedback", { params: { path: { drive_id: driveId } } });
+    for (const item of r.data?.items ?? []) if (item.frame < nFrames) out[item.frame] = item.f;
+    return out;
+  },
+
+  async loadSettings(): Promise<unknown> {
+    const [input, extra] = await Promise.all([api.GET("/api/me/input-settings"), api.GET("/api/me/settings")]);
+    const i: ServerInput = input.data ?? {};
+    const labeling = ((extra.data?.settings ?? {}) as Record<string, unknown>).labeling ?? {};
+    return normalizeSettings({
+      ...(labeling as object),
+      axis: i.axis,
+      invert: i.invert,
+      deadZone: i.dead_zone,
+      gain: i.gain,
+      rangeDeg: i.range_deg,
+    });
+  },
+
+  async saveSettings(settings: unknown): Promise<void> {
+    const s = normalizeSettings(settings);
+    must(await api.PUT("/api/me/input-settings", { body: toServerInput(s) }), "save input settings");
+    // What the server's input schema has no field for: the calibration, the chosen device and the key ramp.
+    must(
+      await api.PUT("/api/me/settings", {
+        body: { settings: { labeling: { deviceId: s.deviceId, calibration: s.calibration, keyRampPerS: s.keyRampPerS } } },
+      }),
+      "save calibration",
+    );
+  },
+};
