@@ -1,0 +1,131 @@
+import { useState } from "preact/hooks";
+import { api } from "../../api/client";
+import { errorMessage } from "../../api/errors";
+import type { components } from "../../api/schema";
+import { Status } from "../Dashboard/project";
+import { useLoad } from "../Dashboard/useLoad";
+import { FeedbackSummary } from "./FeedbackSummary";
+
+type Dataset = components["schemas"]["DatasetPublic"];
+
+/** Pick drives and a feedback setting, see the feedback they give, then freeze the snapshot. */
+export function SnapshotForm({ projectId, onCreated }: { projectId: number; onCreated: (d: Dataset) => void }) {
+  const drives = useLoad(() => api.GET("/api/projects/{project_id}/drives", { params: { path: { project_id: projectId } } }), [projectId]);
+  const settings = useLoad(
+    () => api.GET("/api/projects/{project_id}/feedback-settings", { params: { path: { project_id: projectId } } }),
+    [projectId],
+  );
+  const [name, setName] = useState("");
+  const [picked, setPicked] = useState<number[] | null>(null);
+  const [setting, setSetting] = useState("default@");
+  const [fps, setFps] = useState("2");
+  const [valFrac, setValFrac] = useState("0.15");
+  const [busy, setBusy] = useState(false);
+  const [failure, setFailure] = useState<string | null>(null);
+
+  const all = drives.data?.items ?? [];
+  const chosen = picked ?? all.map((d) => d.id);
+  const [settingName, settingVersion] = setting.split("@") as [string, string];
+  const version = settingVersion ? Number(settingVersion) : undefined;
+  const preview = useLoad(
+    async () =>
+      chosen.length
+        ? api.GET("/api/projects/{project_id}/feedback-histogram", {
+            params: { path: { project_id: projectId }, query: { drive_ids: chosen, setting: settingName, version, bins: 40 } },
+          })
+        : { data: undefined, error: { error: { message: "Choose at least one drive." } } },
+    [projectId, chosen.join(","), setting],
+  );
+
+  const toggle = (id: number) => setPicked(chosen.includes(id) ? chosen.filter((x) => x !== id) : [...chosen, id]);
+
+  const submit = async (e: Event) => {
+    e.preventDefault();
+    setBusy(true);
+    setFailure(null);
+    const { data, error } = await api.POST("/api/projects/{project_id}/datasets", {
+      params: { path: { project_id: projectId } },
+      body: {
+        name,
+        drive_ids: chosen,
+        feedback_setting: settingName,
+        feedback_version: version ?? null,
+        fps: fps === "" ? null : Number(fps),
+        split: { val_frac: Number(valFrac), how: "blocks", seed: 0 },
+      },
+    });
+    setBusy(false);
+    if (data) {
+      setName("");
+      onCreated(data);
+    } else setFailure(errorMessage(error, "The snapshot could not be created."));
+  };
+
+  return (
+    <div class="grid-2">
+      <form class="card" onSubmit={submit} aria-label="New snapshot">
+        <h2>New snapshot</h2>
+        <p class="muted" style={{ marginTop: "0.25rem" }}>
+          Freezes the chosen drives' current labels and the feedback they give under a setting.
+        </p>
+        <div class="form-grid">
+          <label class="field" style={{ gridColumn: "span 2" }}>
+            Name
+            <input value={name} required maxLength={100} onInput={(e) => setName((e.target as HTMLInputElement).value)} />
+          </label>
+          <label class="field">
+            Feedback setting
+            <select value={setting} onChange={(e) => setSetting((e.target as HTMLSelectElement).value)}>
+              <option value="default@">default (latest)</option>
+              {(settings.data?.items ?? [])
+                .filter((s) => s.version > 0)
+                .map((s) => (
+                  <option key={`${s.name}@${s.version}`} value={`${s.name}@${s.version}`}>
+                    {s.name} v{s.version} (ε {String(s.params.eps_deg)}°, {String(s.params.normalize)})
+                  </option>
+                ))}
+            </select>
+          </label>
+          <label class="field">
+            Sampling (frames/s)
+            <input type="number" min="0" step="any" value={fps} onInput={(e) => setFps((e.target as HTMLInputElement).value)} />
+          </label>
+          <label class="field">
+            Validation share
+            <input type="number" min="0" max="0.9" step="0.01" value={valFrac} onInput={(e) => setValFrac((e.target as HTMLInputElement).value)} />
+          </label>
+        </div>
+        <fieldset class="fieldset">
+          <legend>Drives ({chosen.length} of {all.length})</legend>
+          <Status loading={drives.loading} error={drives.error} />
+          <div class="drive-list">
+            {all.map((d) => (
+              <label key={d.id} class="field field--check">
+                <input type="checkbox" checked={chosen.includes(d.id)} onChange={() => toggle(d.id)} />
+                {d.name} <span class="muted">({(d.duration_s / 60).toFixed(1)} min)</span>
+              </label>
+            ))}
+            {!drives.loading && !all.length && <span class="muted">No drives in this project yet.</span>}
+          </div>
+        </fieldset>
+        <div class="form-actions">
+          <button type="submit" class="button" disabled={busy || !name || !chosen.length}>
+            {busy ? "Creating…" : "Create snapshot"}
+          </button>
+          {failure && (
+            <p role="alert" class="error">
+              {failure}
+            </p>
+          )}
+        </div>
+      </form>
+      <div aria-live="polite">
+        {preview.data ? (
+          <FeedbackSummary hist={preview.data} title="Preview: feedback of the chosen drives" />
+        ) : (
+          <Status loading={preview.loading} error={preview.error} />
+        )}
+      </div>
+    </div>
+  );
+}

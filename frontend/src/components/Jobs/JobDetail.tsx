@@ -1,0 +1,164 @@
+import { useEffect, useMemo, useRef, useState } from "preact/hooks";
+import { api } from "../../api/client";
+import { errorMessage } from "../../api/errors";
+import type { components } from "../../api/schema";
+import { curveSeries, duration, pct } from "../../lib/charts";
+import { ChartCard, LineChart } from "../Charts/charts";
+import { Status } from "../Dashboard/project";
+import { useLoad } from "../Dashboard/useLoad";
+import { Link } from "../Link/Link";
+
+type Job = components["schemas"]["JobPublic"];
+type Metric = components["schemas"]["JobMetricPublic"];
+
+export const TERMINAL = ["succeeded", "failed", "cancelled"];
+
+export function StatusBadge({ status }: { status: string }) {
+  return <span class={`badge badge--${status}`}>{status}</span>;
+}
+
+/** Polls the job (1 s while it runs) and its new metric rows; curves of loss and cloning error. */
+export function JobDetail({ jobId }: { jobId: number }) {
+  const [live, setLive] = useState(true);
+  const job = useLoad(() => api.GET("/api/jobs/{job_id}", { params: { path: { job_id: jobId } } }), [jobId], live ? 1000 : null);
+  const [rows, setRows] = useState<Metric[]>([]);
+  const lastId = useRef(0);
+  const [cancelError, setCancelError] = useState<string | null>(null);
+
+  useEffect(() => {
+    setRows([]);
+    lastId.current = 0;
+  }, [jobId]);
+
+  const status = job.data?.status;
+  useEffect(() => {
+    if (status && TERMINAL.includes(status)) setLive(false);
+  }, [status]);
+
+  useEffect(() => {
+    let stop = false;
+    const pull = async () => {
+      const { data } = await api.GET("/api/jobs/{job_id}/metrics", {
+        params: { path: { job_id: jobId }, query: { after_id: lastId.current } },
+      });
+      if (stop || !data || !data.items.length) return;
+      lastId.current = data.items[data.items.length - 1]!.id;
+      setRows((old) => [...old, ...data.items]);
+    };
+    void pull();
+    const timer = live ? window.setInterval(() => void pull(), 1500) : undefined;
+    return () => {
+      stop = true;
+      if (timer) window.clearInterval(timer);
+    };
+  }, [jobId, live]);
+
+  const curves = useMemo(() => {
+    const loss = curveSeries(rows, [
+      { key: "train_loss", kind: "step" },
+      { key: "val_loss", kind: "epoch" },
+    ]);
+    const clone = curveSeries(rows, [
+      { key: "train_cloning_error_deg", kind: "step" },
+      { key: "cloning_error_deg", kind: "epoch" },
+    ]);
+    return {
+      loss: {
+        x: loss.steps,
+        lines: [
+          { label: "train loss", values: loss.series[0]! },
+          { label: "validation loss", values: loss.series[1]!, points: true, color: "#d1461d" },
+        ],
+      },
+      clone: {
+        x: clone.steps,
+        lines: [
+          { label: "train (batch)", values: clone.series[0]!, color: "#007d79" },
+          { label: "validation", values: clone.series[1]!, points: true, color: "#8a3ffc" },
+        ],
+      },
+    };
+  }, [rows]);
+
+  const cancel = async () => {
+    setCancelError(null);
+    const { error } = await api.POST("/api/jobs/{job_id}/cancel", { params: { path: { job_id: jobId } } });
+    if (error) setCancelError(errorMessage(error));
+    void job.reload();
+  };
+
+  const j = job.data;
+  return (
+    <section class="card" aria-labelledby="job-title" style={{ marginTop: "1rem" }}>
+      <Status loading={job.loading && !j} error={job.error} />
+      {j && (
+        <>
+          <div class="section-head">
+            <h2 id="job-title">
+              Job {j.id}: {j.name}
+            </h2>
+            <StatusBadge status={j.status} />
+            <span class="spacer" />
+            {!TERMINAL.includes(j.status) && (
+              <button type="button" class="button button--danger button--quiet button--small" onClick={() => void cancel()} disabled={j.cancel_requested}>
+                {j.cancel_requested ? "Cancelling…" : "Cancel"}
+              </button>
+            )}
+          </div>
+          <JobProgress job={j} />
+          {cancelError && <p role="alert" class="error">{cancelError}</p>}
+          {j.error && (
+            <pre class="error-box" role="alert" aria-label="Job error">
+              {j.error}
+            </pre>
+          )}
+          {j.kind === "train" && (j.model_id ?? null) !== null && (
+            <p class="notice">
+              Model {j.model_id} registered. <Link href={`/models?model=${j.model_id}`}>See it on the leaderboard</Link>
+            </p>
+          )}
+          {j.kind === "evaluate" && j.model_id && (
+            <p class="muted">
+              Evaluates <Link href={`/models?model=${j.model_id}`}>model {j.model_id}</Link>
+            </p>
+          )}
+          {j.kind === "train" && (
+            <div class="grid-2" style={{ marginTop: "1rem" }}>
+              <ChartCard title="Loss" caption="Per optimizer step (train) and per epoch end (validation)">
+                <LineChart x={curves.loss.x} lines={curves.loss.lines} xLabel="step" yLabel="loss" label="Training curve of the loss" />
+              </ChartCard>
+              <ChartCard title="Cloning error" caption="Mean |θ̂ − θ| in degrees on frames with f > 0">
+                <LineChart x={curves.clone.x} lines={curves.clone.lines} xLabel="step" yLabel="degrees" label="Training curve of the cloning error" />
+              </ChartCard>
+            </div>
+          )}
+        </>
+      )}
+    </section>
+  );
+}
+
+export function JobProgress({ job }: { job: Job }) {
+  const running = job.status === "running";
+  return (
+    <div>
+      <div
+        class="progress"
+        role="progressbar"
+        aria-label={`Progress of job ${job.id}`}
+        aria-valuemin={0}
+        aria-valuemax={100}
+        aria-valuenow={Math.round(job.progress * 100)}
+      >
+        <span style={{ width: `${Math.round(job.progress * 100)}%` }} />
+      </div>
+      <p class="muted" style={{ margin: "0.35rem 0 0", fontSize: "0.85rem" }} aria-live="polite">
+        {pct(job.progress)} · {job.message || job.status}
+        {job.total_steps ? ` · step ${job.step} of ${job.total_steps}` : ""}
+        {running && job.eta_s !== null ? ` · about ${duration(job.eta_s)} left` : ""}
+        {job.attempts > 1 ? ` · attempt ${job.attempts}` : ""}
+        {job.worker ? ` · ${job.worker}` : ""}
+      </p>
+    </div>
+  );
+}

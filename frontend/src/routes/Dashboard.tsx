@@ -1,0 +1,178 @@
+import { useMemo } from "preact/hooks";
+import { api } from "../api/client";
+import { ChartCard, LineChart } from "../components/Charts/charts";
+import { AgreementPanel } from "../components/Dashboard/Agreement";
+import { ProjectPicker, Status, useProject } from "../components/Dashboard/project";
+import { useLoad } from "../components/Dashboard/useLoad";
+import "../components/Dashboard/dashboard.css";
+import { minutesPerDay, num, pct } from "../lib/charts";
+import { navigate, useLocation } from "../router";
+
+/** The team page: labeling progress per annotator and per drive, and annotator agreement. */
+export function Dashboard() {
+  const { projects, project, error: pErr, loading: pLoading } = useProject();
+  const { query } = useLocation();
+  const { data: team, error, loading } = useLoad(
+    async () =>
+      project
+        ? api.GET("/api/projects/{project_id}/team", { params: { path: { project_id: project.id } } })
+        : { data: undefined, error: undefined },
+    [project?.id],
+    15_000,
+  );
+  const shared = (team?.drives ?? []).filter((d) => d.n_annotators >= 2);
+  const selected = Number(query.get("drive")) || shared[0]?.drive_id || null;
+
+  const perDay = useMemo(() => minutesPerDay(team?.sessions ?? []), [team]);
+  const dayLines = useMemo(
+    () => perDay.users.map((u, i) => ({ label: u, values: perDay.minutes[i] ?? [] })),
+    [perDay],
+  );
+  const dayX = useMemo(() => perDay.days.map((d) => Date.parse(d) / 1000), [perDay]);
+  const totalMinutes = (team?.annotators ?? []).reduce((s, a) => s + a.labeled_minutes, 0);
+  const covered = (team?.drives ?? []).filter((d) => d.coverage >= 0.999).length;
+
+  const pick = (driveId: number) => {
+    const q = new URLSearchParams(query);
+    q.set("drive", String(driveId));
+    navigate(`/dashboard?${q.toString()}`);
+  };
+
+  return (
+    <section class="page" aria-labelledby="page-title">
+      <header class="page-header">
+        <h1 id="page-title">Team</h1>
+        <ProjectPicker projects={projects} project={project} />
+        <p class="lede">Labeling progress per annotator and drive, and how well annotators agree on the drives they share.</p>
+      </header>
+      <Status loading={(pLoading || loading) && !team} error={pErr ?? error} />
+      {!pLoading && !project && <p class="empty">No project yet. An admin creates one under Admin.</p>}
+      {team && (
+        <>
+          <div class="tiles" role="group" aria-label="Totals">
+            <Tile value={String(team.annotators.length)} label="annotators" />
+            <Tile value={num(totalMinutes, 1)} label="minutes labeled" />
+            <Tile value={`${covered} / ${team.drives.length}`} label="drives fully covered" />
+            <Tile value={String(shared.length)} label="drives with 2+ annotators" />
+          </div>
+
+          <div class="grid-2 section">
+            <ChartCard title="Labeled minutes per annotator">
+              <LineChart
+                x={team.annotators.map((_, i) => i)}
+                lines={[{ label: "minutes", values: team.annotators.map((a) => a.labeled_minutes) }]}
+                xLabel="annotator"
+                yLabel="minutes"
+                bars
+                xFormat={(v) => team.annotators[v]?.username ?? ""}
+                label="Bar chart of labeled minutes per annotator"
+              />
+            </ChartCard>
+            <ChartCard title="Sessions over time" caption="Minutes of drive labeled per day (imports included)">
+              <LineChart
+                x={dayX}
+                lines={dayLines.map((l) => ({ ...l, points: true }))}
+                xLabel="day"
+                yLabel="minutes"
+                xFormat={(v) => new Date(v * 1000).toISOString().slice(5, 10)}
+                label="Labeled minutes per annotator per day"
+              />
+            </ChartCard>
+          </div>
+
+          <section class="section" aria-labelledby="annotators-title">
+            <h2 id="annotators-title">Annotators</h2>
+            <div class="table-wrap">
+              <table class="table" aria-label="Annotators">
+                <thead>
+                  <tr>
+                    <th scope="col">Annotator</th>
+                    <th scope="col" class="num">Labeled minutes</th>
+                    <th scope="col" class="num">Frames</th>
+                    <th scope="col" class="num">Drives done</th>
+                    <th scope="col" class="num">Assigned</th>
+                    <th scope="col" class="num">Sessions</th>
+                    <th scope="col">Last active</th>
+                  </tr>
+                </thead>
+                <tbody>
+                  {team.annotators.map((a) => (
+                    <tr key={a.user_id}>
+                      <th scope="row">{a.username}</th>
+                      <td class="num">{num(a.labeled_minutes, 1)}</td>
+                      <td class="num">{a.labeled_frames.toLocaleString()}</td>
+                      <td class="num">
+                        {a.drives_done} / {a.drives_labeled}
+                      </td>
+                      <td class="num">{a.drives_assigned}</td>
+                      <td class="num">{a.sessions}</td>
+                      <td>{a.last_active ? new Date(a.last_active).toLocaleString() : "–"}</td>
+                    </tr>
+                  ))}
+                  {!team.annotators.length && (
+                    <tr>
+                      <td colSpan={7} class="empty">
+                        Nobody has labeled yet.
+                      </td>
+                    </tr>
+                  )}
+                </tbody>
+              </table>
+            </div>
+          </section>
+
+          <section class="section" aria-labelledby="drives-title">
+            <h2 id="drives-title">Drives</h2>
+            <div class="table-wrap">
+              <table class="table" aria-label="Drives">
+                <thead>
+                  <tr>
+                    <th scope="col">Drive</th>
+                    <th scope="col" class="num">Length</th>
+                    <th scope="col">Coverage</th>
+                    <th scope="col" class="num">Annotators</th>
+                    <th scope="col">Who</th>
+                    <th scope="col" class="actions" />
+                  </tr>
+                </thead>
+                <tbody>
+                  {team.drives.map((d) => (
+                    <tr key={d.drive_id} aria-selected={d.drive_id === selected}>
+                      <th scope="row">{d.name}</th>
+                      <td class="num">{num(d.duration_s / 60, 1)} min</td>
+                      <td>
+                        <span class={`meter${d.coverage >= 0.999 ? " meter--ok" : ""}`}>
+                          <span style={{ width: `${Math.round(d.coverage * 100)}%` }} />
+                        </span>
+                        {pct(d.coverage)}
+                      </td>
+                      <td class="num">{d.n_annotators}</td>
+                      <td class="muted">{d.annotators.map((a) => `${a.username} ${pct(a.fraction)}`).join(", ") || "–"}</td>
+                      <td class="actions">
+                        {d.n_annotators >= 2 && (
+                          <button type="button" class="button button--quiet button--small" onClick={() => pick(d.drive_id)} aria-label={`Agreement on ${d.name}`}>
+                            Agreement
+                          </button>
+                        )}
+                      </td>
+                    </tr>
+                  ))}
+                </tbody>
+              </table>
+            </div>
+          </section>
+          {selected ? <AgreementPanel driveId={selected} /> : null}
+        </>
+      )}
+    </section>
+  );
+}
+
+function Tile({ value, label }: { value: string; label: string }) {
+  return (
+    <div class="tile">
+      <div class="tile__value">{value}</div>
+      <div class="tile__label">{label}</div>
+    </div>
+  );
+}

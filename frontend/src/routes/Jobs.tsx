@@ -1,0 +1,96 @@
+import { api } from "../api/client";
+import { ProjectPicker, Status, useProject } from "../components/Dashboard/project";
+import { useLoad } from "../components/Dashboard/useLoad";
+import "../components/Dashboard/dashboard.css";
+import { JobDetail, StatusBadge } from "../components/Jobs/JobDetail";
+import { JobForm } from "../components/Jobs/JobForm";
+import { duration, pct } from "../lib/charts";
+import { navigate, useLocation } from "../router";
+
+/** Training and evaluation jobs: queue one (or a grid), watch it, cancel it, read its curves. */
+export function Jobs() {
+  const { projects, project } = useProject();
+  const { path, query } = useLocation();
+  const detail = Number(path.split("/")[2]) || null;
+  const datasets = useLoad(
+    async () =>
+      project
+        ? api.GET("/api/projects/{project_id}/datasets", { params: { path: { project_id: project.id } } })
+        : { data: undefined, error: undefined },
+    [project?.id],
+  );
+  const jobs = useLoad(() => api.GET("/api/jobs", { params: { query: { limit: 50 } } }), [], 2000);
+  const initialSnapshot = Number(query.get("snapshot")) || null;
+
+  return (
+    <section class="page" aria-labelledby="page-title">
+      <header class="page-header">
+        <h1 id="page-title">Jobs</h1>
+        <ProjectPicker projects={projects} project={project} />
+        <p class="lede">Queue training on a snapshot; each job is evaluated in the simulator when it succeeds.</p>
+      </header>
+      <div class="grid-2">
+        {datasets.data ? (
+          <JobForm
+            key={initialSnapshot ?? 0}
+            datasets={datasets.data.items}
+            initialSnapshot={initialSnapshot}
+            onQueued={(ids) => {
+              void jobs.reload();
+              navigate(`/jobs/${ids[0]}`);
+            }}
+          />
+        ) : (
+          <Status loading={datasets.loading} error={datasets.error} />
+        )}
+        <section class="table-wrap" aria-labelledby="jobs-title" style={{ alignSelf: "start" }}>
+          <h2 id="jobs-title" style={{ padding: "0.8rem 0.8rem 0.3rem" }}>
+            Recent jobs
+          </h2>
+          <Status loading={jobs.loading && !jobs.data} error={jobs.error} />
+          <table class="table" aria-label="Jobs">
+            <thead>
+              <tr>
+                <th scope="col">Job</th>
+                <th scope="col">Status</th>
+                <th scope="col" class="num">Progress</th>
+                <th scope="col" class="num">ETA</th>
+              </tr>
+            </thead>
+            <tbody>
+              {(jobs.data?.items ?? []).map((j) => (
+                <tr key={j.id} aria-selected={j.id === detail}>
+                  <th scope="row">
+                    <a
+                      href={`/jobs/${j.id}`}
+                      onClick={(e) => {
+                        e.preventDefault();
+                        navigate(`/jobs/${j.id}`);
+                      }}
+                    >
+                      #{j.id} {j.kind === "evaluate" ? "eval" : "train"}
+                    </a>{" "}
+                    <span class="muted">{j.name}</span>
+                  </th>
+                  <td>
+                    <StatusBadge status={j.status} />
+                  </td>
+                  <td class="num">{pct(j.progress)}</td>
+                  <td class="num">{j.status === "running" ? duration(j.eta_s) : "–"}</td>
+                </tr>
+              ))}
+              {jobs.data && !jobs.data.items.length && (
+                <tr>
+                  <td colSpan={4} class="empty">
+                    No jobs yet.
+                  </td>
+                </tr>
+              )}
+            </tbody>
+          </table>
+        </section>
+      </div>
+      {detail && <JobDetail jobId={detail} />}
+    </section>
+  );
+}
