@@ -15,6 +15,7 @@ from datetime import UTC, datetime
 from typing import Any, Protocol
 
 import numpy as np
+from pydantic import ValidationError
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
@@ -225,9 +226,18 @@ def grid_configs(body: GridCreate) -> list[TrainJobConfig]:
     names = list(axes)
     out = []
     for combo in itertools.product(*(axes[n] for n in names)):
-        out.append(
-            TrainJobConfig.model_validate({**base.model_dump(), **dict(zip(names, combo, strict=True))})
-        )
+        try:
+            out.append(
+                TrainJobConfig.model_validate({**base.model_dump(), **dict(zip(names, combo, strict=True))})
+            )
+        except ValidationError as exc:  # an axis value the config refuses, e.g. alpha 2
+            details = [
+                {"field": f"body.axes.{'.'.join(str(p) for p in e['loc'])}", "message": e["msg"]}
+                for e in exc.errors()
+            ]
+            raise ApiError(
+                422, "validation_error", f"{details[0]['field']}: {details[0]['message']}", details=details
+            ) from None
     return out
 
 

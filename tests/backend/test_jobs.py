@@ -168,6 +168,8 @@ def test_grid_larger_than_max_jobs_is_refused(login, snapshot_id, db):
         "max_jobs": 5,
     }
     assert _fields(client.post("/api/grids", json=body)) == ["body.axes"]
+    body = {"base": {"snapshot_id": snapshot_id}, "axes": {"alpha": [0.5, 2]}, "evaluate": [{}]}
+    assert _fields(client.post("/api/grids", json=body)) == ["body.axes.alpha"]
     assert db.query(Grid).count() == 0
 
 
