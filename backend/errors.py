@@ -12,7 +12,7 @@ from typing import Any
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
-from sqlalchemy.exc import OperationalError
+from sqlalchemy.exc import DataError, OperationalError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 
@@ -76,6 +76,15 @@ def install_error_handlers(app: FastAPI) -> None:
         first = details[0] if details else {"field": "?", "message": "invalid"}
         return JSONResponse(
             error_body("validation_error", f"{first['field']}: {first['message']}", details), 422
+        )
+
+    # An id or number beyond what the database column holds (e.g. /drives/9223372036854775808):
+    # SQLite raises OverflowError while binding, PostgreSQL a DataError. Both are bad input.
+    @app.exception_handler(OverflowError)
+    @app.exception_handler(DataError)
+    async def _out_of_range(_req: Request, exc: Exception) -> JSONResponse:
+        return JSONResponse(
+            error_body("validation_error", "a number in the request is out of range for this field"), 422
         )
 
     @app.exception_handler(OperationalError)

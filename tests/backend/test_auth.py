@@ -123,3 +123,9 @@ def test_unauthenticated_requests_get_json_401(client):
 def test_unknown_api_path_is_a_json_404_not_the_spa(client):
     r = client.get("/api/nope")
     assert r.status_code == 404 and r.json()["error"]["code"] == "not_found"
+
+
+def test_ids_beyond_the_database_range_are_a_422_not_a_500(login):
+    c = login("ann")
+    r = c.delete("/api/tokens/9223372036854775808")
+    assert r.status_code == 422 and r.json()["error"]["code"] == "validation_error"
