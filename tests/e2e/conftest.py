@@ -106,6 +106,7 @@ def live_server(tmp_path_factory: pytest.TempPathFactory, frontend_dist: Path) -
             "BACKSEAT_STORAGE_URL": str(data / "storage"),
             "BACKSEAT_FRONTEND_DIR": str(frontend_dist),
             "BACKSEAT_LOG_LEVEL": "WARNING",
+            "BACKSEAT_WORKER_THREADS": "1",  # the machine is shared
         }
     )
     cli = [sys.executable, "-m", "backseat.cli"]
@@ -143,7 +144,7 @@ def live_server(tmp_path_factory: pytest.TempPathFactory, frontend_dist: Path) -
             "worker.celery_app",
             "worker",
             "-Q",
-            "celery",
+            "celery,train,eval",  # the dashboard's e2e trains and evaluates on it
             "-n",
             "e2e-worker@%h",
             "-c",

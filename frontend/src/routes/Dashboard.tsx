@@ -1,11 +1,11 @@
 import { useMemo } from "preact/hooks";
 import { api } from "../api/client";
-import { ChartCard, LineChart } from "../components/Charts/charts";
+import { ChartCard, HBarList, LineChart } from "../components/Charts/charts";
 import { AgreementPanel } from "../components/Dashboard/Agreement";
 import { ProjectPicker, Status, useProject } from "../components/Dashboard/project";
 import { useLoad } from "../components/Dashboard/useLoad";
 import "../components/Dashboard/dashboard.css";
-import { minutesPerDay, num, pct } from "../lib/charts";
+import { minutesPerDay, num, PALETTE, pct } from "../lib/charts";
 import { navigate, useLocation } from "../router";
 
 /** The team page: labeling progress per annotator and per drive, and annotator agreement. */
@@ -24,11 +24,17 @@ export function Dashboard() {
   const selected = Number(query.get("drive")) || shared[0]?.drive_id || null;
 
   const perDay = useMemo(() => minutesPerDay(team?.sessions ?? []), [team]);
-  const dayLines = useMemo(
-    () => perDay.users.map((u, i) => ({ label: u, values: perDay.minutes[i] ?? [] })),
-    [perDay],
-  );
-  const dayX = useMemo(() => perDay.days.map((d) => Date.parse(d) / 1000), [perDay]);
+  // Stacked bars: each series carries the running sum and later (shorter) ones draw on top.
+  const dayLines = useMemo(() => {
+    const running = perDay.days.map(() => 0);
+    const stacked = perDay.users.map((u, i) => ({
+      label: u,
+      color: PALETTE[i % PALETTE.length],
+      values: (perDay.minutes[i] ?? []).map((v, d) => (running[d] = (running[d] ?? 0) + v)),
+    }));
+    return stacked.reverse();
+  }, [perDay]);
+  const dayX = useMemo(() => perDay.days.map((_, i) => i), [perDay]);
   const totalMinutes = (team?.annotators ?? []).reduce((s, a) => s + a.labeled_minutes, 0);
   const covered = (team?.drives ?? []).filter((d) => d.coverage >= 0.999).length;
 
@@ -58,23 +64,21 @@ export function Dashboard() {
 
           <div class="grid-2 section">
             <ChartCard title="Labeled minutes per annotator">
-              <LineChart
-                x={team.annotators.map((_, i) => i)}
-                lines={[{ label: "minutes", values: team.annotators.map((a) => a.labeled_minutes) }]}
-                xLabel="annotator"
-                yLabel="minutes"
-                bars
-                xFormat={(v) => team.annotators[v]?.username ?? ""}
-                label="Bar chart of labeled minutes per annotator"
+              <HBarList
+                items={team.annotators.map((a) => ({ label: a.username, value: a.labeled_minutes }))}
+                unit="min"
+                label="Labeled minutes per annotator"
               />
             </ChartCard>
             <ChartCard title="Sessions over time" caption="Minutes of drive labeled per day (imports included)">
               <LineChart
                 x={dayX}
-                lines={dayLines.map((l) => ({ ...l, points: true }))}
+                lines={dayLines}
                 xLabel="day"
                 yLabel="minutes"
-                xFormat={(v) => new Date(v * 1000).toISOString().slice(5, 10)}
+                bars
+                categories={perDay.days}
+                height={200}
                 label="Labeled minutes per annotator per day"
               />
             </ChartCard>

@@ -73,7 +73,7 @@ export function Datasets() {
                   {items.map((d) => (
                     <tr key={d.id} aria-selected={d.id === selected}>
                       <th scope="row">
-                        <button type="button" class="button button--quiet button--small" onClick={() => select(d.id)}>
+                        <button type="button" class="linkish" onClick={() => select(d.id)}>
                           {d.name}
                         </button>
                       </th>
@@ -86,7 +86,7 @@ export function Datasets() {
                       <td class="actions">
                         {d.status === "ready" && (
                           <Link href={`/jobs?snapshot=${d.id}`} class="button button--small">
-                            Train on it
+                            Train
                           </Link>
                         )}
                       </td>

@@ -21,6 +21,7 @@ export function Jobs() {
   );
   const jobs = useLoad(() => api.GET("/api/jobs", { params: { query: { limit: 50 } } }), [], 2000);
   const initialSnapshot = Number(query.get("snapshot")) || null;
+  const reloadJobs = jobs.reload;
 
   return (
     <section class="page" aria-labelledby="page-title">
@@ -29,7 +30,8 @@ export function Jobs() {
         <ProjectPicker projects={projects} project={project} />
         <p class="lede">Queue training on a snapshot; each job is evaluated in the simulator when it succeeds.</p>
       </header>
-      <div class="grid-2">
+      {detail && <JobDetail jobId={detail} onStatus={reloadJobs} />}
+      <div class="grid-2 section">
         {datasets.data ? (
           <JobForm
             key={initialSnapshot ?? 0}
@@ -90,7 +92,6 @@ export function Jobs() {
           </table>
         </section>
       </div>
-      {detail && <JobDetail jobId={detail} />}
     </section>
   );
 }

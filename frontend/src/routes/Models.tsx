@@ -103,7 +103,7 @@ export function Models() {
                       <tr key={r.model_id} aria-selected={r.model_id === selected}>
                         <td class="num">{i + 1}</td>
                         <th scope="row">
-                          <button type="button" class="button button--quiet button--small" onClick={() => go("model", String(r.model_id))}>
+                          <button type="button" class="linkish" onClick={() => go("model", String(r.model_id))}>
                             #{r.model_id} {r.model_name}
                           </button>
                         </th>

@@ -36,24 +36,27 @@ interface LineProps {
   yRange?: [number, number];
   /** Formats x values on the axis (e.g. seconds, dates). */
   xFormat?: (v: number) => string;
-  /** Bars over categories 0..n-1 (x is the index; xFormat names them). */
+  /** Bars instead of lines. */
   bars?: boolean;
+  /** Names of categorical x values: x is then 0..n-1, one tick per category. */
+  categories?: string[];
 }
 
-export function LineChart({ x, lines, xLabel, yLabel, label, height, yRange, xFormat, bars }: LineProps) {
+export function LineChart({ x, lines, xLabel, yLabel, label, height, yRange, xFormat: fmt, bars, categories }: LineProps) {
+  const xFormat = categories ? (v: number) => categories[v] ?? "" : fmt;
   const options = useMemo<Omit<uPlot.Options, "width" | "height">>(
     () => ({
       scales: {
-        x: bars ? { time: false, range: [-0.5, Math.max(0, x.length - 0.5)] } : { time: false },
+        x: categories ? { time: false, range: [-0.5, Math.max(0.5, x.length - 0.5)] } : { time: false },
         y: yRange ? { range: yRange } : bars ? { range: (_u, _min, max) => [0, Math.max(1, max * 1.1)] } : {},
       },
-      legend: { live: true },
-      cursor: { drag: { x: !bars, y: false } },
+      legend: { live: false },
+      cursor: { drag: { x: !categories, y: false } },
       axes: [
         {
           ...AXIS,
           label: xLabel,
-          ...(bars ? { splits: () => x.map((_, i) => i), grid: { show: false } } : {}),
+          ...(categories ? { splits: () => x.map((_, i) => i), grid: { show: false } } : {}),
           ...(xFormat ? { values: (_u: uPlot, vals: number[]) => vals.map((v) => xFormat(v)) } : {}),
         },
         { ...AXIS, label: yLabel, size: 56 },
@@ -66,14 +69,14 @@ export function LineChart({ x, lines, xLabel, yLabel, label, height, yRange, xFo
           fill: bars ? `${l.color ?? PALETTE[i % PALETTE.length]}cc` : undefined,
           width: bars ? 0 : 1.75,
           dash: l.dash ? [6, 4] : undefined,
-          spanGaps: !!l.points,
+          spanGaps: true,
           points: { show: l.points ?? false, size: 6 },
           paths: bars ? uPlotLib.paths.bars!({ size: [0.8, 40] }) : undefined,
           value: (_u: uPlot, v: number | null) => (v === null ? "–" : String(+v.toFixed(3))),
         })),
       ],
     }),
-    [x, lines, xLabel, yLabel, yRange, xFormat, bars],
+    [x, lines, xLabel, yLabel, yRange, fmt, bars, categories],
   );
   const data = useMemo(() => [x, ...lines.map((l) => l.values)] as uPlot.AlignedData, [x, lines]);
   return <UPlotChart options={options} data={data} height={height} label={label} />;
@@ -85,7 +88,7 @@ export function FeedbackHistogram({ edges, counts, height = 200 }: { edges: numb
   const options = useMemo<Omit<uPlot.Options, "width" | "height">>(
     () => ({
       scales: { x: { time: false, range: [-1, 1] }, y: { range: (_u, _min, max) => [0, Math.max(1, max * 1.08)] } },
-      legend: { show: true },
+      legend: { show: false },
       cursor: { drag: { x: false, y: false } },
       axes: [
         { ...AXIS, label: "feedback f" },
@@ -180,7 +183,7 @@ export function ErrorBarChart({
               ctx.moveTo(x - cap, y1);
               ctx.lineTo(x + cap, y1);
               ctx.stroke();
-              ctx.fillText(b.spread.mean.toFixed(1), x + 0, y1 - 6 * devicePixelRatio);
+              ctx.fillText(b.spread.mean.toFixed(1), x + cap + 4 * devicePixelRatio + ctx.measureText(b.spread.mean.toFixed(1)).width / 2, Math.min(y1, u.valToPos(b.spread.mean, "y", true)) + 4 * devicePixelRatio);
             });
             ctx.restore();
           },
@@ -193,4 +196,24 @@ export function ErrorBarChart({
     [bars],
   );
   return <UPlotChart options={options} data={data} height={height} label={label} />;
+}
+
+/** Horizontal bars as plain HTML: long names stay readable, values sit beside the bars. */
+export function HBarList({ items, unit, label }: { items: { label: string; value: number }[]; unit: string; label: string }) {
+  const max = Math.max(1e-9, ...items.map((i) => i.value));
+  return (
+    <ul class="hbars" aria-label={label}>
+      {items.map((i, k) => (
+        <li key={i.label}>
+          <span class="hbars__label">{i.label}</span>
+          <span class="hbars__track">
+            <span style={{ width: `${(i.value / max) * 100}%`, background: PALETTE[k % PALETTE.length] }} />
+          </span>
+          <span class="hbars__value">
+            {i.value.toFixed(1)} {unit}
+          </span>
+        </li>
+      ))}
+    </ul>
+  );
 }

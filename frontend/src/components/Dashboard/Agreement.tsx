@@ -13,7 +13,7 @@ const mmss = (s: number) => `${Math.floor(s / 60)}:${String(Math.floor(s % 60)).
 /** Pairwise agreement of a drive's annotators and where on the drive they disagree. */
 export function AgreementPanel({ driveId }: { driveId: number }) {
   const { data, error, loading } = useLoad(
-    () => api.GET("/api/drives/{drive_id}/agreement", { params: { path: { drive_id: driveId }, query: { max_points: 400 } } }),
+    () => api.GET("/api/drives/{drive_id}/agreement", { params: { path: { drive_id: driveId }, query: { max_points: 240 } } }),
     [driveId],
   );
   return (

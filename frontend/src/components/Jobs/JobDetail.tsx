@@ -18,7 +18,7 @@ export function StatusBadge({ status }: { status: string }) {
 }
 
 /** Polls the job (1 s while it runs) and its new metric rows; curves of loss and cloning error. */
-export function JobDetail({ jobId }: { jobId: number }) {
+export function JobDetail({ jobId, onStatus }: { jobId: number; onStatus?: (status: string) => void }) {
   const [live, setLive] = useState(true);
   const job = useLoad(() => api.GET("/api/jobs/{job_id}", { params: { path: { job_id: jobId } } }), [jobId], live ? 1000 : null);
   const [rows, setRows] = useState<Metric[]>([]);
@@ -32,8 +32,10 @@ export function JobDetail({ jobId }: { jobId: number }) {
 
   const status = job.data?.status;
   useEffect(() => {
-    if (status && TERMINAL.includes(status)) setLive(false);
-  }, [status]);
+    if (!status) return;
+    onStatus?.(status);
+    if (TERMINAL.includes(status)) setLive(false);
+  }, [status, onStatus]);
 
   useEffect(() => {
     let stop = false;
@@ -89,7 +91,7 @@ export function JobDetail({ jobId }: { jobId: number }) {
 
   const j = job.data;
   return (
-    <section class="card" aria-labelledby="job-title" style={{ marginTop: "1rem" }}>
+    <section class="card" aria-labelledby="job-title">
       <Status loading={job.loading && !j} error={job.error} />
       {j && (
         <>
