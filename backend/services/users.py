@@ -3,7 +3,7 @@ they raise ApiError and know nothing of HTTP requests."""
 
 from __future__ import annotations
 
-from datetime import UTC, datetime, timedelta
+from datetime import timedelta
 
 from sqlalchemy import delete, select
 from sqlalchemy.orm import Session
@@ -12,11 +12,6 @@ from backend.core import security
 from backend.core.config import Settings
 from backend.errors import ApiError
 from backend.models import ApiToken, BrowserSession, Role, User, utcnow
-
-
-def _aware(dt: datetime | None) -> datetime | None:
-    # SQLite returns naive datetimes even for timezone=True columns; they were written as UTC.
-    return dt.replace(tzinfo=UTC) if dt is not None and dt.tzinfo is None else dt
 
 
 def create_user(db: Session, *, username: str, password: str, role: Role = Role.annotator) -> User:
@@ -45,7 +40,7 @@ def authenticate(db: Session, *, username: str, password: str, settings: Setting
     """The user for these credentials. Locks the account for a while after repeated failures."""
     user = db.scalar(select(User).where(User.username == username))
     now = utcnow()
-    locked_until = _aware(user.locked_until) if user else None
+    locked_until = user.locked_until if user else None
     if user is not None and locked_until is not None and locked_until > now:
         wait = int((locked_until - now).total_seconds()) + 1
         raise ApiError(
@@ -87,7 +82,7 @@ def start_session(db: Session, *, user: User, settings: Settings) -> tuple[str, 
 
 def session_for(db: Session, token: str) -> BrowserSession | None:
     row = db.scalar(select(BrowserSession).where(BrowserSession.token_hash == security.token_hash(token)))
-    if row is None or (_aware(row.expires_at) or utcnow()) <= utcnow() or not row.user.is_active:
+    if row is None or row.expires_at <= utcnow() or not row.user.is_active:
         return None
     return row
 
@@ -117,7 +112,7 @@ def user_for_api_token(db: Session, token: str) -> User | None:
     row = db.scalar(select(ApiToken).where(ApiToken.token_hash == security.token_hash(token)))
     if row is None or row.revoked_at is not None:
         return None
-    expires = _aware(row.expires_at)
+    expires = row.expires_at
     if expires is not None and expires <= utcnow():
         return None
     if not row.user.is_active:
