@@ -198,17 +198,64 @@ def stream_jsonl(annotators: list[str], rows: Iterator[Row]) -> Iterator[bytes]:
 
 
 class _Sink:
+    """A write-only file that hands out what was written so far (for streaming writers)."""
+
     def __init__(self) -> None:
         self.parts: list[bytes] = []
+        self.pos = 0
+        self.closed = False
 
     def write(self, b: bytes) -> int:
         self.parts.append(bytes(b))
+        self.pos += len(b)
         return len(b)
+
+    def tell(self) -> int:
+        return self.pos
+
+    def flush(self) -> None:
+        pass
+
+    def close(self) -> None:
+        self.closed = True
 
     def drain(self) -> bytes:
         out = b"".join(self.parts)
         self.parts = []
         return out
+
+
+def stream_parquet(annotators: list[str], rows: Iterator[Row]) -> Iterator[bytes]:
+    """Parquet, one row group per ROWS_PER_YIELD rows, each sent as soon as it is written."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    cols = columns(annotators)
+    types = {
+        "drive_id": pa.int64(),
+        "drive": pa.string(),
+        "frame": pa.int64(),
+        "split": pa.string(),
+        "flipped": pa.int8(),
+    }
+    schema = pa.schema([(c, types.get(c, pa.float64())) for c in cols])
+    sink = _Sink()
+    writer = pq.ParquetWriter(sink, schema)
+
+    def flush(batch: list[list[Any]]) -> bytes:
+        writer.write_table(pa.table({c: [r[i] for r in batch] for i, c in enumerate(cols)}, schema=schema))
+        return sink.drain()
+
+    batch: list[list[Any]] = []
+    for r in rows:
+        batch.append(_values(r, annotators))
+        if len(batch) >= ROWS_PER_YIELD:
+            yield flush(batch)
+            batch = []
+    if batch:
+        yield flush(batch)
+    writer.close()
+    yield sink.drain()
 
 
 def stream_webdataset(
@@ -259,4 +306,6 @@ def export(
         return stream_csv(annotators, rows)
     if fmt == "jsonl":
         return stream_jsonl(annotators, rows)
+    if fmt == "parquet":
+        return stream_parquet(annotators, rows)
     return stream_webdataset(storage, {d.id: d for d in drives}, annotators, rows)

@@ -115,7 +115,13 @@ def test_export_csv_jsonl_webdataset(labeled):
     ) as tar:
         names = tar.getnames()
     assert len(names) == 12 and names[0].endswith(".jpg") and names[1].endswith(".json")
-    assert admin.get(f"/api/projects/{pid}/export?format=parquet").status_code == 501
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(
+        io.BytesIO(admin.get(f"/api/projects/{pid}/export?format=parquet&flip=true").content)
+    )
+    assert table.column_names == list(rows[0]) and table.num_rows == 12
+    assert table.column("c_root").to_pylist()[:4] == [float(r["c_root"]) for r in rows[:4]]
     snap = admin.post(f"/api/projects/{pid}/datasets", json={"name": "frozen"}).json()
     rows = list(
         csv.DictReader(io.StringIO(admin.get(f"/api/projects/{pid}/export?dataset_id={snap['id']}").text))

@@ -22,8 +22,13 @@ from backend.services import feedback as feedback_service
 
 router = APIRouter(tags=["export"])
 
-MEDIA = {"csv": "text/csv", "jsonl": "application/x-ndjson", "webdataset": "application/x-tar"}
-EXT = {"csv": "csv", "jsonl": "jsonl", "webdataset": "tar"}
+MEDIA = {
+    "csv": "text/csv",
+    "jsonl": "application/x-ndjson",
+    "parquet": "application/vnd.apache.parquet",
+    "webdataset": "application/x-tar",
+}
+EXT = {"csv": "csv", "jsonl": "jsonl", "parquet": "parquet", "webdataset": "tar"}
 
 
 @router.get(
@@ -51,12 +56,6 @@ def export_project(
     """Rows of (drive_id, drive, frame, t, theta, c_<annotator>..., c_agg, f, split, flipped)
     over labeled frames; ``webdataset``: a tar shard of ``<drive>_<frame>.jpg`` + ``.json``."""
     project = access.require_project(db, user, project_id)
-    if format == "parquet":
-        raise ApiError(
-            501,
-            "not_implemented",
-            "Parquet export needs pyarrow, which this installation does not have; use csv or jsonl",
-        )
     q = select(Drive).where(Drive.project_id == project.id, Drive.deleted_at.is_(None)).order_by(Drive.id)
     if drive_id:
         q = q.where(Drive.id.in_(drive_id))
