@@ -15,6 +15,9 @@ x-backseat-env: &backseat-env
   BACKSEAT_RESULT_BACKEND: redis://redis:6379/1
   # Longer than the longest training job: Redis redelivers an unacked task after this.
   BACKSEAT_BROKER_VISIBILITY_TIMEOUT_S: "43200"
+  BACKSEAT_BROKER_UNACKED_RESTORE_INTERVAL_S: "60"
+  # Workers re-queue jobs whose worker died (no heartbeat for this long) without waiting for Redis.
+  BACKSEAT_JOB_STALE_AFTER_S: "120"
   BACKSEAT_STORAGE_URL: s3://backseat/data
   BACKSEAT_STORAGE_OPTIONS: '{"endpoint_url": "http://minio:9000"}'
   AWS_ACCESS_KEY_ID: ${MINIO_ROOT_USER:?set MINIO_ROOT_USER}
