@@ -371,6 +371,8 @@ class Job(Base):
     worker: Mapped[str | None] = mapped_column(String(200), default=None)
     """host:pid of the worker process running (or that last ran) the job."""
     heartbeat_at: Mapped[datetime | None] = mapped_column(default=None)
+    dispatched_at: Mapped[datetime | None] = mapped_column(default=None)
+    """When its Celery message was last (re)sent; None: at creation (created_at)."""
     checkpoint_step: Mapped[int | None] = mapped_column(Integer, default=None)
     """Step of the last checkpoint saved to storage (jobs/<id>/checkpoint.pt)."""
     resumed_from_step: Mapped[int | None] = mapped_column(Integer, default=None)

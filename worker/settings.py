@@ -23,6 +23,10 @@ class WorkerSettings(BaseSettings):
     """A running job without a heartbeat for this long is orphaned; keep it >> job_heartbeat_s."""
     job_sweep_interval_s: float = Field(30.0, gt=0)
     """Seconds between orphan sweeps in each worker (also one sweep at worker start)."""
+    job_resend_queued_after_s: float = Field(300.0, gt=0)
+    """A job still queued this long after its message was sent gets the message again: a
+    broker that lost its queue (a Redis restart without persistence) loses no job. The
+    duplicate is harmless: the task's claim ignores a job already running or finished."""
     job_max_attempts: int = Field(3, ge=1)
     """New jobs: how many times a worker may start one before it is failed for good."""
     job_metrics_interval_s: float = Field(0.5, ge=0)

@@ -4,7 +4,9 @@ Neither embedded broker redelivers a task whose whole worker was killed, and Red
 only after its visibility timeout (hours). So every worker sweeps, at start and every
 ``job_sweep_interval_s``: a running job whose heartbeat is older than ``job_stale_after_s``
 lost its worker. It is re-queued (a new message; the task resumes from the last checkpoint)
-until it has been started ``max_attempts`` times, then failed with the reason. Several
+until it has been started ``max_attempts`` times, then failed with the reason. A job still
+*queued* ``job_resend_queued_after_s`` after its message was sent has its message sent again,
+in case the broker lost it (the claim makes the duplicate harmless). Several
 workers may sweep at once: rows are taken with ``FOR UPDATE SKIP LOCKED`` on PostgreSQL and
 under SQLite's ``BEGIN IMMEDIATE`` write lock, and a redelivered duplicate is ignored by the
 task's claim."""
@@ -16,7 +18,7 @@ import threading
 from dataclasses import dataclass
 from datetime import datetime, timedelta
 
-from sqlalchemy import Engine, or_, select
+from sqlalchemy import Engine, func, or_, select
 
 from backend.db import write_session
 from backend.models import Job, JobStatus, utcnow
@@ -30,7 +32,7 @@ log = logging.getLogger(__name__)
 class SweepAction:
     job_id: int
     action: str
-    """requeued, failed or cancelled."""
+    """requeued, failed, cancelled (running jobs whose worker died) or resent (queued jobs)."""
 
 
 def sweep(
@@ -69,6 +71,20 @@ def sweep(
                 requeue(db, job, message=f"re-queued: {why}")
                 to_send.append(job)
                 actions.append(SweepAction(job.id, "requeued"))
+        resend_cutoff = now - timedelta(seconds=ws.job_resend_queued_after_s)
+        waiting = db.scalars(
+            select(Job)
+            .where(
+                Job.status == JobStatus.queued,
+                func.coalesce(Job.dispatched_at, Job.created_at) < resend_cutoff,
+            )
+            .order_by(Job.id)
+            .with_for_update(skip_locked=True)
+        ).all()
+        for job in waiting:
+            job.dispatched_at = now
+            to_send.append(job)
+            actions.append(SweepAction(job.id, "resent"))
     if to_send:
         dispatch(sender, to_send)
     for a in actions:

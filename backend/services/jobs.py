@@ -185,6 +185,7 @@ def requeue(db: Session, job: Job, *, message: str) -> Job:
     job.celery_task_id = str(uuid.uuid4())
     job.message = message[:500]
     job.heartbeat_at = None
+    job.dispatched_at = utcnow()
     return job
 
 

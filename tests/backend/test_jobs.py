@@ -217,3 +217,28 @@ def test_cancel_of_a_running_job_sets_the_flag(login, snapshot_id, db):
     r = client.post(f"/api/jobs/{job.id}/cancel")
     assert r.status_code == 200
     assert r.json()["status"] == "running" and r.json()["cancel_requested"] is True
+
+
+def test_sweep_resends_a_queued_job_whose_message_the_broker_lost(app, db):
+    from datetime import timedelta
+
+    lost = Job(
+        kind=JobKind.train,
+        status=JobStatus.queued,
+        celery_task_id="t-lost",
+        created_at=utcnow() - timedelta(minutes=10),
+    )
+    fresh = Job(kind=JobKind.train, status=JobStatus.queued, celery_task_id="t-fresh")
+    db.add_all([lost, fresh])
+    db.commit()
+    sender = RecordingSender()
+    actions = sweep(sender, stale_after_s=60, engine=app.state.engine)
+    assert [(a.job_id, a.action) for a in actions] == [(lost.id, "resent")]
+    # The same task id: if the first message still arrives, the task's claim ignores the second.
+    assert sender.sent == [
+        ("backseat.train", {"kwargs": {"job_id": lost.id}, "queue": "train", "task_id": "t-lost"})
+    ]
+    db.expire_all()
+    assert db.get(Job, lost.id).status == JobStatus.queued
+    db.rollback()
+    assert sweep(sender, stale_after_s=60, engine=app.state.engine) == []  # not again until it is stale again
