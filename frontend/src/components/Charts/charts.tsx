@@ -24,6 +24,8 @@ export interface Line {
   color?: string;
   dash?: boolean;
   points?: boolean;
+  /** Plot against a second y axis on the right, labelled `y2Label`. */
+  right?: boolean;
 }
 
 interface LineProps {
@@ -40,9 +42,10 @@ interface LineProps {
   bars?: boolean;
   /** Names of categorical x values: x is then 0..n-1, one tick per category. */
   categories?: string[];
+  y2Label?: string;
 }
 
-export function LineChart({ x, lines, xLabel, yLabel, label, height, yRange, xFormat: fmt, bars, categories }: LineProps) {
+export function LineChart({ x, lines, xLabel, yLabel, label, height, yRange, xFormat: fmt, bars, categories, y2Label }: LineProps) {
   const xFormat = categories ? (v: number) => categories[v] ?? "" : fmt;
   const options = useMemo<Omit<uPlot.Options, "width" | "height">>(
     () => ({
@@ -60,11 +63,13 @@ export function LineChart({ x, lines, xLabel, yLabel, label, height, yRange, xFo
           ...(xFormat ? { values: (_u: uPlot, vals: number[]) => vals.map((v) => xFormat(v)) } : {}),
         },
         { ...AXIS, label: yLabel, size: 56 },
+        ...(lines.some((l) => l.right) ? [{ ...AXIS, label: y2Label, scale: "y2", side: 1, size: 56, grid: { show: false } }] : []),
       ],
       series: [
         { label: xLabel, value: (_u, v) => (v === null ? "–" : xFormat ? xFormat(v) : String(+v.toFixed(3))) },
         ...lines.map((l, i) => ({
           label: l.label,
+          scale: l.right ? "y2" : "y",
           stroke: l.color ?? PALETTE[i % PALETTE.length],
           fill: bars ? `${l.color ?? PALETTE[i % PALETTE.length]}cc` : undefined,
           width: bars ? 0 : 1.75,
@@ -76,7 +81,7 @@ export function LineChart({ x, lines, xLabel, yLabel, label, height, yRange, xFo
         })),
       ],
     }),
-    [x, lines, xLabel, yLabel, yRange, fmt, bars, categories],
+    [x, lines, xLabel, yLabel, yRange, fmt, bars, categories, y2Label],
   );
   const data = useMemo(() => [x, ...lines.map((l) => l.values)] as uPlot.AlignedData, [x, lines]);
   return <UPlotChart options={options} data={data} height={height} label={label} />;

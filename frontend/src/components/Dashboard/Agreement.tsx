@@ -39,6 +39,7 @@ function AgreementView({ data }: { data: Agreement }) {
         values: tl.sign_disagreement.map((v) => (v === null ? null : v * 100)),
         color: "#b42318",
         dash: true,
+        right: true,
       },
     ],
     [tl],
@@ -81,7 +82,7 @@ function AgreementView({ data }: { data: Agreement }) {
           <LineChart x={tl.t} lines={cLines} xLabel="drive time" yLabel="c (deg)" xFormat={mmss} label="Each annotator's corrections along the drive" />
         </ChartCard>
         <ChartCard title="Disagreement along the drive" caption="Spread of c between annotators and share of frames whose feedback signs differ">
-          <LineChart x={tl.t} lines={disagreement} xLabel="drive time" yLabel="deg / %" xFormat={mmss} label="Per-frame disagreement on the drive's timeline" />
+          <LineChart x={tl.t} lines={disagreement} xLabel="drive time" yLabel="spread (deg)" y2Label="opposite f (%)" xFormat={mmss} label="Per-frame disagreement on the drive's timeline" />
         </ChartCard>
       </div>
     </>
