@@ -113,6 +113,7 @@ class PrivatePostgres:
 @dataclass
 class PrivateRedis:
     root: Path
+    persist: bool = True
     port: int = field(default_factory=free_port)
     proc: subprocess.Popen[bytes] | None = None
 
@@ -122,7 +123,7 @@ class PrivateRedis:
 
     def start(self) -> None:
         self.root.mkdir(parents=True, exist_ok=True)
-        # appendonly as in docker-compose.yml, so queued jobs survive the restart.
+        # persist=True is docker-compose.yml's appendonly set-up; False loses the queue on a restart.
         self.proc = subprocess.Popen(
             [
                 "redis-server",
@@ -133,7 +134,7 @@ class PrivateRedis:
                 "--dir",
                 str(self.root),
                 "--appendonly",
-                "yes",
+                "yes" if self.persist else "no",
                 "--save",
                 "",
             ],
