@@ -48,13 +48,13 @@ def mapped_deg(raw: float, s: dict[str, Any], cal: tuple[float, float, float] = 
     return max(-1.0, min(1.0, x * s["gain"])) * s["range_deg"]
 
 
-def simulated_drive_zip(tmp: Path, *, seconds: float, seed: int = 3) -> bytes:
-    """A swerving drive from the built-in simulator, in the core format, zipped for upload."""
+def simulated_drive_zip(tmp: Path, *, seconds: float, seed: int = 3, driver: str = "swerve") -> bytes:
+    """A drive from the built-in simulator, in the core format, zipped for upload."""
     from backseat.sim.demonstrators import make_driver
     from backseat.sim.record import record
 
-    d = record(make_driver("swerve", "left"), seconds=seconds, seed=seed)
-    d.meta["name"] = f"swerve-left-{seconds:.0f}s"
+    d = record(make_driver(driver, None if driver == "optimal" else "left"), seconds=seconds, seed=seed)
+    d.meta["name"] = f"{driver}-{seconds:.0f}s"
     folder = d.save(tmp / "drive")
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w") as zf:
@@ -282,7 +282,8 @@ def test_settings_calibration_help_and_range(
     page.get_by_role("button", name="Range end here").click()
     page.evaluate("v => { window.__fakePad.axes[1] = v; }", 0.9)  # full right after calibration
     page.get_by_role("button", name="Label frames 10–25").click()
-    expect(page.get_by_role("button", name="Play")).to_be_visible(timeout=10_000)
+    expect(page.get_by_text("Labeled 16 of 200 frames")).to_be_visible(timeout=10_000)
+    expect(page.get_by_role("button", name="Play")).to_be_visible()
     expect(page.get_by_label("Current frame")).to_have_text("25")
     saved(page)
     labels = api.call("GET", f"/api/drives/{drive['id']}/labels")["annotators"][drive["username"]]
@@ -300,15 +301,17 @@ def test_measure_playback(page: Any, live_server: Any, tmp_path: Path) -> None:
     project = api.call("POST", "/api/projects", {"name": f"bench-{time.time_ns()}"})
     seconds = float(os.environ.get("BACKSEAT_BENCH_SECONDS", "60"))
     d = api.upload(
-        f"/api/projects/{project['id']}/drives", simulated_drive_zip(tmp_path, seconds=seconds + 1)
+        f"/api/projects/{project['id']}/drives",
+        simulated_drive_zip(tmp_path, seconds=seconds + 2, driver="optimal"),
     )
     page.goto(f"{live_server.url}/label/{d['id']}")
     expect(page.get_by_role("heading", level=1, name=d["name"])).to_be_visible()
     page.get_by_text("Playback diagnostics").click()
     page.get_by_label("Record corrections").uncheck()
-    page.keyboard.press("Space")
+    page.get_by_role("button", name="Play").click()
+    expect(page.get_by_role("button", name="Pause")).to_be_visible()
     time.sleep(seconds)
-    page.keyboard.press("Space")
+    page.get_by_role("button", name="Pause").click()
     time.sleep(0.6)
     late = int(page.get_by_test_id("late-frames").inner_text())
     played = current_frame(page)

@@ -20,11 +20,16 @@ const STEPS: Record<Exclude<Step, null>, string> = {
 function Meter({ value, label }: { value: number; label: string }) {
   const pct = ((value + 1) / 2) * 100;
   return (
-    <div class="meter" role="meter" aria-label={label} aria-valuemin={-1} aria-valuemax={1} aria-valuenow={value}>
-      <div class="meter__zero" />
-      <div class="meter__mark" style={{ left: `${pct}%` }} />
-      <span class="meter__text">{value.toFixed(2)}</span>
-    </div>
+    <>
+      <div class="meter__label" aria-hidden="true">
+        {label}
+      </div>
+      <div class="meter" role="meter" aria-label={label} aria-valuemin={-1} aria-valuemax={1} aria-valuenow={value}>
+        <div class="meter__zero" />
+        <div class="meter__mark" style={{ left: `${pct}%` }} />
+        <span class="meter__text">{value.toFixed(2)}</span>
+      </div>
+    </>
   );
 }
 
@@ -182,8 +187,8 @@ export function InputSettingsDialog({ open, settings, onClose, onSave }: Props) 
           {draft.calibration.max.toFixed(2)}
           {pads.length === 0 && " — no gamepad connected: press a button on it to wake it up"}
         </p>
-        <Meter label="Raw axis" value={raw} />
-        <Meter label="Correction" value={live.raw === null ? live.value : mapAxis(raw, draft)} />
+        <Meter label="Raw axis value" value={raw} />
+        <Meter label="Correction after the mapping" value={live.raw === null ? live.value : mapAxis(raw, draft)} />
         {step ? (
           <p role="status" class="calibration__step">
             {STEPS[step]}{" "}

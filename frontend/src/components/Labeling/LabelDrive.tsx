@@ -80,6 +80,7 @@ export function LabelDrive({ driveId, user }: Props) {
   const [inputOpen, setInputOpen] = useState(false);
   const [stats, setStats] = useState({ late: 0, seekMs: null as number | null, maxSeekMs: 0 });
   const [now, setNow] = useState(Date.now());
+  const [ready, setReady] = useState(false);
 
   const canvas = useRef<HTMLCanvasElement>(null);
   const engine = useRef<LabelingEngine | null>(null);
@@ -139,6 +140,7 @@ export function LabelDrive({ driveId, user }: Props) {
       if (!s || samples.length === 0) return;
       const inDeg = samples.map((x) => ({ ...x, c: clamp(x.c) * s.rangeDeg }));
       for (const x of inDeg) s.correctionDeg[x.frame] = x.c;
+      s.sender.added(inDeg.length);
       void s.store.add(s.scope, inDeg);
     },
     [session],
@@ -177,6 +179,7 @@ export function LabelDrive({ driveId, user }: Props) {
       engine.current = e;
       e.start();
       e.seek(0);
+      setReady(true);
     };
     if (s.drive.hasImages) {
       void labelingApi.chunkIndex(s.drive.id).then(
@@ -198,8 +201,28 @@ export function LabelDrive({ driveId, user }: Props) {
       disposed = true;
       engine.current?.destroy();
       engine.current = null;
+      setReady(false);
     };
   }, [session, onSamples]);
+
+  // Once everything is saved, the server's feedback for the new labels (the timeline's feedback trace).
+  useEffect(() => {
+    const s = session;
+    if (!s || status.state !== "saved") return;
+    let stale = false;
+    const id = setTimeout(() => {
+      labelingApi.feedback(s.drive.id, s.drive.nFrames).then(
+        (f) => {
+          if (!stale) s.feedback.set(f);
+        },
+        () => {},
+      );
+    }, 300);
+    return () => {
+      stale = true;
+      clearTimeout(id);
+    };
+  }, [session, status.state]);
 
   // Timeline traces and diagnostics, a few times a second.
   useEffect(() => {
@@ -333,7 +356,7 @@ export function LabelDrive({ driveId, user }: Props) {
         </aside>
       </div>
 
-      <div class="controls" role="toolbar" aria-label="Playback">
+      <fieldset class="controls" aria-label="Playback" disabled={!ready}>
         <button type="button" class="button button--quiet" aria-label="Step back one frame" aria-keyshortcuts="," onClick={() => eng?.step(-1)}>
           ◀︎|
         </button>
@@ -364,7 +387,7 @@ export function LabelDrive({ driveId, user }: Props) {
         <span class="controls__pos" aria-live="off">
           Frame <output aria-label="Current frame">{view.frame}</output> / {drive.nFrames - 1} · {(view.frame / drive.fps).toFixed(2)} s
         </span>
-      </div>
+      </fieldset>
 
       <Timeline
         nFrames={drive.nFrames}
@@ -379,11 +402,11 @@ export function LabelDrive({ driveId, user }: Props) {
         onSelect={(r) => eng?.setRange(r)}
       />
 
-      <div class="range" role="group" aria-label="Range">
-        <button type="button" class="button button--quiet" onClick={() => eng?.setRange({ start: view.frame, end: eng.range?.end ?? drive.nFrames - 1 })}>
+      <fieldset class="range" aria-label="Range" disabled={!ready}>
+        <button type="button" class="button button--quiet" onClick={() => eng?.setRange({ start: eng.frame, end: Math.max(eng.frame, eng.range?.end ?? drive.nFrames - 1) })}>
           Range start here
         </button>
-        <button type="button" class="button button--quiet" onClick={() => eng?.setRange({ start: eng.range?.start ?? 0, end: view.frame })}>
+        <button type="button" class="button button--quiet" onClick={() => eng?.setRange({ start: Math.min(eng.frame, eng.range?.start ?? 0), end: eng.frame })}>
           Range end here
         </button>
         <button type="button" class="button button--quiet" disabled={!view.range} onClick={() => eng?.setRange(null)}>
@@ -395,7 +418,7 @@ export function LabelDrive({ driveId, user }: Props) {
         <span class="muted">
           Labeled {labeled} of {drive.nFrames} frames
         </span>
-      </div>
+      </fieldset>
 
       <details class="diagnostics">
         <summary>Playback diagnostics</summary>

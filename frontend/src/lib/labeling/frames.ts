@@ -30,6 +30,8 @@ export class FrameCache {
   private inFlight = 0;
   private readonly o: Required<FrameCacheOptions>;
   private readonly waiters = new Map<number, (() => void)[]>();
+  /** Per chunk, the frame a seek waits for: decoded first. */
+  private readonly priority = new Map<number, number>();
   /** Called when a chunk finished decoding (the engine redraws if it was waiting). */
   onReady: (chunk: number) => void = () => {};
 
@@ -50,16 +52,17 @@ export class FrameCache {
     return Math.ceil(this.o.nFrames / this.o.chunkSize);
   }
 
-  /** The decoded frame, or null while it is not loaded yet. */
+  /** The decoded frame, or null while it is not decoded yet (frames of a chunk appear as they decode). */
   get(frame: number): ImageBitmap | null {
     const entry = this.chunks.get(this.chunkOf(frame));
-    if (!entry || entry.state !== "ready") return null;
+    if (!entry || entry.state === "failed") return null;
     return entry.frames[frame % this.o.chunkSize] ?? null;
   }
 
   /** Resolves when `frame`'s chunk is decoded (or failed). Jumps the queue. */
   ensure(frame: number): Promise<void> {
     const chunk = this.chunkOf(frame);
+    this.priority.set(chunk, frame % this.o.chunkSize);
     const entry = this.chunks.get(chunk);
     if (entry && entry.state !== "loading") return Promise.resolve();
     if (!entry) this.request(chunk, true);
@@ -121,12 +124,23 @@ export class FrameCache {
     entry.promise = (async () => {
       try {
         const blobs = await this.o.load(chunk, abort.signal);
-        const frames = await Promise.all(blobs.map((b) => this.o.decode(b)));
-        if (abort.signal.aborted) {
-          frames.forEach((f) => f.close?.());
-          return;
-        }
-        entry.frames = frames;
+        // The frame a seek waits for starts decoding first; each frame is usable (and the
+        // engine redraws) as soon as it is decoded, before the rest of its chunk.
+        const first = Math.min(blobs.length - 1, this.priority.get(chunk) ?? 0);
+        const order = [...blobs.keys()].sort((a, b) => Math.abs(a - first) - Math.abs(b - first));
+        entry.frames = new Array<ImageBitmap | null>(blobs.length).fill(null);
+        await Promise.all(
+          order.map(async (i) => {
+            const bitmap = await this.o.decode(blobs[i] as Blob);
+            if (abort.signal.aborted) {
+              bitmap.close?.();
+              return;
+            }
+            entry.frames[i] = bitmap;
+            if (i === first) this.onReady(chunk);
+          }),
+        );
+        if (abort.signal.aborted) return;
         entry.state = "ready";
       } catch {
         // A failed chunk is forgotten so the next prefetch tries it again.
@@ -136,6 +150,7 @@ export class FrameCache {
         this.inFlight--;
         this.waiters.get(chunk)?.forEach((w) => w());
         this.waiters.delete(chunk);
+        this.priority.delete(chunk);
         if (entry.state === "ready") this.onReady(chunk);
         this.pump();
       }

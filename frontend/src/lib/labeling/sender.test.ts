@@ -121,6 +121,8 @@ describe("SampleSender", () => {
     expect(sent).toHaveLength(1);
     expect(sent[0]?.samples).toHaveLength(30);
     await store.add(scope, samples(30, 59));
+    sender.added(30);
+    expect(sender.current).toMatchObject({ state: "saving", buffered: 30 });
     await advance(1000);
     expect(sent).toHaveLength(2);
     expect(sent[1]?.seq).toBe(1);

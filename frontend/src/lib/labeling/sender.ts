@@ -96,6 +96,13 @@ export class SampleSender {
     this.timer = null;
   }
 
+  /** Counts samples just put in the buffer, so the page never says "saved" while they wait for the next send. */
+  added(n: number): void {
+    if (n <= 0) return;
+    const state = this.status.state === "saved" ? "saving" : this.status.state;
+    this.update({ buffered: this.status.buffered + n, state });
+  }
+
   /** Try now (coming back online, leaving the page), ignoring the backoff. */
   nudge(): void {
     if (!this.running || this.status.state === "rejected") return;
