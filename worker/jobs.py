@@ -22,7 +22,6 @@ from sqlalchemy.orm import Session
 
 from backend.db import get_engine, write_session
 from backend.models import TERMINAL_JOB_STATUSES, Job, JobMetric, JobStatus, utcnow
-from backend.services.jobs import aware
 from worker.settings import get_worker_settings
 
 log = logging.getLogger(__name__)
@@ -166,7 +165,7 @@ def claim(job_id: int, task_id: str | None, *, kind: str) -> Claim | None:
             return None
         now = utcnow()
         if job.status == JobStatus.running:
-            hb = aware(job.heartbeat_at)
+            hb = job.heartbeat_at
             if hb is not None and now - hb < timedelta(seconds=ws.job_stale_after_s):
                 log.info("job %s is running on %s; ignoring a duplicate delivery", job_id, job.worker)
                 return None

@@ -11,7 +11,6 @@ import itertools
 import logging
 import uuid
 from collections.abc import Iterable, Sequence
-from datetime import UTC, datetime
 from typing import Any, Protocol
 
 import numpy as np
@@ -48,13 +47,6 @@ DEFAULT_MAX_ATTEMPTS = 3
 
 class Sender(Protocol):
     def send_task(self, name: str, *args: Any, **kwargs: Any) -> Any: ...
-
-
-def aware(dt: datetime | None) -> datetime | None:
-    """SQLite hands datetimes back naive; every stored one is UTC."""
-    if dt is None:
-        return None
-    return dt if dt.tzinfo is not None else dt.replace(tzinfo=UTC)
 
 
 # -- configs -------------------------------------------------------------------------------

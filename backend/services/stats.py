@@ -31,7 +31,6 @@ from backend.models import (
 )
 from backend.services import feedback as feedback_service
 from backend.services import labels as label_service
-from backend.services.jobs import aware
 from backend.storage import Storage
 from backseat.feedback import FeedbackError, compute_feedback, disagreement, feedback_summary
 from backseat.snapshot import FEEDBACK_NPZ
@@ -190,8 +189,6 @@ def label_sessions(
     out: list[dict[str, Any]] = []
     cur: dict[str, Any] | None = None
     for u, d_id, source, at, n in rows:
-        at = aware(at)
-        assert at is not None
         minutes = n * frame_seconds(drives[d_id]) / 60.0
         if cur is None or cur["user_id"] != u or (at - cur["end"]).total_seconds() > gap_s:
             cur = {
@@ -444,7 +441,7 @@ def leaderboard(db: Session, *, simulator: str | None = None, track: str | None 
                 "job_id": model.job_id,
                 "grid_id": model.grid_id,
                 "snapshot_id": model.snapshot_id,
-                "created_at": aware(model.created_at),
+                "created_at": model.created_at,
                 "config": {k: cfg.get(k) for k in (*CONFIG_KEYS, "seed")},
                 "val_loss": _finite(final.get("val_loss", float("nan"))) if final else None,
                 "cloning_error_deg": _finite(final.get("cloning_error_deg", float("nan"))) if final else None,
