@@ -212,11 +212,16 @@ def page(browser: Any) -> Iterator[Any]:
 
 
 @pytest.fixture
-def screenshot() -> Any:
-    def save(page: Any, name: str) -> Path:
-        SCREENSHOTS.mkdir(parents=True, exist_ok=True)
-        path = SCREENSHOTS / f"{name}.png"
-        page.screenshot(path=str(path))
+def screenshot(tmp_path: Path) -> Any:
+    """Saves a page screenshot. Into docs/screenshots only with BACKSEAT_SCREENSHOTS=1 (to
+    refresh the README's pictures); otherwise into the test's tmp dir, so a test run leaves
+    the working tree clean."""
+    folder = SCREENSHOTS if os.environ.get("BACKSEAT_SCREENSHOTS") == "1" else tmp_path / "screenshots"
+
+    def save(page: Any, name: str, **kwargs: Any) -> Path:
+        folder.mkdir(parents=True, exist_ok=True)
+        path = folder / f"{name}.png"
+        page.screenshot(path=str(path), **kwargs)
         return path
 
     return save

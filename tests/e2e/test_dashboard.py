@@ -15,7 +15,6 @@ from typing import Any
 import pytest
 from playwright.sync_api import expect
 
-from tests.e2e.conftest import SCREENSHOTS
 from tests.e2e.test_login import log_in
 
 pytestmark = pytest.mark.browser
@@ -67,11 +66,10 @@ def upload(api: Api, project_id: int, filename: str, data: bytes, fmt: str, **fo
     )
 
 
-def shot(page: Any, name: str) -> None:
+def shot(page: Any, screenshot: Any, name: str) -> None:
     """The whole page, not just the viewport: these are the docs' pictures of each view."""
-    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
     page.wait_for_timeout(300)  # let the charts settle on their final width
-    page.screenshot(path=str(SCREENSHOTS / f"{name}.png"), full_page=True)
+    screenshot(page, name, full_page=True)
 
 
 def queue_tiny(page: Any, preset: str, name: str) -> Any:
@@ -96,7 +94,7 @@ def queue_tiny(page: Any, preset: str, name: str) -> Any:
 
 
 def test_snapshot_train_and_find_it_on_the_leaderboard(
-    page: Any, live_server: Any, shared_data: Path
+    page: Any, live_server: Any, shared_data: Path, screenshot: Any
 ) -> None:
     page.set_viewport_size({"width": 1280, "height": 900})
     page.goto(live_server.url + "/login")
@@ -139,7 +137,7 @@ def test_snapshot_train_and_find_it_on_the_leaderboard(
     shown = page.get_by_role("figure", name="Feedback in “swerve sim”")
     expect(shown).to_contain_text("positive (f > 0)")
     expect(page.get_by_role("table", name="Snapshots")).to_contain_text("swerve sim")
-    shot(page, "dashboard-datasets")
+    shot(page, screenshot, "dashboard-datasets")
 
     # Jobs: behavioral cloning and the paper's ReNeg preset, both made tiny so they finish in
     # seconds on a shared CPU.
@@ -150,7 +148,7 @@ def test_snapshot_train_and_find_it_on_the_leaderboard(
     expect(card.get_by_text("succeeded", exact=True)).to_be_visible(timeout=60_000)
     expect(card.get_by_role("img", name="Training curve of the loss")).to_be_visible()
     expect(card.get_by_role("link", name="See it on the leaderboard")).to_be_visible()
-    shot(page, "dashboard-jobs")
+    shot(page, screenshot, "dashboard-jobs")
 
     # Each training job queues its evaluation; both models show up on the leaderboard.
     jobs = page.get_by_role("table", name="Jobs")
@@ -172,7 +170,7 @@ def test_snapshot_train_and_find_it_on_the_leaderboard(
     expect(video).to_be_visible()
     page.wait_for_function("document.querySelector('video.trial-video').readyState >= 2", timeout=15_000)
     assert page.evaluate("document.querySelector('video.trial-video').videoWidth") > 0
-    shot(page, "dashboard-models")
+    shot(page, screenshot, "dashboard-models")
 
     # Team: progress, and the authors' two passes compared on the drive's timeline.
     page.goto(live_server.url + "/dashboard")
@@ -184,7 +182,7 @@ def test_snapshot_train_and_find_it_on_the_leaderboard(
     expect(page.get_by_role("img", name="Per-frame disagreement on the drive's timeline")).to_be_visible()
     ann = page.get_by_role("table", name="Annotators", exact=True)
     expect(ann).to_contain_text("synthetic-0")
-    shot(page, "dashboard-team")
+    shot(page, screenshot, "dashboard-team")
 
     # Admin: a token is shown once and can be revoked.
     page.goto(live_server.url + "/admin")
@@ -193,6 +191,6 @@ def test_snapshot_train_and_find_it_on_the_leaderboard(
     tokens.get_by_role("button", name="Create token").click()
     expect(page.get_by_label("New token")).to_contain_text("bst_")
     expect(page.get_by_role("table", name="Users")).to_contain_text(live_server.username)
-    shot(page, "dashboard-admin")
+    shot(page, screenshot, "dashboard-admin")
     page.get_by_role("button", name="Revoke ci script").click()
     expect(page.get_by_role("table", name="API tokens")).to_contain_text("revoked")
