@@ -130,7 +130,8 @@ def bar_chart(
         colour = _bgr(PALETTE[i % len(PALETTE)])
         if math.isfinite(vals[i]):
             cv2.rectangle(img, (cx - bw // 2, ypx(vals[i])), (cx + bw // 2, top + ph), colour, -1)
-            _text(img, f"{vals[i]:.1f}", (cx, ypx(vals[i]) - 12), 0.42, anchor="center")
+            top_v = max(vals[i], hi[i]) if math.isfinite(hi[i]) else vals[i]
+            _text(img, f"{vals[i]:.1f}", (cx, ypx(top_v) - 12), 0.42, anchor="center")
         if math.isfinite(lo[i]) and math.isfinite(hi[i]) and hi[i] > lo[i]:
             cv2.line(img, (cx, ypx(lo[i])), (cx, ypx(hi[i])), (20, 20, 20), 2)
             for v in (lo[i], hi[i]):
