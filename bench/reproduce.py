@@ -122,6 +122,8 @@ class Mode:
     batch_size: int = 100
     max_steps: int | None = None
     tune_trials: int = 6
+    tune_cap_s: float | None = None
+    """Episode cap on the tuning tracks (None: the test cap)."""
     test_trials: int = 12
     cap_s: float = 60.0
     unity_trials: int = 4
@@ -164,14 +166,17 @@ MODES = {
         scale=1 / 3,
         segment_s=40.0,
         variants=("scalar", "bc", "bc_optimal"),
-        lrs=(3e-4, 1e-3, 3e-3),
+        lrs=(3e-4, 1e-3, 3e-3, 1e-2),
         seeds=(0, 1, 2),
-        tune_trials=6,
+        batch_size=32,
+        max_steps=150,
+        tune_trials=4,
+        tune_cap_s=30.0,
         test_trials=12,
-        cap_s=60.0,
-        unity_trials=4,
-        unity_cap_s=120.0,
-        authors_optimal_s=600.0,
+        cap_s=45.0,
+        unity_trials=3,
+        unity_cap_s=90.0,
+        authors_optimal_s=400.0,
     ),
     "full": Mode(
         "full",
@@ -408,6 +413,11 @@ def describe_parts(parts: list[Part]) -> dict[str, Any]:
             **{k: round(v, 4) for k, v in feedback_summary(f).items()},
             "mean_abs_theta_deg": round(float(np.abs(th).mean() * 50), 2) if len(th) else 0.0,
             "mean_abs_correction_deg": round(float(np.abs(c).mean()), 2) if len(c) else 0.0,
+            # positive only because the driver already steers the way the correction says:
+            # under-correcting frames, which thresholding (behavioral cloning) weighs as fully good
+            "positive_but_corrected": round(float(np.mean((f > 0) & (np.abs(c) > 5.0))), 4)
+            if len(f)
+            else 0.0,
         }
     return out
 
@@ -612,7 +622,12 @@ def run_experiment(
             trainer, rec = train_run(v, lr, mode.seeds[0], data, mode, device, target)
             if tune_where == "tune":
                 ev = run_eval(
-                    make_policy(trainer), TEST_PRESET, mode.tune_trials, TUNE_SEED, mode.cap_s, reneg_track
+                    make_policy(trainer),
+                    TEST_PRESET,
+                    mode.tune_trials,
+                    TUNE_SEED,
+                    mode.tune_cap_s or mode.cap_s,
+                    reneg_track,
                 )
             else:
                 ev = run_eval(
@@ -667,7 +682,9 @@ _KEEP: dict[str, BenchTrainer] = {}
 
 
 class UnderCorrecting:
-    """A reference policy: the optimal controller's steering scaled by ``gain`` (< 1 under-steers)."""
+    """A reference policy that follows the road's shape but corrects deviations only weakly:
+    the steering for the curvature ahead (feed-forward) plus ``gain`` times the optimal
+    controller's correction on top of it. Disturbances then accumulate into drift."""
 
     def __init__(self, gain: float) -> None:
         self.gain = gain
@@ -678,9 +695,11 @@ class UnderCorrecting:
 
     def __call__(self, obs: np.ndarray) -> float:
         e = self.env
-        return self.gain * optimal_theta(
-            e.track, e.car.x, e.car.y, e.car.yaw, e.car.speed, e.vehicle, hint=e.hint
-        )
+        track = e.track
+        ahead = (e.hint + np.arange(0, 20)) % len(track.curvature)  # the next ~10 m
+        ff = e.vehicle.theta_for_curvature(float(track.curvature[ahead].mean()))
+        opt = optimal_theta(track, e.car.x, e.car.y, e.car.yaw, e.car.speed, e.vehicle, hint=e.hint)
+        return float(np.clip(ff + self.gain * (opt - ff), -1.0, 1.0))
 
 
 def run_references(mode: Mode, state: State, reneg_track: Track | None, log: Callable[[str], None]) -> None:
@@ -688,7 +707,8 @@ def run_references(mode: Mode, state: State, reneg_track: Track | None, log: Cal
     an under-correcting one should not."""
     refs = {
         "expert": (OptimalDriver(), "scripted optimal (privileged pose)"),
-        "under_0.5": (UnderCorrecting(0.5), "optimal steering x 0.5 (under-corrects)"),
+        "under_0.1": (UnderCorrecting(0.1), "road shape + 0.1 x the expert's correction"),
+        "under_0": (UnderCorrecting(0.0), "road shape only, no correction"),
         "straight": (lambda obs: 0.0, "always straight"),
     }
     for key, (pol, label) in refs.items():
@@ -821,13 +841,15 @@ def write_report(out: Path, doc: dict[str, Any]) -> None:
             lines += [
                 "Data (at 2 fps):",
                 "",
-                "| drive | min | frames | f>0 | f<0 | mean f | mean abs c (deg) |",
-                "|---|---|---|---|---|---|---|",
+                "| drive | min | frames | f>0 | f<0 | f>0 but abs c>5° (under-correcting) | mean f | "
+                "mean abs c (deg) |",
+                "|---|---|---|---|---|---|---|---|",
             ]
             for kind, s in exp["data"].items():
                 lines.append(
                     f"| {kind} | {s['minutes']:.1f} | {s['frames_2fps']} | {s['positive']:.0%} | "
-                    f"{s['negative']:.0%} | {s['mean']:.2f} | {s['mean_abs_correction_deg']:.1f} |"
+                    f"{s['negative']:.0%} | {s.get('positive_but_corrected', float('nan')):.0%} | "
+                    f"{s['mean']:.2f} | {s['mean_abs_correction_deg']:.1f} |"
                 )
             lines += [
                 "",
@@ -909,10 +931,95 @@ def write_report(out: Path, doc: dict[str, Any]) -> None:
                     f"{r['train_s']:.0f} | {r['samples_per_s']:.0f} |"
                 )
             lines.append("")
+    bar_chart(
+        out / "paper.png",
+        title="The paper (Unity, Inception v3): time lasted",
+        ylabel="time lasted (s)",
+        labels=["Scalar (ReNeg)", "Behavioral cloning"],
+        values=[PAPER["scalar"], PAPER["bc"]],
+        err_lo=[PAPER_ERR["scalar"][0], PAPER_ERR["bc"][0]],
+        err_hi=[PAPER_ERR["scalar"][1], PAPER_ERR["bc"][1]],
+        note="Figure 5 of the paper: 3 training runs x 8 trials; whiskers as published",
+    )
+    lines += ["For comparison, the paper's Figure 5 redrawn: ![paper](paper.png)", ""]
     notes = out / "interpretation.md"
     if notes.is_file():
         lines += ["## Interpretation", "", notes.read_text().strip(), ""]
     (out / "report.md").write_text("\n".join(lines) + "\n")
+
+
+# ---- parallel jobs ----------------------------------------------------------------------------
+def merge_results(dirs: list[Path], out: Path, state: State) -> None:
+    """Combine the results.json of job folders into ``state`` (runs deduplicated)."""
+    seen: set[tuple[Any, ...]] = set()
+    complete = True
+    state.doc["experiments"] = {}
+    for d in dirs:
+        path = d / "results.json"
+        if not path.is_file():
+            complete = False
+            continue
+        doc = json.loads(path.read_text())
+        complete &= bool(doc.get("complete"))
+        state.doc["references"].update(doc.get("references", {}))
+        for name, exp in doc.get("experiments", {}).items():
+            mine = state.exp(name)
+            for k in ("data", "datasets", "optimizer_steps", "record_s"):
+                if exp.get(k) and not mine.get(k):
+                    mine[k] = exp[k]
+            mine["selected_lr"].update(exp.get("selected_lr", {}))
+            if exp.get("skipped"):
+                mine["skipped"] = exp["skipped"]
+            for r in exp.get("runs", []):
+                key = (name, r["variant"], r["lr"], r["seed"])
+                if key not in seen:
+                    seen.add(key)
+                    mine["runs"].append(r)
+    state.doc["complete"] = complete
+    state.doc["jobs"] = [d.name for d in dirs]
+
+
+def run_jobs(
+    mode: Mode, args: argparse.Namespace, out: Path, state: State, log: Callable[[str], None]
+) -> int:
+    """Split the variants over ``--jobs`` child processes (1 torch thread each), phase by
+    phase (synthetic first: the authors' experiment reuses its learning rates)."""
+    import shutil
+    import subprocess
+
+    groups = [list(mode.variants[k :: args.jobs]) for k in range(args.jobs)]
+    groups = [g for g in groups if g]
+    dirs = [out / f"job-{k}" for k in range(len(groups))]
+    for phase in [p for p in ("synthetic", "authors") if p in args.parts.split(",")]:
+        procs = []
+        for k, (g, d) in enumerate(zip(groups, dirs, strict=True)):
+            d.mkdir(parents=True, exist_ok=True)
+            if (out / "results.json").is_file():
+                shutil.copy(out / "results.json", d / "results.json")
+            cmd = [sys.executable, str(Path(__file__).resolve()), f"--{mode.name}", "--parts", phase]
+            cmd += ["--variants", ",".join(g), "--out", str(d), "--threads", "1", "--resume"]
+            cmd += ["--device", args.device, "--jobs", "1"]
+            if k != len(groups) - 1:
+                cmd.append("--no-references")
+            log(f"{phase}: job {k} runs {', '.join(g)} -> {d}/log.txt")
+            with open(d / "log.txt", "w") as fh:
+                procs.append(subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT))
+        while any(p.poll() is None for p in procs):
+            time.sleep(20)
+            merge_results(dirs, out, state)
+            state.doc["complete"] = False
+            state.save()
+        merge_results(dirs, out, state)
+        if any(p.returncode for p in procs):
+            state.doc["complete"] = False
+            state.save()
+            log(f"{phase}: a job failed; see {out}/job-*/log.txt")
+            return 1
+        if phase != "authors":
+            state.doc["complete"] = False
+        state.save()
+    log(f"done in {(time.perf_counter() - state.t0) / 60:.1f} min: {out / 'report.md'}")
+    return 0
 
 
 # ---- main -------------------------------------------------------------------------------------
@@ -933,6 +1040,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--parts", default="synthetic,authors", help="experiments to run, comma-separated")
     ap.add_argument("--variants", default=None, help="override the mode's variants (comma-separated)")
     ap.add_argument("--resume", action="store_true", help="keep results.json's finished experiments")
+    ap.add_argument(
+        "--jobs", type=int, default=None, help="child processes, 1 thread each (default: 2 for --standard)"
+    )
+    ap.add_argument("--no-references", action="store_true", help="skip the scripted reference policies")
     args = ap.parse_args(argv)
     mode = MODES[args.mode or "quick"]
     if args.variants:
@@ -961,6 +1072,10 @@ def main(argv: list[str] | None = None) -> int:
         sys.stdout.flush()
 
     state = State(out, mode, {k: str(v) for k, v in vars(args).items()})
+    jobs = args.jobs if args.jobs is not None else (2 if mode.name == "standard" else 1)
+    if jobs > 1:
+        args.jobs = jobs
+        return run_jobs(mode, args, out, state, log)
     parts_wanted = args.parts.split(",")
     if args.resume and (out / "results.json").is_file():
         old = json.loads((out / "results.json").read_text())
@@ -983,7 +1098,8 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         parts = record_synthetic(mode, log)
         state.exp("synthetic")["record_s"] = round(time.perf_counter() - t0, 1)
-        run_references(mode, state, reneg_track, log)
+        if not args.no_references:
+            run_references(mode, state, reneg_track, log)
         run_experiment(
             "synthetic",
             parts,
