@@ -7,6 +7,7 @@ client can point at the exact input."""
 
 from __future__ import annotations
 
+import errno
 from typing import Any
 
 from fastapi import FastAPI, Request
@@ -36,6 +37,19 @@ class ApiError(Exception):
 
 def not_found(what: str) -> ApiError:
     return ApiError(404, "not_found", f"{what} not found")
+
+
+def disk_full(exc: BaseException) -> ApiError | None:
+    """The ApiError for a full disk or exhausted quota (local storage, the upload's temp
+    files), or None when ``exc`` is something else."""
+    if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        return ApiError(
+            507,
+            "insufficient_storage",
+            "the server's storage is full; nothing was kept of this request. Free space and retry",
+            headers={"Retry-After": "60"},
+        )
+    return None
 
 
 def error_body(code: str, message: str, details: list[dict[str, Any]] | None = None) -> dict[str, Any]:
@@ -86,6 +100,13 @@ def install_error_handlers(app: FastAPI) -> None:
         return JSONResponse(
             error_body("validation_error", "a number in the request is out of range for this field"), 422
         )
+
+    @app.exception_handler(OSError)
+    async def _os_error(_req: Request, exc: OSError) -> JSONResponse:
+        full = disk_full(exc)
+        if full is None:
+            raise exc
+        return JSONResponse(error_body(full.code, full.message), full.status, headers=full.headers)
 
     @app.exception_handler(OperationalError)
     async def _db_down(_req: Request, exc: OperationalError) -> JSONResponse:

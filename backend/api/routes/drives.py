@@ -15,7 +15,7 @@ from sqlalchemy import select
 
 from backend.api.deps import CurrentUser, SessionDep
 from backend.db import session_factory
-from backend.errors import ApiError, not_found
+from backend.errors import ApiError, disk_full, not_found
 from backend.importers import ImportFailed, ImportOptions, authors_labels_for
 from backend.models import Drive, DriveAssignment, Project, Role, User
 from backend.schemas import (
@@ -160,7 +160,9 @@ def _stream_import(
                     )
                 except Exception as e:  # noqa: BLE001 - reported to the client, nothing half-written
                     db.rollback()
-                    events.put(DriveImportProgress(stage="error", error={"code": "error", "message": str(e)}))
+                    full = disk_full(e)
+                    code, message = (full.code, full.message) if full else ("error", str(e))
+                    events.put(DriveImportProgress(stage="error", error={"code": code, "message": message}))
         finally:
             drive_service.remove_tree(tmp)
             events.put(None)
