@@ -60,7 +60,13 @@ def machine() -> dict[str, Any]:
 
 
 def scripts() -> list[Path]:
-    return sorted(p for p in (ROOT / "bench").glob("*.py") if p.stem not in NOT_BENCHMARKS)
+    """Runnable benchmark scripts: bench/*.py with a ``__main__`` block (so helpers and
+    configuration files such as a locustfile are left out), except the runner itself."""
+    return sorted(
+        p
+        for p in (ROOT / "bench").glob("*.py")
+        if p.stem not in NOT_BENCHMARKS and not p.stem.startswith("_") and "__main__" in p.read_text()
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
