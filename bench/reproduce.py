@@ -1044,11 +1044,18 @@ def main(argv: list[str] | None = None) -> int:
         "--jobs", type=int, default=None, help="child processes, 1 thread each (default: 2 for --standard)"
     )
     ap.add_argument("--no-references", action="store_true", help="skip the scripted reference policies")
+    ap.add_argument(
+        "--report", action="store_true", help="only rewrite report.md and charts from results.json"
+    )
     args = ap.parse_args(argv)
     mode = MODES[args.mode or "quick"]
     if args.variants:
         mode = replace(mode, variants=tuple(args.variants.split(",")))
     out = args.out or ROOT / "bench" / "results" / f"reproduce-{mode.name}"
+    if args.report:
+        write_report(out, json.loads((out / "results.json").read_text()))
+        print(f"wrote {out / 'report.md'}")
+        return 0
     torch.set_num_threads(max(1, args.threads))
     try:
         import cv2
