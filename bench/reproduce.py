@@ -594,6 +594,7 @@ def run_experiment(
     test_where: list[tuple[str, int, float]],
     reneg_track: Track | None,
     log: Callable[[str], None],
+    lr_source: dict[str, float] | None = None,
 ) -> None:
     """LR sweep (seed 0, tuning tracks), then every seed at the chosen lr, then tests."""
     exp = state.exp(name)
@@ -611,10 +612,11 @@ def run_experiment(
     exp["optimizer_steps"] = target
     state.save()
     tune_where = test_where[0][0] if name == "authors" else "tune"
-    lrs = mode.lrs if sweep else None
+    lrs = mode.lrs if sweep and lr_source is None else None
+    source = lr_source if lr_source is not None else state.exp("synthetic")["selected_lr"]
     for v in variants:
         if lrs is None:
-            chosen = state.exp("synthetic")["selected_lr"].get(v, mode.lrs[len(mode.lrs) // 2])
+            chosen = source.get(v, mode.lrs[len(mode.lrs) // 2])
             exp["selected_lr"][v] = chosen
             continue
         scores = {}
@@ -999,6 +1001,10 @@ def run_jobs(
             cmd = [sys.executable, str(Path(__file__).resolve()), f"--{mode.name}", "--parts", phase]
             cmd += ["--variants", ",".join(g), "--out", str(d), "--threads", "1", "--resume"]
             cmd += ["--device", args.device, "--jobs", "1"]
+            if args.max_steps is not None:
+                cmd += ["--max-steps", str(args.max_steps)]
+            if args.lr_from is not None:
+                cmd += ["--lr-from", str(args.lr_from.resolve())]
             if k != len(groups) - 1:
                 cmd.append("--no-references")
             log(f"{phase}: job {k} runs {', '.join(g)} -> {d}/log.txt")
@@ -1044,6 +1050,13 @@ def main(argv: list[str] | None = None) -> int:
         "--jobs", type=int, default=None, help="child processes, 1 thread each (default: 2 for --standard)"
     )
     ap.add_argument("--no-references", action="store_true", help="skip the scripted reference policies")
+    ap.add_argument("--max-steps", type=int, default=None, help="override the optimizer steps (0: 5 epochs)")
+    ap.add_argument(
+        "--lr-from",
+        type=Path,
+        default=None,
+        help="skip the sweep: take the chosen lrs from this results.json",
+    )
     ap.add_argument(
         "--report", action="store_true", help="only rewrite report.md and charts from results.json"
     )
@@ -1051,6 +1064,11 @@ def main(argv: list[str] | None = None) -> int:
     mode = MODES[args.mode or "quick"]
     if args.variants:
         mode = replace(mode, variants=tuple(args.variants.split(",")))
+    if args.max_steps is not None:
+        mode = replace(mode, max_steps=args.max_steps or None)
+    lr_source: dict[str, float] | None = None
+    if args.lr_from is not None:
+        lr_source = json.loads(args.lr_from.read_text())["experiments"]["synthetic"]["selected_lr"]
     out = args.out or ROOT / "bench" / "results" / f"reproduce-{mode.name}"
     if args.report:
         write_report(out, json.loads((out / "results.json").read_text()))
@@ -1118,6 +1136,7 @@ def main(argv: list[str] | None = None) -> int:
             test_where=[(TEST_PRESET, mode.test_trials, mode.cap_s), *unity],
             reneg_track=reneg_track,
             log=log,
+            lr_source=lr_source,
         )
         del parts
     if "authors" in parts_wanted:
