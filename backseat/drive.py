@@ -132,10 +132,19 @@ class Drive:
             raise DriveFormatError(f"{doc_path}: missing") from e
         except json.JSONDecodeError as e:
             raise DriveFormatError(f"{doc_path}: not JSON ({e})") from e
+        if not isinstance(doc, dict):
+            raise DriveFormatError(f"{doc_path}: must be a JSON object")
         if doc.get("format") != FORMAT:
             raise DriveFormatError(
                 f"{doc_path}: field 'format' is {doc.get('format')!r}, expected {FORMAT!r}"
             )
+        theta_max = doc.get("theta_max_deg", 50.0)
+        if isinstance(theta_max, bool) or not isinstance(theta_max, int | float) or not 0 < theta_max <= 90:
+            raise DriveFormatError(
+                f"{doc_path}: field 'theta_max_deg' is {theta_max!r}, expected degrees in (0, 90]"
+            )
+        if not isinstance(doc.get("meta", {}), dict):
+            raise DriveFormatError(f"{doc_path}: field 'meta' must be a JSON object")
         cols = read_telemetry(root / "telemetry.csv")
         imgs: np.ndarray | LazyFrames | None = None
         if frames == "lazy" and doc.get("frames"):
@@ -148,7 +157,7 @@ class Drive:
             speed=cols["speed"],
             pose=np.stack([cols["x"], cols["y"], cols["yaw"]], axis=1),
             frames=imgs,
-            theta_max_deg=float(doc.get("theta_max_deg", 50.0)),
+            theta_max_deg=float(theta_max),
             meta=doc.get("meta", {}),
         )
 

@@ -186,14 +186,23 @@ def steering_to_normalized(
     return np.clip(v, -1.0, 1.0)
 
 
-def _float(raw: str, *, file: str, row: int, name: str) -> float:
+def _float(raw: object, *, file: str, row: int, name: str) -> float:
+    """A finite number from a CSV cell or a JSON value (not a bool, list or missing cell)."""
+    if raw is None:
+        raise ImportFailed("missing", file=file, row=row, field=name)
+    if isinstance(raw, bool) or not isinstance(raw, str | int | float):
+        raise ImportFailed(f"{raw!r} is not a number", file=file, row=row, field=name)
     try:
         v = float(raw)
-    except ValueError:
+    except (ValueError, OverflowError):
         raise ImportFailed(f"{raw!r} is not a number", file=file, row=row, field=name) from None
     if not math.isfinite(v):
         raise ImportFailed(f"{raw!r} is not finite", file=file, row=row, field=name)
     return v
+
+
+def _is_int(v: object) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
 
 
 def check_times(t: np.ndarray, *, file: str, rows: list[int], name: str = "t") -> None:
@@ -502,20 +511,30 @@ def import_donkey(src: Path, out: Path, opts: ImportOptions, progress: Progress)
     info = next((d for d in docs if isinstance(d, dict) and "paths" in d), None)
     if info is None:
         raise ImportFailed("no line with 'paths' (catalog list)", file="manifest.json", field="paths")
-    deleted = {int(i) for i in info.get("deleted_indexes", [])}
+    paths, deleted_raw = info["paths"], info.get("deleted_indexes", [])
+    if not isinstance(paths, list) or not all(isinstance(p, str) and p for p in paths):
+        raise ImportFailed("must be a list of catalog file names", file="manifest.json", field="paths")
+    if not isinstance(deleted_raw, list) or not all(_is_int(i) for i in deleted_raw):
+        raise ImportFailed("must be a list of integers", file="manifest.json", field="deleted_indexes")
+    deleted = {int(i) for i in deleted_raw}
     recs: list[tuple[str, int, dict[str, Any]]] = []
-    for cat in info["paths"]:
+    for cat in paths:
         cpath = tub / cat
-        if not cpath.is_file():
+        if not cpath.resolve().is_relative_to(tub.resolve()) or not cpath.is_file():
             raise ImportFailed("catalog listed in manifest.json is missing", file=cat)
-        for lineno, ln in enumerate(cpath.read_text().splitlines(), start=1):
+        for lineno, ln in enumerate(cpath.read_text(errors="replace").splitlines(), start=1):
             if not ln.strip():
                 continue
             try:
                 rec = json.loads(ln)
             except json.JSONDecodeError:
                 raise ImportFailed("not a JSON record", file=cat, row=lineno) from None
-            if int(rec.get("_index", -1)) in deleted:
+            if not isinstance(rec, dict):
+                raise ImportFailed("a record must be a JSON object", file=cat, row=lineno)
+            index = rec.get("_index", -1)
+            if not _is_int(index):
+                raise ImportFailed(f"{index!r} is not an integer", file=cat, row=lineno, field="_index")
+            if int(index) in deleted:
                 continue
             recs.append((cat, lineno, rec))
     if not recs:
@@ -525,10 +544,13 @@ def import_donkey(src: Path, out: Path, opts: ImportOptions, progress: Progress)
         for key in ("user/angle", "cam/image_array"):
             if key not in rec:
                 raise ImportFailed("missing", file=cat, row=lineno, field=key)
-        steer.append(_float(str(rec["user/angle"]), file=cat, row=lineno, name="user/angle"))
+        if not isinstance(rec["cam/image_array"], str) or not rec["cam/image_array"]:
+            raise ImportFailed("must be an image file name", file=cat, row=lineno, field="cam/image_array")
+        steer.append(_float(rec["user/angle"], file=cat, row=lineno, name="user/angle"))
         ts = rec.get("_timestamp_ms")
-        t.append(None if ts is None else float(ts) / 1000.0)
-        speed.append(float(rec.get("car/speed", 0.0) or 0.0))
+        t.append(None if ts is None else _float(ts, file=cat, row=lineno, name="_timestamp_ms") / 1000.0)
+        sp = rec.get("car/speed")
+        speed.append(0.0 if sp is None else _float(sp, file=cat, row=lineno, name="car/speed"))
         linenos.append(lineno)
     theta = steering_to_normalized(np.asarray(steer), opts, file=recs[0][0], rows=linenos)
     if all(v is not None for v in t):
@@ -590,6 +612,8 @@ def import_video(src: Path, out: Path, opts: ImportOptions, progress: Progress) 
                 f"header needs a 'theta' or 'steering' column, got {fields}", file=tel.name, row=1
             )
         rows = list(reader)
+    if not rows:
+        raise ImportFailed("no telemetry rows", file=tel.name, row=2)
     lin = list(range(2, len(rows) + 2))
     steer = [_float(r[col], file=tel.name, row=k, name=col) for r, k in zip(rows, lin, strict=True)]
     theta = steering_to_normalized(np.asarray(steer), opts, file=tel.name, rows=lin)
