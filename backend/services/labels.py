@@ -110,9 +110,14 @@ def batch_result(
     have = set(seqs)
     last = seqs[-1] if seqs else -1
     missing = [s for s in range(0, last) if s not in have][:100]
+    # drive and user are implied by the pass, but name them so the (drive, user, frame)
+    # index serves this query: by pass alone it scanned every correction of every drive
     labeled = db.scalar(
         select(func.count(func.distinct(Correction.frame_index))).where(
-            Correction.pass_id == lp.id, Correction.current.is_(True)
+            Correction.drive_id == lp.drive_id,
+            Correction.user_id == lp.user_id,
+            Correction.pass_id == lp.id,
+            Correction.current.is_(True),
         )
     )
     return {
