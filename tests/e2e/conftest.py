@@ -225,3 +225,117 @@ def screenshot(tmp_path: Path) -> Any:
         return path
 
     return save
+
+
+class RestartableServer(LiveServer):
+    """A live server whose API process a test can SIGKILL and start again on the same port,
+    database and data dir (tests/e2e/test_faults.py). Only the API runs: labeling needs no
+    Celery worker, and the machine is shared."""
+
+    def __init__(
+        self, *, url: str, username: str, password: str, data_dir: Path, env: dict[str, str]
+    ) -> None:
+        super().__init__(url=url, username=username, password=password, data_dir=data_dir)
+        self.env = env
+        self.port = int(url.rsplit(":", 1)[1])
+        self.proc: subprocess.Popen[bytes] | None = None
+        self.starts = 0
+        self.logs.append(data_dir / "api.log")
+
+    def start(self, timeout: float = 60.0) -> float:
+        """Starts uvicorn and waits until it answers HTTP; returns the seconds that took."""
+        assert self.proc is None or self.proc.poll() is not None, "already running"
+        t0 = time.monotonic()
+        self.starts += 1
+        cmd = [sys.executable, "-m", "uvicorn", "backend.main:app", "--host", "127.0.0.1"]
+        cmd += ["--port", str(self.port), "--log-level", "warning"]
+        with open(self.logs[0], "ab") as out:
+            out.write(f"=== start {self.starts}\n".encode())
+            out.flush()
+            self.proc = subprocess.Popen(
+                cmd, cwd=ROOT, env=self.env, stdout=out, stderr=subprocess.STDOUT, start_new_session=True
+            )
+        while time.monotonic() - t0 < timeout:
+            if self.proc.poll() is not None:
+                raise AssertionError(f"the API exited early\n{self.log_tail()}")
+            try:  # any HTTP answer (401 here) means it serves
+                with urllib.request.urlopen(self.url + "/api/auth/me", timeout=5):
+                    pass
+                break
+            except urllib.error.HTTPError:
+                break
+            except (urllib.error.URLError, ConnectionError, TimeoutError):
+                time.sleep(0.2)
+        else:
+            raise AssertionError(f"the API did not answer within {timeout:.0f} s\n{self.log_tail()}")
+        return time.monotonic() - t0
+
+    def kill(self) -> None:
+        """SIGKILL, no shutdown of any kind: in-flight requests die with the process."""
+        assert self.proc is not None and self.proc.poll() is None, "not running"
+        os.killpg(self.proc.pid, signal.SIGKILL)
+        self.proc.wait(10)
+
+    def sql(self, statement: str, *params: Any) -> int:
+        """Runs one statement on the server's SQLite database (as an operator would); returns
+        the rows it changed."""
+        import sqlite3
+
+        con = sqlite3.connect(self.data_dir / "db.sqlite", timeout=30)
+        try:
+            with con:
+                return con.execute(statement, params).rowcount
+        finally:
+            con.close()
+
+    def query(self, statement: str, *params: Any) -> list[tuple[Any, ...]]:
+        import sqlite3
+
+        con = sqlite3.connect(self.data_dir / "db.sqlite", timeout=30)
+        try:
+            return con.execute(statement, params).fetchall()
+        finally:
+            con.close()
+
+    def stop(self) -> None:
+        if self.proc is not None:
+            _stop(self.proc)
+
+
+@pytest.fixture(scope="module")
+def restartable_server(
+    tmp_path_factory: pytest.TempPathFactory, frontend_dist: Path
+) -> Iterator[RestartableServer]:
+    """Like live_server, in its own data dir, with kill() / start() on the same port and data."""
+    data = tmp_path_factory.mktemp("backseat-faults")
+    env = dict(os.environ)
+    env.update(
+        {
+            "BACKSEAT_ENV": "test",
+            "BACKSEAT_DATA_DIR": str(data),
+            "BACKSEAT_DATABASE_URL": f"sqlite:///{data / 'db.sqlite'}",
+            "BACKSEAT_BROKER_URL": "filesystem://",
+            "BACKSEAT_RESULT_BACKEND": f"file://{data / 'celery-results'}",
+            "BACKSEAT_STORAGE_URL": str(data / "storage"),
+            "BACKSEAT_FRONTEND_DIR": str(frontend_dist),
+            "BACKSEAT_LOG_LEVEL": "WARNING",
+        }
+    )
+    cli = [sys.executable, "-m", "backseat.cli"]
+    subprocess.run(cli + ["db", "upgrade"], cwd=ROOT, env=env, check=True, capture_output=True)
+    username, password = "faults-admin", secrets.token_urlsafe(12)
+    subprocess.run(
+        cli + ["admin", "create-user", username, "--role", "admin", "--password", password],
+        cwd=ROOT,
+        env=env,
+        check=True,
+        capture_output=True,
+    )
+    server = RestartableServer(
+        url=f"http://127.0.0.1:{free_port()}", username=username, password=password, data_dir=data, env=env
+    )
+    try:
+        server.start(timeout=90)
+        yield server
+    finally:
+        server.stop()
