@@ -18,6 +18,7 @@ _SUBAPPS = [
     ("serve", None),
     ("admin", "admin"),
     ("train", None),
+    ("evaluate", None),
     ("sim", "sim"),
     ("drives", "drives"),
 ]

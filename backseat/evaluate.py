@@ -106,6 +106,26 @@ def _default_env(**kwargs: Any):
     return LaneFollowEnv(**kwargs)
 
 
+SIMULATORS = ("lanefollow", "carracing")
+
+
+def env_factory(
+    simulator: str = "lanefollow", track: str = "paper-like", track_seed: int | None = None
+) -> Callable[[], Any]:
+    """The environment to evaluate on, by name: the built-in simulator on a track preset
+    (a new evaluation-split track per trial unless ``track_seed`` is given) or the fixed
+    ``reneg-unity`` track, or gymnasium's CarRacing-v3 with the four-wheel rule."""
+    if simulator == "carracing":
+        from backseat.sim.carracing import make_carracing
+
+        return lambda: make_carracing()  # raises ImportError naming Box2D when it is missing
+    if simulator != "lanefollow":
+        raise ValueError(f"simulator {simulator!r} is not one of {', '.join(SIMULATORS)}")
+    from backseat.sim.env import LaneFollowEnv
+
+    return lambda: LaneFollowEnv(track=track, track_seed=track_seed, split="eval")
+
+
 def _open_video(path: Path, fps: float, size: tuple[int, int]):
     import cv2
 

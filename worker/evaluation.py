@@ -26,18 +26,6 @@ from worker.training import cache_dir
 log = logging.getLogger(__name__)
 
 
-def env_factory(simulator: str, track: str, track_seed: int | None) -> Any:
-    if simulator == "carracing":
-        from backseat.sim.carracing import make_carracing
-
-        return lambda: make_carracing()  # raises ImportError naming Box2D when it is missing
-    if simulator != "lanefollow":
-        raise ValueError(f"simulator {simulator!r} is not 'lanefollow' or 'carracing'")
-    from backseat.sim.env import LaneFollowEnv
-
-    return lambda: LaneFollowEnv(track=track, track_seed=track_seed, split="eval")
-
-
 class _CheckedPolicy:
     """The policy, checking the job's cancel flag every step (a trial can be minutes)."""
 
@@ -50,7 +38,7 @@ class _CheckedPolicy:
 
 
 def run_evaluate(claim: Claim) -> dict[str, Any]:
-    from backseat.evaluate import evaluate
+    from backseat.evaluate import env_factory, evaluate
     from backseat.policy import load_policy
     from backseat.train import resolve_device
 

@@ -71,9 +71,10 @@ def make_track(name: str, seed: int) -> Track:
     if name in PRESETS:
         return generate_track(seed, name)
     if name == "reneg-unity":
-        raise NotImplementedError(
-            "track 'reneg-unity' (the authors' Unity track rebuilt from their logged poses) is not built yet"
-        )
+        # Rebuilt from the authors' logged poses, which must be present (they are not shipped).
+        from backseat.sim.reneg_unity import reneg_unity_track
+
+        return reneg_unity_track()
     raise ValueError(f"track {name!r} is not one of {sorted(PRESETS)}")
 
 

@@ -70,3 +70,34 @@ def test_policy_refuses_a_batch_in_call(tmp_path):
     policy = load_policy(tmp_path / "m")
     with pytest.raises(ValueError, match=r"one \(H, W, 3\) uint8 RGB frame"):
         policy(np.zeros((2, 120, 160, 3), np.uint8))
+
+
+def test_backseat_evaluate_cli_drives_an_exported_model(tmp_path):
+    import json
+
+    from typer.testing import CliRunner
+
+    from backseat.cli import app
+
+    trainer = Trainer(TrainConfig(batch_size=6, epochs=1, threads=1), tiny_dataset())
+    trainer.fit()
+    trainer.export(tmp_path / "model")
+    r = CliRunner().invoke(
+        app,
+        [
+            "evaluate",
+            str(tmp_path / "model"),
+            "--track",
+            "easy",
+            "--trials",
+            "2",
+            "--max-seconds",
+            "2",
+            "--json",
+        ],
+    )
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.output[r.output.index("{") :])
+    assert len(doc["trials"]) == 2 and 0 < doc["summary"]["time_lasted_s"]["max"] <= 2.0 + 1e-6
+    r = CliRunner().invoke(app, ["evaluate", str(tmp_path / "model"), "--simulator", "gta"])
+    assert r.exit_code != 0 and "gta" in str(r.exception or r.output)
