@@ -17,11 +17,12 @@ FRONTEND_SRC := $(shell find frontend/src frontend/index.html frontend/vite.conf
 HOST ?= 127.0.0.1
 PORT ?= 8000
 
-.PHONY: run test lint typecheck pytest frontend install install-test chromium clean help
+.PHONY: run test bench lint typecheck pytest frontend install install-test chromium clean help
 
 help:
 	@echo "make run   - install, migrate, seed the demo and start the service on http://$(HOST):$(PORT)"
 	@echo "make test  - install test tools, lint, type-check and run every test"
+	@echo "make bench - run every benchmark in bench/ and collect the figures in bench/results/"
 
 run: install frontend
 	$(VENV)/bin/backseat setup
@@ -30,6 +31,11 @@ run: install frontend
 test: install-test frontend chromium lint typecheck
 	cd frontend && npm test --silent
 	$(VENV)/bin/pytest $(PYTEST_ARGS)
+
+# Throughput benchmarks (simulator, training, ingest, ...) into bench/results/. The paper's
+# comparison has its own modes: .venv/bin/python bench/reproduce.py --standard (see docs/benchmarks.md).
+bench: install-test
+	$(PY) bench/run_all.py $(BENCH_ARGS)
 
 install: $(VENV)/.installed
 install-test: $(VENV)/.installed-test
