@@ -12,10 +12,12 @@ import type { Sample } from "../../lib/labeling/sampler";
 import { SampleSender, type SenderStatus } from "../../lib/labeling/sender";
 import { IdbSampleStore, type Scope } from "../../lib/labeling/store";
 import { Link } from "../Link/Link";
+import { completedAt, completePass, thumbnailStrip } from "./extras";
 import { HelpOverlay } from "./HelpOverlay";
 import { InputSettingsDialog } from "./InputSettingsDialog";
 import { SaveIndicator } from "./SaveIndicator";
 import { SteeringWheel, type WheelHandle } from "./SteeringWheel";
+import type { ThumbStrip } from "./thumbnails";
 import { Timeline, type TimelineHandle } from "./Timeline";
 import "./labeling.css";
 
@@ -81,6 +83,8 @@ export function LabelDrive({ driveId, user }: Props) {
   const [stats, setStats] = useState({ late: 0, seekMs: null as number | null, maxSeekMs: 0 });
   const [now, setNow] = useState(Date.now());
   const [ready, setReady] = useState(false);
+  const [thumbs, setThumbs] = useState<ThumbStrip | null>(null);
+  const [done, setDone] = useState<{ at: string | null; busy: boolean; error: string | null }>({ at: null, busy: false, error: null });
 
   const canvas = useRef<HTMLCanvasElement>(null);
   const engine = useRef<LabelingEngine | null>(null);
@@ -204,6 +208,44 @@ export function LabelDrive({ driveId, user }: Props) {
       setReady(false);
     };
   }, [session, onSamples]);
+
+  // The timeline's thumbnail strip and whether this annotator has completed the drive.
+  useEffect(() => {
+    const s = session;
+    if (!s) return;
+    let stale = false;
+    if (s.drive.hasImages) {
+      thumbnailStrip(s.drive.id).then(
+        (t) => !stale && setThumbs(t),
+        () => {},
+      );
+    }
+    completedAt(s.drive.id).then(
+      (at) => !stale && setDone((d) => ({ ...d, at })),
+      () => {},
+    );
+    return () => {
+      stale = true;
+    };
+  }, [session]);
+
+  // Send what is buffered, then mark the pass complete (the drive counts as done in the queue).
+  const markComplete = async () => {
+    const s = session;
+    if (!s || done.busy) return;
+    engine.current?.pause();
+    setDone((d) => ({ ...d, busy: true, error: null }));
+    try {
+      await s.sender.flush();
+      if (s.sender.current.buffered > 0) {
+        throw new Error(`${s.sender.current.buffered} corrections are not saved yet; try again once they are.`);
+      }
+      const at = await completePass(s.scope.passId);
+      setDone({ at, busy: false, error: null });
+    } catch (e) {
+      setDone((d) => ({ ...d, busy: false, error: errorMessage(e, "Could not mark the drive complete.") }));
+    }
+  };
 
   // Once everything is saved, the server's feedback for the new labels (the timeline's feedback trace).
   useEffect(() => {
@@ -400,6 +442,7 @@ export function LabelDrive({ driveId, user }: Props) {
         handle={(h) => (timeline.current = h)}
         onSeek={(f) => eng?.seek(f)}
         onSelect={(r) => eng?.setRange(r)}
+        thumbnails={thumbs}
       />
 
       <fieldset class="range" aria-label="Range" disabled={!ready}>
@@ -419,6 +462,24 @@ export function LabelDrive({ driveId, user }: Props) {
           Labeled {labeled} of {drive.nFrames} frames
         </span>
       </fieldset>
+
+      <div class="label__complete">
+        <button type="button" class="button" disabled={!ready || done.busy} onClick={() => void markComplete()}>
+          {done.busy ? "Saving…" : done.at ? "Mark complete again" : "Mark labeling complete"}
+        </button>
+        {done.at && (
+          <span role="status" aria-label="Completion" class="badge badge--ok">
+            Completed {new Date(done.at).toLocaleString()}
+          </span>
+        )}
+        {!done.at && !done.error && <span class="muted">When you are done with this drive: it then counts as labeled in your queue and on the team dashboard.</span>}
+        {done.error && (
+          <span role="alert" class="error">
+            {done.error}
+          </span>
+        )}
+        {done.at && <Link href="/label">Back to the queue</Link>}
+      </div>
 
       <details class="diagnostics">
         <summary>Playback diagnostics</summary>

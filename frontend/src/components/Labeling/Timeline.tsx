@@ -1,5 +1,6 @@
 import { useEffect, useRef } from "preact/hooks";
 import type { Range } from "../../lib/labeling/engine";
+import { type ThumbStrip, thumbTiles } from "./thumbnails";
 
 export interface TimelineHandle {
   setFrame(frame: number): void;
@@ -20,9 +21,12 @@ interface Props {
   handle: (h: TimelineHandle | null) => void;
   onSeek: (frame: number) => void;
   onSelect: (range: Range | null) => void;
+  /** The drive's thumbnail strip, drawn under the traces (none for a telemetry-only drive). */
+  thumbnails?: ThumbStrip | null;
 }
 
 const HEIGHT = 120;
+const THUMB_HEIGHT = 40;
 const COLORS = { theta: "#1d5fd1", correction: "#d1461d", feedback: "#1f7a3d", range: "rgba(229,161,0,0.18)" };
 
 function drawTrace(
@@ -68,9 +72,10 @@ function drawTrace(
 }
 
 /** θ, correction and feedback over the whole drive; click to seek, shift-drag to select a range. */
-export function Timeline({ nFrames, fps, theta, correction, feedback, version, range, handle, onSeek, onSelect }: Props) {
+export function Timeline({ nFrames, fps, theta, correction, feedback, version, range, handle, onSeek, onSelect, thumbnails }: Props) {
   const wrap = useRef<HTMLDivElement>(null);
   const canvas = useRef<HTMLCanvasElement>(null);
+  const strip = useRef<HTMLCanvasElement>(null);
   const cursor = useRef<HTMLDivElement>(null);
   const slider = useRef<HTMLDivElement>(null);
   const drag = useRef<{ mode: "seek" | "select"; from: number } | null>(null);
@@ -127,6 +132,42 @@ export function Timeline({ nFrames, fps, theta, correction, feedback, version, r
     return () => ro.disconnect();
   }, [theta, correction, feedback, version, range, nFrames]);
 
+  // The thumbnail strip: tiles placed by frame (thumbnails.ts), redrawn on resize.
+  useEffect(() => {
+    const c = strip.current;
+    const w = wrap.current;
+    if (!c || !w || !thumbnails) return;
+    let img: HTMLImageElement | null = null;
+    const draw = () => {
+      const width = w.clientWidth || 800;
+      const dpr = window.devicePixelRatio || 1;
+      c.width = Math.round(width * dpr);
+      c.height = Math.round(THUMB_HEIGHT * dpr);
+      c.style.height = `${THUMB_HEIGHT}px`;
+      const ctx = c.getContext("2d");
+      if (!ctx || !img) return;
+      ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+      ctx.clearRect(0, 0, width, THUMB_HEIGHT);
+      for (const t of thumbTiles(thumbnails, nFrames, width, THUMB_HEIGHT)) {
+        ctx.drawImage(img, t.k * thumbnails.width, 0, thumbnails.width, thumbnails.height, t.x, 0, t.w + 0.5, THUMB_HEIGHT);
+      }
+    };
+    const image = new Image();
+    image.decoding = "async";
+    image.onload = () => {
+      img = image;
+      c.dataset.loaded = "true";
+      draw();
+    };
+    image.src = thumbnails.url;
+    const ro = new ResizeObserver(draw);
+    ro.observe(w);
+    return () => {
+      ro.disconnect();
+      image.onload = null;
+    };
+  }, [thumbnails, nFrames]);
+
   const frameAt = (e: PointerEvent) => {
     const rect = (wrap.current as HTMLDivElement).getBoundingClientRect();
     const x = Math.min(1, Math.max(0, (e.clientX - rect.left) / Math.max(1, rect.width)));
@@ -161,6 +202,7 @@ export function Timeline({ nFrames, fps, theta, correction, feedback, version, r
       >
         <div ref={wrap} class="timeline__canvas">
           <canvas ref={canvas} aria-hidden="true" />
+          {thumbnails && <canvas ref={strip} class="timeline__thumbs" role="img" aria-label="Thumbnail strip" />}
           <div ref={cursor} class="timeline__cursor" />
         </div>
       </div>

@@ -1,0 +1,78 @@
+// The drive page's server calls, over the shared typed client (CSRF and 401 in middleware.ts).
+import { api } from "../../api/client";
+import { errorMessage } from "../../api/errors";
+import { type DriveFormat, type DrivePublic, type ImportProgress, importErrorText, readProgress, xhrFetch } from "../../lib/drives/upload";
+
+export interface UploadOptions {
+  format: DriveFormat;
+  name: string;
+  /** Blank: the server's default. */
+  thetaMaxDeg: number | null;
+  /** Null: the format's documented default (normalized). */
+  steeringUnits: "normalized" | "degrees" | "radians" | null;
+  /** -1 when the source's positive steering means left. */
+  steeringSign: 1 | -1;
+  fps: number;
+  annotator: string;
+  files: File[];
+}
+
+export function uploadForm(o: UploadOptions): FormData {
+  const form = new FormData();
+  form.append("format", o.format);
+  form.append("name", o.name);
+  if (o.thetaMaxDeg !== null) form.append("theta_max_deg", String(o.thetaMaxDeg));
+  if (o.steeringUnits) form.append("steering_units", o.steeringUnits);
+  form.append("steering_sign", String(o.steeringSign));
+  form.append("fps", String(o.fps));
+  if (o.annotator) form.append("annotator", o.annotator);
+  for (const f of o.files) form.append("file", f, f.name);
+  return form;
+}
+
+/**
+ * Uploads a drive with ?stream=true: `onUpload` while the bytes go, `onLine` for each
+ * server progress line. Resolves with the drive; throws an Error whose message names the
+ * file, row and field when the import fails.
+ */
+export async function uploadDrive(
+  projectId: number,
+  o: UploadOptions,
+  onUpload: (loaded: number, total: number | null) => void,
+  onLine: (p: ImportProgress) => void,
+  signal?: AbortSignal,
+): Promise<DrivePublic> {
+  const form = uploadForm(o);
+  const r = await api.POST("/api/projects/{project_id}/drives", {
+    params: { path: { project_id: projectId }, query: { stream: true } },
+    body: form as never,
+    bodySerializer: (b) => b as unknown as FormData,
+    parseAs: "stream",
+    fetch: xhrFetch(form, onUpload),
+    signal,
+  });
+  if (r.error !== undefined || !r.data) throw new Error(importErrorText(r.error ?? `HTTP ${r.response.status}`));
+  const last = await readProgress(r.data as unknown as ReadableStream<Uint8Array>, onLine);
+  if (last?.stage === "done" && last.drive) return last.drive;
+  if (last?.stage === "error") throw new Error(importErrorText(last.error));
+  throw new Error("The server ended the import without an answer; see the drive list.");
+}
+
+export async function listDrives(projectId: number, includeDeleted: boolean) {
+  return api.GET("/api/projects/{project_id}/drives", {
+    params: { path: { project_id: projectId }, query: { include_deleted: includeDeleted } },
+  });
+}
+
+/** "soft" (restorable) or "hard" (had no labels: removed). */
+export async function deleteDrive(driveId: number): Promise<"soft" | "hard"> {
+  const r = await api.DELETE("/api/drives/{drive_id}", { params: { path: { drive_id: driveId } } });
+  if (!r.data) throw new Error(errorMessage(r.error, `HTTP ${r.response.status}`));
+  return r.data.deleted;
+}
+
+export async function restoreDrive(driveId: number): Promise<DrivePublic> {
+  const r = await api.POST("/api/drives/{drive_id}/restore", { params: { path: { drive_id: driveId } } });
+  if (!r.data) throw new Error(errorMessage(r.error, `HTTP ${r.response.status}`));
+  return r.data;
+}

@@ -1,0 +1,32 @@
+import { ProjectPicker, Status, useProject } from "../components/Dashboard/project";
+import { useLoad } from "../components/Dashboard/useLoad";
+import "../components/Dashboard/dashboard.css";
+import { listDrives } from "../components/Drives/api";
+import { DriveList } from "../components/Drives/DriveList";
+import { UploadForm } from "../components/Drives/UploadForm";
+import "../components/Drives/drives.css";
+import { useSession } from "../hooks/session";
+
+/** /drives: upload a drive to a project in any supported format; list, delete and restore drives. */
+export function Drives() {
+  const { projects, project, error, loading } = useProject();
+  const { state } = useSession();
+  const admin = state.status === "authenticated" && state.user.role === "admin";
+  const list = useLoad(
+    async () => (project ? listDrives(project.id, admin) : { data: undefined, error: undefined }),
+    [project?.id, admin],
+  );
+  return (
+    <section class="page" aria-labelledby="page-title">
+      <header class="page-header">
+        <h1 id="page-title">Drives</h1>
+        <ProjectPicker projects={projects} project={project} />
+        <p class="lede">Import recorded drives into a project: the core format, Udacity, the authors' CSV, Donkeycar tubs or a video with its telemetry.</p>
+      </header>
+      <Status loading={loading} error={error} />
+      {!loading && !project && <p class="empty">Create a project on the Admin page first.</p>}
+      {project && <UploadForm key={project.id} projectId={project.id} onUploaded={() => void list.reload()} />}
+      {project && <DriveList list={list} canRestore={admin} />}
+    </section>
+  );
+}
