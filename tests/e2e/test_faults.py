@@ -326,3 +326,42 @@ def test_session_expires_mid_labeling(restartable_server: Any, admin: Api, annot
     got = audit(server, admin, person, last)
     before, during, _ = phases(got, BEFORE, DURING, AFTER)
     assert during and max(before) < min(during)
+
+
+def test_requests_hang_while_the_network_is_gone(
+    restartable_server: Any, admin: Api, annotators: Any
+) -> None:
+    """A drop the browser does not notice (packets vanish, the connection stays half-open):
+    every /api request hangs with no answer and no error, and navigator.onLine stays true.
+    The POST that hangs must be given up (sender.ts, timeoutMs) so the page says Unsaved and
+    retries; before that fix it said "Saving…" and sent nothing more for as long as the
+    request hung."""
+    server = restartable_server
+    (person,) = annotators(1)
+    page = person["page"]
+    stick(page, BEFORE)
+    play(page)
+    wait_until(lambda: current_frame(page) >= 30, 20, "playing before the drop")
+
+    held: list[Any] = []
+    t_drop = time.monotonic()
+    page.route("**/api/**", held.append)  # never answered while the network is gone
+    stick(page, DURING)
+    expect(status(page)).to_contain_text("Unsaved", timeout=25_000)
+    shown = time.monotonic() - t_drop
+    f = current_frame(page)
+    wait_until(lambda: current_frame(page) >= min(person["drive"]["n_frames"] - 1, f + 20), 20, "playing")
+    last = pause(page)
+    page.unroute("**/api/**")
+    for route in held:  # the network is back: what hung ends as a reset connection
+        with contextlib.suppress(Exception):
+            route.abort("connectionreset")
+    t_back = time.monotonic()
+    expect(status(page)).to_have_text("All corrections saved", timeout=45_000)
+    print(
+        f"\nhanging requests: Unsaved after {shown:.1f} s, {len(held)} requests held; "
+        f"saved {time.monotonic() - t_back:.1f} s after the network came back"
+    )
+    got = audit(server, admin, person, last)
+    before, during, _ = phases(got, BEFORE, DURING, AFTER)
+    assert during and max(before) < min(during)

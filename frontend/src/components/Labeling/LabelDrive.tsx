@@ -111,7 +111,7 @@ export function LabelDrive({ driveId, user }: Props) {
           labelingApi.corrections(driveId, drive.nFrames),
           labelingApi.feedback(driveId, drive.nFrames),
         ]);
-        const sender = new SampleSender({ store, post: (b) => labelingApi.postBatch(b), onStatus: setStatus });
+        const sender = new SampleSender({ store, post: (b, signal) => labelingApi.postBatch(b, signal), onStatus: setStatus });
         if (cancelled) {
           store.close();
           return;

@@ -45,7 +45,7 @@ export interface LabelingApi {
   chunkIndex(driveId: number): Promise<ChunkIndex>;
   chunk(driveId: number, chunk: number, index: ChunkIndex, signal: AbortSignal): Promise<Blob[]>;
   openPass(driveId: number, device: Record<string, unknown>, rangeDeg: number): Promise<PassInfo>;
-  postBatch(batch: Batch): Promise<PostResult>;
+  postBatch(batch: Batch, signal?: AbortSignal): Promise<PostResult>;
   /** This annotator's current corrections in degrees per frame (NaN = unlabeled). */
   corrections(driveId: number, nFrames: number): Promise<Float32Array>;
   /** Feedback per frame (NaN = none yet). */

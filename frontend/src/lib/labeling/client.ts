@@ -116,9 +116,10 @@ export const labelingApi: LabelingApi & {
     return { passId: p.id, nextSeq: 0, rangeDeg: p.range_deg ?? range };
   },
 
-  async postBatch(batch: Batch): Promise<PostResult> {
+  async postBatch(batch: Batch, signal?: AbortSignal): Promise<PostResult> {
     const { response, error } = await api.POST("/api/passes/{pass_id}/batches", {
       params: { path: { pass_id: batch.passId } },
+      signal,
       body: {
         batch_id: batch.clientBatchId,
         seq: batch.seq,

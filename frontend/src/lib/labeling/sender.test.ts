@@ -242,4 +242,40 @@ describe("SampleSender", () => {
     expect(sender.current.state).toBe("saved");
     sender.stop();
   });
+  // Found by tests/e2e/test_faults.py (requests that hang while the network is gone): with no
+  // timeout the flush waited on the lost POST forever, "Saving…" and nothing sent after it.
+  it("gives up on a POST with no answer, shows Unsaved and resends the same batch id", async () => {
+    const store = await newStore();
+    const { timers, advance } = fakeTimers();
+    const sent: string[] = [];
+    const aborted: boolean[] = [];
+    let hang = true;
+    const sender = new SampleSender({
+      store,
+      timers,
+      timeoutMs: 10_000,
+      backoff: { baseMs: 1000, maxMs: 30_000, jitter: 0 },
+      newId: () => `b${sent.length}`,
+      post: (batch, signal) => {
+        sent.push(batch.clientBatchId);
+        if (!hang) return Promise.resolve({ kind: "ok" });
+        signal.addEventListener("abort", () => aborted.push(true));
+        return new Promise<PostResult>(() => {}); // never answered
+      },
+    });
+    await store.add(scope, samples(0, 9));
+    sender.added(10);
+    sender.start();
+    await advance(0);
+    expect(sent).toEqual(["b0"]);
+    expect(sender.current.state).toBe("saving");
+    await advance(10_000);
+    expect(aborted).toEqual([true]);
+    expect(sender.current).toMatchObject({ state: "unsaved", buffered: 10, failures: 1, reason: "no answer in 10 s" });
+    hang = false;
+    await advance(1000); // the backoff
+    expect(sent).toEqual(["b0", "b0"]);
+    expect(sender.current).toMatchObject({ state: "saved", buffered: 0 });
+    sender.stop();
+  });
 });

@@ -40,9 +40,12 @@ export interface Timers {
 
 export interface SenderOptions {
   store: SampleStore;
-  post: (batch: Batch) => Promise<PostResult>;
+  /** Posts one batch; `signal` aborts it when it takes longer than `timeoutMs`. */
+  post: (batch: Batch, signal: AbortSignal) => Promise<PostResult>;
   onStatus?: (status: SenderStatus) => void;
   intervalMs?: number;
+  /** A POST with no answer by then counts as failed (retried under the same batch id). */
+  timeoutMs?: number;
   maxBatch?: number;
   backoff?: BackoffOptions;
   timers?: Timers;
@@ -70,6 +73,7 @@ export class SampleSender {
   constructor(opts: SenderOptions) {
     this.o = {
       intervalMs: 1000,
+      timeoutMs: 10_000,
       maxBatch: 500,
       backoff: DEFAULT_BACKOFF,
       timers: realTimers,
@@ -152,12 +156,7 @@ export class SampleSender {
         batches = [cut];
       }
       for (const batch of batches) {
-        let result: PostResult;
-        try {
-          result = await this.o.post(batch);
-        } catch (e) {
-          result = { kind: "retry", reason: e instanceof Error ? e.message : String(e) };
-        }
+        const result = await this.postWithTimeout(batch);
         if (result.kind === "ok") {
           await store.ack(batch.clientBatchId);
           this.update({ state: "saving", reason: null, retryAt: null, failures: 0 });
@@ -182,6 +181,31 @@ export class SampleSender {
     }
     await this.refreshCount();
     if (this.status.buffered === 0) this.update({ state: "saved", reason: null, retryAt: null, failures: 0 });
+  }
+
+  /**
+   * One POST, given up after `timeoutMs`. Without this a request that never gets an answer
+   * (packets silently dropped, a half-open connection: the browser still says online)
+   * kept the flush waiting forever: the page said "Saving…" instead of "Unsaved" and no
+   * later batch was sent until the browser itself gave up, minutes later. Giving up is
+   * safe: the retry resends the same batch id, which the server stores once.
+   */
+  private async postWithTimeout(batch: Batch): Promise<PostResult> {
+    const ctrl = new AbortController();
+    let timer: unknown = null;
+    const timeout = new Promise<PostResult>((resolve) => {
+      timer = this.o.timers.setTimeout(() => {
+        ctrl.abort();
+        resolve({ kind: "retry", reason: `no answer in ${Math.round(this.o.timeoutMs / 1000)} s` });
+      }, this.o.timeoutMs);
+    });
+    try {
+      return await Promise.race([this.o.post(batch, ctrl.signal), timeout]);
+    } catch (e) {
+      return { kind: "retry", reason: e instanceof Error ? e.message : String(e) };
+    } finally {
+      this.o.timers.clearTimeout(timer);
+    }
   }
 
   private async refreshCount(): Promise<void> {
