@@ -197,6 +197,7 @@ class EvaluationCreate(EvalSpec):
 
 class JobPublic(Public):
     id: int
+    project_id: int
     kind: str
     status: str
     name: str
@@ -259,6 +260,7 @@ class EvalTrialPublic(Public):
 
 class EvaluationPublic(Public):
     id: int
+    project_id: int
     model_id: int
     job_id: int | None
     status: str = "queued"
@@ -279,6 +281,7 @@ class EvaluationsPublic(BaseModel):
 
 class ModelPublic(Public):
     id: int
+    project_id: int
     name: str
     job_id: int | None
     snapshot_id: int | None
@@ -333,6 +336,7 @@ class GridGroup(BaseModel):
 
 class GridPublic(Public):
     id: int
+    project_id: int
     name: str
     spec: dict[str, object]
     created_at: datetime

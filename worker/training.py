@@ -164,6 +164,7 @@ def run_train(claim: Claim, sender: Any) -> dict[str, Any]:
                 model = TrainedModel(
                     name=job.name,
                     job_id=job.id,
+                    project_id=job.project_id,
                     snapshot_id=job.snapshot_id,
                     grid_id=job.grid_id,
                     config={

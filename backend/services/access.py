@@ -4,7 +4,9 @@ Another project's data answers 404, so ids do not leak what exists."""
 
 from __future__ import annotations
 
-from sqlalchemy import select
+from typing import Any
+
+from sqlalchemy import ColumnElement, select
 from sqlalchemy.orm import Session
 
 from backend.errors import ApiError, not_found
@@ -12,10 +14,14 @@ from backend.models import (
     DatasetSnapshot,
     Drive,
     DriveAssignment,
+    Evaluation,
+    Grid,
+    Job,
     LabelingPass,
     Project,
     ProjectMember,
     Role,
+    TrainedModel,
     User,
 )
 
@@ -97,3 +103,72 @@ def visible_project_ids(db: Session, user: User) -> list[int]:
     if user.role == Role.admin:
         return list(db.scalars(select(Project.id)))
     return list(db.scalars(select(ProjectMember.project_id).where(ProjectMember.user_id == user.id)))
+
+
+def project_scope(
+    db: Session, user: User, column: Any, project_id: int | None = None
+) -> list[ColumnElement[bool]]:
+    """WHERE clauses keeping a list to the projects the user is a member of (admins: all),
+    or to ``project_id`` alone (404 if the user cannot see it). ``column``: a project_id."""
+    if project_id is not None:
+        require_project(db, user, project_id)
+        return [column == project_id]
+    if user.role == Role.admin:
+        return []
+    return [column.in_(select(ProjectMember.project_id).where(ProjectMember.user_id == user.id))]
+
+
+def _in_project(db: Session, user: User, project_id: int, minimum: Role, what: str) -> None:
+    """404 (``what`` not found) unless a member; 403 if the role there is below ``minimum``."""
+    if project_role(db, user, project_id) is None:
+        raise not_found(what)
+    require_project(db, user, project_id, minimum)
+
+
+def require_snapshot_for(
+    db: Session, user: User, snapshot_id: int, *, field: str, minimum: Role
+) -> DatasetSnapshot:
+    """The snapshot a job or grid is created on, named by a request field: 404 naming the
+    field when it does not exist or is another project's; 403 below ``minimum`` there."""
+    snap = db.get(DatasetSnapshot, snapshot_id)
+    if snap is None or project_role(db, user, snap.project_id) is None:
+        msg = f"dataset snapshot {snapshot_id} not found"
+        raise ApiError(404, "not_found", f"{field}: {msg}", details=[{"field": field, "message": msg}])
+    require_project(db, user, snap.project_id, minimum)
+    return snap
+
+
+def require_job(
+    db: Session, user: User, job_id: int, minimum: Role = Role.viewer, *, for_update: bool = False
+) -> Job:
+    job = db.get(Job, job_id, with_for_update=for_update)
+    if job is None:
+        raise not_found(f"job {job_id}")
+    _in_project(db, user, job.project_id, minimum, f"job {job_id}")
+    return job
+
+
+def require_grid(db: Session, user: User, grid_id: int, minimum: Role = Role.viewer) -> Grid:
+    grid = db.get(Grid, grid_id)
+    if grid is None:
+        raise not_found(f"grid {grid_id}")
+    _in_project(db, user, grid.project_id, minimum, f"grid {grid_id}")
+    return grid
+
+
+def require_model(db: Session, user: User, model_id: int, minimum: Role = Role.viewer) -> TrainedModel:
+    model = db.get(TrainedModel, model_id)
+    if model is None:
+        raise not_found(f"model {model_id}")
+    _in_project(db, user, model.project_id, minimum, f"model {model_id}")
+    return model
+
+
+def require_evaluation(
+    db: Session, user: User, evaluation_id: int, minimum: Role = Role.viewer
+) -> Evaluation:
+    ev = db.get(Evaluation, evaluation_id)
+    if ev is None:
+        raise not_found(f"evaluation {evaluation_id}")
+    _in_project(db, user, ev.project_id, minimum, f"evaluation {evaluation_id}")
+    return ev

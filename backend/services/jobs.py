@@ -18,7 +18,7 @@ from pydantic import ValidationError
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from backend.errors import ApiError, not_found
+from backend.errors import ApiError
 from backend.models import (
     TERMINAL_JOB_STATUSES,
     DatasetSnapshot,
@@ -68,14 +68,12 @@ def apply_eval_preset(spec: EvalSpec, preset: str | None) -> EvalSpec:
 def check_snapshot(
     db: Session, snapshot_id: int, *, field: str = "body.config.snapshot_id"
 ) -> DatasetSnapshot:
+    """The snapshot exists and is ready. Who may use it is the caller's check
+    (:func:`backend.services.access.require_snapshot_for`), which answers the same 404."""
     snap = db.get(DatasetSnapshot, snapshot_id)
     if snap is None:
-        raise ApiError(
-            422,
-            "validation_error",
-            f"{field}: dataset snapshot {snapshot_id} does not exist",
-            details=[{"field": field, "message": f"dataset snapshot {snapshot_id} does not exist"}],
-        )
+        msg = f"dataset snapshot {snapshot_id} not found"
+        raise ApiError(404, "not_found", f"{field}: {msg}", details=[{"field": field, "message": msg}])
     if snap.status != "ready":
         msg = f"dataset snapshot {snapshot_id} is {snap.status}, not ready"
         raise ApiError(422, "validation_error", f"{field}: {msg}", details=[{"field": field, "message": msg}])
@@ -90,10 +88,12 @@ def create_train_job(
     evaluate: Sequence[EvalSpec] = (),
     name: str = "",
     user_id: int | None = None,
-    grid_id: int | None = None,
+    grid: Grid | None = None,
     max_attempts: int = DEFAULT_MAX_ATTEMPTS,
 ) -> Job:
-    check_snapshot(db, config.snapshot_id)
+    snap = check_snapshot(db, config.snapshot_id)
+    if grid is not None and grid.project_id != snap.project_id:  # cannot happen: one base snapshot
+        raise ValueError(f"grid {grid.id} and snapshot {snap.id} are in different projects")
     doc = config.model_dump()
     doc["evaluate"] = [s.model_dump() for s in evaluate]
     job = Job(
@@ -101,8 +101,9 @@ def create_train_job(
         status=JobStatus.queued,
         name=name or default_train_name(config),
         config=doc,
+        project_id=snap.project_id,
         snapshot_id=config.snapshot_id,
-        grid_id=grid_id,
+        grid_id=grid.id if grid is not None else None,
         queue=QUEUE_FOR_KIND[JobKind.train],
         celery_task_id=str(uuid.uuid4()),
         max_attempts=max_attempts,
@@ -134,6 +135,7 @@ def create_eval_job(
         status=JobStatus.queued,
         name=f"evaluate model {model.id} on {spec.simulator}/{spec.track}",
         config={"model_id": model.id, **spec.model_dump()},
+        project_id=model.project_id,
         snapshot_id=None,
         grid_id=grid_id,
         parent_id=parent_id,
@@ -146,6 +148,7 @@ def create_eval_job(
     db.add(job)
     db.flush()
     ev = Evaluation(
+        project_id=model.project_id,
         model_id=model.id,
         job_id=job.id,
         simulator=spec.simulator,
@@ -182,13 +185,6 @@ def requeue(db: Session, job: Job, *, message: str) -> Job:
 
 
 # -- cancel --------------------------------------------------------------------------------
-def get_job(db: Session, job_id: int) -> Job:
-    job = db.get(Job, job_id)
-    if job is None:
-        raise not_found(f"job {job_id}")
-    return job
-
-
 def cancel_job(db: Session, job: Job, *, sender: Any = None) -> Job:
     """A queued job is cancelled at once; a running one gets the flag its task checks between
     steps (through its heartbeat) and ends as cancelled within a heartbeat."""
@@ -241,14 +237,17 @@ def create_grid(db: Session, *, body: GridCreate, user_id: int | None = None) ->
         raise ApiError(
             422, "validation_error", f"body.axes: {msg}", details=[{"field": "body.axes", "message": msg}]
         )
-    check_snapshot(db, body.base.snapshot_id, field="body.base.snapshot_id")
+    snap = check_snapshot(db, body.base.snapshot_id, field="body.base.snapshot_id")
     specs = [apply_eval_preset(s, body.preset) for s in body.evaluate]
     grid = Grid(
-        name=body.name or f"grid of {len(configs)}", spec=body.model_dump(mode="json"), created_by_id=user_id
+        project_id=snap.project_id,
+        name=body.name or f"grid of {len(configs)}",
+        spec=body.model_dump(mode="json"),
+        created_by_id=user_id,
     )
     db.add(grid)
     db.flush()
-    jobs = [create_train_job(db, config=c, evaluate=specs, user_id=user_id, grid_id=grid.id) for c in configs]
+    jobs = [create_train_job(db, config=c, evaluate=specs, user_id=user_id, grid=grid) for c in configs]
     return grid, jobs
 
 

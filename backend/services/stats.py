@@ -11,7 +11,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from sqlalchemy import func, select
+from sqlalchemy import ColumnElement, func, select
 from sqlalchemy.orm import Session
 
 from backend.models import (
@@ -406,15 +406,23 @@ def _spread(values: Sequence[float]) -> dict[str, float] | None:
     }
 
 
-def leaderboard(db: Session, *, simulator: str | None = None, track: str | None = None) -> dict[str, Any]:
+def leaderboard(
+    db: Session,
+    *,
+    simulator: str | None = None,
+    track: str | None = None,
+    scope: Sequence[ColumnElement[bool]] = (),
+) -> dict[str, Any]:
     """Per model and track: every finished evaluation's trials pooled (mean, std, min, max of
     each metric), best mean time lasted first. ``groups`` pools the training runs (seeds) of
-    the same configuration the paper's way: the spread of the runs' mean time lasted."""
+    the same configuration the paper's way: the spread of the runs' mean time lasted.
+    ``scope``: filters on Evaluation (the projects the caller may see)."""
     q = (
         select(Evaluation, TrainedModel)
         .join(TrainedModel, TrainedModel.id == Evaluation.model_id)
         .outerjoin(Job, Job.id == Evaluation.job_id)
         .where((Evaluation.job_id.is_(None)) | (Job.status == JobStatus.succeeded))
+        .where(*scope)
         .order_by(Evaluation.id)
     )
     if simulator:

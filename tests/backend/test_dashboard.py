@@ -164,7 +164,16 @@ def test_feedback_histogram_before_and_after_the_snapshot(admin):
     assert admin.get("/api/datasets/999/histogram").status_code == 404
 
 
-def _model(db, name: str, seed: int, times: list[float], *, loss="scalar", status=JobStatus.succeeded) -> int:
+def _model(
+    db,
+    project_id: int,
+    name: str,
+    seed: int,
+    times: list[float],
+    *,
+    loss="scalar",
+    status=JobStatus.succeeded,
+) -> int:
     cfg = {
         "loss": loss,
         "alpha": 1.0,
@@ -175,6 +184,7 @@ def _model(db, name: str, seed: int, times: list[float], *, loss="scalar", statu
         "seed": seed,
     }
     m = TrainedModel(
+        project_id=project_id,
         name=name,
         config=cfg,
         metrics={"final": {"val_loss": 0.1, "cloning_error_deg": 2.5}},
@@ -182,10 +192,19 @@ def _model(db, name: str, seed: int, times: list[float], *, loss="scalar", statu
     )
     db.add(m)
     db.flush()
-    job = Job(kind=JobKind.evaluate, status=status, config={"model_id": m.id}, queue="eval")
+    job = Job(
+        project_id=project_id, kind=JobKind.evaluate, status=status, config={"model_id": m.id}, queue="eval"
+    )
     db.add(job)
     db.flush()
-    ev = Evaluation(model_id=m.id, job_id=job.id, simulator="lanefollow", track="oval", trials=len(times))
+    ev = Evaluation(
+        project_id=project_id,
+        model_id=m.id,
+        job_id=job.id,
+        simulator="lanefollow",
+        track="oval",
+        trials=len(times),
+    )
     db.add(ev)
     db.flush()
     for i, t in enumerate(times):
@@ -206,10 +225,11 @@ def _model(db, name: str, seed: int, times: list[float], *, loss="scalar", statu
 
 
 def test_leaderboard_pools_trials_per_model_and_runs_per_config(admin, db):
-    a = _model(db, "scalar-0", 0, [100.0, 120.0])
-    b = _model(db, "scalar-1", 1, [80.0, 100.0])
-    bc = _model(db, "bc-0", 0, [60.0, 80.0, 70.0], loss="scalar-bc")
-    _model(db, "broken", 0, [500.0], status=JobStatus.failed)  # never shown
+    pid = admin.project_id
+    a = _model(db, pid, "scalar-0", 0, [100.0, 120.0])
+    b = _model(db, pid, "scalar-1", 1, [80.0, 100.0])
+    bc = _model(db, pid, "bc-0", 0, [60.0, 80.0, 70.0], loss="scalar-bc")
+    _model(db, pid, "broken", 0, [500.0], status=JobStatus.failed)  # never shown
     r = admin.get("/api/leaderboard")
     assert r.status_code == 200, r.text
     lb = r.json()

@@ -12,6 +12,7 @@ from pydantic import BaseModel, Field
 from backend.api.deps import CurrentUser, SessionDep
 from backend.api.routes.drives import storage_of
 from backend.errors import ApiError
+from backend.models import Evaluation
 from backend.services import access, stats
 from backend.services import feedback as feedback_service
 
@@ -217,8 +218,16 @@ def dataset_histogram(
 
 @router.get("/leaderboard", response_model=LeaderboardPublic)
 def leaderboard(
-    db: SessionDep, user: CurrentUser, simulator: str | None = None, track: str | None = None
+    db: SessionDep,
+    user: CurrentUser,
+    simulator: str | None = None,
+    track: str | None = None,
+    project_id: int | None = None,
 ) -> LeaderboardPublic:
     """Finished evaluations per model and track (trials pooled), and per configuration over
-    its training runs (the paper's error bars)."""
-    return LeaderboardPublic.model_validate(stats.leaderboard(db, simulator=simulator, track=track))
+    its training runs (the paper's error bars): of the projects you are a member of, or of
+    ``project_id``."""
+    scope = access.project_scope(db, user, Evaluation.project_id, project_id)
+    return LeaderboardPublic.model_validate(
+        stats.leaderboard(db, simulator=simulator, track=track, scope=scope)
+    )

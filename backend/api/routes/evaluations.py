@@ -13,6 +13,7 @@ from backend.api.deps import CurrentUser, SessionDep
 from backend.errors import not_found
 from backend.models import EvalTrial, Evaluation, Job
 from backend.schemas import EvalTrialPublic, EvaluationPublic
+from backend.services import access
 from backend.storage import Storage
 
 router = APIRouter(prefix="/evaluations", tags=["evaluations"])
@@ -34,10 +35,7 @@ def evaluation_public(db: Session, ev: Evaluation, *, trials: bool = True) -> Ev
 
 @router.get("/{evaluation_id}", response_model=EvaluationPublic)
 def read_evaluation(evaluation_id: int, db: SessionDep, user: CurrentUser) -> EvaluationPublic:
-    ev = db.get(Evaluation, evaluation_id)
-    if ev is None:
-        raise not_found(f"evaluation {evaluation_id}")
-    return evaluation_public(db, ev)
+    return evaluation_public(db, access.require_evaluation(db, user, evaluation_id))
 
 
 @router.get("/{evaluation_id}/trials/{trial}/video", response_class=Response)
@@ -45,6 +43,7 @@ def trial_video(
     evaluation_id: int, trial: int, request: Request, db: SessionDep, user: CurrentUser
 ) -> Response:
     """The trial's VP8 WebM (seekable: local storage answers Range requests)."""
+    access.require_evaluation(db, user, evaluation_id)
     row = db.scalar(
         select(EvalTrial).where(EvalTrial.evaluation_id == evaluation_id, EvalTrial.trial == trial)
     )

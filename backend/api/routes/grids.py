@@ -8,9 +8,9 @@ from sqlalchemy import select
 
 from backend.api.deps import AnnotatorUser, CurrentUser, SessionDep
 from backend.api.routes.jobs import job_public, queue_committed
-from backend.errors import not_found
-from backend.models import TERMINAL_JOB_STATUSES, Grid, Job
+from backend.models import TERMINAL_JOB_STATUSES, Grid, Job, Role
 from backend.schemas import GridCreate, GridGroup, GridPublic, GridsPublic
+from backend.services import access
 from backend.services import jobs as service
 
 router = APIRouter(prefix="/grids", tags=["grids"])
@@ -27,14 +27,20 @@ def grid_public(db: SessionDep, grid: Grid, *, details: bool = True) -> GridPubl
 
 @router.post("", response_model=GridPublic, status_code=201)
 def create_grid(body: GridCreate, request: Request, db: SessionDep, user: AnnotatorUser) -> GridPublic:
+    """Needs the annotator role in the base snapshot's project; the grid belongs to it."""
+    access.require_snapshot_for(
+        db, user, body.base.snapshot_id, field="body.base.snapshot_id", minimum=Role.annotator
+    )
     grid, jobs = service.create_grid(db, body=body, user_id=user.id)
     queue_committed(request, db, jobs)
     return grid_public(db, grid)
 
 
 @router.get("", response_model=GridsPublic)
-def list_grids(db: SessionDep, user: CurrentUser) -> GridsPublic:
-    grids = db.scalars(select(Grid).order_by(Grid.id.desc())).all()
+def list_grids(db: SessionDep, user: CurrentUser, project_id: int | None = None) -> GridsPublic:
+    """The grids of the projects you are a member of (or of ``project_id``), newest first."""
+    scope = access.project_scope(db, user, Grid.project_id, project_id)
+    grids = db.scalars(select(Grid).where(*scope).order_by(Grid.id.desc())).all()
     return GridsPublic(items=[grid_public(db, g, details=False) for g in grids])
 
 
@@ -42,18 +48,15 @@ def list_grids(db: SessionDep, user: CurrentUser) -> GridsPublic:
 def read_grid(grid_id: int, db: SessionDep, user: CurrentUser) -> GridPublic:
     """Jobs and results grouped by the varying axes (seeds pooled): per track, the spread of
     the models' mean time lasted and of all trials."""
-    grid = db.get(Grid, grid_id)
-    if grid is None:
-        raise not_found(f"grid {grid_id}")
+    grid = access.require_grid(db, user, grid_id)
     return grid_public(db, grid)
 
 
 @router.post("/{grid_id}/cancel", response_model=GridPublic)
 def cancel_grid(grid_id: int, request: Request, db: SessionDep, user: AnnotatorUser) -> GridPublic:
-    """Cancel every unfinished job of the grid (its evaluations included)."""
-    grid = db.get(Grid, grid_id)
-    if grid is None:
-        raise not_found(f"grid {grid_id}")
+    """Cancel every unfinished job of the grid (its evaluations included). Needs the
+    annotator role in the grid's project."""
+    grid = access.require_grid(db, user, grid_id, Role.annotator)
     for job in db.scalars(select(Job).where(Job.grid_id == grid_id).with_for_update()).all():
         if job.status not in TERMINAL_JOB_STATUSES:
             service.cancel_job(db, job, sender=request.app.state.celery)

@@ -10,8 +10,9 @@ from sqlalchemy.orm import Session
 
 from backend.api.deps import AnnotatorUser, CurrentUser, SessionDep
 from backend.errors import ApiError
-from backend.models import Job, JobKind, JobMetric, JobStatus
+from backend.models import Job, JobKind, JobMetric, JobStatus, Role
 from backend.schemas import JobCreate, JobMetricPublic, JobMetricsPublic, JobPublic, JobsPublic
+from backend.services import access
 from backend.services import jobs as service
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
@@ -45,7 +46,11 @@ def queue_committed(request: Request, db: Session, jobs: list[Job]) -> None:
 
 @router.post("", response_model=JobPublic, status_code=201)
 def create_job(body: JobCreate, request: Request, db: SessionDep, user: AnnotatorUser) -> JobPublic:
-    """Queue a training job; the evaluations in ``evaluate`` are queued when it succeeds."""
+    """Queue a training job; the evaluations in ``evaluate`` are queued when it succeeds.
+    Needs the annotator role in the snapshot's project; the job belongs to that project."""
+    access.require_snapshot_for(
+        db, user, body.config.snapshot_id, field="body.config.snapshot_id", minimum=Role.annotator
+    )
     config = service.apply_preset(body.config, body.preset)
     specs = [service.apply_eval_preset(s, body.preset) for s in body.evaluate]
     job = service.create_train_job(db, config=config, evaluate=specs, name=body.name, user_id=user.id)
@@ -60,11 +65,12 @@ def list_jobs(
     status: JobStatus | None = None,
     kind: JobKind | None = None,
     grid_id: int | None = None,
+    project_id: int | None = None,
     limit: Annotated[int, Query(ge=1, le=500)] = 100,
     offset: Annotated[int, Query(ge=0)] = 0,
 ) -> JobsPublic:
-    """Newest first."""
-    filters = []
+    """Newest first; the jobs of the projects you are a member of (or of ``project_id``)."""
+    filters = access.project_scope(db, user, Job.project_id, project_id)
     if status is not None:
         filters.append(Job.status == status)
     if kind is not None:
@@ -77,7 +83,7 @@ def list_jobs(
 
 @router.get("/{job_id}", response_model=JobPublic)
 def read_job(job_id: int, db: SessionDep, user: CurrentUser) -> JobPublic:
-    return job_public(service.get_job(db, job_id))
+    return job_public(access.require_job(db, user, job_id))
 
 
 @router.get("/{job_id}/metrics", response_model=JobMetricsPublic)
@@ -90,7 +96,7 @@ def read_job_metrics(
     limit: Annotated[int, Query(ge=1, le=10000)] = 5000,
 ) -> JobMetricsPublic:
     """The job's metric history: throttled step rows and one row per epoch end."""
-    service.get_job(db, job_id)
+    access.require_job(db, user, job_id)
     q = select(JobMetric).where(JobMetric.job_id == job_id, JobMetric.id > after_id)
     if kind is not None:
         q = q.where(JobMetric.kind == kind)
@@ -101,10 +107,9 @@ def read_job_metrics(
 @router.post("/{job_id}/cancel", response_model=JobPublic)
 def cancel_job(job_id: int, request: Request, db: SessionDep, user: AnnotatorUser) -> JobPublic:
     """A queued job is cancelled at once; a running one stops at its next step check
-    (within a heartbeat) and ends as cancelled. 409 if it has already finished."""
-    job = db.get(Job, job_id, with_for_update=True)
-    if job is None:
-        raise ApiError(404, "not_found", f"job {job_id} not found")
+    (within a heartbeat) and ends as cancelled. 409 if it has already finished.
+    Needs the annotator role in the job's project."""
+    job = access.require_job(db, user, job_id, Role.annotator, for_update=True)
     service.cancel_job(db, job, sender=request.app.state.celery)
     db.commit()
     return job_public(job)

@@ -14,7 +14,7 @@ from backend.api.deps import AnnotatorUser, CurrentUser, SessionDep
 from backend.api.routes.evaluations import evaluation_public
 from backend.api.routes.jobs import queue_committed
 from backend.errors import not_found
-from backend.models import Evaluation, TrainedModel
+from backend.models import Evaluation, Role, TrainedModel
 from backend.schemas import (
     EvalSpec,
     EvaluationCreate,
@@ -23,22 +23,20 @@ from backend.schemas import (
     ModelPublic,
     ModelsPublic,
 )
+from backend.services import access
 from backend.services import jobs as service
 from backend.storage import Storage
 
 router = APIRouter(prefix="/models", tags=["models"])
 
 
-def _get(db: SessionDep, model_id: int) -> TrainedModel:
-    model = db.get(TrainedModel, model_id)
-    if model is None:
-        raise not_found(f"model {model_id}")
-    return model
-
-
 @router.get("", response_model=ModelsPublic)
-def list_models(db: SessionDep, user: CurrentUser, grid_id: int | None = None) -> ModelsPublic:
-    q = select(TrainedModel).order_by(TrainedModel.id.desc())
+def list_models(
+    db: SessionDep, user: CurrentUser, grid_id: int | None = None, project_id: int | None = None
+) -> ModelsPublic:
+    """The models of the projects you are a member of (or of ``project_id``), newest first."""
+    scope = access.project_scope(db, user, TrainedModel.project_id, project_id)
+    q = select(TrainedModel).where(*scope).order_by(TrainedModel.id.desc())
     if grid_id is not None:
         q = q.where(TrainedModel.grid_id == grid_id)
     return ModelsPublic(items=[ModelPublic.model_validate(m) for m in db.scalars(q).all()])
@@ -47,7 +45,7 @@ def list_models(db: SessionDep, user: CurrentUser, grid_id: int | None = None) -
 @router.get("/{model_id}", response_model=ModelPublic)
 def read_model(model_id: int, db: SessionDep, user: CurrentUser) -> ModelPublic:
     """The model with its config, metrics history and every evaluation (per track)."""
-    model = _get(db, model_id)
+    model = access.require_model(db, user, model_id)
     out = ModelPublic.model_validate(model)
     evs = db.scalars(select(Evaluation).where(Evaluation.model_id == model.id).order_by(Evaluation.id)).all()
     out.evaluations = [evaluation_public(db, e, trials=False) for e in evs]
@@ -57,7 +55,7 @@ def read_model(model_id: int, db: SessionDep, user: CurrentUser) -> ModelPublic:
 @router.get("/{model_id}/artifact", response_class=Response)
 def download_model(model_id: int, request: Request, db: SessionDep, user: CurrentUser) -> Response:
     """A zip of the exported model (model.pt + config.json) for ``backseat.policy.load_policy``."""
-    model = _get(db, model_id)
+    model = access.require_model(db, user, model_id)
     storage = Storage.from_settings(request.app.state.settings)
     base = storage.path(model.artifact_key).rstrip("/")
     files = sorted(storage.fs.find(base))
@@ -77,7 +75,7 @@ def download_model(model_id: int, request: Request, db: SessionDep, user: Curren
 
 @router.get("/{model_id}/evaluations", response_model=EvaluationsPublic)
 def list_model_evaluations(model_id: int, db: SessionDep, user: CurrentUser) -> EvaluationsPublic:
-    _get(db, model_id)
+    access.require_model(db, user, model_id)
     evs = db.scalars(select(Evaluation).where(Evaluation.model_id == model_id).order_by(Evaluation.id)).all()
     return EvaluationsPublic(items=[evaluation_public(db, e) for e in evs])
 
@@ -86,8 +84,9 @@ def list_model_evaluations(model_id: int, db: SessionDep, user: CurrentUser) -> 
 def evaluate_model(
     model_id: int, body: EvaluationCreate, request: Request, db: SessionDep, user: AnnotatorUser
 ) -> EvaluationPublic:
-    """Queue an evaluation of the model on a simulator and track (N trials, default 8)."""
-    model = _get(db, model_id)
+    """Queue an evaluation of the model on a simulator and track (N trials, default 8).
+    Needs the annotator role in the model's project."""
+    model = access.require_model(db, user, model_id, Role.annotator)
     spec = service.apply_eval_preset(
         EvalSpec.model_validate(body.model_dump(exclude={"preset"})), body.preset
     )

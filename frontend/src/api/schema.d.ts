@@ -464,10 +464,16 @@ export interface paths {
             path?: never;
             cookie?: never;
         };
-        /** List Grids */
+        /**
+         * List Grids
+         * @description The grids of the projects you are a member of (or of ``project_id``), newest first.
+         */
         get: operations["grids-list_grids"];
         put?: never;
-        /** Create Grid */
+        /**
+         * Create Grid
+         * @description Needs the annotator role in the base snapshot's project; the grid belongs to it.
+         */
         post: operations["grids-create_grid"];
         delete?: never;
         options?: never;
@@ -507,7 +513,8 @@ export interface paths {
         put?: never;
         /**
          * Cancel Grid
-         * @description Cancel every unfinished job of the grid (its evaluations included).
+         * @description Cancel every unfinished job of the grid (its evaluations included). Needs the
+         *     annotator role in the grid's project.
          */
         post: operations["grids-cancel_grid"];
         delete?: never;
@@ -546,13 +553,14 @@ export interface paths {
         };
         /**
          * List Jobs
-         * @description Newest first.
+         * @description Newest first; the jobs of the projects you are a member of (or of ``project_id``).
          */
         get: operations["jobs-list_jobs"];
         put?: never;
         /**
          * Create Job
          * @description Queue a training job; the evaluations in ``evaluate`` are queued when it succeeds.
+         *     Needs the annotator role in the snapshot's project; the job belongs to that project.
          */
         post: operations["jobs-create_job"];
         delete?: never;
@@ -591,6 +599,7 @@ export interface paths {
          * Cancel Job
          * @description A queued job is cancelled at once; a running one stops at its next step check
          *     (within a heartbeat) and ends as cancelled. 409 if it has already finished.
+         *     Needs the annotator role in the job's project.
          */
         post: operations["jobs-cancel_job"];
         delete?: never;
@@ -629,7 +638,8 @@ export interface paths {
         /**
          * Leaderboard
          * @description Finished evaluations per model and track (trials pooled), and per configuration over
-         *     its training runs (the paper's error bars).
+         *     its training runs (the paper's error bars): of the projects you are a member of, or of
+         *     ``project_id``.
          */
         get: operations["dashboard-leaderboard"];
         put?: never;
@@ -712,7 +722,10 @@ export interface paths {
             path?: never;
             cookie?: never;
         };
-        /** List Models */
+        /**
+         * List Models
+         * @description The models of the projects you are a member of (or of ``project_id``), newest first.
+         */
         get: operations["models-list_models"];
         put?: never;
         post?: never;
@@ -775,6 +788,7 @@ export interface paths {
         /**
          * Evaluate Model
          * @description Queue an evaluation of the model on a simulator and track (N trials, default 8).
+         *     Needs the annotator role in the model's project.
          */
         post: operations["models-evaluate_model"];
         delete?: never;
@@ -1840,6 +1854,8 @@ export interface components {
             max_seconds: number | null;
             /** Model Id */
             model_id: number;
+            /** Project Id */
+            project_id: number;
             /** Seed */
             seed: number;
             /** Simulator */
@@ -2078,6 +2094,8 @@ export interface components {
             jobs?: components["schemas"]["JobPublic"][];
             /** Name */
             name: string;
+            /** Project Id */
+            project_id: number;
             /** Spec */
             spec: {
                 [key: string]: unknown;
@@ -2237,6 +2255,8 @@ export interface components {
             parent_id: number | null;
             /** Progress */
             progress: number;
+            /** Project Id */
+            project_id: number;
             /** Queue */
             queue: string;
             /** Result */
@@ -2451,6 +2471,8 @@ export interface components {
             };
             /** Name */
             name: string;
+            /** Project Id */
+            project_id: number;
             /** Snapshot Id */
             snapshot_id: number | null;
         };
@@ -4310,7 +4332,9 @@ export interface operations {
     };
     "grids-list_grids": {
         parameters: {
-            query?: never;
+            query?: {
+                project_id?: number | null;
+            };
             header?: never;
             path?: never;
             cookie?: never;
@@ -4602,6 +4626,7 @@ export interface operations {
                 status?: components["schemas"]["JobStatus"] | null;
                 kind?: components["schemas"]["JobKind"] | null;
                 grid_id?: number | null;
+                project_id?: number | null;
                 limit?: number;
                 offset?: number;
             };
@@ -4902,6 +4927,7 @@ export interface operations {
             query?: {
                 simulator?: string | null;
                 track?: string | null;
+                project_id?: number | null;
             };
             header?: never;
             path?: never;
@@ -5248,6 +5274,7 @@ export interface operations {
         parameters: {
             query?: {
                 grid_id?: number | null;
+                project_id?: number | null;
             };
             header?: never;
             path?: never;
@@ -6054,6 +6081,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
+                    "application/vnd.apache.parquet": unknown;
                     "application/x-ndjson": unknown;
                     "application/x-tar": unknown;
                     "text/csv": unknown;
