@@ -3,6 +3,8 @@ for each role, including a user of another project (404: ids do not leak) and an
 
 from __future__ import annotations
 
+from typing import Any
+
 from fastapi.testclient import TestClient
 
 from backend.models import Role
@@ -38,6 +40,42 @@ def test_access_matrix(app, login, tmp_path):
     )
     ds = admin.post(f"/api/projects/{pid}/datasets", json={"name": "d", "fps": None}).json()["id"]
 
+    cases = drive_cases(pid=pid, did=did, ann_pass=ann_pass, ds=ds, ids=ids, zipped=zipped)
+    clients = {"admin": admin, "annotator": ann, "viewer": viewer, "outsider": outsider, "anonymous": anon}
+    covered = set()
+    failures = []
+    seq = 10
+    for method, path, kw, expect in cases:
+        covered.add((method, path.split("?")[0]))
+        for role in ROLES:
+            seq += 1
+            args = dict(kw or {})
+            if "json" in args:
+                args["json"] = {
+                    k: (int(v.format(seq=seq)) if v == "{seq}" else v.format(role=role))
+                    if isinstance(v, str)
+                    else v
+                    for k, v in args["json"].items()
+                }
+            r = clients[role].request(method, path, **args)
+            want = expect[role]
+            ok = 200 <= r.status_code < 300 if want == OK else r.status_code == want
+            if not ok:
+                failures.append(f"{role:9} {method} {path}: {r.status_code} (want {want}) {r.text[:120]}")
+    assert not failures, "\n".join(failures)
+    # every route of these modules is in the matrix
+    tags = ("drives", "frames", "labels", "feedback", "datasets", "export", "members")
+    routes = {(m, path) for m, path, t in api_routes(app) if t and t[0] in tags}
+    assert len(routes) > 30
+    norm = {(m, _template(p)) for m, p in covered}
+    assert routes <= norm, sorted(routes - norm)
+    anon.close()
+
+
+def drive_cases(
+    *, pid: int, did: int, ann_pass: int, ds: int, ids: dict[str, int], zipped: bytes
+) -> list[tuple[str, str, dict[str, Any] | None, dict[str, Any]]]:
+    """(method, path, request keywords, expected status per role) of this matrix."""
     members_read = {"admin": OK, "annotator": OK, "viewer": OK, "outsider": 404, "anonymous": 401}
     admin_only = {"admin": OK, "annotator": 403, "viewer": 403, "outsider": 404, "anonymous": 401}
     labelers = {"admin": OK, "annotator": OK, "viewer": 403, "outsider": 404, "anonymous": 401}
@@ -95,39 +133,29 @@ def test_access_matrix(app, login, tmp_path):
         ("POST", "/api/projects", {"json": {"name": "new-{role}"}}, admin_only | {"outsider": 403}),
         ("DELETE", f"/api/drives/{did}", None, admin_only),  # last: soft-deletes the labeled drive
     ]
-    clients = {"admin": admin, "annotator": ann, "viewer": viewer, "outsider": outsider, "anonymous": anon}
-    covered = set()
-    failures = []
-    seq = 10
-    for method, path, kw, expect in cases:
-        covered.add((method, path.split("?")[0]))
-        for role in ROLES:
-            seq += 1
-            args = dict(kw or {})
-            if "json" in args:
-                args["json"] = {
-                    k: (int(v.format(seq=seq)) if v == "{seq}" else v.format(role=role))
-                    if isinstance(v, str)
-                    else v
-                    for k, v in args["json"].items()
-                }
-            r = clients[role].request(method, path, **args)
-            want = expect[role]
-            ok = 200 <= r.status_code < 300 if want == OK else r.status_code == want
-            if not ok:
-                failures.append(f"{role:9} {method} {path}: {r.status_code} (want {want}) {r.text[:120]}")
-    assert not failures, "\n".join(failures)
-    # every route of these modules is in the matrix
-    routes = {
-        (m, r.path)
-        for r in app.routes
-        if getattr(r, "tags", None)
-        and r.tags[0] in ("drives", "frames", "labels", "feedback", "datasets", "export", "members")
-        for m in r.methods
-    }
-    norm = {(m, _template(p)) for m, p in covered}
-    assert {(m, p) for m, p in routes} <= norm, sorted({(m, p) for m, p in routes} - norm)
-    anon.close()
+    return cases
+
+
+def api_routes(app: Any) -> set[tuple[str, str, tuple[str, ...]]]:
+    """(method, path template, tags) of every route the app serves. FastAPI keeps included
+    routers nested (``app.routes`` holds one entry per router), so walk them; checked
+    against the OpenAPI paths so the walk cannot silently find nothing."""
+    out: set[tuple[str, str, tuple[str, ...]]] = set()
+
+    def walk(routes: Any) -> None:
+        for r in routes:
+            if hasattr(r, "effective_candidates"):
+                walk(r.effective_candidates())
+                continue
+            path = getattr(r, "path", None)
+            for m in getattr(r, "methods", None) or ():
+                if path is not None and m != "HEAD":
+                    out.add((m, path, tuple(getattr(r, "tags", None) or ())))
+
+    walk(app.routes)
+    documented = {(m.upper(), p) for p, ops in app.openapi()["paths"].items() for m in ops}
+    assert documented <= {(m, p) for m, p, _ in out}, sorted(documented - {(m, p) for m, p, _ in out})
+    return out
 
 
 def _template(path: str) -> str:
@@ -143,6 +171,13 @@ def _template(path: str) -> str:
         "assignments": "{user_id}",
         "members": "{user_id}",
         "frames": "{index}",
+        "users": "{user_id}",
+        "tokens": "{token_id}",
+        "jobs": "{job_id}",
+        "grids": "{grid_id}",
+        "models": "{model_id}",
+        "evaluations": "{evaluation_id}",
+        "trials": "{trial}",
     }
     out = []
     for i, p in enumerate(parts):
