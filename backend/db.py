@@ -40,7 +40,10 @@ def make_engine(url: str) -> Engine:
             conn.exec_driver_sql("BEGIN IMMEDIATE" if immediate else "BEGIN")
 
         return engine
-    return create_engine(url, pool_pre_ping=True, pool_size=10, max_overflow=20)
+    # Per process: with several uvicorn and Celery processes the total must stay under the
+    # server's max_connections (PostgreSQL's default is 100); a request that waits longer
+    # than pool_timeout for a connection gets a 503 with Retry-After (backend.errors).
+    return create_engine(url, pool_pre_ping=True, pool_size=5, max_overflow=10, pool_timeout=10)
 
 
 @lru_cache

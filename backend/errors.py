@@ -14,6 +14,7 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from sqlalchemy.exc import DataError, OperationalError
+from sqlalchemy.exc import TimeoutError as PoolTimeout
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 
@@ -108,8 +109,11 @@ def install_error_handlers(app: FastAPI) -> None:
             raise exc
         return JSONResponse(error_body(full.code, full.message), full.status, headers=full.headers)
 
+    # The database is down or locked (OperationalError), or every pooled connection is busy
+    # (PoolTimeout): tell the client to retry rather than a bare 500.
+    @app.exception_handler(PoolTimeout)
     @app.exception_handler(OperationalError)
-    async def _db_down(_req: Request, exc: OperationalError) -> JSONResponse:
+    async def _db_down(_req: Request, exc: Exception) -> JSONResponse:
         # The database is unreachable or locked: tell the client to retry rather than a bare 500.
         return JSONResponse(
             error_body("database_unavailable", "the database is unavailable; retry shortly"),

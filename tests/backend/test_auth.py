@@ -129,3 +129,20 @@ def test_ids_beyond_the_database_range_are_a_422_not_a_500(login):
     c = login("ann")
     r = c.delete("/api/tokens/9223372036854775808")
     assert r.status_code == 422 and r.json()["error"]["code"] == "validation_error"
+
+
+def test_an_exhausted_connection_pool_is_a_503_with_retry_after(app, client):
+    from sqlalchemy.exc import TimeoutError as PoolTimeout
+
+    from backend.api import deps
+
+    def busy():  # what SQLAlchemy raises when no pooled connection frees up in time
+        raise PoolTimeout("QueuePool limit of size 5 overflow 10 reached")
+
+    app.dependency_overrides[deps.get_db] = busy
+    try:
+        r = client.get("/api/auth/me", headers={"Authorization": "Bearer x"})
+    finally:
+        app.dependency_overrides.clear()
+    assert r.status_code == 503 and r.headers["Retry-After"]
+    assert r.json()["error"]["code"] == "database_unavailable"
