@@ -10,9 +10,15 @@ the road) would steer from the same pose, and holds a correction toward it:
 with a reaction ``delay``, first-order smoothing ``smoothing_s`` (a hand does not jump),
 Ornstein–Uhlenbeck noise of std ``noise_deg`` and the device's range ``saturation_deg``
 (22°, the authors' wheel). Corrections follow the drive format's sign convention
-(positive = steer more to the right). ``gain`` defaults to 0.8, which puts the size of the
-corrections outside the 5° dead zone (mean ≈ 9–10° on the scripted swerve and lane-change
-drives of a paper-like track) at the authors' real labels' (mean ≈ 7–10° where non-zero).
+(positive = steer more to the right). The optimal steering is judged with a longer look-ahead
+(``lookahead_s`` = 1.5 s) than the demonstrators drive with: a person in the back seat cares
+where the car is heading, not its next metre.
+
+Defaults (gain 1.3, delay 0.8 s, smoothing 0.3 s, look-ahead 1.5 s, noise 1°) are calibrated
+against the authors' real labels by ``bench/calibrate_labeler.py``: on the scripted swerve and
+lane-change drives recorded on their track (``reneg-unity``), the share of negative feedback
+per drive kind is within 5 percentage points of theirs and the mean |c| outside the 5° dead
+zone is 7–11° (theirs 9–14°); see ``bench/results/labeler_calibration.json``.
 
 Labels are per-annotator data, not part of the drive: :meth:`Annotator.label` returns an
 (N,) float32 array of degrees, one per frame of the drive.
@@ -27,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from backseat.drive import Drive
-from backseat.sim.demonstrators import optimal_theta
+from backseat.sim.demonstrators import pure_pursuit
 from backseat.sim.dynamics import VehicleParams
 from backseat.sim.track import Track
 
@@ -37,11 +43,11 @@ class Annotator:
     """Parameters of one synthetic annotator (all times in seconds, angles in degrees)."""
 
     name: str = "synthetic-0"
-    gain: float = 0.8
+    gain: float = 1.3
     """Correction per degree of steering error."""
-    delay_s: float = 0.3
+    delay_s: float = 0.8
     """Reaction delay: the correction at t answers the error at t − delay."""
-    smoothing_s: float = 0.15
+    smoothing_s: float = 0.3
     """Time constant of the hand's first-order smoothing."""
     noise_deg: float = 1.0
     """Stationary std of the correction's noise."""
@@ -51,6 +57,10 @@ class Annotator:
     """The device's range: corrections are clipped to ±this."""
     deadzone_deg: float = 0.0
     """Corrections with |c| at most this are recorded as 0 (the authors' first pass used 5°)."""
+    lookahead_s: float = 1.5
+    """How far ahead (seconds of travel) the annotator looks when judging where the car should
+    be heading: the optimal steering it compares against is pure pursuit to the middle of the
+    road with this look-ahead."""
     seed: int = 0
 
     def label(self, drive: Drive, track: Track, vehicle: VehicleParams | None = None) -> np.ndarray:
@@ -65,7 +75,9 @@ class Annotator:
             x, y, yaw = (float(v) for v in drive.pose[i])
             if hint is None:
                 hint = int(track.project(np.array([[x, y]])).index[0])
-            opt[i] = optimal_theta(track, x, y, yaw, float(drive.speed[i]), vehicle, hint=hint)
+            opt[i] = pure_pursuit(
+                track, x, y, yaw, float(drive.speed[i]), vehicle, lookahead_s=self.lookahead_s, hint=hint
+            )
             hint = int(track.project(np.array([[x, y]]), hint).index[0])
         err_deg = (opt - drive.theta.astype(np.float64)) * drive.theta_max_deg
         t = drive.t

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from backseat.drive import Drive
-from backseat.sim.demonstrators import make_driver, optimal_theta
+from backseat.sim.demonstrators import LOOKAHEAD_S, make_driver, optimal_theta
 from backseat.sim.labeler import Annotator, annotators, track_for_drive
 from backseat.sim.record import load_labels, record, save_labels
 
@@ -24,10 +24,12 @@ def test_corrections_point_toward_the_optimal_steering():
         [optimal_theta(track, *map(float, p), float(v)) for p, v in zip(drive.pose, drive.speed, strict=True)]
     )
     want = (opt - drive.theta) * drive.theta_max_deg
-    ideal = Annotator(delay_s=0.0, smoothing_s=0.0, noise_deg=0.0, gain=1.0)
+    ideal = Annotator(delay_s=0.0, smoothing_s=0.0, noise_deg=0.0, gain=1.0, lookahead_s=LOOKAHEAD_S)
     c = ideal.label(drive, track)
     assert np.allclose(c, np.clip(want, -22, 22), atol=1e-3)
     # a realistic annotator is late, smooth and noisy, but still points the same way
+    # (the default annotator judges with its own, longer look-ahead, and answers late)
+    want = Annotator(smoothing_s=0.0, noise_deg=0.0, gain=1.0).label(drive, track)
     c = Annotator().label(drive, track)
     big = np.abs(want) > 3
     assert np.mean(np.sign(c[big]) == np.sign(want[big])) > 0.8
