@@ -1,6 +1,7 @@
 """Faults while people label (issue 10), with real processes: the API server SIGKILLed and
-restarted under three annotators in real Chromium, the browser's network gone for 30 s, and
-a session that expires mid-labeling. Each ends with the same audit through the API and the
+restarted under three annotators in real Chromium, the browser's network gone for 30 s
+(offline), requests that hang with no answer (a drop the browser does not notice), and a
+session that expires or is revoked mid-labeling. Each ends with the same audit through the API and the
 database: every played frame has exactly one stored correction per annotator, no batch or
 sample stored twice, and the page's save indicator went "Unsaved" and came back to "All
 corrections saved" by itself (no reload, no click).
@@ -287,7 +288,8 @@ def test_network_gone_for_30_s(restartable_server: Any, admin: Api, annotators: 
     assert during and max(before) < min(during)
 
 
-def test_session_expires_mid_labeling(restartable_server: Any, admin: Api, annotators: Any) -> None:
+@pytest.mark.parametrize("how", ["expired", "revoked"])
+def test_session_expires_mid_labeling(restartable_server: Any, admin: Api, annotators: Any, how: str) -> None:
     server = restartable_server
     (person,) = annotators(1)
     page = person["page"]
@@ -296,8 +298,16 @@ def test_session_expires_mid_labeling(restartable_server: Any, admin: Api, annot
     wait_until(lambda: current_frame(page) >= 30, 20, "playing before the expiry")
     stick(page, DURING)
     time.sleep(0.2)  # a few frames at the new level
-    # The session ends on the server (expired, revoked: the row is gone) while playing.
-    assert server.sql("DELETE FROM browser_sessions WHERE user_id = ?", person["user_id"]) >= 1
+    # The session ends on the server while playing: its time is up, or it is revoked (the row
+    # is gone, as after a logout elsewhere or an admin's revocation).
+    if how == "expired":
+        changed = server.sql(
+            "UPDATE browser_sessions SET expires_at = '2000-01-01 00:00:00.000000' WHERE user_id = ?",
+            person["user_id"],
+        )
+    else:
+        changed = server.sql("DELETE FROM browser_sessions WHERE user_id = ?", person["user_id"])
+    assert changed >= 1
 
     # The app keeps the samples and sends the browser to the login page on the first 401;
     # the last frame the counter showed before that is the least that must be stored.
@@ -315,14 +325,21 @@ def test_session_expires_mid_labeling(restartable_server: Any, admin: Api, annot
     assert f"next=%2Flabel%2F{person['drive']['id']}" in page.url
     ui_login(page, person["name"], person["password"])
     # Back on the drive in the same tab, the buffer goes first.
-    expect(page.get_by_role("heading", level=1, name=person["drive"]["name"])).to_be_visible()
+    try:
+        expect(page.get_by_role("heading", level=1, name=person["drive"]["name"])).to_be_visible(
+            timeout=30_000
+        )
+    except AssertionError as exc:
+        raise AssertionError(
+            f"not back on the drive: {page.url}\n{page.locator('body').inner_text()[:600]}"
+        ) from exc
     expect(status(page)).to_have_text("All corrections saved", timeout=30_000)
 
     d = person["drive"]
     labels = admin.call("GET", f"/api/drives/{d['id']}/labels")["annotators"][person["name"]]
     last = max(i for i, c in enumerate(labels) if c is not None)
     assert last >= seen, f"frames up to {seen} were on screen, stored up to {last}"
-    print(f"\nsession gone at frame ~{seen}; stored 0..{last}")
+    print(f"\nsession {how} at frame ~{seen}; stored 0..{last}")
     got = audit(server, admin, person, last)
     before, during, _ = phases(got, BEFORE, DURING, AFTER)
     assert during and max(before) < min(during)
