@@ -218,6 +218,15 @@ def machine() -> dict[str, Any]:
         pass
     if torch.cuda.is_available():
         info["gpu"] = torch.cuda.get_device_name(0)
+    try:
+        import subprocess
+
+        rev = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True
+        )
+        info["git"] = rev.stdout.strip() or None
+    except OSError:
+        pass
     return info
 
 
@@ -1123,6 +1132,8 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         parts = record_synthetic(mode, log)
         state.exp("synthetic")["record_s"] = round(time.perf_counter() - t0, 1)
+        # the synthetic labels depend on the labeler's defaults: keep them with the results
+        state.exp("synthetic")["annotator"] = Annotator().describe()
         if not args.no_references:
             run_references(mode, state, reneg_track, log)
         run_experiment(
