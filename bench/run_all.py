@@ -22,8 +22,13 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
-NOT_BENCHMARKS = {"run_all", "reproduce", "charts", "__init__"}
-QUICK_ARGS = {"sim_speed": ["--seconds", "1"], "train_throughput": ["--seconds", "2"]}
+# load_test sets up PostgreSQL + Redis + uvicorn workers and runs for minutes: run it on its own.
+NOT_BENCHMARKS = {"run_all", "reproduce", "charts", "__init__", "load_test", "locustfile"}
+QUICK_ARGS = {
+    "sim_speed": ["--seconds", "1"],
+    "train_throughput": ["--seconds", "2"],
+    "export_speed": ["--sizes", "20000", "--chunks", "50"],
+}
 
 
 def machine() -> dict[str, Any]:

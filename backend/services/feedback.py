@@ -11,6 +11,7 @@ otherwise corrections are aggregated first.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -113,7 +114,9 @@ def drive_telemetry(db: Session, drive_id: int) -> tuple[np.ndarray, np.ndarray]
     rows = db.execute(
         select(Frame.t, Frame.theta).where(Frame.drive_id == drive_id).order_by(Frame.index)
     ).all()
-    arr = np.asarray(rows, dtype=np.float64).reshape(-1, 2)
+    # fromiter over the flattened tuples: np.asarray on a list of Row objects is ~50x slower
+    flat = np.fromiter(itertools.chain.from_iterable(rows), dtype=np.float64, count=2 * len(rows))
+    arr = flat.reshape(-1, 2)
     return arr[:, 0], arr[:, 1]
 
 
