@@ -3,8 +3,11 @@
     .venv/bin/python bench/train_throughput.py [--seconds 5] [--device auto|cpu|cuda] [--json PATH]
 
 CPU: training samples/s (batch 100, Adam, scalar loss through the core's Trainer.train_step)
-at 1 and 2 torch threads, and single-frame inference latency (what the evaluation loop pays
-per step). CUDA, when a GPU is present: the same with bf16 autocast and channels_last.
+at 1 and 2 torch threads, end to end (batches drawn, flipped and assembled from the dataset
+every step, as in training) beside forward+backward alone (one prepared batch), so the
+difference is what data loading costs; the paper's Inception-v3 trunk at 299x299 the same
+way (batch 8; it is meant for GPUs); and single-frame inference latency (what the
+evaluation loop pays per step). CUDA, when a GPU is present: the same with bf16 autocast and channels_last.
 With ``--device cuda`` on a machine without a GPU it says so and exits cleanly (status 0).
 """
 
@@ -29,29 +32,48 @@ from backseat.train import TrainConfig  # noqa: E402
 from bench.reproduce import BenchTrainer  # noqa: E402
 
 
-def _dataset(n: int = 400) -> FeedbackDataset:
+def _dataset(n: int = 400, hw: tuple[int, int] = (66, 200)) -> FeedbackDataset:
     rng = np.random.default_rng(0)
-    images = torch.from_numpy(rng.integers(0, 256, size=(n, 3, 66, 200), dtype=np.uint8))
+    images = torch.from_numpy(rng.integers(0, 256, size=(n, 3, *hw), dtype=np.uint8))
     return FeedbackDataset(images, rng.uniform(-0.5, 0.5, n), rng.uniform(-1, 1, n), flip=True)
 
 
-def train_rate(device: str, threads: int | None, seconds: float, batch: int = 100) -> float:
+def train_rate(
+    device: str,
+    threads: int | None,
+    seconds: float,
+    batch: int = 100,
+    *,
+    end_to_end: bool = True,
+    net: str = "pilotnet",
+) -> float:
+    """Samples/s of train_step. ``end_to_end``: every step draws its batch from the dataset
+    (shuffled indices, flip, gather), as training does; else one prepared batch is reused."""
     if threads:
         torch.set_num_threads(threads)
-    ds = _dataset()
-    trainer = BenchTrainer(TrainConfig(loss="scalar", batch_size=batch, device=device), ds)
-    batches = list(ds.batches(batch, seed=0))
-    for b in batches[:2]:  # warm-up (cudnn autotune, allocator)
-        trainer.train_step(b)
+    ds = _dataset(32 if net == "inception" else 400, (299, 299) if net == "inception" else (66, 200))
+    trainer = BenchTrainer(TrainConfig(loss="scalar", batch_size=batch, device=device, net=net), ds)
+    fixed = next(iter(ds.batches(batch, seed=0)))
+    for _ in range(2):  # warm-up (cudnn autotune, allocator)
+        trainer.train_step(fixed)
     if device == "cuda":
         torch.cuda.synchronize()
+
+    def stream():  # type: ignore[no-untyped-def]
+        epoch = 0
+        while True:
+            yield from ds.batches(batch, seed=0, epoch=epoch)
+            epoch += 1
+
+    source = stream() if end_to_end else iter(lambda: fixed, None)
     n, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds:
-        trainer.train_step(batches[n % len(batches)])
-        n += 1
+        b = next(source)
+        trainer.train_step(b)
+        n += len(b["theta"])
     if device == "cuda":
         torch.cuda.synchronize()
-    return n * batch / (time.perf_counter() - t0)
+    return n / (time.perf_counter() - t0)
 
 
 @torch.inference_mode()
@@ -96,13 +118,24 @@ def main(argv: list[str] | None = None) -> int:
     if args.device in ("auto", "cpu"):
         for th in (1, 2):
             rate = train_rate("cpu", th, args.seconds)
+            alone = train_rate("cpu", th, args.seconds, end_to_end=False)
             lat = infer_latency_ms("cpu", th, args.seconds / 2)
             out[f"cpu_{th}t_train_samples_per_s"] = round(rate, 1)
+            out[f"cpu_{th}t_fwd_bwd_samples_per_s"] = round(alone, 1)
             out[f"cpu_{th}t_infer_ms"] = round(lat, 2)
             print(
-                f"PilotNet CPU {th} thread(s): train {rate:7.1f} samples/s (batch 100)   "
-                f"inference {lat:6.2f} ms/frame (batch 1)"
+                f"PilotNet CPU {th} thread(s): train {rate:7.1f} samples/s end to end, {alone:7.1f} "
+                f"forward+backward alone ({rate / alone:.0%}; batch 100)   inference {lat:6.2f} ms/frame"
             )
+        th = 2
+        rate = train_rate("cpu", th, args.seconds * 2, batch=8, net="inception")
+        alone = train_rate("cpu", th, args.seconds * 2, batch=8, net="inception", end_to_end=False)
+        out["cpu_inception_train_samples_per_s"] = round(rate, 2)
+        out["cpu_inception_fwd_bwd_samples_per_s"] = round(alone, 2)
+        print(
+            f"Inception-v3 trunk 299x299 CPU {th} threads: train {rate:.2f} samples/s end to end, "
+            f"{alone:.2f} forward+backward alone (batch 8; meant for a GPU)"
+        )
     if cuda and args.device in ("auto", "cuda"):
         out["gpu"] = torch.cuda.get_device_name(0)
         rate = train_rate("cuda", None, args.seconds, batch=100)
