@@ -28,6 +28,7 @@ import json
 import math
 import re
 import shutil
+import stat
 import tarfile
 import zipfile
 from collections.abc import Callable
@@ -127,6 +128,8 @@ def safe_extract(archive: Path, dest: Path, *, max_bytes: int = MAX_UNCOMPRESSED
             total = 0
             infos = zf.infolist()
             for count, info in enumerate(infos, 1):
+                if stat.S_ISLNK(info.external_attr >> 16):  # a Unix symlink stored in the zip
+                    raise ImportFailed(f"links are not allowed: {info.filename!r}", file=name, status=400)
                 total += info.file_size
                 check(info.filename, info.file_size, total, count)
             for info in infos:
@@ -693,6 +696,12 @@ def import_source(src: Path, out: Path, opts: ImportOptions, progress: Progress 
     if not (0 < opts.theta_max_deg <= 90):
         raise ImportFailed(
             f"theta_max_deg={opts.theta_max_deg} must be in (0, 90]", field="theta_max_deg", status=400
+        )
+    if src.is_file() and opts.format in ("backseat", "donkey"):
+        raise ImportFailed(
+            f"not a zip or tar archive; a {opts.format} drive is a folder, upload it zipped",
+            file=src.name,
+            status=400,
         )
     out.mkdir(parents=True, exist_ok=True)
     imp = IMPORTERS[opts.format](src, out, opts, progress or _noop)
