@@ -162,13 +162,17 @@ class FeedbackDataset:
         drive_id: Any = None,
         flip: bool = True,
         meta: dict[str, Any] | None = None,
+        rows: Any = None,
     ) -> None:
         self.images = torch.as_tensor(images)
         if self.images.dtype != torch.uint8 or self.images.ndim != 4 or self.images.shape[1] != 3:
             raise DatasetError(
                 f"images: expected (N, 3, H, W) uint8, got {tuple(self.images.shape)} {self.images.dtype}"
             )
-        n = len(self.images)
+        # rows: which images this dataset's examples are (a subset of a shared, memory-mapped
+        # image file keeps pointing into it instead of copying it into memory)
+        self.rows = None if rows is None else torch.as_tensor(np.asarray(rows, dtype=np.int64))
+        n = len(self.images) if self.rows is None else len(self.rows)
         self.theta = torch.as_tensor(np.asarray(theta, dtype=np.float32))
         self.f = torch.as_tensor(np.asarray(f, dtype=np.float32))
         self.correction = (
@@ -200,7 +204,12 @@ class FeedbackDataset:
 
     @property
     def n_frames(self) -> int:
-        return len(self.images)
+        return len(self.images) if self.rows is None else len(self.rows)
+
+    @property
+    def on_disk(self) -> bool:
+        """Images memory-mapped from a cache file (``from_drives(cache=...)``), not in RAM."""
+        return bool(self.meta.get("cache"))
 
     def __len__(self) -> int:
         return self.n_frames * (2 if self.flip else 1)
@@ -211,14 +220,16 @@ class FeedbackDataset:
 
     def subset(self, idx: Sequence[int] | np.ndarray, *, flip: bool | None = None) -> FeedbackDataset:
         i = torch.as_tensor(np.asarray(idx, dtype=np.int64))
+        shared = self.on_disk
         return FeedbackDataset(
-            self.images[i],
+            self.images if shared else self.images[i],
             self.theta[i],
             self.f[i],
             correction=self.correction[i],
             drive_id=self.drive_id[i],
             flip=self.flip if flip is None else flip,
             meta=self.meta,
+            rows=(i if self.rows is None else self.rows[i]) if shared else None,
         )
 
     def split(
@@ -239,7 +250,7 @@ class FeedbackDataset:
         n = self.n_frames
         flipped = idx >= n
         base = idx % n
-        images = self.images[base]
+        images = self.images[base if self.rows is None else self.rows[base]]
         sign = torch.where(flipped, -1.0, 1.0)
         if bool(flipped.any()):
             images[flipped] = images[flipped].flip(-1)
@@ -266,8 +277,23 @@ class FeedbackDataset:
             order = torch.randperm(len(self), generator=g)
         else:
             order = torch.arange(len(self))
-        for b in range(start, num_batches(len(self), batch_size)):
-            yield self.batch(order[b * batch_size : (b + 1) * batch_size])
+        chunks = [
+            order[b * batch_size : (b + 1) * batch_size]
+            for b in range(start, num_batches(len(self), batch_size))
+        ]
+        if not self.on_disk:
+            for idx in chunks:
+                yield self.batch(idx)
+            return
+        # Disk-backed images: gather the next batch in a thread (page-cache reads and the
+        # copy release the GIL) while the caller trains on this one.
+        with ThreadPoolExecutor(max_workers=1) as ex:
+            pending = ex.submit(self.batch, chunks[0]) if chunks else None
+            for k in range(len(chunks)):
+                assert pending is not None
+                current = pending.result()
+                pending = ex.submit(self.batch, chunks[k + 1]) if k + 1 < len(chunks) else None
+                yield current
 
     @classmethod
     def from_drives(
@@ -281,10 +307,15 @@ class FeedbackDataset:
         flip: bool = True,
         masks: Sequence[Any] | None = None,
         workers: int = 2,
+        cache: str | Path | None = None,
     ) -> FeedbackDataset:
         """Build from drives with frames plus, per drive, a (N,) feedback array
         (and optionally the (N,) corrections in degrees, for the 'corrected' loss,
-        and a (N,) bool mask of frames to use, e.g. the labeled ones)."""
+        and a (N,) bool mask of frames to use, e.g. the labeled ones).
+
+        ``cache``: a file path for datasets larger than memory. The preprocessed images are
+        written there (.npy) drive by drive and memory-mapped, so only the batches being
+        trained on are resident, and ``batches()`` gathers the next batch in parallel."""
         pre = preprocess or PREPROCESS["pilotnet"]
         if len(feedback) != len(drives):
             raise DatasetError(f"{len(drives)} drives but {len(feedback)} feedback arrays")
@@ -324,10 +355,23 @@ class FeedbackDataset:
 
         # cv2.resize releases the GIL: threads overlap the drives' preprocessing
         with ThreadPoolExecutor(max_workers=max(1, workers)) as ex:
-            parts = list(ex.map(_prep, jobs))
-        images = torch.from_numpy(
-            np.concatenate(parts) if parts else np.zeros((0, 3, pre.height, pre.width), np.uint8)
-        )
+            if cache is None:
+                parts = list(ex.map(_prep, jobs))
+                images = torch.from_numpy(
+                    np.concatenate(parts) if parts else np.zeros((0, 3, pre.height, pre.width), np.uint8)
+                )
+            else:
+                total = sum(len(idx) for _d, idx in jobs)
+                Path(cache).parent.mkdir(parents=True, exist_ok=True)
+                mm = np.lib.format.open_memmap(
+                    cache, mode="w+", dtype=np.uint8, shape=(total, 3, pre.height, pre.width)
+                )
+                pos = 0
+                for part in ex.map(_prep, jobs):  # one drive at a time in memory
+                    mm[pos : pos + len(part)] = part
+                    pos += len(part)
+                mm.flush()
+                images = torch.from_numpy(np.load(cache, mmap_mode="r+"))
         return cls(
             images,
             np.concatenate(thetas) if thetas else np.zeros(0),
@@ -338,6 +382,7 @@ class FeedbackDataset:
             meta={
                 "preprocess": pre.__dict__.copy(),
                 "fps": fps,
+                "cache": str(cache) if cache is not None else None,
                 "drives": [d.meta.get("name", f"drive {k}") for k, d in enumerate(drives)],
             },
         )

@@ -143,7 +143,7 @@ class Snapshot:
             raise SnapshotError("no drive_root given: pass it to load_snapshot")
         return self.drive_root / d.path
 
-    def load_drives(self, *, frames: bool = True) -> list[Any]:
+    def load_drives(self, *, frames: bool | Literal["lazy"] = True) -> list[Any]:
         """The core drives, checked against the snapshot (frame count, theta)."""
         from backseat.drive import Drive
 
@@ -171,15 +171,18 @@ class Snapshot:
         flip: bool = True,
         *,
         workers: int = 2,
+        cache: str | Path | None = None,
     ) -> Any:
         """A :class:`backseat.datasets.FeedbackDataset` of the snapshot's frames.
 
         fps: subsampling rate; ``"snapshot"`` (default) uses the rate the snapshot
         recorded (2 frames/s unless set); None keeps every labeled frame.
+        cache: memory-map the preprocessed images from this file (datasets larger than RAM).
+        Frames are decoded lazily: only those the sampling keeps.
         """
         from backseat.datasets import FeedbackDataset
 
-        drives = self.load_drives(frames=True)
+        drives = self.load_drives(frames="lazy")
         use_fps = self.fps if fps == "snapshot" else fps
         ds = FeedbackDataset.from_drives(
             drives,
@@ -190,6 +193,7 @@ class Snapshot:
             fps=use_fps,
             flip=flip,
             workers=workers,
+            cache=cache,
         )
         ds.meta["snapshot"] = {
             "name": self.name,

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -63,7 +64,15 @@ def load_dataset(storage: Storage, snapshot_prefix: str, config: dict[str, Any])
         snap = load_snapshot(snap_dir, cache)
         for d in snap.drives:
             storage.local_dir(d.path, cache)
-    ds = snap.dataset(preprocess=preprocess_for(config["net"]), workers=1)
+    pre = preprocess_for(config["net"])
+    frames = sum(len(d.frames) for d in snap.drives)
+    # Above ~2 GB of preprocessed images, memory-map them from the worker's disk cache.
+    big = frames * 3 * pre.height * pre.width > 2 * 1024**3
+    name = f"{Path(snapshot_prefix).name}-{config['net']}-{os.getpid()}.npy"  # one writer per file
+    image_cache = cache / "datasets" / name if big else None
+    ds = snap.dataset(preprocess=pre, workers=1, cache=image_cache)
+    if image_cache is not None:
+        image_cache.unlink()  # the mapping keeps the data until this process ends; nothing piles up
     max_frames = config.get("max_frames")
     if max_frames and ds.n_frames > max_frames:
         import numpy as np

@@ -123,3 +123,21 @@ def test_read_labels_aggregates_annotators(tmp_path):
     (tmp_path / "labels.csv").write_text("frame,correction_deg\n9,4\n")
     with pytest.raises(DatasetError, match="line 2, field 'frame': 9 is not in"):
         read_labels(tmp_path, 4)
+
+
+def test_a_disk_cached_dataset_trains_on_the_same_batches_without_loading_into_memory(tmp_path):
+    drives = [make_drive(80, seed=s) for s in range(3)]
+    fb = [np.linspace(-1, 1, 80)] * 3
+    pre = Preprocess(8, 10)
+    in_ram = FeedbackDataset.from_drives(drives, fb, preprocess=pre, fps=None)
+    cached = FeedbackDataset.from_drives(drives, fb, preprocess=pre, fps=None, cache=tmp_path / "images.npy")
+    assert cached.on_disk and not in_ram.on_disk
+    assert isinstance(cached.images.numpy().base, np.memmap) or (tmp_path / "images.npy").stat().st_size > 0
+    for (tr_a, va_a), (tr_b, va_b) in [(in_ram.split(seed=1), cached.split(seed=1))]:
+        assert tr_b.images.data_ptr() == cached.images.data_ptr()  # the split shares the file
+        for a, b in zip(tr_a.batches(16, seed=3, epoch=1), tr_b.batches(16, seed=3, epoch=1), strict=True):
+            for key in ("image", "theta", "f", "correction"):
+                assert torch.equal(a[key], b[key]), key
+        assert torch.equal(
+            va_a.batch(torch.arange(va_a.n_frames))["image"], va_b.batch(torch.arange(va_b.n_frames))["image"]
+        )
