@@ -92,9 +92,8 @@ def _stop(proc: subprocess.Popen[bytes]) -> None:
         proc.wait(5)
 
 
-@pytest.fixture(scope="session")
-def live_server(tmp_path_factory: pytest.TempPathFactory, frontend_dist: Path) -> Iterator[LiveServer]:
-    data = tmp_path_factory.mktemp("backseat-e2e")
+def server_env(data: Path, frontend_dist: Path) -> dict[str, str]:
+    """The environment of a real Backseat whose every file lives under ``data``."""
     env = dict(os.environ)
     env.update(
         {
@@ -109,10 +108,14 @@ def live_server(tmp_path_factory: pytest.TempPathFactory, frontend_dist: Path) -
             "BACKSEAT_WORKER_THREADS": "1",  # the machine is shared
         }
     )
+    return env
+
+
+def migrate_and_create_admin(env: dict[str, str], username: str) -> str:
+    """Migrations and an admin account through the CLI, as ``make run`` does; returns the password."""
     cli = [sys.executable, "-m", "backseat.cli"]
-    for args in (["db", "upgrade"],):
-        subprocess.run(cli + args, cwd=ROOT, env=env, check=True, capture_output=True)
-    username, password = "e2e-admin", secrets.token_urlsafe(12)
+    subprocess.run(cli + ["db", "upgrade"], cwd=ROOT, env=env, check=True, capture_output=True)
+    password = secrets.token_urlsafe(12)
     subprocess.run(
         cli + ["admin", "create-user", username, "--role", "admin", "--password", password],
         cwd=ROOT,
@@ -120,6 +123,14 @@ def live_server(tmp_path_factory: pytest.TempPathFactory, frontend_dist: Path) -
         check=True,
         capture_output=True,
     )
+    return password
+
+
+@pytest.fixture(scope="session")
+def live_server(tmp_path_factory: pytest.TempPathFactory, frontend_dist: Path) -> Iterator[LiveServer]:
+    data = tmp_path_factory.mktemp("backseat-e2e")
+    env = server_env(data, frontend_dist)
+    username, password = "e2e-admin", migrate_and_create_admin(env, "e2e-admin")
 
     port = free_port()
     server = LiveServer(url=f"http://127.0.0.1:{port}", username=username, password=password, data_dir=data)
@@ -308,29 +319,8 @@ def restartable_server(
 ) -> Iterator[RestartableServer]:
     """Like live_server, in its own data dir, with kill() / start() on the same port and data."""
     data = tmp_path_factory.mktemp("backseat-faults")
-    env = dict(os.environ)
-    env.update(
-        {
-            "BACKSEAT_ENV": "test",
-            "BACKSEAT_DATA_DIR": str(data),
-            "BACKSEAT_DATABASE_URL": f"sqlite:///{data / 'db.sqlite'}",
-            "BACKSEAT_BROKER_URL": "filesystem://",
-            "BACKSEAT_RESULT_BACKEND": f"file://{data / 'celery-results'}",
-            "BACKSEAT_STORAGE_URL": str(data / "storage"),
-            "BACKSEAT_FRONTEND_DIR": str(frontend_dist),
-            "BACKSEAT_LOG_LEVEL": "WARNING",
-        }
-    )
-    cli = [sys.executable, "-m", "backseat.cli"]
-    subprocess.run(cli + ["db", "upgrade"], cwd=ROOT, env=env, check=True, capture_output=True)
-    username, password = "faults-admin", secrets.token_urlsafe(12)
-    subprocess.run(
-        cli + ["admin", "create-user", username, "--role", "admin", "--password", password],
-        cwd=ROOT,
-        env=env,
-        check=True,
-        capture_output=True,
-    )
+    env = server_env(data, frontend_dist)
+    username, password = "faults-admin", migrate_and_create_admin(env, "faults-admin")
     server = RestartableServer(
         url=f"http://127.0.0.1:{free_port()}", username=username, password=password, data_dir=data, env=env
     )

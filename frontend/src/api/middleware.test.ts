@@ -56,6 +56,24 @@ describe("auth middleware", () => {
     }
   });
 
+  it("ignores a late 401 to a request sent before the user logged in again", async () => {
+    let cookies = "backseat_csrf=old-session";
+    const fetch = vi.fn(async () => {
+      cookies = "backseat_csrf=new-session"; // the user logged in while this was in flight
+      return new Response(JSON.stringify({ error: { code: "unauthorized", message: "m", details: [] } }), {
+        status: 401,
+        headers: { "Content-Type": "application/json" },
+      });
+    });
+    const onSessionLost = vi.fn();
+    const client = createClient<paths>({ baseUrl: "http://backseat.test", fetch });
+    client.use(createAuthMiddleware({ getCookies: () => cookies, onSessionLost }));
+    await client.GET("/api/auth/me");
+    expect(onSessionLost).not.toHaveBeenCalled();
+    await client.GET("/api/auth/me"); // sent and refused under the same (new) session
+    expect(onSessionLost).toHaveBeenCalledTimes(1);
+  });
+
   it("keeps the session on a role refusal", async () => {
     const { client, onSessionLost } = clientWith(403, "", "forbidden");
     const { error } = await client.GET("/api/users");

@@ -43,16 +43,23 @@ export function sessionLost(status: number, code: string | null): boolean {
 }
 
 export function createAuthMiddleware({ getCookies, onSessionLost }: AuthMiddlewareOptions): Middleware {
+  // The session each request went out under (its CSRF cookie, which a login replaces): a
+  // 401 that arrives after the user logged in again answers a request of the old session
+  // and must not send them back to the login page.
+  const sentUnder = new WeakMap<Request, string | null>();
   return {
     onRequest({ request }) {
-      if (!UNSAFE_METHODS.has(request.method.toUpperCase())) return undefined;
       const token = readCookie(getCookies(), CSRF_COOKIE);
+      sentUnder.set(request, token);
+      if (!UNSAFE_METHODS.has(request.method.toUpperCase())) return undefined;
       if (token !== null) request.headers.set(CSRF_HEADER, token);
       return request;
     },
     async onResponse({ request, response }) {
       if (response.status !== 401 && response.status !== 403) return undefined;
       if (NO_REDIRECT_PATHS.has(new URL(request.url).pathname)) return undefined;
+      const now = readCookie(getCookies(), CSRF_COOKIE);
+      if (sentUnder.has(request) && now !== null && sentUnder.get(request) !== now) return undefined;
       let code: string | null = null;
       try {
         code = errorCode(await response.clone().json());
