@@ -68,7 +68,9 @@ export class SampleSender {
   private timer: unknown = null;
   private running = false;
   private flushing: Promise<void> | null = null;
-  private status: SenderStatus = { buffered: 0, state: "saved", reason: null, retryAt: null, failures: 0 };
+  // Not "saved" until the first flush has looked in the buffer: after a reload or a new login
+  // it may still hold samples of the last session, and the page must not say all is saved.
+  private status: SenderStatus = { buffered: 0, state: "saving", reason: null, retryAt: null, failures: 0 };
 
   constructor(opts: SenderOptions) {
     this.o = {
