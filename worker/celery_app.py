@@ -28,14 +28,12 @@ def broker_options(settings: Settings) -> dict[str, object]:
             "polling_interval": 0.1,
         }
     if settings.broker_url.startswith(("redis", "rediss")):
-        from worker.settings import get_worker_settings
-
         # Redis redelivers an unacked (acks_late) job only when it is older than the
         # visibility timeout, found by a scan every unacked_restore_interval s (throttle 1:
         # every scan is real). The orphan sweep re-queues dead workers' jobs much sooner.
         return {
             "visibility_timeout": settings.broker_visibility_timeout_s,
-            "unacked_restore_interval": get_worker_settings().broker_unacked_restore_interval_s,
+            "unacked_restore_interval": settings.broker_unacked_restore_interval_s,
             "unacked_restore_throttle": 1,
         }
     return {}

@@ -20,9 +20,9 @@ from typing import Any
 from sqlalchemy import update
 from sqlalchemy.orm import Session
 
+from backend.core.config import get_settings
 from backend.db import get_engine, write_session
 from backend.models import TERMINAL_JOB_STATUSES, Job, JobMetric, JobStatus, utcnow
-from worker.settings import get_worker_settings
 
 log = logging.getLogger(__name__)
 
@@ -55,7 +55,7 @@ class Claim:
 
     # -- the heartbeat thread ----------------------------------------------------------
     def start_heartbeat(self, interval_s: float | None = None) -> None:
-        interval = interval_s or get_worker_settings().job_heartbeat_s
+        interval = interval_s or get_settings().job_heartbeat_s
         self._thread = threading.Thread(
             target=self._beat, args=(interval,), name=f"heartbeat-job-{self.job_id}", daemon=True
         )
@@ -118,7 +118,7 @@ class Claim:
         """Update progress fields and append a metrics row (kind, step, epoch, values); unless
         ``force``, at most once per job_metrics_interval_s. Returns whether it wrote."""
         now = time.monotonic()
-        if not force and now - self._last_report < get_worker_settings().job_metrics_interval_s:
+        if not force and now - self._last_report < get_settings().job_metrics_interval_s:
             return False
         self._last_report = now
         with write_session() as db:
@@ -151,7 +151,7 @@ def claim(job_id: int, task_id: str | None, *, kind: str) -> Claim | None:
     """Take the job for this process, or None when there is nothing to do: the row is gone,
     finished, cancelled, or running with a fresh heartbeat on another worker (a duplicate
     delivery), or it has used up its attempts."""
-    ws = get_worker_settings()
+    ws = get_settings()
     with write_session() as db:
         job = db.get(Job, job_id, with_for_update=True)
         if job is None:

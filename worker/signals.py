@@ -15,8 +15,8 @@ from typing import Any
 
 from celery import signals
 
+from backend.core.config import get_settings
 from worker.jobs import Claim, JobCancelled, LeaseLost, claim, dispose_engine, fail
-from worker.settings import get_worker_settings
 
 log = logging.getLogger(__name__)
 
@@ -27,7 +27,7 @@ _sweeper: Any = None
 
 
 def set_threads() -> None:
-    n = get_worker_settings().threads
+    n = get_settings().threads
     import cv2
     import torch
 

@@ -20,10 +20,10 @@ from datetime import datetime, timedelta
 
 from sqlalchemy import Engine, func, or_, select
 
+from backend.core.config import get_settings
 from backend.db import write_session
 from backend.models import Job, JobStatus, utcnow
 from backend.services.jobs import Sender, dispatch, requeue
-from worker.settings import get_worker_settings
 
 log = logging.getLogger(__name__)
 
@@ -42,7 +42,7 @@ def sweep(
     now: datetime | None = None,
     engine: Engine | None = None,
 ) -> list[SweepAction]:
-    ws = get_worker_settings()
+    ws = get_settings()
     now = now or utcnow()
     cutoff = now - timedelta(seconds=stale_after_s if stale_after_s is not None else ws.job_stale_after_s)
     actions: list[SweepAction] = []
@@ -98,7 +98,7 @@ class SweepThread(threading.Thread):
     def __init__(self, sender: Sender, interval_s: float | None = None) -> None:
         super().__init__(name="backseat-sweep", daemon=True)
         self.sender = sender
-        self.interval_s = interval_s or get_worker_settings().job_sweep_interval_s
+        self.interval_s = interval_s or get_settings().job_sweep_interval_s
         self.stopped = threading.Event()
 
     def run(self) -> None:

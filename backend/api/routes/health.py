@@ -59,18 +59,14 @@ def health(request: Request) -> HealthPublic:
 
 
 def _is_logged_in(request: Request) -> bool:
-    from backend.api.deps import SESSION_COOKIE
+    """Whether the request carries a valid session or API token (the same check as every
+    other route; health itself stays public)."""
+    from backend.api.deps import get_current_user
     from backend.db import session_factory
-    from backend.services import users
 
-    auth = request.headers.get("Authorization", "")
-    cookie = request.cookies.get(SESSION_COOKIE)
-    if not cookie and not auth.lower().startswith("bearer "):
-        return False
     try:
         with session_factory(request.app.state.engine, write=False)() as db:
-            if auth.lower().startswith("bearer "):
-                return users.user_for_api_token(db, auth[7:].strip()) is not None
-            return cookie is not None and users.session_for(db, cookie) is not None
-    except Exception:
+            get_current_user(request, db)
+        return True
+    except Exception:  # not logged in, or the database is down: show no details
         return False
