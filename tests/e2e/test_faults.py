@@ -338,7 +338,10 @@ def test_session_expires_mid_labeling(restartable_server: Any, admin: Api, annot
     d = person["drive"]
     labels = admin.call("GET", f"/api/drives/{d['id']}/labels")["annotators"][person["name"]]
     last = max(i for i, c in enumerate(labels) if c is not None)
-    assert last >= seen, f"frames up to {seen} were on screen, stored up to {last}"
+    # The frame on screen at the instant the session ended may not have been polled yet, and
+    # an unpolled frame gets no sample (rule 4 of sampler.ts); every frame before it must be
+    # stored. (Seen in 2 of ~10 runs under load: the counter one frame ahead of the last sample.)
+    assert last >= seen - 1, f"frames up to {seen} were on screen, stored up to {last}"
     print(f"\nsession {how} at frame ~{seen}; stored 0..{last}")
     got = audit(server, admin, person, last)
     before, during, _ = phases(got, BEFORE, DURING, AFTER)
