@@ -46,7 +46,8 @@ interface ViewState {
   source: string;
 }
 
-const INITIAL_STATUS: SenderStatus = { buffered: 0, state: "saved", reason: null, retryAt: null, failures: 0 };
+// Not "saved" before the sender has looked in the buffer (see saveText).
+const INITIAL_STATUS: SenderStatus = { buffered: 0, state: "saving", reason: null, retryAt: null, failures: 0 };
 
 function drawNoImage(drive: DriveInfo) {
   return (ctx: CanvasRenderingContext2D, frame: number) => {

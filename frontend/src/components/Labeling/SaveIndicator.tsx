@@ -5,23 +5,29 @@ interface Props {
   now: number;
 }
 
+/**
+ * What the save indicator says. "All corrections saved" only once the sender has looked in
+ * the buffer and found it empty (state "saved"): before its first flush the buffer may hold
+ * the last session's samples, whose count is not known yet.
+ */
+export function saveText(status: SenderStatus, now: number): { text: string; bad: boolean; ok: boolean } {
+  if (status.state === "rejected") {
+    return { text: `Not saved: the server refused a batch (${status.reason ?? "unknown"})`, bad: true, ok: false };
+  }
+  if (status.state === "unsaved") {
+    const wait = status.retryAt ? Math.max(0, Math.ceil((status.retryAt - now) / 1000)) : 0;
+    const text = `Unsaved: ${status.buffered} samples buffered, retrying in ${wait} s (${status.reason ?? "no answer"})`;
+    return { text, bad: true, ok: false };
+  }
+  if (status.state === "saved" && status.buffered === 0) return { text: "All corrections saved", bad: false, ok: true };
+  if (status.buffered > 0) return { text: `Saving ${status.buffered} samples…`, bad: false, ok: false };
+  return { text: "Saving…", bad: false, ok: false };
+}
+
 /** Whether every correction reached the server; "Unsaved" while the buffer waits for a retry. */
 export function SaveIndicator({ status, now }: Props) {
-  let text: string;
-  let cls = "badge";
-  if (status.state === "rejected") {
-    text = `Not saved: the server refused a batch (${status.reason ?? "unknown"})`;
-    cls += " badge--bad";
-  } else if (status.state === "unsaved") {
-    const wait = status.retryAt ? Math.max(0, Math.ceil((status.retryAt - now) / 1000)) : 0;
-    text = `Unsaved: ${status.buffered} samples buffered, retrying in ${wait} s (${status.reason ?? "no answer"})`;
-    cls += " badge--bad";
-  } else if (status.buffered > 0) {
-    text = `Saving ${status.buffered} samples…`;
-  } else {
-    text = "All corrections saved";
-    cls += " badge--ok";
-  }
+  const { text, bad, ok } = saveText(status, now);
+  const cls = `badge${bad ? " badge--bad" : ""}${ok ? " badge--ok" : ""}`;
   return (
     <p role="status" aria-label="Save status" class={`save ${cls}`} data-state={status.state}>
       {text}

@@ -278,4 +278,34 @@ describe("SampleSender", () => {
     expect(sender.current).toMatchObject({ state: "saved", buffered: 0 });
     sender.stop();
   });
+
+  // Found by tests/e2e/test_faults.py (a session revoked mid-labeling): after the new login the
+  // page said "All corrections saved" while the last session's batch was still on its way.
+  it("counts what a previous page left in the buffer before the first answer comes", async () => {
+    const store = await newStore();
+    await store.add(scope, samples(0, 24));
+    await store.cutBatch(10, () => "left-by-the-last-page");
+    const { timers, advance } = fakeTimers();
+    let answer: (r: PostResult) => void = () => {};
+    const sender = new SampleSender({
+      store,
+      timers,
+      newId: () => "next",
+      post: () => new Promise<PostResult>((resolve) => (answer = resolve)),
+    });
+    expect(sender.current.state).not.toBe("saved");
+    sender.start();
+    await advance(0);
+    expect(sender.current).toMatchObject({ state: "saving", buffered: 25 });
+    const settle = async () => {
+      for (let i = 0; i < 20; i++) await new Promise((r) => setTimeout(r, 0));
+    };
+    answer({ kind: "ok" });
+    await settle();
+    expect(sender.current).toMatchObject({ state: "saving", buffered: 15 });
+    answer({ kind: "ok" });
+    await settle();
+    expect(sender.current).toMatchObject({ state: "saved", buffered: 0 });
+    sender.stop();
+  });
 });

@@ -150,6 +150,8 @@ export class SampleSender {
   private async sendAll(): Promise<void> {
     const { store } = this.o;
     let renumbers = 0;
+    // Show what waits in the buffer (also what a previous page left) before the first answer.
+    await this.refreshCount();
     outer: for (;;) {
       let batches = await store.batches();
       if (batches.length === 0) {
@@ -161,7 +163,8 @@ export class SampleSender {
         const result = await this.postWithTimeout(batch);
         if (result.kind === "ok") {
           await store.ack(batch.clientBatchId);
-          this.update({ state: "saving", reason: null, retryAt: null, failures: 0 });
+          const buffered = Math.max(0, this.status.buffered - batch.samples.length);
+          this.update({ state: "saving", buffered, reason: null, retryAt: null, failures: 0 });
           continue;
         }
         if (result.kind === "renumber" && renumbers++ < 5) {
