@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import weakref
 from pathlib import Path
 
 from fastapi import FastAPI, Request
@@ -37,6 +38,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.state.settings = settings
     app.state.engine = make_engine(settings.database_url)
+    # Writing requests queue for SQLite's single writer (backend.api.deps.sqlite_writer_turn).
+    sqlite = settings.database_url.startswith("sqlite")
+    app.state.sqlite_write_locks = weakref.WeakKeyDictionary() if sqlite else None
     app.state.celery = make_celery(settings)
     install_error_handlers(app)
     app.include_router(api_router)

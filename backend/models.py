@@ -217,6 +217,12 @@ class LabelingPass(Base):
     source: Mapped[str] = mapped_column(String(32), default="app")
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     completed_at: Mapped[datetime | None] = mapped_column(default=None)
+    # Kept current by each stored batch, so answering a batch costs the same in minute 1 and
+    # minute 60 of a pass (counting them per batch grew with the pass).
+    n_batches: Mapped[int] = mapped_column(Integer, default=0, server_default="0")
+    max_seq: Mapped[int] = mapped_column(Integer, default=-1, server_default="-1")
+    labeled_frames: Mapped[int] = mapped_column(Integer, default=0, server_default="0")
+    """Frames whose current correction by this annotator comes from this pass."""
 
 
 class LabelBatch(Base):

@@ -39,6 +39,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
 PG_ADMIN = os.environ.get("BACKSEAT_TEST_PG", "postgresql+psycopg://postgres@127.0.0.1:5432/postgres")
 BATCH_NAME = "POST /api/passes/[id]/batches"
+DB_NAMES = {"postgresql": "PostgreSQL", "sqlite": "SQLite"}
 
 
 def free_port() -> int:
@@ -125,7 +126,7 @@ class Monitor(threading.Thread):
     """Every few seconds: load average, CPU of the API workers, of this database's
     PostgreSQL backends and of locust, and what the backends are waiting on."""
 
-    def __init__(self, api_pid: int, db_url: str, dbname: str, period: float = 5.0) -> None:
+    def __init__(self, api_pid: int, db_url: str | None, dbname: str, period: float = 5.0) -> None:
         super().__init__(daemon=True)
         import psutil
 
@@ -154,19 +155,24 @@ class Monitor(threading.Thread):
     def run(self) -> None:
         from sqlalchemy import create_engine, text
 
-        eng = create_engine(self.db_url, pool_size=1, max_overflow=0)
+        # PostgreSQL's backends are watched too; SQLite runs inside the API workers.
+        eng = create_engine(self.db_url, pool_size=1, max_overflow=0) if self.db_url else None
         self.psutil.cpu_percent(None)
         while not self.stop.wait(self.period):
             try:
                 workers = [c.pid for c in self.api.children(recursive=True)]
-                with eng.connect() as c:
-                    rows = c.execute(
-                        text(
-                            "SELECT pid, state, coalesce(wait_event_type, '') FROM pg_stat_activity "
-                            "WHERE datname = :d AND pid <> pg_backend_pid()"
-                        ),
-                        {"d": self.dbname},
-                    ).all()
+                rows: list[Any] = []
+                if eng is not None:
+                    with eng.connect() as c:
+                        rows = list(
+                            c.execute(
+                                text(
+                                    "SELECT pid, state, coalesce(wait_event_type, '') FROM pg_stat_activity "
+                                    "WHERE datname = :d AND pid <> pg_backend_pid()"
+                                ),
+                                {"d": self.dbname},
+                            ).all()
+                        )
                 waits: dict[str, int] = {}
                 for _pid, state, wait in rows:
                     if state == "active":
@@ -177,7 +183,7 @@ class Monitor(threading.Thread):
                         "loadavg": [round(x, 2) for x in os.getloadavg()],
                         "system_cpu_pct": self.psutil.cpu_percent(None),
                         "api_cpu_pct": self._cpu([self.api.pid, *workers]),
-                        "pg_cpu_pct": self._cpu([r[0] for r in rows]),
+                        "pg_cpu_pct": self._cpu([r[0] for r in rows]) if eng is not None else None,
                         "pg_connections": len(rows),
                         "pg_active_by_wait": waits,
                         "locust_cpu_pct": self._cpu([self.locust_pid]) if self.locust_pid else None,
@@ -185,7 +191,8 @@ class Monitor(threading.Thread):
                 )
             except Exception as e:  # noqa: BLE001 - monitoring must never end the test
                 self.samples.append({"t": time.time(), "error": str(e)[:200]})
-        eng.dispose()
+        if eng is not None:
+            eng.dispose()
 
 
 def verify(db_url: str, client: dict[str, Any]) -> dict[str, Any]:
@@ -354,14 +361,22 @@ def summarize(client: dict[str, Any], t_start: float, t_end: float) -> dict[str,
     }
 
 
+def result_key(annotators: int, label_minutes: str, database: str) -> str:
+    """The name of a run's section and JSON file (PostgreSQL runs keep their old names)."""
+    return f"load_{annotators}x{label_minutes}min" + ("" if database == "postgresql" else f"_{database}")
+
+
 def write_markdown(path: Path, r: dict[str, Any]) -> None:
-    key = f"load_{r['config']['annotators']}x{r['config']['label_minutes']}min"
+    c = r["config"]
+    key = result_key(c["annotators"], c["label_minutes"], c["database"])
+    pg = c["database"] == "postgresql"
     lines = [
         f"## {key}",
         "",
         f"{r['config']['annotators']} annotators × {r['config']['rate']} samples/s in 1 s batches "
         f"+ {r['config']['dashboard']} dashboard browsers, {r['config']['minutes']} min, "
-        f"{r['config']['workers']} uvicorn workers, PostgreSQL + Redis, {r['machine']['cpus']} CPUs. "
+        f"{r['config']['workers']} uvicorn workers, {DB_NAMES[c['database']]} + Redis, "
+        f"{r['machine']['cpus']} CPUs. "
         f"Run at {r['started_at']} (git {r['git']}).",
         "",
         "| endpoint | requests | failures | p50 ms | p95 ms | p99 ms | max ms |",
@@ -387,12 +402,16 @@ def write_markdown(path: Path, r: dict[str, Any]) -> None:
         f"→ {'OK' if v['ok'] else 'FAILED'}",
         f"- load average before {m['loadavg_before']}, during (mean of 1-min) {m['loadavg_during_mean']}, "
         f"max {m['loadavg_during_max']}; mean CPU: API workers {m['api_cpu_pct_mean']}%, "
-        f"PostgreSQL backends {m['pg_cpu_pct_mean']}%, locust {m['locust_cpu_pct_mean']}%, "
+        + (f"PostgreSQL backends {m['pg_cpu_pct_mean']}%, " if pg else "")
+        + f"locust {m['locust_cpu_pct_mean']}%, "
         f"system {m['system_cpu_pct_mean']}% (of {100 * m['cpus']}%); CPU per batch request (all requests "
-        f"included): API {m['api_cpu_ms_per_batch_request']} ms, "
-        f"PostgreSQL {m['pg_cpu_ms_per_batch_request']} ms",
-        f"- active PostgreSQL backends by wait event (mean per sample): {m['pg_active_by_wait_mean']}",
+        f"included): API {m['api_cpu_ms_per_batch_request']} ms"
+        + (f", PostgreSQL {m['pg_cpu_ms_per_batch_request']} ms" if pg else ""),
     ]
+    if pg:
+        lines.append(
+            f"- active PostgreSQL backends by wait event (mean per sample): {m['pg_active_by_wait_mean']}"
+        )
     lines.append(
         "- one-off calls after the run (full database, no load): "
         + ", ".join(f"`{k}` {x.get('ms')} ms" for k, x in r["one_off_after_run_ms"].items())
@@ -461,6 +480,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap.add_argument("--nice", type=int, default=5, help="nice level of the load generator (0: none)")
     ap.add_argument("--out-dir", type=Path, default=ROOT / "bench" / "results")
     ap.add_argument("--redis-db", type=int, default=12)
+    ap.add_argument("--db", choices=["postgresql", "sqlite"], default="postgresql")
     ap.add_argument("--keep", action="store_true", help="keep the database and temp folder")
     args = ap.parse_args(argv)
 
@@ -469,7 +489,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
     tmp = Path(tempfile.mkdtemp(prefix="backseat-load-"))
     dbname = f"backseat_load_{secrets.token_hex(5)}"
-    db_url = PG_ADMIN.rsplit("/", 1)[0] + f"/{dbname}"
+    pg = args.db == "postgresql"
+    db_url = PG_ADMIN.rsplit("/", 1)[0] + f"/{dbname}" if pg else f"sqlite:///{tmp / 'backseat.sqlite'}"
     admin = create_engine(PG_ADMIN, isolation_level="AUTOCOMMIT")
     r = redis.Redis(host="127.0.0.1", port=6379, db=args.redis_db)
     r.flushdb()
@@ -487,8 +508,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     api = locust = None
     label_minutes = f"{args.minutes:g}"
     result: dict[str, Any] = {}
-    with admin.connect() as c:
-        c.execute(text(f'CREATE DATABASE "{dbname}"'))
+    if pg:
+        with admin.connect() as c:
+            c.execute(text(f'CREATE DATABASE "{dbname}"'))
     try:
         t = time.time()
         subprocess.run([str(Path(PY).parent / "backseat"), "db", "upgrade"], env=env, check=True, cwd=ROOT)
@@ -507,13 +529,15 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             start_new_session=True,
         )
         wait_http(f"{base}/api/health", 60, api)
-        mon = Monitor(api.pid, db_url, dbname)
+        mon = Monitor(api.pid, db_url if pg else None, dbname)
         before = os.getloadavg()
         users_total = args.annotators + args.dashboard
         run_s = max(1, int(round(args.minutes * 60)))
         cmd = [PY, "-m", "locust", "-f", str(ROOT / "bench" / "locustfile.py"), "--headless"]
         cmd += ["-u", str(users_total), "-r", str(args.spawn_rate), "-t", f"{run_s}s", "--host", base]
         cmd += ["--stop-timeout", "60", "--only-summary", "--loglevel", "WARNING"]
+        if not args.dashboard:  # locust reads a fixed_count of 0 as "weighted": name the class
+            cmd.append("Annotator")
         if args.nice:
             cmd = ["nice", "-n", str(args.nice), *cmd]
         lenv = {
@@ -549,7 +573,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 "workers": args.workers,
                 "spawn_rate": args.spawn_rate,
                 "locust_nice": args.nice,
-                "database": "postgresql",
+                "database": args.db,
                 "broker": f"redis db {args.redis_db}",
             },
             "started_at": started_at,
@@ -569,7 +593,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 round(cpu / 100 * m["monitored_s"] * 1000 / n_b, 1) if cpu is not None and n_b else None
             )
         args.out_dir.mkdir(parents=True, exist_ok=True)
-        out_json = args.out_dir / f"load_{args.annotators}x{label_minutes}min.json"
+        out_json = args.out_dir / f"{result_key(args.annotators, label_minutes, args.db)}.json"
         out_json.write_text(json.dumps(result, indent=1) + "\n")
         write_markdown(args.out_dir / "load.md", result)
         s = result["summary"]
@@ -592,8 +616,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                     with contextlib.suppress(ProcessLookupError):
                         os.killpg(proc.pid, signal.SIGKILL) if proc is api else proc.kill()
         if not args.keep:
-            with admin.connect() as c:
-                c.execute(text(f'DROP DATABASE IF EXISTS "{dbname}" WITH (FORCE)'))
+            if pg:
+                with admin.connect() as c:
+                    c.execute(text(f'DROP DATABASE IF EXISTS "{dbname}" WITH (FORCE)'))
             shutil.rmtree(tmp, ignore_errors=True)
         else:
             print(f"[load] kept database {dbname} and {tmp}", flush=True)

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import gevent
-from locust import between, constant_pacing, events, task
+from locust import between, events, task
 from locust.contrib.fasthttp import FastHttpUser
 
 SEED: dict[str, Any] = json.loads(Path(os.environ["BACKSEAT_LOAD_SEED"]).read_text())
@@ -71,7 +71,6 @@ class Annotator(FastHttpUser):
     """Labels its own drive at RATE samples/s, one batch every BATCH_S seconds, sequential
     seq, a uuid batch id; a failed post is retried with the SAME batch id until acknowledged."""
 
-    wait_time = constant_pacing(BATCH_S)
     network_timeout = 30.0
     connection_timeout = 30.0
 
@@ -98,6 +97,16 @@ class Annotator(FastHttpUser):
             "gave_up": [],
         }
         ANNOTATORS.append(self.record)
+        # Each browser's 1 s send timer has its own phase. Paced from when locust created them
+        # (constant_pacing), the users it starts together posted together, every second: on
+        # SQLite's single writer the last of a burst of 10 waited for the 9 others.
+        gevent.sleep(self.rng.random() * BATCH_S)
+        self.next_at = time.monotonic()
+
+    def wait_time(self) -> float:
+        """One batch every BATCH_S on this annotator's own clock (a slow answer delays it)."""
+        self.next_at = max(self.next_at + BATCH_S, time.monotonic() - BATCH_S)
+        return max(0.0, self.next_at - time.monotonic())
 
     def _post_json(self, path: str, body: dict[str, Any], name: str, ok=(200,)) -> dict[str, Any]:
         for attempt in range(MAX_ATTEMPTS):

@@ -28,6 +28,7 @@ QUICK_ARGS = {
     "sim_speed": ["--seconds", "1"],
     "train_throughput": ["--seconds", "2"],
     "export_speed": ["--sizes", "20000", "--chunks", "50"],
+    "ingest_speed": ["--minutes", "0.5"],
 }
 
 

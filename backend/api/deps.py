@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+import asyncio
+from collections.abc import AsyncIterator, Callable, Iterator
 from typing import Annotated
 
 from fastapi import Depends, Request
@@ -29,7 +30,30 @@ def get_settings_dep(request: Request) -> Settings:
 SettingsDep = Annotated[Settings, Depends(get_settings_dep)]
 
 
-def get_db(request: Request) -> Iterator[Session]:
+async def sqlite_writer_turn(request: Request) -> AsyncIterator[None]:
+    """On SQLite, one writing request per process at a time, queued in the event loop.
+
+    A writing request takes SQLite's write lock with its first query (BEGIN IMMEDIATE) and
+    holds it to the commit. Without this queue, dozens of writers each held a threadpool
+    thread while they waited in SQLite's busy handler; once they held all of them, the
+    request that had the lock got no thread to finish on, and every writer waited out the
+    30 s busy timeout (50 annotators on one worker: p50 30 s). SQLite has one writer at a time
+    anyway; other processes (more workers, Celery) still wait in the busy handler.
+    """
+    locks = getattr(request.app.state, "sqlite_write_locks", None)
+    if locks is None or request.method in SAFE_METHODS:
+        yield
+        return
+    # One lock per event loop (uvicorn runs one per process; a TestClient may run several).
+    loop = asyncio.get_running_loop()
+    lock = locks.get(loop)
+    if lock is None:
+        lock = locks[loop] = asyncio.Lock()
+    async with lock:
+        yield
+
+
+def get_db(request: Request, _turn: Annotated[None, Depends(sqlite_writer_turn)]) -> Iterator[Session]:
     """A session per request; writing requests take the SQLite write lock up front."""
     factory = session_factory(request.app.state.engine, write=request.method not in SAFE_METHODS)
     with factory() as db:

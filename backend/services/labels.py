@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from sqlalchemy import func, insert, select, update
+from sqlalchemy import case, func, insert, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -106,20 +106,11 @@ def validate_samples(lp: LabelingPass, drive: Drive, samples: Sequence[Sample]) 
 def batch_result(
     db: Session, lp: LabelingPass, batch: LabelBatch, *, duplicate: bool, superseded: int = 0
 ) -> dict[str, Any]:
-    seqs = sorted(db.scalars(select(LabelBatch.seq).where(LabelBatch.pass_id == lp.id)))
-    have = set(seqs)
-    last = seqs[-1] if seqs else -1
-    missing = [s for s in range(0, last) if s not in have][:100]
-    # drive and user are implied by the pass, but name them so the (drive, user, frame)
-    # index serves this query: by pass alone it scanned every correction of every drive
-    labeled = db.scalar(
-        select(func.count(func.distinct(Correction.frame_index))).where(
-            Correction.drive_id == lp.drive_id,
-            Correction.user_id == lp.user_id,
-            Correction.pass_id == lp.id,
-            Correction.current.is_(True),
-        )
-    )
+    last = lp.max_seq
+    missing: list[int] = []
+    if lp.n_batches != last + 1:  # a gap (seqs are unique per pass): name the first 100
+        have = set(db.scalars(select(LabelBatch.seq).where(LabelBatch.pass_id == lp.id)))
+        missing = [s for s in range(0, last) if s not in have][:100]
     return {
         "pass_id": lp.id,
         "batch_id": batch.client_batch_id,
@@ -130,7 +121,7 @@ def batch_result(
         "last_seq": last,
         "missing_seqs": missing,
         "received_at": batch.received_at,
-        "pass_labeled_frames": int(labeled or 0),
+        "pass_labeled_frames": lp.labeled_frames,
     }
 
 
@@ -157,6 +148,10 @@ def add_batch(
             details=[{"field": "body.seq", "message": "out of range"}],
         )
     digest = _digest(samples)
+    # One annotator's batches are stored one at a time (two tabs, a retry racing its
+    # original): which sample is current, and the pass counters, are read-modify-write.
+    # SQLite's BEGIN IMMEDIATE already serializes writers; FOR UPDATE is left out there.
+    db.execute(select(User.id).where(User.id == lp.user_id).with_for_update())
     existing = db.scalar(
         select(LabelBatch).where(LabelBatch.pass_id == lp.id, LabelBatch.client_batch_id == client_batch_id)
     )
@@ -195,58 +190,84 @@ def add_batch(
         return batch_result(db, lp, existing, duplicate=True)
 
     superseded = _store(db, lp=lp, drive=drive, batch=batch, samples=samples)
+    db.refresh(lp, ["n_batches", "max_seq", "labeled_frames"])
     return batch_result(db, lp, batch, duplicate=False, superseded=superseded)
 
 
 def _store(
     db: Session, *, lp: LabelingPass, drive: Drive, batch: LabelBatch, samples: Sequence[Sample]
 ) -> int:
-    if not samples:
-        return 0
+    """Insert the batch's samples, move ``current`` to the newest sample of each frame, and
+    keep the pass counters; returns how many older current samples this batch superseded."""
     keys = [order_key(lp.number, batch.seq, k) for k in range(len(samples))]
     newest: dict[int, int] = {}  # frame -> key of its newest sample in this batch
     for s, key in zip(samples, keys, strict=True):
         newest[s.frame] = max(newest.get(s.frame, -1), key)
     frames = list(newest)
-    current_old: dict[int, tuple[int, int]] = {}
+    current_old: dict[int, tuple[int, int, int]] = {}  # frame -> (id, key, pass) of its current sample
     for chunk in range(0, len(frames), 500):
         rows = db.execute(
-            select(Correction.id, Correction.frame_index, Correction.order_key).where(
+            select(Correction.id, Correction.frame_index, Correction.order_key, Correction.pass_id).where(
                 Correction.drive_id == drive.id,
                 Correction.user_id == lp.user_id,
                 Correction.current.is_(True),
                 Correction.frame_index.in_(frames[chunk : chunk + 500]),
             )
         ).all()
-        for cid, frame, key in rows:
-            current_old[frame] = (cid, key)
+        for cid, frame, key, pass_id in rows:
+            current_old[frame] = (cid, key, pass_id)
     to_clear = []
+    lost: dict[int, int] = {}  # other pass -> frames whose current sample moves to this pass
+    gained = 0
     for frame, key in newest.items():
         old = current_old.get(frame)
-        if old is not None:
-            if old[1] > key:
-                newest[frame] = -1  # a newer sample already arrived: this batch is history only
-            else:
-                to_clear.append(old[0])
+        if old is not None and old[1] > key:
+            newest[frame] = -1  # a newer sample already arrived: this batch is history only
+            continue
+        if old is None:
+            gained += 1
+        else:
+            to_clear.append(old[0])
+            if old[2] != lp.id:
+                gained += 1
+                lost[old[2]] = lost.get(old[2], 0) + 1
     if to_clear:
         db.execute(update(Correction).where(Correction.id.in_(to_clear)).values(current=False))
+    if samples:
+        db.execute(
+            insert(Correction),
+            [
+                {
+                    "batch_id": batch.id,
+                    "pass_id": lp.id,
+                    "drive_id": drive.id,
+                    "user_id": lp.user_id,
+                    "frame_index": s.frame,
+                    "c_deg": float(s.c_deg),
+                    "client_t": float(s.client_t),
+                    "order_key": key,
+                    "current": newest[s.frame] == key,
+                }
+                for s, key in zip(samples, keys, strict=True)
+            ],
+        )
     db.execute(
-        insert(Correction),
-        [
-            {
-                "batch_id": batch.id,
-                "pass_id": lp.id,
-                "drive_id": drive.id,
-                "user_id": lp.user_id,
-                "frame_index": s.frame,
-                "c_deg": float(s.c_deg),
-                "client_t": float(s.client_t),
-                "order_key": key,
-                "current": newest[s.frame] == key,
-            }
-            for s, key in zip(samples, keys, strict=True)
-        ],
+        update(LabelingPass)
+        .where(LabelingPass.id == lp.id)
+        .values(
+            n_batches=LabelingPass.n_batches + 1,
+            max_seq=case((LabelingPass.max_seq < batch.seq, batch.seq), else_=LabelingPass.max_seq),
+            labeled_frames=LabelingPass.labeled_frames + gained,
+        )
+        .execution_options(synchronize_session=False)
     )
+    for pass_id, n in lost.items():
+        db.execute(
+            update(LabelingPass)
+            .where(LabelingPass.id == pass_id)
+            .values(labeled_frames=LabelingPass.labeled_frames - n)
+            .execution_options(synchronize_session=False)
+        )
     return len(to_clear)
 
 

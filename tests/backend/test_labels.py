@@ -99,9 +99,13 @@ def test_second_pass_supersedes_and_validation_names_fields(setup):
     ann.post(f"/api/passes/{p1}/batches", json=batch("a", 0, range(20), 2.0))
     p2 = ann.post(f"/api/drives/{did}/passes", json={}).json()
     assert p2["number"] == 2
-    ann.post(f"/api/passes/{p2['id']}/batches", json=batch("a", 0, [3, 4], -1.0))
+    r = ann.post(f"/api/passes/{p2['id']}/batches", json=batch("a", 0, [3, 4], -1.0)).json()
     labels = ann.get(f"/api/drives/{did}/labels").json()["annotators"]["ann"]
     assert labels[3] == -1.0 and labels[2] == 2.0
+    # each pass counts the frames whose current label it holds: frames 3 and 4 moved to pass 2
+    assert r["pass_labeled_frames"] == 2
+    again = ann.post(f"/api/passes/{p1}/batches", json=batch("a", 0, range(20), 2.0)).json()
+    assert again["duplicate"] and again["pass_labeled_frames"] == 18
     bad = {"batch_id": "z", "seq": 1, "samples": [{"frame": 20, "c_deg": 0}, {"frame": 1, "c_deg": 22.5}]}
     err = ann.post(f"/api/passes/{p2['id']}/batches", json=bad).json()["error"]
     assert [d["field"] for d in err["details"]] == ["body.samples.0.frame", "body.samples.1.c_deg"]
@@ -119,3 +123,32 @@ def test_input_settings_round_trip(setup):
     assert ann.put("/api/me/input-settings", json=body).json() == body
     assert ann.get("/api/me/input-settings").json() == body
     assert ann.put("/api/me/input-settings", json={**body, "dead_zone": 2}).status_code == 422
+
+
+def test_pass_counters_survive_the_migration_that_adds_them(setup, database_url):
+    """0006 backfills each pass's batch count, last seq and labeled frames from the rows; the
+    batch answers after it are the same as before it (and going down and up again drops no
+    batch: on SQLite a table rebuild would have cascaded into them)."""
+    from backend.migrate import downgrade, upgrade
+
+    admin, ann, pid, did, ann_id = setup
+    admin.post(f"/api/drives/{did}/assignments", json={"user_id": ann_id})
+    p1 = ann.post(f"/api/drives/{did}/passes", json={}).json()["id"]
+    ann.post(f"/api/passes/{p1}/batches", json=batch("a", 0, range(12), 2.0))
+    ann.post(f"/api/passes/{p1}/batches", json=batch("c", 2, range(12, 15), 2.0))  # seq 1 is missing
+    p2 = ann.post(f"/api/drives/{did}/passes", json={}).json()["id"]
+    ann.post(f"/api/passes/{p2}/batches", json=batch("a", 0, [0, 1, 2], -1.0))
+
+    def answers() -> list[tuple[int, int, list[int]]]:
+        out = []
+        for lp, body in ((p1, batch("c", 2, range(12, 15), 2.0)), (p2, batch("a", 0, [0, 1, 2], -1.0))):
+            r = ann.post(f"/api/passes/{lp}/batches", json=body).json()
+            out.append((r["pass_labeled_frames"], r["last_seq"], r["missing_seqs"]))
+        return out
+
+    before = answers()
+    assert before == [(12, 2, [1]), (3, 0, [])]
+    downgrade(database_url, "0005")
+    upgrade(database_url, "head")
+    after = answers()
+    assert after == before
