@@ -12,8 +12,9 @@ from __future__ import annotations
 from collections.abc import Iterator
 from contextlib import contextmanager
 from functools import lru_cache
+from typing import Any
 
-from sqlalchemy import Engine, create_engine, event
+from sqlalchemy import Engine, Select, create_engine, event
 from sqlalchemy.orm import Session, sessionmaker
 
 from backend.core.config import get_settings
@@ -69,3 +70,17 @@ def read_session(engine: Engine | None = None) -> Iterator[Session]:
     factory = session_factory(engine or get_engine(), write=False)
     with factory() as session:
         yield session
+
+
+def fetch_tuples(db: Session, stmt: Select[Any]) -> list[tuple[Any, ...]]:
+    """A bulk read of plain values straight from the driver's cursor, in the session's
+    transaction: no Row objects, which cost ~3/4 of reading a drive's frames or labels.
+    Only for statements whose parameters are numbers (they are inlined)."""
+    conn = db.connection()
+    sql = str(stmt.compile(dialect=conn.dialect, compile_kwargs={"literal_binds": True}))
+    cur = conn.connection.dbapi_connection.cursor()  # type: ignore[union-attr]
+    try:
+        cur.execute(sql)
+        return list(cur.fetchall())
+    finally:
+        cur.close()

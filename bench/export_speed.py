@@ -4,8 +4,9 @@
 
 Export: a project of labeled telemetry-only drives (20,000 frames each, one annotator) on
 SQLite, streamed as CSV through the export service exactly as the API streams it; reports
-rows/s and the peak of Python memory allocated while streaming (tracemalloc) per size, so
-a flat peak shows the export does not hold the dataset. Chunks: GET /api/drives/{id}/chunks/{k}
+rows/s (an untraced run) and the peak of Python memory allocated while streaming
+(tracemalloc, a second run) per size, so a flat peak shows the export does not hold the
+dataset. Chunks: GET /api/drives/{id}/chunks/{k}
 of a drive with frames, through the ASGI app, p50/p95 latency. Target (issue 5): >= 50,000
 CSV rows/s with memory flat as the dataset grows.
 """
@@ -17,6 +18,7 @@ import tempfile
 import time
 import tracemalloc
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -83,28 +85,38 @@ def bench_export(sizes: list[int]) -> list[dict[str, float]]:
     for size in sizes:
         with tempfile.TemporaryDirectory() as tmp:
             _settings, engine, storage = _project(Path(tmp), size)
-            with session_factory(engine, write=False)() as db:
-                project = db.scalar(select(Project))
-                drives = list(db.scalars(select(Drive).order_by(Drive.id)))
-                params = feedback_service.get_setting(db, project).params
-                tracemalloc.start()
-                t0 = time.perf_counter()
-                nbytes, lines = 0, 0
-                for part in export_service.export(
-                    db,
-                    storage,
-                    fmt="csv",
-                    drives=drives,
-                    params=params,
-                    snapshot=None,
-                    split=None,
-                    flip=False,
-                ):
-                    nbytes += len(part)
-                    lines += part.count(b"\n")
-                dt = time.perf_counter() - t0
-                _cur, peak = tracemalloc.get_traced_memory()
-                tracemalloc.stop()
+
+            def run(trace: bool, engine: Any = engine, storage: Any = storage) -> tuple[float, int, int, int]:
+                with session_factory(engine, write=False)() as db:
+                    project = db.scalar(select(Project))
+                    drives = list(db.scalars(select(Drive).order_by(Drive.id)))
+                    params = feedback_service.get_setting(db, project).params
+                    if trace:
+                        tracemalloc.start()
+                    t0 = time.perf_counter()
+                    nbytes, lines = 0, 0
+                    for part in export_service.export(
+                        db,
+                        storage,
+                        fmt="csv",
+                        drives=drives,
+                        params=params,
+                        snapshot=None,
+                        split=None,
+                        flip=False,
+                    ):
+                        nbytes += len(part)
+                        lines += part.count(b"\n")
+                    dt = time.perf_counter() - t0
+                    peak = 0
+                    if trace:
+                        peak = tracemalloc.get_traced_memory()[1]
+                        tracemalloc.stop()
+                return dt, nbytes, lines, peak
+
+            # timed without tracemalloc (it slows Python down severalfold), then traced for memory
+            dt, nbytes, lines, _ = run(trace=False)
+            peak = run(trace=True)[3]
             engine.dispose()
             rows = lines - 1
             out.append(

@@ -12,7 +12,7 @@ otherwise corrections are aggregated first.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -20,10 +20,17 @@ import numpy as np
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
+from backend.db import fetch_tuples
 from backend.errors import ApiError, not_found
 from backend.models import Drive, FeedbackSetting, Frame, Project, User
 from backend.services import labels as label_service
-from backseat.feedback import FEEDBACK_VERSION, FeedbackError, aggregate_corrections, compute_feedback
+from backseat.feedback import (
+    AUTHORS_NORMALIZER_DEG,
+    FEEDBACK_VERSION,
+    FeedbackError,
+    aggregate_corrections,
+    compute_feedback,
+)
 
 DEFAULT_PARAMS: dict[str, Any] = {"eps_deg": 5.0, "normalize": "max", "scope": "dataset", "aggregate": "mean"}
 DEFAULT_NAME = "default"
@@ -111,81 +118,144 @@ class FeedbackResult:
 
 
 def drive_telemetry(db: Session, drive_id: int) -> tuple[np.ndarray, np.ndarray]:
-    rows = db.execute(
-        select(Frame.t, Frame.theta).where(Frame.drive_id == drive_id).order_by(Frame.index)
-    ).all()
-    # fromiter over the flattened tuples: np.asarray on a list of Row objects is ~50x slower
+    rows = fetch_tuples(
+        db, select(Frame.t, Frame.theta).where(Frame.drive_id == drive_id).order_by(Frame.index)
+    )
     flat = np.fromiter(itertools.chain.from_iterable(rows), dtype=np.float64, count=2 * len(rows))
     arr = flat.reshape(-1, 2)
     return arr[:, 0], arr[:, 1]
 
 
+def _load(db: Session, d: Drive, p: dict[str, Any], ann: dict[int, np.ndarray]) -> DriveFeedback:
+    """A drive's telemetry and aggregated corrections (its feedback not computed yet)."""
+    t, theta = drive_telemetry(db, d.id)
+    stack = np.stack(list(ann.values())) if ann else np.full((1, d.n_frames), np.nan)
+    agg = aggregate_corrections(stack, how=p["aggregate"])
+    labeled = np.flatnonzero(~np.isnan(agg))
+    return DriveFeedback(
+        d.id,
+        d.theta_max_deg,
+        d.n_frames,
+        labeled,
+        theta[labeled],
+        agg[labeled],
+        np.zeros(len(labeled)),
+        ann,
+        t,
+        theta,
+    )
+
+
+def _parts(df: DriveFeedback, p: dict[str, Any]) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """The drive's frames by normalization group: (group, frame indices, corrections in degrees).
+    Scope ``annotator``: one part per annotator, over that annotator's own labels."""
+    assert df.theta_all is not None
+    if p["scope"] == "annotator":
+        out = []
+        for u, arr in df.per_annotator.items():
+            idx = np.flatnonzero(~np.isnan(arr))
+            out.append((str(u), idx, arr[idx]))
+        return out
+    return [("*" if p["scope"] == "dataset" else str(df.drive_id), df.frames, df.correction_deg)]
+
+
+def _feedback(theta: np.ndarray, c: np.ndarray, p: dict[str, Any], normalize: Any) -> np.ndarray:
+    try:
+        return np.asarray(compute_feedback(theta, c, eps_deg=float(p["eps_deg"]), normalize=normalize))
+    except FeedbackError as e:
+        raise ApiError(422, "feedback_error", str(e)) from None
+
+
+def _scan(df: DriveFeedback, p: dict[str, Any], maxima: dict[str, float]) -> None:
+    """Pass 1: each group's largest |c| so far (the "max" normalizer), and the drive's inputs
+    checked (θ in [-1, 1]) while the request can still answer 422."""
+    assert df.theta_all is not None
+    for group, idx, c in _parts(df, p):
+        _feedback(df.theta_all[idx], c, p, p["normalize"])
+        if len(c):
+            maxima[group] = max(maxima.get(group, 0.0), float(np.abs(c).max()))
+
+
+def _apply(df: DriveFeedback, p: dict[str, Any], normalizers: dict[str, float]) -> None:
+    """Pass 2: the drive's feedback with the frozen normalizers (the same values as one call
+    of compute_feedback over every drive at once: with the group maximum as a fixed
+    normalizer the rule gives the same f, and an all-zero group any positive one)."""
+    assert df.theta_all is not None
+    sums = np.zeros(df.n_frames)
+    counts = np.zeros(df.n_frames)
+    for group, idx, c in _parts(df, p):
+        norm = p["normalize"] if p["normalize"] != "max" else (normalizers.get(group) or 1.0)
+        vals = _feedback(df.theta_all[idx], c, p, norm)
+        if p["scope"] != "annotator":
+            df.f = vals
+            return
+        sums[idx] += vals
+        counts[idx] += 1
+    df.f = (sums / np.maximum(counts, 1))[df.frames]  # annotator scope: the mean of their f
+
+
+def _normalizers(p: dict[str, Any], maxima: dict[str, float]) -> dict[str, float]:
+    if p["normalize"] == "max":
+        return maxima or ({"*": 0.0} if p["scope"] == "dataset" else {})
+    fixed = AUTHORS_NORMALIZER_DEG if p["normalize"] == "authors" else float(p["normalize"])
+    return {g: fixed for g in maxima} or ({"*": fixed} if p["scope"] == "dataset" else {})
+
+
+def _result_params(p: dict[str, Any]) -> dict[str, Any]:
+    core = compute_feedback(np.zeros(0), np.zeros(0), eps_deg=float(p["eps_deg"]), normalize=p["normalize"])
+    return {
+        **p,
+        "feedback_version": FEEDBACK_VERSION,
+        "core_params": {**core.params, "grouped": p["scope"] != "dataset"},
+    }
+
+
 def compute(db: Session, drives: Sequence[Drive], params: dict[str, Any]) -> FeedbackResult:
+    """Feedback of these drives, all held in memory (snapshots, previews, per-frame reads)."""
     p = check_params(params)
     ids = [d.id for d in drives]
     corr = label_service.current_corrections(db, ids)
     version = label_service.label_version(db, ids)
-    per: dict[int, DriveFeedback] = {}
-    th_parts, c_parts, g_parts, owners = [], [], [], []
-    for d in drives:
-        t, theta = drive_telemetry(db, d.id)
-        ann = corr.get(d.id, {})
-        stack = np.stack(list(ann.values())) if ann else np.full((1, d.n_frames), np.nan)
-        agg = aggregate_corrections(stack, how=p["aggregate"])
-        labeled = np.flatnonzero(~np.isnan(agg))
-        per[d.id] = DriveFeedback(
-            d.id,
-            d.theta_max_deg,
-            d.n_frames,
-            labeled,
-            theta[labeled],
-            agg[labeled],
-            np.zeros(len(labeled)),
-            ann,
-            t,
-            theta,
-        )
-        if p["scope"] == "annotator":
-            for u, arr in ann.items():
-                idx = np.flatnonzero(~np.isnan(arr))
-                th_parts.append(theta[idx])
-                c_parts.append(arr[idx])
-                g_parts.append(np.full(len(idx), u))
-                owners.append((d.id, idx, u))
-        else:
-            th_parts.append(theta[labeled])
-            c_parts.append(agg[labeled])
-            g_parts.append(np.full(len(labeled), d.id))
-            owners.append((d.id, labeled, 0))
-    theta_all = np.concatenate(th_parts) if th_parts else np.zeros(0)
-    c_all = np.concatenate(c_parts) if c_parts else np.zeros(0)
-    groups = None if p["scope"] == "dataset" else (np.concatenate(g_parts) if g_parts else np.zeros(0))
-    try:
-        fb = compute_feedback(
-            theta_all, c_all, eps_deg=float(p["eps_deg"]), normalize=p["normalize"], groups=groups
-        )
-    except FeedbackError as e:
-        raise ApiError(422, "feedback_error", str(e)) from None
-    pos = 0
-    sums: dict[int, np.ndarray] = {}
-    counts: dict[int, np.ndarray] = {}
-    for drive_id, idx, _u in owners:
-        vals = np.asarray(fb[pos : pos + len(idx)], dtype=np.float64)
-        pos += len(idx)
-        if p["scope"] == "annotator":
-            df = per[drive_id]
-            s = sums.setdefault(drive_id, np.zeros(df.n_frames))
-            c = counts.setdefault(drive_id, np.zeros(df.n_frames))
-            s[idx] += vals
-            c[idx] += 1
-        else:
-            per[drive_id].f = vals
-    if p["scope"] == "annotator":
-        for drive_id, df in per.items():
-            if drive_id in sums:
-                full = sums[drive_id] / np.maximum(counts[drive_id], 1)
-                df.f = full[df.frames]
-    norms = {str(k): float(v) for k, v in fb.normalizer_deg.items()}
+    per = {d.id: _load(db, d, p, corr.get(d.id, {})) for d in drives}
+    maxima: dict[str, float] = {}
+    for df in per.values():
+        _scan(df, p, maxima)
+    norms = _normalizers(p, maxima)
+    for df in per.values():
+        _apply(df, p, norms)
     scalar = max(norms.values()) if norms else None
-    params_out = {**p, "feedback_version": FEEDBACK_VERSION, "core_params": fb.params}
-    return FeedbackResult(params_out, scalar, norms, version, per)
+    return FeedbackResult(_result_params(p), scalar, norms, version, per)
+
+
+def stream(
+    db: Session, drives: Sequence[Drive], params: dict[str, Any]
+) -> tuple[FeedbackResult, Callable[[Session], Iterator[DriveFeedback]]]:
+    """Feedback one drive at a time, for exports of any size in constant memory.
+
+    Pass 1 (now, with ``db``) reads each drive once to freeze the normalizers and check the
+    inputs; the returned function is pass 2: given a session (a streamed response outlives
+    the request's), it reads each drive again and yields its feedback. The result's
+    ``drives`` is empty."""
+    p = check_params(params)
+    ids = [d.id for d in drives]
+    version = label_service.label_version(db, ids)
+    maxima: dict[str, float] = {}
+    for d in drives:
+        _scan(_load(db, d, p, label_service.current_corrections(db, [d.id]).get(d.id, {})), p, maxima)
+    norms = _normalizers(p, maxima)
+    scalar = max(norms.values()) if norms else None
+    result = FeedbackResult(_result_params(p), scalar, norms, version, {})
+    drive_ids = list(ids)
+
+    def per_drive(session: Session) -> Iterator[DriveFeedback]:
+        for drive_id in drive_ids:
+            d = session.get(Drive, drive_id)
+            if d is None:
+                continue  # deleted since pass 1
+            df = _load(
+                session, d, p, label_service.current_corrections(session, [drive_id]).get(drive_id, {})
+            )
+            _apply(df, p, norms)
+            yield df
+
+    return result, per_drive

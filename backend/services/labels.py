@@ -22,6 +22,7 @@ from sqlalchemy import case, func, insert, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
+from backend.db import fetch_tuples
 from backend.errors import ApiError
 from backend.models import Correction, Drive, LabelBatch, LabelingPass, User, utcnow
 
@@ -294,17 +295,23 @@ def current_corrections(db: Session, drive_ids: Sequence[int]) -> dict[int, dict
     if not drive_ids:
         return out
     sizes = as_dict(db.execute(select(Drive.id, Drive.n_frames).where(Drive.id.in_(drive_ids))).all())
-    rows = db.execute(
+    rows = fetch_tuples(
+        db,
         select(Correction.drive_id, Correction.user_id, Correction.frame_index, Correction.c_deg).where(
             Correction.drive_id.in_(drive_ids), Correction.current.is_(True)
-        )
-    ).all()
-    for d, u, i, c in rows:
-        per = out.setdefault(d, {})
-        arr = per.get(u)
-        if arr is None:
-            arr = per[u] = np.full(sizes[d], np.nan)
-        arr[i] = c
+        ),
+    )
+    if not rows:
+        return out
+    data = np.array(rows, dtype=np.float64).reshape(-1, 4)
+    keys = data[:, 0].astype(np.int64) * (1 << 32) + data[:, 1].astype(np.int64)
+    uniq, inverse = np.unique(keys, return_inverse=True)
+    for k, key in enumerate(uniq):
+        d, u = int(key >> 32), int(key & 0xFFFFFFFF)
+        sel = inverse == k
+        arr = np.full(sizes[d], np.nan)
+        arr[data[sel, 2].astype(np.int64)] = data[sel, 3]
+        out.setdefault(d, {})[u] = arr
     return out
 
 
