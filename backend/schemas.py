@@ -381,9 +381,15 @@ class DrivesPublic(BaseModel):
 class DriveImportProgress(BaseModel):
     """One line of the NDJSON stream of POST .../drives?stream=true."""
 
-    stage: str = Field(description="unpack | frames | telemetry | upload | rows | done | error")
-    done: int = 0
-    total: int = 0
+    # every line carries every field (null where unused): say so in the schema clients generate from
+    model_config = ConfigDict(json_schema_serialization_defaults_required=True)
+
+    stage: str = Field(
+        description="unpack | telemetry | frames | chunks | upload | rows | labels | done | error. "
+        "Each long stage reports at its start (done 0), every few percent or ~0.25 s, and at its end"
+    )
+    done: int = Field(0, description="items of the stage done so far (members, rows, frames, files)")
+    total: int = Field(0, description="items of the stage; 0 when not known yet")
     drive: DrivePublic | None = None
     error: ErrorDetail | None = None
 

@@ -17,6 +17,14 @@ Formats (``format`` option):
 - ``video``: a video file plus a CSV of per-frame telemetry with a header containing
   ``theta`` or ``steering`` and optionally ``t``, ``speed``, ``x``, ``y``, ``yaw``.
 
+Options (:class:`ImportOptions`): each format honours some and refuses the rest
+(:data:`REFUSED_OPTIONS`, :func:`check_options`); an option is never dropped silently. ``fps``
+is honoured only by a source without timestamps, so a source that has them refuses it once
+it has been read. Refusals are :class:`OptionRefused` naming the form field.
+
+Progress: ``progress(stage, done, total)`` is called through :class:`Ticker`, at the start
+of each long stage, every few percent or ~0.25 s, and at its end.
+
 Every error is an :class:`ImportFailed` naming the file, row and field.
 """
 
@@ -30,8 +38,9 @@ import re
 import shutil
 import stat
 import tarfile
+import time
 import zipfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 from typing import Any, Literal
@@ -69,6 +78,15 @@ class ImportFailed(ValueError):
         super().__init__(f"{where}: {message}" if where else message)
 
 
+class OptionRefused(ImportFailed):
+    """An import option the format cannot honour; ``refused`` is [(form field, why)]."""
+
+    def __init__(self, refused: list[tuple[str, str]]) -> None:
+        self.refused = [(f"body.{name}", why) for name, why in refused]
+        super().__init__("; ".join(f"{name}: {why}" for name, why in self.refused))
+        self.location = self.refused[0][0]
+
+
 @dataclass
 class ImportOptions:
     format: Format = "backseat"
@@ -101,13 +119,115 @@ def _noop(stage: str, done: int, total: int) -> None:
     return None
 
 
+# ---------------------------------------------------------------- options
+
+OPTION_NAMES = ("theta_max_deg", "steering_units", "steering_sign", "fps", "annotator")
+
+REFUSED_OPTIONS: dict[str, dict[str, str]] = {
+    "backseat": {
+        "theta_max_deg": "the core format records theta_max_deg in drive.json; leave it empty",
+        "steering_units": "the core format records its own units (theta normalized to [-1, 1] by "
+        "drive.json's theta_max_deg); leave it empty",
+        "steering_sign": "the core format records its own sign convention (positive = steer right); "
+        "leave it at 1",
+        "fps": "the core format records every frame's timestamp in telemetry.csv; leave it empty",
+        "annotator": "a core drive's labels are named by their files (labels/<annotator>.csv); "
+        "leave it empty",
+    },
+    "udacity": {},
+    "authors": {
+        "steering_units": "the authors' CSV records its own units (steering normalized to [-1, 1], "
+        "corrections in degrees); leave it empty",
+        "fps": "the authors' CSV times every row by its image name's timestamp; leave it empty",
+    },
+    "donkey": {"annotator": "a Donkeycar tub carries no labels; leave it empty"},
+    "video": {"annotator": "a video and its telemetry CSV carry no labels; leave it empty"},
+}
+"""format -> {option: why it is refused}. Not listed: honoured (``fps`` only by a source
+without timestamps, ``annotator`` by udacity only for the authors' 15-column variant)."""
+
+
+def options_given(opts: ImportOptions, *, theta_max_deg_given: bool = False) -> list[str]:
+    """The options whose value asks for something: not empty, not the neutral sign 1 or fps 0.
+    ``theta_max_deg`` always has a value, so only the caller knows whether it was given."""
+    given = {
+        "theta_max_deg": theta_max_deg_given,
+        "steering_units": opts.steering_units is not None,
+        "steering_sign": opts.steering_sign != 1,
+        "fps": opts.fps != 0,
+        "annotator": bool(opts.annotator),
+    }
+    return [k for k in OPTION_NAMES if given[k]]
+
+
+def check_options(opts: ImportOptions, *, theta_max_deg_given: bool = False) -> None:
+    """Refuse (OptionRefused, 422) the given options that ``opts.format`` cannot honour."""
+    refused = REFUSED_OPTIONS.get(opts.format, {})
+    bad = [
+        (k, refused[k]) for k in options_given(opts, theta_max_deg_given=theta_max_deg_given) if k in refused
+    ]
+    if bad:
+        raise OptionRefused(bad)
+
+
+def _refuse_if(opts: ImportOptions, **why: str) -> None:
+    """Refuse those of the options named in ``why`` that were given (found out while reading)."""
+    given = options_given(opts)
+    bad = [(k, w) for k, w in why.items() if k in given]
+    if bad:
+        raise OptionRefused(bad)
+
+
+# ---------------------------------------------------------------- progress
+
+PROGRESS_INTERVAL_S = 0.25
+
+
+class Ticker:
+    """Reports one stage's progress: at the start, then whenever ``every`` more items are
+    done (2% of the total, at least 50) or ``interval`` seconds have passed, and at the end."""
+
+    def __init__(
+        self,
+        progress: Progress,
+        stage: str,
+        total: int,
+        *,
+        interval: float = PROGRESS_INTERVAL_S,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.progress, self.stage, self.total = progress, stage, total
+        self.every = max(50, total // 50)
+        self.interval, self.clock = interval, clock
+        self.last_done = 0
+        self.last_t = clock()
+        progress(stage, 0, total)
+
+    def __call__(self, done: int) -> None:
+        if done <= self.last_done:
+            return
+        now = self.clock()
+        if done >= self.total or done - self.last_done >= self.every or now - self.last_t >= self.interval:
+            self.last_done, self.last_t = done, now
+            self.progress(self.stage, done, self.total)
+
+    def finish(self) -> None:
+        """The final report, if the last item's was not made yet."""
+        if self.last_done < self.total:
+            self.last_done = self.total
+            self.progress(self.stage, self.total, self.total)
+
+
 # ---------------------------------------------------------------- archives
 
 
-def safe_extract(archive: Path, dest: Path, *, max_bytes: int = MAX_UNCOMPRESSED_BYTES) -> Path:
+def safe_extract(
+    archive: Path, dest: Path, *, max_bytes: int = MAX_UNCOMPRESSED_BYTES, progress: Progress | None = None
+) -> Path:
     """Unpack a zip or tar into ``dest``, refusing members that escape it (zip slip), links,
     too many members and too many bytes. Returns the folder holding the content (the single
-    top-level folder if there is one)."""
+    top-level folder if there is one). Reports stage ``unpack`` in members."""
+    report = progress or _noop
     dest.mkdir(parents=True, exist_ok=True)
     root = dest.resolve()
     name = archive.name
@@ -132,7 +252,9 @@ def safe_extract(archive: Path, dest: Path, *, max_bytes: int = MAX_UNCOMPRESSED
                     raise ImportFailed(f"links are not allowed: {info.filename!r}", file=name, status=400)
                 total += info.file_size
                 check(info.filename, info.file_size, total, count)
-            for info in infos:
+            tick = Ticker(report, "unpack", len(infos))
+            for done, info in enumerate(infos, 1):
+                tick(done - 1)
                 target = root / info.filename.replace("\\", "/")
                 if info.is_dir():
                     target.mkdir(parents=True, exist_ok=True)
@@ -140,6 +262,7 @@ def safe_extract(archive: Path, dest: Path, *, max_bytes: int = MAX_UNCOMPRESSED
                 target.parent.mkdir(parents=True, exist_ok=True)
                 with zf.open(info) as src, open(target, "wb") as out:
                     shutil.copyfileobj(src, out, 1 << 20)
+            tick.finish()
     elif tarfile.is_tarfile(archive):
         with tarfile.open(archive) as tf:
             total = 0
@@ -151,7 +274,15 @@ def safe_extract(archive: Path, dest: Path, *, max_bytes: int = MAX_UNCOMPRESSED
                     )
                 total += m.size
                 check(m.name, m.size, total, count)
-            tf.extractall(root, filter="data")
+            tick = Ticker(report, "unpack", len(members))
+
+            def counted() -> Iterator[tarfile.TarInfo]:
+                for done, m in enumerate(members):
+                    tick(done)
+                    yield m
+
+            tf.extractall(root, members=counted(), filter="data")
+            tick.finish()
     else:
         raise ImportFailed("not a zip or tar archive", file=name, status=400)
     entries = [p for p in root.iterdir() if not p.name.startswith(("__MACOSX", "."))]
@@ -328,11 +459,11 @@ def import_backseat(src: Path, out: Path, opts: ImportOptions, progress: Progres
                 file="frames/",
                 field="frames",
             )
+        tick = Ticker(progress, "frames", n)
         for i in range(n):
             name = f"{i:06d}.jpg"
             copy_image(root / "frames" / name, out / "frames" / name, file=f"frames/{name}", row=i + 2)
-            if i % 50 == 0 or i == n - 1:
-                progress("frames", i + 1, n)
+            tick(i + 1)
     shutil.copy(root / "telemetry.csv", out / "telemetry.csv")
     meta = dict(drive.meta)
     if opts.name:
@@ -392,9 +523,16 @@ def import_udacity(src: Path, out: Path, opts: ImportOptions, progress: Progress
         )
     if ncol == 15 and opts.format == "udacity":
         return import_authors(log, out, opts, progress)
+    _refuse_if(
+        opts,
+        annotator="a 7-column driving_log.csv carries no labels (the authors' 15-column variant does); "
+        "leave it empty",
+    )
     img_dir = log.parent / "IMG"
     steer, speed, t, linenos, names = [], [], [], [], []
-    for lineno, r in rows:
+    tick = Ticker(progress, "telemetry", len(rows))
+    for k, (lineno, r) in enumerate(rows):
+        tick(k)
         if len(r) != 7:
             raise ImportFailed(f"{len(r)} columns, expected 7", file=fname, row=lineno)
         steer.append(_float(r[3], file=fname, row=lineno, name="steering"))
@@ -402,8 +540,13 @@ def import_udacity(src: Path, out: Path, opts: ImportOptions, progress: Progress
         names.append(_basename(r[0]))
         linenos.append(lineno)
         t.append(_stamp_seconds(names[-1]))
+    tick.finish()
     theta = steering_to_normalized(np.asarray(steer), opts, file=fname, rows=linenos)
     if all(v is not None for v in t):
+        _refuse_if(
+            opts,
+            fps="every image name carries its timestamp (center_YYYY_MM_DD_HH_MM_SS_mmm.jpg); leave it empty",
+        )
         ts = np.asarray(t, dtype=np.float64)
         check_times(ts, file=fname, rows=linenos, name="center")
         ts = ts - ts[0]
@@ -413,6 +556,7 @@ def import_udacity(src: Path, out: Path, opts: ImportOptions, progress: Progress
     has_images = img_dir.is_dir()
     (out / "frames").mkdir(parents=True, exist_ok=True)
     if has_images:
+        tick = Ticker(progress, "frames", len(names))
         for i, (lineno, name) in enumerate(zip(linenos, names, strict=True)):
             copy_image(
                 img_dir / name,
@@ -421,8 +565,7 @@ def import_udacity(src: Path, out: Path, opts: ImportOptions, progress: Progress
                 row=lineno,
                 field_name="center",
             )
-            if i % 50 == 0 or i == len(names) - 1:
-                progress("frames", i + 1, len(names))
+            tick(i + 1)
     meta = {"name": opts.name or log.parent.name or "udacity", "source": "udacity"}
     drive = write_drive(
         out,
@@ -439,9 +582,12 @@ def import_udacity(src: Path, out: Path, opts: ImportOptions, progress: Progress
 def import_authors(src: Path, out: Path, opts: ImportOptions, progress: Progress) -> Imported:
     from backseat.authors_csv import AuthorsCsvError, read_authors_csv
 
+    # also reached as format=udacity with a 15-column file: refuse what the authors' CSV cannot use
+    _refuse_if(opts, **REFUSED_OPTIONS["authors"])
     path = src if src.is_file() else next(iter(sorted(src.rglob("*.csv"))), None)
     if path is None:
         raise ImportFailed("no .csv file in the upload", file="*.csv")
+    progress("telemetry", 0, 0)  # one call: no count until it returns
     try:
         ad = read_authors_csv(path, theta_max_deg=opts.theta_max_deg)
     except AuthorsCsvError as e:
@@ -543,7 +689,9 @@ def import_donkey(src: Path, out: Path, opts: ImportOptions, progress: Progress)
     if not recs:
         raise ImportFailed("no records left after deleted_indexes", file="manifest.json")
     steer, t, speed, linenos = [], [], [], []
-    for cat, lineno, rec in recs:
+    tick = Ticker(progress, "telemetry", len(recs))
+    for k, (cat, lineno, rec) in enumerate(recs):
+        tick(k)
         for key in ("user/angle", "cam/image_array"):
             if key not in rec:
                 raise ImportFailed("missing", file=cat, row=lineno, field=key)
@@ -555,8 +703,10 @@ def import_donkey(src: Path, out: Path, opts: ImportOptions, progress: Progress)
         sp = rec.get("car/speed")
         speed.append(0.0 if sp is None else _float(sp, file=cat, row=lineno, name="car/speed"))
         linenos.append(lineno)
+    tick.finish()
     theta = steering_to_normalized(np.asarray(steer), opts, file=recs[0][0], rows=linenos)
     if all(v is not None for v in t):
+        _refuse_if(opts, fps="every record carries its _timestamp_ms; leave it empty")
         tarr = np.asarray(t, dtype=np.float64)
         for k in range(1, len(tarr)):
             if tarr[k] <= tarr[k - 1]:
@@ -571,6 +721,7 @@ def import_donkey(src: Path, out: Path, opts: ImportOptions, progress: Progress)
     else:
         tarr = np.arange(len(recs)) / (opts.fps or 20.0)
     (out / "frames").mkdir(parents=True, exist_ok=True)
+    tick = Ticker(progress, "frames", len(recs))
     for i, (cat, lineno, rec) in enumerate(recs):
         copy_image(
             tub / "images" / rec["cam/image_array"],
@@ -579,8 +730,7 @@ def import_donkey(src: Path, out: Path, opts: ImportOptions, progress: Progress)
             row=lineno,
             field_name="cam/image_array",
         )
-        if i % 50 == 0 or i == len(recs) - 1:
-            progress("frames", i + 1, len(recs))
+        tick(i + 1)
     meta = {"name": opts.name or tub.name, "source": "donkey", "skipped": len(deleted)}
     drive = write_drive(
         out,
@@ -617,6 +767,8 @@ def import_video(src: Path, out: Path, opts: ImportOptions, progress: Progress) 
         rows = list(reader)
     if not rows:
         raise ImportFailed("no telemetry rows", file=tel.name, row=2)
+    if "t" in fields:
+        _refuse_if(opts, fps=f"{tel.name} has a 't' column with every frame's time; leave it empty")
     lin = list(range(2, len(rows) + 2))
     steer = [_float(r[col], file=tel.name, row=k, name=col) for r, k in zip(rows, lin, strict=True)]
     theta = steering_to_normalized(np.asarray(steer), opts, file=tel.name, rows=lin)
@@ -634,6 +786,7 @@ def import_video(src: Path, out: Path, opts: ImportOptions, progress: Progress) 
     vfps = float(cap.get(cv2.CAP_PROP_FPS) or 0.0)
     (out / "frames").mkdir(parents=True, exist_ok=True)
     n = 0
+    tick = Ticker(progress, "frames", len(rows))
     try:
         while True:
             ok, frame = cap.read()
@@ -646,15 +799,13 @@ def import_video(src: Path, out: Path, opts: ImportOptions, progress: Progress) 
             ok, buf = cv2.imencode(".jpg", frame, [cv2.IMWRITE_JPEG_QUALITY, 90])
             (out / "frames" / f"{n:06d}.jpg").write_bytes(buf.tobytes())
             n += 1
-            if n % 50 == 0:
-                progress("frames", n, len(rows))
+            tick(n)
     finally:
         cap.release()
     if n != len(rows):
         raise ImportFailed(
             f"the video has {n} frames but {tel.name} has {len(rows)} rows", file=vid.name, field="frames"
         )
-    progress("frames", n, n)
     t = column("t")
     if t is not None:
         check_times(t, file=tel.name, rows=lin)
@@ -703,6 +854,7 @@ def import_source(src: Path, out: Path, opts: ImportOptions, progress: Progress 
             file=src.name,
             status=400,
         )
+    check_options(opts)
     out.mkdir(parents=True, exist_ok=True)
     imp = IMPORTERS[opts.format](src, out, opts, progress or _noop)
     if len(imp.drive) == 0:

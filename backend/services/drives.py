@@ -9,6 +9,11 @@ index gives each frame's byte offsets) and ``thumbs.jpg`` (a horizontal strip).
 Ingest is all-or-nothing: the import is validated completely in a scratch folder, then
 uploaded, then the rows are inserted; any failure removes what was uploaded and rolls the
 transaction back.
+
+Progress stages, in order (each reported at its start, every few percent or ~0.25 s, and at
+its end; :class:`backend.importers.Ticker`): ``unpack`` (archive members), ``telemetry``
+(rows read), ``frames`` (images checked and copied), ``chunks`` (frames packed for replay),
+``upload`` (files stored), ``rows`` (frames inserted), ``labels`` (annotators' passes).
 """
 
 from __future__ import annotations
@@ -27,7 +32,16 @@ from sqlalchemy import func, insert, select
 from sqlalchemy.orm import Session
 
 from backend.errors import ApiError
-from backend.importers import Imported, ImportFailed, ImportOptions, import_source, is_archive, safe_extract
+from backend.importers import (
+    Imported,
+    ImportFailed,
+    ImportOptions,
+    OptionRefused,
+    Ticker,
+    import_source,
+    is_archive,
+    safe_extract,
+)
 from backend.models import Correction, Drive, Frame, Project, Role, User, utcnow
 from backend.services import labels as label_service
 from backend.storage import Storage
@@ -36,6 +50,8 @@ CHUNK_FRAMES = 32
 """Frames per chunk: 1.6 s at 20 fps, so a few chunks in flight keep 1x replay fed."""
 THUMB_WIDTH = 96
 MAX_THUMBS = 240
+ROW_BATCH = 1000
+"""Frame rows per INSERT (a progress report after each)."""
 
 Progress = Callable[[str, int, int], None]
 
@@ -45,6 +61,8 @@ def drive_prefix(drive_id: int) -> str:
 
 
 def import_failed_to_api(e: ImportFailed) -> ApiError:
+    if isinstance(e, OptionRefused):
+        return option_refused_to_api(e)
     return ApiError(
         e.status,
         "invalid_drive" if e.status == 422 else ("too_large" if e.status == 413 else "bad_request"),
@@ -53,14 +71,25 @@ def import_failed_to_api(e: ImportFailed) -> ApiError:
     )
 
 
-def build_chunks(drive_dir: Path, n: int) -> dict[str, Any]:
-    """Write chunks/ and thumbs.jpg beside the frames; returns the chunk index."""
+def option_refused_to_api(e: OptionRefused) -> ApiError:
+    """422 validation_error naming each refused form field, like FastAPI's own."""
+    return ApiError(
+        422, "validation_error", str(e), details=[{"field": f, "message": why} for f, why in e.refused]
+    )
+
+
+def build_chunks(drive_dir: Path, n: int, progress: Progress | None = None) -> dict[str, Any]:
+    """Write chunks/ and thumbs.jpg beside the frames; returns the chunk index. Reports
+    stage ``chunks`` in frames (packed, then read for the thumbnail strip)."""
     import cv2
 
     frames = drive_dir / "frames"
     out = drive_dir / "chunks"
     out.mkdir(exist_ok=True)
     chunks = []
+    every = max(1, -(-n // MAX_THUMBS))
+    n_thumbs = len(range(0, n, every))
+    tick = Ticker(progress or (lambda stage, done, total: None), "chunks", n + n_thumbs)
     for k, start in enumerate(range(0, n, CHUNK_FRAMES)):
         count = min(CHUNK_FRAMES, n - start)
         parts = [(frames / f"{i:06d}.jpg").read_bytes() for i in range(start, start + count)]
@@ -77,16 +106,17 @@ def build_chunks(drive_dir: Path, n: int) -> dict[str, Any]:
                 "etag": hashlib.sha256(blob).hexdigest()[:32],
             }
         )
+        tick(start + count)
     index = {"chunk_frames": CHUNK_FRAMES, "n_frames": n, "chunks": chunks}
     (out / "index.json").write_text(json.dumps(index))
     # thumbnail strip: every `every`-th frame, THUMB_WIDTH wide
-    every = max(1, -(-n // MAX_THUMBS))
     thumbs = []
     for i in range(0, n, every):
         img = cv2.imread(str(frames / f"{i:06d}.jpg"), cv2.IMREAD_COLOR)
         assert img is not None  # validated at import
         h = max(1, round(img.shape[0] * THUMB_WIDTH / img.shape[1]))
         thumbs.append(cv2.resize(img, (THUMB_WIDTH, h), interpolation=cv2.INTER_AREA))
+        tick(n + len(thumbs))
     strip = np.concatenate(thumbs, axis=1)
     ok, buf = cv2.imencode(".jpg", strip, [cv2.IMWRITE_JPEG_QUALITY, 80])
     (drive_dir / "thumbs.jpg").write_bytes(buf.tobytes())
@@ -98,7 +128,18 @@ def build_chunks(drive_dir: Path, n: int) -> dict[str, Any]:
         "etag": hashlib.sha256(buf.tobytes()).hexdigest()[:32],
     }
     (out / "index.json").write_text(json.dumps(index))
+    tick.finish()
     return index
+
+
+def put_dir(storage: Storage, local: Path, prefix: str, progress: Progress) -> None:
+    """``Storage.put_dir`` reporting stage ``upload`` in files."""
+    files = sorted(p for p in local.rglob("*") if p.is_file())
+    tick = Ticker(progress, "upload", len(files))
+    for k, file in enumerate(files, 1):
+        storage.write_bytes(f"{prefix.strip('/')}/{file.relative_to(local).as_posix()}", file.read_bytes())
+        tick(k)
+    tick.finish()
 
 
 def annotator_user(db: Session, name: str) -> User:
@@ -135,9 +176,7 @@ def ingest(
         src = source
         try:
             if source.is_file() and is_archive(source) and source.suffix.lower() not in (".csv",):
-                report("unpack", 0, 1)
-                src = safe_extract(source, work / "src")
-                report("unpack", 1, 1)
+                src = safe_extract(source, work / "src", progress=report)
             imp = import_source(src, work / "drive", options, report)
         except ImportFailed as e:
             raise import_failed_to_api(e) from None
@@ -149,7 +188,7 @@ def _commit_import(
 ) -> Drive:
     d = imp.drive
     has_images = any((imp.path / "frames").glob("*.jpg"))
-    index = build_chunks(imp.path, len(d)) if has_images else None
+    index = build_chunks(imp.path, len(d), report) if has_images else None
     meta = dict(imp.meta)
     if index is not None:
         meta["thumbnails"] = index["thumbnails"]
@@ -171,10 +210,8 @@ def _commit_import(
     drive.storage_prefix = prefix
     uploaded = False
     try:
-        report("upload", 0, 1)
-        storage.put_dir(imp.path, prefix)
+        put_dir(storage, imp.path, prefix, report)
         uploaded = True
-        report("upload", 1, 1)
         rows = [
             {
                 "drive_id": drive.id,
@@ -189,11 +226,18 @@ def _commit_import(
             }
             for i in range(len(d))
         ]
-        for start in range(0, len(rows), 5000):
-            db.execute(insert(Frame), rows[start : start + 5000])
-            report("rows", min(start + 5000, len(rows)), len(rows))
-        for name, corr in imp.labels.items():
-            label_service.import_labels(db, drive=drive, user=annotator_user(db, name), corrections_deg=corr)
+        tick = Ticker(report, "rows", len(rows))
+        for start in range(0, len(rows), ROW_BATCH):
+            db.execute(insert(Frame), rows[start : start + ROW_BATCH])
+            tick(min(start + ROW_BATCH, len(rows)))
+        tick.finish()
+        if imp.labels:
+            tick = Ticker(report, "labels", len(imp.labels))
+            for k, (name, corr) in enumerate(imp.labels.items(), 1):
+                label_service.import_labels(
+                    db, drive=drive, user=annotator_user(db, name), corrections_deg=corr
+                )
+                tick(k)
         db.flush()
     except BaseException:
         if uploaded or storage.exists(prefix):

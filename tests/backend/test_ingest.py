@@ -176,6 +176,30 @@ def test_streamed_progress(admin, tmp_path):
     assert last["stage"] == "error" and "row 3" in last["error"]["message"]
 
 
+def test_a_long_import_reports_every_stage_as_it_goes(admin, tmp_path):
+    n = 300
+    r = admin.post(
+        f"/api/projects/{admin.project_id}/drives?stream=true",
+        data={"format": "backseat"},
+        files=[("file", ("d.zip", core_zip(tmp_path, n=n)))],
+    )
+    assert r.status_code == 200, r.text
+    events = [json.loads(line) for line in r.text.splitlines()]
+    assert events[-1]["stage"] == "done" and events[-1]["drive"]["n_frames"] == n
+    assert all(e["stage"] not in ("done", "error") for e in events[:-1])
+    stages = list(dict.fromkeys(e["stage"] for e in events[:-1]))
+    assert stages == ["unpack", "frames", "chunks", "upload", "rows"], stages
+    for stage in stages:
+        lines = [(e["done"], e["total"]) for e in events if e["stage"] == stage]
+        done = [d for d, _ in lines]
+        total = lines[0][1]
+        assert all(t == total for _, t in lines) and total > 0, (stage, lines)
+        assert done[0] == 0 and done[-1] == total and done == sorted(set(done)), (stage, lines)
+    # a multi-hundred-item stage reports in between, not only at its start and end
+    for stage in ("unpack", "frames", "chunks", "upload"):
+        assert len([e for e in events if e["stage"] == stage]) >= 5, stage
+
+
 def test_soft_delete_with_labels_and_admin_restore(admin):
     r = upload(admin, authors_csv(8), "authors", name="a.csv")
     labeled = r.json()["id"]

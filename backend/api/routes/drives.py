@@ -16,7 +16,7 @@ from sqlalchemy import select
 from backend.api.deps import CurrentUser, SessionDep
 from backend.db import session_factory
 from backend.errors import ApiError, disk_full, not_found
-from backend.importers import ImportFailed, ImportOptions, authors_labels_for
+from backend.importers import ImportFailed, ImportOptions, OptionRefused, authors_labels_for, check_options
 from backend.models import Drive, DriveAssignment, Project, Role, User
 from backend.schemas import (
     AssignmentCreate,
@@ -36,6 +36,20 @@ from backend.storage import Storage
 router = APIRouter(tags=["drives"])
 
 MAX_UPLOAD_BYTES = 4 * 1024**3
+
+
+def _progress_line_schema() -> dict[str, Any]:
+    """DriveImportProgress's JSON schema for the NDJSON response, its nested models referred
+    to in components/schemas (DrivePublic and ErrorDetail are there: other routes answer with
+    them; tests/backend/test_import_options.py checks every reference resolves)."""
+    schema = DriveImportProgress.model_json_schema(
+        ref_template="#/components/schemas/{model}", mode="serialization"
+    )
+    schema.pop("$defs", None)
+    return schema
+
+
+_NDJSON = _progress_line_schema()
 
 
 def _check_sign(sign: int) -> None:
@@ -76,7 +90,14 @@ def list_drives(
     "/projects/{project_id}/drives",
     response_model=DrivePublic,
     status_code=201,
-    responses={200: {"content": {"application/x-ndjson": {}}, "description": "with stream=true"}},
+    responses={
+        200: {
+            "description": "with stream=true: one DriveImportProgress JSON object per line; the last has "
+            "stage done (with the drive) or error",
+            # schema: for OpenAPI 3.1 generators; itemSchema: OpenAPI 3.2's sequential media types
+            "content": {"application/x-ndjson": {"schema": _NDJSON, "itemSchema": _NDJSON}},
+        }
+    },
 )
 def upload_drive(
     project_id: int,
@@ -94,7 +115,13 @@ def upload_drive(
     stream: bool = Query(False, description="answer with NDJSON progress lines, the last one has the drive"),
 ) -> Any:
     """Import a drive (admins). Validation errors are 4xx naming the file, row and field;
-    a failed import leaves nothing behind."""
+    a failed import leaves nothing behind.
+
+    Options each format honours (any other given is refused, 422 naming the field):
+    backseat: name only (drive.json records the rest); udacity: all but annotator (which only
+    the authors' 15-column variant honours); authors: all but steering_units and fps;
+    donkey, video: all but annotator. fps only applies to a source without timestamps: one
+    with them refuses it. Neutral values (steering_sign 1, fps 0, empty) are always accepted."""
     project = access.require_project(db, user, project_id, Role.admin)
     _check_sign(steering_sign)
     settings = request.app.state.settings
@@ -107,6 +134,10 @@ def upload_drive(
         fps=fps,
         annotator=annotator,
     )
+    try:
+        check_options(opts, theta_max_deg_given=theta_max_deg is not None)
+    except OptionRefused as e:
+        raise drive_service.option_refused_to_api(e) from None
     storage = storage_of(request)
     tmp = Path(tempfile.mkdtemp(prefix="backseat-upload-"))
     try:

@@ -900,6 +900,12 @@ export interface paths {
          * Upload Drive
          * @description Import a drive (admins). Validation errors are 4xx naming the file, row and field;
          *     a failed import leaves nothing behind.
+         *
+         *     Options each format honours (any other given is refused, 422 naming the field):
+         *     backseat: name only (drive.json records the rest); udacity: all but annotator (which only
+         *     the authors' 15-column variant honours); authors: all but steering_units and fps;
+         *     donkey, video: all but annotator. fps only applies to a source without timestamps: one
+         *     with them refuses it. Neutral values (steering_sign 1, fps 0, empty) are always accepted.
          */
         post: operations["drives-upload_drive"];
         delete?: never;
@@ -5997,13 +6003,33 @@ export interface operations {
             };
         };
         responses: {
-            /** @description with stream=true */
+            /** @description with stream=true: one DriveImportProgress JSON object per line; the last has stage done (with the drive) or error */
             200: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/x-ndjson": unknown;
+                    "application/x-ndjson": {
+                        /**
+                         * Done
+                         * @description items of the stage done so far (members, rows, frames, files)
+                         * @default 0
+                         */
+                        done: number;
+                        drive: components["schemas"]["DrivePublic"] | null;
+                        error: components["schemas"]["ErrorDetail"] | null;
+                        /**
+                         * Stage
+                         * @description unpack | telemetry | frames | chunks | upload | rows | labels | done | error. Each long stage reports at its start (done 0), every few percent or ~0.25 s, and at its end
+                         */
+                        stage: string;
+                        /**
+                         * Total
+                         * @description items of the stage; 0 when not known yet
+                         * @default 0
+                         */
+                        total: number;
+                    };
                 };
             };
             /** @description Successful Response */

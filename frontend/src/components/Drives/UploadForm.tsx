@@ -1,8 +1,7 @@
 import { useRef, useState } from "preact/hooks";
 import { FORMATS, type DriveFormat, type DrivePublic, type ProgressView, progressView, sendingView } from "../../lib/drives/upload";
 import { uploadDrive } from "./api";
-
-type Units = "" | "normalized" | "degrees" | "radians";
+import { FORMAT_OPTIONS, type ImportOption, type Units, accepts, importView, uploadOptions } from "./importOptions";
 
 const HINTS: Record<DriveFormat, string> = {
   backseat: "A zip of a drive folder: drive.json, telemetry.csv and frames/000000.jpg…",
@@ -28,9 +27,9 @@ export function UploadForm({ projectId, onUploaded }: { projectId: number; onUpl
   const fileInput = useRef<HTMLInputElement>(null);
   const abort = useRef<AbortController | null>(null);
   const meta = FORMATS.find((f) => f.value === format) ?? FORMATS[0];
-  // The core format declares θ max and normalized steering in drive.json; the authors' CSV is in degrees.
-  const core = format === "backseat";
-  const fixedUnits = core || format === "authors";
+  // Only the options this format honours are offered (and sent): the server refuses the others.
+  const options = FORMAT_OPTIONS[format];
+  const offers = (o: ImportOption) => accepts(format, o);
 
   const submit = async (e: Event) => {
     e.preventDefault();
@@ -43,18 +42,9 @@ export function UploadForm({ projectId, onUploaded }: { projectId: number; onUpl
     try {
       const drive = await uploadDrive(
         projectId,
-        {
-          format,
-          name: name.trim(),
-          thetaMaxDeg: !core && thetaMax.trim() ? Number(thetaMax) : null,
-          steeringUnits: fixedUnits ? null : units || null,
-          steeringSign: !core && flip ? -1 : 1,
-          fps: fps.trim() ? Number(fps) : 0,
-          annotator: format === "authors" ? annotator.trim() : "",
-          files,
-        },
+        uploadOptions(format, { name, thetaMax, units, flip, fps, annotator }, files),
         (loaded, total) => setView(sendingView(loaded, total)),
-        (line) => setView(progressView(line)),
+        (line) => setView(importView(line)),
         ctl.signal,
       );
       setView(progressView({ stage: "done", done: 1, total: 1, drive }));
@@ -98,12 +88,12 @@ export function UploadForm({ projectId, onUploaded }: { projectId: number; onUpl
         </label>
         <label class="field">
           θ max (degrees)
-          <input type="number" min="0.1" max="90" step="any" disabled={core} value={core ? "" : thetaMax} placeholder={core ? "from drive.json" : "server default"} onInput={(e) => setThetaMax((e.currentTarget as HTMLInputElement).value)} />
+          <input type="number" min="0.1" max="90" step="any" disabled={!offers("thetaMaxDeg")} value={offers("thetaMaxDeg") ? thetaMax : ""} placeholder={options.fixed.thetaMaxDeg ?? "server default"} onInput={(e) => setThetaMax((e.currentTarget as HTMLInputElement).value)} />
         </label>
         <label class="field">
           Steering units
-          <select aria-label="Steering units" disabled={fixedUnits} value={fixedUnits ? "" : units} onChange={(e) => setUnits((e.currentTarget as HTMLSelectElement).value as Units)}>
-            <option value="">{core ? "from drive.json" : format === "authors" ? "degrees (the authors' CSV)" : "format default (normalized, [-1, 1])"}</option>
+          <select aria-label="Steering units" disabled={!offers("steeringUnits")} value={offers("steeringUnits") ? units : ""} onChange={(e) => setUnits((e.currentTarget as HTMLSelectElement).value as Units)}>
+            <option value="">{options.fixed.steeringUnits ?? "format default (normalized, [-1, 1])"}</option>
             <option value="normalized">normalized [-1, 1]</option>
             <option value="degrees">degrees</option>
             <option value="radians">radians</option>
@@ -111,17 +101,23 @@ export function UploadForm({ projectId, onUploaded }: { projectId: number; onUpl
         </label>
         <label class="field">
           Frame rate (fps)
-          <input type="number" min="0" step="any" value={fps} placeholder="from the source" onInput={(e) => setFps((e.currentTarget as HTMLInputElement).value)} />
+          <input type="number" min="0" step="any" disabled={!offers("fps")} value={offers("fps") ? fps : ""} placeholder={options.fixed.fps ?? "from the source"} aria-describedby={options.notes.fps ? "upload-fps-hint" : undefined} onInput={(e) => setFps((e.currentTarget as HTMLInputElement).value)} />
+          {options.notes.fps && (
+            <span id="upload-fps-hint" class="upload__hint">
+              {options.notes.fps}
+            </span>
+          )}
         </label>
-        {format === "authors" && (
+        {offers("annotator") && (
           <label class="field">
             Annotator of the correction column
-            <input value={annotator} maxLength={64} placeholder="authors" onInput={(e) => setAnnotator((e.currentTarget as HTMLInputElement).value)} />
+            <input value={annotator} maxLength={64} placeholder="authors-<file name>" onInput={(e) => setAnnotator((e.currentTarget as HTMLInputElement).value)} />
           </label>
         )}
-        <label class="field field--check upload__wide">
-          <input type="checkbox" disabled={core} checked={!core && flip} onChange={(e) => setFlip((e.currentTarget as HTMLInputElement).checked)} />
+        <label class="field field--check upload__wide" title={options.fixed.steeringSign}>
+          <input type="checkbox" disabled={!offers("steeringSign")} checked={offers("steeringSign") && flip} onChange={(e) => setFlip((e.currentTarget as HTMLInputElement).checked)} />
           Positive steering means left in this source (flip the sign)
+          {options.fixed.steeringSign && <span class="upload__hint"> ({options.fixed.steeringSign})</span>}
         </label>
         <label class="field upload__wide">
           {meta.multiple ? "Drive files (video and CSV)" : "Drive file"}
