@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from sqlalchemy import select
+from sqlalchemy import Engine, select
 from sqlalchemy.orm import Session
 
 from backend.db import session_factory
@@ -145,7 +145,9 @@ def _blocks(
     """The annotator columns and the rows, one drive at a time. The rows are read in their
     own session: a streamed response goes on after the request's session closed."""
     # a reading session of its own, also when ``db`` writes (SQLite: no BEGIN IMMEDIATE)
-    engine = db.get_bind().execution_options(sqlite_immediate=False)
+    bind = db.get_bind()
+    assert isinstance(bind, Engine), "sessions are bound to an engine (backend.db.session_factory)"
+    engine = bind.execution_options(sqlite_immediate=False)
     if snapshot is not None:
         from backseat.snapshot import load_snapshot
 
