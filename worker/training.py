@@ -196,6 +196,7 @@ def run_train(claim: Claim, sender: Any) -> dict[str, Any]:
                     user_id=job.created_by_id,
                     parent_id=job.id,
                     grid_id=job.grid_id,
+                    max_attempts=job.max_attempts,  # as many tries as the job that queued it
                 )
                 to_send.append(ev_job)
             job.status = JobStatus.succeeded

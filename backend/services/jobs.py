@@ -230,7 +230,13 @@ def grid_configs(body: GridCreate) -> list[TrainJobConfig]:
     return out
 
 
-def create_grid(db: Session, *, body: GridCreate, user_id: int | None = None) -> tuple[Grid, list[Job]]:
+def create_grid(
+    db: Session,
+    *,
+    body: GridCreate,
+    user_id: int | None = None,
+    max_attempts: int = DEFAULT_MAX_ATTEMPTS,
+) -> tuple[Grid, list[Job]]:
     configs = grid_configs(body)
     if len(configs) > body.max_jobs:
         msg = f"the grid has {len(configs)} jobs, more than max_jobs={body.max_jobs}"
@@ -247,7 +253,10 @@ def create_grid(db: Session, *, body: GridCreate, user_id: int | None = None) ->
     )
     db.add(grid)
     db.flush()
-    jobs = [create_train_job(db, config=c, evaluate=specs, user_id=user_id, grid=grid) for c in configs]
+    jobs = [
+        create_train_job(db, config=c, evaluate=specs, user_id=user_id, grid=grid, max_attempts=max_attempts)
+        for c in configs
+    ]
     return grid, jobs
 
 

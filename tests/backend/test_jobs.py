@@ -124,6 +124,19 @@ def test_create_read_list_cancel(member, snapshot_id, project_id):
     assert client.get("/api/jobs/999").status_code == 404
 
 
+def test_new_jobs_get_the_configured_number_of_attempts(app, member, snapshot_id):
+    """BACKSEAT_JOB_MAX_ATTEMPTS sets how often a new job may be started before it fails."""
+    client = member("ann")
+    assert client.post("/api/jobs", json={"config": {"snapshot_id": snapshot_id}}).json()["max_attempts"] == 3
+    app.state.settings = app.state.settings.model_copy(update={"job_max_attempts": 5})
+    job = client.post("/api/jobs", json={"config": {"snapshot_id": snapshot_id}}).json()
+    assert job["max_attempts"] == 5
+    grid = {"base": {"snapshot_id": snapshot_id}, "axes": {"seed": [0, 1]}, "evaluate": [{}]}
+    r = client.post("/api/grids", json=grid)
+    assert r.status_code == 201, r.text
+    assert [j["max_attempts"] for j in r.json()["jobs"]] == [5, 5]
+
+
 def test_viewers_read_but_do_not_queue(member, snapshot_id):
     viewer = member("vic", Role.viewer)
     r = viewer.post("/api/jobs", json={"config": {"snapshot_id": snapshot_id}})

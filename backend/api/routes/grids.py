@@ -31,7 +31,9 @@ def create_grid(body: GridCreate, request: Request, db: SessionDep, user: Annota
     access.require_snapshot_for(
         db, user, body.base.snapshot_id, field="body.base.snapshot_id", minimum=Role.annotator
     )
-    grid, jobs = service.create_grid(db, body=body, user_id=user.id)
+    grid, jobs = service.create_grid(
+        db, body=body, user_id=user.id, max_attempts=request.app.state.settings.job_max_attempts
+    )
     queue_committed(request, db, jobs)
     return grid_public(db, grid)
 

@@ -53,7 +53,14 @@ def create_job(body: JobCreate, request: Request, db: SessionDep, user: Annotato
     )
     config = service.apply_preset(body.config, body.preset)
     specs = [service.apply_eval_preset(s, body.preset) for s in body.evaluate]
-    job = service.create_train_job(db, config=config, evaluate=specs, name=body.name, user_id=user.id)
+    job = service.create_train_job(
+        db,
+        config=config,
+        evaluate=specs,
+        name=body.name,
+        user_id=user.id,
+        max_attempts=request.app.state.settings.job_max_attempts,
+    )
     queue_committed(request, db, [job])
     return job_public(job)
 

@@ -90,6 +90,8 @@ def evaluate_model(
     spec = service.apply_eval_preset(
         EvalSpec.model_validate(body.model_dump(exclude={"preset"})), body.preset
     )
-    job, ev = service.create_eval_job(db, model=model, spec=spec, user_id=user.id)
+    job, ev = service.create_eval_job(
+        db, model=model, spec=spec, user_id=user.id, max_attempts=request.app.state.settings.job_max_attempts
+    )
     queue_committed(request, db, [job])
     return evaluation_public(db, ev)
