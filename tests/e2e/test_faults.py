@@ -14,6 +14,7 @@ the server or the network was away are the ones stored."""
 from __future__ import annotations
 
 import contextlib
+import re
 import time
 from collections.abc import Callable, Iterator
 from typing import Any
@@ -385,3 +386,26 @@ def test_requests_hang_while_the_network_is_gone(
     got = audit(server, admin, person, last)
     before, during, _ = phases(got, BEFORE, DURING, AFTER)
     assert during and max(before) < min(during)
+
+
+def test_another_annotator_logging_in_on_the_same_tab_sees_only_their_labels(annotators: Any) -> None:
+    """A shared labeling machine: one annotator logs out and the next logs in in the same
+    tab (no reload). The page once kept the first one's name and showed their corrections."""
+    first, second = annotators(2)
+    page = first["page"]
+    stick(page, BEFORE)
+    play(page)
+    wait_until(lambda: current_frame(page) >= 20, 20, "playing")
+    pause(page)
+    expect(status(page)).to_have_text("All corrections saved", timeout=30_000)
+    n_frames = first["drive"]["n_frames"]
+    expect(page.get_by_text(f"Labeled 0 of {n_frames} frames")).to_have_count(0)
+    page.get_by_role("button", name="Log out").click()
+    expect(page).to_have_url(re.compile(r"/login"))
+    ui_login(page, second["name"], second["password"])
+    page.evaluate(
+        "path => { history.pushState({}, '', path); dispatchEvent(new PopStateEvent('popstate')); }",
+        f"/label/{second['drive']['id']}",
+    )
+    expect(page.get_by_role("heading", level=1, name=second["drive"]["name"])).to_be_visible()
+    expect(page.get_by_text(f"Labeled 0 of {n_frames} frames")).to_be_visible()

@@ -109,7 +109,7 @@ export function LabelDrive({ driveId, user }: Props) {
         const scope = { driveId, passId: pass.passId };
         await store.raiseSeq(scope, pass.nextSeq);
         const [correctionDeg, feedback] = await Promise.all([
-          labelingApi.corrections(driveId, drive.nFrames),
+          labelingApi.corrections(driveId, drive.nFrames, user.username),
           labelingApi.feedback(driveId, drive.nFrames),
         ]);
         const sender = new SampleSender({ store, post: (b, signal) => labelingApi.postBatch(b, signal), onStatus: setStatus });
@@ -137,7 +137,7 @@ export function LabelDrive({ driveId, user }: Props) {
         });
       }
     };
-  }, [driveId, user.id]);
+  }, [driveId, user.id, user.username]);
 
   const onSamples = useCallback(
     (samples: Sample[]) => {

@@ -46,8 +46,8 @@ export interface LabelingApi {
   chunk(driveId: number, chunk: number, index: ChunkIndex, signal: AbortSignal): Promise<Blob[]>;
   openPass(driveId: number, device: Record<string, unknown>, rangeDeg: number): Promise<PassInfo>;
   postBatch(batch: Batch, signal?: AbortSignal): Promise<PostResult>;
-  /** This annotator's current corrections in degrees per frame (NaN = unlabeled). */
-  corrections(driveId: number, nFrames: number): Promise<Float32Array>;
+  /** `username`'s current corrections in degrees per frame (NaN = unlabeled). */
+  corrections(driveId: number, nFrames: number, username: string): Promise<Float32Array>;
   /** Feedback per frame (NaN = none yet). */
   feedback(driveId: number, nFrames: number): Promise<Float32Array>;
   loadSettings(): Promise<unknown>;

@@ -34,12 +34,6 @@ export function classify(status: number, body: unknown, batch: Batch): PostResul
   return { kind: "rejected", reason: errorMessage(body, `HTTP ${status}`) };
 }
 
-let me: Promise<string> | null = null;
-function myUsername(): Promise<string> {
-  me ??= api.GET("/api/auth/me").then((r) => must(r, "who am I").username);
-  return me;
-}
-
 export const labelingApi: LabelingApi & {
   openPassFor(driveId: number, s: InputSettings, knows: (passId: number) => Promise<boolean>): Promise<PassInfo>;
 } = {
@@ -129,11 +123,8 @@ export const labelingApi: LabelingApi & {
     return classify(response.status, error, batch);
   },
 
-  async corrections(driveId: number, nFrames: number): Promise<Float32Array> {
-    const [labels, username] = await Promise.all([
-      api.GET("/api/drives/{drive_id}/labels", { params: { path: { drive_id: driveId } } }),
-      myUsername(),
-    ]);
+  async corrections(driveId: number, nFrames: number, username: string): Promise<Float32Array> {
+    const labels = await api.GET("/api/drives/{drive_id}/labels", { params: { path: { drive_id: driveId } } });
     const out = new Float32Array(nFrames).fill(Number.NaN);
     const mine = must(labels, "your labels").annotators[username] ?? [];
     mine.forEach((c, i) => {
