@@ -77,6 +77,12 @@ class User(Base):
     failed_logins: Mapped[int] = mapped_column(Integer, default=0)
     locked_until: Mapped[datetime | None] = mapped_column(default=None)
     settings: Mapped[dict[str, Any]] = mapped_column(default=dict)
+
+    @property
+    def imported(self) -> bool:
+        """Made for imported labels (backend.services.drives): no password, no login."""
+        return bool((self.settings or {}).get("imported"))
+
     """Per-user preferences (e.g. the labeling app's gamepad calibration)."""
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
 
@@ -264,6 +270,9 @@ class Correction(Base):
 
 Index("ix_corrections_drive_user_frame", Correction.drive_id, Correction.user_id, Correction.frame_index)
 Index("ix_corrections_drive_current", Correction.drive_id, Correction.current)
+# The team dashboard's frames covered by a drive's annotators: COUNT(DISTINCT frame_index) of
+# the current samples read from the index in order.
+Index("ix_corrections_drive_current_frame", Correction.drive_id, Correction.current, Correction.frame_index)
 
 
 class FeedbackSetting(Base):

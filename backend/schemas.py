@@ -41,6 +41,10 @@ class UserPublic(Public):
     username: str
     role: Role
     is_active: bool
+    imported: bool = Field(
+        False,
+        description="an account made for imported labels: nobody can log in as it until it gets a password",
+    )
 
 
 class UsersPublic(BaseModel):

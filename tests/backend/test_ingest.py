@@ -154,6 +154,14 @@ def test_authors_csv_imports_labels_and_a_second_pass(admin):
         c["fraction"] == 1 for c in cov
     )
     assert admin.get(f"/api/drives/{d['id']}/chunks").status_code == 404  # telemetry-only
+    # the admin page tells the accounts made for imported labels apart, and they get a login
+    # only with a password
+    jake = next(u for u in admin.get("/api/users").json()["items"] if u["username"] == "jake")
+    assert jake["imported"] and not jake["is_active"]
+    r = admin.patch(f"/api/users/{jake['id']}", json={"is_active": True})
+    assert r.status_code == 422 and r.json()["error"]["details"][0]["field"] == "body.is_active"
+    r = admin.patch(f"/api/users/{jake['id']}", json={"is_active": True, "password": "jake's own pw"})
+    assert r.status_code == 200 and r.json()["is_active"] and not r.json()["imported"]
 
 
 def test_streamed_progress(admin, tmp_path):

@@ -4,7 +4,7 @@ from fastapi import APIRouter
 from sqlalchemy import select
 
 from backend.api.deps import AdminUser, SessionDep
-from backend.errors import not_found
+from backend.errors import ApiError, not_found
 from backend.models import User
 from backend.schemas import UserCreate, UserPublic, UsersPublic, UserUpdate
 from backend.services import users
@@ -32,9 +32,19 @@ def update_user(user_id: int, body: UserUpdate, db: SessionDep, _admin: AdminUse
         raise not_found(f"user {user_id}")
     if body.role is not None:
         user.role = body.role
+    if body.is_active and user.imported and body.password is None:
+        raise ApiError(
+            422,
+            "validation_error",
+            f"body.is_active: {user.username} holds imported labels and has no password; "
+            "send body.password with it to let them log in",
+            details=[{"field": "body.is_active", "message": "an imported account needs a password first"}],
+        )
     if body.is_active is not None:
         user.is_active = body.is_active
     if body.password is not None:
         users.set_password(db, user=user, password=body.password)
+        if user.imported:  # a real account from now on
+            user.settings = {k: v for k, v in user.settings.items() if k != "imported"}
     db.commit()
     return UserPublic.model_validate(user)

@@ -2729,6 +2729,12 @@ export interface components {
         UserPublic: {
             /** Id */
             id: number;
+            /**
+             * Imported
+             * @description an account made for imported labels: nobody can log in as it until it gets a password
+             * @default false
+             */
+            imported: boolean;
             /** Is Active */
             is_active: boolean;
             role: components["schemas"]["Role"];

@@ -57,12 +57,22 @@ export function Users({ users }: { users: Loaded<{ items: UserPublic[] }> }) {
                 </select>
               </td>
               <td>
-                <span class={`badge badge--${u.is_active ? "ok" : "queued"}`}>{u.is_active ? "active" : "inactive"}</span>
+                {u.imported ? (
+                  <span class="badge" title="Holds imported labels; nobody can log in as it">
+                    imported labels
+                  </span>
+                ) : (
+                  <span class={`badge badge--${u.is_active ? "ok" : "queued"}`}>{u.is_active ? "active" : "inactive"}</span>
+                )}
               </td>
               <td class="actions">
-                <button type="button" class="button button--quiet button--small" onClick={() => void update(u.id, { is_active: !u.is_active })}>
-                  {u.is_active ? "Deactivate" : "Activate"}
-                </button>
+                {u.imported ? (
+                  <span class="muted">no login</span>
+                ) : (
+                  <button type="button" class="button button--quiet button--small" onClick={() => void update(u.id, { is_active: !u.is_active })}>
+                    {u.is_active ? "Deactivate" : "Activate"}
+                  </button>
+                )}
               </td>
             </tr>
           ))}
