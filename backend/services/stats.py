@@ -7,13 +7,16 @@ the core's :func:`backseat.feedback.disagreement` per pair of annotators."""
 from __future__ import annotations
 
 import io
+import itertools
+from collections import Counter
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from sqlalchemy import ColumnElement, func, select
+from sqlalchemy import BigInteger, ColumnElement, Select, cast, extract, func, select
 from sqlalchemy.orm import Session
 
+from backend.db import fetch_tuples
 from backend.models import (
     Correction,
     DatasetSnapshot,
@@ -30,7 +33,6 @@ from backend.models import (
     User,
 )
 from backend.services import feedback as feedback_service
-from backend.services import labels as label_service
 from backend.storage import Storage
 from backseat.feedback import FeedbackError, compute_feedback, disagreement, feedback_summary
 from backseat.snapshot import FEEDBACK_NPZ
@@ -54,6 +56,13 @@ def frame_seconds(drive: Drive) -> float:
 
 # -- team progress -------------------------------------------------------------------------
 def team_progress(db: Session, *, project: Project, session_gap_s: float = SESSION_GAP_S) -> dict[str, Any]:
+    """Per annotator and per drive of the project: current labels, coverage, completed passes,
+    assignments and labeling sessions.
+
+    The current labels per (drive, annotator) are the sum of the passes' ``labeled_frames``
+    (each stored batch keeps them: the frames whose current sample the pass holds), not a
+    count over every sample; only drives with two or more annotators need the samples, for
+    the frames at least one of them labeled."""
     drives = list(
         db.scalars(
             select(Drive).where(Drive.project_id == project.id, Drive.deleted_at.is_(None)).order_by(Drive.id)
@@ -61,19 +70,30 @@ def team_progress(db: Session, *, project: Project, session_gap_s: float = SESSI
     )
     by_id = {d.id: d for d in drives}
     ids = list(by_id) or [-1]
-    per_user_drive = db.execute(
-        select(Correction.drive_id, Correction.user_id, func.count())
-        .where(Correction.drive_id.in_(ids), Correction.current.is_(True))
-        .group_by(Correction.drive_id, Correction.user_id)
-    ).all()
-    covered: dict[int, int] = {
-        d: int(c)
-        for d, c in db.execute(
-            select(Correction.drive_id, func.count(func.distinct(Correction.frame_index)))
-            .where(Correction.drive_id.in_(ids), Correction.current.is_(True))
-            .group_by(Correction.drive_id)
+    labeled = func.sum(LabelingPass.labeled_frames)
+    per_user_drive = [
+        (int(d), int(u), int(n))
+        for d, u, n in db.execute(
+            select(LabelingPass.drive_id, LabelingPass.user_id, labeled)
+            .where(LabelingPass.drive_id.in_(ids))
+            .group_by(LabelingPass.drive_id, LabelingPass.user_id)
+            .having(labeled > 0)
+            .order_by(LabelingPass.drive_id, LabelingPass.user_id)
         ).all()
-    }
+    ]
+    n_labelers = Counter(d for d, _, _ in per_user_drive)
+    # one annotator: each of their current samples is another frame
+    covered: dict[int, int] = {d: n for d, _, n in per_user_drive if n_labelers[d] == 1}
+    shared = sorted(d for d, k in n_labelers.items() if k > 1)
+    if shared:
+        covered.update(
+            (int(d), int(c))
+            for d, c in db.execute(
+                select(Correction.drive_id, func.count(func.distinct(Correction.frame_index)))
+                .where(Correction.drive_id.in_(shared), Correction.current.is_(True))
+                .group_by(Correction.drive_id)
+            ).all()
+        )
     completed = {
         (d, u)
         for d, u in db.execute(
@@ -128,7 +148,7 @@ def team_progress(db: Session, *, project: Project, session_gap_s: float = SESSI
     for d_id, u, n in per_user_drive:
         d = by_id[d_id]
         a = ann(u)
-        a["labeled_frames"] += int(n)
+        a["labeled_frames"] += n
         a["labeled_minutes"] += n * frame_seconds(d) / 60.0
         a["drives_labeled"] += 1
         done = (d_id, u) in completed
@@ -139,7 +159,7 @@ def team_progress(db: Session, *, project: Project, session_gap_s: float = SESSI
             {
                 "user_id": u,
                 "username": names.get(u, "?"),
-                "labeled_frames": int(n),
+                "labeled_frames": n,
                 "fraction": n / d.n_frames if d.n_frames else 0.0,
                 "completed": done,
             }
@@ -164,6 +184,24 @@ def team_progress(db: Session, *, project: Project, session_gap_s: float = SESSI
     }
 
 
+def _numbers(db: Session, stmt: Select[Any], width: int, dtype: Any = np.float64) -> np.ndarray:
+    """The rows of a select of ``width`` numeric columns as an (n, width) array: read from
+    the driver's cursor (no Row objects) and flattened into numpy in one pass."""
+    rows = fetch_tuples(db, stmt)
+    flat = np.fromiter(itertools.chain.from_iterable(rows), dtype=dtype, count=width * len(rows))
+    return flat.reshape(len(rows), width)
+
+
+def _received_us(db: Session) -> tuple[Any, Any]:
+    """The select column for label batches' receipt time and the function that turns the
+    fetched values into int64 microseconds since 1970. SQLite hands back SQLAlchemy's stored
+    text ('YYYY-MM-DD HH:MM:SS.ffffff', UTC), which numpy parses; PostgreSQL computes them."""
+    if db.get_bind().dialect.name == "sqlite":
+        return LabelBatch.received_at, lambda v: np.array(v, dtype="datetime64[us]").astype(np.int64)
+    column = cast(extract("epoch", LabelBatch.received_at) * 1_000_000, BigInteger)
+    return column, lambda v: np.array(v, dtype=np.int64)
+
+
 def label_sessions(
     db: Session,
     *,
@@ -173,40 +211,84 @@ def label_sessions(
     gap_s: float = SESSION_GAP_S,
 ) -> list[dict[str, Any]]:
     """Each annotator's label batches, oldest first, split into sessions wherever two batches
-    are more than ``gap_s`` apart. Minutes are the drive time the samples cover."""
-    rows = db.execute(
-        select(
-            LabelingPass.user_id,
-            LabelingPass.drive_id,
-            LabelingPass.source,
-            LabelBatch.received_at,
-            LabelBatch.n_samples,
-        )
-        .join(LabelingPass, LabelingPass.id == LabelBatch.pass_id)
-        .where(LabelingPass.drive_id.in_(list(drive_ids) or [-1]))
-        .order_by(LabelingPass.user_id, LabelBatch.received_at, LabelBatch.id)
+    are more than ``gap_s`` apart. Minutes are the drive time the samples cover.
+
+    The batches come back as four numbers each (pass, samples, id, receipt time in
+    microseconds) and are ordered and split with numpy; only the first and last batch of
+    each session are read as datetimes."""
+    in_drives = LabelingPass.drive_id.in_(list(drive_ids) or [-1])
+    passes = db.execute(
+        select(LabelingPass.id, LabelingPass.user_id, LabelingPass.drive_id, LabelingPass.source)
+        .where(in_drives)
+        .order_by(LabelingPass.id)
     ).all()
-    out: list[dict[str, Any]] = []
-    cur: dict[str, Any] | None = None
-    for u, d_id, source, at, n in rows:
-        minutes = n * frame_seconds(drives[d_id]) / 60.0
-        if cur is None or cur["user_id"] != u or (at - cur["end"]).total_seconds() > gap_s:
-            cur = {
-                "user_id": u,
-                "username": names.get(u, "?"),
-                "start": at,
-                "end": at,
-                "samples": 0,
-                "labeled_minutes": 0.0,
-                "drive_ids": [],
-                "imported": source != "app",
-            }
-            out.append(cur)
-        cur["end"] = at
-        cur["samples"] += int(n)
-        cur["labeled_minutes"] += minutes
-        if d_id not in cur["drive_ids"]:
-            cur["drive_ids"].append(d_id)
+    received, to_us = _received_us(db)
+    rows = fetch_tuples(
+        db,
+        select(LabelBatch.pass_id, LabelBatch.n_samples, LabelBatch.id, received).where(
+            LabelBatch.pass_id.in_(select(LabelingPass.id).where(in_drives))
+        ),
+    )
+    if not rows or not passes:
+        return []
+    cols = list(zip(*rows, strict=True))
+    pass_ids = np.array([p[0] for p in passes], dtype=np.int64)
+    batch_pass = np.array(cols[0], dtype=np.int64)
+    of_pass = np.minimum(np.searchsorted(pass_ids, batch_pass), len(pass_ids) - 1)
+    # a pass created between the two reads (PostgreSQL reads committed rows per statement)
+    # is left out, as if read a moment earlier
+    seen = pass_ids[of_pass] == batch_pass
+    of_pass = of_pass[seen]
+    user = np.array([p[1] for p in passes], dtype=np.int64)[of_pass]
+    drive = np.array([p[2] for p in passes], dtype=np.int64)[of_pass]
+    imp = np.array([p[3] != "app" for p in passes], dtype=bool)[of_pass]
+    n, batch = np.array(cols[1], dtype=np.int64)[seen], np.array(cols[2], dtype=np.int64)[seen]
+    at_us = to_us(cols[3])[seen]
+    m = len(batch)
+    if not m:
+        return []
+    # ORDER BY user, received_at, id
+    order = np.lexsort((batch, at_us, user))
+    user, drive, imp, n, batch, at_us = (a[order] for a in (user, drive, imp, n, batch, at_us))
+    new = np.ones(m, dtype=bool)
+    # the same test as timedelta.total_seconds() > gap_s (microseconds / 10**6, correctly rounded)
+    new[1:] = (user[1:] != user[:-1]) | ((at_us[1:] - at_us[:-1]) / 1e6 > gap_s)
+    first = np.flatnonzero(new)
+    last = np.append(first[1:] - 1, m - 1)
+    sid = np.cumsum(new) - 1
+    samples = np.add.reduceat(n, first)
+    drive_set, drive_of = np.unique(drive, return_inverse=True)
+    fs = np.array([frame_seconds(drives[int(d)]) for d in drive_set])
+    minutes = [0.0] * len(first)
+    for k, x in zip(sid.tolist(), (n * fs[drive_of] / 60.0).tolist(), strict=True):
+        minutes[k] += x  # summed in batch order, as one by one
+    drive_lists: list[list[int]] = [[] for _ in first]
+    _, first_of_pair = np.unique(sid * (int(drive.max()) + 1) + drive, return_index=True)
+    for i in np.sort(first_of_pair).tolist():  # each session's drives in the order it first labeled them
+        drive_lists[sid[i]].append(int(drive[i]))
+    want = np.unique(np.concatenate([batch[first], batch[last]])).tolist()
+    at: dict[int, Any] = {}
+    for k in range(0, len(want), 500):
+        at.update(
+            db.execute(
+                select(LabelBatch.id, LabelBatch.received_at).where(LabelBatch.id.in_(want[k : k + 500]))
+            )
+            .tuples()
+            .all()
+        )
+    out = [
+        {
+            "user_id": int(user[i]),
+            "username": names.get(int(user[i]), "?"),
+            "start": at[int(batch[i])],
+            "end": at[int(batch[j])],
+            "samples": int(samples[k]),
+            "labeled_minutes": minutes[k],
+            "drive_ids": drive_lists[k],
+            "imported": bool(imp[i]),
+        }
+        for k, (i, j) in enumerate(zip(first.tolist(), last.tolist(), strict=True))
+    ]
     out.sort(key=lambda s: s["start"])
     return out
 
@@ -216,13 +298,38 @@ def _bin_edges(n: int, max_points: int) -> np.ndarray:
     return np.unique(np.linspace(0, n, min(n, max_points) + 1).round().astype(int))
 
 
-def _bin_mean(values: np.ndarray, edges: np.ndarray) -> list[float | None]:
-    out: list[float | None] = []
-    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
-        chunk = values[lo:hi]
-        chunk = chunk[~np.isnan(chunk)]
-        out.append(float(chunk.mean()) if len(chunk) else None)
-    return out
+def _bin_means(values: np.ndarray, edges: np.ndarray) -> list[list[float | None]]:
+    """Per row of ``values`` (rows, n): the mean of each bin [edges[k], edges[k+1]) over its
+    non-NaN values, None where it has none. ``edges`` strictly increasing, the last one <= n."""
+    rows = np.atleast_2d(values)
+    if len(edges) < 2:
+        return [[] for _ in rows]
+    part = rows[:, : edges[-1]]
+    ok = ~np.isnan(part)
+    sums = np.add.reduceat(np.where(ok, part, 0.0), edges[:-1], axis=1)
+    counts = np.add.reduceat(ok.astype(np.int64), edges[:-1], axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        means = sums / counts
+    return [
+        [m if c else None for m, c in zip(mr, cr, strict=True)]
+        for mr, cr in zip(means.tolist(), counts.tolist(), strict=True)
+    ]
+
+
+def _current_labels(db: Session, drive: Drive) -> tuple[list[int], np.ndarray]:
+    """The drive's current labels: annotator ids (ascending) and their corrections in
+    degrees, (annotators, n_frames), NaN where an annotator has no label."""
+    rows = _numbers(
+        db,
+        select(Correction.user_id, Correction.frame_index, Correction.c_deg).where(
+            Correction.drive_id == drive.id, Correction.current.is_(True)
+        ),
+        3,
+    )
+    users, row = np.unique(rows[:, 0].astype(np.int64), return_inverse=True)
+    stack = np.full((len(users), drive.n_frames), np.nan)
+    stack[row, rows[:, 1].astype(np.intp)] = rows[:, 2]
+    return [int(u) for u in users], stack
 
 
 def drive_agreement(
@@ -234,21 +341,20 @@ def drive_agreement(
     over annotators) and the share of frames whose feedback signs differ."""
     p = feedback_service.check_params(params)
     eps, normalize = float(p["eps_deg"]), p["normalize"]
-    corr = label_service.current_corrections(db, [drive.id]).get(drive.id, {})
+    users, stack = _current_labels(db, drive)
     t, theta = feedback_service.drive_telemetry(db, drive.id)
-    users = sorted(corr)
     names: dict[int, str] = {
         uid: name
         for uid, name in db.execute(select(User.id, User.username).where(User.id.in_(users or [-1])))
     }
+    labeled = ~np.isnan(stack)
     pairs = []
     for i, ua in enumerate(users):
-        for ub in users[i + 1 :]:
-            stack = np.stack([corr[ua], corr[ub]])
-            both = ~np.isnan(stack).any(axis=0)
+        for j in range(i + 1, len(users)):
+            both = labeled[i] & labeled[j]
             row: dict[str, Any] = {
                 "a": names.get(ua, "?"),
-                "b": names.get(ub, "?"),
+                "b": names.get(users[j], "?"),
                 "n_frames": int(both.sum()),
                 "pearson_r": None,
                 "pearson_r_outside_eps": None,
@@ -257,10 +363,11 @@ def drive_agreement(
                 "mean_abs_diff_deg": None,
             }
             if both.sum() >= 2:
+                two = stack[[i, j]]
                 try:
-                    rep = disagreement(stack, theta=theta, eps_deg=eps, normalize=normalize)
+                    rep = disagreement(two, theta=theta, eps_deg=eps, normalize=normalize)
                 except FeedbackError:
-                    rep = disagreement(stack, eps_deg=eps)
+                    rep = disagreement(two, eps_deg=eps)
                 for metric in (
                     "pearson_r",
                     "pearson_r_outside_eps",
@@ -275,18 +382,17 @@ def drive_agreement(
     timeline: dict[str, Any] = {
         "t": [float(t[lo]) if lo < len(t) else 0.0 for lo in edges[:-1]],
         "frame": [int(lo) for lo in edges[:-1]],
-        "c_deg": {names.get(u, "?"): _bin_mean(corr[u], edges) for u in users},
+        "c_deg": dict(zip((names.get(u, "?") for u in users), _bin_means(stack, edges), strict=True)),
         "spread_deg": [],
         "sign_disagreement": [],
     }
     if len(users) >= 2:
-        stack = np.stack([corr[u] for u in users])
-        multi = (~np.isnan(stack)).sum(axis=0) >= 2
+        multi = labeled.sum(axis=0) >= 2
         spread = np.full(n, np.nan)
         spread[multi] = np.nanstd(stack[:, multi], axis=0)
         signs = np.full(stack.shape, np.nan)
         for k in range(len(users)):
-            lab = ~np.isnan(stack[k])
+            lab = labeled[k]
             if lab.any():
                 try:
                     fk = compute_feedback(theta[lab], stack[k][lab], eps_deg=eps, normalize=normalize)
@@ -298,8 +404,7 @@ def drive_agreement(
         lo_ = np.nanmin(s, axis=0) if s.size else np.zeros(0)
         hi_ = np.nanmax(s, axis=0) if s.size else np.zeros(0)
         differ[multi] = (lo_ != hi_).astype(np.float64)
-        timeline["spread_deg"] = _bin_mean(spread, edges)
-        timeline["sign_disagreement"] = _bin_mean(differ, edges)
+        timeline["spread_deg"], timeline["sign_disagreement"] = _bin_means(np.stack([spread, differ]), edges)
     return {
         "drive_id": drive.id,
         "name": drive.name,
