@@ -12,7 +12,8 @@ bulk-inserted with the invariants add_batch keeps (order keys, one current sampl
 the pass counters). Then times, through the ASGI app (TestClient, logged in as an admin),
 ``GET /api/projects/{id}/team``, ``GET /api/drives/{id}/agreement?max_points=240`` (a
 single-annotator drive, as the load test's dashboard polls it) and
-``GET /api/drives/{id}/agreement`` of the shared drive: median, min and max over ``--repeat``
+``GET /api/drives/{id}/agreement`` of the shared drive, and the snapshot form's preview
+``GET /api/projects/{id}/feedback-histogram`` over the whole project: median, min and max over ``--repeat``
 calls after one warm-up. SQLite in a temporary folder, or a PostgreSQL database
 ``backseat_dash_<random>`` on 127.0.0.1:5432 created and dropped here. Appends the figures to
 bench/results/dashboard_speed.txt. Targets: team < 300 ms, agreement < 500 ms.
@@ -232,6 +233,8 @@ def time_endpoints(url: str, tmp: Path, built: dict[str, Any], args: argparse.Na
         f"agreement ({1 + args.extra_annotators} annotators, max_points=600)": (
             f"/api/drives/{drives[0]}/agreement"
         ),
+        # the snapshot form's preview: feedback of every drive under the project's setting
+        "feedback histogram (whole project)": f"/api/projects/{pid}/feedback-histogram",
     }
     out: dict[str, Any] = {}
     with TestClient(app, base_url="https://testserver") as c:

@@ -29,14 +29,20 @@ def main() -> None:
     ap.add_argument("--annotators", type=int, default=50)
     ap.add_argument("--rate", type=int, default=30, help="samples per second per annotator")
     ap.add_argument("--minutes", type=float, default=2.0)
-    ap.add_argument("--workers", type=int, default=2, help="uvicorn API workers")
+    ap.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="uvicorn API workers (default: 1 on SQLite, as `make run` serves it; 2 on PostgreSQL)",
+    )
     ap.add_argument("--out-dir", type=Path, default=OUT)
     args = ap.parse_args()
     lines = []
     for db in ["sqlite", "postgresql"] if args.db == "both" else [args.db]:
+        workers = args.workers or (1 if db == "sqlite" else 2)
         r = load_test.main(
             ["--db", db, "--annotators", str(args.annotators), "--rate", str(args.rate)]
-            + ["--minutes", f"{args.minutes:g}", "--dashboard", "0", "--workers", str(args.workers)]
+            + ["--minutes", f"{args.minutes:g}", "--dashboard", "0", "--workers", str(workers)]
             + ["--out-dir", str(args.out_dir)]
         )
         s, v, m = r["summary"], r["verify"], r["machine"]
@@ -44,14 +50,15 @@ def main() -> None:
         w = s["samples_per_s_10s_windows"]
         lines += [
             f"db={db} annotators={args.annotators} rate={args.rate}/s minutes={args.minutes:g} "
-            f"workers={args.workers} batches={b.get('requests')}",
+            f"workers={workers} batches={b.get('requests')}",
             f"sustained {s['samples_per_s_mean']} samples/s (offered {args.annotators * args.rate}/s; "
             f"10 s windows min {w['min']} median {w['median']}); batch latency p50 {b.get('p50_ms')} ms "
             f"p95 {b.get('p95_ms')} ms p99 {b.get('p99_ms')} ms max {b.get('max_ms')} ms",
             f"lost {v['lost_samples']}, duplicated {v['duplicated_samples']}, errors {s['error_count']}, "
             f"check {'OK' if v['ok'] else 'FAILED'}; "
             f"API CPU {m['api_cpu_ms_per_batch_request']} ms per batch, "
-            f"load average before {m['loadavg_before'][0]} during {m['loadavg_during_mean']}",
+            f"load average before {m['loadavg_before'][0]} during {m['loadavg_during_mean']}, "
+            f"CPU stolen by the hypervisor {m.get('steal_pct_mean')}%",
         ]
     text = "\n".join(lines) + "\n"
     print(text, end="")

@@ -158,6 +158,7 @@ class Monitor(threading.Thread):
         # PostgreSQL's backends are watched too; SQLite runs inside the API workers.
         eng = create_engine(self.db_url, pool_size=1, max_overflow=0) if self.db_url else None
         self.psutil.cpu_percent(None)
+        self.psutil.cpu_times_percent(None)
         while not self.stop.wait(self.period):
             try:
                 workers = [c.pid for c in self.api.children(recursive=True)]
@@ -182,6 +183,8 @@ class Monitor(threading.Thread):
                         "t": time.time(),
                         "loadavg": [round(x, 2) for x in os.getloadavg()],
                         "system_cpu_pct": self.psutil.cpu_percent(None),
+                        # CPU the hypervisor gave to other machines: on a shared VM it halves ours
+                        "steal_pct": getattr(self.psutil.cpu_times_percent(None), "steal", None),
                         "api_cpu_pct": self._cpu([self.api.pid, *workers]),
                         "pg_cpu_pct": self._cpu([r[0] for r in rows]) if eng is not None else None,
                         "pg_connections": len(rows),
@@ -404,7 +407,8 @@ def write_markdown(path: Path, r: dict[str, Any]) -> None:
         f"max {m['loadavg_during_max']}; mean CPU: API workers {m['api_cpu_pct_mean']}%, "
         + (f"PostgreSQL backends {m['pg_cpu_pct_mean']}%, " if pg else "")
         + f"locust {m['locust_cpu_pct_mean']}%, "
-        f"system {m['system_cpu_pct_mean']}% (of {100 * m['cpus']}%); CPU per batch request (all requests "
+        f"system {m['system_cpu_pct_mean']}% (of {100 * m['cpus']}%), stolen by the hypervisor "
+        f"{m.get('steal_pct_mean')}%; CPU per batch request (all requests "
         f"included): API {m['api_cpu_ms_per_batch_request']} ms"
         + (f", PostgreSQL {m['pg_cpu_ms_per_batch_request']} ms" if pg else ""),
     ]
@@ -449,6 +453,7 @@ def machine_summary(mon: Monitor, before: tuple[float, float, float]) -> dict[st
         "pg_cpu_pct_mean": mean("pg_cpu_pct"),
         "locust_cpu_pct_mean": mean("locust_cpu_pct"),
         "system_cpu_pct_mean": mean("system_cpu_pct"),
+        "steal_pct_mean": mean("steal_pct"),
         "pg_connections_max": max((x["pg_connections"] for x in ok), default=None),
         "pg_active_by_wait_mean": {k: round(v, 2) for k, v in sorted(waits.items())},
     }
