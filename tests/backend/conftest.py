@@ -93,3 +93,13 @@ def login(app, make_user) -> Callable[..., TestClient]:  # type: ignore[no-untyp
     yield do
     for c in clients:
         c.close()
+
+
+@pytest.fixture
+def admin(login):  # type: ignore[no-untyped-def]
+    """An admin client with a new project of its own (``admin.project_id``)."""
+    c = login("root", Role.admin)
+    r = c.post("/api/projects", json={"name": "P"})
+    assert r.status_code == 201, r.text
+    c.project_id = r.json()["id"]
+    return c

@@ -25,15 +25,6 @@ from backseat.feedback import compute_feedback
 from tests.backend.drive_helpers import authors_csv, core_zip
 
 
-@pytest.fixture
-def admin(login):
-    c = login("root", Role.admin)
-    r = c.post("/api/projects", json={"name": "P"})
-    assert r.status_code == 201, r.text
-    c.project_id = r.json()["id"]
-    return c
-
-
 def upload(c, data: bytes, fmt: str, name: str, **form):
     r = c.post(
         f"/api/projects/{c.project_id}/drives",

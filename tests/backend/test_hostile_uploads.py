@@ -9,17 +9,9 @@ import stat
 import tarfile
 import zipfile
 
-import pytest
 from sqlalchemy import func, select
 
-from backend.models import Drive, Role
-
-
-@pytest.fixture
-def admin(login):
-    c = login("root", Role.admin)
-    c.project_id = c.post("/api/projects", json={"name": "P"}).json()["id"]
-    return c
+from backend.models import Drive
 
 
 def _upload(c, data: bytes, name: str = "d.zip"):

@@ -14,17 +14,8 @@ import pytest
 from sqlalchemy import func, select
 
 from backend.importers import REFUSED_OPTIONS, ImportOptions, OptionRefused, Ticker, check_options
-from backend.models import Drive, Role
+from backend.models import Drive
 from tests.backend.drive_helpers import authors_csv, core_zip, donkey_zip, jpeg, udacity_zip, video_files
-
-
-@pytest.fixture
-def admin(login):
-    c = login("root", Role.admin)
-    r = c.post("/api/projects", json={"name": "P"})
-    assert r.status_code == 201, r.text
-    c.project_id = r.json()["id"]
-    return c
 
 
 def upload(c, data: bytes, fmt: str, filename: str = "drive.zip", stream: bool = False, **form):

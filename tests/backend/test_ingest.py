@@ -10,18 +10,8 @@ import zipfile
 import numpy as np
 import pytest
 
-from backend.models import Role
 from backseat.drive import Drive
 from tests.backend.drive_helpers import authors_csv, core_zip, donkey_zip, udacity_zip, video_files
-
-
-@pytest.fixture
-def admin(login):
-    c = login("root", Role.admin)
-    r = c.post("/api/projects", json={"name": "P"})
-    assert r.status_code == 201, r.text
-    c.project_id = r.json()["id"]
-    return c
 
 
 def upload(c, data: bytes, fmt: str, name: str = "drive.zip", **form):
