@@ -151,8 +151,9 @@ def add_batch(
     digest = _digest(samples)
     # One annotator's batches are stored one at a time (two tabs, a retry racing its
     # original): which sample is current, and the pass counters, are read-modify-write.
-    # SQLite's BEGIN IMMEDIATE already serializes writers; FOR UPDATE is left out there.
-    db.execute(select(User.id).where(User.id == lp.user_id).with_for_update())
+    # SQLite's BEGIN IMMEDIATE already serializes writers, so only PostgreSQL takes a row lock.
+    if db.get_bind().dialect.name != "sqlite":
+        db.execute(select(User.id).where(User.id == lp.user_id).with_for_update())
     existing = db.scalar(
         select(LabelBatch).where(LabelBatch.pass_id == lp.id, LabelBatch.client_batch_id == client_batch_id)
     )
@@ -167,11 +168,6 @@ def add_batch(
         return batch_result(db, lp, existing, duplicate=True)
     if validate:
         validate_samples(lp, drive, samples)
-    other = db.scalar(
-        select(LabelBatch.client_batch_id).where(LabelBatch.pass_id == lp.id, LabelBatch.seq == seq)
-    )
-    if other is not None:
-        raise ApiError(409, "seq_conflict", f"seq {seq} of pass {lp.id} was already used by batch {other!r}")
     batch = LabelBatch(
         pass_id=lp.id, client_batch_id=client_batch_id, seq=seq, n_samples=len(samples), digest=digest
     )
@@ -180,14 +176,20 @@ def add_batch(
             db.add(batch)
             db.flush()
     except IntegrityError:
-        # a concurrent retry of the same batch won the race: answer as a duplicate
+        # The unique (pass, seq) and (pass, batch id) constraints decide: a concurrent retry of
+        # the same batch won the race (a duplicate), or another batch holds this seq.
         existing = db.scalar(
             select(LabelBatch).where(
                 LabelBatch.pass_id == lp.id, LabelBatch.client_batch_id == client_batch_id
             )
         )
         if existing is None or existing.digest != digest:
-            raise ApiError(409, "seq_conflict", f"seq {seq} of pass {lp.id} is taken") from None
+            other = db.scalar(
+                select(LabelBatch.client_batch_id).where(LabelBatch.pass_id == lp.id, LabelBatch.seq == seq)
+            )
+            raise ApiError(
+                409, "seq_conflict", f"seq {seq} of pass {lp.id} was already used by batch {other!r}"
+            ) from None
         return batch_result(db, lp, existing, duplicate=True)
 
     superseded = _store(db, lp=lp, drive=drive, batch=batch, samples=samples)
