@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, create_model, field_validator
 
 from backend.models import Role
+from backseat import losses as _losses
+from backseat import nets as _nets
+from backseat import presets as _presets
 
 
 class Public(BaseModel):
@@ -110,8 +113,6 @@ class HealthPublic(BaseModel):
 
 # --- jobs, models, evaluations, grids (worker/) -------------------------------------------
 
-TrainLoss = Literal["scalar", "exponential", "inverse", "absolute", "weighted", "corrected", "fnet"]
-NetName = Literal["pilotnet", "inception"]
 Simulator = Literal["lanefollow", "carracing"]
 TRACKS = ("easy", "paper-like", "hard", "reneg-unity")
 """Tracks of the built-in simulator (backseat.sim.env.make_track)."""
@@ -147,38 +148,88 @@ class EvalSpec(BaseModel):
         return track
 
 
-class TrainJobConfig(BaseModel):
-    """A training job's config (backseat.train.TrainConfig plus the data it reads)."""
+def _train_job_fields() -> dict[str, Any]:
+    """TrainJobConfig's fields, read from backseat.train.TrainConfig: its defaults, help texts
+    and bounds. The loss and network fields accept the names the core's registries hold."""
+    import dataclasses
+    import typing
 
-    model_config = ConfigDict(extra="forbid")
+    from backseat.train import JOB_FIELDS, TrainConfig
 
-    snapshot_id: int = Field(ge=1, description="the dataset snapshot to train on (must be ready)")
-    loss: TrainLoss = Field("scalar", description="a ReNeg loss, or 'fnet'")
-    alpha: float = Field(1.0, ge=0, le=1, description="negative-feedback scale: f := max(f, alpha*f)")
-    threshold: bool = Field(
-        False, description="f := sign(f) first (threshold + alpha 0 = behavioral cloning)"
+    hints = typing.get_type_hints(TrainConfig)
+    types: dict[str, Any] = {"loss": TrainLoss, "net": NetName}
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(TrainConfig):
+        if f.name not in JOB_FIELDS:
+            continue
+        meta = dict(f.metadata)
+        kw: dict[str, Any] = {k: meta[k] for k in ("ge", "gt", "le") if k in meta}
+        kw["description"] = meta["doc"]
+        if f.name == "device":
+            kw["pattern"] = r"^(auto|cpu|mps|cuda(:\d+)?)$"
+        if f.default_factory is not dataclasses.MISSING:
+            kw["default_factory"] = f.default_factory
+        else:
+            kw["default"] = f.default
+        out[f.name] = (types.get(f.name, hints[f.name]), Field(**kw))
+    return out
+
+
+TrainLoss = Literal[tuple([*_losses.REGISTRY, "fnet"])]  # type: ignore[valid-type]
+NetName = Literal[tuple(_nets.NET_DEFAULTS)]  # type: ignore[valid-type]
+PresetName = Literal[tuple(_presets.PRESETS)]  # type: ignore[valid-type]
+
+if TYPE_CHECKING:  # built at run time from TrainConfig; mypy sees its job-level fields and Any
+
+    class TrainJobConfig(BaseModel):
+        snapshot_id: int
+        max_frames: int | None
+
+        def __getattr__(self, name: str) -> Any: ...
+
+else:
+    TrainJobConfig = create_model(
+        "TrainJobConfig",
+        __config__=ConfigDict(extra="forbid"),
+        __doc__="A training job's config: backseat.train.TrainConfig's job fields plus the data it reads.",
+        snapshot_id=(int, Field(ge=1, description="the dataset snapshot to train on (must be ready)")),
+        max_frames=(int | None, Field(None, ge=10, description="use at most this many snapshot frames")),
+        **_train_job_fields(),
     )
-    lr: float = Field(1e-5, gt=0, le=1, description="Adam learning rate")
-    weight_decay: float = Field(0.0, ge=0, le=1)
-    epochs: int = Field(5, ge=1, le=1000)
-    batch_size: int = Field(100, ge=1, le=4096)
-    net: NetName = "pilotnet"
-    seed: int = Field(0, ge=0, le=2**31 - 1)
-    device: str = Field(
-        "auto", pattern=r"^(auto|cpu|mps|cuda(:\d+)?)$", description="auto: the GPU when present"
-    )
-    max_frames: int | None = Field(None, ge=10, description="use at most this many snapshot frames")
-    max_steps: int | None = Field(None, ge=1, description="stop after this many optimizer steps")
 
 
-PRESETS: dict[str, dict[str, object]] = {
-    "smoke": {"epochs": 1, "batch_size": 32, "max_frames": 200},
-    "paper": {"epochs": 5, "batch_size": 100, "lr": 1e-5},
-}
-EVAL_PRESETS: dict[str, dict[str, object]] = {
-    "smoke": {"trials": 1, "max_seconds": 20.0},
-    "paper": {"trials": 8},
-}
+EVAL_PRESETS: dict[str, dict[str, object]] = {name: p.evaluate for name, p in _presets.PRESETS.items()}
+
+
+class TrainingPresetPublic(BaseModel):
+    name: str
+    title: str
+    note: str = Field(description="what the preset does")
+    duration: str = Field(description="how long it should take on the Demo project with 2 CPU cores")
+    config: dict[str, object] = Field(description="the TrainJobConfig fields it sets")
+    evaluate: dict[str, object] = Field(description="the EvalSpec fields it sets")
+    default: bool
+
+
+class TrainingLossPublic(BaseModel):
+    name: str
+    summary: str
+    hyperparams: list[str] = Field(description="TrainJobConfig fields this loss reads")
+
+
+class TrainingNetPublic(BaseModel):
+    name: str
+    default_lr: float
+    why: str
+
+
+class TrainingOptionsPublic(BaseModel):
+    """What the job form offers: presets, losses with their hyperparameters, networks, tracks."""
+
+    presets: list[TrainingPresetPublic]
+    losses: list[TrainingLossPublic]
+    nets: list[TrainingNetPublic]
+    tracks: list[str]
 
 
 class JobCreate(BaseModel):
@@ -187,16 +238,16 @@ class JobCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     name: str = Field("", max_length=200)
-    preset: Literal["smoke", "paper"] | None = Field(
+    preset: PresetName | None = Field(  # type: ignore[valid-type]
         None,
-        description="fills config fields the request leaves out (smoke: ~200 frames, 1 epoch, 1 trial, 20 s)",
+        description="fills config fields the request leaves out (GET /api/training-options lists them)",
     )
     config: TrainJobConfig
     evaluate: list[EvalSpec] = Field(default_factory=list, max_length=20)
 
 
 class EvaluationCreate(EvalSpec):
-    preset: Literal["smoke", "paper"] | None = None
+    preset: PresetName | None = None  # type: ignore[valid-type]
 
 
 class JobPublic(Public):
@@ -305,7 +356,7 @@ class ModelsPublic(BaseModel):
 class GridAxes(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    loss: list[TrainLoss] = Field(default_factory=list, max_length=10)
+    loss: list[TrainLoss] = Field(default_factory=list, max_length=10)  # type: ignore[valid-type]
     alpha: list[float] = Field(default_factory=list, max_length=20)
     lr: list[float] = Field(default_factory=list, max_length=20)
     threshold: list[bool] = Field(default_factory=list, max_length=2)
@@ -320,7 +371,7 @@ class GridCreate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     name: str = Field("", max_length=200)
-    preset: Literal["smoke", "paper"] | None = None
+    preset: PresetName | None = None  # type: ignore[valid-type]
     base: TrainJobConfig
     axes: GridAxes
     evaluate: list[EvalSpec] = Field(min_length=1, max_length=10)

@@ -137,6 +137,120 @@ def _open_video(path: Path, fps: float, size: tuple[int, int]):
     return writer
 
 
+class _Trial:
+    """One trial's running state: its environment, the last observation and what it measured."""
+
+    def __init__(
+        self,
+        k: int,
+        seed: int,
+        env: Any,
+        *,
+        max_seconds: float | None,
+        interventions: bool,
+        video_dir: str | Path | None,
+    ) -> None:
+        self.k, self.seed, self.env, self.base = k, seed, env, env.unwrapped
+        self.interventions = interventions
+        self.obs, self.info = env.reset(seed=seed)
+        self.fps = float(getattr(self.base, "fps", env.metadata.get("render_fps", 20)))
+        self.limit = float(getattr(self.base, "time_limit_s", math.inf))
+        if max_seconds is not None:
+            self.limit = min(self.limit, max_seconds)
+        self.writer = None
+        self.video: str | None = None
+        if video_dir is not None:
+            self.video = str(Path(video_dir) / f"trial-{k:02d}.webm")
+            self.writer = _open_video(Path(self.video), self.fps, (self.obs.shape[1], self.obs.shape[0]))
+        self.lats: list[float] = []
+        self.outs: list[float] = []
+        self.n_fail = 0
+        self.first_fail: tuple[float, float, tuple[float, float], str] | None = None
+        self.reason = "time_limit"
+        self.t = 0.0
+        self.done = False
+        self._write_frame()
+
+    def _write_frame(self) -> None:
+        if self.writer is not None:
+            import cv2
+
+            self.writer.write(cv2.cvtColor(self.obs, cv2.COLOR_RGB2BGR))
+
+    def step(self, raw: float) -> None:
+        """Apply the policy's output for the current observation; sets ``done`` at the end."""
+        if not math.isfinite(raw):
+            raise ValueError(f"trial {self.k}: the policy returned {raw!r}")
+        self.outs.append(raw)
+        self.obs, _, terminated, truncated, info = self.env.step(
+            np.array([np.clip(raw, -1.0, 1.0)], np.float32)
+        )
+        self.info = info
+        self.t = float(info.get("t", self.t + 1.0 / self.fps))
+        self.lats.append(abs(float(info.get("lateral", 0.0))))
+        if terminated:
+            self.n_fail += 1
+            if self.first_fail is None:
+                self.first_fail = (
+                    self.t,
+                    float(info.get("s", 0.0)),
+                    (float(info.get("x", 0.0)), float(info.get("y", 0.0))),
+                    str(info.get("reason") or "off_road"),
+                )
+            if self.interventions and hasattr(self.base, "intervene") and self.t < self.limit - 1e-9:
+                self.base.intervene()
+                self.obs = self.base._obs
+                self._write_frame()
+                return
+            self.reason = self.first_fail[3]
+            self._finish()
+            return
+        if truncated or self.t >= self.limit - 1e-9:
+            self._finish()
+            return
+        self._write_frame()
+
+    def _finish(self) -> None:
+        self.done = True
+        if self.writer is not None:
+            self.writer.release()
+            self.writer = None
+
+    def result(self) -> TrialResult:
+        info = self.info
+        distance = float(info.get("distance", 0.0))
+        outs = np.asarray(self.outs)
+        if self.first_fail is not None:
+            lasted, end_s, end_xy, reason = self.first_fail
+        else:
+            lasted, end_s, reason = self.t, float(info.get("s", 0.0)), self.reason
+            end_xy = (float(info.get("x", 0.0)), float(info.get("y", 0.0)))
+        return TrialResult(
+            trial=self.k,
+            seed=self.seed,
+            time_lasted_s=lasted,
+            distance_m=distance,
+            mean_abs_lateral_m=float(np.mean(self.lats)) if self.lats else 0.0,
+            interventions=self.n_fail,
+            interventions_per_km=self.n_fail / max(distance / 1000.0, 1e-3),
+            smoothness=float(np.mean(np.abs(np.diff(outs)))) if len(outs) > 1 else 0.0,
+            saturated_share=float(np.mean(np.abs(outs) > 0.95)) if len(outs) else 0.0,
+            reason=reason,
+            end_s=end_s,
+            end_xy=end_xy,
+            track=info.get("track"),
+            track_seed=info.get("track_seed"),
+            steps=len(outs),
+            video=self.video,
+        )
+
+
+def batchable(policy: Any) -> bool:
+    """A policy that can steer many trials at once: it has ``steer_batch`` and keeps no
+    per-trial state (nothing to ``bind`` or ``reset``)."""
+    return hasattr(policy, "steer_batch") and not hasattr(policy, "bind") and not hasattr(policy, "reset")
+
+
 def evaluate(
     policy: Policy,
     env_factory: Callable[[], Any] | None = None,
@@ -147,6 +261,7 @@ def evaluate(
     interventions: bool = False,
     video_dir: str | Path | None = None,
     progress: Callable[[int, int], None] | None = None,
+    parallel: int | None = None,
     **env_kwargs: Any,
 ) -> EvaluationResult:
     """Drive ``policy`` for ``trials`` independent trials and measure it.
@@ -155,97 +270,69 @@ def evaluate(
     **env_kwargs)``); ``max_seconds`` shortens trials below the environment's time limit;
     ``interventions=True`` puts the car back on the road after each failure and drives on to
     the time limit (for interventions per km) instead of ending the trial; ``video_dir``
-    writes ``trial-XX.webm`` (VP8) per trial; ``progress(trial, trials)`` after each trial.
+    writes ``trial-XX.webm`` (VP8) per trial; ``progress(done, trials)`` after each trial.
+
+    ``parallel`` trials are driven side by side, each in its own environment, with one
+    batched forward pass of the policy per step (default: all trials at once for a
+    :func:`batchable` policy, else one at a time). Each trial's result depends only on its
+    seed, so the results equal the one-at-a-time loop's for the same seed (up to the last
+    bits a network's batched arithmetic may differ by).
     """
     if trials < 1:
         raise ValueError(f"trials={trials}: need at least 1")
-    env = env_factory() if env_factory is not None else _default_env(**env_kwargs)
-    base = env.unwrapped
-    results = EvaluationResult()
-    try:
-        for k, trial_seed in enumerate(trial_seeds(seed, trials)):
-            obs, info = env.reset(seed=trial_seed)
-            if hasattr(policy, "bind"):
-                policy.bind(env)
-            if hasattr(policy, "reset"):
-                policy.reset()
-            fps = float(getattr(base, "fps", env.metadata.get("render_fps", 20)))
-            limit = float(getattr(base, "time_limit_s", math.inf))
-            if max_seconds is not None:
-                limit = min(limit, max_seconds)
-            writer = None
-            video = None
-            if video_dir is not None:
-                import cv2
+    batched = batchable(policy)
+    width = 1 if not batched else (trials if parallel is None else max(1, min(parallel, trials)))
+    if parallel is not None and parallel > 1 and not batched:
+        raise ValueError("parallel > 1 needs a policy with steer_batch and no per-trial bind/reset")
 
-                video = str(Path(video_dir) / f"trial-{k:02d}.webm")
-                writer = _open_video(Path(video), fps, (obs.shape[1], obs.shape[0]))
-            lats: list[float] = []
-            outs: list[float] = []
-            n_fail = 0
-            first_fail: tuple[float, float, tuple[float, float], str] | None = None
-            reason = "time_limit"
-            t = 0.0
-            while True:
-                if writer is not None:
-                    writer.write(cv2.cvtColor(obs, cv2.COLOR_RGB2BGR))
-                raw = float(np.asarray(policy(obs), dtype=np.float64).reshape(-1)[0])
-                if not math.isfinite(raw):
-                    raise ValueError(f"trial {k}: the policy returned {raw!r}")
-                outs.append(raw)
-                obs, _, terminated, truncated, info = env.step(
-                    np.array([np.clip(raw, -1.0, 1.0)], np.float32)
-                )
-                t = float(info.get("t", t + 1.0 / fps))
-                lats.append(abs(float(info.get("lateral", 0.0))))
-                if terminated:
-                    n_fail += 1
-                    if first_fail is None:
-                        first_fail = (
-                            t,
-                            float(info.get("s", 0.0)),
-                            (float(info.get("x", 0.0)), float(info.get("y", 0.0))),
-                            str(info.get("reason") or "off_road"),
-                        )
-                    if interventions and hasattr(base, "intervene") and t < limit - 1e-9:
-                        base.intervene()
-                        obs = base._obs
-                        continue
-                    reason = first_fail[3]
-                    break
-                if truncated or t >= limit - 1e-9:
-                    break
-            if writer is not None:
-                writer.release()
-            distance = float(info.get("distance", 0.0))
-            outs_a = np.asarray(outs)
-            if first_fail is not None:
-                lasted, end_s, end_xy, reason = first_fail
+    def make_env() -> Any:
+        return env_factory() if env_factory is not None else _default_env(**env_kwargs)
+
+    envs = [make_env() for _ in range(width)]
+    pending = list(enumerate(trial_seeds(seed, trials)))[::-1]
+    done: list[TrialResult] = []
+    slots: list[_Trial | None] = [None] * width
+
+    def start(slot: int) -> None:
+        if not pending:
+            slots[slot] = None
+            return
+        k, trial_seed = pending.pop()
+        env = envs[slot]
+        trial = _Trial(
+            k, trial_seed, env, max_seconds=max_seconds, interventions=interventions, video_dir=video_dir
+        )
+        if hasattr(policy, "bind"):
+            policy.bind(env)
+        if hasattr(policy, "reset"):
+            policy.reset()
+        slots[slot] = trial
+
+    try:
+        for i in range(width):
+            start(i)
+        while any(tr is not None for tr in slots):
+            active = [(i, tr) for i, tr in enumerate(slots) if tr is not None]
+            if batched:
+                raws = np.asarray(
+                    policy.steer_batch(np.stack([tr.obs for _, tr in active])),  # type: ignore[attr-defined]
+                    dtype=np.float64,
+                ).reshape(-1)
             else:
-                lasted, end_s = t, float(info.get("s", 0.0))
-                end_xy = (float(info.get("x", 0.0)), float(info.get("y", 0.0)))
-            results.trials.append(
-                TrialResult(
-                    trial=k,
-                    seed=trial_seed,
-                    time_lasted_s=lasted,
-                    distance_m=distance,
-                    mean_abs_lateral_m=float(np.mean(lats)) if lats else 0.0,
-                    interventions=n_fail,
-                    interventions_per_km=n_fail / max(distance / 1000.0, 1e-3),
-                    smoothness=float(np.mean(np.abs(np.diff(outs_a)))) if len(outs_a) > 1 else 0.0,
-                    saturated_share=float(np.mean(np.abs(outs_a) > 0.95)) if len(outs_a) else 0.0,
-                    reason=reason,
-                    end_s=end_s,
-                    end_xy=end_xy,
-                    track=info.get("track"),
-                    track_seed=info.get("track_seed"),
-                    steps=len(outs),
-                    video=video,
+                raws = np.array(
+                    [float(np.asarray(policy(tr.obs), dtype=np.float64).reshape(-1)[0]) for _, tr in active]
                 )
-            )
-            if progress is not None:
-                progress(k + 1, trials)
+            for (i, tr), raw in zip(active, raws, strict=True):
+                tr.step(float(raw))
+                if tr.done:
+                    done.append(tr.result())
+                    if progress is not None:
+                        progress(len(done), trials)
+                    start(i)
     finally:
-        env.close()
-    return results
+        for left in slots:
+            if left is not None and left.writer is not None:
+                left.writer.release()
+        for env in envs:
+            env.close()
+    return EvaluationResult(trials=sorted(done, key=lambda r: r.trial))

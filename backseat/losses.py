@@ -13,6 +13,7 @@ default floor 1e-2 a negative example's exponential loss is at most
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import torch
@@ -88,14 +89,45 @@ def corrected_loss(
     return (target - pred) ** 2
 
 
-LOSSES: dict[str, Callable[..., torch.Tensor]] = {
-    "scalar": scalar_loss,
-    "exponential": exponential_loss,
-    "inverse": inverse_loss,
-    "absolute": absolute_loss,
-    "weighted": weighted_loss,
-    "corrected": corrected_loss,
+@dataclass(frozen=True)
+class LossSpec:
+    """A policy-network loss and the hyperparameters it reads.
+
+    ``hyperparams`` maps the loss function's keyword to the :class:`backseat.train.TrainConfig`
+    field that sets it: the trainer, the CLI and the web's job form all read this table, so a
+    new loss with a hyperparameter is one entry here plus its TrainConfig field.
+    """
+
+    fn: Callable[..., torch.Tensor]
+    summary: str
+    hyperparams: dict[str, str] = field(default_factory=dict)
+    needs_correction: bool = False
+    """The batch's corrections are passed as ``correction`` (the loss regresses toward them)."""
+
+
+REGISTRY: dict[str, LossSpec] = {
+    "scalar": LossSpec(scalar_loss, "f·D²: the paper's best; MSE when f = 1"),
+    "exponential": LossSpec(exponential_loss, "D^(2f)", {"d_floor": "d_floor"}),
+    "inverse": LossSpec(inverse_loss, "|f|·D^(2 sign f) (appendix)", {"d_floor": "d_floor"}),
+    "absolute": LossSpec(absolute_loss, "f·D (appendix)"),
+    "weighted": LossSpec(
+        weighted_loss,
+        "min(exp(f/β), w_max)·D² (AWR-style)",
+        {"beta": "weighted_beta", "w_max": "weighted_w_max"},
+    ),
+    "corrected": LossSpec(
+        corrected_loss,
+        "(clip(θ + k·c) − θ̂)²: regress toward the corrected steering (D-COACH-style)",
+        {"k": "corrected_k"},
+        needs_correction=True,
+    ),
 }
+"""Policy-network losses by name (FNet, trained on f itself, is the trainer's 'fnet')."""
+
+FNET_HYPERPARAMS = ("fnet_angles_deg",)
+"""The TrainConfig fields an FNet reads besides the shared ones."""
+
+LOSSES: dict[str, Callable[..., torch.Tensor]] = {name: spec.fn for name, spec in REGISTRY.items()}
 """Policy-network losses by name; each returns the per-example loss."""
 
 PAPER_LOSSES = ("scalar", "exponential", "inverse", "absolute")

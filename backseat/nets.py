@@ -16,6 +16,7 @@ normalized theta units, concatenated onto the first fully connected layer.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -194,6 +195,25 @@ class InceptionNet(nn.Module):
 
 
 NETS: dict[str, type[nn.Module]] = {"pilotnet": PilotNet, "inception": InceptionNet}
+
+
+@dataclass(frozen=True)
+class NetDefaults:
+    """Training defaults that depend on the network."""
+
+    lr: float
+    """Adam learning rate when a run does not set one."""
+    why: str
+
+
+NET_DEFAULTS: dict[str, NetDefaults] = {
+    "pilotnet": NetDefaults(
+        1e-3,
+        "trained from scratch: the benchmark's sweep picks ~1e-3 (1e-5 barely moves it in the "
+        "demo's few hundred steps; 3e-3 made runs diverge or collapse to a constant)",
+    ),
+    "inception": NetDefaults(1e-5, "the paper's tuned rate, for an ImageNet-pretrained trunk"),
+}
 
 
 def build_net(name: str, *, fnet: bool = False, **kwargs: Any) -> nn.Module:

@@ -24,7 +24,7 @@ import torch
 
 from backseat import losses
 from backseat.datasets import FeedbackDataset, num_batches
-from backseat.nets import build_net
+from backseat.nets import NET_DEFAULTS, build_net
 
 CHECKPOINT_FORMAT = "backseat-checkpoint/1"
 MODEL_FORMAT = "backseat-model/1"
@@ -35,62 +35,134 @@ def default_fnet_angles() -> list[float]:
     return [float(a) for a in np.linspace(-15.0, 15.0, 21)]
 
 
+def _opt(doc: str, **bounds: float) -> dict[str, Any]:
+    """Field metadata: the help text and bounds the CLI and the web's job form read."""
+    return {"doc": doc, **bounds}
+
+
 @dataclass
 class TrainConfig:
-    """Everything a training run depends on; stored in checkpoints and exports."""
+    """Everything a training run depends on; stored in checkpoints and exports.
 
-    loss: str = "scalar"
-    """A name in backseat.losses.LOSSES, or 'fnet' to train an FNet (MSE on f)."""
-    alpha: float = 1.0
-    """Negative-feedback scale: f := max(f, alpha * f) (after thresholding)."""
-    threshold: bool = False
-    """Replace f by sign(f) first. threshold + alpha 0 = behavioral cloning."""
-    lr: float = 1e-5
-    """Adam learning rate; the paper's tuned best (1e-6 was its initial default)."""
-    weight_decay: float = 0.0
-    """Adam weight decay."""
-    batch_size: int = 100
-    """Examples per step (the paper: 100)."""
-    epochs: int = 5
-    """Passes over the (flip-augmented) training set (the paper: 5)."""
-    net: str = "pilotnet"
-    """'pilotnet' (default on CPU) or 'inception' (the paper's)."""
+    Each field's ``metadata`` holds its help text (``doc``) and bounds (``ge``, ``gt``, ``le``):
+    the web's job config is built from these fields (``backend.schemas.TrainJobConfig``), so a
+    field added here with metadata is settable from the web and the CLI without a second list.
+    Fields without metadata (threads, checkpointing, theta_max_deg) belong to the process
+    running the job, not to the job.
+    """
+
+    loss: str = field(default="corrected", metadata=_opt("a loss in backseat.losses.REGISTRY, or 'fnet'"))
+    alpha: float = field(
+        default=1.0,
+        metadata=_opt("negative-feedback scale: f := max(f, alpha*f), after thresholding", ge=0, le=1),
+    )
+    threshold: bool = field(
+        default=False, metadata=_opt("f := sign(f) first (threshold + alpha 0 = behavioral cloning)")
+    )
+    lr: float | None = field(
+        default=None,
+        metadata=_opt(
+            "Adam learning rate; empty: the network's default (backseat.nets.NET_DEFAULTS)", gt=0, le=1
+        ),
+    )
+    weight_decay: float = field(default=0.0, metadata=_opt("Adam weight decay", ge=0, le=1))
+    batch_size: int = field(default=32, metadata=_opt("examples per optimizer step", ge=1, le=4096))
+    epochs: int = field(
+        default=30,
+        metadata=_opt(
+            "at most this many passes over the flip-augmented training set (early stopping may end sooner)",
+            ge=1,
+            le=1000,
+        ),
+    )
+    min_steps: int = field(
+        default=0,
+        metadata=_opt(
+            "train at least this many optimizer steps (more epochs on small data sets)", ge=0, le=10**6
+        ),
+    )
+    patience: int | None = field(
+        default=5,
+        metadata=_opt(
+            "stop when the validation loss has not improved for this many validations (empty: never)",
+            ge=1,
+            le=1000,
+        ),
+    )
+    keep_best: bool = field(
+        default=True, metadata=_opt("end with the weights of the best validation loss, not the last")
+    )
+    grad_clip: float | None = field(
+        default=1.0, metadata=_opt("clip the gradient norm to this (empty: no clipping)", gt=0, le=1000)
+    )
+    net: str = field(
+        default="pilotnet", metadata=_opt("'pilotnet' (default on CPU) or 'inception' (the paper's)")
+    )
     net_kwargs: dict[str, Any] = field(default_factory=dict)
     """Extra constructor arguments, e.g. {'freeze_trunk': True, 'pool': 5}."""
-    seed: int = 0
-    """Seeds python, numpy, torch and the data order."""
-    device: str = "auto"
-    """'auto' (cuda, then mps, then cpu), or a torch device string."""
+    seed: int = field(
+        default=0, metadata=_opt("seeds python, numpy, torch and the data order", ge=0, le=2**31 - 1)
+    )
+    device: str = field(default="auto", metadata=_opt("'auto' (cuda, then mps, then cpu), or a torch device"))
+    mixed_precision: bool = field(
+        default=True, metadata=_opt("on CUDA: bf16 autocast and channels_last (ignored elsewhere)")
+    )
     threads: int | None = None
     """torch CPU threads; None leaves torch's default."""
     theta_max_deg: float = 50.0
-    """Degrees of steering at theta = 1 (for the cloning error)."""
-    d_floor: float = losses.D_FLOOR
-    """Floor on D for the exponential / inverse losses."""
-    weighted_beta: float = 1.0
-    """'weighted' loss temperature beta."""
-    weighted_w_max: float = 20.0
-    """'weighted' loss weight cap."""
-    corrected_k: float = 1.0
-    """'corrected' loss gain k on the correction."""
-    fnet_angles_deg: list[float] = field(default_factory=default_fnet_angles)
-    """Candidate angles (degrees) an FNet policy chooses among."""
+    """Degrees of steering at theta = 1 (for the cloning error); the data set's."""
+    d_floor: float = field(
+        default=losses.D_FLOOR, metadata=_opt("floor on D for the exponential / inverse losses", gt=0, le=1)
+    )
+    weighted_beta: float = field(default=1.0, metadata=_opt("'weighted' loss temperature beta", gt=0, le=100))
+    weighted_w_max: float = field(default=20.0, metadata=_opt("'weighted' loss weight cap", ge=1, le=1e6))
+    corrected_k: float = field(
+        default=1.0, metadata=_opt("'corrected' loss gain k on the correction", ge=0, le=10)
+    )
+    fnet_angles_deg: list[float] = field(
+        default_factory=default_fnet_angles,
+        metadata=_opt("candidate angles (degrees) an FNet policy chooses among"),
+    )
     checkpoint_every: int = 0
     """Save a checkpoint every this many steps (0: only at epoch ends and the end)."""
-    max_steps: int | None = None
-    """Stop after this many steps in total (None: run all epochs)."""
+    max_steps: int | None = field(
+        default=None, metadata=_opt("stop after this many optimizer steps in total (empty: no cap)", ge=1)
+    )
 
     def __post_init__(self) -> None:
-        if self.loss != "fnet" and self.loss not in losses.LOSSES:
-            raise ValueError(f"loss={self.loss!r}: expected one of {sorted(losses.LOSSES)} or 'fnet'")
-        if self.batch_size < 1 or self.epochs < 0:
-            raise ValueError(f"batch_size={self.batch_size}, epochs={self.epochs}: must be >= 1 and >= 0")
+        if self.loss != "fnet" and self.loss not in losses.REGISTRY:
+            raise ValueError(f"loss={self.loss!r}: expected one of {sorted(losses.REGISTRY)} or 'fnet'")
+        if self.net not in NET_DEFAULTS:
+            raise ValueError(f"net={self.net!r}: expected one of {sorted(NET_DEFAULTS)}")
+        if self.batch_size < 1 or self.epochs < 0 or self.min_steps < 0:
+            raise ValueError(
+                f"batch_size={self.batch_size}, epochs={self.epochs}, min_steps={self.min_steps}: "
+                "must be >= 1, >= 0 and >= 0"
+            )
+        if self.lr is None:
+            self.lr = NET_DEFAULTS[self.net].lr
         if not (self.lr > 0):
             raise ValueError(f"lr={self.lr}: must be > 0")
+        if self.patience is not None and self.patience < 1:
+            raise ValueError(f"patience={self.patience}: must be >= 1 (or None: never stop early)")
 
     @property
     def is_fnet(self) -> bool:
         return self.loss == "fnet"
+
+    @property
+    def learning_rate(self) -> float:
+        assert self.lr is not None  # resolved in __post_init__
+        return self.lr
+
+    def loss_kwargs(self) -> dict[str, Any]:
+        """The keyword arguments of :func:`backseat.losses.reneg_loss` this config sets."""
+        spec = losses.REGISTRY[self.loss]
+        return {
+            "threshold": self.threshold,
+            "alpha": self.alpha,
+            **{kw: getattr(self, name) for kw, name in spec.hyperparams.items()},
+        }
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -102,6 +174,10 @@ class TrainConfig:
         if unknown:
             raise ValueError(f"unknown config fields {unknown}; known: {sorted(known)}")
         return cls(**doc)
+
+
+JOB_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(TrainConfig) if "doc" in f.metadata)
+"""The fields a training job sets (the others belong to the process that runs it)."""
 
 
 def seed_everything(seed: int) -> None:
@@ -143,6 +219,10 @@ class FitResult:
     history: list[dict[str, float]]
     """One row per epoch end: epoch, step, train_loss, val_loss, cloning_error_deg."""
     checkpoint: str | None = None
+    best_step: int | None = None
+    """The step whose weights the model ends with (``keep_best``), None without validation."""
+    stopped_early: bool = False
+    """The validation loss stopped improving (``patience``) before the step budget ran out."""
 
 
 class Trainer:
@@ -156,15 +236,24 @@ class Trainer:
             torch.set_num_threads(config.threads)
         seed_everything(config.seed)
         self.device = resolve_device(config.device)
+        # bf16 autocast and channels_last: ~2x on recent GPUs, no effect on the CPU path
+        self.fast_cuda = self.device.type == "cuda" and config.mixed_precision
         self.net = build_net(
             config.net, fnet=config.is_fnet, input_hw=train_ds.input_hw, **config.net_kwargs
         ).to(self.device)
+        if self.fast_cuda:
+            self.net = self.net.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
         params = [p for p in self.net.parameters() if p.requires_grad]
-        self.optimizer = torch.optim.Adam(params, lr=config.lr, weight_decay=config.weight_decay)
+        self.optimizer = torch.optim.Adam(params, lr=config.learning_rate, weight_decay=config.weight_decay)
         self.train_ds = train_ds
         self.val_ds = val_ds
         self.step = 0
         self.history: list[dict[str, float]] = []
+        # early stopping: the best validation loss so far, its step and weights (on the CPU)
+        self.best_val = math.inf
+        self.best_step: int | None = None
+        self.best_state: dict[str, torch.Tensor] | None = None
+        self.since_best = 0
 
     # -- steps ---------------------------------------------------------------
     @property
@@ -172,36 +261,42 @@ class Trainer:
         return num_batches(len(self.train_ds), self.config.batch_size)
 
     @property
+    def epochs(self) -> int:
+        """Epochs to run: the config's, or more when ``min_steps`` needs them."""
+        spe = self.steps_per_epoch
+        return max(self.config.epochs, math.ceil(self.config.min_steps / spe) if spe else 0)
+
+    @property
     def total_steps(self) -> int:
-        total = self.steps_per_epoch * self.config.epochs
+        """The step budget (early stopping may end the run sooner)."""
+        total = self.steps_per_epoch * self.epochs
         return min(total, self.config.max_steps) if self.config.max_steps is not None else total
 
-    def _loss_kwargs(self) -> dict[str, Any]:
-        c = self.config
-        kw: dict[str, Any] = {"threshold": c.threshold, "alpha": c.alpha}
-        if c.loss in ("exponential", "inverse"):
-            kw["d_floor"] = c.d_floor
-        elif c.loss == "weighted":
-            kw.update(beta=c.weighted_beta, w_max=c.weighted_w_max)
-        elif c.loss == "corrected":
-            kw["k"] = c.corrected_k
-        return kw
-
-    def compute_loss(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
-        """(loss, prediction) for a batch already on the device. For an FNet the
-        prediction is its estimate of f at the demonstrated angle."""
+    def _compute_loss(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
         img, theta, f = batch["image"], batch["theta"], batch["f"]
         if self.config.is_fnet:
             pred = self.net(img, theta)
             return losses.fnet_loss(pred, f), pred
         pred = self.net(img)
-        kw = self._loss_kwargs()
-        if self.config.loss == "corrected":
+        kw = self.config.loss_kwargs()
+        if losses.REGISTRY[self.config.loss].needs_correction:
             kw["correction"] = batch["correction"]
         return losses.reneg_loss(self.config.loss, pred, theta, f, **kw), pred
 
+    def compute_loss(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+        """(loss, prediction) for a batch already on the device. For an FNet the
+        prediction is its estimate of f at the demonstrated angle."""
+        if not self.fast_cuda:
+            return self._compute_loss(batch)
+        with torch.autocast("cuda", dtype=torch.bfloat16):
+            loss, pred = self._compute_loss(batch)
+        return loss.float(), pred.float()
+
     def _to_device(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        return {k: v.to(self.device, non_blocking=True) for k, v in batch.items()}
+        out = {k: v.to(self.device, non_blocking=True) for k, v in batch.items()}
+        if self.fast_cuda:
+            out["image"] = out["image"].contiguous(memory_format=torch.channels_last)
+        return out
 
     def train_step(self, batch: dict[str, torch.Tensor]) -> dict[str, float]:
         """One optimizer step; returns train_loss and (policy nets) cloning error."""
@@ -215,6 +310,9 @@ class Trainer:
             )
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
+        if self.config.grad_clip is not None:
+            # a single huge step is what turned a run into a constant output at high lr
+            torch.nn.utils.clip_grad_norm_(self.net.parameters(), self.config.grad_clip)
         self.optimizer.step()
         self.step += 1
         out = {"train_loss": float(loss.detach())}
@@ -257,6 +355,10 @@ class Trainer:
     ) -> FitResult:
         """Train from the current step to the end; resumable at any step.
 
+        Validates at every epoch end; with ``patience`` the run stops once the validation
+        loss has not improved for that many validations (never before ``min_steps``), and
+        with ``keep_best`` the network ends with its best validation weights.
+
         progress: called after every step with a :class:`Progress`.
         should_cancel: checked before every step; True stops cleanly (a
         checkpoint is written when checkpoint_dir is given).
@@ -268,8 +370,9 @@ class Trainer:
         t0 = time.perf_counter()
         step0 = self.step
         cancelled = False
+        stopped_early = self._patience_ran_out()
         running: list[float] = []
-        while self.step < total:
+        while self.step < total and not stopped_early:
             epoch, start = divmod(self.step, spe)
             for batch in self.train_ds.batches(
                 self.config.batch_size,
@@ -316,6 +419,8 @@ class Trainer:
                 }
                 running = []
                 self.history.append(row)
+                self._track_best(row)
+                stopped_early = self.step < total and self._patience_ran_out()
                 if progress is not None:
                     progress(
                         Progress(
@@ -332,13 +437,34 @@ class Trainer:
                     last_ckpt = str(self.save_checkpoint(ckpt_dir / "last.pt"))
         if cancelled and ckpt_dir is not None:
             last_ckpt = str(self.save_checkpoint(ckpt_dir / "last.pt"))
+        if not cancelled and self.config.keep_best and self.best_state is not None:
+            self.net.load_state_dict(self.best_state)
         return FitResult(
             step=self.step,
             epoch=self.step // spe if spe else 0,
             cancelled=cancelled,
             history=list(self.history),
             checkpoint=last_ckpt,
+            best_step=self.best_step if self.config.keep_best else None,
+            stopped_early=stopped_early,
         )
+
+    def _track_best(self, row: dict[str, float]) -> None:
+        val = row.get("val_loss")
+        if val is None or not math.isfinite(val):
+            return
+        if val < self.best_val:
+            self.best_val, self.best_step, self.since_best = float(val), self.step, 0
+            if self.config.keep_best:
+                self.best_state = {
+                    k: v.detach().to("cpu", copy=True) for k, v in self.net.state_dict().items()
+                }
+        else:
+            self.since_best += 1
+
+    def _patience_ran_out(self) -> bool:
+        p = self.config.patience
+        return p is not None and self.since_best >= p and self.step >= self.config.min_steps
 
     # -- state ---------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
@@ -352,6 +478,10 @@ class Trainer:
             "history": json.dumps(self.history),
             "input_hw": list(self.train_ds.input_hw),
             "preprocess": json.dumps(self.train_ds.meta.get("preprocess")),
+            "early_stopping": json.dumps(
+                {"best_val": self.best_val, "best_step": self.best_step, "since_best": self.since_best}
+            ),
+            "best_model": self.best_state or {},
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -369,6 +499,11 @@ class Trainer:
         self.optimizer.load_state_dict(state["optimizer"])
         self.step = int(state["step"])
         self.history = json.loads(state.get("history", "[]"))
+        es = json.loads(state.get("early_stopping", "{}"))
+        self.best_val = float(es.get("best_val", math.inf))
+        self.best_step = es.get("best_step")
+        self.since_best = int(es.get("since_best", 0))
+        self.best_state = dict(state["best_model"]) if state.get("best_model") else None
 
     def save_checkpoint(self, path: str | Path) -> Path:
         p = Path(path)
@@ -393,6 +528,7 @@ class Trainer:
             "input_hw": list(self.train_ds.input_hw),
             "preprocess": self.train_ds.meta.get("preprocess"),
             "step": self.step,
+            "best_step": self.best_step if self.config.keep_best else None,
             "history": self.history,
         }
         (out / "config.json").write_text(json.dumps(doc, indent=2))

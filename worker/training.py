@@ -24,20 +24,6 @@ from worker.version import code_version
 
 log = logging.getLogger(__name__)
 
-TRAIN_FIELDS = (
-    "loss",
-    "alpha",
-    "threshold",
-    "lr",
-    "weight_decay",
-    "batch_size",
-    "epochs",
-    "net",
-    "seed",
-    "device",
-    "max_steps",
-)
-
 
 def checkpoint_key(job_id: int) -> str:
     return f"jobs/{job_id}/checkpoint.pt"
@@ -89,7 +75,7 @@ def _finite(metrics: dict[str, Any]) -> dict[str, Any]:
 
 
 def run_train(claim: Claim, sender: Any) -> dict[str, Any]:
-    from backseat.train import Progress, TrainConfig, Trainer
+    from backseat.train import JOB_FIELDS, Progress, TrainConfig, Trainer
 
     settings = get_settings()
     storage = Storage.from_settings(settings)
@@ -105,7 +91,7 @@ def run_train(claim: Claim, sender: Any) -> dict[str, Any]:
         job.message = "loading the dataset"
     train_ds, val_ds, theta_max = load_dataset(storage, prefix, cfg)
     claim.check()
-    tc = TrainConfig(**{k: cfg[k] for k in TRAIN_FIELDS if k in cfg}, theta_max_deg=theta_max)
+    tc = TrainConfig(**{k: cfg[k] for k in JOB_FIELDS if k in cfg}, theta_max_deg=theta_max)
     trainer = Trainer(tc, train_ds, val_ds)
     work = Path(tempfile.mkdtemp(prefix=f"backseat-job-{claim.job_id}-"))
     try:
@@ -164,7 +150,11 @@ def run_train(claim: Claim, sender: Any) -> dict[str, Any]:
         trainer.export(work / "model")
         storage.put_dir(work / "model", model_key(claim.job_id))
         history = [_finite(r) for r in result.history]
-        final = history[-1] if history else {}
+        # the metrics of the weights the model keeps (the best validation row with keep_best)
+        final = next(
+            (r for r in history if result.best_step is not None and r.get("step") == result.best_step),
+            history[-1] if history else {},
+        )
         to_send = []
         with write_session() as db:
             job = claim.locked_job(db)
@@ -181,7 +171,13 @@ def run_train(claim: Claim, sender: Any) -> dict[str, Any]:
                         "max_frames": cfg.get("max_frames"),
                         "snapshot_id": cfg.get("snapshot_id"),
                     },
-                    metrics={"final": final, "history": history, "steps": result.step},
+                    metrics={
+                        "final": final,
+                        "history": history,
+                        "steps": result.step,
+                        "best_step": result.best_step,
+                        "stopped_early": result.stopped_early,
+                    },
                     artifact_key=model_key(job.id),
                     code_version=code_version(),
                     created_by_id=job.created_by_id,

@@ -20,6 +20,7 @@ from backend.api.routes import (
     models,
     projects,
     tokens,
+    training_options,
     users,
 )
 from backend.schemas import ErrorResponse
@@ -45,6 +46,7 @@ for module in (
     tokens,
     projects,
     jobs,
+    training_options,
     models,
     evaluations,
     grids,

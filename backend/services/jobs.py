@@ -32,11 +32,12 @@ from backend.models import (
 )
 from backend.schemas import (
     EVAL_PRESETS,
-    PRESETS,
     EvalSpec,
     GridCreate,
     TrainJobConfig,
 )
+from backseat.nets import NET_DEFAULTS
+from backseat.presets import PRESETS
 
 log = logging.getLogger(__name__)
 
@@ -54,8 +55,9 @@ def apply_preset(config: TrainJobConfig, preset: str | None) -> TrainJobConfig:
     """Fill the fields the request left out from a named preset."""
     if not preset:
         return config
-    values = {k: v for k, v in PRESETS[preset].items() if k not in config.model_fields_set}
-    return config.model_copy(update=values)
+    p = PRESETS[preset]
+    values = {k: v for k, v in {**p.train, **p.data}.items() if k not in config.model_fields_set}
+    return type(config).model_validate({**config.model_dump(), **values})
 
 
 def apply_eval_preset(spec: EvalSpec, preset: str | None) -> EvalSpec:
@@ -95,6 +97,7 @@ def create_train_job(
     if grid is not None and grid.project_id != snap.project_id:  # cannot happen: one base snapshot
         raise ValueError(f"grid {grid.id} and snapshot {snap.id} are in different projects")
     doc = config.model_dump()
+    doc["lr"] = config_lr(config)  # stored as the rate the job will use, not as "the default"
     doc["evaluate"] = [s.model_dump() for s in evaluate]
     job = Job(
         kind=JobKind.train,
@@ -115,9 +118,14 @@ def create_train_job(
     return job
 
 
+def config_lr(config: TrainJobConfig) -> float:
+    """The job's learning rate: its own, or its network's default."""
+    return float(config.lr if config.lr is not None else NET_DEFAULTS[config.net].lr)
+
+
 def default_train_name(config: TrainJobConfig) -> str:
     bc = " threshold" if config.threshold else ""
-    return f"{config.loss}{bc} α={config.alpha:g} lr={config.lr:g} seed={config.seed}"
+    return f"{config.loss}{bc} α={config.alpha:g} lr={config_lr(config):g} seed={config.seed}"
 
 
 def create_eval_job(

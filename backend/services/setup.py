@@ -36,11 +36,24 @@ DEMO_DRIVES: tuple[tuple[str, str | None], ...] = (
 """The paper's kinds of drives: optimal, swerving and lane changes on either side."""
 
 
+DEMO_TRACK = "paper-like"
+DEMO_SECONDS = 60.0
+DEMO_TRACKS_PER_KIND = 2
+"""10 minutes of driving in all: enough for the default preset to train a model that stays on
+the road for the whole evaluation (bench/demo_quality.py measures it)."""
+
+
 def seed_demo(
-    db: Session, *, storage: Storage | None = None, seconds: float = 30.0, drives: bool = True
+    db: Session,
+    *,
+    storage: Storage | None = None,
+    seconds: float = DEMO_SECONDS,
+    tracks_per_kind: int = DEMO_TRACKS_PER_KIND,
+    drives: bool = True,
 ) -> Project:
-    """A demo project every user belongs to, with one simulated drive of each kind assigned
-    to every annotator and one synthetic backseat driver's labels. Idempotent."""
+    """A demo project every user belongs to: each kind of drive recorded by the scripted
+    demonstrators on ``tracks_per_kind`` training tracks of the paper-like preset, labeled by
+    the synthetic backseat driver, and assigned to every annotator. Idempotent."""
     project = db.scalar(select(Project).where(Project.name == DEMO_PROJECT))
     if project is None:
         project = Project(name=DEMO_PROJECT, description="Simulated drives to try labeling on.")
@@ -56,7 +69,7 @@ def seed_demo(
         and db.scalar(select(func.count()).select_from(DriveRow).where(DriveRow.project_id == project.id))
         == 0
     ):
-        _seed_drives(db, project, storage or Storage.from_settings(get_settings()), seconds)
+        _seed_drives(db, project, storage or Storage.from_settings(get_settings()), seconds, tracks_per_kind)
     labelers = db.scalars(
         select(ProjectMember.user_id).where(
             ProjectMember.project_id == project.id, ProjectMember.role.in_([Role.annotator, Role.admin])
@@ -71,7 +84,9 @@ def seed_demo(
     return project
 
 
-def _seed_drives(db: Session, project: Project, storage: Storage, seconds: float) -> None:
+def _seed_drives(
+    db: Session, project: Project, storage: Storage, seconds: float, tracks_per_kind: int
+) -> None:
     import tempfile
     from pathlib import Path
 
@@ -84,9 +99,13 @@ def _seed_drives(db: Session, project: Project, storage: Storage, seconds: float
     annotator = Annotator(name="synthetic-0")
     with tempfile.TemporaryDirectory(prefix="backseat-demo-") as tmp:
         for k, (kind, side) in enumerate(DEMO_DRIVES):
-            drive = record(make_driver(kind, side), seconds=seconds, seed=k)
-            name = kind.replace("_", " ") + (f" ({side})" if side else "")
-            drive.meta["name"] = f"demo: {name}"
-            folder = drive.save(Path(tmp) / f"drive-{k}")
-            save_labels(folder, annotator.name, drive, annotator.label(drive, track_for_drive(drive)))
-            ingest(db, storage, project=project, source=folder, options=ImportOptions(format="backseat"))
+            for j in range(tracks_per_kind):
+                seed = 10 * k + j  # training-split tracks, one per drive
+                drive = record(
+                    make_driver(kind, side), seconds=seconds, seed=seed, track=DEMO_TRACK, track_seed=seed
+                )
+                name = kind.replace("_", " ") + (f" ({side})" if side else "")
+                drive.meta["name"] = f"demo: {name}" + (f", track {j + 1}" if tracks_per_kind > 1 else "")
+                folder = drive.save(Path(tmp) / f"drive-{k}-{j}")
+                save_labels(folder, annotator.name, drive, annotator.label(drive, track_for_drive(drive)))
+                ingest(db, storage, project=project, source=folder, options=ImportOptions(format="backseat"))

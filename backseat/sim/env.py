@@ -63,7 +63,8 @@ def _ou_step(x: float, tau: float, std: float, dt: float, rng: np.random.Generat
 
 
 _CACHE: OrderedDict[tuple, tuple[Track, RoadMap]] = OrderedDict()
-_CACHE_SIZE = 6
+_CACHE_SIZE = 16
+"""Tracks (and their ~12 MB road maps) kept built: an evaluation's trials reuse them."""
 
 
 def make_track(name: str, seed: int) -> Track:

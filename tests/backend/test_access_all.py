@@ -125,6 +125,7 @@ def all_cases(
         ("PATCH", f"/api/users/{ids['spare']}", {"json": {"is_active": True}}, ADMIN),
         # jobs
         ("GET", "/api/jobs", None, ANYONE),
+        ("GET", "/api/training-options", None, ANYONE),
         ("GET", f"/api/jobs?project_id={pid}", None, READ_P),
         ("GET", f"/api/jobs?project_id={opid}", None, READ_O),
         ("POST", "/api/jobs", train, WRITE_P),

@@ -110,7 +110,8 @@ def test_create_read_list_cancel(member, snapshot_id, project_id):
     assert job["config"]["epochs"] == 2 and job["config"]["max_frames"] == 200
     assert job["config"]["evaluate"][0]["trials"] == 1 and job["config"]["evaluate"][0]["max_seconds"] == 20
     assert job["status"] == "queued" and job["kind"] == "train" and job["queue"] == "train"
-    assert job["name"] == "scalar α=1 lr=1e-05 seed=0"
+    # the default loss is the corrected target; the learning rate is PilotNet's, stored as such
+    assert job["name"] == "corrected α=1 lr=0.001 seed=0" and job["config"]["lr"] == 1e-3
     assert job["project_id"] == project_id
 
     listed = client.get("/api/jobs", params={"status": "queued"}).json()

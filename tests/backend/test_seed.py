@@ -13,7 +13,7 @@ from backend.storage import Storage
 def test_seed_demo_is_labelable_at_once_and_idempotent(db, settings, login):
     client = login("ann", Role.annotator)
     storage = Storage.from_settings(settings)
-    project = seed_demo(db, storage=storage, seconds=1.0)
+    project = seed_demo(db, storage=storage, seconds=1.0, tracks_per_kind=1)
     db.commit()
     drives = db.scalars(select(Drive).where(Drive.project_id == project.id)).all()
     assert len(drives) == len(DEMO_DRIVES)
@@ -24,7 +24,7 @@ def test_seed_demo_is_labelable_at_once_and_idempotent(db, settings, login):
     cov = client.get(f"/api/drives/{drives[1].id}/coverage").json()["items"]
     assert [c["username"] for c in cov] == ["synthetic-0"] and cov[0]["fraction"] == 1.0
     users.create_user(db, username="late", password="correct horse", role=Role.annotator)
-    seed_demo(db, storage=storage, seconds=1.0)
+    seed_demo(db, storage=storage, seconds=1.0, tracks_per_kind=1)
     db.commit()
     assert len(db.scalars(select(Drive).where(Drive.project_id == project.id)).all()) == len(DEMO_DRIVES)
     late = db.scalar(select(users.User).where(users.User.username == "late"))

@@ -1075,6 +1075,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/training-options": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Training Options
+         * @description The presets (the default first), the losses with the config fields each reads, and
+         *     the networks with their default learning rates.
+         */
+        get: operations["jobs-training_options"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/users": {
         parameters: {
             query?: never;
@@ -1805,7 +1826,7 @@ export interface components {
              */
             max_seconds?: number | null;
             /** Preset */
-            preset?: ("smoke" | "paper") | null;
+            preset?: ("backseat" | "paper" | "bc" | "smoke") | null;
             /**
              * Seed
              * @description spawns the per-trial seeds
@@ -2059,7 +2080,7 @@ export interface components {
              */
             name: string;
             /** Preset */
-            preset?: ("smoke" | "paper") | null;
+            preset?: ("backseat" | "paper" | "bc" | "smoke") | null;
         };
         /**
          * GridGroup
@@ -2180,9 +2201,9 @@ export interface components {
             name: string;
             /**
              * Preset
-             * @description fills config fields the request leaves out (smoke: ~200 frames, 1 epoch, 1 trial, 20 s)
+             * @description fills config fields the request leaves out (GET /api/training-options lists them)
              */
-            preset?: ("smoke" | "paper") | null;
+            preset?: ("backseat" | "paper" | "bc" | "smoke") | null;
         };
         /**
          * JobKind
@@ -2640,44 +2661,74 @@ export interface components {
         };
         /**
          * TrainJobConfig
-         * @description A training job's config (backseat.train.TrainConfig plus the data it reads).
+         * @description A training job's config: backseat.train.TrainConfig's job fields plus the data it reads.
          */
         TrainJobConfig: {
             /**
              * Alpha
-             * @description negative-feedback scale: f := max(f, alpha*f)
+             * @description negative-feedback scale: f := max(f, alpha*f), after thresholding
              * @default 1
              */
             alpha: number;
             /**
              * Batch Size
-             * @default 100
+             * @description examples per optimizer step
+             * @default 32
              */
             batch_size: number;
             /**
+             * Corrected K
+             * @description 'corrected' loss gain k on the correction
+             * @default 1
+             */
+            corrected_k: number;
+            /**
+             * D Floor
+             * @description floor on D for the exponential / inverse losses
+             * @default 0.01
+             */
+            d_floor: number;
+            /**
              * Device
-             * @description auto: the GPU when present
+             * @description 'auto' (cuda, then mps, then cpu), or a torch device
              * @default auto
              */
             device: string;
             /**
              * Epochs
-             * @default 5
+             * @description at most this many passes over the flip-augmented training set (early stopping may end sooner)
+             * @default 30
              */
             epochs: number;
             /**
+             * Fnet Angles Deg
+             * @description candidate angles (degrees) an FNet policy chooses among
+             */
+            fnet_angles_deg?: number[];
+            /**
+             * Grad Clip
+             * @description clip the gradient norm to this (empty: no clipping)
+             * @default 1
+             */
+            grad_clip: number | null;
+            /**
+             * Keep Best
+             * @description end with the weights of the best validation loss, not the last
+             * @default true
+             */
+            keep_best: boolean;
+            /**
              * Loss
-             * @description a ReNeg loss, or 'fnet'
-             * @default scalar
+             * @description a loss in backseat.losses.REGISTRY, or 'fnet'
+             * @default corrected
              * @enum {string}
              */
             loss: "scalar" | "exponential" | "inverse" | "absolute" | "weighted" | "corrected" | "fnet";
             /**
              * Lr
-             * @description Adam learning rate
-             * @default 0.00001
+             * @description Adam learning rate; empty: the network's default (backseat.nets.NET_DEFAULTS)
              */
-            lr: number;
+            lr?: number | null;
             /**
              * Max Frames
              * @description use at most this many snapshot frames
@@ -2685,17 +2736,37 @@ export interface components {
             max_frames?: number | null;
             /**
              * Max Steps
-             * @description stop after this many optimizer steps
+             * @description stop after this many optimizer steps in total (empty: no cap)
              */
             max_steps?: number | null;
             /**
+             * Min Steps
+             * @description train at least this many optimizer steps (more epochs on small data sets)
+             * @default 0
+             */
+            min_steps: number;
+            /**
+             * Mixed Precision
+             * @description on CUDA: bf16 autocast and channels_last (ignored elsewhere)
+             * @default true
+             */
+            mixed_precision: boolean;
+            /**
              * Net
+             * @description 'pilotnet' (default on CPU) or 'inception' (the paper's)
              * @default pilotnet
              * @enum {string}
              */
             net: "pilotnet" | "inception";
             /**
+             * Patience
+             * @description stop when the validation loss has not improved for this many validations (empty: never)
+             * @default 5
+             */
+            patience: number | null;
+            /**
              * Seed
+             * @description seeds python, numpy, torch and the data order
              * @default 0
              */
             seed: number;
@@ -2712,9 +2783,90 @@ export interface components {
             threshold: boolean;
             /**
              * Weight Decay
+             * @description Adam weight decay
              * @default 0
              */
             weight_decay: number;
+            /**
+             * Weighted Beta
+             * @description 'weighted' loss temperature beta
+             * @default 1
+             */
+            weighted_beta: number;
+            /**
+             * Weighted W Max
+             * @description 'weighted' loss weight cap
+             * @default 20
+             */
+            weighted_w_max: number;
+        };
+        /** TrainingLossPublic */
+        TrainingLossPublic: {
+            /**
+             * Hyperparams
+             * @description TrainJobConfig fields this loss reads
+             */
+            hyperparams: string[];
+            /** Name */
+            name: string;
+            /** Summary */
+            summary: string;
+        };
+        /** TrainingNetPublic */
+        TrainingNetPublic: {
+            /** Default Lr */
+            default_lr: number;
+            /** Name */
+            name: string;
+            /** Why */
+            why: string;
+        };
+        /**
+         * TrainingOptionsPublic
+         * @description What the job form offers: presets, losses with their hyperparameters, networks, tracks.
+         */
+        TrainingOptionsPublic: {
+            /** Losses */
+            losses: components["schemas"]["TrainingLossPublic"][];
+            /** Nets */
+            nets: components["schemas"]["TrainingNetPublic"][];
+            /** Presets */
+            presets: components["schemas"]["TrainingPresetPublic"][];
+            /** Tracks */
+            tracks: string[];
+        };
+        /** TrainingPresetPublic */
+        TrainingPresetPublic: {
+            /**
+             * Config
+             * @description the TrainJobConfig fields it sets
+             */
+            config: {
+                [key: string]: unknown;
+            };
+            /** Default */
+            default: boolean;
+            /**
+             * Duration
+             * @description how long it should take on the Demo project with 2 CPU cores
+             */
+            duration: string;
+            /**
+             * Evaluate
+             * @description the EvalSpec fields it sets
+             */
+            evaluate: {
+                [key: string]: unknown;
+            };
+            /** Name */
+            name: string;
+            /**
+             * Note
+             * @description what the preset does
+             */
+            note: string;
+            /** Title */
+            title: string;
         };
         /** UserCreate */
         UserCreate: {
@@ -6710,6 +6862,62 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["ApiTokenPublic"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
+    "jobs-training_options": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["TrainingOptionsPublic"];
                 };
             };
             /** @description not logged in */
