@@ -13,7 +13,8 @@ from gymnasium import spaces
 
 from backseat.sim.camera import Camera, CameraParams, RoadMap
 from backseat.sim.dynamics import CarState, VehicleParams, limit_steering, step_bicycle, wheel_positions
-from backseat.sim.track import PRESETS, Track, generate_track
+from backseat.sim.track import PRESETS, Track
+from backseat.sim.tracks import build_track
 
 FPS = 20.0
 """Simulation and camera rate (steps per simulated second)."""
@@ -67,15 +68,8 @@ _CACHE_SIZE = 6
 
 
 def make_track(name: str, seed: int) -> Track:
-    """A named track: a difficulty preset with a seed, or a fixed named track."""
-    if name in PRESETS:
-        return generate_track(seed, name)
-    if name == "reneg-unity":
-        # Rebuilt from the authors' logged poses, which must be present (they are not shipped).
-        from backseat.sim.reneg_unity import reneg_unity_track
-
-        return reneg_unity_track()
-    raise ValueError(f"track {name!r} is not one of {sorted(PRESETS)}")
+    """A named track (``backseat.sim.tracks``): a difficulty preset with a seed, or a fixed one."""
+    return build_track(name, seed)
 
 
 def _track_and_map(name: str, seed: int) -> tuple[Track, RoadMap]:

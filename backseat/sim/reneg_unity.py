@@ -15,7 +15,8 @@ the up axis (0 = facing +z, clockwise from above) is the simulator's yaw π/2 �
 Speeds in the logs are mph (15.2 ≈ 6.8 m/s, the distance the poses move per second).
 
 :func:`replay_frames` renders the front-camera frame at each logged pose, which gives the
-telemetry-only drives images a policy network can be trained on.
+telemetry-only drives images a policy network can be trained on. The environment on this
+track is ``LaneFollowEnv(track="reneg-unity")`` (named in ``backseat.sim.tracks``).
 """
 
 from __future__ import annotations
@@ -23,15 +24,16 @@ from __future__ import annotations
 import math
 from functools import lru_cache
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from backseat.authors_csv import AuthorsDrive, read_authors_csv
 from backseat.drive import Drive
-from backseat.sim.camera import Camera, RoadMap
-from backseat.sim.env import LaneFollowEnv
 from backseat.sim.track import Track, resample_closed
+
+if TYPE_CHECKING:  # the environment builds this track through backseat.sim.tracks: no import cycle
+    from backseat.sim.env import LaneFollowEnv
 
 TRACK_NAME = "reneg-unity"
 MPH = 0.44704
@@ -168,36 +170,6 @@ def reneg_unity_track(data_dir: str | None = None) -> Track:
     if track.ds(float(p.s[0]), float(p.s[-1])) < 0:
         track = Track(centre[::-1].copy(), half_width=half_width, name=TRACK_NAME, seed=0, meta=track.meta)
     return track
-
-
-_MAPS: dict[int, tuple[Track, RoadMap]] = {}
-
-
-class FixedTrackEnv(LaneFollowEnv):
-    """``LaneFollowEnv`` on a given :class:`Track` (e.g. reneg-unity); everything else is the
-    same environment."""
-
-    def __init__(self, track: Track, **kwargs: Any) -> None:
-        self._fixed_track = track
-        key = id(track)
-        if key not in _MAPS or _MAPS[key][0] is not track:
-            _MAPS[key] = (track, RoadMap(track, seed=0))
-        self._fixed_map = _MAPS[key][1]
-        kwargs.pop("split", None)
-        super().__init__(track=track.name, track_seed=0, **kwargs)
-
-    def _load_track(self, seed: int) -> None:
-        if self.track is not self._fixed_track:
-            self.track = self._fixed_track
-            self.camera = Camera(self._fixed_map, self.camera_params)
-
-
-def make_reneg_env(**kwargs: Any) -> LaneFollowEnv:
-    """The simulator's own ``reneg-unity`` track when it has one, else this module's."""
-    try:
-        return LaneFollowEnv(track=TRACK_NAME, **kwargs)
-    except (NotImplementedError, ImportError, ValueError):
-        return FixedTrackEnv(reneg_unity_track(), **kwargs)
 
 
 def replay_frames(env: LaneFollowEnv, drive: Drive, idx: np.ndarray | None = None) -> np.ndarray:

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from backseat.sim import reneg_unity as ru
+from backseat.sim.env import LaneFollowEnv
 from tests.conftest import need
 
 
@@ -39,7 +40,7 @@ def test_yaw_and_steering_conventions(drives) -> None:
 
 
 def test_env_and_replay(drives) -> None:
-    env = ru.make_reneg_env(time_limit_s=2.0)
+    env = LaneFollowEnv(track="reneg-unity", time_limit_s=2.0)
     obs, info = env.reset(seed=0)
     assert obs.shape == (120, 160, 3) and info["track"] == "reneg-unity"
     frames = ru.replay_frames(env, ru.to_sim_drive(drives["lane_change_right"]), np.array([0, 100]))
