@@ -5,7 +5,7 @@
 SHELL := /bin/bash
 VENV ?= .venv
 PY := $(VENV)/bin/python
-PIP := $(PY) -m pip
+PIP := $(PY) -m pip --disable-pip-version-check
 PYTHON ?= python3.11
 # Which torch build: the default takes the CPU wheel this project is developed on.
 # For a CUDA or CPU-only build from PyTorch's own wheel index, pass its URL:
@@ -16,17 +16,22 @@ TORCH_ARGS := $(if $(TORCH_INDEX_URL),--index-url $(TORCH_INDEX_URL),)
 FRONTEND_SRC := $(shell find frontend/src frontend/index.html frontend/vite.config.ts frontend/tsconfig.json -type f 2>/dev/null)
 HOST ?= 127.0.0.1
 PORT ?= 8000
+# make run VERBOSE=1 shows every process's log on the console (default: var/log/<name>.log)
+VERBOSE ?=
 
-.PHONY: run test bench lint typecheck pytest frontend install install-test chromium clean help
+.PHONY: run test bench lint lint-python lint-frontend format typecheck pytest frontend install install-test chromium clean help
 
 help:
 	@echo "make run   - install, migrate, seed the demo and start the service on http://$(HOST):$(PORT)"
 	@echo "make test  - install test tools, lint, type-check and run every test"
 	@echo "make bench - run every benchmark in bench/ and collect the figures in bench/results/"
+	@echo "make format - reformat the Python (ruff) and TypeScript (prettier) sources"
 
+# Quiet: one line per step that does something, one per process started, the URL and (the
+# first time) the admin password.
 run: install frontend
-	$(VENV)/bin/backseat setup
-	$(VENV)/bin/backseat serve --host $(HOST) --port $(PORT)
+	@$(VENV)/bin/backseat setup
+	@$(VENV)/bin/backseat serve --host $(HOST) --port $(PORT) $(if $(VERBOSE),--verbose,)
 
 test: install-test frontend chromium lint typecheck
 	cd frontend && npm test --silent
@@ -41,31 +46,36 @@ install: $(VENV)/.installed
 install-test: $(VENV)/.installed-test
 
 $(PY):
-	$(PYTHON) -m venv $(VENV)
-	$(PIP) install --quiet --upgrade pip
+	@$(PYTHON) -m venv $(VENV)
+	@$(PIP) install --quiet --upgrade pip
 
 # torch first, so the range in pyproject.toml is already satisfied and pip never
 # reaches for another (multi-GB CUDA) build on its own.
 $(VENV)/.torch: | $(PY)
-	$(PIP) install --quiet $(TORCH_ARGS) "$(TORCH_SPEC)"
+	@echo "installing $(TORCH_SPEC) into $(VENV)"
+	@$(PIP) install --quiet $(TORCH_ARGS) "$(TORCH_SPEC)"
 	@touch $@
 
+# The core alone is `pip install .`; the service needs the server extra.
 $(VENV)/.installed: pyproject.toml $(VENV)/.torch
-	$(PIP) install --quiet -e .
+	@echo "installing backseat[server] into $(VENV)"
+	@$(PIP) install --quiet -e ".[server]"
 	@touch $@
 
 $(VENV)/.installed-test: pyproject.toml $(VENV)/.installed
-	$(PIP) install --quiet -e ".[test]"
+	$(PIP) install --quiet -e ".[server,test]"
 	@touch $@
 
 frontend: frontend/dist/index.html
 
 frontend/node_modules/.installed: frontend/package.json frontend/package-lock.json
-	cd frontend && npm ci --no-audit --no-fund --loglevel=error
+	@echo "installing the frontend's packages"
+	@cd frontend && npm ci --no-audit --no-fund --loglevel=error >/dev/null
 	@touch $@
 
 frontend/dist/index.html: frontend/node_modules/.installed $(FRONTEND_SRC)
-	cd frontend && npm run build --silent
+	@echo "building the frontend"
+	@cd frontend && npm run build --silent -- --logLevel warn
 
 # Debian's chromium for the browser tests, when this machine can install it
 # (tests that need it skip with a reason otherwise, and fail under CI=true).
@@ -79,9 +89,19 @@ chromium:
 
 PY_DIRS := $(wildcard backseat backend worker tests bench migrations)
 
-lint: install-test
+lint: lint-python lint-frontend
+
+lint-python: install-test
 	$(VENV)/bin/ruff check $(PY_DIRS)
 	$(VENV)/bin/ruff format --check $(PY_DIRS)
+
+# eslint's warnings do not fail; errors and unformatted files do
+lint-frontend: frontend/node_modules/.installed
+	cd frontend && npm run --silent lint && npm run --silent format:check
+
+format: install-test frontend/node_modules/.installed
+	$(VENV)/bin/ruff format $(PY_DIRS)
+	cd frontend && npm run --silent format
 
 typecheck: install-test
 	$(VENV)/bin/mypy

@@ -7,6 +7,11 @@ import typer
 app = typer.Typer(help="Accounts: create users, reset passwords.", no_args_is_help=True)
 
 
+def register(cli: typer.Typer) -> None:
+    cli.add_typer(app, name="admin")
+    cli.add_typer(db_app, name="db")
+
+
 @app.command("create-user")
 def create_user(
     username: str,

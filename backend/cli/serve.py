@@ -1,25 +1,21 @@
-"""``backseat setup``, ``backseat serve`` and ``backseat openapi``.
+"""``backseat setup``, ``backseat serve``, ``backseat worker`` and ``backseat openapi``.
 
-``serve`` starts the API (uvicorn) and one Celery worker per queue as child
-processes and stops them all on Ctrl-C or when any of them dies."""
+``serve`` starts the API (uvicorn) and one Celery worker per queue as child processes and
+keeps them running (:mod:`backend.cli.supervisor`): one that dies is restarted, so a killed
+worker never takes the API down. Only Ctrl-C, or the API failing to start, stops them all.
+Their output goes to ``<data dir>/log/<name>.log`` unless ``--verbose``."""
 
 from __future__ import annotations
 
 import json
 import os
-import signal
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import typer
 
 
 def register(app: typer.Typer) -> None:
-    from backseat.commands.admin import db_app
-
-    app.add_typer(db_app, name="db")
     app.command("setup")(setup)
     app.command("serve")(serve)
     app.command("openapi")(openapi)
@@ -42,8 +38,8 @@ def setup(demo: bool = typer.Option(True, help="seed the demo project")) -> None
             seed_demo(db)
     if password:
         typer.secho(
-            f"\n  Admin account created: user 'admin', password: {password}\n"
-            "  (shown once; `backseat admin reset-password` sets a new one)\n",
+            f"Admin account created: user 'admin', password: {password}  "
+            "(shown once; `backseat admin reset-password` sets a new one)",
             fg="green",
             bold=True,
         )
@@ -61,13 +57,14 @@ def openapi(path: Path = typer.Argument(None, help="output file; default stdout"
         path.write_text(doc)
 
 
-def _worker_cmd(queue: str, concurrency: int) -> list[str]:
+def _worker_cmd(queue: str, concurrency: int, loglevel: str = "INFO") -> list[str]:
     return [
         sys.executable,
         "-m",
         "celery",
         "-A",
         "worker.celery_app",
+        "--quiet",  # no ASCII-art banner; the worker's log says what it serves
         "worker",
         "-Q",
         queue,
@@ -78,7 +75,7 @@ def _worker_cmd(queue: str, concurrency: int) -> list[str]:
         "--pool",
         "prefork",
         "--loglevel",
-        "INFO",
+        loglevel,
     ]
 
 
@@ -95,63 +92,41 @@ def serve(
     port: int = 8000,
     workers: bool = typer.Option(True, help="start Celery workers"),
     api_workers: int = typer.Option(1, help="uvicorn worker processes"),
+    verbose: bool = typer.Option(False, "--verbose", "-v", help="show every process's log here"),
 ) -> None:
-    """Start the API and the workers; Ctrl-C stops every process started here."""
-    cmds = {
-        "api": [
-            sys.executable,
-            "-m",
-            "uvicorn",
-            "backend.main:app",
-            "--host",
-            host,
-            "--port",
-            str(port),
-            "--workers",
-            str(api_workers),
-            "--proxy-headers",
-        ]
-    }
+    """Start the API and the workers and keep them running; Ctrl-C stops every process started here."""
+    from backend.cli.supervisor import Child, Supervisor
+    from backend.core.config import get_settings
+
+    log_dir = None if verbose else get_settings().data_dir / "log"
+    children = [
+        Child(
+            "api",
+            [
+                sys.executable,
+                "-m",
+                "uvicorn",
+                "backend.main:app",
+                "--host",
+                host,
+                "--port",
+                str(port),
+                "--workers",
+                str(api_workers),
+                "--proxy-headers",
+            ],
+            ready_port=(host, port),
+        )
+    ]
     if workers:
-        cmds["worker-train"] = _worker_cmd("train,celery", 1)
-        cmds["worker-eval"] = _worker_cmd("eval", 1)
-    procs = {name: subprocess.Popen(cmd, start_new_session=True) for name, cmd in cmds.items()}
-    typer.secho(
-        f"Backseat is serving on http://{host}:{port}  (API docs: /api/docs; Ctrl-C stops)",
-        fg="green",
+        children.append(Child("worker-train", _worker_cmd("train,celery", 1)))
+        children.append(Child("worker-eval", _worker_cmd("eval", 1)))
+    url = f"http://{host}:{port}"
+    supervisor = Supervisor(
+        children,
+        log_dir=log_dir,
+        on_ready=lambda: typer.secho(
+            f"Backseat is serving on {url}  (API docs: {url}/api/docs; Ctrl-C stops)", fg="green"
+        ),
     )
-
-    stopping = False
-
-    def stop(*_: object) -> None:
-        nonlocal stopping
-        stopping = True
-
-    signal.signal(signal.SIGINT, stop)
-    signal.signal(signal.SIGTERM, stop)
-    exit_code = 0
-    try:
-        while not stopping:
-            for name, proc in procs.items():
-                if proc.poll() is not None:
-                    typer.secho(
-                        f"{name} exited with code {proc.returncode}; stopping the rest",
-                        fg="red",
-                        err=True,
-                    )
-                    exit_code = proc.returncode or 1
-                    stopping = True
-            time.sleep(0.3)
-    finally:
-        for proc in procs.values():
-            if proc.poll() is None:
-                # SIGTERM to the leader only: uvicorn and Celery then shut their own children down
-                # cleanly (a warm Celery shutdown); the whole group is killed only if that hangs.
-                proc.terminate()
-        deadline = time.time() + 10
-        for proc in procs.values():
-            try:
-                proc.wait(timeout=max(0.1, deadline - time.time()))
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-    raise typer.Exit(exit_code)
+    raise typer.Exit(supervisor.run())

@@ -40,11 +40,19 @@ def health(request: Request) -> HealthPublic:
         return Storage.from_settings(state.settings).probe()
 
     def workers() -> str:
-        replies = state.celery.control.ping(timeout=1.0) or []
-        names = sorted(name for reply in replies for name in reply)
-        if not names:
-            raise RuntimeError("no worker answered a ping within 1 s")
-        return ", ".join(names)
+        # Which worker consumes each queue: a queue nobody consumes (its worker died and is
+        # being restarted, or was never started) makes the component fail and is named.
+        replies = state.celery.control.inspect(timeout=1.0).active_queues() or {}
+        if not replies:
+            raise RuntimeError("no worker answered within 1 s")
+        consumers: dict[str, list[str]] = {q.name: [] for q in state.celery.conf.task_queues}
+        for worker, queues in sorted(replies.items()):
+            for queue in queues:
+                consumers.setdefault(queue["name"], []).append(worker)
+        missing = [queue for queue, names in consumers.items() if not names]
+        if missing:
+            raise RuntimeError(f"no worker on queue {', '.join(missing)} (up: {', '.join(sorted(replies))})")
+        return ", ".join(sorted(replies))
 
     components = {
         "database": _check(database),
