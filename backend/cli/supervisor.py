@@ -114,7 +114,11 @@ class Supervisor:
 
     def _where(self, child: Child) -> str:
         assert child.proc is not None
-        log = f", log {child.log_path}" if child.log_path is not None else ""
+        log = ""
+        if child.log_path is not None:
+            # var/log/api.log rather than the absolute path, when it is under the current folder
+            shown = child.log_path.absolute()
+            log = f", log {shown.relative_to(Path.cwd()) if shown.is_relative_to(Path.cwd()) else shown}"
         return f"pid {child.proc.pid}{log}"
 
     def _log_tail(self, child: Child, lines: int = 20) -> str:
