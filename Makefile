@@ -5,7 +5,7 @@
 SHELL := /bin/bash
 VENV ?= .venv
 PY := $(VENV)/bin/python
-PIP := $(PY) -m pip --disable-pip-version-check
+PIP := PIP_ROOT_USER_ACTION=ignore $(PY) -m pip --disable-pip-version-check
 PYTHON ?= python3.11
 # Which torch build: the default takes the CPU wheel this project is developed on.
 # For a CUDA or CPU-only build from PyTorch's own wheel index, pass its URL:

@@ -150,6 +150,15 @@ def test_pip_install_dot_pulls_in_no_server_package() -> None:
     assert not {installs_as.get(r, r) for r in core} & SERVER_PACKAGES
     assert {"fastapi", "uvicorn", "sqlalchemy", "alembic", "celery", "redis", "psycopg"} <= server
     assert "torch" in core and "gymnasium" in core and "typer" in core
+    # what backend/cli checks before it offers the server's commands is in the extra
+    # (read from its source: this test runs where the server is not installed, too)
+    tree = ast.parse((ROOT / "backend" / "cli" / "__init__.py").read_text())
+    (stack,) = [
+        ast.literal_eval(node.value)
+        for node in tree.body
+        if isinstance(node, ast.Assign) and [getattr(t, "id", "") for t in node.targets] == ["SERVER_STACK"]
+    ]
+    assert set(stack) <= server
 
 
 CORE_ONLY = textwrap.dedent(
