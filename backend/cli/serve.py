@@ -57,7 +57,7 @@ def openapi(path: Path = typer.Argument(None, help="output file; default stdout"
         path.write_text(doc)
 
 
-def _worker_cmd(queue: str, concurrency: int, loglevel: str = "INFO") -> list[str]:
+def _worker_cmd(queue: str, concurrency: int) -> list[str]:
     return [
         sys.executable,
         "-m",
@@ -75,7 +75,7 @@ def _worker_cmd(queue: str, concurrency: int, loglevel: str = "INFO") -> list[st
         "--pool",
         "prefork",
         "--loglevel",
-        loglevel,
+        "INFO",
     ]
 
 
