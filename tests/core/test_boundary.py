@@ -89,37 +89,36 @@ def _module_name(path: Path) -> str:
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
-def _module_level_imports(tree: ast.Module, known: set[str]) -> set[str]:
-    """Core modules imported when this module runs: top-level statements only (not inside
-    functions, not under ``if TYPE_CHECKING``); ``from a import b`` is ``a.b`` when that is a module."""
+def _core_imports(tree: ast.Module, known: set[str]) -> set[str]:
+    """Core modules this one imports, at the top or inside a function (a lazy import only
+    hides a cycle), but not under ``if TYPE_CHECKING``; ``from a import b`` is ``a.b`` when
+    that is a module."""
     out: set[str] = set()
 
-    def visit(body: list[ast.stmt]) -> None:
-        for node in body:
-            if isinstance(node, ast.Import):
-                out.update(a.name for a in node.names if a.name in known)
-            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module in known:
+    class Visitor(ast.NodeVisitor):
+        def visit_If(self, node: ast.If) -> None:
+            if isinstance(node.test, ast.Name) and node.test.id == "TYPE_CHECKING":
+                for stmt in node.orelse:
+                    self.visit(stmt)
+            else:
+                self.generic_visit(node)
+
+        def visit_Import(self, node: ast.Import) -> None:
+            out.update(a.name for a in node.names if a.name in known)
+
+        def visit_ImportFrom(self, node: ast.ImportFrom) -> None:
+            if node.level == 0 and node.module in known:
                 for a in node.names:
                     sub = f"{node.module}.{a.name}"
                     out.add(sub if sub in known else node.module)
-            elif isinstance(node, ast.If) and not (
-                isinstance(node.test, ast.Name) and node.test.id == "TYPE_CHECKING"
-            ):
-                visit(node.body)
-                visit(node.orelse)
-            elif isinstance(node, ast.Try):
-                visit(node.body)
 
-    visit(tree.body)
+    Visitor().visit(tree)
     return out
 
 
 def test_core_modules_import_each_other_without_a_cycle() -> None:
     paths = {_module_name(p): p for p in (ROOT / "backseat").rglob("*.py")}
-    graph = {
-        name: _module_level_imports(ast.parse(p.read_text()), set(paths)) - {name}
-        for name, p in paths.items()
-    }
+    graph = {name: _core_imports(ast.parse(p.read_text()), set(paths)) - {name} for name, p in paths.items()}
     cycles = []
     state: dict[str, int] = {}  # 1 on the path, 2 done
 
