@@ -15,11 +15,14 @@ jumps back to an early row (dropped and reported in ``dropped``).
 from __future__ import annotations
 
 import csv
+import io
 import math
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -100,7 +103,8 @@ class AuthorsDrive:
         )
 
 
-def _parse_stamp(name: str) -> float | None:
+def parse_stamp(name: str) -> float | None:
+    """POSIX seconds from a ``YYYY_MM_DD_HH_MM_SS_mmm`` stamp in an image name, or None."""
     m = _STAMP.search(name)
     if not m:
         return None
@@ -110,6 +114,19 @@ def _parse_stamp(name: str) -> float | None:
     except ValueError:
         return None
     return (dt - datetime(1970, 1, 1)).total_seconds() + ms / 1000.0
+
+
+def _records(reader: Any, p: Path) -> Iterator[tuple[int, list[str]]]:
+    """(line number, cells); a malformed record (e.g. a field over csv's limit) is an
+    AuthorsCsvError naming its line."""
+    while True:
+        try:
+            row = next(reader)
+        except StopIteration:
+            return
+        except csv.Error as e:
+            raise AuthorsCsvError(f"{p} line {reader.line_num}: not a valid CSV record ({e})") from None
+        yield reader.line_num, row
 
 
 def read_authors_csv(
@@ -127,42 +144,53 @@ def read_authors_csv(
     stamps: list[float] = []
     lines: list[int] = []
     dropped: list[tuple[int, str]] = []
-    with open(p, newline="", encoding="utf-8-sig") as fh:
-        for lineno, row in enumerate(csv.reader(fh), start=1):
-            if not any(cell.strip() for cell in row):
-                dropped.append((lineno, "empty row"))
-                continue
-            if len(row) != N_COLUMNS:
+    data = p.read_bytes()
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        line = data[: e.start].count(b"\n") + 1
+        raise AuthorsCsvError(
+            f"{p} line {line}: not UTF-8 text (byte 0x{data[e.start]:02x} at offset {e.start}); "
+            "save it as UTF-8"
+        ) from None
+    if "\0" in text:
+        raise AuthorsCsvError(f"{p}: not a text file (it contains NUL bytes)")
+    reader = csv.reader(io.StringIO(text, newline=""))
+    for lineno, row in _records(reader, p):
+        if not any(cell.strip() for cell in row):
+            dropped.append((lineno, "empty row"))
+            continue
+        if len(row) != N_COLUMNS:
+            raise AuthorsCsvError(
+                f"{p} line {lineno}: {len(row)} fields, expected {N_COLUMNS} ({', '.join(COLUMNS)})"
+            )
+        name = row[0].replace("\\", "/").rsplit("/", 1)[-1]
+        stamp = parse_stamp(name)
+        if stamp is None:
+            raise AuthorsCsvError(
+                f"{p} line {lineno}, field 'center': {name!r} has no timestamp YYYY_MM_DD_HH_MM_SS_mmm"
+            )
+        vals: list[float] = []
+        for col in range(3, N_COLUMNS):
+            raw = row[col].strip()
+            try:
+                v = float(raw)
+            except ValueError:
                 raise AuthorsCsvError(
-                    f"{p} line {lineno}: {len(row)} fields, expected {N_COLUMNS} ({', '.join(COLUMNS)})"
-                )
-            name = row[0].replace("\\", "/").rsplit("/", 1)[-1]
-            stamp = _parse_stamp(name)
-            if stamp is None:
-                raise AuthorsCsvError(
-                    f"{p} line {lineno}, field 'center': {name!r} has no timestamp YYYY_MM_DD_HH_MM_SS_mmm"
-                )
-            vals: list[float] = []
-            for col in range(3, N_COLUMNS):
-                raw = row[col].strip()
-                try:
-                    v = float(raw)
-                except ValueError:
-                    raise AuthorsCsvError(
-                        f"{p} line {lineno}, field {COLUMNS[col]!r}: {raw!r} is not a number"
-                    ) from None
-                if not math.isfinite(v):
-                    raise AuthorsCsvError(f"{p} line {lineno}, field {COLUMNS[col]!r}: {raw!r} is not finite")
-                vals.append(v)
-            if abs(vals[0]) > 1.0:
-                raise AuthorsCsvError(
-                    f"{p} line {lineno}, field 'theta': {vals[0]} is outside "
-                    "[-1, 1] (expected steering normalized by theta_max)"
-                )
-            rows.append(vals)
-            names.append(name)
-            stamps.append(stamp)
-            lines.append(lineno)
+                    f"{p} line {lineno}, field {COLUMNS[col]!r}: {raw!r:.80} is not a number"
+                ) from None
+            if not math.isfinite(v):
+                raise AuthorsCsvError(f"{p} line {lineno}, field {COLUMNS[col]!r}: {raw!r:.80} is not finite")
+            vals.append(v)
+        if abs(vals[0]) > 1.0:
+            raise AuthorsCsvError(
+                f"{p} line {lineno}, field 'theta': {vals[0]} is outside "
+                "[-1, 1] (expected steering normalized by theta_max)"
+            )
+        rows.append(vals)
+        names.append(name)
+        stamps.append(stamp)
+        lines.append(lineno)
     if not rows:
         raise AuthorsCsvError(f"{p}: no data rows")
     arr = np.asarray(rows, dtype=np.float64)
@@ -207,3 +235,6 @@ def drive_kind(path: str | Path) -> str:
     """'swerve' or 'lane_change' (and side) from a file name, e.g. 'swerve_left'."""
     stem = Path(path).stem.lower().removeprefix("no_eps_").replace("lanechange", "lane_change")
     return stem
+
+
+_parse_stamp = parse_stamp  # the name older callers import

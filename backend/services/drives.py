@@ -37,9 +37,12 @@ from backend.importers import (
     ImportFailed,
     ImportOptions,
     OptionRefused,
+    Source,
     Ticker,
-    import_source,
+    TooLarge,
+    UnsafeUpload,
     is_archive,
+    read_drive,
     safe_extract,
 )
 from backend.models import Correction, Drive, Frame, Project, Role, User, utcnow
@@ -61,20 +64,27 @@ def drive_prefix(drive_id: int) -> str:
 
 
 def import_failed_to_api(e: ImportFailed) -> ApiError:
+    """The API's answer to a core import error: 400 for an upload that cannot be opened
+    safely, 413 for one too large, 422 for a drive that is invalid or an option refused."""
     if isinstance(e, OptionRefused):
         return option_refused_to_api(e)
-    return ApiError(
-        e.status,
-        "invalid_drive" if e.status == 422 else ("too_large" if e.status == 413 else "bad_request"),
-        str(e),
-        details=[{"field": e.location or "file", "message": str(e)}],
-    )
+    if isinstance(e, UnsafeUpload):
+        status, code = 400, "bad_request"
+    elif isinstance(e, TooLarge):
+        status, code = 413, "too_large"
+    else:
+        status, code = 422, "invalid_drive"
+    return ApiError(status, code, str(e), details=[{"field": e.location or "file", "message": str(e)}])
 
 
 def option_refused_to_api(e: OptionRefused) -> ApiError:
     """422 validation_error naming each refused form field, like FastAPI's own."""
+    refused = [(f"body.{name}", why) for name, why in e.refused]
     return ApiError(
-        422, "validation_error", str(e), details=[{"field": f, "message": why} for f, why in e.refused]
+        422,
+        "validation_error",
+        "; ".join(f"{f}: {why}" for f, why in refused),
+        details=[{"field": f, "message": why} for f, why in refused],
     )
 
 
@@ -114,7 +124,8 @@ def build_chunks(drive_dir: Path, n: int, progress: Progress | None = None) -> d
     for i in range(0, n, every):
         img = cv2.imread(str(frames / f"{i:06d}.jpg"), cv2.IMREAD_COLOR)
         assert img is not None  # validated at import
-        h = max(1, round(img.shape[0] * THUMB_WIDTH / img.shape[1]))
+        # the importers store every frame at the first one's size, so the strip has one height
+        h = thumbs[0].shape[0] if thumbs else max(1, round(img.shape[0] * THUMB_WIDTH / img.shape[1]))
         thumbs.append(cv2.resize(img, (THUMB_WIDTH, h), interpolation=cv2.INTER_AREA))
         tick(n + len(thumbs))
     strip = np.concatenate(thumbs, axis=1)
@@ -167,17 +178,23 @@ def ingest(
     source: Path,
     options: ImportOptions,
     progress: Progress | None = None,
+    name: str = "",
 ) -> Drive:
     """Import ``source`` (an archive, a folder, or a single CSV) as a new drive of ``project``.
-    Raises ApiError (4xx naming file/row/field) and leaves nothing behind on failure."""
+    Every path the drive names must resolve inside ``source`` (a folder) or its folder.
+    ``name``: the upload's name, for a drive named after nothing better (default: the
+    source's). Raises ApiError (4xx naming file/row/field) and leaves nothing behind."""
     report = progress or (lambda stage, done, total: None)
     with tempfile.TemporaryDirectory(prefix="backseat-import-") as tmp:
         work = Path(tmp)
-        src = source
         try:
-            if source.is_file() and is_archive(source) and source.suffix.lower() not in (".csv",):
-                src = safe_extract(source, work / "src", progress=report)
-            imp = import_source(src, work / "drive", options, report)
+            if source.is_file() and source.suffix.lower() != ".csv" and is_archive(source):
+                top = safe_extract(source, work / "src", progress=report)
+                # the archive's whole tree is the upload; a flat one is named after the archive
+                src = Source(path=top, root=(work / "src").resolve(), name=name or source.stem)
+            else:
+                src = Source.of(source, name=name)
+            imp = read_drive(src, work / "drive", options, report)
         except ImportFailed as e:
             raise import_failed_to_api(e) from None
         return _commit_import(db, storage, project=project, imp=imp, report=report)

@@ -1,27 +1,78 @@
-"""``backseat drives ...``: import drives into a project from the command line."""
+"""``backseat drives ...``: import drives into a project from the command line.
+
+The import's options are not listed here: they come from the core's declaration
+(:data:`backseat.formats.OPTION_FIELDS`) and are validated by the same model as the REST
+form (:mod:`backend.importers.options`), with messages naming the CLI's options."""
 
 from __future__ import annotations
 
+import inspect
 from pathlib import Path
-from typing import Any
+from typing import Any, Optional
 
 import typer
+
+from backseat.formats import FORMAT_NAMES, OPTION_FIELDS
 
 app = typer.Typer(help="Import and list drives.", no_args_is_help=True)
 
 
-@app.command("import")
-def import_drive(
-    path: Path = typer.Argument(..., exists=True, help="a drive folder, an archive (zip/tar) or a CSV"),
-    project: str = typer.Option("Demo", help="project name (created if missing)"),
-    format: str = typer.Option("backseat", help="backseat | udacity | authors | donkey | video"),
-    name: str = typer.Option("", help="drive name (default: from the source)"),
-    theta_max_deg: float = typer.Option(50.0, help="the vehicle's maximum steering angle"),
-    steering_units: str = typer.Option("", help="normalized | degrees | radians (default: the format's)"),
-    steering_sign: int = typer.Option(1, help="-1 when the source's positive steering means left"),
-    fps: float = typer.Option(0.0, help="frame rate for sources without timestamps"),
-    annotator: str = typer.Option("", help="annotator name for labels the source carries"),
-) -> None:
+def cli_name(field: str) -> str:
+    """A form field as the CLI spells its option: ``steering_units`` -> ``--steering-units``."""
+    return "--" + field.replace("_", "-")
+
+
+_TYPES: dict[str, Any] = {"choice": Optional[str], "sign": int, "text": str, "flag": bool}  # noqa: UP045 - typer
+
+
+def _option_parameters() -> list[inspect.Parameter]:
+    kw = inspect.Parameter.KEYWORD_ONLY
+    params = [
+        inspect.Parameter(
+            "path",
+            kw,
+            default=typer.Argument(..., exists=True, help="a drive folder, an archive (zip/tar) or a CSV"),
+            annotation=Path,
+        ),
+        inspect.Parameter(
+            "project",
+            kw,
+            default=typer.Option("Demo", help="project name (created if missing)"),
+            annotation=str,
+        ),
+        inspect.Parameter(
+            "format", kw, default=typer.Option("backseat", help=" | ".join(FORMAT_NAMES)), annotation=str
+        ),
+        inspect.Parameter(
+            "name", kw, default=typer.Option("", help="drive name (default: from the source)"), annotation=str
+        ),
+    ]
+    for f in OPTION_FIELDS:
+        kind = f.metadata["kind"]
+        if kind == "number":
+            typ: Any = Optional[float] if f.default is None else float  # noqa: UP045 - typer
+        else:
+            typ = _TYPES[kind]
+        params.append(
+            inspect.Parameter(
+                f.name,
+                kw,
+                default=typer.Option(f.default, cli_name(f.name), help=f.metadata["help"]),
+                annotation=typ,
+            )
+        )
+    return params
+
+
+def _api_error_text(e: Any) -> str:
+    """An ApiError's message, form fields (``body.fps``) named as the CLI's options."""
+    fields = [d for d in e.details if str(d.get("field", "")).startswith("body.")]
+    if e.code == "validation_error" and fields:
+        return "; ".join(f"{cli_name(d['field'][5:])}: {d['message']}" for d in fields)
+    return str(e.message)
+
+
+def import_drive(**given: Any) -> None:
     """Import one drive atomically, with a progress bar; errors name the file, row and field."""
     from sqlalchemy import select
     from tqdm import tqdm
@@ -29,22 +80,32 @@ def import_drive(
     from backend.core.config import get_settings
     from backend.db import write_session
     from backend.errors import ApiError
-    from backend.importers import ImportOptions
+    from backend.importers import ImportFailed, OptionRefused, check_options
+    from backend.importers.options import InvalidOptions, to_core, validate
     from backend.models import Project
     from backend.services.drives import ingest
     from backend.storage import Storage
 
+    path: Path = given.pop("path")
+    project: str = given.pop("project")
+    try:
+        form = validate({k: v for k, v in given.items() if v is not None}, name=lambda f: cli_name(f))
+    except InvalidOptions as e:
+        typer.secho(f"invalid options: {e}", fg="red", err=True)
+        raise typer.Exit(2) from None
     settings = get_settings()
+    opts = to_core(form, default_theta_max_deg=settings.theta_max_deg)
+    try:
+        check_options(opts)
+    except OptionRefused as e:
+        typer.secho(
+            "refused: " + "; ".join(f"{cli_name(k)}: {why}" for k, why in e.refused), fg="red", err=True
+        )
+        raise typer.Exit(2) from None
+    except ImportFailed as e:
+        typer.secho(f"import failed: {e}", fg="red", err=True)
+        raise typer.Exit(2) from None
     storage = Storage.from_settings(settings)
-    opts = ImportOptions(
-        format=format,  # type: ignore[arg-type]
-        name=name,
-        theta_max_deg=theta_max_deg,
-        steering_units=steering_units or None,  # type: ignore[arg-type]
-        steering_sign=1 if steering_sign >= 0 else -1,
-        fps=fps,
-        annotator=annotator,
-    )
     bars: dict[str, Any] = {}
 
     def progress(stage: str, done: int, total: int) -> None:
@@ -65,11 +126,16 @@ def import_drive(
     except ApiError as e:
         for bar in bars.values():
             bar.close()
-        typer.secho(f"import failed: {e.message}", fg="red", err=True)
+        typer.secho(f"import failed: {_api_error_text(e)}", fg="red", err=True)
         raise typer.Exit(1) from None
     for bar in bars.values():
         bar.close()
     typer.secho(f"imported {summary} into project {project!r}", fg="green")
+
+
+import_drive.__signature__ = inspect.Signature(_option_parameters())  # type: ignore[attr-defined]
+import_drive.__annotations__ = {p.name: p.annotation for p in _option_parameters()} | {"return": None}
+app.command("import")(import_drive)
 
 
 @app.command("list")

@@ -62,9 +62,9 @@ def test_absolute_and_parent_paths_are_refused(admin, db, settings):
 
 
 def test_archives_with_too_many_members_or_bytes_are_refused(admin, db, settings, monkeypatch):
-    import backend.importers as importers
+    import backend.importers.archive as archive
 
-    monkeypatch.setattr(importers, "MAX_ARCHIVE_MEMBERS", 50)
+    monkeypatch.setattr(archive, "MAX_ARCHIVE_MEMBERS", 50)
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w") as zf:
         for i in range(60):

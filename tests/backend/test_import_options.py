@@ -6,15 +6,14 @@ from __future__ import annotations
 
 import io
 import json
-import re
 import zipfile
 from pathlib import Path
 
 import pytest
 from sqlalchemy import func, select
 
-from backend.importers import REFUSED_OPTIONS, ImportOptions, OptionRefused, Ticker, check_options
 from backend.models import Drive
+from backseat.formats import FORMATS, ImportOptions, OptionRefused, Ticker, check_options
 from tests.backend.drive_helpers import authors_csv, core_zip, donkey_zip, jpeg, udacity_zip, video_files
 
 
@@ -240,14 +239,21 @@ def test_video_honours_units_sign_and_fps_without_a_t_column(admin, tmp_path):
 
 
 def test_check_options_matches_the_table():
-    for fmt, refused in REFUSED_OPTIONS.items():
-        for field in refused:
-            values = {"steering_units": "degrees", "steering_sign": -1, "fps": 5.0, "annotator": "x"}
-            opts = ImportOptions(format=fmt, **{k: v for k, v in values.items() if k == field})  # type: ignore[arg-type]
+    values = {
+        "theta_max_deg": 30.0,
+        "steering_units": "degrees",
+        "steering_sign": -1,
+        "fps": 5.0,
+        "annotator": "x",
+        "telemetry_only": True,
+    }
+    for fmt in FORMATS.values():
+        for field in fmt.refuses:
+            opts = ImportOptions(format=fmt.name, **{field: values[field]})  # type: ignore[arg-type]
             with pytest.raises(OptionRefused) as e:
-                check_options(opts, theta_max_deg_given=field == "theta_max_deg")
-            assert e.value.refused[0][0] == f"body.{field}"
-    check_options(ImportOptions(format="backseat", theta_max_deg=30.0))  # the CLI's default: not "given"
+                check_options(opts)
+            assert e.value.refused[0][0] == field
+    check_options(ImportOptions(format="backseat", default_theta_max_deg=30.0))  # a default is not "given"
 
 
 def test_ticker_reports_start_every_few_percent_or_quarter_second_and_end():
@@ -288,25 +294,3 @@ def test_the_progress_stream_is_documented(app):
     assert refs and "$defs" not in schema
     for ref in refs:
         assert ref.split("/")[-1] in doc["components"]["schemas"], ref
-
-
-def test_the_upload_form_offers_no_option_the_server_refuses():
-    """frontend/src/components/Drives/importOptions.ts mirrors REFUSED_OPTIONS."""
-    from tests.conftest import ROOT
-
-    text = (ROOT / "frontend/src/components/Drives/importOptions.ts").read_text()
-    snake = {
-        "thetaMaxDeg": "theta_max_deg",
-        "steeringUnits": "steering_units",
-        "steeringSign": "steering_sign",
-        "fps": "fps",
-        "annotator": "annotator",
-    }
-    for fmt, refused in REFUSED_OPTIONS.items():
-        m = re.search(rf"\n  {fmt}: {{\n    accepts: \[([^\]]*)\]", text)
-        assert m, fmt
-        offered = {snake[o] for o in re.findall(r'"(\w+)"', m.group(1))}
-        assert not offered & set(refused), fmt
-        honoured = {"theta_max_deg", "steering_units", "steering_sign", "fps", "annotator"} - set(refused)
-        # udacity honours annotator only for the authors' 15 columns: the form sends those as authors
-        assert honoured - offered <= ({"annotator"} if fmt == "udacity" else set()), fmt

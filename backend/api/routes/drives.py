@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import logging
 import queue
 import tempfile
 import threading
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 from fastapi import APIRouter, File, Form, Query, Request, UploadFile
 from fastapi.responses import StreamingResponse
@@ -17,6 +18,8 @@ from backend.api.deps import CurrentUser, SessionDep
 from backend.db import session_factory
 from backend.errors import ApiError, disk_full, not_found
 from backend.importers import ImportFailed, ImportOptions, OptionRefused, authors_labels_for, check_options
+from backend.importers.options import DriveImportForm, to_core
+from backend.importers.registry import DriveFormatsPublic, served
 from backend.models import Drive, DriveAssignment, Project, Role, User
 from backend.schemas import (
     AssignmentCreate,
@@ -26,14 +29,17 @@ from backend.schemas import (
     DriveImportProgress,
     DrivePublic,
     DrivesPublic,
+    ErrorResponse,
     PassPublic,
 )
 from backend.services import access
 from backend.services import drives as drive_service
 from backend.services import labels as label_service
 from backend.storage import Storage
+from backseat.formats.paths import relative_parts
 
 router = APIRouter(tags=["drives"])
+log = logging.getLogger(__name__)
 
 MAX_UPLOAD_BYTES = 4 * 1024**3
 
@@ -86,6 +92,48 @@ def list_drives(
     return DrivesPublic(items=[public(d) for d in db.scalars(q)])
 
 
+@router.get("/drive-formats", response_model=DriveFormatsPublic)
+def drive_formats(user: CurrentUser) -> DriveFormatsPublic:
+    """The import formats and options: what each format's upload holds, which options it
+    refuses and why. The upload form is built from this; the upload route and the CLI
+    validate against the same registry."""
+    return served()
+
+
+def _upload_path(tmp: Path, filename: str | None, k: int, seen: set[str]) -> Path:
+    """Where an uploaded file goes: its relative path kept (``IMG/x.jpg`` stays in
+    ``IMG/``), refused if it would leave the upload."""
+    raw = filename or f"upload-{k}"
+    try:
+        rel = relative_parts(raw, file=raw, field="file")
+    except ImportFailed:
+        raise ApiError(
+            422,
+            "invalid_drive",
+            f"file {raw!r:.200}: an uploaded file's name must be a relative path inside the upload",
+            details=[{"field": "file", "message": "not a relative path inside the upload"}],
+        ) from None
+    if any(part in ("..", ".") for part in rel.parts):
+        raise ApiError(
+            422,
+            "invalid_drive",
+            f"file {raw!r:.200}: '..' and '.' are not allowed in an uploaded file's name",
+            details=[{"field": "file", "message": "not a relative path inside the upload"}],
+        )
+    key = rel.as_posix()
+    if key in seen:
+        raise ApiError(
+            422,
+            "invalid_drive",
+            f"file {key!r:.200} is uploaded twice",
+            details=[{"field": "file", "message": "uploaded twice"}],
+        )
+    seen.add(key)
+    dest = tmp / rel
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    return dest
+
+
 @router.post(
     "/projects/{project_id}/drives",
     response_model=DrivePublic,
@@ -93,10 +141,16 @@ def list_drives(
     responses={
         200: {
             "description": "with stream=true: one DriveImportProgress JSON object per line; the last has "
-            "stage done (with the drive) or error",
+            "stage done (with the drive) or error (the same code, message and details as a 4xx answer)",
             # schema: for OpenAPI 3.1 generators; itemSchema: OpenAPI 3.2's sequential media types
             "content": {"application/x-ndjson": {"schema": _NDJSON, "itemSchema": _NDJSON}},
-        }
+        },
+        400: {
+            "model": ErrorResponse,
+            "description": "the upload cannot be opened safely (not an archive, "
+            "links, members that leave it)",
+        },
+        413: {"model": ErrorResponse, "description": "too large, or too many archive members"},
     },
 )
 def upload_drive(
@@ -104,66 +158,70 @@ def upload_drive(
     request: Request,
     db: SessionDep,
     user: CurrentUser,
-    file: Annotated[list[UploadFile], File(description="an archive (zip/tar) or a CSV; video: video + CSV")],
-    format: Annotated[Literal["backseat", "udacity", "authors", "donkey", "video"], Form()] = "backseat",
-    name: Annotated[str, Form(max_length=200)] = "",
-    theta_max_deg: Annotated[float | None, Form(gt=0, le=90)] = None,
-    steering_units: Annotated[Literal["normalized", "degrees", "radians"] | None, Form()] = None,
-    steering_sign: Annotated[int, Form(description="1, or -1 when positive means left")] = 1,
-    fps: Annotated[float, Form(ge=0)] = 0.0,
-    annotator: Annotated[str, Form(max_length=64)] = "",
+    options: Annotated[DriveImportForm, Form()],
+    file: Annotated[
+        list[UploadFile],
+        File(
+            description="an archive (zip/tar), a CSV, or several files with their relative paths "
+            "(video + CSV; driving_log.csv + IMG/...)"
+        ),
+    ],
     stream: bool = Query(False, description="answer with NDJSON progress lines, the last one has the drive"),
 ) -> Any:
     """Import a drive (admins). Validation errors are 4xx naming the file, row and field;
-    a failed import leaves nothing behind.
+    a failed import leaves nothing behind. Every path the drive names (image columns, tub
+    records, archive members, uploaded file names) must stay inside the upload.
 
-    Options each format honours (any other given is refused, 422 naming the field):
-    backseat: name only (drive.json records the rest); udacity: all but annotator (which only
-    the authors' 15-column variant honours); authors: all but steering_units and fps;
-    donkey, video: all but annotator. fps only applies to a source without timestamps: one
-    with them refuses it. Neutral values (steering_sign 1, fps 0, empty) are always accepted."""
+    GET /api/drive-formats lists the formats and the options each refuses (a 422 naming the
+    field when given). fps only applies to a source without timestamps: one with them
+    refuses it. Neutral values (steering_sign 1, fps 0, empty, off) are always accepted."""
     project = access.require_project(db, user, project_id, Role.admin)
-    _check_sign(steering_sign)
     settings = request.app.state.settings
-    opts = ImportOptions(
-        format=format,
-        name=name,
-        theta_max_deg=theta_max_deg or settings.theta_max_deg,
-        steering_units=steering_units,
-        steering_sign=1 if steering_sign == 1 else -1,
-        fps=fps,
-        annotator=annotator,
-    )
+    opts = to_core(options, default_theta_max_deg=settings.theta_max_deg)
     try:
-        check_options(opts, theta_max_deg_given=theta_max_deg is not None)
+        check_options(opts)
     except OptionRefused as e:
         raise drive_service.option_refused_to_api(e) from None
+    except ImportFailed as e:
+        raise drive_service.import_failed_to_api(e) from None
     storage = storage_of(request)
     tmp = Path(tempfile.mkdtemp(prefix="backseat-upload-"))
     try:
-        paths = []
+        paths: list[Path] = []
+        seen: set[str] = set()
         for k, f in enumerate(file):
-            fname = Path(f.filename or f"upload-{k}").name or f"upload-{k}"
-            paths.append(drive_service.copy_to_tmp(f.file, MAX_UPLOAD_BYTES, tmp / fname))
-        src = paths[0] if len(paths) == 1 else tmp
+            paths.append(
+                drive_service.copy_to_tmp(f.file, MAX_UPLOAD_BYTES, _upload_path(tmp, f.filename, k, seen))
+            )
+        src = paths[0] if len(paths) == 1 and paths[0].parent == tmp else tmp
+        upload_name = paths[0].stem
     except BaseException:
         drive_service.remove_tree(tmp)
         raise
     if not stream:
         try:
-            drive = drive_service.ingest(db, storage, project=project, source=src, options=opts)
+            drive = drive_service.ingest(
+                db, storage, project=project, source=src, options=opts, name=upload_name
+            )
             db.commit()
             return public(drive)
         finally:
             drive_service.remove_tree(tmp)
     db.commit()  # end this request's transaction: the import thread takes its own write lock
     return StreamingResponse(
-        _stream_import(request, project.id, src, tmp, opts, storage), media_type="application/x-ndjson"
+        _stream_import(request, project.id, src, tmp, opts, storage, upload_name),
+        media_type="application/x-ndjson",
     )
 
 
 def _stream_import(
-    request: Request, project_id: int, src: Path, tmp: Path, opts: ImportOptions, storage: Storage
+    request: Request,
+    project_id: int,
+    src: Path,
+    tmp: Path,
+    opts: ImportOptions,
+    storage: Storage,
+    upload_name: str,
 ) -> Iterator[bytes]:
     events: queue.Queue[DriveImportProgress | None] = queue.Queue()
 
@@ -177,7 +235,13 @@ def _stream_import(
                 assert project is not None
                 try:
                     drive = drive_service.ingest(
-                        db, storage, project=project, source=src, options=opts, progress=progress
+                        db,
+                        storage,
+                        project=project,
+                        source=src,
+                        options=opts,
+                        progress=progress,
+                        name=upload_name,
                     )
                     db.commit()
                     events.put(DriveImportProgress(stage="done", done=1, total=1, drive=public(drive)))
@@ -192,8 +256,18 @@ def _stream_import(
                 except Exception as e:  # noqa: BLE001 - reported to the client, nothing half-written
                     db.rollback()
                     full = disk_full(e)
-                    code, message = (full.code, full.message) if full else ("error", str(e))
-                    events.put(DriveImportProgress(stage="error", error={"code": code, "message": message}))
+                    if full is None:  # a bug, not the input: logged, and no server detail in the answer
+                        log.exception("drive import failed")
+                    code, message = (
+                        (full.code, full.message)
+                        if full
+                        else ("internal_error", "the import failed on the server; nothing was kept")
+                    )
+                    events.put(
+                        DriveImportProgress(
+                            stage="error", error={"code": code, "message": message, "details": []}
+                        )
+                    )
         finally:
             drive_service.remove_tree(tmp)
             events.put(None)

@@ -1,0 +1,170 @@
+"""``donkey``: a Donkeycar tub v2 (``manifest.json`` + ``catalog_*.catalog`` JSON lines +
+``images/``), skipping ``deleted_indexes``; ``user/angle`` in [-1, 1]. Each record's
+``cam/image_array`` names a file in the tub's ``images/`` folder, confined to the upload;
+every one must be there unless ``telemetry_only``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from backseat.formats.base import DriveFormat, Imported, Source
+from backseat.formats.errors import ImportFailed
+from backseat.formats.images import FrameWriter
+from backseat.formats.options import ImportOptions
+from backseat.formats.progress import Progress, Ticker
+from backseat.formats.telemetry import is_int, number, refuse_if, steering_to_normalized, write_drive
+from backseat.formats.text import read_text
+from backseat.formats.udacity import missing_images
+
+IMAGE = "cam/image_array"
+
+
+def _json_lines(text: str, *, file: str) -> list[tuple[int, Any]]:
+    out = []
+    for lineno, ln in enumerate(text.splitlines(), start=1):
+        if not ln.strip():
+            continue
+        try:
+            out.append((lineno, json.loads(ln)))
+        except (json.JSONDecodeError, RecursionError):
+            raise ImportFailed("not a JSON line", file=file, row=lineno) from None
+    return out
+
+
+def read(src: Source, out: Path, opts: ImportOptions, progress: Progress) -> Imported:
+    manifest = src.find("manifest.json")
+    if manifest is None:
+        raise ImportFailed("manifest.json not found (a Donkeycar tub v2)", file="manifest.json")
+    tub = manifest.parent
+    mname = src.rel(manifest)
+    docs = [d for _, d in _json_lines(read_text(manifest, file=mname), file=mname)]
+    info = next((d for d in docs if isinstance(d, dict) and "paths" in d), None)
+    if info is None:
+        raise ImportFailed("no line with 'paths' (catalog list)", file=mname, field="paths")
+    paths, deleted_raw = info["paths"], info.get("deleted_indexes", [])
+    if not isinstance(paths, list) or not all(isinstance(p, str) and p for p in paths):
+        raise ImportFailed("must be a list of catalog file names", file=mname, field="paths")
+    if not isinstance(deleted_raw, list) or not all(is_int(i) for i in deleted_raw):
+        raise ImportFailed("must be a list of integers", file=mname, field="deleted_indexes")
+    deleted = {int(i) for i in deleted_raw}
+    recs: list[tuple[str, int, dict[str, Any]]] = []
+    for k, cat in enumerate(paths):
+        cpath = src.file(tub, cat, file=mname, row=None, field=f"paths[{k}]")
+        if not cpath.is_file():
+            raise ImportFailed(
+                f"catalog {cat!r} listed in manifest.json is missing", file=mname, field=f"paths[{k}]"
+            )
+        cname = src.rel(cpath)
+        for lineno, rec in _json_lines(read_text(cpath, file=cname), file=cname):
+            if not isinstance(rec, dict):
+                raise ImportFailed("a record must be a JSON object", file=cname, row=lineno)
+            index = rec.get("_index", -1)
+            if not is_int(index):
+                raise ImportFailed(f"{index!r:.80} is not an integer", file=cname, row=lineno, field="_index")
+            if int(index) in deleted:
+                continue
+            recs.append((cname, lineno, rec))
+    if not recs:
+        raise ImportFailed("no records left after deleted_indexes", file=mname)
+    steer, t, speed, linenos, names = [], [], [], [], []
+    tick = Ticker(progress, "telemetry", len(recs))
+    for k, (cat, lineno, rec) in enumerate(recs):
+        tick(k)
+        if "user/angle" not in rec:
+            raise ImportFailed("missing", file=cat, row=lineno, field="user/angle")
+        steer.append(number(rec["user/angle"], file=cat, row=lineno, name="user/angle"))
+        if not opts.telemetry_only:
+            if IMAGE not in rec:
+                raise ImportFailed("missing", file=cat, row=lineno, field=IMAGE)
+            if not isinstance(rec[IMAGE], str) or not rec[IMAGE]:
+                raise ImportFailed("must be an image file name", file=cat, row=lineno, field=IMAGE)
+            names.append(rec[IMAGE])
+        ts = rec.get("_timestamp_ms")
+        t.append(None if ts is None else number(ts, file=cat, row=lineno, name="_timestamp_ms") / 1000.0)
+        sp = rec.get("car/speed")
+        speed.append(0.0 if sp is None else number(sp, file=cat, row=lineno, name="car/speed"))
+        linenos.append(lineno)
+    tick.finish()
+    theta = steering_to_normalized(np.asarray(steer), opts, file=recs[0][0], rows=linenos)
+    if all(v is not None for v in t):
+        refuse_if(opts, fps="every record carries its _timestamp_ms; leave it empty")
+        tarr = np.asarray(t, dtype=np.float64)
+        for k in range(1, len(tarr)):
+            if not tarr[k] > tarr[k - 1]:
+                cat, lineno, _ = recs[k]
+                raise ImportFailed(
+                    "timestamp is not after the previous record's",
+                    file=cat,
+                    row=lineno,
+                    field="_timestamp_ms",
+                )
+        tarr -= tarr[0]
+    else:
+        tarr = np.arange(len(recs)) / (opts.fps or 20.0)
+    writer = FrameWriter(out / "frames")
+    if not opts.telemetry_only:
+        images = tub / "images"
+        found = _confined_images(src, images, recs, names)
+        tick = Ticker(progress, "frames", len(recs))
+        for i, ((cat, lineno, _), name, path) in enumerate(zip(recs, names, found, strict=True)):
+            writer.add_file(i, path, name=name, file=cat, row=lineno, field=IMAGE)
+            tick(i + 1)
+    meta: dict[str, Any] = {
+        "name": opts.name or src.default_name(tub, "donkey"),
+        "source": "donkey",
+        "skipped": len(deleted),
+    }
+    if writer.resized:
+        meta["resized_frames"] = writer.resized
+    drive = write_drive(
+        out,
+        theta=theta,
+        t=tarr,
+        speed=np.asarray(speed),
+        frames=not opts.telemetry_only,
+        theta_max_deg=opts.theta_max,
+        meta=meta,
+    )
+    return Imported(out, drive, "donkey", {}, meta)
+
+
+def _confined_images(
+    src: Source, images: Path, recs: list[tuple[str, int, dict[str, Any]]], names: list[str]
+) -> list[Path]:
+    """Every record's image, inside the upload and present (per catalog, so the error
+    names the catalog of the first missing one)."""
+    found: list[Path] = []
+    by_cat: dict[str, list[int]] = {}
+    for i, (cat, _, _) in enumerate(recs):
+        by_cat.setdefault(cat, []).append(i)
+    out: dict[int, Path] = {}
+    for cat, idx in by_cat.items():
+        paths = missing_images(
+            src,
+            images,
+            [names[i] for i in idx],
+            [recs[i][1] for i in idx],
+            file=cat,
+            field=IMAGE,
+            where="images/",
+        )
+        out.update(zip(idx, paths, strict=True))
+    found = [out[i] for i in range(len(recs))]
+    return found
+
+
+FORMAT = DriveFormat(
+    name="donkey",
+    label="Donkeycar tub v2 (.zip)",
+    description="A zipped Donkeycar tub v2: manifest.json, catalogs and images/ "
+    "(deleted_indexes are skipped).",
+    accept=(".zip", ".tar", ".tgz", ".gz"),
+    read=read,
+    folder_only=True,
+    refuses={"annotator": "a Donkeycar tub carries no labels; leave it empty"},
+    notes={"fps": "Only for records without _timestamp_ms."},
+)

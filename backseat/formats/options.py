@@ -1,0 +1,88 @@
+"""Import options: declared once here (type, default, bounds, help), read by the server's
+validator and the CLI. Each format honours some and refuses the rest (its ``refuses``);
+an option is never dropped silently. An option is *given* when its value is not the
+neutral default, so ``steering_sign=1`` or ``fps=0`` is always accepted."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from typing import Any, Literal
+
+Units = Literal["normalized", "degrees", "radians"]
+UNITS: tuple[str, ...] = ("normalized", "degrees", "radians")
+DEFAULT_THETA_MAX_DEG = 50.0
+
+
+def _option(default: Any, *, label: str, help: str, kind: str, **bounds: Any) -> Any:
+    """A dataclass field that is an import option; ``kind`` tells a form which input to
+    show (number, choice, sign, text, flag); ``bounds``: minimum, exclusive_minimum,
+    maximum, max_length, choices."""
+    return field(
+        default=default, metadata={"option": True, "label": label, "help": help, "kind": kind, **bounds}
+    )
+
+
+@dataclass
+class ImportOptions:
+    format: str = "backseat"
+    name: str = ""
+    """The drive's name (empty: from the source)."""
+    theta_max_deg: float | None = _option(
+        None,
+        label="θ max (degrees)",
+        help="the vehicle's maximum steering angle: theta 1 means this many degrees "
+        "(empty: the server's default)",
+        kind="number",
+        exclusive_minimum=0,
+        maximum=90,
+    )
+    steering_units: Units | None = _option(
+        None,
+        label="Steering units",
+        help="normalized | degrees | radians (empty: the format's own, normalized for every format)",
+        kind="choice",
+        choices=UNITS,
+    )
+    steering_sign: int = _option(
+        1,
+        label="Positive steering means left in this source (flip the sign)",
+        help="1, or -1 when the source's positive steering means left",
+        kind="sign",
+        choices=(1, -1),
+    )
+    fps: float = _option(
+        0.0,
+        label="Frame rate (fps)",
+        help="frame rate for a source without timestamps (0: the format's default)",
+        kind="number",
+        minimum=0,
+    )
+    annotator: str = _option(
+        "",
+        label="Annotator of the correction column",
+        help="name of the annotator the labels the source carries belong to",
+        kind="text",
+        max_length=64,
+    )
+    telemetry_only: bool = _option(
+        False,
+        label="Telemetry only (the upload has no images)",
+        help="import the telemetry without the images its rows name; otherwise every named image "
+        "must be in the upload",
+        kind="flag",
+    )
+    default_theta_max_deg: float = DEFAULT_THETA_MAX_DEG
+    """theta_max_deg when it is not given (the server's setting); not an option."""
+
+    @property
+    def theta_max(self) -> float:
+        return self.default_theta_max_deg if self.theta_max_deg is None else self.theta_max_deg
+
+
+OPTION_FIELDS = tuple(f for f in fields(ImportOptions) if f.metadata.get("option"))
+OPTION_NAMES: tuple[str, ...] = tuple(f.name for f in OPTION_FIELDS)
+
+
+def options_given(opts: ImportOptions) -> list[str]:
+    """The options whose value asks for something (not the neutral default)."""
+    return [f.name for f in OPTION_FIELDS if getattr(opts, f.name) != f.default]

@@ -1,0 +1,69 @@
+"""Text files of an upload (CSV logs, manifests, catalogs): UTF-8 (a byte-order mark is
+dropped), no NUL bytes, CSV fields within csv's limit; anything else is a clear
+:class:`ImportFailed` naming the file and line, never a decoding traceback."""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections.abc import Iterator
+from pathlib import Path
+
+from backseat.formats.errors import ImportFailed
+
+SNIFF_BYTES = 1 << 16
+
+
+def read_text(path: Path, *, file: str) -> str:
+    """The file's text; refuses binary files (a NUL byte: checked in the first 64 KiB
+    before the rest is read) and bytes that are not UTF-8."""
+    with open(path, "rb") as fh:
+        head = fh.read(SNIFF_BYTES)
+        if b"\0" in head:
+            line = head[: head.index(b"\0")].count(b"\n") + 1
+            raise ImportFailed("not a text file (it contains NUL bytes)", file=file, row=line)
+        data = head + fh.read()
+    if b"\0" in data:
+        line = data[: data.index(b"\0")].count(b"\n") + 1
+        raise ImportFailed("not a text file (it contains NUL bytes)", file=file, row=line)
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        line = data[: e.start].count(b"\n") + 1
+        raise ImportFailed(
+            f"not UTF-8 text (byte 0x{data[e.start]:02x} at offset {e.start}); save it as UTF-8",
+            file=file,
+            row=line,
+        ) from None
+
+
+def csv_rows(text: str, *, file: str) -> Iterator[tuple[int, list[str]]]:
+    """(line number, cells) of each CSV record; a malformed record (a field longer than
+    csv's limit, a bad quote) is an ImportFailed naming its line."""
+    reader = csv.reader(io.StringIO(text, newline=""))
+    while True:
+        try:
+            row = next(reader)
+        except StopIteration:
+            return
+        except csv.Error as e:
+            why = str(e)
+            if "field larger than field limit" in why:
+                why = f"a field is longer than {csv.field_size_limit()} characters"
+            raise ImportFailed(f"not a valid CSV record: {why}", file=file, row=reader.line_num) from None
+        yield reader.line_num, row
+
+
+def csv_dicts(text: str, *, file: str) -> tuple[list[str], list[tuple[int, dict[str, str]]]]:
+    """(header, [(line number, {column: cell})]) of a CSV with a header row."""
+    rows = csv_rows(text, file=file)
+    first = next(rows, None)
+    if first is None:
+        return [], []
+    header = [h.strip() for h in first[1]]
+    out = []
+    for lineno, cells in rows:
+        if not any(c.strip() for c in cells):
+            continue
+        out.append((lineno, dict(zip(header, cells, strict=False))))
+    return header, out

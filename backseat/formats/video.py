@@ -1,0 +1,113 @@
+"""``video``: a video file plus a CSV of per-frame telemetry whose header has ``theta``
+or ``steering`` and optionally ``t``, ``speed``, ``x``, ``y``, ``yaw``. Both files are
+found in the upload (confined to it); the video's frames are the drive's images."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from backseat.formats.base import DriveFormat, Imported, Source
+from backseat.formats.errors import ImportFailed
+from backseat.formats.images import MAX_IMAGE_PIXELS, FrameWriter
+from backseat.formats.options import ImportOptions
+from backseat.formats.progress import Progress, Ticker
+from backseat.formats.telemetry import check_times, number, refuse_if, steering_to_normalized, write_drive
+from backseat.formats.text import csv_dicts, read_text
+
+VIDEO_SUFFIXES = (".mp4", ".webm", ".avi", ".mkv", ".mov", ".m4v")
+
+
+def read(src: Source, out: Path, opts: ImportOptions, progress: Progress) -> Imported:
+    import cv2
+
+    files = src.files()
+    csvs = [p for p in files if p.suffix.lower() == ".csv"]
+    vids = [p for p in files if p.suffix.lower() in VIDEO_SUFFIXES]
+    if len(csvs) != 1 or len(vids) != 1:
+        raise ImportFailed(
+            f"expected one video and one telemetry .csv, got {len(vids)} videos and {len(csvs)} csv files",
+            file=src.path.name,
+        )
+    tel, vid = csvs[0], vids[0]
+    tname, vname = src.rel(tel), src.rel(vid)
+    fields, rows = csv_dicts(read_text(tel, file=tname), file=tname)
+    col = "theta" if "theta" in fields else "steering" if "steering" in fields else None
+    if col is None:
+        raise ImportFailed(
+            f"header needs a 'theta' or 'steering' column, got {fields[:20]}", file=tname, row=1
+        )
+    if not rows:
+        raise ImportFailed("no telemetry rows", file=tname, row=2)
+    if "t" in fields:
+        refuse_if(opts, fps=f"{tname} has a 't' column with every frame's time; leave it empty")
+    lin = [k for k, _ in rows]
+
+    def column(name: str) -> np.ndarray:
+        return np.asarray([number(r.get(name), file=tname, row=k, name=name) for k, r in rows])
+
+    theta = steering_to_normalized(column(col), opts, file=tname, rows=lin)
+    t = column("t") if "t" in fields else None
+    speed = column("speed") if "speed" in fields else None
+    pose = None
+    if all(c in fields for c in ("x", "y", "yaw")):
+        pose = np.stack([column("x"), column("y"), column("yaw")], axis=1)
+    cap = cv2.VideoCapture(str(vid))
+    if not cap.isOpened():
+        raise ImportFailed("not a readable video", file=vname)
+    try:
+        w, h = int(cap.get(cv2.CAP_PROP_FRAME_WIDTH) or 0), int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT) or 0)
+        if w * h > MAX_IMAGE_PIXELS:
+            raise ImportFailed(
+                f"frames of {w}x{h} pixels; at most {MAX_IMAGE_PIXELS} pixels per frame", file=vname
+            )
+        vfps = float(cap.get(cv2.CAP_PROP_FPS) or 0.0)
+        if not np.isfinite(vfps) or vfps <= 0 or vfps > 1000:
+            vfps = 0.0
+        writer = FrameWriter(out / "frames")
+        n = 0
+        tick = Ticker(progress, "frames", len(rows))
+        while True:
+            ok, frame = cap.read()
+            if not ok or frame is None:
+                break
+            if n >= len(rows):
+                raise ImportFailed(
+                    f"the video has more frames than {tname} has rows ({len(rows)})", file=vname, row=n
+                )
+            writer.add_array(n, frame)
+            n += 1
+            tick(n)
+    finally:
+        cap.release()
+    if n != len(rows):
+        raise ImportFailed(
+            f"the video has {n} frames but {tname} has {len(rows)} rows", file=vname, field="frames"
+        )
+    if t is not None:
+        check_times(t, file=tname, rows=lin)
+        t = t - t[0]
+    else:
+        t = np.arange(n) / (opts.fps or vfps or 20.0)
+    meta = {"name": opts.name or vid.stem, "source": "video", "video": vid.name}
+    drive = write_drive(
+        out, theta=theta, t=t, speed=speed, pose=pose, frames=True, theta_max_deg=opts.theta_max, meta=meta
+    )
+    return Imported(out, drive, "video", {}, meta)
+
+
+FORMAT = DriveFormat(
+    name="video",
+    label="Video + per-frame CSV (two files)",
+    description="Two files: the video and a CSV with one telemetry row per frame.",
+    accept=("video/*", *VIDEO_SUFFIXES, ".csv", ".zip"),
+    read=read,
+    multiple=True,
+    refuses={
+        "annotator": "a video and its telemetry CSV carry no labels; leave it empty",
+        "telemetry_only": "a video's frames are the drive's images; import its CSV another way for "
+        "telemetry alone",
+    },
+    notes={"fps": "Only for a CSV without a t column (default: the video's own frame rate)."},
+)
