@@ -66,6 +66,8 @@ def safe_extract(
     except (zipfile.BadZipFile, zlib.error, tarfile.TarError, EOFError, NotImplementedError) as e:
         raise UnsafeUpload(f"the archive is corrupt or truncated ({type(e).__name__})", file=name) from None
     entries = [p for p in root.iterdir() if not p.name.startswith(("__MACOSX", "."))]
+    if not entries:
+        raise UnsafeUpload("the archive is empty", file=name)
     if len(entries) == 1 and entries[0].is_dir():
         return entries[0]
     return root

@@ -58,6 +58,9 @@ ROW_BATCH = 1000
 
 Progress = Callable[[str, int, int], None]
 
+ARCHIVE_SUFFIXES = (".zip", ".tar", ".tgz", ".gz", ".bz2", ".xz", ".tbz", ".txz")
+"""A single uploaded file named like this must be an archive."""
+
 
 def drive_prefix(drive_id: int) -> str:
     return f"drives/{drive_id}"
@@ -188,6 +191,10 @@ def ingest(
     with tempfile.TemporaryDirectory(prefix="backseat-import-") as tmp:
         work = Path(tmp)
         try:
+            if source.is_file() and source.suffix.lower() in ARCHIVE_SUFFIXES and not is_archive(source):
+                raise UnsafeUpload(
+                    "not a zip or tar archive (truncated, or not what its name says)", file=source.name
+                )
             if source.is_file() and source.suffix.lower() != ".csv" and is_archive(source):
                 top = safe_extract(source, work / "src", progress=report)
                 # the archive's whole tree is the upload; a flat one is named after the archive
