@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any, Literal
 from pydantic import BaseModel, Field, ValidationError, create_model, field_validator
 from pydantic_core import PydanticCustomError
 
-from backseat.formats import FORMAT_NAMES, OPTION_FIELDS, ImportOptions
+from backseat.formats import DEFAULT_FORMAT, FORMAT_NAMES, OPTION_FIELDS, ImportOptions
 
 _HINTS = typing.get_type_hints(ImportOptions)
 
@@ -31,7 +31,7 @@ def _build() -> type[BaseModel]:
     fields: dict[str, Any] = {
         "format": (
             Literal[FORMAT_NAMES],  # type: ignore[valid-type]
-            Field("backseat", description="the drive's format (GET /api/drive-formats lists them)"),
+            Field(DEFAULT_FORMAT, description="the drive's format (GET /api/drive-formats lists them)"),
         ),
         "name": (str, Field("", max_length=200, description="the drive's name (empty: from the source)")),
     }

@@ -12,7 +12,7 @@ from typing import Any, Optional
 
 import typer
 
-from backseat.formats import FORMAT_NAMES, OPTION_FIELDS
+from backseat.formats import DEFAULT_FORMAT, FORMAT_NAMES, OPTION_FIELDS
 
 app = typer.Typer(help="Import and list drives.", no_args_is_help=True)
 
@@ -41,7 +41,7 @@ def _option_parameters() -> list[inspect.Parameter]:
             annotation=str,
         ),
         inspect.Parameter(
-            "format", kw, default=typer.Option("backseat", help=" | ".join(FORMAT_NAMES)), annotation=str
+            "format", kw, default=typer.Option(DEFAULT_FORMAT, help=" | ".join(FORMAT_NAMES)), annotation=str
         ),
         inspect.Parameter(
             "name", kw, default=typer.Option("", help="drive name (default: from the source)"), annotation=str

@@ -22,15 +22,24 @@ from pathlib import Path
 from backseat.formats import authors, core_format, donkey, udacity, video
 from backseat.formats.base import DriveFormat, Imported, Source
 from backseat.formats.errors import ImportFailed, OptionRefused, TooLarge, UnsafeUpload
-from backseat.formats.options import OPTION_FIELDS, OPTION_NAMES, UNITS, ImportOptions, options_given
+from backseat.formats.options import (
+    DEFAULT_FORMAT,
+    OPTION_FIELDS,
+    OPTION_NAMES,
+    UNITS,
+    ImportOptions,
+    options_given,
+)
 from backseat.formats.progress import Progress, Ticker, no_progress
 
 FORMATS: dict[str, DriveFormat] = {
     f.name: f for f in (core_format.FORMAT, udacity.FORMAT, authors.FORMAT, donkey.FORMAT, video.FORMAT)
 }
 FORMAT_NAMES: tuple[str, ...] = tuple(FORMATS)
+assert DEFAULT_FORMAT in FORMATS
 
 __all__ = [
+    "DEFAULT_FORMAT",
     "FORMATS",
     "FORMAT_NAMES",
     "OPTION_FIELDS",

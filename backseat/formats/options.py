@@ -11,6 +11,7 @@ from typing import Any, Literal
 Units = Literal["normalized", "degrees", "radians"]
 UNITS: tuple[str, ...] = ("normalized", "degrees", "radians")
 DEFAULT_THETA_MAX_DEG = 50.0
+DEFAULT_FORMAT = "backseat"
 
 
 def _option(default: Any, *, label: str, help: str, kind: str, **bounds: Any) -> Any:
@@ -24,7 +25,7 @@ def _option(default: Any, *, label: str, help: str, kind: str, **bounds: Any) ->
 
 @dataclass
 class ImportOptions:
-    format: str = "backseat"
+    format: str = DEFAULT_FORMAT
     name: str = ""
     """The drive's name (empty: from the source)."""
     theta_max_deg: float | None = _option(

@@ -84,6 +84,7 @@ def drive_cases(
     batch = {"batch_id": "m-{role}", "seq": "{seq}", "samples": [{"frame": 2, "c_deg": 1}]}
     upload = {"data": {"format": "backseat"}, "files": [("file", ("d.zip", zipped))]}
     cases = [
+        ("GET", "/api/drive-formats", None, anyone),
         ("GET", f"/api/projects/{pid}/drives", None, members_read),
         ("GET", f"/api/projects/{pid}/drives?include_deleted=true", None, admin_only),
         ("POST", f"/api/projects/{pid}/drives", upload, admin_only),

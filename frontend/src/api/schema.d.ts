@@ -96,6 +96,28 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/drive-formats": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Drive Formats
+         * @description The import formats and options: what each format's upload holds, which options it
+         *     refuses and why. The upload form is built from this; the upload route and the CLI
+         *     validate against the same registry.
+         */
+        get: operations["drives-drive_formats"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/drives/{drive_id}": {
         parameters: {
             query?: never;
@@ -899,13 +921,12 @@ export interface paths {
         /**
          * Upload Drive
          * @description Import a drive (admins). Validation errors are 4xx naming the file, row and field;
-         *     a failed import leaves nothing behind.
+         *     a failed import leaves nothing behind. Every path the drive names (image columns, tub
+         *     records, archive members, uploaded file names) must stay inside the upload.
          *
-         *     Options each format honours (any other given is refused, 422 naming the field):
-         *     backseat: name only (drive.json records the rest); udacity: all but annotator (which only
-         *     the authors' 15-column variant honours); authors: all but steering_units and fps;
-         *     donkey, video: all but annotator. fps only applies to a source without timestamps: one
-         *     with them refuses it. Neutral values (steering_sign 1, fps 0, empty) are always accepted.
+         *     GET /api/drive-formats lists the formats and the options each refuses (a 422 naming the
+         *     field when given). fps only applies to a source without timestamps: one with them
+         *     refuses it. Neutral values (steering_sign 1, fps 0, empty, off) are always accepted.
          */
         post: operations["drives-upload_drive"];
         delete?: never;
@@ -1369,42 +1390,11 @@ export interface components {
         /** Body_drives-upload_drive */
         "Body_drives-upload_drive": {
             /**
-             * Annotator
-             * @default
-             */
-            annotator: string;
-            /**
              * File
-             * @description an archive (zip/tar) or a CSV; video: video + CSV
+             * @description an archive (zip/tar), a CSV, or several files with their relative paths (video + CSV; driving_log.csv + IMG/...)
              */
             file: string[];
-            /**
-             * Format
-             * @default backseat
-             * @enum {string}
-             */
-            format: "backseat" | "udacity" | "authors" | "donkey" | "video";
-            /**
-             * Fps
-             * @default 0
-             */
-            fps: number;
-            /**
-             * Name
-             * @default
-             */
-            name: string;
-            /**
-             * Steering Sign
-             * @description 1, or -1 when positive means left
-             * @default 1
-             */
-            steering_sign: number;
-            /** Steering Units */
-            steering_units?: ("normalized" | "degrees" | "radians") | null;
-            /** Theta Max Deg */
-            theta_max_deg?: number | null;
-        };
+        } & components["schemas"]["DriveImportForm"];
         /** ChunkIndexPublic */
         ChunkIndexPublic: {
             /** Chunk Frames */
@@ -1640,6 +1630,110 @@ export interface components {
             negative: number;
             /** Positive */
             positive: number;
+        };
+        /** DriveFormatPublic */
+        DriveFormatPublic: {
+            /**
+             * Accept
+             * @description file patterns of an upload (extensions, MIME types)
+             */
+            accept: string[];
+            /**
+             * Description
+             * @description what to upload
+             */
+            description: string;
+            /**
+             * Folder Only
+             * @description the drive is a folder: a single file must be an archive of it
+             */
+            folder_only: boolean;
+            /**
+             * Label
+             * @description one line for a menu
+             */
+            label: string;
+            /**
+             * Multiple
+             * @description an upload may be several files (sent with their relative paths)
+             */
+            multiple: boolean;
+            /** Name */
+            name: string;
+            /**
+             * Notes
+             * @description honoured option -> when it applies
+             */
+            notes: {
+                [key: string]: string;
+            };
+            /**
+             * Refuses
+             * @description option -> why this format refuses it (a 422 if given)
+             */
+            refuses: {
+                [key: string]: string;
+            };
+        };
+        /** DriveFormatsPublic */
+        DriveFormatsPublic: {
+            /** Items */
+            items: components["schemas"]["DriveFormatPublic"][];
+            /** Options */
+            options: components["schemas"]["ImportOptionPublic"][];
+        };
+        /**
+         * DriveImportForm
+         * @description A drive upload's options. Each format honours some and refuses the others (GET /api/drive-formats says which and why); a refused option is a 422 naming it.
+         */
+        DriveImportForm: {
+            /**
+             * Annotator
+             * @description name of the annotator the labels the source carries belong to
+             * @default
+             */
+            annotator: string;
+            /**
+             * Format
+             * @description the drive's format (GET /api/drive-formats lists them)
+             * @default backseat
+             * @enum {string}
+             */
+            format: "backseat" | "udacity" | "authors" | "donkey" | "video";
+            /**
+             * Fps
+             * @description frame rate for a source without timestamps (0: the format's default)
+             * @default 0
+             */
+            fps: number;
+            /**
+             * Name
+             * @description the drive's name (empty: from the source)
+             * @default
+             */
+            name: string;
+            /**
+             * Steering Sign
+             * @description 1, or -1 when the source's positive steering means left
+             * @default 1
+             */
+            steering_sign: number;
+            /**
+             * Steering Units
+             * @description normalized | degrees | radians (empty: the format's own, normalized for every format)
+             */
+            steering_units?: ("normalized" | "degrees" | "radians") | null;
+            /**
+             * Telemetry Only
+             * @description import the telemetry without the images its rows name; otherwise every named image must be in the upload
+             * @default false
+             */
+            telemetry_only: boolean;
+            /**
+             * Theta Max Deg
+             * @description the vehicle's maximum steering angle: theta 1 means this many degrees (empty: the server's default)
+             */
+            theta_max_deg?: number | null;
         };
         /** DriveProgress */
         DriveProgress: {
@@ -2126,6 +2220,38 @@ export interface components {
             status: "ok" | "degraded";
             /** Version */
             version: string;
+        };
+        /** ImportOptionPublic */
+        ImportOptionPublic: {
+            /** Choices */
+            choices?: unknown[] | null;
+            /**
+             * Default
+             * @description the neutral value: an option at it is never refused
+             */
+            default: unknown;
+            /** Exclusive Minimum */
+            exclusive_minimum?: number | null;
+            /** Help */
+            help: string;
+            /**
+             * Kind
+             * @description number | choice | sign | text | flag: the input a form shows
+             */
+            kind: string;
+            /** Label */
+            label: string;
+            /** Max Length */
+            max_length?: number | null;
+            /** Maximum */
+            maximum?: number | null;
+            /** Minimum */
+            minimum?: number | null;
+            /**
+             * Name
+             * @description the form field (and, with dashes, the CLI option)
+             */
+            name: string;
         };
         /**
          * InputSettings
@@ -3011,6 +3137,62 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["FeedbackHistogramPublic"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
+    "drives-drive_formats": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["DriveFormatsPublic"];
                 };
             };
             /** @description not logged in */
@@ -6009,7 +6191,7 @@ export interface operations {
             };
         };
         responses: {
-            /** @description with stream=true: one DriveImportProgress JSON object per line; the last has stage done (with the drive) or error */
+            /** @description with stream=true: one DriveImportProgress JSON object per line; the last has stage done (with the drive) or error (the same code, message and details as a 4xx answer) */
             200: {
                 headers: {
                     [name: string]: unknown;
@@ -6047,6 +6229,15 @@ export interface operations {
                     "application/json": components["schemas"]["DrivePublic"];
                 };
             };
+            /** @description the upload cannot be opened safely (not an archive, links, members that leave it) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description not logged in */
             401: {
                 headers: {
@@ -6067,6 +6258,15 @@ export interface operations {
             };
             /** @description not found */
             404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description too large, or too many archive members */
+            413: {
                 headers: {
                     [name: string]: unknown;
                 };

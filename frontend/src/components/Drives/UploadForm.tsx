@@ -1,38 +1,104 @@
-import { useRef, useState } from "preact/hooks";
-import { FORMATS, type DriveFormat, type DrivePublic, type ProgressView, progressView, sendingView } from "../../lib/drives/upload";
-import { uploadDrive } from "./api";
-import { FORMAT_OPTIONS, type ImportOption, type Units, accepts, importView, uploadOptions } from "./importOptions";
+import { useEffect, useRef, useState } from "preact/hooks";
+import { type DrivePublic, type ProgressView, progressView, sendingView } from "../../lib/drives/upload";
+import { listFormats, uploadDrive } from "./api";
+import { type DriveFormatInfo, type DriveFormats, type ImportOptionInfo, type OptionValues, importView, offers, optionHint, uploadOptions } from "./importOptions";
 
-const HINTS: Record<DriveFormat, string> = {
-  backseat: "A zip of a drive folder: drive.json, telemetry.csv and frames/000000.jpg…",
-  udacity: "driving_log.csv (7 columns, no header) with its IMG/ folder, zipped; steering in [-1, 1] by default.",
-  authors: "The authors' 15-column CSV: telemetry-only; its correction column becomes an annotator's labels.",
-  donkey: "A zipped Donkeycar tub v2: manifest.json and catalogs (deleted_indexes are skipped).",
-  video: "Two files: the video and a CSV with one telemetry row per frame.",
-};
+/** One import option's input, as its declaration says (number, choice, sign, text, flag). */
+function OptionField({
+  format,
+  option,
+  value,
+  onChange,
+}: {
+  format: DriveFormatInfo;
+  option: ImportOptionInfo;
+  value: string | boolean | undefined;
+  onChange: (v: string | boolean) => void;
+}) {
+  const on = offers(format, option);
+  const hint = optionHint(format, option);
+  const hintId = `upload-hint-${option.name}`;
+  const described = hint ? hintId : undefined;
+  const text = on && typeof value === "string" ? value : "";
+  const ticked = on && value === true;
+  const hintLine = hint && (
+    <span id={hintId} class="upload__hint">
+      {hint}
+    </span>
+  );
+  if (option.kind === "sign" || option.kind === "flag") {
+    return (
+      <label class="field field--check upload__wide" title={hint}>
+        <input type="checkbox" disabled={!on} checked={ticked} aria-describedby={described} onChange={(e) => onChange((e.currentTarget as HTMLInputElement).checked)} />
+        {option.label}
+        {hintLine}
+      </label>
+    );
+  }
+  if (option.kind === "choice") {
+    return (
+      <label class="field">
+        {option.label}
+        <select aria-label={option.label} disabled={!on} value={text} aria-describedby={described} onChange={(e) => onChange((e.currentTarget as HTMLSelectElement).value)}>
+          <option value="">the format's default</option>
+          {(option.choices ?? []).map((c) => (
+            <option key={String(c)} value={String(c)}>
+              {String(c)}
+            </option>
+          ))}
+        </select>
+        {hintLine}
+      </label>
+    );
+  }
+  const number = option.kind === "number";
+  return (
+    <label class="field">
+      {option.label}
+      <input
+        type={number ? "number" : "text"}
+        min={number ? (option.minimum ?? option.exclusive_minimum ?? undefined) : undefined}
+        max={number ? (option.maximum ?? undefined) : undefined}
+        step={number ? "any" : undefined}
+        maxLength={option.max_length ?? undefined}
+        disabled={!on}
+        value={text}
+        placeholder={on ? "default" : "not used by this format"}
+        aria-describedby={described}
+        onInput={(e) => onChange((e.currentTarget as HTMLInputElement).value)}
+      />
+      {hintLine}
+    </label>
+  );
+}
 
 /** Upload a drive to a project (admins), with the import's progress streamed back. */
 export function UploadForm({ projectId, onUploaded }: { projectId: number; onUploaded: (d: DrivePublic) => void }) {
-  const [format, setFormat] = useState<DriveFormat>("backseat");
+  const [registry, setRegistry] = useState<DriveFormats | null>(null);
+  const [formatName, setFormatName] = useState("");
   const [name, setName] = useState("");
-  const [thetaMax, setThetaMax] = useState("");
-  const [units, setUnits] = useState<Units>("");
-  const [flip, setFlip] = useState(false);
-  const [fps, setFps] = useState("");
-  const [annotator, setAnnotator] = useState("");
+  const [values, setValues] = useState<OptionValues>({});
   const [files, setFiles] = useState<File[]>([]);
   const [busy, setBusy] = useState(false);
   const [view, setView] = useState<ProgressView | null>(null);
   const [error, setError] = useState<string | null>(null);
   const fileInput = useRef<HTMLInputElement>(null);
   const abort = useRef<AbortController | null>(null);
-  const meta = FORMATS.find((f) => f.value === format) ?? FORMATS[0];
-  // Only the options this format honours are offered (and sent): the server refuses the others.
-  const options = FORMAT_OPTIONS[format];
-  const offers = (o: ImportOption) => accepts(format, o);
+
+  useEffect(() => {
+    listFormats()
+      .then((r) => {
+        setRegistry(r);
+        setFormatName((f) => f || r.items[0]?.name || "");
+      })
+      .catch((exc) => setError(exc instanceof Error ? exc.message : String(exc)));
+  }, []);
+
+  const format = registry?.items.find((f) => f.name === formatName) ?? registry?.items[0];
 
   const submit = async (e: Event) => {
     e.preventDefault();
+    if (!format || !registry) return;
     if (!files.length) return setError("Choose the drive's file first.");
     setBusy(true);
     setError(null);
@@ -42,7 +108,7 @@ export function UploadForm({ projectId, onUploaded }: { projectId: number; onUpl
     try {
       const drive = await uploadDrive(
         projectId,
-        uploadOptions(format, { name, thetaMax, units, flip, fps, annotator }, files),
+        uploadOptions(format, registry.options, name, values, files),
         (loaded, total) => setView(sendingView(loaded, total)),
         (line) => setView(importView(line)),
         ctl.signal,
@@ -66,72 +132,43 @@ export function UploadForm({ projectId, onUploaded }: { projectId: number; onUpl
   return (
     <form class="card upload" aria-label="Upload a drive" onSubmit={submit}>
       <h2>Upload a drive</h2>
-      <fieldset class="upload__grid" disabled={busy}>
+      <fieldset class="upload__grid" disabled={busy || !format}>
         <div class="field upload__wide">
           <label class="field">
             Format
-            <select aria-label="Format" aria-describedby="upload-format-hint" value={format} onChange={(e) => setFormat((e.currentTarget as HTMLSelectElement).value as DriveFormat)}>
-              {FORMATS.map((f) => (
-                <option key={f.value} value={f.value}>
+            <select aria-label="Format" aria-describedby="upload-format-hint" value={format?.name ?? ""} onChange={(e) => setFormatName((e.currentTarget as HTMLSelectElement).value)}>
+              {(registry?.items ?? []).map((f) => (
+                <option key={f.name} value={f.name}>
                   {f.label}
                 </option>
               ))}
             </select>
           </label>
           <span id="upload-format-hint" class="upload__hint">
-            {HINTS[format]}
+            {format?.description ?? "Loading the formats…"}
           </span>
         </div>
         <label class="field">
           Drive name
           <input value={name} maxLength={200} placeholder="from the file" onInput={(e) => setName((e.currentTarget as HTMLInputElement).value)} />
         </label>
-        <label class="field">
-          θ max (degrees)
-          <input type="number" min="0.1" max="90" step="any" disabled={!offers("thetaMaxDeg")} value={offers("thetaMaxDeg") ? thetaMax : ""} placeholder={options.fixed.thetaMaxDeg ?? "server default"} onInput={(e) => setThetaMax((e.currentTarget as HTMLInputElement).value)} />
-        </label>
-        <label class="field">
-          Steering units
-          <select aria-label="Steering units" disabled={!offers("steeringUnits")} value={offers("steeringUnits") ? units : ""} onChange={(e) => setUnits((e.currentTarget as HTMLSelectElement).value as Units)}>
-            <option value="">{options.fixed.steeringUnits ?? "format default (normalized, [-1, 1])"}</option>
-            <option value="normalized">normalized [-1, 1]</option>
-            <option value="degrees">degrees</option>
-            <option value="radians">radians</option>
-          </select>
-        </label>
-        <label class="field">
-          Frame rate (fps)
-          <input type="number" min="0" step="any" disabled={!offers("fps")} value={offers("fps") ? fps : ""} placeholder={options.fixed.fps ?? "from the source"} aria-describedby={options.notes.fps ? "upload-fps-hint" : undefined} onInput={(e) => setFps((e.currentTarget as HTMLInputElement).value)} />
-          {options.notes.fps && (
-            <span id="upload-fps-hint" class="upload__hint">
-              {options.notes.fps}
-            </span>
-          )}
-        </label>
-        {offers("annotator") && (
-          <label class="field">
-            Annotator of the correction column
-            <input value={annotator} maxLength={64} placeholder="authors-<file name>" onInput={(e) => setAnnotator((e.currentTarget as HTMLInputElement).value)} />
-          </label>
-        )}
-        <label class="field field--check upload__wide" title={options.fixed.steeringSign}>
-          <input type="checkbox" disabled={!offers("steeringSign")} checked={offers("steeringSign") && flip} onChange={(e) => setFlip((e.currentTarget as HTMLInputElement).checked)} />
-          Positive steering means left in this source (flip the sign)
-          {options.fixed.steeringSign && <span class="upload__hint"> ({options.fixed.steeringSign})</span>}
-        </label>
+        {format &&
+          registry?.options.map((o) => (
+            <OptionField key={o.name} format={format} option={o} value={values[o.name]} onChange={(v) => setValues((old) => ({ ...old, [o.name]: v }))} />
+          ))}
         <label class="field upload__wide">
-          {meta.multiple ? "Drive files (video and CSV)" : "Drive file"}
+          {format?.multiple ? "Drive files (several files keep their folders, e.g. IMG/…)" : "Drive file"}
           <input
             ref={fileInput}
             type="file"
-            accept={meta.accept}
-            multiple={meta.multiple}
+            accept={format?.accept.join(",")}
+            multiple={format?.multiple ?? false}
             onChange={(e) => setFiles(Array.from((e.currentTarget as HTMLInputElement).files ?? []))}
           />
         </label>
       </fieldset>
       <div class="upload__actions">
-        <button type="submit" class="button" disabled={busy || !files.length}>
+        <button type="submit" class="button" disabled={busy || !files.length || !format}>
           {busy ? "Uploading…" : "Upload"}
         </button>
         {busy && (

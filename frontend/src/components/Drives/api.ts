@@ -1,19 +1,15 @@
 // The drive page's server calls, over the shared typed client (CSRF and 401 in middleware.ts).
 import { api } from "../../api/client";
 import { errorMessage } from "../../api/errors";
-import { type DriveFormat, type DrivePublic, type ImportProgress, importErrorText, readProgress, xhrFetch } from "../../lib/drives/upload";
+import { type DrivePublic, type ImportProgress, importErrorText, readProgress, xhrFetch } from "../../lib/drives/upload";
+import type { DriveFormats } from "./importOptions";
 
 export interface UploadOptions {
-  format: DriveFormat;
+  /** A format name the server serves (GET /api/drive-formats). */
+  format: string;
   name: string;
-  /** Blank: the server's default. */
-  thetaMaxDeg: number | null;
-  /** Null: the format's documented default (normalized). */
-  steeringUnits: "normalized" | "degrees" | "radians" | null;
-  /** -1 when the source's positive steering means left. */
-  steeringSign: 1 | -1;
-  fps: number;
-  annotator: string;
+  /** Form field -> value, only for the options given (neutral ones are left to the server). */
+  values: Record<string, string>;
   files: File[];
 }
 
@@ -21,13 +17,17 @@ export function uploadForm(o: UploadOptions): FormData {
   const form = new FormData();
   form.append("format", o.format);
   form.append("name", o.name);
-  if (o.thetaMaxDeg !== null) form.append("theta_max_deg", String(o.thetaMaxDeg));
-  if (o.steeringUnits) form.append("steering_units", o.steeringUnits);
-  form.append("steering_sign", String(o.steeringSign));
-  form.append("fps", String(o.fps));
-  if (o.annotator) form.append("annotator", o.annotator);
-  for (const f of o.files) form.append("file", f, f.name);
+  for (const [k, v] of Object.entries(o.values)) form.append(k, v);
+  // a folder's files keep their relative paths (IMG/…): the server looks them up there
+  for (const f of o.files) form.append("file", f, f.webkitRelativePath || f.name);
   return form;
+}
+
+/** The import formats and options (the server's registry). */
+export async function listFormats(): Promise<DriveFormats> {
+  const r = await api.GET("/api/drive-formats");
+  if (!r.data) throw new Error(errorMessage(r.error, `HTTP ${r.response.status}`));
+  return r.data;
 }
 
 /**

@@ -1,43 +1,59 @@
 import { describe, expect, it } from "vitest";
-import { FORMAT_OPTIONS, type FormFields, importView, uploadOptions } from "./importOptions";
+// What GET /api/drive-formats serves, committed for tests (tests/backend/test_drive_formats.py
+// fails when it differs from the server's registry).
+import served from "./driveFormats.sample.json";
+import { type DriveFormats, importView, offers, optionHint, uploadOptions } from "./importOptions";
 import { uploadForm } from "./api";
 
-const typed: FormFields = { name: " n ", thetaMax: "25", units: "degrees", flip: true, fps: "10", annotator: " amy " };
+const registry = served as unknown as DriveFormats;
+const typed = { theta_max_deg: "25", steering_units: "degrees", steering_sign: true, fps: "10", annotator: " amy ", telemetry_only: true };
+const fmt = (name: string) => {
+  const f = registry.items.find((x) => x.name === name);
+  if (!f) throw new Error(name);
+  return f;
+};
 
-describe("import options per format", () => {
+describe("import options from the served registry", () => {
+  it("sends only what each format honours, never a refused option", () => {
+    for (const f of registry.items) {
+      const o = uploadOptions(f, registry.options, " n ", typed, []);
+      expect(o.format).toBe(f.name);
+      expect(o.name).toBe("n");
+      for (const k of Object.keys(o.values)) expect(f.refuses[k]).toBeUndefined();
+      for (const opt of registry.options) if (!(opt.name in f.refuses)) expect(o.values[opt.name]).toBeDefined();
+    }
+  });
+
   it("sends nothing but the name for the core format (drive.json records the rest)", () => {
-    const o = uploadOptions("backseat", typed, []);
-    expect(o).toMatchObject({ name: "n", thetaMaxDeg: null, steeringUnits: null, steeringSign: 1, fps: 0, annotator: "" });
-    const form = uploadForm(o);
-    expect(form.has("theta_max_deg") || form.has("steering_units") || form.has("annotator")).toBe(false);
-    expect(form.get("steering_sign")).toBe("1");
-    expect(form.get("fps")).toBe("0");
+    const form = uploadForm(uploadOptions(fmt("backseat"), registry.options, "n", typed, []));
+    expect([...form.keys()].sort()).toEqual(["format", "name"]);
   });
 
-  it("sends what the authors' CSV honours, not units or fps", () => {
-    expect(uploadOptions("authors", typed, [])).toMatchObject({
-      thetaMaxDeg: 25,
-      steeringUnits: null,
-      steeringSign: -1,
-      fps: 0,
-      annotator: "amy",
-    });
+  it("sends the values as the server's form fields", () => {
+    const o = uploadOptions(fmt("udacity"), registry.options, "", typed, []);
+    expect(o.values).toMatchObject({ theta_max_deg: "25", steering_units: "degrees", steering_sign: "-1", fps: "10", telemetry_only: "true" });
+    expect(uploadOptions(fmt("authors"), registry.options, "", typed, []).values.annotator).toBe("amy");
   });
 
-  it.each(["udacity", "donkey", "video"] as const)("sends θ max, units, sign and fps for %s, no annotator", (format) => {
-    expect(uploadOptions(format, typed, [])).toMatchObject({
-      thetaMaxDeg: 25,
-      steeringUnits: "degrees",
-      steeringSign: -1,
-      fps: 10,
-      annotator: "",
-    });
-    expect(FORMAT_OPTIONS[format].notes.fps).toBeTruthy();
+  it("leaves blank fields and unticked boxes to the server's defaults", () => {
+    const blank = { theta_max_deg: " ", steering_units: "", steering_sign: false, fps: "", annotator: "", telemetry_only: false };
+    expect(uploadOptions(fmt("udacity"), registry.options, "", blank, []).values).toEqual({});
   });
 
-  it("sends blank fields as the server's defaults", () => {
-    const blank: FormFields = { name: "", thetaMax: " ", units: "", flip: false, fps: "", annotator: "" };
-    expect(uploadOptions("udacity", blank, [])).toMatchObject({ thetaMaxDeg: null, steeringUnits: null, steeringSign: 1, fps: 0 });
+  it("says why a refused option is disabled and when an honoured one applies", () => {
+    const fps = registry.options.find((o) => o.name === "fps");
+    if (!fps) throw new Error("fps");
+    expect(offers(fmt("backseat"), fps)).toBe(false);
+    expect(optionHint(fmt("backseat"), fps)).toContain("telemetry.csv");
+    expect(offers(fmt("donkey"), fps)).toBe(true);
+    expect(optionHint(fmt("donkey"), fps)).toContain("_timestamp_ms");
+  });
+
+  it("keeps a file's relative path in the form", () => {
+    const f = new File(["x"], "a.jpg");
+    Object.defineProperty(f, "webkitRelativePath", { value: "drive/IMG/a.jpg" });
+    const form = uploadForm({ format: "udacity", name: "", values: {}, files: [f] });
+    expect((form.get("file") as File).name).toBe("drive/IMG/a.jpg");
   });
 });
 

@@ -1,83 +1,49 @@
-// Which import options each drive format honours (the server refuses the others with a 422
-// naming the field: backend/importers REFUSED_OPTIONS), and the progress line as the upload
-// form shows it.
-import type { paths } from "../../api/schema";
-import { type DriveFormat, type ImportProgress, type ProgressView, progressView } from "../../lib/drives/upload";
+// The upload form's options, built from the format registry the server serves
+// (GET /api/drive-formats: backseat/formats). Nothing here lists formats or options: a
+// format's refused options are disabled (the server would answer 422) and say why.
+import type { components, paths } from "../../api/schema";
+import { type ImportProgress, type ProgressView, progressView } from "../../lib/drives/upload";
 import type { UploadOptions } from "./api";
 
-export type ImportOption = "thetaMaxDeg" | "steeringUnits" | "steeringSign" | "fps" | "annotator";
-export type Units = "" | "normalized" | "degrees" | "radians";
+export type DriveFormats = components["schemas"]["DriveFormatsPublic"];
+export type DriveFormatInfo = components["schemas"]["DriveFormatPublic"];
+export type ImportOptionInfo = components["schemas"]["ImportOptionPublic"];
+/** What the user typed or ticked, by option name. */
+export type OptionValues = Record<string, string | boolean>;
 
-export interface FormatOptions {
-  /** The options the form offers for this format; the others are disabled and not sent. */
-  accepts: readonly ImportOption[];
-  /** When an offered option only applies to some sources of the format. */
-  notes: Partial<Record<ImportOption, string>>;
-  /** Where the value of an option not offered comes from (the disabled field says so). */
-  fixed: Partial<Record<ImportOption, string>>;
+/** Whether `format` honours `option` (else the form disables it and shows why). */
+export function offers(format: DriveFormatInfo, option: ImportOptionInfo): boolean {
+  return !(option.name in format.refuses);
 }
 
-export const FORMAT_OPTIONS: Record<DriveFormat, FormatOptions> = {
-  backseat: {
-    accepts: [],
-    notes: {},
-    fixed: {
-      thetaMaxDeg: "from drive.json",
-      steeringUnits: "from drive.json (normalized)",
-      steeringSign: "drive.json's convention: positive steers right",
-      fps: "from telemetry.csv",
-      annotator: "from labels/<annotator>.csv",
-    },
-  },
-  udacity: {
-    accepts: ["thetaMaxDeg", "steeringUnits", "steeringSign", "fps"],
-    notes: { fps: "Only for image names without timestamps (center_YYYY_MM_DD_HH_MM_SS_mmm.jpg)." },
-    fixed: { annotator: "a 7-column log has no labels; choose the authors' format for 15 columns" },
-  },
-  authors: {
-    accepts: ["thetaMaxDeg", "steeringSign", "annotator"],
-    notes: {},
-    fixed: { steeringUnits: "the CSV's own (normalized; corrections in degrees)", fps: "from the image names" },
-  },
-  donkey: {
-    accepts: ["thetaMaxDeg", "steeringUnits", "steeringSign", "fps"],
-    notes: { fps: "Only for records without _timestamp_ms." },
-    fixed: { annotator: "a tub has no labels" },
-  },
-  video: {
-    accepts: ["thetaMaxDeg", "steeringUnits", "steeringSign", "fps"],
-    notes: { fps: "Only for a CSV without a t column (default: the video's own frame rate)." },
-    fixed: { annotator: "a video has no labels" },
-  },
-};
-
-export function accepts(format: DriveFormat, option: ImportOption): boolean {
-  return FORMAT_OPTIONS[format].accepts.includes(option);
+/** The hint under an option: why the format refuses it, or when it applies. */
+export function optionHint(format: DriveFormatInfo, option: ImportOptionInfo): string | undefined {
+  return format.refuses[option.name] ?? format.notes[option.name];
 }
 
-/** The form's fields as typed. */
-export interface FormFields {
-  name: string;
-  thetaMax: string;
-  units: Units;
-  flip: boolean;
-  fps: string;
-  annotator: string;
+/** The form value sent for an option, or null when it is neutral (the server's default). */
+export function formValue(option: ImportOptionInfo, value: string | boolean | undefined): string | null {
+  if (option.kind === "sign") return value === true ? String((option.choices ?? [1, -1]).find((c) => c !== option.default)) : null;
+  if (option.kind === "flag") return value === true ? "true" : null;
+  const v = typeof value === "string" ? value.trim() : "";
+  return v === "" ? null : v;
 }
 
-/** The upload's options: what the user typed for the options the format honours, neutral values for the rest. */
-export function uploadOptions(format: DriveFormat, f: FormFields, files: File[]): UploadOptions {
-  const has = (o: ImportOption) => accepts(format, o);
-  return {
-    format,
-    name: f.name.trim(),
-    thetaMaxDeg: has("thetaMaxDeg") && f.thetaMax.trim() ? Number(f.thetaMax) : null,
-    steeringUnits: has("steeringUnits") ? f.units || null : null,
-    steeringSign: has("steeringSign") && f.flip ? -1 : 1,
-    fps: has("fps") && f.fps.trim() ? Number(f.fps) : 0,
-    annotator: has("annotator") ? f.annotator.trim() : "",
-    files,
-  };
+/** The upload's options: what the user gave for the options the format honours; nothing for the rest. */
+export function uploadOptions(
+  format: DriveFormatInfo,
+  options: readonly ImportOptionInfo[],
+  name: string,
+  values: OptionValues,
+  files: File[],
+): UploadOptions {
+  const sent: Record<string, string> = {};
+  for (const o of options) {
+    if (!offers(format, o)) continue;
+    const v = formValue(o, values[o.name]);
+    if (v !== null) sent[o.name] = v;
+  }
+  return { format: format.name, name: name.trim(), values: sent, files };
 }
 
 const EXTRA_STAGES: Record<string, string> = {

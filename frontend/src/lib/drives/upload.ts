@@ -7,16 +7,6 @@ import type { components } from "../../api/schema";
 
 export type DrivePublic = components["schemas"]["DrivePublic"];
 
-export const FORMATS = [
-  { value: "backseat", label: "Backseat core drive (folder as .zip)", accept: ".zip,.tar,.tgz,.gz", multiple: false },
-  { value: "udacity", label: "Udacity driving_log.csv + IMG/ (.zip), or the CSV alone", accept: ".zip,.tar,.tgz,.gz,.csv", multiple: false },
-  { value: "authors", label: "Authors' 15-column CSV (telemetry + correction)", accept: ".csv,.zip", multiple: false },
-  { value: "donkey", label: "Donkeycar tub v2 (.zip)", accept: ".zip,.tar,.tgz,.gz", multiple: false },
-  { value: "video", label: "Video + per-frame CSV (two files)", accept: "video/*,.mp4,.avi,.mov,.mkv,.csv", multiple: true },
-] as const;
-
-export type DriveFormat = (typeof FORMATS)[number]["value"];
-
 /** One NDJSON line (backend/schemas.py DriveImportProgress). */
 export interface ImportProgress {
   stage: string;
