@@ -21,7 +21,7 @@ export function Drives() {
       <header class="page-header">
         <h1 id="page-title">Drives</h1>
         <ProjectPicker projects={projects} project={project} />
-        <p class="lede">Import recorded drives into a project: the core format, Udacity, the authors' CSV, Donkeycar tubs or a video with its telemetry.</p>
+        <p class="lede">Import recorded drives into a project, in any of the formats the form lists.</p>
       </header>
       <Status loading={loading} error={error} />
       {!loading && !project && <p class="empty">Create a project on the Admin page first.</p>}
