@@ -5,6 +5,7 @@ archive is a clear refusal. Reports stage ``unpack`` in members."""
 
 from __future__ import annotations
 
+import errno
 import shutil
 import stat
 import tarfile
@@ -65,6 +66,14 @@ def safe_extract(
             raise UnsafeUpload("not a zip or tar archive", file=name)
     except (zipfile.BadZipFile, zlib.error, tarfile.TarError, EOFError, NotImplementedError) as e:
         raise UnsafeUpload(f"the archive is corrupt or truncated ({type(e).__name__})", file=name) from None
+    except RuntimeError:  # zipfile: "File ... is encrypted, password required"
+        raise UnsafeUpload("the archive is encrypted", file=name) from None
+    except OSError as e:
+        if e.errno in (errno.ENOSPC, errno.EDQUOT):
+            raise  # the server's disk: a 507, not the upload's fault
+        raise UnsafeUpload(
+            f"a member cannot be unpacked ({e.strerror or type(e).__name__})", file=name
+        ) from None
     entries = [p for p in root.iterdir() if not p.name.startswith(("__MACOSX", "."))]
     if not entries:
         raise UnsafeUpload("the archive is empty", file=name)

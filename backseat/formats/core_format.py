@@ -37,6 +37,8 @@ def read(src: Source, out: Path, opts: ImportOptions, progress: Progress) -> Imp
         raise ImportFailed(str(e).replace(str(root) + "/", prefix)) from None
     except (UnicodeError, csv.Error) as e:
         raise ImportFailed(f"not a valid CSV: {e}", file=prefix + "telemetry.csv") from None
+    except (ValueError, RecursionError):  # json: nested too deep, or an integer over 4300 digits
+        raise ImportFailed("not JSON this reader can use", file=prefix + "drive.json") from None
     doc = json.loads(read_text(doc_path, file=prefix + "drive.json"))
     has_frames = bool(doc.get("frames"))
     writer = FrameWriter(out / "frames")

@@ -30,7 +30,7 @@ def _json_lines(text: str, *, file: str) -> list[tuple[int, Any]]:
             continue
         try:
             out.append((lineno, json.loads(ln)))
-        except (json.JSONDecodeError, RecursionError):
+        except (ValueError, RecursionError):  # also an integer of more than 4300 digits
             raise ImportFailed("not a JSON line", file=file, row=lineno) from None
     return out
 

@@ -11,6 +11,9 @@ from pathlib import Path, PurePosixPath
 from backseat.formats.errors import ImportFailed
 
 _DRIVE_LETTER = re.compile(r"^[A-Za-z]:")
+MAX_NAME = 255
+"""Bytes in one path component (what file systems allow)."""
+MAX_PATH = 4096
 
 
 def outside(name: str, *, file: str, row: int | None = None, field: str = "") -> ImportFailed:
@@ -30,6 +33,10 @@ def relative_parts(name: str, *, file: str, row: int | None = None, field: str =
     p = PurePosixPath(name.replace("\\", "/"))
     if p.is_absolute() or _DRIVE_LETTER.match(name) or not p.parts:
         raise outside(name, file=file, row=row, field=field)
+    if len(name) > MAX_PATH or any(
+        len(part.encode("utf-8", "surrogateescape")) > MAX_NAME for part in p.parts
+    ):
+        raise ImportFailed(f"{name[:80]!r}... is too long for a file name", file=file, row=row, field=field)
     return p
 
 

@@ -9,14 +9,20 @@ import io
 from collections.abc import Iterator
 from pathlib import Path
 
-from backseat.formats.errors import ImportFailed
+from backseat.formats.errors import ImportFailed, TooLarge
 
 SNIFF_BYTES = 1 << 16
+MAX_TEXT_BYTES = 512 * 1024**2
+"""A log, manifest or catalog (an hour's driving_log.csv at 20 fps is ~10 MB)."""
 
 
 def read_text(path: Path, *, file: str) -> str:
     """The file's text; refuses binary files (a NUL byte: checked in the first 64 KiB
     before the rest is read) and bytes that are not UTF-8."""
+    if path.stat().st_size > MAX_TEXT_BYTES:
+        raise TooLarge(
+            f"larger than {MAX_TEXT_BYTES} bytes; a text file of a drive is far smaller", file=file
+        )
     with open(path, "rb") as fh:
         head = fh.read(SNIFF_BYTES)
         if b"\0" in head:

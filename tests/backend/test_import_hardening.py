@@ -183,3 +183,49 @@ def test_telemetry_only_is_refused_where_it_means_nothing(admin, tmp_path):
     r = upload(admin, core_zip(tmp_path, n=3), "backseat", telemetry_only="true")
     assert r.status_code == 422 and r.json()["error"]["details"][0]["field"] == "body.telemetry_only"
     assert upload(admin, authors_csv(4), "authors", "a.csv", telemetry_only="true").status_code == 201
+
+
+def test_json_that_python_refuses_to_parse_is_a_422(admin, db, settings):
+    """An integer of 5,000 digits (Python's int limit) or nesting deeper than its recursion
+    limit: not JSONDecodeErrors, still bad input."""
+    big = '{"_index": ' + "9" * 5000 + ', "user/angle": 0, "cam/image_array": "0.jpg"}'
+    tub = {
+        "tub/manifest.json": b'{"paths": ["c.catalog"]}',
+        "tub/c.catalog": big.encode(),
+        "tub/images/0.jpg": jpeg(0),
+    }
+    refused(upload(admin, zipped(tub), "donkey"), starts="tub/c.catalog, row 1: not a JSON line")
+    deep = "[" * 100_000 + "]" * 100_000
+    refused(upload(admin, zipped({"d/drive.json": deep.encode(), "d/telemetry.csv": b"t\n"}), "backseat"))
+    nothing_stored(db, settings)
+
+
+def test_names_too_long_for_a_file_system_are_refused(admin, db, settings):
+    long = "x" * 300 + ".jpg"
+    tub = {
+        "tub/manifest.json": b'{"paths": ["c.catalog"]}',
+        "tub/c.catalog": json.dumps({"_index": 0, "user/angle": 0, "cam/image_array": long}).encode(),
+    }
+    refused(
+        upload(admin, zipped(tub), "donkey"),
+        starts="tub/c.catalog, row 1, field 'cam/image_array'",
+        has="too long",
+    )
+    r = upload(admin, [("telemetry.csv", b"t,theta\n0,0\n"), (long, b"x")], "video")
+    refused(r, has="relative path")
+    nothing_stored(db, settings)
+
+
+def test_encrypted_and_self_contradicting_archives_are_400s(admin, db, settings):
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as zf:
+        zf.writestr("a", b"file")
+        zf.writestr("a/b", b"then a folder of the same name")
+    refused(upload(admin, buf.getvalue(), "backseat"), 400)
+    data = bytearray(zipped({"d/drive.json": b"{}"}))
+    for sig in (b"PK\x03\x04", b"PK\x01\x02"):  # set the "encrypted" flag in both headers
+        i = data.index(sig)
+        off = i + (6 if sig == b"PK\x03\x04" else 8)
+        data[off] |= 1
+    refused(upload(admin, bytes(data), "backseat"), 400, has="encrypted")
+    nothing_stored(db, settings)
