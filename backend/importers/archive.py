@@ -18,8 +18,8 @@ from backseat.formats import ImportFailed, TooLarge, UnsafeUpload
 from backseat.formats import paths as upload_paths
 from backseat.formats.progress import Progress, Ticker, no_progress
 
-MAX_ARCHIVE_MEMBERS = 200_000
-"""An hour at 20 fps is 72,000 frames."""
+MAX_ARCHIVE_MEMBERS = 500_000
+"""Seven hours of frames at 20 fps."""
 MAX_UNCOMPRESSED_BYTES = 20 * 1024**3
 
 

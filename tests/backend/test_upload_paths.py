@@ -251,3 +251,32 @@ def test_the_cli_refuses_absolute_and_parent_paths_in_a_tub(cli, db, settings, t
         assert "tub/catalog_0.catalog, row 2, field 'cam/image_array'" in r.output, r.output
         assert "not a path inside the upload" in r.output
     assert_nothing_stored(db, settings, secret)
+
+
+def _member_zip(member: str, *, link: str | None = None) -> bytes:
+    import stat
+
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as zf:
+        info = zipfile.ZipInfo(member)
+        if link is not None:
+            info.external_attr = (stat.S_IFLNK | 0o777) << 16
+        zf.writestr(info, link if link is not None else "x")
+    return buf.getvalue()
+
+
+@pytest.mark.parametrize("fmt", sorted(FORMATS))
+def test_archive_members_stay_in_the_upload_in_every_format(admin, db, settings, tmp_path, fmt):
+    secret = secret_jpeg(tmp_path)
+    for member in (str(secret), UP + "x.jpg", "a/../../x.jpg"):
+        r = upload(admin, _member_zip(member), fmt)
+        assert r.status_code == 400 and "escapes the archive folder" in r.json()["error"]["message"], (
+            member,
+            r.text,
+        )
+    r = upload(admin, _member_zip("IMG/x.jpg", link=str(secret)), fmt)
+    assert r.status_code == 400 and "links are not allowed" in r.json()["error"]["message"], r.text
+    # an encoded name is a name: unpacked inside the upload as is, and the import goes on
+    r = upload(admin, _member_zip("..%2F..%2Fx.jpg"), fmt)
+    assert 400 <= r.status_code < 500 and "escapes" not in r.text, r.text
+    assert_nothing_stored(db, settings, secret)
