@@ -105,7 +105,8 @@ class DriveFormat:
     """File patterns an upload of this format has (extensions or MIME types)."""
     read: Reader
     multiple: bool = False
-    """An upload is several files (a video and its CSV)."""
+    """The form offers several files (a video and its CSV). Any upload may be several parts
+    named with their relative paths (``IMG/x.jpg``); a browser's file picker sends bare names."""
     folder_only: bool = False
     """The drive is a folder: a single file must be an archive of it."""
     refuses: Mapping[str, str] = field(default_factory=dict)

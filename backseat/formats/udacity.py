@@ -125,12 +125,11 @@ def read(src: Source, out: Path, opts: ImportOptions, progress: Progress) -> Imp
 FORMAT = DriveFormat(
     name="udacity",
     label="Udacity driving_log.csv + IMG/ (.zip)",
-    description="driving_log.csv (7 columns, no header) with its IMG/ folder, zipped (or the CSV and the "
-    "IMG/ files together); steering in [-1, 1] by default. Every image the log names must be there, "
-    "unless you import telemetry only.",
-    accept=(".zip", ".tar", ".tgz", ".gz", ".csv", ".jpg", ".jpeg", ".png"),
+    description="driving_log.csv (7 columns, no header) with its IMG/ folder, zipped; steering in [-1, 1] "
+    "by default. Every image the log names must be there, unless you import telemetry only. (Over the "
+    "API, the CSV and the IMG/… files may also be sent as parts named with their paths.)",
+    accept=(".zip", ".tar", ".tgz", ".gz", ".csv"),
     read=read,
-    multiple=True,
     notes={
         "fps": "Only for image names without timestamps (center_YYYY_MM_DD_HH_MM_SS_mmm.jpg).",
         "annotator": "Only for the authors' 15-column variant.",

@@ -157,7 +157,7 @@ export function UploadForm({ projectId, onUploaded }: { projectId: number; onUpl
             <OptionField key={o.name} format={format} option={o} value={values[o.name]} onChange={(v) => setValues((old) => ({ ...old, [o.name]: v }))} />
           ))}
         <label class="field upload__wide">
-          {format?.multiple ? "Drive files (several files keep their folders, e.g. IMG/…)" : "Drive file"}
+          {format?.multiple ? "Drive files" : "Drive file"}
           <input
             ref={fileInput}
             type="file"
