@@ -235,6 +235,3 @@ def drive_kind(path: str | Path) -> str:
     """'swerve' or 'lane_change' (and side) from a file name, e.g. 'swerve_left'."""
     stem = Path(path).stem.lower().removeprefix("no_eps_").replace("lanechange", "lane_change")
     return stem
-
-
-_parse_stamp = parse_stamp  # the name older callers import
