@@ -22,7 +22,6 @@ _SUBAPPS = [
     ("train", None),
     ("evaluate", None),
     ("sim", "sim"),
-    ("drives", "drives"),
 ]
 
 EXTENSIONS = ("backend.cli",)

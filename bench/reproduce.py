@@ -368,10 +368,10 @@ def authors_parts(mode: Mode, log: Callable[[str], None]) -> list[Part]:
     """The authors' four labeled drives replayed on reneg-unity (frames rendered at their
     logged poses) plus the scripted optimal driver on reneg-unity for their unpublished
     optimal drive."""
-    from backseat.sim.reneg_unity import DRIVE_FILES, load_authors_drives, make_reneg_env, to_sim_drive
+    from backseat.sim.reneg_unity import DRIVE_FILES, load_authors_drives, to_sim_drive
 
     drives = load_authors_drives()
-    env = make_reneg_env(speed=UNITY_SPEED_MPS)
+    env = LaneFollowEnv(track="reneg-unity", speed=UNITY_SPEED_MPS)
     raw: list[tuple[str, Drive, np.ndarray, Callable[[Drive, np.ndarray], np.ndarray]]] = []
 
     def render(drive: Drive, idx: np.ndarray) -> np.ndarray:
@@ -398,7 +398,7 @@ def authors_parts(mode: Mode, log: Callable[[str], None]) -> list[Part]:
     n_seg = max(1, int(round(mode.authors_optimal_s / 120.0)))
     for s in range(n_seg):
         seg = mode.authors_optimal_s / n_seg
-        renv = make_reneg_env(speed=UNITY_SPEED_MPS, time_limit_s=seg + 1)
+        renv = LaneFollowEnv(track="reneg-unity", speed=UNITY_SPEED_MPS, time_limit_s=seg + 1)
         d = record(OptimalDriver(), env=renv, seconds=seg, seed=100 + s, frames=False)
         d.meta["name"] = f"optimal-{s}"
         raw.append(("optimal", d, np.zeros(len(d), np.float32), render))
@@ -572,10 +572,11 @@ def run_eval(
     policy: Any, where: str, trials: int, seed: int, cap: float, reneg_track: Track | None
 ) -> dict[str, Any]:
     if where == "reneg-unity":
-        from backseat.sim.reneg_unity import make_reneg_env
-
         res = evaluate(
-            policy, lambda: make_reneg_env(speed=UNITY_SPEED_MPS, time_limit_s=cap), trials=trials, seed=seed
+            policy,
+            lambda: LaneFollowEnv(track="reneg-unity", speed=UNITY_SPEED_MPS, time_limit_s=cap),
+            trials=trials,
+            seed=seed,
         )
     else:
         res = evaluate(policy, trials=trials, seed=seed, track=TEST_PRESET, split="eval", time_limit_s=cap)

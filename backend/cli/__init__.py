@@ -13,7 +13,7 @@ from importlib.util import find_spec
 
 import typer
 
-MODULES = ("serve", "admin")
+MODULES = ("serve", "admin", "drives")
 """Modules under ``backend.cli``, each with ``register(app: typer.Typer)``."""
 
 SERVER_STACK = ("fastapi", "uvicorn", "sqlalchemy", "alembic", "celery")

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 from typer.testing import CliRunner
 
-from backseat.commands.drives import app
+from backend.cli.drives import app
 from tests.backend.drive_helpers import core_drive, udacity_zip
 
 

@@ -13,8 +13,8 @@ import sys
 import typer
 
 from backend.importers.registry import served
-from backseat.commands.drives import app as drives_cli
-from backseat.commands.drives import cli_name
+from backend.cli.drives import app as drives_cli
+from backend.cli.drives import cli_name
 from backseat.formats import FORMAT_NAMES, FORMATS, OPTION_NAMES
 from tests.conftest import ROOT
 
@@ -60,7 +60,7 @@ def test_no_other_module_lists_formats_or_options():
     readers = [
         ROOT / "backend/api/routes/drives.py",
         ROOT / "backend/services/drives.py",
-        ROOT / "backseat/commands/drives.py",
+        ROOT / "backend/cli/drives.py",
         *(p for p in (ROOT / "backend/importers").glob("*.py")),
         *(p for p in (ROOT / "frontend/src/lib/drives").glob("*.ts*") if ".test." not in p.name),
         *(p for p in (ROOT / "frontend/src/components/Drives").glob("*.ts*") if ".test." not in p.name),

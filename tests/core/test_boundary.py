@@ -52,9 +52,7 @@ SERVER_PACKAGES = frozenset(
 )
 """Top-level packages the core must never import."""
 
-MOVING_TO_BACKEND = {
-    "backseat/commands/drives.py": "`backseat drives` imports into the database; it moves to backend/cli/",
-}
+MOVING_TO_BACKEND: dict[str, str] = {}
 """Core files that still import the server, each with why; the list only shrinks."""
 
 

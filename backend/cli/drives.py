@@ -154,3 +154,7 @@ def list_drives(project: str = typer.Option("", help="only this project")) -> No
             typer.echo(
                 f"{d.id:5d}  {pname:20.20}  {d.name:40.40}  {d.n_frames:7d} frames  {d.duration_s:8.1f} s"
             )
+
+
+def register(cli: typer.Typer) -> None:
+    cli.add_typer(app, name="drives")
