@@ -13,6 +13,7 @@ from fastapi.staticfiles import StaticFiles
 
 from backend.api.main import api_router
 from backend.core.config import Settings, get_settings
+from backend.core.request_guard import RequestGuard
 from backend.db import make_engine
 from backend.errors import error_body, install_error_handlers
 
@@ -43,6 +44,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.sqlite_write_locks = weakref.WeakKeyDictionary() if sqlite else None
     app.state.celery = make_celery(settings)
     install_error_handlers(app)
+    # Outside the routes: checks a body's credentials and size before any of it is read.
+    app.add_middleware(RequestGuard)
     app.include_router(api_router)
     _mount_frontend(app, settings.frontend_dir)
     return app

@@ -4,21 +4,22 @@ from __future__ import annotations
 
 import asyncio
 from collections.abc import AsyncIterator, Callable, Iterator
-from typing import Annotated
+from typing import Annotated, Any
 
 from fastapi import Depends, Request
 from sqlalchemy.orm import Session
 
-from backend.core import security
 from backend.core.config import Settings
+
+# Re-exported: routes and tests name the cookies from here.
+from backend.core.security import CSRF_COOKIE as CSRF_COOKIE
+from backend.core.security import CSRF_HEADER as CSRF_HEADER
+from backend.core.security import SESSION_COOKIE as SESSION_COOKIE
 from backend.db import session_factory
 from backend.errors import ApiError
 from backend.models import Role, User
 from backend.services import users
 
-SESSION_COOKIE = "backseat_session"
-CSRF_COOKIE = "backseat_csrf"
-CSRF_HEADER = "X-CSRF-Token"
 SAFE_METHODS = {"GET", "HEAD", "OPTIONS"}
 
 
@@ -68,30 +69,22 @@ def get_db(request: Request, _turn: Annotated[None, Depends(sqlite_writer_turn)]
 SessionDep = Annotated[Session, Depends(get_db)]
 
 
-def get_current_user(request: Request, db: SessionDep) -> User:
+def credentials_of(request: Request) -> dict[str, Any]:
+    """What a request presents to log in, as ``users.user_for_credentials`` takes it."""
     auth = request.headers.get("Authorization", "")
-    if auth.lower().startswith("bearer "):
-        user = users.user_for_api_token(db, auth[7:].strip())
-        if user is None:
-            raise ApiError(
-                401,
-                "unauthorized",
-                "invalid, expired or revoked API token",
-                headers={"WWW-Authenticate": "Bearer"},
-            )
-        return user
-    cookie = request.cookies.get(SESSION_COOKIE)
-    if not cookie:
-        raise ApiError(401, "unauthorized", "log in or send an API token")
-    session = users.session_for(db, cookie)
-    if session is None:
-        raise ApiError(401, "unauthorized", "your session has expired; log in again")
-    if request.method not in SAFE_METHODS:
-        sent = request.headers.get(CSRF_HEADER, "")
-        if not sent or not security.same(sent, session.csrf_token):
-            raise ApiError(403, "csrf_failed", f"missing or wrong {CSRF_HEADER} header")
-    request.state.browser_session = session
-    return session.user
+    return {
+        "bearer": auth[7:].strip() if auth.lower().startswith("bearer ") else None,
+        "session_cookie": request.cookies.get(SESSION_COOKIE),
+        "csrf_header": request.headers.get(CSRF_HEADER, "") if request.method not in SAFE_METHODS else None,
+    }
+
+
+def get_current_user(request: Request, db: SessionDep) -> User:
+    settings: Settings = request.app.state.settings
+    user, session = users.user_for_credentials(db, **credentials_of(request), settings=settings)
+    if session is not None:
+        request.state.browser_session = session
+    return user
 
 
 CurrentUser = Annotated[User, Depends(get_current_user)]

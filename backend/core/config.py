@@ -43,8 +43,26 @@ class Settings(BaseSettings):
     """Session cookies carry the Secure flag (browsers accept it on http://localhost too)."""
     session_hours: float = Field(12.0, gt=0)
     login_max_failures: int = Field(5, ge=1)
-    """Failed logins in a row before the account is locked for ``login_lock_seconds``."""
+    """Failed logins in a row for one (username, client address) before that pair is locked
+    out for ``login_lock_seconds``; each further failure doubles the wait. Other addresses
+    can still log in to the account (backend.services.login_throttle)."""
     login_lock_seconds: int = Field(60, ge=1)
+    login_max_lock_seconds: int = Field(3600, ge=1)
+    """The longest wait the doubling reaches."""
+    login_address_max_failures: int = Field(100, ge=1)
+    """Failed logins from one client address (an IPv6 /64), over every username, before that
+    address is locked out the same way: a ceiling for guessing many accounts."""
+    login_forget_after_s: int = Field(24 * 3600, ge=1)
+    """A failure count is forgotten this long after its last failure (keep it well above
+    login_max_lock_seconds, or the doubling restarts)."""
+    api_token_max_days: float = Field(90, gt=0)
+    """Every new API token expires, at the latest this many days after it is made (also the
+    default); tokens from before this limit expire this long after they were made."""
+    max_body_bytes: int = Field(16 * 1024**2, ge=1024)
+    """Largest request body for routes that take JSON (checked before the body is read)."""
+    max_upload_bytes: int = Field(4 * 1024**3, ge=1024)
+    """Largest request body for routes that take files (drive uploads), multipart overhead
+    included. Checked from Content-Length before a byte is read, and counted as it streams."""
     frontend_dir: Path = Path(__file__).resolve().parents[2] / "frontend" / "dist"
     broker_visibility_timeout_s: int = 12 * 3600
     """Redis only: longer than the longest job, so an unacked job is redelivered only if its worker died."""

@@ -17,6 +17,9 @@ _hasher = PasswordHasher()
 _DUMMY_HASH = _hasher.hash("not-a-real-password")
 
 API_TOKEN_PREFIX = "bst_"
+SESSION_COOKIE = "backseat_session"
+CSRF_COOKIE = "backseat_csrf"
+CSRF_HEADER = "X-CSRF-Token"
 
 
 def hash_password(password: str) -> str:
@@ -24,10 +27,14 @@ def hash_password(password: str) -> str:
 
 
 def verify_password(password_hash: str | None, password: str) -> bool:
+    """Costs one argon2 verification whether the account exists, has no usable hash (an
+    account for imported labels) or not, so the time does not tell them apart."""
+    real = password_hash is not None and password_hash.startswith("$argon2")
     try:
-        return _hasher.verify(password_hash or _DUMMY_HASH, password) and password_hash is not None
+        ok = _hasher.verify(password_hash if real and password_hash else _DUMMY_HASH, password)
     except (VerificationError, InvalidHashError):
         return False
+    return ok and real
 
 
 def new_token(prefix: str = "") -> str:

@@ -3,15 +3,16 @@ they raise ApiError and know nothing of HTTP requests."""
 
 from __future__ import annotations
 
-from datetime import timedelta
+from datetime import datetime, timedelta
 
-from sqlalchemy import delete, select
+from sqlalchemy import delete, select, update
 from sqlalchemy.orm import Session
 
 from backend.core import security
-from backend.core.config import Settings
+from backend.core.config import Settings, get_settings
 from backend.errors import ApiError
 from backend.models import ApiToken, BrowserSession, Role, User, utcnow
+from backend.services import login_throttle
 
 
 def create_user(db: Session, *, username: str, password: str, role: Role = Role.annotator) -> User:
@@ -29,37 +30,44 @@ def create_user(db: Session, *, username: str, password: str, role: Role = Role.
 
 
 def set_password(db: Session, *, user: User, password: str) -> None:
+    """A new password; every browser session and API token of the user stops working (an
+    admin resetting a password is usually locking someone out)."""
     user.password_hash = security.hash_password(password)
-    user.failed_logins = 0
-    user.locked_until = None
-    # A new password logs every browser out.
+    revoke_credentials(db, user=user)
+
+
+def set_active(db: Session, *, user: User, active: bool) -> None:
+    """Deactivating revokes the user's sessions and tokens, so reactivating them later does
+    not bring old credentials back."""
+    if user.is_active and not active:
+        revoke_credentials(db, user=user)
+    user.is_active = active
+
+
+def revoke_credentials(db: Session, *, user: User) -> None:
     db.execute(delete(BrowserSession).where(BrowserSession.user_id == user.id))
+    db.execute(
+        update(ApiToken)
+        .where(ApiToken.user_id == user.id, ApiToken.revoked_at.is_(None))
+        .values(revoked_at=utcnow())
+    )
 
 
-def authenticate(db: Session, *, username: str, password: str, settings: Settings) -> User:
-    """The user for these credentials. Locks the account for a while after repeated failures."""
+def authenticate(
+    db: Session, *, username: str, password: str, client_host: str | None, settings: Settings
+) -> User:
+    """The user for these credentials. Throttled per (username, client address) and per
+    address (backend.services.login_throttle); an unknown username takes the same path, the
+    same time (a dummy hash is verified) and the same answers as a known one."""
+    attempt = login_throttle.Attempt(db, username=username, host=client_host, settings=settings)
+    attempt.refuse_if_locked()
     user = db.scalar(select(User).where(User.username == username))
-    now = utcnow()
-    locked_until = user.locked_until if user else None
-    if user is not None and locked_until is not None and locked_until > now:
-        wait = int((locked_until - now).total_seconds()) + 1
-        raise ApiError(
-            429,
-            "rate_limited",
-            f"too many failed logins; try again in {wait} s",
-            headers={"Retry-After": str(wait)},
-        )
     if not security.verify_password(user.password_hash if user else None, password) or user is None:
-        if user is not None:
-            user.failed_logins += 1
-            if user.failed_logins >= settings.login_max_failures:
-                user.locked_until = now + timedelta(seconds=settings.login_lock_seconds)
-                user.failed_logins = 0
+        attempt.failed()
         raise ApiError(401, "unauthorized", "wrong username or password")
+    attempt.succeeded()
     if not user.is_active:
         raise ApiError(403, "forbidden", "this account is disabled")
-    user.failed_logins = 0
-    user.locked_until = None
     return user
 
 
@@ -87,33 +95,90 @@ def session_for(db: Session, token: str) -> BrowserSession | None:
     return row
 
 
+def user_for_credentials(
+    db: Session,
+    *,
+    bearer: str | None,
+    session_cookie: str | None,
+    csrf_header: str | None,
+    settings: Settings,
+) -> tuple[User, BrowserSession | None]:
+    """The user a request's credentials log in, and its browser session if it used one.
+
+    ``csrf_header`` is None for safe methods; for others a cookie login must echo the
+    session's CSRF token in it. Raises 401 (no or bad credentials) or 403 (CSRF). Used by the
+    route dependency and, before any body is read, by backend.core.request_guard."""
+    if bearer is not None:
+        user = user_for_api_token(db, bearer, settings=settings)
+        if user is None:
+            raise ApiError(
+                401,
+                "unauthorized",
+                "invalid, expired or revoked API token",
+                headers={"WWW-Authenticate": "Bearer"},
+            )
+        return user, None
+    if not session_cookie:
+        raise ApiError(401, "unauthorized", "log in or send an API token")
+    session = session_for(db, session_cookie)
+    if session is None:
+        raise ApiError(401, "unauthorized", "your session has expired; log in again")
+    if csrf_header is not None and not (csrf_header and security.same(csrf_header, session.csrf_token)):
+        raise ApiError(403, "csrf_failed", f"missing or wrong {security.CSRF_HEADER} header")
+    return session.user, session
+
+
 def end_session(db: Session, token: str) -> None:
     db.execute(delete(BrowserSession).where(BrowserSession.token_hash == security.token_hash(token)))
 
 
 def create_api_token(
-    db: Session, *, user: User, name: str, expires_in_days: float | None
+    db: Session,
+    *,
+    user: User,
+    name: str,
+    expires_in_days: float | None = None,
+    settings: Settings | None = None,
 ) -> tuple[str, ApiToken]:
+    """A new bearer token. Every token expires: ``expires_in_days`` defaults to, and may not
+    exceed, ``settings.api_token_max_days`` (422 naming the field otherwise)."""
+    max_days = (settings or get_settings()).api_token_max_days
+    days = max_days if expires_in_days is None else expires_in_days
+    if not 0 < days <= max_days:
+        message = (
+            f"must be more than 0 and at most {max_days:g} days (BACKSEAT_API_TOKEN_MAX_DAYS); "
+            "every token expires"
+        )
+        raise ApiError(
+            422,
+            "validation_error",
+            f"body.expires_in_days: {message}",
+            details=[{"field": "body.expires_in_days", "message": message}],
+        )
     token = security.new_token(security.API_TOKEN_PREFIX)
-    expires = utcnow() + timedelta(days=expires_in_days) if expires_in_days else None
     row = ApiToken(
         user_id=user.id,
         name=name,
         token_hash=security.token_hash(token),
         prefix=token[:10],
-        expires_at=expires,
+        expires_at=utcnow() + timedelta(days=days),
     )
     db.add(row)
     db.flush()
     return token, row
 
 
-def user_for_api_token(db: Session, token: str) -> User | None:
+def token_expires_at(row: ApiToken, *, settings: Settings) -> datetime:
+    """When a token stops working. One made before every token had to expire (expires_at
+    NULL) lasts the maximum lifetime from when it was made."""
+    return row.expires_at or row.created_at + timedelta(days=settings.api_token_max_days)
+
+
+def user_for_api_token(db: Session, token: str, *, settings: Settings) -> User | None:
     row = db.scalar(select(ApiToken).where(ApiToken.token_hash == security.token_hash(token)))
     if row is None or row.revoked_at is not None:
         return None
-    expires = row.expires_at
-    if expires is not None and expires <= utcnow():
+    if token_expires_at(row, settings=settings) <= utcnow():
         return None
     if not row.user.is_active:
         return None

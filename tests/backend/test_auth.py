@@ -25,7 +25,7 @@ def test_wrong_password_and_unknown_user_give_the_same_401(client, make_user):
     assert wrong.json()["error"]["code"] == "unauthorized"
 
 
-def test_repeated_failures_lock_the_account_even_for_the_right_password(client, make_user, settings):
+def test_repeated_failures_lock_this_client_out_even_for_the_right_password(client, make_user, settings):
     make_user("ann")
     for _ in range(settings.login_max_failures):
         assert client.post("/api/auth/login", json={"username": "ann", "password": "x"}).status_code == 401
@@ -146,3 +146,68 @@ def test_an_exhausted_connection_pool_is_a_503_with_retry_after(app, client):
         app.dependency_overrides.clear()
     assert r.status_code == 503 and r.headers["Retry-After"]
     assert r.json()["error"]["code"] == "database_unavailable"
+
+
+def _token_of(c) -> dict[str, str]:  # type: ignore[no-untyped-def]
+    created = c.post("/api/tokens", json={"name": "script"}).json()
+    return {"Authorization": f"Bearer {created['token']}"}
+
+
+def test_a_new_password_set_by_an_admin_revokes_the_users_tokens_and_sessions(login, client):
+    ann = login("ann")
+    bearer = _token_of(ann)
+    admin = login("root", Role.admin)
+    ann_id = ann.get("/api/auth/me").json()["id"]
+    assert admin.patch(f"/api/users/{ann_id}", json={"password": "a brand new one"}).status_code == 200
+    r = client.get("/api/auth/me", headers=bearer)
+    assert r.status_code == 401 and "revoked" in r.json()["error"]["message"]
+    assert ann.get("/api/auth/me").status_code == 401
+    r = client.post("/api/auth/login", json={"username": "ann", "password": "a brand new one"})
+    assert r.status_code == 200
+
+
+def test_deactivating_revokes_tokens_so_reactivating_does_not_bring_them_back(login, client):
+    ann = login("ann")
+    bearer = _token_of(ann)
+    admin = login("root", Role.admin)
+    ann_id = ann.get("/api/auth/me").json()["id"]
+    assert admin.patch(f"/api/users/{ann_id}", json={"is_active": False}).status_code == 200
+    assert admin.patch(f"/api/users/{ann_id}", json={"is_active": True}).status_code == 200
+    assert client.get("/api/auth/me", headers=bearer).status_code == 401
+    assert ann.get("/api/auth/me").status_code == 401
+
+
+def test_every_new_token_expires_within_the_maximum_lifetime(login, settings):
+    from datetime import datetime, timedelta
+
+    c = login("ann")
+    r = c.post("/api/tokens", json={"name": "forever", "expires_in_days": None})
+    assert r.status_code == 422 and r.json()["error"]["details"][0]["field"] == "body.expires_in_days"
+    r = c.post("/api/tokens", json={"name": "long", "expires_in_days": settings.api_token_max_days + 1})
+    assert r.status_code == 422
+    assert r.json()["error"]["message"].startswith(
+        "body.expires_in_days: must be more than 0 and at most 90 days"
+    )
+    r = c.post("/api/tokens", json={"name": "default"})
+    assert r.status_code == 201
+    expires = datetime.fromisoformat(r.json()["expires_at"])
+    assert abs(expires - (datetime.now(expires.tzinfo) + timedelta(days=90))) < timedelta(minutes=5)
+    assert c.post("/api/tokens", json={"name": "week", "expires_in_days": 7}).status_code == 201
+
+
+def test_a_token_from_before_the_limit_expires_the_maximum_after_it_was_made(login, client, db):
+    from datetime import timedelta
+
+    from backend.models import ApiToken, utcnow
+
+    c = login("ann")
+    created = c.post("/api/tokens", json={"name": "old"}).json()
+    row = db.get(ApiToken, created["id"])
+    row.expires_at = None  # as tokens made with expires_in_days: null were stored
+    row.created_at = utcnow() - timedelta(days=30)
+    db.commit()
+    bearer = {"Authorization": f"Bearer {created['token']}"}
+    assert client.get("/api/auth/me", headers=bearer).status_code == 200
+    row.created_at = utcnow() - timedelta(days=91)
+    db.commit()
+    assert client.get("/api/auth/me", headers=bearer).status_code == 401

@@ -3,18 +3,35 @@ from __future__ import annotations
 from fastapi import APIRouter, Request, Response
 
 from backend.api.deps import CSRF_COOKIE, SESSION_COOKIE, CurrentUser, SessionDep, SettingsDep
-from backend.schemas import LoginRequest, UserPublic
+from backend.schemas import ErrorResponse, LoginRequest, UserPublic
 from backend.services import users
 
 router = APIRouter(prefix="/auth", tags=["auth"])
 
 
-@router.post("/login", response_model=UserPublic)
-def login(body: LoginRequest, response: Response, db: SessionDep, settings: SettingsDep) -> UserPublic:
+@router.post(
+    "/login",
+    response_model=UserPublic,
+    responses={
+        429: {
+            "model": ErrorResponse,
+            "description": "too many failed logins from this client; see Retry-After",
+        }
+    },
+)
+def login(
+    body: LoginRequest, request: Request, response: Response, db: SessionDep, settings: SettingsDep
+) -> UserPublic:
     """Log in a browser: sets an http-only session cookie and a readable CSRF cookie whose
-    value must come back in the ``X-CSRF-Token`` header of unsafe requests."""
+    value must come back in the ``X-CSRF-Token`` header of unsafe requests.
+
+    Failures are throttled per (username, client address) and per address: 429 with
+    Retry-After, the same for a username that does not exist."""
+    host = request.client.host if request.client else None
     try:
-        user = users.authenticate(db, username=body.username, password=body.password, settings=settings)
+        user = users.authenticate(
+            db, username=body.username, password=body.password, client_host=host, settings=settings
+        )
     except Exception:
         db.commit()  # keep the failure count even though the request fails
         raise

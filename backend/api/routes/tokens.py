@@ -3,7 +3,8 @@ from __future__ import annotations
 from fastapi import APIRouter
 from sqlalchemy import select
 
-from backend.api.deps import CurrentUser, SessionDep
+from backend.api.deps import CurrentUser, SessionDep, SettingsDep
+from backend.core.config import Settings
 from backend.models import ApiToken
 from backend.schemas import ApiTokenCreate, ApiTokenCreated, ApiTokenPublic, ApiTokensPublic
 from backend.services import users
@@ -12,21 +13,32 @@ router = APIRouter(prefix="/tokens", tags=["tokens"])
 
 
 @router.get("", response_model=ApiTokensPublic)
-def list_tokens(db: SessionDep, user: CurrentUser) -> ApiTokensPublic:
+def list_tokens(db: SessionDep, user: CurrentUser, settings: SettingsDep) -> ApiTokensPublic:
     rows = db.scalars(select(ApiToken).where(ApiToken.user_id == user.id).order_by(ApiToken.id)).all()
-    return ApiTokensPublic(items=[ApiTokenPublic.model_validate(r) for r in rows])
+    return ApiTokensPublic(items=[_public(r, settings) for r in rows])
+
+
+def _public(row: ApiToken, settings: Settings) -> ApiTokenPublic:
+    fields = {name: getattr(row, name) for name in ApiTokenPublic.model_fields}
+    return ApiTokenPublic(**{**fields, "expires_at": users.token_expires_at(row, settings=settings)})
 
 
 @router.post("", response_model=ApiTokenCreated, status_code=201)
-def create_token(body: ApiTokenCreate, db: SessionDep, user: CurrentUser) -> ApiTokenCreated:
-    """Create a bearer token for scripts (``Authorization: Bearer bst_...``). Shown once."""
-    token, row = users.create_api_token(db, user=user, name=body.name, expires_in_days=body.expires_in_days)
+def create_token(
+    body: ApiTokenCreate, db: SessionDep, user: CurrentUser, settings: SettingsDep
+) -> ApiTokenCreated:
+    """Create a bearer token for scripts (``Authorization: Bearer bst_...``). Shown once.
+    Every token expires: at most ``BACKSEAT_API_TOKEN_MAX_DAYS`` (90 by default) from now,
+    which is also the default; a longer lifetime is refused (422)."""
+    token, row = users.create_api_token(
+        db, user=user, name=body.name, expires_in_days=body.expires_in_days, settings=settings
+    )
     db.commit()
-    return ApiTokenCreated(token=token, **ApiTokenPublic.model_validate(row).model_dump())
+    return ApiTokenCreated(token=token, **_public(row, settings).model_dump())
 
 
 @router.delete("/{token_id}", response_model=ApiTokenPublic)
-def revoke_token(token_id: int, db: SessionDep, user: CurrentUser) -> ApiTokenPublic:
+def revoke_token(token_id: int, db: SessionDep, user: CurrentUser, settings: SettingsDep) -> ApiTokenPublic:
     row = users.revoke_api_token(db, user=user, token_id=token_id)
     db.commit()
-    return ApiTokenPublic.model_validate(row)
+    return _public(row, settings)

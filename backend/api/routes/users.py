@@ -27,6 +27,8 @@ def create_user(body: UserCreate, db: SessionDep, _admin: AdminUser) -> UserPubl
 
 @router.patch("/{user_id}", response_model=UserPublic)
 def update_user(user_id: int, body: UserUpdate, db: SessionDep, _admin: AdminUser) -> UserPublic:
+    """Change a role, (de)activate, or set a new password. Deactivating and a new password
+    both end the user's browser sessions and revoke every API token of theirs."""
     user = db.get(User, user_id)
     if user is None:
         raise not_found(f"user {user_id}")
@@ -41,7 +43,7 @@ def update_user(user_id: int, body: UserUpdate, db: SessionDep, _admin: AdminUse
             details=[{"field": "body.is_active", "message": "an imported account needs a password first"}],
         )
     if body.is_active is not None:
-        user.is_active = body.is_active
+        users.set_active(db, user=user, active=body.is_active)
     if body.password is not None:
         users.set_password(db, user=user, password=body.password)
         if user.imported:  # a real account from now on

@@ -14,7 +14,8 @@ export function Tokens() {
 
   const create = async (e: Event) => {
     e.preventDefault();
-    const { data, error } = await api.POST("/api/tokens", { body: { name, expires_in_days: days ? Number(days) : null } });
+    // Left empty: the server's maximum lifetime (every token expires).
+    const { data, error } = await api.POST("/api/tokens", { body: days ? { name, expires_in_days: Number(days) } : { name } });
     if (error || !data) return setFailure(errorMessage(error));
     setFailure(null);
     setCreated(data.token);
@@ -51,7 +52,7 @@ export function Tokens() {
               <td>
                 <code>{t.prefix}…</code>
               </td>
-              <td>{t.expires_at ? new Date(t.expires_at).toLocaleDateString() : "never"}</td>
+              <td>{new Date(t.expires_at).toLocaleDateString()}</td>
               <td>{t.last_used_at ? new Date(t.last_used_at).toLocaleString() : "–"}</td>
               <td class="actions">
                 {t.revoked_at ? (
@@ -80,7 +81,7 @@ export function Tokens() {
         </label>
         <label class="field">
           Expires in (days)
-          <input type="number" min="1" value={days} placeholder="never" onInput={(e) => setDays((e.target as HTMLInputElement).value)} />
+          <input type="number" min="1" value={days} placeholder="the maximum" onInput={(e) => setDays((e.target as HTMLInputElement).value)} />
         </label>
         <button type="submit" class="button" style={{ alignSelf: "flex-end" }}>
           Create token

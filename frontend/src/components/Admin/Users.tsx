@@ -31,6 +31,9 @@ export function Users({ users }: { users: Loaded<{ items: UserPublic[] }> }) {
   return (
     <section class="card" aria-labelledby="users-title">
       <h2 id="users-title">Users</h2>
+      <p class="muted" style={{ margin: "0.25rem 0 0.6rem" }}>
+        Deactivating a user, or giving them a new password, signs them out everywhere and revokes their API tokens.
+      </p>
       <Status loading={users.loading && !users.data} error={users.error} />
       <table class="table" aria-label="Users">
         <thead>

@@ -1,0 +1,122 @@
+"""Login throttling that an attacker cannot turn against a user.
+
+Failures are counted under two keys per attempt, in the database so every API process and
+restart sees the same counts:
+
+- the (username, client address) pair: ``login_max_failures`` failures lock that pair out
+  for ``login_lock_seconds``, and each further failure doubles the wait up to
+  ``login_max_lock_seconds``. A success from the pair clears it. Someone hammering an
+  account from one address locks out only themselves: the owner logging in from another
+  address is not affected;
+- the client address alone, over every username: ``login_address_max_failures`` failures
+  lock the address out the same way, so one address cannot guess many accounts slowly each.
+  A success does not clear it (or an attacker would log in to their own account between
+  guesses).
+
+The username is taken as typed and never looked up here: a username nobody has is counted,
+locked and answered exactly like a real one. A locked-out attempt is refused before its
+password is checked, for both. Counts are forgotten ``login_forget_after_s`` after their
+last failure. Client addresses are what the ASGI server reports (behind the production
+proxy, uvicorn's ``--proxy-headers`` makes that the X-Forwarded-For client); an IPv6
+address counts as its /64, the block one subscriber usually holds.
+"""
+
+from __future__ import annotations
+
+import ipaddress
+import math
+from datetime import datetime, timedelta
+
+from sqlalchemy import delete, select
+from sqlalchemy.dialects import postgresql, sqlite
+from sqlalchemy.orm import Session
+
+from backend.core.config import Settings
+from backend.errors import ApiError
+from backend.models import LoginThrottle, utcnow
+
+
+def client_address(host: str | None) -> str:
+    """The address failures are counted under: IPv4 as is, IPv6 by its /64."""
+    if not host:
+        return "unknown"
+    try:
+        ip = ipaddress.ip_address(host)
+    except ValueError:
+        return host[:100]
+    if isinstance(ip, ipaddress.IPv6Address):
+        if ip.ipv4_mapped is not None:
+            return str(ip.ipv4_mapped)
+        return str(ipaddress.ip_network(f"{ip}/64", strict=False))
+    return str(ip)
+
+
+class Attempt:
+    """One login attempt's throttle rows, locked for the attempt (PostgreSQL: FOR UPDATE, so
+    concurrent guesses from one pair are counted one after another; SQLite: the writer lock
+    the login request already holds)."""
+
+    def __init__(self, db: Session, *, username: str, host: str | None, settings: Settings) -> None:
+        address = client_address(host)
+        self.db, self.settings, self.now = db, settings, utcnow()
+        self.pair_key = f"pair:{address}|{username}"[:200]
+        self.address_key = f"addr:{address}"[:200]
+        keys = sorted((self.pair_key, self.address_key))  # one lock order: no deadlocks
+        for key in keys:
+            db.execute(_insert_missing(db, key, self.now))
+        rows = db.scalars(
+            select(LoginThrottle)
+            .where(LoginThrottle.key.in_(keys))
+            .order_by(LoginThrottle.key)
+            .with_for_update()
+        ).all()
+        by_key = {r.key: r for r in rows}
+        self.pair, self.address = by_key[self.pair_key], by_key[self.address_key]
+
+    def refuse_if_locked(self) -> None:
+        """429 with Retry-After while either key is locked out."""
+        until = max((r.blocked_until for r in (self.pair, self.address) if r.blocked_until), default=None)
+        if until is not None and until > self.now:
+            wait = math.ceil((until - self.now).total_seconds())
+            raise ApiError(
+                429,
+                "rate_limited",
+                f"too many failed logins; try again in {wait} s",
+                headers={"Retry-After": str(wait)},
+            )
+
+    def failed(self) -> None:
+        s = self.settings
+        self._count(self.pair, s.login_max_failures)
+        self._count(self.address, s.login_address_max_failures)
+        # Housekeeping: forget keys whose last failure is long past.
+        old = self.now - timedelta(seconds=s.login_forget_after_s)
+        self.db.execute(
+            delete(LoginThrottle).where(
+                LoginThrottle.last_failure_at < old,
+                (LoginThrottle.blocked_until.is_(None)) | (LoginThrottle.blocked_until < self.now),
+            )
+        )
+
+    def succeeded(self) -> None:
+        self.db.delete(self.pair)
+
+    def _count(self, row: LoginThrottle, threshold: int) -> None:
+        s = self.settings
+        if row.last_failure_at < self.now - timedelta(seconds=s.login_forget_after_s):
+            row.failures = 0
+        row.failures += 1
+        row.last_failure_at = self.now
+        if row.failures >= threshold:
+            doublings = min(row.failures - threshold, 32)
+            wait = min(s.login_lock_seconds * 2**doublings, s.login_max_lock_seconds)
+            row.blocked_until = self.now + timedelta(seconds=wait)
+
+
+def _insert_missing(db: Session, key: str, now: datetime):  # type: ignore[no-untyped-def]
+    dialect = postgresql if db.get_bind().dialect.name == "postgresql" else sqlite
+    return (
+        dialect.insert(LoginThrottle)
+        .values(key=key, failures=0, last_failure_at=now)
+        .on_conflict_do_nothing(index_elements=["key"])
+    )

@@ -1,0 +1,174 @@
+"""Login throttling that an attacker cannot turn against a user (backend.services.login_throttle):
+per (username, client address) with doubling waits, a ceiling per address over every username,
+and the same answers and cost for usernames that do not exist. Client addresses are set the
+way the ASGI server reports them (TestClient's ``client``)."""
+
+from __future__ import annotations
+
+import statistics
+import time
+from datetime import timedelta
+from pathlib import Path
+
+import pytest
+from fastapi.testclient import TestClient
+from sqlalchemy import update
+
+from backend.core import security
+from backend.core.config import Settings
+from backend.models import LoginThrottle, utcnow
+from backend.services.login_throttle import client_address
+
+ATTACKER = ("203.0.113.9", 4000)
+OWNER = ("198.51.100.7", 5000)
+
+
+@pytest.fixture
+def settings(database_url: str, tmp_path: Path) -> Settings:
+    return Settings(
+        env="test",
+        data_dir=tmp_path / "var",
+        database_url=database_url,
+        storage_url=str(tmp_path / "storage"),
+        login_max_failures=3,
+        login_lock_seconds=60,
+        login_max_lock_seconds=200,
+        login_address_max_failures=8,
+    )
+
+
+@pytest.fixture
+def client_at(app):  # type: ignore[no-untyped-def]
+    clients: list[TestClient] = []
+
+    def make(address: tuple[str, int]) -> TestClient:
+        c = TestClient(app, base_url="https://testserver", client=address)
+        clients.append(c)
+        return c
+
+    yield make
+    for c in clients:
+        c.close()
+
+
+def login(c: TestClient, username: str, password: str) -> tuple[int, dict[str, object], str | None]:
+    r = c.post("/api/auth/login", json={"username": username, "password": password})
+    return r.status_code, r.json(), r.headers.get("Retry-After")
+
+
+def unlock(db, client: tuple[str, int]) -> None:  # type: ignore[no-untyped-def]
+    """Let the current lock-out of this address run out, as waiting would."""
+    db.execute(
+        update(LoginThrottle)
+        .where(LoginThrottle.key.contains(client_address(client[0])))
+        .values(blocked_until=utcnow() - timedelta(seconds=1))
+    )
+    db.commit()
+
+
+def test_hammering_an_account_locks_out_the_attacker_not_the_owner(client_at, make_user, settings):
+    make_user("ann")
+    attacker, owner = client_at(ATTACKER), client_at(OWNER)
+    for _ in range(settings.login_max_failures):
+        assert login(attacker, "ann", "guess")[0] == 401
+    status, body, retry = login(attacker, "ann", "correct horse")
+    assert status == 429 and retry is not None and int(retry) > 0
+    assert body["error"]["code"] == "rate_limited"  # type: ignore[index]
+    # Meanwhile the owner, from their own address, logs in.
+    assert login(owner, "ann", "correct horse")[0] == 200
+    # ... and the attacker is still locked out.
+    assert login(attacker, "ann", "correct horse")[0] == 429
+
+
+def test_each_further_failure_doubles_the_wait_up_to_the_maximum(client_at, make_user, settings, db):
+    make_user("ann")
+    attacker = client_at(ATTACKER)
+    for _ in range(settings.login_max_failures - 1):
+        assert login(attacker, "ann", "guess")[0] == 401
+    waits = []
+    for _ in range(4):
+        assert login(attacker, "ann", "guess")[0] == 401  # the failure that (re)locks
+        status, _, retry = login(attacker, "ann", "guess")
+        assert status == 429
+        waits.append(int(retry or 0))
+        unlock(db, ATTACKER)
+    expected = [60, 120, 200, 200]  # doubling, then the 200 s cap
+    assert all(e - 5 < w <= e for w, e in zip(waits, expected, strict=True)), waits
+
+
+def test_a_success_clears_the_count_of_its_own_pair(client_at, make_user, settings):
+    make_user("ann")
+    c = client_at(ATTACKER)
+    for _ in range(2):
+        for _ in range(settings.login_max_failures - 1):
+            assert login(c, "ann", "typo")[0] == 401
+        assert login(c, "ann", "correct horse")[0] == 200
+
+
+def test_one_address_guessing_many_usernames_hits_the_address_ceiling(client_at, make_user, settings):
+    make_user("ann")
+    attacker, owner = client_at(ATTACKER), client_at(OWNER)
+    # One guess per username: no (username, address) pair is ever locked.
+    for k in range(settings.login_address_max_failures):
+        assert login(attacker, f"user{k}", "guess")[0] == 401
+    status, _, retry = login(attacker, "ann", "correct horse")
+    assert status == 429 and int(retry or 0) > 0
+    assert login(owner, "ann", "correct horse")[0] == 200
+
+
+def test_unknown_usernames_get_the_same_answers_as_known_ones(client_at, make_user, settings):
+    make_user("ann")
+    known, unknown = client_at(ATTACKER), client_at(OWNER)
+    answers = []
+    for _ in range(settings.login_max_failures + 2):
+        a, b = login(known, "ann", "guess"), login(unknown, "nobody", "guess")
+        assert a[0] == b[0] and a[1]["error"]["code"] == b[1]["error"]["code"]  # type: ignore[index]
+        # The same wait, give or take the second between the two requests.
+        assert (a[2] is None) == (b[2] is None) and abs(int(a[2] or 0) - int(b[2] or 0)) <= 2
+        answers.append(a[0])
+    assert answers == [401] * settings.login_max_failures + [429, 429]
+
+
+def test_unknown_and_login_less_usernames_cost_one_argon2_verification_like_known_ones(
+    client_at, make_user, monkeypatch, db
+):
+    from backend.services.drives import annotator_user
+
+    make_user("ann")
+    annotator_user(db, "imported-labeler")  # an account with no usable password hash
+    db.commit()
+    verified: list[str] = []
+    real = security._hasher
+
+    class CountingHasher:  # a spy: the real argon2 runs
+        def verify(self, hash_: str, password: str) -> bool:
+            verified.append(hash_)
+            return real.verify(hash_, password)
+
+    monkeypatch.setattr(security, "_hasher", CountingHasher())
+    c = client_at(ATTACKER)
+    for username in ("ann", "nobody", "imported-labeler"):
+        verified.clear()
+        assert login(c, username, "guess")[0] == 401
+        assert len(verified) == 1 and verified[0].startswith("$argon2"), username
+
+
+def test_an_unknown_username_takes_as_long_as_a_known_one(client_at, make_user):
+    # Without the dummy hash an unknown username answered ~50x faster; the bound is loose
+    # so that a busy machine cannot fail it.
+    make_user("ann")
+    known, unknown = client_at(ATTACKER), client_at(OWNER)
+    times: dict[str, list[float]] = {"ann": [], "nobody": []}
+    for k in range(3):  # each a failure that checks the password (the third then locks)
+        for name, c in (("ann", known), ("nobody", unknown))[:: 1 if k % 2 else -1]:
+            start = time.perf_counter()
+            assert login(c, name, "guess")[0] == 401
+            times[name].append(time.perf_counter() - start)
+    assert statistics.median(times["nobody"]) > 0.3 * statistics.median(times["ann"])
+
+
+def test_ipv6_clients_are_counted_by_their_slash_64():
+    assert client_address("2001:db8:1:2::1") == client_address("2001:db8:1:2:ffff::9") == "2001:db8:1:2::/64"
+    assert client_address("2001:db8:1:3::1") != client_address("2001:db8:1:2::1")
+    assert client_address("::ffff:203.0.113.9") == "203.0.113.9"
+    assert client_address("203.0.113.9") == "203.0.113.9"
