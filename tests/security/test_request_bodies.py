@@ -358,3 +358,11 @@ def test_every_route_has_a_policy_and_the_upload_routes_take_files(small):
     assert policies[("POST", "/api/drives/{drive_id}/labels/import")].takes_files
     public = {key for key in documented if not policies[key].needs_login}
     assert public == {("POST", "/api/auth/login"), ("GET", "/api/health")}
+
+
+def test_small_and_large_anonymous_json_bodies_get_the_same_401(small):
+    client, _, _ = small
+    tiny = client.post("/api/projects", json={"name": "x"})  # read, then refused by the route
+    large = client.post("/api/projects", json={"name": "x" * 100_000})  # refused unread
+    assert tiny.status_code == large.status_code == 401
+    assert tiny.json()["error"]["message"] == large.json()["error"]["message"]
