@@ -39,7 +39,7 @@ def reset_password(
     username: str = typer.Argument("admin"),
     password: str = typer.Option(None, help="default: generate and print one"),
 ) -> None:
-    """Set a new password (and log out every browser of that user)."""
+    """Set a new password (and log out every browser and revoke every API token of that user)."""
     from sqlalchemy import select
 
     from backend.core.security import generate_password

@@ -211,3 +211,24 @@ def test_a_token_from_before_the_limit_expires_the_maximum_after_it_was_made(log
     row.created_at = utcnow() - timedelta(days=91)
     db.commit()
     assert client.get("/api/auth/me", headers=bearer).status_code == 401
+
+
+def test_backseat_admin_reset_password_revokes_the_users_tokens(login, client, settings, monkeypatch):
+    from typer.testing import CliRunner
+
+    from backend.core.config import get_settings
+    from backend.db import get_engine
+    from backseat.commands.admin import app as admin_cli
+
+    bearer = _token_of(login("ann"))
+    monkeypatch.setenv("BACKSEAT_DATABASE_URL", settings.database_url)
+    monkeypatch.setenv("BACKSEAT_DATA_DIR", str(settings.data_dir))
+    get_settings.cache_clear()
+    get_engine.cache_clear()
+    try:
+        r = CliRunner().invoke(admin_cli, ["reset-password", "ann", "--password", "from the console"])
+        assert r.exit_code == 0, r.output
+    finally:
+        get_engine().dispose()
+        get_settings.cache_clear()
+    assert client.get("/api/auth/me", headers=bearer).status_code == 401
