@@ -53,6 +53,16 @@ def disk_full(exc: BaseException) -> ApiError | None:
     return None
 
 
+def database_unavailable() -> ApiError:
+    """The database is down or locked, or every pooled connection is busy: retry shortly."""
+    return ApiError(
+        503,
+        "database_unavailable",
+        "the database is unavailable; retry shortly",
+        headers={"Retry-After": "5"},
+    )
+
+
 def error_body(code: str, message: str, details: list[dict[str, Any]] | None = None) -> dict[str, Any]:
     return {"error": {"code": code, "message": message, "details": details or []}}
 
@@ -115,8 +125,5 @@ def install_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(OperationalError)
     async def _db_down(_req: Request, exc: Exception) -> JSONResponse:
         # The database is unreachable or locked: tell the client to retry rather than a bare 500.
-        return JSONResponse(
-            error_body("database_unavailable", "the database is unavailable; retry shortly"),
-            503,
-            headers={"Retry-After": "5"},
-        )
+        down = database_unavailable()
+        return JSONResponse(error_body(down.code, down.message), down.status, headers=down.headers)

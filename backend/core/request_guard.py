@@ -30,12 +30,14 @@ from typing import Any
 
 import anyio.to_thread
 from fastapi import params
+from sqlalchemy.exc import OperationalError
+from sqlalchemy.exc import TimeoutError as PoolTimeout
 from starlette.datastructures import Headers
 from starlette.exceptions import HTTPException
 from starlette.routing import Match
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from backend.errors import ApiError, error_body
+from backend.errors import ApiError, database_unavailable, error_body
 
 
 @dataclass(frozen=True)
@@ -196,11 +198,14 @@ def _check_credentials(app: Any, scope: Scope, headers: Headers) -> ApiError | N
     from backend.services import users
 
     request = Request(scope)
-    with session_factory(app.state.engine, write=False)() as db:
-        try:
+    try:
+        with session_factory(app.state.engine, write=False)() as db:
             users.user_for_credentials(db, **credentials_of(request), settings=app.state.settings)
-        except ApiError as e:
-            return e
+    except ApiError as e:
+        return e
+    except (OperationalError, PoolTimeout):
+        # Outside the app's exception handlers here: answer what they would.
+        return database_unavailable()
     return None
 
 

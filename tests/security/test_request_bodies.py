@@ -366,3 +366,23 @@ def test_small_and_large_anonymous_json_bodies_get_the_same_401(small):
     large = client.post("/api/projects", json={"name": "x" * 100_000})  # refused unread
     assert tiny.status_code == large.status_code == 401
     assert tiny.json()["error"]["message"] == large.json()["error"]["message"]
+
+
+def test_a_database_outage_during_the_early_check_is_a_503_not_a_500(small, tmp_path):
+    from backend.db import make_engine
+
+    client, auth, _ = small
+    app = client.app
+    working = app.state.engine
+    app.state.engine = make_engine(f"sqlite:///{tmp_path / 'missing' / 'db.sqlite'}")  # cannot be opened
+    try:
+        r = client.post(
+            "/api/projects/1/drives",
+            content=_stream(128 * 1024),
+            headers={**auth, "Content-Type": f"multipart/form-data; boundary={BOUNDARY}"},
+        )
+    finally:
+        app.state.engine.dispose()
+        app.state.engine = working
+    assert r.status_code == 503 and r.headers["Retry-After"]
+    assert r.json()["error"]["code"] == "database_unavailable"
