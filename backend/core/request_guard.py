@@ -123,7 +123,7 @@ class RequestGuard:
         limit = settings.max_upload_bytes if policy.takes_files else settings.max_body_bytes
         small = not chunked and not policy.takes_files and _int(declared) <= PRECHECK_ABOVE_BYTES
         if policy.needs_login and not small:
-            refusal = await anyio.to_thread.run_sync(_check_credentials, fastapi_app, scope, headers)
+            refusal = await anyio.to_thread.run_sync(_check_credentials, fastapi_app, scope)
             if refusal is not None:
                 await _respond(
                     send, refusal.status, error_body(refusal.code, refusal.message), refusal.headers
@@ -189,7 +189,7 @@ def _int(value: str | None) -> int:
         return -1
 
 
-def _check_credentials(app: Any, scope: Scope, headers: Headers) -> ApiError | None:
+def _check_credentials(app: Any, scope: Scope) -> ApiError | None:
     """The refusal the route's own dependency would give these credentials, or None."""
     from starlette.requests import Request
 
