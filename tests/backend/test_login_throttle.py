@@ -172,3 +172,20 @@ def test_ipv6_clients_are_counted_by_their_slash_64():
     assert client_address("2001:db8:1:3::1") != client_address("2001:db8:1:2::1")
     assert client_address("::ffff:203.0.113.9") == "203.0.113.9"
     assert client_address("203.0.113.9") == "203.0.113.9"
+
+
+def test_concurrent_guesses_from_one_client_get_no_more_tries_than_sequential_ones(app, make_user, settings):
+    from concurrent.futures import ThreadPoolExecutor
+
+    make_user("ann")
+    clients = [TestClient(app, base_url="https://testserver", client=ATTACKER) for _ in range(8)]
+    try:
+        with ThreadPoolExecutor(len(clients)) as pool:
+            statuses = sorted(pool.map(lambda c: login(c, "ann", "guess")[0], clients))
+    finally:
+        for c in clients:
+            c.close()
+    # The attempts are counted one after another (PostgreSQL: the throttle rows are locked).
+    assert statuses == [401] * settings.login_max_failures + [429] * (
+        len(clients) - settings.login_max_failures
+    )
