@@ -54,7 +54,7 @@ def fuzz_target(tmp_path_factory):
         admin = users.create_user(db, username="fuzzer", password="long password", role=Role.admin)
         users.create_user(db, username="ann", password="long password", role=Role.annotator)
         token, _ = users.create_api_token(db, user=admin, name="fuzz", expires_in_days=1)
-        seed_demo(db)
+        seed_demo(db, seconds=3.0)  # short drives: the same rows and routes, a fraction of the set-up
     yield schemathesis.openapi.from_asgi("/api/openapi.json", app), {"Authorization": f"Bearer {token}"}
     app.state.engine.dispose()
 
