@@ -47,6 +47,7 @@ from backseat.evaluate import EvaluationResult, evaluate  # noqa: E402
 from backseat.feedback import compute_feedback, feedback_summary  # noqa: E402
 from backseat.losses import BEHAVIORAL_CLONING  # noqa: E402
 from backseat.policy import Policy  # noqa: E402
+from backseat.sim.conditions import CONDITIONS  # noqa: E402
 from backseat.sim.demonstrators import OptimalDriver, make_driver, optimal_theta  # noqa: E402
 from backseat.sim.env import LaneFollowEnv, make_track  # noqa: E402
 from backseat.sim.labeler import Annotator  # noqa: E402
@@ -136,8 +137,12 @@ class Mode:
     """Sweep lr for the authors' experiment too (else reuse the synthetic experiment's)."""
     authors_test_trials: int = 0
     """Trials on procedural test tracks for the authors' models (generalization)."""
-    authors_same_steps: bool = True
-    """Give the authors' models the synthetic experiment's optimizer steps (else 5 epochs)."""
+    patience: int | None = 4
+    """Early stopping: validations without improvement before a run stops (best weights kept)."""
+    conditions: tuple[str, ...] = ()
+    """Covariate-shift test conditions (backseat.sim.conditions) every final model also meets."""
+    condition_trials: int = 8
+    condition_cap_s: float = 60.0
 
 
 ALL = tuple(VARIANTS)
@@ -160,23 +165,32 @@ MODES = {
         authors_rows=300,
         authors_optimal_s=20.0,
         authors_test_trials=1,
+        conditions=("off-centre",),
+        condition_trials=1,
+        condition_cap_s=3.0,
     ),
     "standard": Mode(
         "standard",
-        scale=1 / 3,
-        segment_s=40.0,
-        variants=("scalar", "bc", "bc_optimal"),
-        lrs=(3e-4, 1e-3, 3e-3, 1e-2),
+        scale=1 / 6,
+        segment_s=60.0,
+        variants=ALL,
+        lrs=(1e-3, 3e-3),
         seeds=(0, 1, 2),
+        epochs=30,
         batch_size=32,
-        max_steps=150,
+        max_steps=800,
         tune_trials=4,
-        tune_cap_s=30.0,
-        test_trials=12,
-        cap_s=45.0,
-        unity_trials=3,
-        unity_cap_s=90.0,
-        authors_optimal_s=400.0,
+        tune_cap_s=60.0,
+        test_trials=16,
+        cap_s=120.0,
+        unity_trials=4,
+        unity_cap_s=120.0,
+        authors_optimal_s=300.0,
+        authors_variants=("scalar", "bc", "bc_optimal", "corrected"),
+        authors_test_trials=8,
+        conditions=("off-centre", "steering-bias", "latency", "gusts"),
+        condition_trials=8,
+        condition_cap_s=60.0,
     ),
     "full": Mode(
         "full",
@@ -194,7 +208,9 @@ MODES = {
         authors_variants=ALL[:6],
         authors_sweep=True,
         authors_test_trials=12,
-        authors_same_steps=False,
+        conditions=("off-centre", "steering-bias", "latency", "gusts"),
+        condition_trials=16,
+        condition_cap_s=120.0,
     ),
 }
 
@@ -448,28 +464,6 @@ def datasets(parts: list[Part], names: set[str]) -> dict[str, tuple[FeedbackData
 
 
 # ---- training and evaluation -----------------------------------------------------------------
-class BenchTrainer(Trainer):
-    """On CUDA: bf16 autocast and channels_last (the core's Trainer is device-agnostic)."""
-
-    def __init__(self, *a: Any, **kw: Any) -> None:
-        super().__init__(*a, **kw)
-        if self.device.type == "cuda":
-            self.net = self.net.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
-
-    def _to_device(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        out = super()._to_device(batch)
-        if self.device.type == "cuda":
-            out["image"] = out["image"].contiguous(memory_format=torch.channels_last)
-        return out
-
-    def compute_loss(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
-        if self.device.type != "cuda":
-            return super().compute_loss(batch)
-        with torch.autocast("cuda", dtype=torch.bfloat16):
-            loss, pred = super().compute_loss(batch)
-        return loss.float(), pred.float()
-
-
 def train_run(
     variant: str,
     lr: float,
@@ -477,21 +471,22 @@ def train_run(
     data: dict[str, tuple[FeedbackDataset, FeedbackDataset]],
     mode: Mode,
     device: str,
-    target_steps: int,
-) -> tuple[BenchTrainer, dict[str, Any]]:
+) -> tuple[Trainer, dict[str, Any]]:
+    """One model, trained as the workers train it: the core Trainer, until the validation loss
+    stops improving (``mode.patience``) or ``mode.max_steps``, ending with its best weights."""
     v = VARIANTS[variant]
     tr, va = data[v.data]
-    spe = max(1, math.ceil(len(tr) / mode.batch_size))
     cfg = TrainConfig(
         **v.train,
         lr=lr,
         seed=seed,
         batch_size=mode.batch_size,
-        epochs=max(1, math.ceil(target_steps / spe)),
-        max_steps=target_steps,
+        epochs=mode.epochs,
+        max_steps=mode.max_steps,
+        patience=mode.patience,
         device=device,
     )
-    trainer = BenchTrainer(cfg, tr, va)
+    trainer = Trainer(cfg, tr, va)
     bar = tqdm(
         total=trainer.total_steps,
         desc=f"train {variant} lr={lr:g} seed={seed}",
@@ -499,30 +494,31 @@ def train_run(
         mininterval=10,
         file=sys.stderr,
     )
-    rates: list[float] = []
 
     def progress(p: Any) -> None:
         if p.kind == "step":
             bar.update(1)
-            if p.samples_per_s:
-                rates.append(p.samples_per_s)
 
     t0 = time.perf_counter()
     res = trainer.fit(progress=progress)
     bar.close()
     wall = time.perf_counter() - t0
-    last = res.history[-1] if res.history else {}
+    best = next(
+        (r for r in res.history if r.get("step") == res.best_step), res.history[-1] if res.history else {}
+    )
     rec = {
         "variant": variant,
         "lr": lr,
         "seed": seed,
         "steps": res.step,
+        "best_step": res.best_step,
+        "stopped_early": res.stopped_early,
         "train_s": round(wall, 1),
         "samples_per_s": round(res.step * mode.batch_size / max(wall, 1e-9), 1),
         "train_examples": len(tr),
         "val_frames": va.n_frames,
-        "val_loss": last.get("val_loss"),
-        "cloning_error_deg": last.get("cloning_error_deg"),
+        "val_loss": best.get("val_loss"),
+        "cloning_error_deg": best.get("cloning_error_deg"),
         "history": res.history,
     }
     return trainer, rec
@@ -571,6 +567,8 @@ def summarize_eval(res: EvaluationResult, reneg_track: Track | None) -> dict[str
 def run_eval(
     policy: Any, where: str, trials: int, seed: int, cap: float, reneg_track: Track | None
 ) -> dict[str, Any]:
+    """``where``: 'reneg-unity', the test preset, or '<preset>@<condition>' (a covariate-shift
+    condition of backseat.sim.conditions on the test preset's tracks)."""
     if where == "reneg-unity":
         res = evaluate(
             policy,
@@ -579,7 +577,11 @@ def run_eval(
             seed=seed,
         )
     else:
-        res = evaluate(policy, trials=trials, seed=seed, track=TEST_PRESET, split="eval", time_limit_s=cap)
+        preset, _, condition = where.partition("@")
+        extra = {"disturbances": CONDITIONS[condition].disturbances} if condition else {}
+        res = evaluate(
+            policy, trials=trials, seed=seed, track=preset, split="eval", time_limit_s=cap, **extra
+        )
     return summarize_eval(res, reneg_track)
 
 
@@ -613,13 +615,7 @@ def run_experiment(
     exp["datasets"] = {
         k: {"train_examples": len(tr), "val_frames": va.n_frames} for k, (tr, va) in data.items()
     }
-    n_all = len(data["all"][0]) if "all" in data else max(len(tr) for tr, _ in data.values())
-    target = mode.epochs * math.ceil(n_all / mode.batch_size)
-    if mode.max_steps is not None:
-        target = min(target, mode.max_steps)
-    if name == "authors" and mode.authors_same_steps and "synthetic" in state.doc["experiments"]:
-        target = int(state.exp("synthetic").get("optimizer_steps") or target)
-    exp["optimizer_steps"] = target
+    exp["optimizer_steps"] = mode.max_steps  # a cap: each run stops when its validation loss does
     state.save()
     tune_where = test_where[0][0] if name == "authors" else "tune"
     lrs = mode.lrs if sweep and lr_source is None else None
@@ -631,7 +627,7 @@ def run_experiment(
             continue
         scores = {}
         for lr in lrs:
-            trainer, rec = train_run(v, lr, mode.seeds[0], data, mode, device, target)
+            trainer, rec = train_run(v, lr, mode.seeds[0], data, mode, device)
             if tune_where == "tune":
                 ev = run_eval(
                     make_policy(trainer),
@@ -672,7 +668,7 @@ def run_experiment(
             key = f"{v}/{lr}/{seed}"
             trainer_or_none = _KEEP.pop(key, None)
             if trainer_or_none is None:
-                trainer, rec = train_run(v, lr, seed, data, mode, device, target)
+                trainer, rec = train_run(v, lr, seed, data, mode, device)
                 rec["phase"] = "final"
                 exp["runs"].append(rec)
             else:
@@ -690,7 +686,7 @@ def run_experiment(
             state.save()
 
 
-_KEEP: dict[str, BenchTrainer] = {}
+_KEEP: dict[str, Trainer] = {}
 
 
 class UnderCorrecting:
@@ -766,7 +762,7 @@ def aggregate(exp: dict[str, Any], variant: str, where: str) -> dict[str, Any] |
         "time_trial_std": float(times.std()),
         "time_seed_min": float(min(per_seed)),
         "time_seed_max": float(max(per_seed)),
-        "lasted_cap_share": None,
+        "lasted_cap_share": None,  # set by the report, which knows the cap
         "mean_abs_lateral_m": mean("mean_abs_lateral_m"),
         "smoothness": mean("smoothness"),
         "saturated_share": mean("saturated_share"),
@@ -800,6 +796,12 @@ def _fmt(v: Any, nd: int = 1) -> str:
     if v is None or (isinstance(v, float) and not math.isfinite(v)):
         return "–"
     return f"{v:.{nd}f}"
+
+
+def _cap(mode: dict[str, Any], where: str) -> float:
+    if "@" in where:
+        return float(mode["condition_cap_s"])
+    return float(mode["cap_s"] if where == TEST_PRESET else mode["unity_cap_s"])
 
 
 def write_report(out: Path, doc: dict[str, Any]) -> None:
@@ -865,15 +867,28 @@ def write_report(out: Path, doc: dict[str, Any]) -> None:
                 )
             lines += [
                 "",
-                f"Optimizer steps per model: {exp.get('optimizer_steps')} (equal for every "
-                "variant; a smaller data set gets more epochs).",
+                f"Each model trains until its validation loss stops improving (patience "
+                f"{mode.get('patience')} epochs, best weights kept), at most {mode['epochs']} epochs or "
+                f"{exp.get('optimizer_steps')} optimizer steps.",
                 "",
             ]
-        wheres = [w for w in (TEST_PRESET, "reneg-unity") if any(w in r.get("test", {}) for r in exp["runs"])]
+        places = list(dict.fromkeys(w for r in exp["runs"] for w in r.get("test", {})))
+        wheres = [w for w in (TEST_PRESET, "reneg-unity") if w in places] + [w for w in places if "@" in w]
+        by_where: dict[str, dict[str, dict[str, Any]]] = {}
         for where in wheres:
             aggs = [a for v in VARIANTS if (a := aggregate(exp, v, where)) is not None]
             if not aggs:
                 continue
+            cap = _cap(mode, where)
+            for a in aggs:
+                times = [
+                    t["time_lasted_s"]
+                    for r in exp["runs"]
+                    if r["variant"] == a["variant"] and r["lr"] == a["lr"] and where in r.get("test", {})
+                    for t in r["test"][where]["trials"]
+                ]
+                a["lasted_cap_share"] = float(np.mean([t >= cap - 1e-6 for t in times])) if times else None
+            by_where[where] = {a["variant"]: a for a in aggs}
             paper_col = (
                 name == "synthetic" and where == TEST_PRESET or name == "authors" and where == "reneg-unity"
             )
@@ -881,9 +896,9 @@ def write_report(out: Path, doc: dict[str, Any]) -> None:
                 f"### Test on {where}",
                 "",
                 "| model | lr | seeds × trials | time lasted (s): mean ± std over trials | min–max over "
-                "seeds | paper (s) | mean abs lateral (m) | smoothness (mean abs dθ) | saturated | "
-                "cloning err (deg) | failures |",
-                "|---|---|---|---|---|---|---|---|---|---|---|",
+                "seeds | at the cap | paper (s) | mean abs lateral (m) | smoothness (mean abs dθ) | "
+                "saturated | cloning err (deg) | failures |",
+                "|---|---|---|---|---|---|---|---|---|---|---|---|",
             ]
             for a in aggs:
                 paper = PAPER.get(a["variant"]) if paper_col else None
@@ -894,22 +909,33 @@ def write_report(out: Path, doc: dict[str, Any]) -> None:
                     f"| {VARIANTS[a['variant']].label} | {a['lr']:g} | "
                     f"{a['seeds']} × {a['trials'] // a['seeds']} "
                     f"| {a['time_mean']:.1f} ± {a['time_trial_std']:.1f} | {a['time_seed_min']:.1f}–"
-                    f"{a['time_seed_max']:.1f} | {_fmt(paper)} | {a['mean_abs_lateral_m']:.2f} | "
+                    f"{a['time_seed_max']:.1f} | {_fmt(a['lasted_cap_share'] * 100, 0)}% | {_fmt(paper)} | "
+                    f"{a['mean_abs_lateral_m']:.2f} | "
                     f"{a['smoothness']:.3f} | {a['saturated_share']:.1%} | {_fmt(a['cloning_error_deg'])} | "
                     f"{fails} |"
                 )
             lines.append("")
-            by = {a["variant"]: a for a in aggs}
+            by = by_where[where]
             for other in ("bc", "bc_optimal"):
-                if "scalar" in by and other in by and by[other]["per_trial_time"]:
-                    p = paired(by["scalar"], by[other])
-                    lines.append(
-                        f"- Scalar − {VARIANTS[other].label}, paired by test trial: "
-                        f"{p['mean_diff_s']:+.1f} s (95% bootstrap CI {p['ci95_lo']:+.1f} to "
-                        f"{p['ci95_hi']:+.1f}); scalar longer on {p['wins']}, shorter on "
-                        f"{p['losses']}, equal on {p['ties']} trials."
+                if other not in by or not by[other]["per_trial_time"]:
+                    continue
+                lines += [
+                    "",
+                    f"Paired against {VARIANTS[other].label} (by test trial, seeds averaged first):",
+                    "",
+                ]
+                for v, a in by.items():
+                    if v == other or len(a["per_trial_time"]) != len(by[other]["per_trial_time"]):
+                        continue
+                    p = paired(a, by[other])
+                    ratio = (
+                        a["time_mean"] / by[other]["time_mean"] if by[other]["time_mean"] else float("nan")
                     )
-            cap = mode["cap_s"] if where == TEST_PRESET else mode["unity_cap_s"]
+                    lines.append(
+                        f"- {VARIANTS[v].label} − {VARIANTS[other].label}: {p['mean_diff_s']:+.1f} s "
+                        f"({ratio:.2f}×; 95% bootstrap CI {p['ci95_lo']:+.1f} to {p['ci95_hi']:+.1f}); "
+                        f"longer on {p['wins']}, shorter on {p['losses']}, equal on {p['ties']} trials."
+                    )
             chart = f"{name}-{where}.png"
             ref_lines: list[tuple[float, str]] = [(cap, f"episode cap {cap:g} s")]
             bar_chart(
@@ -926,6 +952,33 @@ def write_report(out: Path, doc: dict[str, Any]) -> None:
                 f"seed, disturbances on; bars are not comparable with the paper's Unity seconds",
             )
             lines += ["", f"![{name} {where}]({chart})", ""]
+        conds = [w for w in by_where if "@" in w]
+        if conds:
+            base = by_where.get(TEST_PRESET, {})
+            lines += [
+                "### Every model on every test condition (mean time lasted, s; cap "
+                f"{mode['condition_cap_s']:g} s; the paper's ordering is scalar > BC)",
+                "",
+                "| model | " + " | ".join([TEST_PRESET] + [w.split("@")[1] for w in conds]) + " |",
+                "|---|" + "---|" * (len(conds) + 1),
+            ]
+            for v in VARIANTS:
+                cells = [_fmt(base[v]["time_mean"]) if v in base else "–"]
+                cells += [_fmt(by_where[w][v]["time_mean"]) if v in by_where[w] else "–" for w in conds]
+                lines.append(f"| {VARIANTS[v].label} | " + " | ".join(cells) + " |")
+            lines.append("")
+            for w in [TEST_PRESET, *conds]:
+                b = by_where.get(w, {})
+                if "scalar" in b and "bc" in b and b["bc"]["time_mean"]:
+                    order = (
+                        "scalar > BC (the paper's)"
+                        if b["scalar"]["time_mean"] > b["bc"]["time_mean"]
+                        else "BC ≥ scalar"
+                    )
+                    lines.append(
+                        f"- {w}: {order}, scalar/BC = {b['scalar']['time_mean'] / b['bc']['time_mean']:.2f}×"
+                    )
+            lines.append("")
         sweep = [r for r in exp["runs"] if "tune" in r]
         if sweep:
             lines += [
@@ -1145,7 +1198,14 @@ def main(argv: list[str] | None = None) -> int:
             state,
             device,
             sweep=True,
-            test_where=[(TEST_PRESET, mode.test_trials, mode.cap_s), *unity],
+            test_where=[
+                (TEST_PRESET, mode.test_trials, mode.cap_s),
+                *unity,
+                *[
+                    (f"{TEST_PRESET}@{c}", mode.condition_trials, mode.condition_cap_s)
+                    for c in mode.conditions
+                ],
+            ],
             reneg_track=reneg_track,
             log=log,
             lr_source=lr_source,

@@ -50,6 +50,14 @@ class Disturbances:
     """Stationary relative std of the speed around its nominal value (Ornstein–Uhlenbeck)."""
     speed_tau_s: float = 5.0
     """Correlation time of the speed variation."""
+    steer_bias: float = 0.0
+    """Constant offset added to every steering command (fraction of θ_max): a misaligned rack."""
+    command_delay_s: float = 0.0
+    """Pure delay between the policy's command and the actuator (rounded to whole steps)."""
+    start_lateral_m: float | None = None
+    """Start this far off the centre line (side drawn per trial) instead of within ±0.5 m."""
+    start_heading_deg: float | None = None
+    """Start this many degrees off the road's direction (side drawn per trial) instead of ±3°."""
 
     @classmethod
     def none(cls) -> Disturbances:
@@ -231,11 +239,21 @@ class LaneFollowEnv(gym.Env):
         assert self.track is not None
         length = self.track.length
         s0 = float(options["start_s"]) if "start_s" in options else float(rng.uniform(0, length))
-        lat = float(options.get("lateral", rng.uniform(-0.5, 0.5)))
-        dh = float(options.get("heading", rng.uniform(-1, 1) * math.radians(3)))
+        d = self.disturbances
+        # the same draws in every case, so a start option changes nothing else of the episode
+        u_lat, u_head = float(rng.uniform(-0.5, 0.5)), float(rng.uniform(-1, 1))
+        lat = u_lat if d.start_lateral_m is None else math.copysign(d.start_lateral_m, u_lat)
+        dh = (
+            u_head * math.radians(3)
+            if d.start_heading_deg is None
+            else math.copysign(math.radians(d.start_heading_deg), u_head)
+        )
+        lat = float(options.get("lateral", lat))
+        dh = float(options.get("heading", dh))
         x, y, h = self.track.point_at(s0, lat)
         self.car = CarState(x=x, y=y, yaw=h + dh, speed=self.nominal_speed, theta=0.0)
         self._cmd = 0.0
+        self._delayed = deque([0.0] * int(round(d.command_delay_s * self.fps)))
         self._gust = 0.0
         self._speed_dev = 0.0
         self._t = 0.0
@@ -251,7 +269,10 @@ class LaneFollowEnv(gym.Env):
         assert self.track is not None, "call reset() first"
         a = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0], -1.0, 1.0))
         d, dt, rng = self.disturbances, self.dt, self.np_random
-        cmd = a + (d.steer_noise * float(rng.standard_normal()) if d.steer_noise > 0 else 0.0)
+        cmd = a + d.steer_bias + (d.steer_noise * float(rng.standard_normal()) if d.steer_noise > 0 else 0.0)
+        if self._delayed:
+            self._delayed.append(cmd)
+            cmd = self._delayed.popleft()
         if d.actuator_lag_s > 0:
             self._cmd += (1 - math.exp(-dt / d.actuator_lag_s)) * (cmd - self._cmd)
         else:
@@ -306,6 +327,7 @@ class LaneFollowEnv(gym.Env):
         x, y, h = self.track.point_at(self._s, 0.0)
         self.car = CarState(x=x, y=y, yaw=h, speed=self.car.speed, theta=0.0)
         self._cmd = 0.0
+        self._delayed = deque([0.0] * int(round(self.disturbances.command_delay_s * self.fps)))
         self._gust = 0.0
         self._hint, self._s, self._lateral, self._wheels_off = self._project_car()
         self._reason = None
