@@ -232,10 +232,23 @@ class TrainingNetPublic(BaseModel):
     why: str
 
 
+class TrainingFieldPublic(BaseModel):
+    name: str
+    description: str
+    kind: Literal["number", "integer", "boolean", "text", "list"]
+    default: Any = None
+    optional: bool = Field(description="empty means 'none' / the default rule in the description")
+    minimum: float | None = None
+    exclusive_minimum: float | None = None
+    maximum: float | None = None
+
+
 class TrainingOptionsPublic(BaseModel):
-    """What the job form offers: presets, losses with their hyperparameters, networks, tracks."""
+    """What the job form offers: presets, losses with their hyperparameters, networks, tracks,
+    and every TrainJobConfig field with its help text, default and bounds."""
 
     presets: list[TrainingPresetPublic]
+    fields: list[TrainingFieldPublic]
     losses: list[TrainingLossPublic]
     nets: list[TrainingNetPublic]
     tracks: list[str]

@@ -5,19 +5,52 @@ the web without a second list."""
 
 from __future__ import annotations
 
+import dataclasses
+
 from fastapi import APIRouter
 
 from backend.api.deps import CurrentUser
 from backend.schemas import (
     TRACKS,
+    TrainingFieldPublic,
     TrainingLossPublic,
     TrainingNetPublic,
     TrainingOptionsPublic,
     TrainingPresetPublic,
 )
 from backseat import losses, nets, presets
+from backseat.train import JOB_FIELDS, TrainConfig
 
 router = APIRouter(tags=["jobs"])
+
+
+def _kind(annotation: str) -> str:
+    for word, kind in (("bool", "boolean"), ("list", "list"), ("int", "integer"), ("float", "number")):
+        if word in annotation:
+            return kind
+    return "text"
+
+
+def _fields() -> list[TrainingFieldPublic]:
+    out = []
+    for f in dataclasses.fields(TrainConfig):
+        if f.name not in JOB_FIELDS:
+            continue
+        ann = str(f.type)
+        default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
+        out.append(
+            TrainingFieldPublic(
+                name=f.name,
+                description=f.metadata["doc"],
+                kind=_kind(ann),  # type: ignore[arg-type]
+                default=default,
+                optional="None" in ann,
+                minimum=f.metadata.get("ge"),
+                exclusive_minimum=f.metadata.get("gt"),
+                maximum=f.metadata.get("le"),
+            )
+        )
+    return out
 
 
 @router.get("/training-options", response_model=TrainingOptionsPublic)
@@ -50,6 +83,7 @@ def training_options(_: CurrentUser) -> TrainingOptionsPublic:
                 hyperparams=list(losses.FNET_HYPERPARAMS),
             )
         ],
+        fields=_fields(),
         nets=[TrainingNetPublic(name=n, default_lr=d.lr, why=d.why) for n, d in nets.NET_DEFAULTS.items()],
         tracks=list(TRACKS),
     )

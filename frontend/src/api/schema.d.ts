@@ -2942,6 +2942,31 @@ export interface components {
              */
             weighted_w_max: number;
         };
+        /** TrainingFieldPublic */
+        TrainingFieldPublic: {
+            /** Default */
+            default?: unknown;
+            /** Description */
+            description: string;
+            /** Exclusive Minimum */
+            exclusive_minimum?: number | null;
+            /**
+             * Kind
+             * @enum {string}
+             */
+            kind: "number" | "integer" | "boolean" | "text" | "list";
+            /** Maximum */
+            maximum?: number | null;
+            /** Minimum */
+            minimum?: number | null;
+            /** Name */
+            name: string;
+            /**
+             * Optional
+             * @description empty means 'none' / the default rule in the description
+             */
+            optional: boolean;
+        };
         /** TrainingLossPublic */
         TrainingLossPublic: {
             /**
@@ -2965,9 +2990,12 @@ export interface components {
         };
         /**
          * TrainingOptionsPublic
-         * @description What the job form offers: presets, losses with their hyperparameters, networks, tracks.
+         * @description What the job form offers: presets, losses with their hyperparameters, networks, tracks,
+         *     and every TrainJobConfig field with its help text, default and bounds.
          */
         TrainingOptionsPublic: {
+            /** Fields */
+            fields: components["schemas"]["TrainingFieldPublic"][];
             /** Losses */
             losses: components["schemas"]["TrainingLossPublic"][];
             /** Nets */

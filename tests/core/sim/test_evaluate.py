@@ -58,3 +58,23 @@ def test_interventions_mode_drives_on_and_counts(tmp_path):
     assert n == 300
     assert t.video is not None and t.video.endswith(".webm")
     assert np.isfinite(t.end_s)
+
+
+def test_side_by_side_trials_give_the_one_at_a_time_results():
+    """A batched policy steps every trial at once; each trial still depends only on its seed."""
+    import torch
+
+    from backseat.datasets import PREPROCESS
+    from backseat.nets import build_net
+    from backseat.policy import Policy
+    from backseat.train import TrainConfig
+
+    torch.manual_seed(0)
+    policy = Policy(build_net("pilotnet"), TrainConfig(), PREPROCESS["pilotnet"])
+    kw = dict(trials=4, seed=3, max_seconds=2.0, interventions=True, track="easy")
+    one = evaluate(policy, parallel=1, **kw)
+    many = evaluate(policy, **kw)  # all four side by side
+    assert [t.trial for t in many.trials] == [0, 1, 2, 3]
+    for a, b in zip(one.trials, many.trials, strict=True):
+        assert (a.seed, a.steps, a.interventions, a.reason) == (b.seed, b.steps, b.interventions, b.reason)
+        assert abs(a.distance_m - b.distance_m) < 1e-6 and abs(a.smoothness - b.smoothness) < 1e-6

@@ -1,74 +1,55 @@
-import { useState } from "preact/hooks";
+import { useEffect, useState } from "preact/hooks";
 import { api } from "../../api/client";
 import { errorMessage } from "../../api/errors";
 import type { components } from "../../api/schema";
 
 type TrainConfig = components["schemas"]["TrainJobConfig"];
 type Dataset = components["schemas"]["DatasetPublic"];
+type Options = components["schemas"]["TrainingOptionsPublic"];
+type FieldSpec = components["schemas"]["TrainingFieldPublic"];
 
-interface Preset {
-  id: string;
-  title: string;
-  note: string;
-  values: Partial<Form>;
-}
-
-interface Form {
-  loss: NonNullable<TrainConfig["loss"]>;
-  alpha: string;
-  threshold: boolean;
-  lr: string;
-  epochs: string;
-  batch_size: string;
-  max_frames: string;
-  net: NonNullable<TrainConfig["net"]>;
-  seed: string;
-  track: string;
-  trials: string;
-  max_seconds: string;
-  grid: boolean;
-  seeds: string;
-  alphas: string;
-  lrs: string;
-}
-
-// The paper's best (scalar loss, negatives kept) and its baseline (threshold + alpha 0).
-export const PRESETS: Preset[] = [
-  {
-    id: "reneg",
-    title: "ReNeg scalar (paper)",
-    note: "f·D², α = 1, lr 1e-5, 5 epochs, batch 100",
-    values: { loss: "scalar", alpha: "1", threshold: false, lr: "0.00001", epochs: "5", batch_size: "100", trials: "8" },
-  },
-  {
-    id: "bc",
-    title: "Behavioral cloning",
-    note: "threshold f, α = 0: only positive frames",
-    values: { loss: "scalar", alpha: "0", threshold: true, lr: "0.00001", epochs: "5", batch_size: "100", trials: "8" },
-  },
-];
-
-const INITIAL: Form = {
-  loss: "scalar",
-  alpha: "1",
-  threshold: false,
-  lr: "0.00001",
-  epochs: "5",
-  batch_size: "100",
-  max_frames: "",
-  net: "pilotnet",
-  seed: "0",
-  track: "paper-like",
-  trials: "8",
-  max_seconds: "",
-  grid: false,
-  seeds: "0, 1, 2",
-  alphas: "0, 1",
-  lrs: "0.000001, 0.00001",
+/** Config fields with their own place in the form; the rest are the loss's hyperparameters or
+ * "More settings", all built from what GET /api/training-options serves. */
+const MAIN = ["loss", "net", "lr", "epochs", "batch_size", "alpha", "threshold", "seed"] as const;
+const HIDDEN = new Set(["device", "fnet_angles_deg"]);
+const LABELS: Record<string, string> = {
+  loss: "Loss",
+  net: "Network",
+  lr: "Learning rate",
+  epochs: "Epochs",
+  batch_size: "Batch size",
+  alpha: "α (negatives)",
+  threshold: "Threshold f to its sign",
+  seed: "Seed",
 };
+const label = (name: string) => LABELS[name] ?? name.replace(/_/g, " ");
 
-const LOSSES: Form["loss"][] = ["scalar", "exponential", "inverse", "absolute", "weighted", "corrected", "fnet"];
-const TRACKS = ["easy", "paper-like", "hard", "reneg-unity"];
+type Values = Record<string, string | boolean>;
+
+function initialValues(fields: FieldSpec[]): Values {
+  const out: Values = {};
+  for (const f of fields) {
+    if (f.kind === "boolean") out[f.name] = Boolean(f.default);
+    else if (f.kind !== "list") out[f.name] = f.default === null || f.default === undefined ? "" : String(f.default);
+  }
+  return out;
+}
+
+/** The form's values as the request's config: numbers parsed, empty optional fields null,
+ * empty required ones left out (the server's default). */
+function toConfig(fields: FieldSpec[], values: Values): Record<string, unknown> {
+  const out: Record<string, unknown> = {};
+  for (const f of fields) {
+    if (!(f.name in values) || HIDDEN.has(f.name)) continue;
+    const v = values[f.name];
+    if (f.kind === "boolean") out[f.name] = Boolean(v);
+    else if (v === "") {
+      if (f.optional) out[f.name] = null;
+    } else out[f.name] = f.kind === "number" || f.kind === "integer" ? Number(v) : v;
+  }
+  return out;
+}
+
 const list = (s: string) =>
   s
     .split(",")
@@ -87,52 +68,134 @@ export function JobForm({
   onQueued: (jobIds: number[]) => void;
 }) {
   const ready = datasets.filter((d) => d.status === "ready");
+  const [options, setOptions] = useState<Options | null>(null);
+  const [loadError, setLoadError] = useState<string | null>(null);
   const [snapshot, setSnapshot] = useState<number | null>(initialSnapshot);
-  const [preset, setPreset] = useState<string | null>("reneg");
-  const [f, setF] = useState<Form>({ ...INITIAL, ...PRESETS[0]!.values });
+  const [preset, setPreset] = useState<string | null>(null);
+  const [values, setValues] = useState<Values>({});
+  const [maxFrames, setMaxFrames] = useState("");
+  const [track, setTrack] = useState("paper-like");
+  const [trials, setTrials] = useState("8");
+  const [maxSeconds, setMaxSeconds] = useState("");
+  const [grid, setGrid] = useState({ on: false, seeds: "0, 1, 2", alphas: "0, 1", lrs: "0.0003, 0.001, 0.003" });
   const [name, setName] = useState("");
   const [busy, setBusy] = useState(false);
   const [failure, setFailure] = useState<string | null>(null);
   const snap = snapshot ?? ready[ready.length - 1]?.id ?? null;
 
-  const set = <K extends keyof Form>(key: K, value: Form[K]) => {
-    setF((old) => ({ ...old, [key]: value }));
+  const applyPreset = (opts: Options, presetName: string, base?: Values) => {
+    const p = opts.presets.find((x) => x.name === presetName);
+    if (!p) return;
+    const next: Values = { ...(base ?? initialValues(opts.fields)) };
+    for (const [k, v] of Object.entries(p.config)) {
+      if (k === "max_frames") continue;
+      next[k] = typeof v === "boolean" ? v : v === null ? "" : String(v);
+    }
+    setValues(next);
+    setMaxFrames(p.config["max_frames"] !== undefined ? String(p.config["max_frames"]) : "");
+    setTrials(String(p.evaluate["trials"] ?? 8));
+    setMaxSeconds(p.evaluate["max_seconds"] ? String(p.evaluate["max_seconds"]) : "");
+    setPreset(presetName);
+  };
+
+  useEffect(() => {
+    void api.GET("/api/training-options").then(({ data, error }) => {
+      if (!data) {
+        setLoadError(errorMessage(error, "The training options could not be loaded."));
+        return;
+      }
+      setOptions(data);
+      const first = data.presets.find((p) => p.default) ?? data.presets[0];
+      if (first) applyPreset(data, first.name, initialValues(data.fields));
+      else setValues(initialValues(data.fields));
+    });
+  }, []);
+
+  if (loadError)
+    return (
+      <section class="card" aria-label="Queue training">
+        <h2>Train a policy</h2>
+        <p role="alert" class="error">
+          {loadError}
+        </p>
+      </section>
+    );
+  if (!options)
+    return (
+      <section class="card" aria-label="Queue training">
+        <h2>Train a policy</h2>
+        <p class="muted">Loading the training options…</p>
+      </section>
+    );
+
+  const fields = options.fields;
+  const byName = Object.fromEntries(fields.map((f) => [f.name, f]));
+  const loss = options.losses.find((l) => l.name === values["loss"]);
+  const net = options.nets.find((n) => n.name === values["net"]);
+  const allHyper = new Set(options.losses.flatMap((l) => l.hyperparams));
+  const lossFields = (loss?.hyperparams ?? []).map((n) => byName[n]).filter((f): f is FieldSpec => !!f && f.kind !== "list");
+  const more = fields.filter((f) => !(MAIN as readonly string[]).includes(f.name) && !allHyper.has(f.name) && !HIDDEN.has(f.name));
+
+  const set = (key: string, value: string | boolean) => {
+    setValues((old) => ({ ...old, [key]: value }));
     setPreset(null);
   };
-  const text = (key: keyof Form) => (e: Event) => set(key, (e.target as HTMLInputElement).value as never);
+
+  const input = (f: FieldSpec, extra?: { placeholder?: string; disabled?: boolean }) => {
+    if (f.kind === "boolean")
+      return (
+        <label class="field field--check" key={f.name} title={f.description}>
+          <input type="checkbox" checked={Boolean(values[f.name])} onChange={(e) => set(f.name, (e.target as HTMLInputElement).checked)} />
+          {label(f.name)}
+        </label>
+      );
+    const numeric = f.kind === "number" || f.kind === "integer";
+    const id = `train-${f.name}`;
+    return (
+      <div class="field" key={f.name}>
+        <label for={id}>{label(f.name)}</label>
+        <input
+          id={id}
+          type={numeric ? "number" : "text"}
+          step={f.kind === "integer" ? "1" : "any"}
+          min={f.minimum ?? f.exclusive_minimum ?? undefined}
+          max={f.maximum ?? undefined}
+          value={String(values[f.name] ?? "")}
+          placeholder={extra?.placeholder ?? (f.optional ? "none" : "")}
+          disabled={extra?.disabled}
+          aria-describedby={`${id}-help`}
+          onInput={(e) => set(f.name, (e.target as HTMLInputElement).value)}
+        />
+        <small id={`${id}-help`} class="muted">
+          {f.description}
+        </small>
+      </div>
+    );
+  };
 
   const submit = async (e: Event) => {
     e.preventDefault();
     if (!snap) return;
     setBusy(true);
     setFailure(null);
-    const config: TrainConfig = {
+    const config = {
+      ...toConfig(fields, values),
       snapshot_id: snap,
-      loss: f.loss,
-      alpha: Number(f.alpha),
-      threshold: f.threshold,
-      lr: Number(f.lr),
-      epochs: Number(f.epochs),
-      batch_size: Number(f.batch_size),
-      net: f.net,
-      seed: Number(f.seed),
-      max_frames: f.max_frames ? Number(f.max_frames) : null,
-      device: "auto",
-      weight_decay: 0,
-    };
+      max_frames: maxFrames ? Number(maxFrames) : null,
+    } as TrainConfig;
     const evaluate = [
       {
         simulator: "lanefollow" as const,
-        track: f.track,
-        trials: Number(f.trials),
-        max_seconds: f.max_seconds ? Number(f.max_seconds) : null,
+        track,
+        trials: Number(trials),
+        max_seconds: maxSeconds ? Number(maxSeconds) : null,
         video: true,
         seed: 0,
       },
     ];
-    if (f.grid) {
+    if (grid.on) {
       const { data, error } = await api.POST("/api/grids", {
-        body: { name, base: config, axes: { seed: list(f.seeds), alpha: list(f.alphas), lr: list(f.lrs) }, evaluate, max_jobs: 200 },
+        body: { name, base: config, axes: { seed: list(grid.seeds), alpha: list(grid.alphas), lr: list(grid.lrs) }, evaluate, max_jobs: 200 },
       });
       setBusy(false);
       if (data) onQueued((data.jobs ?? []).map((j) => j.id));
@@ -145,28 +208,23 @@ export function JobForm({
     else setFailure(errorMessage(error, "The job could not be queued."));
   };
 
-  const nJobs = f.grid ? Math.max(1, list(f.seeds).length) * Math.max(1, list(f.alphas).length) * Math.max(1, list(f.lrs).length) : 1;
+  const nJobs = grid.on ? Math.max(1, list(grid.seeds).length) * Math.max(1, list(grid.alphas).length) * Math.max(1, list(grid.lrs).length) : 1;
+  const chosen = options.presets.find((p) => p.name === preset);
 
   return (
     <form class="card" onSubmit={submit} aria-label="Queue training">
       <h2>Train a policy</h2>
       <div class="presets" role="group" aria-label="Presets" style={{ margin: "0.6rem 0" }}>
-        {PRESETS.map((p) => (
-          <button
-            key={p.id}
-            type="button"
-            class="preset"
-            aria-pressed={preset === p.id}
-            onClick={() => {
-              setF((old) => ({ ...old, ...p.values }));
-              setPreset(p.id);
-            }}
-          >
+        {options.presets.map((p) => (
+          <button key={p.name} type="button" class="preset" aria-pressed={preset === p.name} onClick={() => applyPreset(options, p.name)}>
             {p.title}
             <small>{p.note}</small>
           </button>
         ))}
       </div>
+      <p class="muted" aria-live="polite">
+        {chosen ? `${chosen.title}: ${chosen.duration} on the Demo project with 2 CPU cores.` : "Custom settings."}
+      </p>
       <div class="form-grid">
         <label class="field" style={{ gridColumn: "span 2" }}>
           Dataset snapshot
@@ -183,98 +241,90 @@ export function JobForm({
           Job name
           <input value={name} placeholder="automatic" maxLength={200} onInput={(e) => setName((e.target as HTMLInputElement).value)} />
         </label>
-        <label class="field">
-          Loss
-          <select value={f.loss} onChange={(e) => set("loss", (e.target as HTMLSelectElement).value as Form["loss"])}>
-            {LOSSES.map((l) => (
-              <option key={l}>{l}</option>
+        <div class="field">
+          <label for="train-loss">Loss</label>
+          <select id="train-loss" aria-describedby="train-loss-help" value={String(values["loss"])} onChange={(e) => set("loss", (e.target as HTMLSelectElement).value)}>
+            {options.losses.map((l) => (
+              <option key={l.name} value={l.name}>
+                {l.name}
+              </option>
+            ))}
+          </select>
+          <small id="train-loss-help" class="muted">
+            {loss?.summary}
+          </small>
+        </div>
+        <label class="field" title={byName["net"]?.description}>
+          Network
+          <select value={String(values["net"])} onChange={(e) => set("net", (e.target as HTMLSelectElement).value)}>
+            {options.nets.map((n) => (
+              <option key={n.name} value={n.name}>
+                {n.name}
+              </option>
             ))}
           </select>
         </label>
-        <label class="field">
-          α (negatives)
-          <input type="number" min="0" max="1" step="any" value={f.alpha} onInput={text("alpha")} />
-        </label>
-        <label class="field">
-          Learning rate
-          <input type="number" min="0" step="any" value={f.lr} onInput={text("lr")} />
-        </label>
-        <label class="field">
-          Epochs
-          <input type="number" min="1" value={f.epochs} onInput={text("epochs")} />
-        </label>
-        <label class="field">
-          Batch size
-          <input type="number" min="1" value={f.batch_size} onInput={text("batch_size")} />
-        </label>
+        {byName["lr"] && input(byName["lr"], { placeholder: net ? `${net.default_lr} (${net.name}'s default)` : "" })}
+        {(["epochs", "batch_size", "alpha", "seed"] as const).map((n) => byName[n] && input(byName[n], n === "seed" ? { disabled: grid.on } : undefined))}
         <label class="field">
           Max frames
-          <input type="number" min="10" value={f.max_frames} placeholder="all" onInput={text("max_frames")} />
+          <input type="number" min="10" value={maxFrames} placeholder="all" onInput={(e) => { setMaxFrames((e.target as HTMLInputElement).value); setPreset(null); }} />
         </label>
-        <label class="field">
-          Network
-          <select value={f.net} onChange={(e) => set("net", (e.target as HTMLSelectElement).value as Form["net"])}>
-            <option value="pilotnet">PilotNet</option>
-            <option value="inception">Inception v3 (paper)</option>
-          </select>
-        </label>
-        <label class="field">
-          Seed
-          <input type="number" min="0" value={f.seed} onInput={text("seed")} disabled={f.grid} />
-        </label>
-        <label class="field field--check">
-          <input type="checkbox" checked={f.threshold} onChange={(e) => set("threshold", (e.target as HTMLInputElement).checked)} />
-          Threshold f to its sign
-        </label>
+        {byName["threshold"] && input(byName["threshold"])}
+        {lossFields.map((f) => input(f))}
       </div>
+      <details class="fieldset">
+        <summary>More settings (early stopping, clipping, …)</summary>
+        <div class="form-grid">{more.map((f) => input(f))}</div>
+      </details>
       <fieldset class="fieldset">
         <legend>Evaluate when done</legend>
         <div class="form-grid">
           <label class="field">
             Track
-            <select value={f.track} onChange={(e) => set("track", (e.target as HTMLSelectElement).value)}>
-              {TRACKS.map((t) => (
+            <select value={track} onChange={(e) => setTrack((e.target as HTMLSelectElement).value)}>
+              {options.tracks.map((t) => (
                 <option key={t}>{t}</option>
               ))}
             </select>
           </label>
           <label class="field">
             Trials
-            <input type="number" min="1" max="100" value={f.trials} onInput={text("trials")} />
+            <input type="number" min="1" max="100" value={trials} onInput={(e) => setTrials((e.target as HTMLInputElement).value)} />
           </label>
           <label class="field">
             Max seconds per trial
-            <input type="number" min="1" value={f.max_seconds} placeholder="no cap" onInput={text("max_seconds")} />
+            <input type="number" min="1" value={maxSeconds} placeholder="no cap" onInput={(e) => setMaxSeconds((e.target as HTMLInputElement).value)} />
           </label>
         </div>
       </fieldset>
       <fieldset class="fieldset">
         <legend>
           <label class="field field--check">
-            <input type="checkbox" checked={f.grid} onChange={(e) => set("grid", (e.target as HTMLInputElement).checked)} />
+            <input type="checkbox" checked={grid.on} onChange={(e) => setGrid({ ...grid, on: (e.target as HTMLInputElement).checked })} />
             Grid (every combination)
           </label>
         </legend>
-        {f.grid && (
+        {grid.on && (
           <div class="form-grid">
             <label class="field">
               Seeds
-              <input value={f.seeds} onInput={text("seeds")} />
+              <input value={grid.seeds} onInput={(e) => setGrid({ ...grid, seeds: (e.target as HTMLInputElement).value })} />
             </label>
             <label class="field">
               α values
-              <input value={f.alphas} onInput={text("alphas")} />
+              <input value={grid.alphas} onInput={(e) => setGrid({ ...grid, alphas: (e.target as HTMLInputElement).value })} />
             </label>
             <label class="field">
               Learning rates
-              <input value={f.lrs} onInput={text("lrs")} />
+              <input value={grid.lrs} onInput={(e) => setGrid({ ...grid, lrs: (e.target as HTMLInputElement).value })} />
             </label>
           </div>
         )}
       </fieldset>
       <div class="form-actions">
         <button type="submit" class="button" disabled={busy || !snap}>
-          {busy ? "Queueing…" : f.grid ? `Queue grid (${nJobs} jobs)` : "Queue job"}
+          {busy ? "Queueing…" : grid.on ? `Queue grid (${nJobs} jobs)` : "Queue job"}
         </button>
         {failure && (
           <p role="alert" class="error">
