@@ -25,8 +25,6 @@ import argparse
 import functools
 import json
 import math
-import os
-import platform
 import sys
 import time
 from collections.abc import Callable
@@ -55,6 +53,7 @@ from backseat.sim.record import record  # noqa: E402
 from backseat.sim.track import Track  # noqa: E402
 from backseat.train import TrainConfig, Trainer  # noqa: E402
 from bench.charts import bar_chart  # noqa: E402
+from bench.machine import machine  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = {"scalar": 113.4, "bc": 72.3}
@@ -216,36 +215,6 @@ MODES = {
 
 
 # ---- bookkeeping ------------------------------------------------------------------------------
-def machine() -> dict[str, Any]:
-    info: dict[str, Any] = {
-        "python": platform.python_version(),
-        "platform": platform.platform(),
-        "cpu_count": os.cpu_count(),
-        "torch": torch.__version__,
-        "torch_threads": torch.get_num_threads(),
-        "cuda": torch.cuda.is_available(),
-    }
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                info["cpu"] = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    if torch.cuda.is_available():
-        info["gpu"] = torch.cuda.get_device_name(0)
-    try:
-        import subprocess
-
-        rev = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True
-        )
-        info["git"] = rev.stdout.strip() or None
-    except OSError:
-        pass
-    return info
-
-
 class State:
     """Everything measured so far; saved after every step as results.json."""
 

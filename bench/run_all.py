@@ -13,56 +13,26 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import subprocess
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
+if __package__ in (None, ""):
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from bench.machine import machine  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 # load_test sets up PostgreSQL + Redis + uvicorn workers and runs for minutes: run it on its own.
-NOT_BENCHMARKS = {"run_all", "reproduce", "charts", "__init__", "load_test", "locustfile"}
+NOT_BENCHMARKS = {"run_all", "reproduce", "charts", "machine", "__init__", "load_test", "locustfile"}
 QUICK_ARGS = {
     "sim_speed": ["--seconds", "1"],
     "train_throughput": ["--seconds", "2"],
     "export_speed": ["--sizes", "20000", "--chunks", "50"],
     "ingest_speed": ["--minutes", "0.5"],
 }
-
-
-def machine() -> dict[str, Any]:
-    info: dict[str, Any] = {
-        "python": platform.python_version(),
-        "platform": platform.platform(),
-        "cpu_count": os.cpu_count(),
-    }
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                info["cpu"] = line.split(":", 1)[1].strip()
-                break
-        mem = next(ln for ln in Path("/proc/meminfo").read_text().splitlines() if ln.startswith("MemTotal"))
-        info["memory_gib"] = round(int(mem.split()[1]) / 2**20, 1)
-        info["load_average"] = [round(x, 2) for x in os.getloadavg()]
-    except (OSError, StopIteration):
-        pass
-    try:
-        import torch
-
-        info["torch"] = torch.__version__
-        info["cuda"] = torch.cuda.get_device_name(0) if torch.cuda.is_available() else None
-    except ImportError:
-        info["torch"] = None
-    try:
-        rev = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True
-        )
-        info["git"] = rev.stdout.strip() or None
-    except OSError:
-        pass
-    return info
 
 
 def scripts() -> list[Path]:

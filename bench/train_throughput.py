@@ -28,8 +28,10 @@ import torch  # noqa: E402
 
 from backseat.datasets import FeedbackDataset  # noqa: E402
 from backseat.nets import PilotNet  # noqa: E402
-from backseat.train import TrainConfig  # noqa: E402
-from bench.reproduce import BenchTrainer  # noqa: E402
+from backseat.train import (
+    TrainConfig,  # noqa: E402
+    Trainer,  # noqa: E402
+)
 
 
 def _dataset(n: int = 400, hw: tuple[int, int] = (66, 200)) -> FeedbackDataset:
@@ -52,7 +54,7 @@ def train_rate(
     if threads:
         torch.set_num_threads(threads)
     ds = _dataset(32 if net == "inception" else 400, (299, 299) if net == "inception" else (66, 200))
-    trainer = BenchTrainer(TrainConfig(loss="scalar", batch_size=batch, device=device, net=net), ds)
+    trainer = Trainer(TrainConfig(loss="scalar", batch_size=batch, device=device, net=net), ds)
     fixed = next(iter(ds.batches(batch, seed=0)))
     for _ in range(2):  # warm-up (cudnn autotune, allocator)
         trainer.train_step(fixed)
