@@ -15,6 +15,7 @@ are left out; several annotators are aggregated (mean by default).
 from __future__ import annotations
 
 import csv
+import os
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -313,9 +314,11 @@ class FeedbackDataset:
         (and optionally the (N,) corrections in degrees, for the 'corrected' loss,
         and a (N,) bool mask of frames to use, e.g. the labeled ones).
 
-        ``cache``: a file path for datasets larger than memory. The preprocessed images are
-        written there (.npy) drive by drive and memory-mapped, so only the batches being
-        trained on are resident, and ``batches()`` gathers the next batch in parallel."""
+        ``cache``: a file path (.npy) for the preprocessed images, memory-mapped, so only the
+        batches being trained on are resident and ``batches()`` gathers the next batch in
+        parallel. An existing cache of the right shape is reused without decoding a frame:
+        the caller names it after everything that determines it (e.g. an immutable snapshot,
+        the network's preprocessing and the sampling rate)."""
         pre = preprocess or PREPROCESS["pilotnet"]
         if len(feedback) != len(drives):
             raise DatasetError(f"{len(drives)} drives but {len(feedback)} feedback arrays")
@@ -362,16 +365,20 @@ class FeedbackDataset:
                 )
             else:
                 total = sum(len(idx) for _d, idx in jobs)
-                Path(cache).parent.mkdir(parents=True, exist_ok=True)
-                mm = np.lib.format.open_memmap(
-                    cache, mode="w+", dtype=np.uint8, shape=(total, 3, pre.height, pre.width)
-                )
-                pos = 0
-                for part in ex.map(_prep, jobs):  # one drive at a time in memory
-                    mm[pos : pos + len(part)] = part
-                    pos += len(part)
-                mm.flush()
-                images = torch.from_numpy(np.load(cache, mmap_mode="r+"))
+                shape = (total, 3, pre.height, pre.width)
+                path = Path(cache)
+                if not _cache_matches(path, shape):
+                    path.parent.mkdir(parents=True, exist_ok=True)
+                    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+                    mm = np.lib.format.open_memmap(tmp, mode="w+", dtype=np.uint8, shape=shape)
+                    pos = 0
+                    for part in ex.map(_prep, jobs):  # one drive at a time in memory
+                        mm[pos : pos + len(part)] = part
+                        pos += len(part)
+                    mm.flush()
+                    del mm
+                    os.replace(tmp, path)  # atomic: readers see the whole cache or none
+                images = torch.from_numpy(np.load(path, mmap_mode="r+"))
         return cls(
             images,
             np.concatenate(thetas) if thetas else np.zeros(0),
@@ -386,6 +393,13 @@ class FeedbackDataset:
                 "drives": [d.meta.get("name", f"drive {k}") for k, d in enumerate(drives)],
             },
         )
+
+
+def _cache_matches(path: Path, shape: tuple[int, ...]) -> bool:
+    try:
+        return tuple(np.load(path, mmap_mode="r").shape) == shape
+    except (OSError, ValueError):
+        return False
 
 
 def num_batches(n: int, batch_size: int) -> int:

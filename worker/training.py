@@ -5,9 +5,10 @@ or re-queued job resumes from its last finished epoch instead of starting over."
 
 from __future__ import annotations
 
+import hashlib
+import json
 import logging
 import math
-import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -51,14 +52,12 @@ def load_dataset(storage: Storage, snapshot_prefix: str, config: dict[str, Any])
         for d in snap.drives:
             storage.local_dir(d.path, cache)
     pre = preprocess_for(config["net"])
-    frames = sum(len(d.frames) for d in snap.drives)
-    # Above ~2 GB of preprocessed images, memory-map them from the worker's disk cache.
-    big = frames * 3 * pre.height * pre.width > 2 * 1024**3
-    name = f"{Path(snapshot_prefix).name}-{config['net']}-{os.getpid()}.npy"  # one writer per file
-    image_cache = cache / "datasets" / name if big else None
-    ds = snap.dataset(preprocess=pre, workers=1, cache=image_cache)
-    if image_cache is not None:
-        image_cache.unlink()  # the mapping keeps the data until this process ends; nothing piles up
+    # Snapshots never change: their preprocessed frames are cached once per (snapshot, network
+    # input, sampling rate) and memory-mapped by every later job, with no JPEG decoding.
+    # (named by a hash of the snapshot's manifest, not its id: a database may reuse a deleted id)
+    digest = hashlib.sha256(json.dumps(snap.doc, sort_keys=True, default=str).encode()).hexdigest()[:16]
+    key = f"{digest}-{pre.height}x{pre.width}-{snap.fps or 'all'}fps"
+    ds = snap.dataset(preprocess=pre, workers=1, cache=cache / "datasets" / f"snapshot-{key}.npy")
     max_frames = config.get("max_frames")
     if max_frames and ds.n_frames > max_frames:
         import numpy as np

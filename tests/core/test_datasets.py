@@ -141,3 +141,21 @@ def test_a_disk_cached_dataset_trains_on_the_same_batches_without_loading_into_m
         assert torch.equal(
             va_a.batch(torch.arange(va_a.n_frames))["image"], va_b.batch(torch.arange(va_b.n_frames))["image"]
         )
+
+
+def test_a_frame_cache_is_built_once_and_reused_without_decoding(tmp_path):
+    """The worker names a snapshot's cache after the snapshot: a second job maps it instead of
+    decoding frames again (shown here by offering other frames: the cached ones come back)."""
+    from backseat.datasets import Preprocess
+
+    pre = Preprocess(12, 16)
+    cache = tmp_path / "snap.npy"
+    first = FeedbackDataset.from_drives([make_drive(seed=1)], [np.ones(40)], preprocess=pre, cache=cache)
+    other = make_drive(seed=2)
+    again = FeedbackDataset.from_drives([other], [np.ones(40)], preprocess=pre, cache=cache)
+    assert again.on_disk and torch.equal(again.images, first.images)
+    fresh = FeedbackDataset.from_drives([other], [np.ones(40)], preprocess=pre)
+    assert not torch.equal(fresh.images, first.images)
+    # a cache of another shape (other sampling) is rebuilt, never misread
+    rebuilt = FeedbackDataset.from_drives([other], [np.ones(40)], preprocess=pre, fps=None, cache=cache)
+    assert rebuilt.n_frames == 40 and not list(tmp_path.glob("*.tmp"))
