@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, create_model, field_validator
 
@@ -11,6 +11,7 @@ from backend.models import Role
 from backseat import losses as _losses
 from backseat import nets as _nets
 from backseat import presets as _presets
+from backseat.sim import tracks as _tracks
 
 
 class Public(BaseModel):
@@ -123,7 +124,7 @@ class HealthPublic(BaseModel):
 # --- jobs, models, evaluations, grids (worker/) -------------------------------------------
 
 Simulator = Literal["lanefollow", "carracing"]
-TRACKS = ("easy", "paper-like", "hard", "reneg-unity")
+TRACKS = _tracks.track_names()
 """Tracks of the built-in simulator (backseat.sim.env.make_track)."""
 
 
@@ -654,8 +655,15 @@ class LabelHistoryPublic(BaseModel):
 
 
 class FeedbackParams(BaseModel):
-    eps_deg: float = Field(5.0, ge=0)
-    normalize: Literal["max", "authors"] | float = "max"
+    """How feedback is computed from corrections: the one model the API, the feedback service
+    and snapshots validate with."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    eps_deg: float = Field(5.0, ge=0, description="tolerance in degrees")
+    normalize: Literal["max", "authors"] | Annotated[float, Field(gt=0, strict=True)] = Field(
+        "max", description="'max' (largest |c| in the scope), 'authors' (fixed 22°) or degrees"
+    )
     scope: Literal["dataset", "drive", "annotator"] = "dataset"
     aggregate: Literal["mean", "median"] = "mean"
 

@@ -17,12 +17,14 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from pydantic import ValidationError
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from backend.db import fetch_tuples
 from backend.errors import ApiError, not_found
 from backend.models import Drive, FeedbackSetting, Frame, Project, User
+from backend.schemas import FeedbackParams
 from backend.services import labels as label_service
 from backseat.feedback import (
     AUTHORS_NORMALIZER_DEG,
@@ -32,28 +34,22 @@ from backseat.feedback import (
     compute_feedback,
 )
 
-DEFAULT_PARAMS: dict[str, Any] = {"eps_deg": 5.0, "normalize": "max", "scope": "dataset", "aggregate": "mean"}
+DEFAULT_PARAMS: dict[str, Any] = FeedbackParams().model_dump()
 DEFAULT_NAME = "default"
 
 
 def check_params(params: dict[str, Any]) -> dict[str, Any]:
-    p = {**DEFAULT_PARAMS, **params}
-    errs = []
-    if not isinstance(p["eps_deg"], int | float) or p["eps_deg"] < 0:
-        errs.append({"field": "body.params.eps_deg", "message": "a number >= 0"})
-    n = p["normalize"]
-    if not (n in ("max", "authors") or (isinstance(n, int | float) and not isinstance(n, bool) and n > 0)):
-        errs.append({"field": "body.params.normalize", "message": "'max', 'authors' or degrees > 0"})
-    if p["scope"] not in ("dataset", "drive", "annotator"):
-        errs.append({"field": "body.params.scope", "message": "'dataset', 'drive' or 'annotator'"})
-    if p["aggregate"] not in ("mean", "median"):
-        errs.append({"field": "body.params.aggregate", "message": "'mean' or 'median'"})
-    unknown = set(p) - set(DEFAULT_PARAMS)
-    if unknown:
-        errs.append({"field": f"body.params.{sorted(unknown)[0]}", "message": "unknown parameter"})
-    if errs:
-        raise ApiError(422, "validation_error", f"{errs[0]['field']}: {errs[0]['message']}", details=errs)
-    return p
+    """Stored or requested parameters, validated by the one model (backend.schemas.FeedbackParams)
+    that also types the API; a 422 names each bad field."""
+    try:
+        return FeedbackParams.model_validate(params).model_dump()
+    except ValidationError as e:
+        by_field: dict[str, str] = {}
+        for err in e.errors():  # one message per field (a union reports each branch)
+            by_field.setdefault("body.params." + str(err["loc"][0]), err["msg"])
+        errs = [{"field": f, "message": m} for f, m in by_field.items()]
+        msg = f"{errs[0]['field']}: {errs[0]['message']}"
+        raise ApiError(422, "validation_error", msg, details=errs) from None
 
 
 def get_setting(
