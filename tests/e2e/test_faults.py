@@ -97,7 +97,9 @@ def annotators(browser: Any, restartable_server: Any, admin: Api, drive_zip: Any
     on that drive with the player running at 2x."""
     contexts: list[Any] = []
 
-    def make(k: int, drives: int = 1, seconds: float = SHORT_SECONDS) -> list[dict[str, Any]]:
+    def make(
+        k: int, drives: int = 1, seconds: float = SHORT_SECONDS, init_script: str | None = None
+    ) -> list[dict[str, Any]]:
         tag = time.time_ns()
         project = admin.call("POST", "/api/projects", {"name": f"faults-{tag}"})
         ds = [
@@ -115,6 +117,8 @@ def annotators(browser: Any, restartable_server: Any, admin: Api, drive_zip: Any
             contexts.append(context)
             page = context.new_page()
             page.add_init_script(FAKE_GAMEPAD)
+            if init_script:
+                page.add_init_script(init_script)
             api = api_login(page, restartable_server.url, name, password)
             api.call("PUT", "/api/me/input-settings", INPUT)
             people.append(
@@ -409,3 +413,114 @@ def test_another_annotator_logging_in_on_the_same_tab_sees_only_their_labels(ann
     )
     expect(page.get_by_role("heading", level=1, name=second["drive"]["name"])).to_be_visible()
     expect(page.get_by_text(f"Labeled 0 of {n_frames} frames")).to_be_visible()
+
+
+# Every chunk fetch the page makes, with its status (0: no answer) and the browser's clock
+# (ms since the epoch, the clock of the samples' client_t) when the answer came.
+CHUNK_LOG = """
+(() => {
+  const log = (window.__chunkLog = []);
+  const orig = window.fetch.bind(window);
+  window.fetch = async (input, init) => {
+    const url = typeof input === "string" ? input : input.url;
+    const m = /\\/api\\/drives\\/\\d+\\/chunks\\/(\\d+)/.exec(url);
+    const start = Date.now();
+    try {
+      const r = await orig(input, init);
+      if (m) log.push({ chunk: +m[1], status: r.status, start, end: Date.now() });
+      return r;
+    } catch (e) {
+      if (m) log.push({ chunk: +m[1], status: 0, start, end: Date.now() });
+      throw e;
+    }
+  };
+})();
+"""
+FAULT_SECONDS = 10.0
+
+
+@pytest.mark.parametrize("how", ["offline", "503"])
+def test_chunks_failing_for_10_s_pause_playback_and_recording(
+    restartable_server: Any, admin: Api, annotators: Any, how: str
+) -> None:
+    """Frames are fetched ~4 s ahead; when chunk requests fail for longer than that, the
+    picture must not freeze while the counter and recording go on (the fault of issue 16:
+    ~213 corrections stored for frames nobody saw, ~124 requests/s). Playback waits on the
+    last frame shown, says so, records nothing, retries with backoff and goes on by itself."""
+    server = restartable_server
+    (person,) = annotators(1, seconds=20.0, init_script=CHUNK_LOG)
+    page, d = person["page"], person["drive"]
+    for _ in range(3):  # 2x -> 1x: the drive outlasts the fault
+        page.keyboard.press("[")
+    expect(page.get_by_label("Speed", exact=True)).to_have_value("1")
+    chunk_frames = admin.call("GET", f"/api/drives/{d['id']}/chunks")["chunk_frames"]
+    banner = page.get_by_role("alert", name="Frames")
+
+    stick(page, BEFORE)
+    play(page)
+    wait_until(lambda: current_frame(page) >= 30, 20, "playing before the fault")
+    stick(page, DURING)
+    t_fault = page.evaluate("Date.now()")
+    if how == "offline":
+        page.context.set_offline(True)
+    else:
+        page.route("**/api/drives/*/chunks/*", lambda route: route.fulfill(status=503, body="busy"))
+    # The frames fetched ahead run out: playback waits on the last one, and says why.
+    reason = "no connection" if how == "offline" else "HTTP 503"
+    expect(banner).to_contain_text(f"Frames unavailable ({reason})", timeout=FAULT_SECONDS * 1000)
+    expect(banner).to_contain_text("no corrections are recorded")
+    expect(page.get_by_role("button", name="Pause")).to_be_visible()  # still "playing"
+    held = current_frame(page)
+    time.sleep(1.0)
+    assert current_frame(page) == held, "the frame counter ran on while the picture waited"
+    if how == "503":  # the corrections reached the server: the badge says so, truthfully
+        expect(status(page)).to_have_text("All corrections saved", timeout=10_000)
+    wait_until(
+        lambda: page.evaluate("Date.now()") - t_fault >= FAULT_SECONDS * 1000, 11, "the fault", every=0.2
+    )
+    log = page.evaluate("window.__chunkLog")
+    during = [x for x in log if x["start"] >= t_fault]
+    assert current_frame(page) == held
+    if how == "offline":
+        page.context.set_offline(False)
+    else:
+        page.unroute("**/api/drives/*/chunks/*")
+    t_back = time.monotonic()
+    stick(page, AFTER)
+    expect(banner).to_have_count(0, timeout=15_000)  # back by itself: the next retry is <= 5 s away
+    resumed = time.monotonic() - t_back
+    wait_until(lambda: current_frame(page) >= held + 40, 20, "playing after the fault")
+    last = pause(page)
+    expect(status(page)).to_have_text("All corrections saved", timeout=30_000)
+
+    # Bounded request rate: backoff, not a try per animation frame (was ~50-120/s).
+    rate = len(during) / FAULT_SECONDS
+    print(
+        f"\n{how}: held on frame {held}; {len(during)} chunk requests in {FAULT_SECONDS:.0f} s "
+        f"({rate:.1f}/s); playing again {resumed:.1f} s after the fault ended; paused at {last}"
+    )
+    assert rate <= 2.0, f"{len(during)} chunk requests in {FAULT_SECONDS:.0f} s"
+
+    got = audit(server, admin, person, last)
+    before, during_fault, after = phases(got, BEFORE, DURING, AFTER)
+    assert during_fault and after and max(before) < min(during_fault) and max(during_fault) < min(after)
+    # No sample for a frame that was not displayed: each frame's chunk had arrived (200)
+    # before the frame's sample was taken (client_t: when it came on screen).
+    arrived: dict[int, int] = {}
+    for x in page.evaluate("window.__chunkLog"):
+        if x["status"] == 200:
+            arrived.setdefault(x["chunk"], x["end"])
+    history = admin.call("GET", f"/api/drives/{d['id']}/labels/history?start=0&count={d['n_frames']}")
+    mine = [h for h in history["items"] if h["username"] == person["name"]]
+    undisplayed = [
+        h["frame"]
+        for h in mine
+        if h["frame"] // chunk_frames not in arrived
+        or h["client_t"] * 1000 < arrived[h["frame"] // chunk_frames]
+    ]
+    assert not undisplayed, f"{len(undisplayed)} samples for frames not on screen, first {undisplayed[:10]}"
+    # ... and none was taken while playback waited.
+    in_wait = [
+        h["frame"] for h in mine if t_fault + 7000 <= h["client_t"] * 1000 <= t_fault + FAULT_SECONDS * 1000
+    ]
+    assert not in_wait, f"samples taken while playback waited: {in_wait[:10]}"

@@ -5,7 +5,7 @@ import { labelingApi } from "../../lib/labeling/client";
 import type { DriveInfo } from "../../lib/labeling/api";
 import { SPEEDS } from "../../lib/labeling/clock";
 import { LabelingEngine, type Range } from "../../lib/labeling/engine";
-import { FrameCache } from "../../lib/labeling/frames";
+import { FrameCache, type FrameHealth } from "../../lib/labeling/frames";
 import { keyDown, keyUp, releaseAll, setInputSettings } from "../../lib/labeling/input";
 import { clamp, DEFAULT_SETTINGS, type InputSettings, normalizeSettings } from "../../lib/labeling/mapping";
 import type { Sample } from "../../lib/labeling/sampler";
@@ -44,6 +44,7 @@ interface ViewState {
   recording: boolean;
   range: Range | null;
   source: string;
+  buffering: boolean;
 }
 
 // Not "saved" before the sender has looked in the buffer (see saveText).
@@ -77,11 +78,20 @@ export function LabelDrive({ driveId, user }: Props) {
   const [error, setError] = useState<string | null>(null);
   const [settings, setSettings] = useState<InputSettings>(DEFAULT_SETTINGS);
   const [status, setStatus] = useState<SenderStatus>(INITIAL_STATUS);
-  const [view, setView] = useState<ViewState>({ frame: 0, playing: false, speed: 1, recording: true, range: null, source: "none" });
+  const [view, setView] = useState<ViewState>({
+    frame: 0,
+    playing: false,
+    speed: 1,
+    recording: true,
+    range: null,
+    source: "none",
+    buffering: false,
+  });
   const [version, setVersion] = useState(0);
   const [help, setHelp] = useState(false);
   const [inputOpen, setInputOpen] = useState(false);
-  const [stats, setStats] = useState({ late: 0, seekMs: null as number | null, maxSeekMs: 0 });
+  const [stats, setStats] = useState({ late: 0, stalls: 0, stalledMs: 0, seekMs: null as number | null, maxSeekMs: 0 });
+  const [frameHealth, setFrameHealth] = useState<FrameHealth>({ failures: 0, reason: null, retryAt: null });
   const [now, setNow] = useState(Date.now());
   const [ready, setReady] = useState(false);
   const [thumbs, setThumbs] = useState<ThumbStrip | null>(null);
@@ -89,6 +99,7 @@ export function LabelDrive({ driveId, user }: Props) {
 
   const canvas = useRef<HTMLCanvasElement>(null);
   const engine = useRef<LabelingEngine | null>(null);
+  const frameCache = useRef<FrameCache | null>(null);
   const wheel = useRef<WheelHandle | null>(null);
   const timeline = useRef<TimelineHandle | null>(null);
 
@@ -96,7 +107,10 @@ export function LabelDrive({ driveId, user }: Props) {
   useEffect(() => {
     let cancelled = false;
     let started: Session | null = null;
-    const onOnline = () => started?.sender.nudge();
+    const onOnline = () => {
+      started?.sender.nudge();
+      frameCache.current?.retryNow();
+    };
     (async () => {
       try {
         const [drive, saved] = await Promise.all([labelingApi.drive(driveId), labelingApi.loadSettings()]);
@@ -173,11 +187,16 @@ export function LabelDrive({ driveId, user }: Props) {
           const t = performance.now();
           if (t - lastUi > 100) {
             lastUi = t;
-            setView((old) =>
-              old.frame === v.frame && old.playing === v.playing && old.speed === v.speed && old.recording === v.recording && old.range === v.range && old.source === v.input.source
-                ? old
-                : { frame: v.frame, playing: v.playing, speed: v.speed, recording: v.recording, range: v.range, source: v.input.source },
-            );
+            const next: ViewState = {
+              frame: v.frame,
+              playing: v.playing,
+              speed: v.speed,
+              recording: v.recording,
+              range: v.range,
+              source: v.input.source,
+              buffering: v.buffering,
+            };
+            setView((old) => ((Object.keys(next) as (keyof ViewState)[]).every((k) => old[k] === next[k]) ? old : next));
           }
         },
       });
@@ -195,6 +214,7 @@ export function LabelDrive({ driveId, user }: Props) {
             chunkSize: index.chunkFrames,
             load: (chunk, signal) => labelingApi.chunk(s.drive.id, chunk, index, signal),
           });
+          frameCache.current = frames;
           create(frames);
         },
         (e) => setError(errorMessage(e, "Could not load the frame index.")),
@@ -206,6 +226,7 @@ export function LabelDrive({ driveId, user }: Props) {
       disposed = true;
       engine.current?.destroy();
       engine.current = null;
+      frameCache.current = null;
       setReady(false);
     };
   }, [session, onSamples]);
@@ -273,7 +294,9 @@ export function LabelDrive({ driveId, user }: Props) {
       setVersion((v) => v + 1);
       setNow(Date.now());
       const st = engine.current?.stats;
-      if (st) setStats({ late: st.lateFrames, seekMs: st.lastSeekMs, maxSeekMs: st.maxSeekMs });
+      if (st) setStats({ late: st.lateFrames, stalls: st.stalls, stalledMs: st.stalledMs, seekMs: st.lastSeekMs, maxSeekMs: st.maxSeekMs });
+      const h = frameCache.current?.health;
+      if (h) setFrameHealth((old) => (old.failures === h.failures && old.reason === h.reason && old.retryAt === h.retryAt ? old : h));
     }, 500);
     return () => clearInterval(id);
   }, []);
@@ -291,7 +314,7 @@ export function LabelDrive({ driveId, user }: Props) {
       if (!eng) return;
       if (e.key === "ArrowLeft" || e.key === "ArrowRight") {
         e.preventDefault();
-        if (eng.clock.playing) keyDown(e.key);
+        if (eng.playing) keyDown(e.key);
         else eng.step(e.key === "ArrowLeft" ? -1 : 1);
         return;
       }
@@ -381,6 +404,7 @@ export function LabelDrive({ driveId, user }: Props) {
         <h1 id="page-title">{drive.name}</h1>
         <SaveIndicator status={status} now={now} />
       </header>
+      <FramesBanner buffering={view.buffering} health={frameHealth} frame={view.frame} />
       <div class="label__main">
         <div class="label__video">
           <canvas ref={canvas} class="label__canvas" role="img" aria-label={`Frame ${view.frame} of ${drive.nFrames}`} width={640} height={360} />
@@ -487,6 +511,8 @@ export function LabelDrive({ driveId, user }: Props) {
         <dl aria-label="Playback diagnostics">
           <dt>Late frames</dt>
           <dd data-testid="late-frames">{stats.late}</dd>
+          <dt>Waits for frames</dt>
+          <dd data-testid="stalls">{`${stats.stalls} (${(stats.stalledMs / 1000).toFixed(1)} s)`}</dd>
           <dt>Last seek</dt>
           <dd data-testid="seek-ms">{stats.seekMs === null ? "–" : `${stats.seekMs.toFixed(0)} ms`}</dd>
           <dt>Slowest seek</dt>
@@ -497,5 +523,23 @@ export function LabelDrive({ driveId, user }: Props) {
       <HelpOverlay open={help} onClose={() => setHelp(false)} />
       <InputSettingsDialog open={inputOpen} settings={settings} onClose={() => setInputOpen(false)} onSave={saveSettings} />
     </section>
+  );
+}
+
+/**
+ * Says loudly that playback waits for frames (and that nothing is recorded meanwhile), or
+ * that frames cannot be fetched: apart from the save badge, which is about corrections.
+ */
+function FramesBanner({ buffering, health, frame }: { buffering: boolean; health: FrameHealth; frame: number }) {
+  const failing = health.failures > 0;
+  if (!buffering && !failing) return null;
+  const wait = health.retryAt === null ? null : Math.max(0, Math.ceil((health.retryAt - performance.now()) / 1000));
+  const why = failing ? `Frames unavailable (${health.reason ?? "unknown error"})${wait === null ? "" : `, retrying in ${wait} s`}.` : "Loading frames…";
+  const what = buffering ? ` Playback is paused on frame ${frame} and no corrections are recorded until the frames are back; it goes on by itself.` : "";
+  return (
+    <p role="alert" aria-label="Frames" class={`frames-banner${failing ? " frames-banner--bad" : ""}`} data-state={failing ? "unavailable" : "loading"}>
+      {why}
+      {what}
+    </p>
   );
 }

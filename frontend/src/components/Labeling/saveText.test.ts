@@ -8,6 +8,7 @@ describe("saveText", () => {
   it("says all is saved only once the sender found the buffer empty", () => {
     expect(saveText(base, 0).text).toBe("Saving…");
     expect(saveText({ ...base, buffered: 12 }, 0).text).toBe("Saving 12 samples…");
+    expect(saveText({ ...base, buffered: 1 }, 0).text).toBe("Saving 1 sample…");
     expect(saveText({ ...base, state: "saved" }, 0)).toMatchObject({ text: "All corrections saved", ok: true });
   });
 

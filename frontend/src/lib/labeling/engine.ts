@@ -2,6 +2,12 @@
 // polls the input, feeds the per-frame sampler (sampler.ts) and draws the
 // frame on the canvas. It lives outside component state; the page subscribes
 // to `onFrame` and updates the DOM it needs (wheel, cursor) without re-rendering.
+//
+// The picture never runs behind the clock: when the frame due is not decoded
+// (chunks slow or failing), playback waits on the frame on screen ("buffering":
+// the clock stops, the counter and cursor stay, nothing is recorded) and goes on
+// by itself once the next frames are decoded. Only the frame drawn on the
+// canvas is ever polled for a correction.
 
 import { PlaybackClock, stepSpeed } from "./clock";
 import type { FrameCache } from "./frames";
@@ -30,6 +36,8 @@ export interface EngineView {
   recording: boolean;
   input: InputState;
   range: Range | null;
+  /** Playing, but waiting for the next frames to be decoded (clock stopped, not recording). */
+  buffering: boolean;
 }
 
 export interface PlaybackStats {
@@ -37,6 +45,9 @@ export interface PlaybackStats {
   lateFrames: number;
   /** Frames drawn during playback. */
   shownFrames: number;
+  /** Times playback waited for frames, and for how long in all (ms). */
+  stalls: number;
+  stalledMs: number;
   /** Milliseconds from the last seek to its frame being on the canvas. */
   lastSeekMs: number | null;
   maxSeekMs: number;
@@ -55,7 +66,14 @@ export interface EngineOptions {
 
 export class LabelingEngine {
   readonly clock: PlaybackClock;
-  readonly stats: PlaybackStats = { lateFrames: 0, shownFrames: 0, lastSeekMs: null, maxSeekMs: 0 };
+  readonly stats: PlaybackStats = {
+    lateFrames: 0,
+    shownFrames: 0,
+    stalls: 0,
+    stalledMs: 0,
+    lastSeekMs: null,
+    maxSeekMs: 0,
+  };
   /** Record corrections while playing. */
   recording = true;
   /** The frames to label; null = the whole drive. */
@@ -64,8 +82,11 @@ export class LabelingEngine {
   private readonly sampler: FrameSampler;
   private readonly ctx: CanvasRenderingContext2D | null;
   private raf = 0;
-  private drawn = -1;
-  private lastLate = -1;
+  /** The frame on the canvas (-1: none yet), and whether it must be drawn again. */
+  private onScreen = -1;
+  private dirty = true;
+  /** Waiting for frames while playing (see the top of this file); since when. */
+  private stalledSince: number | null = null;
   private seekStart: number | null = null;
   private seekFrame = -1;
   private view: EngineView;
@@ -76,8 +97,8 @@ export class LabelingEngine {
     this.clock = new PlaybackClock(o.drive.times);
     this.sampler = new FrameSampler(o.onSamples);
     this.ctx = o.canvas.getContext("2d");
-    this.view = { frame: 0, playing: false, speed: 1, recording: true, input: pollInput(0), range: null };
-    if (o.frames) o.frames.onReady = () => (this.drawn = -1);
+    this.view = { frame: 0, playing: false, speed: 1, recording: true, input: pollInput(0), range: null, buffering: false };
+    if (o.frames) o.frames.onReady = () => (this.dirty = true);
   }
 
   start(): void {
@@ -107,12 +128,22 @@ export class LabelingEngine {
     return this.lastTick || performance.now();
   }
 
+  /** Playing, or waiting for frames to go on playing. */
+  get playing(): boolean {
+    return this.clock.playing || this.stalledSince !== null;
+  }
+
+  get buffering(): boolean {
+    return this.stalledSince !== null;
+  }
+
   togglePlay(): void {
-    if (this.clock.playing) this.pause();
+    if (this.playing) this.pause();
     else this.play();
   }
 
   play(): void {
+    if (this.playing) return;
     const now = this.clockNow();
     const r = this.activeRange();
     // At (or past) the end of the range, play it again from its start.
@@ -121,10 +152,12 @@ export class LabelingEngine {
     this.clock.play(now);
     // The segment starts with the frame on screen when play is pressed, even if the
     // clock is past it by the first animation frame (rule 4 of sampler.ts).
-    this.resumeFrame = this.clock.playing ? this.view.frame : -1;
+    // Only if that frame is on the canvas: after a seek it may still be decoding.
+    this.resumeFrame = this.clock.playing && this.onScreen === this.view.frame ? this.view.frame : -1;
   }
 
   pause(): void {
+    this.endStall(this.clockNow());
     this.resumeFrame = -1;
     this.clock.pause(this.clockNow());
     this.sampler.end();
@@ -135,6 +168,7 @@ export class LabelingEngine {
   }
 
   seek(frame: number): void {
+    this.endStall(this.clockNow());
     this.sampler.end();
     this.clock.seek(frame);
     this.seekStart = performance.now();
@@ -153,7 +187,7 @@ export class LabelingEngine {
 
   setRange(range: Range | null): void {
     this.range = range && range.end >= range.start ? range : null;
-    if (this.clock.playing) this.clock.stopAt = this.activeRange().end;
+    if (this.playing) this.clock.stopAt = this.activeRange().end;
   }
 
   setRecording(on: boolean): void {
@@ -169,26 +203,37 @@ export class LabelingEngine {
   tick(now: number): void {
     this.lastTick = now;
     const input = pollInput(now);
+    if (this.stalledSince !== null && this.framesReady(this.view.frame)) {
+      // The next frames are decoded: go on from the frame on screen.
+      this.endStall(now);
+      this.clock.stopAt = this.activeRange().end;
+      this.clock.play(now);
+    }
     const wasPlaying = this.clock.playing;
-    const frame = this.clock.frameAt(now);
-    const playing = this.clock.playing;
+    let frame = this.clock.frameAt(now);
     const r = this.activeRange();
-    if (wasPlaying && this.recording) {
+    if (wasPlaying && this.o.frames && !this.o.frames.get(frame)) frame = this.stall(frame, now);
+    const playing = this.clock.playing;
+    const moving = wasPlaying && this.stalledSince === null;
+    this.draw(frame, moving);
+    // A poll belongs to the frame on the canvas, never to one the clock reached but could not draw.
+    const shown = this.onScreen === frame;
+    if (moving && this.recording && shown) {
       const t = Date.now();
       const first = this.resumeFrame;
       if (first >= r.start && first < frame) this.sampler.poll(first, input.value, t);
       if (frame >= r.start && frame <= r.end) this.sampler.poll(frame, input.value, t);
     }
     if (wasPlaying) this.resumeFrame = -1;
-    if (wasPlaying && !playing) this.sampler.end(); // reached the end of the range
-    this.draw(frame, wasPlaying);
+    if (wasPlaying && !playing && this.stalledSince === null) this.sampler.end(); // reached the end of the range
     this.view = {
       frame,
-      playing,
+      playing: this.playing,
       speed: this.clock.speed,
       recording: this.recording,
       input,
       range: this.range,
+      buffering: this.stalledSince !== null,
     };
     if (this.o.frames) {
       const ahead = Math.ceil(this.o.drive.fps * Math.max(1, this.clock.speed) * 4);
@@ -197,29 +242,60 @@ export class LabelingEngine {
     this.o.onFrame?.(this.view);
   }
 
+  /**
+   * The frame due (`due`) is not decoded: stop the clock on the frame on screen if this
+   * playback reached it, else on `due` itself (play pressed on a frame still decoding).
+   * The held frame gets its sample; nothing is recorded until frames come. Returns the
+   * frame the clock now shows.
+   */
+  private stall(due: number, now: number): number {
+    const r = this.activeRange();
+    const reached = this.onScreen >= r.start && this.onScreen >= this.view.frame && this.onScreen < due;
+    const held = reached ? this.onScreen : Math.min(due, Math.max(r.start, this.view.frame));
+    this.stats.lateFrames++;
+    this.stats.stalls++;
+    this.stalledSince = now;
+    this.sampler.hold();
+    this.clock.seek(held); // stops the clock there (paused), the page still shows "playing"
+    this.resumeFrame = -1; // the segment goes on with the next frame drawn
+
+    return held;
+  }
+
+  private endStall(now: number): void {
+    if (this.stalledSince === null) return;
+    this.stats.stalledMs += Math.max(0, now - this.stalledSince);
+    this.stalledSince = null;
+  }
+
+  /** Whether `frame` and the half second after it (at the current speed) are decoded. */
+  private framesReady(frame: number): boolean {
+    const frames = this.o.frames;
+    if (!frames) return true;
+    const end = Math.min(this.activeRange().end, frame + Math.ceil(this.o.drive.fps * this.clock.speed * 0.5));
+    for (let f = frame; f <= end; f++) if (!frames.get(f)) return false;
+    return true;
+  }
+
   private draw(frame: number, playing: boolean): void {
-    if (frame === this.drawn || !this.ctx) return;
+    if ((frame === this.onScreen && !this.dirty) || !this.ctx) return;
     const { canvas } = this.o;
     const frames = this.o.frames;
     if (!frames) {
       this.o.drawPlaceholder?.(this.ctx, frame);
     } else {
       const bitmap = frames.get(frame);
-      if (!bitmap) {
-        if (playing && frame !== this.lastLate) {
-          this.stats.lateFrames++;
-          this.lastLate = frame;
-        }
-        return; // the previous frame stays on screen until this one is decoded
-      }
+      if (!bitmap) return; // the previous frame stays on screen until this one is decoded
       if (canvas.width !== bitmap.width || canvas.height !== bitmap.height) {
         canvas.width = bitmap.width;
         canvas.height = bitmap.height;
       }
       this.ctx.drawImage(bitmap, 0, 0);
     }
-    this.drawn = frame;
-    if (playing) this.stats.shownFrames++;
+    const fresh = frame !== this.onScreen;
+    this.onScreen = frame;
+    this.dirty = false;
+    if (playing && fresh) this.stats.shownFrames++;
     if (this.seekStart !== null && frame === this.seekFrame) {
       const ms = performance.now() - this.seekStart;
       this.stats.lastSeekMs = ms;

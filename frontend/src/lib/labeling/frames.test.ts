@@ -24,7 +24,7 @@ function setup(nFrames = 100, chunkSize = 10) {
   return { cache, requested, decoded };
 }
 
-const settle = () => new Promise((r) => setTimeout(r, 10));
+const settle = (ms = 10) => new Promise((r) => setTimeout(r, ms));
 
 describe("FrameCache", () => {
   it("prefetches the chunks ahead in order and releases those far behind", async () => {
@@ -50,23 +50,38 @@ describe("FrameCache", () => {
     expect((cache.get(77) as unknown as { text: string }).text).toBe("77");
   });
 
-  it("forgets a failed chunk so the next prefetch tries again", async () => {
+  it("retries a failed chunk after a backoff delay, not on every prefetch", async () => {
     let fail = true;
+    let requests = 0;
     const cache = new FrameCache({
-      nFrames: 10,
+      nFrames: 40,
       chunkSize: 10,
+      backoff: { baseMs: 300, maxMs: 400, jitter: 0 },
       load: async () => {
-        if (fail) throw new Error("offline");
+        requests++;
+        if (fail) throw new Error("chunk 0: HTTP 503");
         return [new Blob(["0"])];
       },
       decode: async () => ({ width: 1, height: 1, close() {} }) as unknown as ImageBitmap,
     });
-    cache.prefetch(0, 0);
+    cache.prefetch(0, 35);
     await settle();
-    expect(cache.get(0)).toBeNull();
+    // Both fetches at once failed; prefetches every animation frame start none during the delay.
+    expect(requests).toBe(2);
+    expect(cache.health).toMatchObject({ failures: 2, reason: "HTTP 503" });
+    for (let i = 0; i < 10; i++) {
+      cache.prefetch(0, 35);
+      await settle(2);
+    }
+    expect(requests).toBe(2);
+    await settle(450); // the delay (400 ms, capped) is over: the timer tries again by itself
+    expect(requests).toBeGreaterThan(2);
     fail = false;
-    cache.prefetch(0, 0);
+    cache.retryNow();
+    await settle();
+    cache.prefetch(0, 35);
     await settle();
     expect(cache.get(0)).not.toBeNull();
+    expect(cache.health.failures).toBe(0);
   });
 });

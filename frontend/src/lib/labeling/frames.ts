@@ -2,6 +2,11 @@
 // kept in a window around the playhead: the chunks ahead are fetched and
 // decoded before they are due (so 1× never waits on the network), those far
 // behind are released. A seek fetches the chunk under the playhead first.
+// A failed fetch is retried with exponential backoff and jitter, for the whole
+// cache (not per chunk, not per animation frame): while chunks fail, at most
+// `concurrency` requests go out per backoff delay.
+
+import { type BackoffOptions, backoffDelay } from "./backoff";
 
 export type ChunkLoader = (chunk: number, signal: AbortSignal) => Promise<Blob[]>;
 export type Decoder = (blob: Blob) => Promise<ImageBitmap>;
@@ -15,7 +20,22 @@ export interface FrameCacheOptions {
   concurrency?: number;
   /** Keep decoded chunks this many frames behind the playhead (a step back is instant). */
   keepBehind?: number;
+  /** Retry delays after failed fetches. */
+  backoff?: BackoffOptions;
+  /** A fetch with no answer after this long is cancelled and counts as failed. */
+  timeoutMs?: number;
 }
+
+/** Whether chunks are coming: `failures` > 0 while the last fetches failed. */
+export interface FrameHealth {
+  failures: number;
+  /** Why the last fetch failed (e.g. "HTTP 503", "no connection"). */
+  reason: string | null;
+  /** performance.now() of the next try, or null. */
+  retryAt: number | null;
+}
+
+export const CHUNK_BACKOFF: BackoffOptions = { baseMs: 500, maxMs: 5000, jitter: 0.5 };
 
 interface Entry {
   state: "loading" | "ready" | "failed";
@@ -34,12 +54,18 @@ export class FrameCache {
   private readonly priority = new Map<number, number>();
   /** Called when a chunk finished decoding (the engine redraws if it was waiting). */
   onReady: (chunk: number) => void = () => {};
+  private failures = 0;
+  private reason: string | null = null;
+  private retryAt = 0;
+  private retryTimer: ReturnType<typeof setTimeout> | null = null;
 
   constructor(opts: FrameCacheOptions) {
     this.o = {
       decode: (blob) => createImageBitmap(blob),
       concurrency: 2,
       keepBehind: 200,
+      backoff: CHUNK_BACKOFF,
+      timeoutMs: 15_000,
       ...opts,
     };
   }
@@ -95,9 +121,21 @@ export class FrameCache {
     return [...this.chunks].filter(([, e]) => e.state === "ready").map(([c]) => c);
   }
 
+  get health(): FrameHealth {
+    return { failures: this.failures, reason: this.reason, retryAt: this.failures ? this.retryAt : null };
+  }
+
+  /** Try again now (the browser came back online). */
+  retryNow(): void {
+    this.retryAt = 0;
+    this.pump();
+  }
+
   dispose(): void {
     for (const [chunk, entry] of this.chunks) this.release(chunk, entry);
     this.queue.length = 0;
+    if (this.retryTimer) clearTimeout(this.retryTimer);
+    this.retryTimer = null;
   }
 
   private request(chunk: number, urgent: boolean): void {
@@ -109,6 +147,17 @@ export class FrameCache {
   }
 
   private pump(): void {
+    const wait = this.retryAt - performance.now();
+    if (wait > 0) {
+      // Backing off: one timer, not a try per prefetch (prefetch runs every animation frame).
+      if (!this.retryTimer && this.queue.length) {
+        this.retryTimer = setTimeout(() => {
+          this.retryTimer = null;
+          this.pump();
+        }, wait);
+      }
+      return;
+    }
     while (this.inFlight < this.o.concurrency && this.queue.length) {
       const chunk = this.queue.shift() as number;
       if (this.chunks.has(chunk) || chunk < 0 || chunk >= this.nChunks) continue;
@@ -122,8 +171,12 @@ export class FrameCache {
     this.chunks.set(chunk, entry);
     this.inFlight++;
     entry.promise = (async () => {
+      const timer = setTimeout(() => abort.abort(new Error("no answer")), this.o.timeoutMs);
       try {
         const blobs = await this.o.load(chunk, abort.signal);
+        clearTimeout(timer);
+        this.failures = 0;
+        this.reason = null;
         // The frame a seek waits for starts decoding first; each frame is usable (and the
         // engine redraws) as soon as it is decoded, before the rest of its chunk.
         const first = Math.min(blobs.length - 1, this.priority.get(chunk) ?? 0);
@@ -142,9 +195,17 @@ export class FrameCache {
         );
         if (abort.signal.aborted) return;
         entry.state = "ready";
-      } catch {
-        // A failed chunk is forgotten so the next prefetch tries it again.
-        if (this.chunks.get(chunk) === entry) this.chunks.delete(chunk);
+      } catch (e) {
+        clearTimeout(timer);
+        // A failed chunk is forgotten so a prefetch tries it again, after the backoff delay.
+        // (A chunk released on purpose, by a seek far away, is no failure.)
+        const released = this.chunks.get(chunk) !== entry;
+        if (!released) {
+          this.chunks.delete(chunk);
+          this.failures++;
+          this.reason = failureReason(e);
+          this.retryAt = performance.now() + backoffDelay(this.failures, this.o.backoff);
+        }
         entry.state = "failed";
       } finally {
         this.inFlight--;
@@ -162,4 +223,13 @@ export class FrameCache {
     entry.frames.forEach((f) => f?.close?.());
     this.chunks.delete(chunk);
   }
+}
+
+/** A short reason a person can read, from a failed chunk fetch. */
+function failureReason(e: unknown): string {
+  const m = e instanceof Error ? e.message : String(e);
+  if (/HTTP \d+/.test(m)) return m.match(/HTTP \d+/)?.[0] ?? m;
+  if (/no answer/.test(m)) return "no answer from the server";
+  if (/fetch|network|load failed/i.test(m) || (typeof navigator !== "undefined" && navigator.onLine === false)) return "no connection";
+  return m || "unknown error";
 }

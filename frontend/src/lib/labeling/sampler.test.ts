@@ -9,6 +9,20 @@ function collect() {
 }
 
 describe("FrameSampler", () => {
+  it("holds through a wait for frames: the held frame is sampled once, the segment goes on", () => {
+    const { out, sampler } = collect();
+    sampler.poll(4, 0.2, 0);
+    sampler.poll(5, 0.4, 50);
+    sampler.hold(); // frame 6 is not decoded: playback waits on 5
+    expect(out.map((s) => s.frame)).toEqual([4, 5]);
+    sampler.poll(5, 0.9, 5000); // playback goes on from 5: no second sample of it
+    sampler.poll(7, 0.8, 5100); // 6 skipped: interpolated between 5 and 7
+    sampler.end();
+    expect(out.map((s) => s.frame)).toEqual([4, 5, 6, 7]);
+    expect(out[1]?.c).toBeCloseTo(0.4);
+    expect(out[2]?.c).toBeCloseTo(0.6);
+  });
+
   it("gives a frame the mean of the polls while it was on screen", () => {
     const { out, sampler } = collect();
     sampler.poll(5, 0.1, 1000);

@@ -19,6 +19,11 @@
 //    animation frame, so the frame left on screen is the last one polled, and
 //    the end of a range is clamped so it is always shown: rule 3 never has to
 //    extrapolate. Samples are never interpolated across segments.
+//    Playback that waits for a frame to be decoded (buffering) does not end
+//    the segment: the frame left on screen gets its sample when the wait
+//    starts (`hold`), nothing is polled while it lasts, and the segment goes
+//    on with the next frame shown. No sample is ever taken for a frame that
+//    was not on screen (the engine polls only the frame it has drawn).
 // 5. Labeling a frame again (a new segment over it, or a relabeled range)
 //    produces a new sample for the same frame index that supersedes the old
 //    one; the buffer keeps only the newest per frame until it is sent.
@@ -47,6 +52,9 @@ export class FrameSampler {
   /** One input poll while `frame` is on screen and recording is on. */
   poll(frame: number, value: number, now: number): void {
     if (!Number.isInteger(frame) || frame < 0 || !Number.isFinite(value)) return;
+    // After a hold, the held frame has its sample: further polls of it add nothing.
+    if (this.cur < 0 && this.prev && frame === this.prev.frame) return;
+    if (this.cur < 0 && this.prev && frame < this.prev.frame) this.end();
     if (this.cur >= 0 && frame < this.cur) this.end(); // went backwards: a new segment
     if (frame !== this.cur) {
       this.finalize();
@@ -63,6 +71,14 @@ export class FrameSampler {
   end(): void {
     this.finalize();
     this.prev = null;
+  }
+
+  /**
+   * Playback waits (buffering) with the current frame on screen: it gets its sample now,
+   * the segment stays open (the next frame shown continues it, interpolated from this one).
+   */
+  hold(): void {
+    this.finalize();
   }
 
   /** The frame currently collecting polls, or -1. */

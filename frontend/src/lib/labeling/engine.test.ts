@@ -1,0 +1,103 @@
+import { describe, expect, it } from "vitest";
+import { LabelingEngine } from "./engine";
+import { FrameCache } from "./frames";
+import type { Sample } from "./sampler";
+
+const FPS = 20;
+const N = 100;
+
+/** A drive of N frames whose chunks 2.. fail while `failing` is set; the canvas records what it drew. */
+function setup() {
+  const state = { failing: false, requests: 0 };
+  const drawn: number[] = [];
+  const samples: Sample[] = [];
+  const frames = new FrameCache({
+    nFrames: N,
+    chunkSize: 10,
+    concurrency: 1,
+    backoff: { baseMs: 5, maxMs: 20, jitter: 0 },
+    load: async (chunk) => {
+      state.requests++;
+      if (state.failing && chunk >= 2) throw new Error("HTTP 503");
+      return Array.from({ length: 10 }, (_, i) => new Blob([String(chunk * 10 + i)]));
+    },
+    decode: async (blob) => ({ width: 1, height: 1, close() {}, frame: Number(await blob.text()) }) as unknown as ImageBitmap,
+  });
+  const ctx = { drawImage: (b: { frame: number }) => drawn.push(b.frame) };
+  const canvas = { width: 1, height: 1, getContext: () => ctx } as unknown as HTMLCanvasElement;
+  const times = Float64Array.from({ length: N }, (_, i) => i / FPS);
+  const engine = new LabelingEngine({
+    drive: { nFrames: N, times, theta: new Float32Array(N), thetaMaxDeg: 30, fps: FPS },
+    frames,
+    canvas,
+    onSamples: (s) => samples.push(...s),
+  });
+  return { state, drawn, samples, frames, engine };
+}
+
+const settle = (ms = 5) => new Promise((r) => setTimeout(r, ms));
+
+describe("LabelingEngine while frames are missing", () => {
+  it("waits on the frame on screen, records nothing meanwhile, and goes on by itself", async () => {
+    const { state, drawn, samples, frames, engine } = setup();
+    state.failing = true;
+    let now = 1000;
+    engine.tick(now);
+    await settle(20);
+    engine.tick(now);
+    engine.play();
+    // 60 animation frames a second for 3 s of wall time: the clock would reach frame 60.
+    for (let i = 0; i < 180; i++) {
+      now += 1000 / 60;
+      engine.tick(now);
+      if (i % 10 === 0) await settle(1);
+    }
+    expect(engine.buffering).toBe(true);
+    expect(engine.playing).toBe(true);
+    expect(engine.frame).toBe(19); // the last decoded frame, still on screen
+    expect(Math.max(...drawn)).toBe(19);
+    expect(frames.health.failures).toBeGreaterThan(0);
+    expect(frames.health.reason).toBe("HTTP 503");
+    // Backoff, not a try per animation frame: 180 ticks, a handful of requests.
+    expect(state.requests).toBeLessThan(20);
+
+    state.failing = false;
+    for (let i = 0; i < 240 && engine.frame < 60; i++) {
+      now += 1000 / 60;
+      engine.tick(now);
+      await settle(1);
+    }
+    expect(engine.buffering).toBe(false);
+    expect(engine.frame).toBeGreaterThanOrEqual(60);
+    engine.pause();
+    engine.tick(now);
+
+    // Every sample belongs to a frame that was drawn, each frame once, none missing.
+    const shown = new Set(drawn);
+    expect(samples.filter((s) => !shown.has(s.frame))).toEqual([]);
+    const got = samples.map((s) => s.frame);
+    expect(got).toEqual(Array.from({ length: got.length }, (_, i) => i));
+    expect(got.length).toBeGreaterThanOrEqual(60);
+    expect(engine.stats.stalls).toBe(1);
+  });
+
+  it("does not poll a frame it sought to before it is decoded", async () => {
+    const { drawn, samples, engine } = setup();
+    let now = 1000;
+    engine.seek(50);
+    engine.play();
+    engine.tick(now); // chunk 5 not decoded yet
+    expect(engine.buffering).toBe(true);
+    for (let i = 0; i < 60; i++) {
+      now += 1000 / 60;
+      engine.tick(now);
+      await settle(1);
+    }
+    engine.pause();
+    engine.tick(now);
+    expect(drawn[0]).toBe(50);
+    expect(samples[0]?.frame).toBe(50);
+    const shown = new Set(drawn);
+    expect(samples.every((s) => shown.has(s.frame))).toBe(true);
+  });
+});
