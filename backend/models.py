@@ -229,6 +229,12 @@ class LabelingPass(Base):
     max_seq: Mapped[int] = mapped_column(Integer, default=-1, server_default="-1")
     labeled_frames: Mapped[int] = mapped_column(Integer, default=0, server_default="0")
     """Frames whose current correction by this annotator comes from this pass."""
+    review_status: Mapped[str | None] = mapped_column(String(16), default=None)
+    """None (not reviewed), "approved" or "rejected" (back in the annotator's queue)."""
+    review_comment: Mapped[str] = mapped_column(Text, default="", server_default="")
+    reviewed_by: Mapped[int | None] = mapped_column(Integer, default=None)
+    """The reviewer's user id (no foreign key: a plain ADD COLUMN on SQLite, see 0008)."""
+    reviewed_at: Mapped[datetime | None] = mapped_column(default=None)
 
 
 class LabelBatch(Base):
@@ -273,6 +279,26 @@ Index("ix_corrections_drive_current", Correction.drive_id, Correction.current)
 # The team dashboard's frames covered by a drive's annotators: COUNT(DISTINCT frame_index) of
 # the current samples read from the index in order.
 Index("ix_corrections_drive_current_frame", Correction.drive_id, Correction.current, Correction.frame_index)
+
+
+class LabelEdit(Base):
+    """An undo or a clear of one annotator's labels on a frame range. Nothing is deleted:
+    the edit moves ``current`` between kept samples, and records which (``on``: samples made
+    current, ``off``: samples made history) so that undoing it is one more edit."""
+
+    __tablename__ = "label_edits"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    drive_id: Mapped[int] = mapped_column(ForeignKey("drives.id", ondelete="CASCADE"), index=True)
+    user_id: Mapped[int] = mapped_column(ForeignKey("users.id", ondelete="CASCADE"))
+    kind: Mapped[str] = mapped_column(String(16))
+    """"revert" (each frame back one version), "clear" (unlabeled) or "undo" (of an edit)."""
+    start: Mapped[int] = mapped_column(Integer)
+    end: Mapped[int] = mapped_column(Integer)
+    changes: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    undoes: Mapped[int | None] = mapped_column(Integer, default=None)
+    undone: Mapped[bool] = mapped_column(default=False)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
 
 
 class FeedbackSetting(Base):

@@ -495,6 +495,9 @@ class PassPublic(Public):
     source: str
     created_at: datetime
     completed_at: datetime | None
+    review_status: Literal["approved", "rejected"] | None = None
+    review_comment: str = ""
+    reviewed_at: datetime | None = None
 
 
 class PassesPublic(BaseModel):
@@ -550,8 +553,12 @@ class QueueItem(BaseModel):
     drive: DrivePublic
     labeled_frames: int
     fraction: float
-    completed: bool
+    completed: bool = Field(description="completed, and not sent back by a reviewer")
     assigned_at: datetime
+    review_status: Literal["approved", "rejected"] | None = Field(
+        None, description="the review of the latest completed pass"
+    )
+    review_comment: str = ""
 
 
 class QueuePublic(BaseModel):
@@ -628,6 +635,15 @@ class SplitParams(BaseModel):
     seed: int = 0
 
 
+class LabelSelection(BaseModel):
+    """Which labels a snapshot takes: some annotators only, and/or only reviewed passes."""
+
+    annotator_ids: list[int] | None = Field(None, description="default: every annotator")
+    review: Literal["all", "approved", "not_rejected"] = Field(
+        "all", description="all passes, only approved ones, or all but rejected ones"
+    )
+
+
 class DatasetCreate(BaseModel):
     name: str = Field(min_length=1, max_length=100)
     drive_ids: list[int] | None = Field(None, description="default: every labeled drive of the project")
@@ -635,6 +651,9 @@ class DatasetCreate(BaseModel):
     feedback_version: int | None = Field(None, description="default: the latest version")
     fps: float | None = Field(2.0, description="training sampling rate; null keeps every labeled frame")
     split: SplitParams = Field(default_factory=SplitParams)
+    labels: LabelSelection = Field(
+        default_factory=lambda: LabelSelection(), description="whose passes the labels come from"
+    )
 
 
 class DatasetPublic(Public):
@@ -657,3 +676,57 @@ class DatasetsPublic(BaseModel):
 class DeleteResult(BaseModel):
     drive_id: int
     deleted: Literal["soft", "hard"] = Field(description="soft: has labels, restorable by an admin")
+
+
+class ReviewCreate(BaseModel):
+    status: Literal["approved", "rejected"]
+    comment: str = Field("", max_length=2000, description="required when rejecting: what to fix")
+
+
+class ReviewItem(BaseModel):
+    pass_id: int
+    pass_number: int
+    drive_id: int
+    drive_name: str
+    n_frames: int
+    user_id: int
+    username: str
+    labeled_frames: int = Field(description="frames whose current label comes from this pass")
+    completed_at: datetime
+    review_status: Literal["approved", "rejected"] | None
+    review_comment: str
+    reviewed_at: datetime | None
+
+
+class ReviewsPublic(BaseModel):
+    items: list[ReviewItem]
+
+
+class LabelEditCreate(BaseModel):
+    kind: Literal["revert", "clear"] = Field(
+        description="revert: each frame back to its previous label; clear: unlabeled"
+    )
+    start: int = Field(ge=0)
+    end: int = Field(ge=0, description="inclusive")
+
+
+class LabelEditPublic(Public):
+    id: int
+    drive_id: int
+    kind: str
+    start: int
+    end: int
+    changed_frames: int
+    undoes: int | None
+    created_at: datetime
+
+
+class BulkAssign(BaseModel):
+    drive_ids: list[int] = Field(min_length=1, max_length=10000)
+    user_ids: list[int] = Field(min_length=1, max_length=1000)
+    k: int = Field(1, ge=1, description="annotators per drive (overlap, for agreement)")
+
+
+class BulkAssignPublic(BaseModel):
+    created: list[AssignmentPublic]
+    kept: int = Field(description="drives that already had k of these annotators")

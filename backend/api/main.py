@@ -3,6 +3,7 @@ from typing import Any
 from fastapi import APIRouter
 
 from backend.api.routes import (
+    assignments,
     auth,
     dashboard,
     datasets,
@@ -51,5 +52,6 @@ for module in (
     *ISSUE5_ROUTERS,
     me_settings,
     dashboard,
+    assignments,
 ):
     api_router.include_router(module.router)

@@ -15,6 +15,7 @@ from sqlalchemy.orm import Session
 from backend.errors import ApiError
 from backend.models import DatasetSnapshot, Drive, Project, User
 from backend.services import feedback as feedback_service
+from backend.services.labels import LabelFilter
 from backend.storage import Storage
 from backseat.snapshot import SnapshotDrive, write_snapshot
 
@@ -36,6 +37,7 @@ def create_snapshot(
     params: dict[str, Any] | None,
     fps: float | None,
     split: dict[str, Any],
+    labels: LabelFilter | None = None,
 ) -> DatasetSnapshot:
     q = select(Drive).where(Drive.project_id == project.id, Drive.deleted_at.is_(None)).order_by(Drive.id)
     if drive_ids is not None:
@@ -57,10 +59,12 @@ def create_snapshot(
         setting = feedback_service.get_setting(db, project, setting_name, setting_version)
         setting_info = {"name": setting.name, "version": setting.version}
         p = setting.params
-    result = feedback_service.compute(db, drives, p)
+    labels = labels or LabelFilter()
+    result = feedback_service.compute(db, drives, p, labels)
     labeled = [d for d in drives if len(result.drives[d.id].frames)]
     if not labeled:
-        raise ApiError(422, "empty_dataset", "none of the chosen drives has labels yet")
+        which = "" if labels.is_all() else " from the chosen annotators' passes"
+        raise ApiError(422, "empty_dataset", f"none of the chosen drives has labels{which} yet")
     snap = DatasetSnapshot(
         project_id=project.id,
         name=name,
@@ -72,6 +76,7 @@ def create_snapshot(
             "label_version": result.label_version,
             "fps": fps,
             "split": split,
+            "labels": labels.as_params(),
         },
         normalizer_deg=result.normalizer_deg,
         n_frames=sum(len(result.drives[d.id].frames) for d in labeled),

@@ -210,11 +210,17 @@ def _result_params(p: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def compute(db: Session, drives: Sequence[Drive], params: dict[str, Any]) -> FeedbackResult:
-    """Feedback of these drives, all held in memory (snapshots, previews, per-frame reads)."""
+def compute(
+    db: Session,
+    drives: Sequence[Drive],
+    params: dict[str, Any],
+    labels: label_service.LabelFilter | None = None,
+) -> FeedbackResult:
+    """Feedback of these drives, all held in memory (snapshots, previews, per-frame reads);
+    ``labels``: only some annotators' or reviewed passes' labels."""
     p = check_params(params)
     ids = [d.id for d in drives]
-    corr = label_service.current_corrections(db, ids)
+    corr = label_service.current_corrections(db, ids, labels)
     version = label_service.label_version(db, ids)
     per = {d.id: _load(db, d, p, corr.get(d.id, {})) for d in drives}
     maxima: dict[str, float] = {}

@@ -24,7 +24,7 @@ from sqlalchemy.orm import Session
 
 from backend.db import fetch_tuples
 from backend.errors import ApiError
-from backend.models import Correction, Drive, LabelBatch, LabelingPass, User, utcnow
+from backend.models import Correction, Drive, LabelBatch, LabelEdit, LabelingPass, User, utcnow
 
 MAX_BATCH_SAMPLES = 2000
 _SEQ_BITS, _POS_BITS = 24, 16
@@ -291,8 +291,11 @@ def import_labels(
     return lp
 
 
-def current_corrections(db: Session, drive_ids: Sequence[int]) -> dict[int, dict[int, np.ndarray]]:
-    """drive id -> {user id -> (n_frames,) degrees, NaN where that annotator has no label}."""
+def current_corrections(
+    db: Session, drive_ids: Sequence[int], labels: LabelFilter | None = None
+) -> dict[int, dict[int, np.ndarray]]:
+    """drive id -> {user id -> (n_frames,) degrees, NaN where that annotator has no label};
+    ``labels``: only these annotators' / reviewed passes' labels."""
     out: dict[int, dict[int, np.ndarray]] = {}
     if not drive_ids:
         return out
@@ -300,7 +303,7 @@ def current_corrections(db: Session, drive_ids: Sequence[int]) -> dict[int, dict
     rows = fetch_tuples(
         db,
         select(Correction.drive_id, Correction.user_id, Correction.frame_index, Correction.c_deg).where(
-            Correction.drive_id.in_(drive_ids), Correction.current.is_(True)
+            Correction.drive_id.in_(drive_ids), Correction.current.is_(True), *_filter_clauses(labels)
         ),
     )
     if not rows:
@@ -318,10 +321,13 @@ def current_corrections(db: Session, drive_ids: Sequence[int]) -> dict[int, dict
 
 
 def label_version(db: Session, drive_ids: Sequence[int]) -> int:
-    """A number that grows whenever a label of these drives changes (the newest sample id)."""
+    """A number that grows whenever a label of these drives changes: the newest sample id plus
+    the newest edit id (an undo or clear stores no sample)."""
     if not drive_ids:
         return 0
-    return int(db.scalar(select(func.max(Correction.id)).where(Correction.drive_id.in_(drive_ids))) or 0)
+    sample = db.scalar(select(func.max(Correction.id)).where(Correction.drive_id.in_(drive_ids))) or 0
+    edit = db.scalar(select(func.max(LabelEdit.id)).where(LabelEdit.drive_id.in_(drive_ids))) or 0
+    return int(sample) + int(edit)
 
 
 def coverage(db: Session, drive: Drive) -> list[dict[str, Any]]:
@@ -351,3 +357,195 @@ def coverage(db: Session, drive: Drive) -> list[dict[str, Any]]:
         }
         for u, n in rows
     ]
+
+
+# --- review -----------------------------------------------------------------------------------
+
+REVIEW_STATES = ("approved", "rejected")
+
+
+def review_pass(db: Session, *, lp: LabelingPass, reviewer: User, status: str, comment: str) -> LabelingPass:
+    """Approve or reject a completed pass. A rejected pass goes back to the annotator's queue
+    with the comment; completing it (or a new pass) again submits it for review again."""
+    if lp.completed_at is None:
+        raise ApiError(409, "not_completed", f"labeling pass {lp.id} is not marked complete yet")
+    comment = comment.strip()
+    if status == "rejected" and not comment:
+        msg = "say what to fix when rejecting a pass"
+        raise ApiError(
+            422,
+            "validation_error",
+            f"body.comment: {msg}",
+            details=[{"field": "body.comment", "message": msg}],
+        )
+    lp.review_status = status
+    lp.review_comment = comment
+    lp.reviewed_by = reviewer.id
+    lp.reviewed_at = utcnow()
+    return lp
+
+
+@dataclass
+class LabelFilter:
+    """Which annotators' passes a snapshot (or its preview) takes labels from.
+
+    ``review``: "all", "approved" (only approved passes) or "not_rejected"."""
+
+    annotator_ids: list[int] | None = None
+    review: str = "all"
+
+    def is_all(self) -> bool:
+        return self.annotator_ids is None and self.review == "all"
+
+    def as_params(self) -> dict[str, Any]:
+        return {"annotator_ids": self.annotator_ids, "review": self.review}
+
+
+def _filter_clauses(labels: LabelFilter | None) -> list[Any]:
+    if labels is None or labels.is_all():
+        return []
+    out: list[Any] = []
+    if labels.annotator_ids is not None:
+        out.append(Correction.user_id.in_(labels.annotator_ids or [-1]))
+    if labels.review != "all":
+        passes = select(LabelingPass.id)
+        if labels.review == "approved":
+            passes = passes.where(LabelingPass.review_status == "approved")
+        else:
+            passes = passes.where(
+                (LabelingPass.review_status.is_(None)) | (LabelingPass.review_status != "rejected")
+            )
+        out.append(Correction.pass_id.in_(passes))
+    return out
+
+
+# --- undo and clear ---------------------------------------------------------------------------
+
+EDIT_KINDS = ("revert", "clear")
+
+
+def _recount(db: Session, pass_ids: set[int]) -> None:
+    for pid in pass_ids:
+        n = db.scalar(
+            select(func.count(func.distinct(Correction.frame_index))).where(
+                Correction.pass_id == pid, Correction.current.is_(True)
+            )
+        )
+        db.execute(
+            update(LabelingPass)
+            .where(LabelingPass.id == pid)
+            .values(labeled_frames=int(n or 0))
+            .execution_options(synchronize_session=False)
+        )
+
+
+def _flip(db: Session, on: list[int], off: list[int]) -> set[int]:
+    """Make ``on`` current and ``off`` history; returns the passes whose counters changed."""
+    ids = on + off
+    passes = set(db.scalars(select(Correction.pass_id).where(Correction.id.in_(ids or [-1])).distinct()))
+    for part in range(0, len(off), 500):
+        db.execute(update(Correction).where(Correction.id.in_(off[part : part + 500])).values(current=False))
+    for part in range(0, len(on), 500):
+        db.execute(update(Correction).where(Correction.id.in_(on[part : part + 500])).values(current=True))
+    return passes
+
+
+def edit_labels(db: Session, *, drive: Drive, user: User, kind: str, start: int, end: int) -> LabelEdit:
+    """Revert (each frame of [start, end] back to its previous kept sample, unlabeled if it
+    had none) or clear (unlabeled) the caller's labels on a frame range."""
+    if not 0 <= start <= end < drive.n_frames:
+        msg = f"[{start}, {end}] is not a frame range of the drive (0 to {drive.n_frames - 1})"
+        raise ApiError(
+            422, "validation_error", f"body.start: {msg}", details=[{"field": "body.start", "message": msg}]
+        )
+    if db.get_bind().dialect.name != "sqlite":  # one writer per annotator, as for batches
+        db.execute(select(User.id).where(User.id == user.id).with_for_update())
+    rows = db.execute(
+        select(Correction.id, Correction.frame_index, Correction.order_key, Correction.current)
+        .where(
+            Correction.drive_id == drive.id,
+            Correction.user_id == user.id,
+            Correction.frame_index >= start,
+            Correction.frame_index <= end,
+        )
+        .order_by(Correction.frame_index, Correction.order_key)
+    ).all()
+    on: list[int] = []
+    off: list[int] = []
+    prev: dict[int, int] = {}  # frame -> id of the sample before the current one
+    for cid, frame, _key, current in rows:
+        if current:
+            off.append(cid)
+            if kind == "revert" and frame in prev:
+                on.append(prev[frame])
+        else:
+            prev[frame] = cid
+    # Samples newer than the current one (made history by an earlier revert) are not "previous".
+    edit = LabelEdit(
+        drive_id=drive.id, user_id=user.id, kind=kind, start=start, end=end, changes={"on": on, "off": off}
+    )
+    _recount(db, _flip(db, on, off))
+    db.add(edit)
+    db.flush()
+    return edit
+
+
+def undo_edit(db: Session, *, drive: Drive, user: User) -> LabelEdit:
+    """Undo the caller's last revert or clear on this drive (as a new edit): frames labeled
+    again since then keep their new sample."""
+    last = db.scalar(
+        select(LabelEdit)
+        .where(
+            LabelEdit.drive_id == drive.id,
+            LabelEdit.user_id == user.id,
+            LabelEdit.kind.in_(EDIT_KINDS),
+            LabelEdit.undone.is_(False),
+        )
+        .order_by(LabelEdit.id.desc())
+        .limit(1)
+    )
+    if last is None:
+        raise ApiError(409, "nothing_to_undo", f"you have no undo or clear to undo on drive {drive.id}")
+    made_on = [int(i) for i in last.changes.get("on", [])]
+    made_off = [int(i) for i in last.changes.get("off", [])]
+    still_on = list(
+        db.scalars(
+            select(Correction.id).where(Correction.id.in_(made_on or [-1]), Correction.current.is_(True))
+        )
+    )
+    _flip(db, [], still_on)
+    busy = set(
+        db.scalars(
+            select(Correction.frame_index).where(
+                Correction.drive_id == drive.id,
+                Correction.user_id == user.id,
+                Correction.current.is_(True),
+                Correction.frame_index >= last.start,
+                Correction.frame_index <= last.end,
+            )
+        )
+    )
+    back = [
+        cid
+        for cid, frame in db.execute(
+            select(Correction.id, Correction.frame_index).where(Correction.id.in_(made_off or [-1]))
+        ).all()
+        if frame not in busy
+    ]
+    passes = _flip(db, back, []) | set(
+        db.scalars(select(Correction.pass_id).where(Correction.id.in_(still_on or [-1])).distinct())
+    )
+    _recount(db, passes)
+    last.undone = True
+    edit = LabelEdit(
+        drive_id=drive.id,
+        user_id=user.id,
+        kind="undo",
+        start=last.start,
+        end=last.end,
+        changes={"on": back, "off": still_on},
+        undoes=last.id,
+    )
+    db.add(edit)
+    db.flush()
+    return edit

@@ -33,6 +33,7 @@ from backend.models import (
     User,
 )
 from backend.services import feedback as feedback_service
+from backend.services import labels as label_service
 from backend.storage import Storage
 from backseat.feedback import FeedbackError, compute_feedback, disagreement, feedback_summary
 from backseat.snapshot import FEEDBACK_NPZ
@@ -463,14 +464,21 @@ def snapshot_histogram(storage: Storage, snap: DatasetSnapshot, *, bins: int = 4
 
 
 def preview_histogram(
-    db: Session, *, project: Project, drive_ids: Sequence[int] | None, params: dict[str, Any], bins: int = 40
+    db: Session,
+    *,
+    project: Project,
+    drive_ids: Sequence[int] | None,
+    params: dict[str, Any],
+    bins: int = 40,
+    labels: label_service.LabelFilter | None = None,
 ) -> dict[str, Any]:
-    """The histogram a snapshot of these drives under these feedback parameters would have."""
+    """The histogram a snapshot of these drives under these feedback parameters (and label
+    selection) would have."""
     q = select(Drive).where(Drive.project_id == project.id, Drive.deleted_at.is_(None)).order_by(Drive.id)
     if drive_ids is not None:
         q = q.where(Drive.id.in_(list(drive_ids) or [-1]))
     drives = list(db.scalars(q))
-    res = feedback_service.compute(db, drives, params)
+    res = feedback_service.compute(db, drives, params, labels)
     parts, per_drive = [], []
     for d in drives:
         f = res.drives[d.id].f

@@ -108,6 +108,17 @@ def drive_cases(
         ("GET", f"/api/drives/{did}/passes", None, members_read),
         ("POST", f"/api/passes/{ann_pass}/batches", {"json": batch}, own_pass),
         ("POST", f"/api/passes/{ann_pass}/complete", None, own_pass),
+        # review: project admins, of a completed pass (the annotator completed it just above)
+        ("POST", f"/api/passes/{ann_pass}/review", {"json": {"status": "approved"}}, admin_only),
+        ("GET", f"/api/projects/{pid}/reviews", None, admin_only),
+        # undo and clear of one's own labels: whoever may label the drive
+        (
+            "POST",
+            f"/api/drives/{did}/labels/edits",
+            {"json": {"kind": "clear", "start": 0, "end": 1}},
+            labelers,
+        ),
+        ("POST", f"/api/drives/{did}/labels/undo", None, labelers),
         ("GET", f"/api/drives/{did}/labels", None, members_read),
         ("GET", f"/api/drives/{did}/labels/history", None, members_read),
         ("GET", f"/api/drives/{did}/coverage", None, members_read),

@@ -175,6 +175,13 @@ def all_cases(
         ("GET", f"/api/projects/{opid}/feedback-histogram", None, READ_O),
         ("GET", f"/api/drives/{did}/agreement", None, READ_P),
         ("GET", f"/api/datasets/{ds}/histogram", None, READ_P),
+        # bulk assignment: project admins (the outsider is no member of P: 404)
+        (
+            "POST",
+            f"/api/projects/{pid}/assignments",
+            {"json": {"drive_ids": [did], "user_ids": [ids["ann"]], "k": 1}},
+            ADMIN | {"outsider": 404},
+        ),
         # last: it ends every session
         ("POST", "/api/auth/logout", None, ANYONE),
     ]

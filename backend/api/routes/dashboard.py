@@ -15,6 +15,7 @@ from backend.errors import ApiError
 from backend.models import Evaluation
 from backend.services import access, stats
 from backend.services import feedback as feedback_service
+from backend.services.labels import LabelFilter
 
 router = APIRouter(tags=["dashboard"])
 
@@ -195,11 +196,17 @@ def feedback_histogram_preview(
     setting: str = "default",
     version: int | None = None,
     bins: Bins = 40,
+    annotator_ids: Annotated[list[int] | None, Query(description="default: every annotator")] = None,
+    review: Annotated[str, Query(pattern="^(all|approved|not_rejected)$")] = "all",
 ) -> FeedbackHistogramPublic:
-    """The feedback distribution a snapshot of these drives would have, before making it."""
+    """The feedback distribution a snapshot of these drives (and labels) would have, before
+    making it."""
     project = access.require_project(db, user, project_id)
     s = feedback_service.get_setting(db, project, setting, version)
-    out = stats.preview_histogram(db, project=project, drive_ids=drive_ids, params=s.params, bins=bins)
+    labels = LabelFilter(annotator_ids=annotator_ids, review=review)
+    out = stats.preview_histogram(
+        db, project=project, drive_ids=drive_ids, params=s.params, bins=bins, labels=labels
+    )
     return FeedbackHistogramPublic.model_validate(out)
 
 

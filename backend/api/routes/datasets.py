@@ -12,6 +12,7 @@ from backend.models import DatasetSnapshot, Role
 from backend.schemas import DatasetCreate, DatasetPublic, DatasetsPublic
 from backend.services import access
 from backend.services import datasets as dataset_service
+from backend.services.labels import LabelFilter
 
 router = APIRouter(tags=["datasets"])
 
@@ -43,6 +44,7 @@ def create_dataset(
         params=None,
         fps=body.fps,
         split=body.split.model_dump(),
+        labels=LabelFilter(annotator_ids=body.labels.annotator_ids, review=body.labels.review),
     )
     db.commit()
     return DatasetPublic.model_validate(snap)

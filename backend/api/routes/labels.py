@@ -7,7 +7,18 @@ from fastapi import APIRouter, Query
 from sqlalchemy import func, select
 
 from backend.api.deps import CurrentUser, SessionDep
-from backend.models import Correction, Drive, DriveAssignment, LabelBatch, LabelingPass, Role, User, utcnow
+from backend.errors import ApiError
+from backend.models import (
+    Correction,
+    Drive,
+    DriveAssignment,
+    LabelBatch,
+    LabelEdit,
+    LabelingPass,
+    Role,
+    User,
+    utcnow,
+)
 from backend.schemas import (
     BatchResult,
     CorrectionBatch,
@@ -16,6 +27,8 @@ from backend.schemas import (
     DriveCoveragePublic,
     DrivePublic,
     InputSettings,
+    LabelEditCreate,
+    LabelEditPublic,
     LabelHistoryPublic,
     LabelsPublic,
     PassCreate,
@@ -23,6 +36,9 @@ from backend.schemas import (
     PassPublic,
     QueueItem,
     QueuePublic,
+    ReviewCreate,
+    ReviewItem,
+    ReviewsPublic,
 )
 from backend.services import access
 from backend.services import labels as label_service
@@ -58,8 +74,6 @@ def post_batch(pass_id: int, body: CorrectionBatch, db: SessionDep, user: Curren
     a retry returns the original result with ``duplicate: true`` and stores nothing."""
     lp, drive = access.require_pass(db, user, pass_id)
     if not access.can_label(db, user, drive):
-        from backend.errors import ApiError
-
         raise ApiError(403, "forbidden", f"drive {drive.id} is no longer assigned to you")
     samples = [label_service.Sample(s.frame, s.c_deg, s.client_t) for s in body.samples]
     result = label_service.add_batch(
@@ -71,10 +85,13 @@ def post_batch(pass_id: int, body: CorrectionBatch, db: SessionDep, user: Curren
 
 @router.post("/passes/{pass_id}/complete", response_model=PassPublic)
 def complete_pass(pass_id: int, db: SessionDep, user: CurrentUser) -> PassPublic:
-    """Mark the caller's pass complete (the drive counts as labeled by them)."""
+    """Mark the caller's pass complete (the drive counts as labeled by them). A pass a
+    reviewer rejected is submitted for review again."""
     lp, _drive = access.require_pass(db, user, pass_id)
-    if lp.completed_at is None:
+    if lp.completed_at is None or lp.review_status == "rejected":
         lp.completed_at = utcnow()
+        lp.review_status = None
+        lp.reviewed_at = None
     db.commit()
     return PassPublic.model_validate(lp)
 
@@ -160,27 +177,33 @@ def my_queue(db: SessionDep, user: CurrentUser) -> QueuePublic:
             .group_by(Correction.drive_id)
         ).all()
     )
-    done = set(
-        db.scalars(
-            select(LabelingPass.drive_id).where(
-                LabelingPass.user_id == user.id,
-                LabelingPass.completed_at.is_not(None),
-                LabelingPass.drive_id.in_(ids or [-1]),
-            )
+    # The latest completed pass of each drive decides: done unless a reviewer rejected it.
+    latest: dict[int, LabelingPass] = {}
+    for lp in db.scalars(
+        select(LabelingPass)
+        .where(
+            LabelingPass.user_id == user.id,
+            LabelingPass.completed_at.is_not(None),
+            LabelingPass.drive_id.in_(ids or [-1]),
         )
-    )
+        .order_by(LabelingPass.completed_at, LabelingPass.id)
+    ):
+        latest[lp.drive_id] = lp
     items = []
     for d, at in rows:
         if access.project_role(db, user, d.project_id) not in (Role.annotator, Role.admin):
             continue
         n = int(counts.get(d.id, 0))
+        last = latest.get(d.id)
         items.append(
             QueueItem(
                 drive=DrivePublic.model_validate(d),
                 labeled_frames=n,
                 fraction=n / d.n_frames if d.n_frames else 0.0,
-                completed=d.id in done,
+                completed=last is not None and last.review_status != "rejected",
                 assigned_at=at,
+                review_status=last.review_status if last else None,  # type: ignore[arg-type]
+                review_comment=last.review_comment if last else "",
             )
         )
     return QueuePublic(items=items)
@@ -198,3 +221,94 @@ def put_input_settings(body: InputSettings, db: SessionDep, user: CurrentUser) -
     db.add(user)
     db.commit()
     return body
+
+
+@router.post("/passes/{pass_id}/review", response_model=PassPublic)
+def review_pass(pass_id: int, body: ReviewCreate, db: SessionDep, user: CurrentUser) -> PassPublic:
+    """Project admins (the reviewers): approve a completed pass, or reject it with a comment,
+    which puts the drive back in the annotator's queue with that comment."""
+    lp, drive = access.require_pass(db, user, pass_id, own=False)
+    access.require_project(db, user, drive.project_id, Role.admin)
+    label_service.review_pass(db, lp=lp, reviewer=user, status=body.status, comment=body.comment)
+    db.commit()
+    return PassPublic.model_validate(lp)
+
+
+@router.get("/projects/{project_id}/reviews", response_model=ReviewsPublic)
+def list_reviews(
+    project_id: int,
+    db: SessionDep,
+    user: CurrentUser,
+    status: str = Query("pending", pattern="^(pending|approved|rejected|all)$"),
+) -> ReviewsPublic:
+    """The review queue: completed passes of the project's drives (``pending``: not reviewed
+    yet), oldest first. Project admins only."""
+    access.require_project(db, user, project_id, Role.admin)
+    q = (
+        select(LabelingPass, Drive.name, Drive.n_frames, User.username)
+        .join(Drive, Drive.id == LabelingPass.drive_id)
+        .join(User, User.id == LabelingPass.user_id)
+        .where(
+            Drive.project_id == project_id,
+            Drive.deleted_at.is_(None),
+            LabelingPass.completed_at.is_not(None),
+        )
+        .order_by(LabelingPass.completed_at, LabelingPass.id)
+    )
+    if status == "pending":
+        q = q.where(LabelingPass.review_status.is_(None))
+    elif status != "all":
+        q = q.where(LabelingPass.review_status == status)
+    return ReviewsPublic(
+        items=[
+            ReviewItem(
+                pass_id=lp.id,
+                pass_number=lp.number,
+                drive_id=lp.drive_id,
+                drive_name=name,
+                n_frames=n,
+                user_id=lp.user_id,
+                username=u,
+                labeled_frames=lp.labeled_frames,
+                completed_at=lp.completed_at,
+                review_status=lp.review_status,  # type: ignore[arg-type]
+                review_comment=lp.review_comment,
+                reviewed_at=lp.reviewed_at,
+            )
+            for lp, name, n, u in db.execute(q).all()
+        ]
+    )
+
+
+def _edit_public(e: LabelEdit) -> LabelEditPublic:
+    changed = len({*e.changes.get("on", []), *e.changes.get("off", [])})
+    return LabelEditPublic(
+        id=e.id,
+        drive_id=e.drive_id,
+        kind=e.kind,
+        start=e.start,
+        end=e.end,
+        changed_frames=min(changed, e.end - e.start + 1),
+        undoes=e.undoes,
+        created_at=e.created_at,
+    )
+
+
+@router.post("/drives/{drive_id}/labels/edits", response_model=LabelEditPublic, status_code=201)
+def edit_labels(drive_id: int, body: LabelEditCreate, db: SessionDep, user: CurrentUser) -> LabelEditPublic:
+    """Revert (each frame back to its previous kept label) or clear your own labels on the
+    frames [start, end]. Nothing is deleted: the history keeps every sample, and
+    ``POST .../labels/undo`` undoes the edit."""
+    drive = access.require_labeler(db, user, drive_id)
+    e = label_service.edit_labels(db, drive=drive, user=user, kind=body.kind, start=body.start, end=body.end)
+    db.commit()
+    return _edit_public(e)
+
+
+@router.post("/drives/{drive_id}/labels/undo", response_model=LabelEditPublic, status_code=201)
+def undo_label_edit(drive_id: int, db: SessionDep, user: CurrentUser) -> LabelEditPublic:
+    """Undo your last revert or clear on this drive (409 when there is none)."""
+    drive = access.require_labeler(db, user, drive_id)
+    e = label_service.undo_edit(db, drive=drive, user=user)
+    db.commit()
+    return _edit_public(e)

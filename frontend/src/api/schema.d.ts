@@ -317,6 +317,28 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/drives/{drive_id}/labels/edits": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Edit Labels
+         * @description Revert (each frame back to its previous kept label) or clear your own labels on the
+         *     frames [start, end]. Nothing is deleted: the history keeps every sample, and
+         *     ``POST .../labels/undo`` undoes the edit.
+         */
+        post: operations["labels-edit_labels"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/drives/{drive_id}/labels/history": {
         parameters: {
             query?: never;
@@ -352,6 +374,26 @@ export interface paths {
          *     frame by image timestamp, as annotator ``annotator``.
          */
         post: operations["drives-import_drive_labels"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/drives/{drive_id}/labels/undo": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Undo Label Edit
+         * @description Undo your last revert or clear on this drive (409 when there is none).
+         */
+        post: operations["labels-undo_label_edit"];
         delete?: never;
         options?: never;
         head?: never;
@@ -829,9 +871,31 @@ export interface paths {
         put?: never;
         /**
          * Complete Pass
-         * @description Mark the caller's pass complete (the drive counts as labeled by them).
+         * @description Mark the caller's pass complete (the drive counts as labeled by them). A pass a
+         *     reviewer rejected is submitted for review again.
          */
         post: operations["labels-complete_pass"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/passes/{pass_id}/review": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Review Pass
+         * @description Project admins (the reviewers): approve a completed pass, or reject it with a comment,
+         *     which puts the drive back in the annotator's queue with that comment.
+         */
+        post: operations["labels-review_pass"];
         delete?: never;
         options?: never;
         head?: never;
@@ -856,6 +920,29 @@ export interface paths {
          * @description Admins: a new project.
          */
         post: operations["members-create_project"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/projects/{project_id}/assignments": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Bulk Assign
+         * @description Admins: assign each of ``drive_ids`` to ``k`` of ``user_ids`` (members of the project),
+         *     choosing for each drive, longest first, the annotators with the fewest minutes left in
+         *     their queues. Drives that already have some of these annotators keep them (they count
+         *     toward k); nothing is unassigned.
+         */
+        post: operations["assignments-bulk_assign"];
         delete?: never;
         options?: never;
         head?: never;
@@ -944,7 +1031,8 @@ export interface paths {
         };
         /**
          * Feedback Histogram Preview
-         * @description The feedback distribution a snapshot of these drives would have, before making it.
+         * @description The feedback distribution a snapshot of these drives (and labels) would have, before
+         *     making it.
          */
         get: operations["dashboard-feedback_histogram_preview"];
         put?: never;
@@ -1012,6 +1100,27 @@ export interface paths {
         post?: never;
         /** Remove Member */
         delete: operations["members-remove_member"];
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/projects/{project_id}/reviews": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * List Reviews
+         * @description The review queue: completed passes of the project's drives (``pending``: not reviewed
+         *     yet), oldest first. Project admins only.
+         */
+        get: operations["labels-list_reviews"];
+        put?: never;
+        post?: never;
+        delete?: never;
         options?: never;
         head?: never;
         patch?: never;
@@ -1405,6 +1514,29 @@ export interface components {
             /** Theta Max Deg */
             theta_max_deg?: number | null;
         };
+        /** BulkAssign */
+        BulkAssign: {
+            /** Drive Ids */
+            drive_ids: number[];
+            /**
+             * K
+             * @description annotators per drive (overlap, for agreement)
+             * @default 1
+             */
+            k: number;
+            /** User Ids */
+            user_ids: number[];
+        };
+        /** BulkAssignPublic */
+        BulkAssignPublic: {
+            /** Created */
+            created: components["schemas"]["AssignmentPublic"][];
+            /**
+             * Kept
+             * @description drives that already had k of these annotators
+             */
+            kept: number;
+        };
         /** ChunkIndexPublic */
         ChunkIndexPublic: {
             /** Chunk Frames */
@@ -1538,6 +1670,8 @@ export interface components {
              * @default 2
              */
             fps: number | null;
+            /** @description whose passes the labels come from */
+            labels?: components["schemas"]["LabelSelection"];
             /** Name */
             name: string;
             split?: components["schemas"]["SplitParams"];
@@ -2296,12 +2430,68 @@ export interface components {
             /** Total */
             total: number;
         };
+        /** LabelEditCreate */
+        LabelEditCreate: {
+            /**
+             * End
+             * @description inclusive
+             */
+            end: number;
+            /**
+             * Kind
+             * @description revert: each frame back to its previous label; clear: unlabeled
+             * @enum {string}
+             */
+            kind: "revert" | "clear";
+            /** Start */
+            start: number;
+        };
+        /** LabelEditPublic */
+        LabelEditPublic: {
+            /** Changed Frames */
+            changed_frames: number;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /** Drive Id */
+            drive_id: number;
+            /** End */
+            end: number;
+            /** Id */
+            id: number;
+            /** Kind */
+            kind: string;
+            /** Start */
+            start: number;
+            /** Undoes */
+            undoes: number | null;
+        };
         /** LabelHistoryPublic */
         LabelHistoryPublic: {
             /** Drive Id */
             drive_id: number;
             /** Items */
             items: components["schemas"]["CorrectionHistoryItem"][];
+        };
+        /**
+         * LabelSelection
+         * @description Which labels a snapshot takes: some annotators only, and/or only reviewed passes.
+         */
+        LabelSelection: {
+            /**
+             * Annotator Ids
+             * @description default: every annotator
+             */
+            annotator_ids?: number[] | null;
+            /**
+             * Review
+             * @description all passes, only approved ones, or all but rejected ones
+             * @default all
+             * @enum {string}
+             */
+            review: "all" | "approved" | "not_rejected";
         };
         /** LabelSession */
         LabelSession: {
@@ -2512,6 +2702,15 @@ export interface components {
             number: number;
             /** Range Deg */
             range_deg: number | null;
+            /**
+             * Review Comment
+             * @default
+             */
+            review_comment: string;
+            /** Review Status */
+            review_status?: ("approved" | "rejected") | null;
+            /** Reviewed At */
+            reviewed_at?: string | null;
             /** Source */
             source: string;
             /** User Id */
@@ -2558,18 +2757,83 @@ export interface components {
              * Format: date-time
              */
             assigned_at: string;
-            /** Completed */
+            /**
+             * Completed
+             * @description completed, and not sent back by a reviewer
+             */
             completed: boolean;
             drive: components["schemas"]["DrivePublic"];
             /** Fraction */
             fraction: number;
             /** Labeled Frames */
             labeled_frames: number;
+            /**
+             * Review Comment
+             * @default
+             */
+            review_comment: string;
+            /**
+             * Review Status
+             * @description the review of the latest completed pass
+             */
+            review_status?: ("approved" | "rejected") | null;
         };
         /** QueuePublic */
         QueuePublic: {
             /** Items */
             items: components["schemas"]["QueueItem"][];
+        };
+        /** ReviewCreate */
+        ReviewCreate: {
+            /**
+             * Comment
+             * @description required when rejecting: what to fix
+             * @default
+             */
+            comment: string;
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "approved" | "rejected";
+        };
+        /** ReviewItem */
+        ReviewItem: {
+            /**
+             * Completed At
+             * Format: date-time
+             */
+            completed_at: string;
+            /** Drive Id */
+            drive_id: number;
+            /** Drive Name */
+            drive_name: string;
+            /**
+             * Labeled Frames
+             * @description frames whose current label comes from this pass
+             */
+            labeled_frames: number;
+            /** N Frames */
+            n_frames: number;
+            /** Pass Id */
+            pass_id: number;
+            /** Pass Number */
+            pass_number: number;
+            /** Review Comment */
+            review_comment: string;
+            /** Review Status */
+            review_status: ("approved" | "rejected") | null;
+            /** Reviewed At */
+            reviewed_at: string | null;
+            /** User Id */
+            user_id: number;
+            /** Username */
+            username: string;
+        };
+        /** ReviewsPublic */
+        ReviewsPublic: {
+            /** Items */
+            items: components["schemas"]["ReviewItem"][];
         };
         /**
          * Role
@@ -3851,6 +4115,68 @@ export interface operations {
             };
         };
     };
+    "labels-edit_labels": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                drive_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["LabelEditCreate"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["LabelEditPublic"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
     "labels-label_history": {
         parameters: {
             query?: {
@@ -3934,6 +4260,64 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["PassPublic"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
+    "labels-undo_label_edit": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                drive_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["LabelEditPublic"];
                 };
             };
             /** @description not logged in */
@@ -5695,6 +6079,68 @@ export interface operations {
             };
         };
     };
+    "labels-review_pass": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                pass_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["ReviewCreate"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["PassPublic"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
     "projects-list_projects": {
         parameters: {
             query?: never;
@@ -5771,6 +6217,68 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["ProjectPublic"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
+    "assignments-bulk_assign": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                project_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["BulkAssign"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["BulkAssignPublic"];
                 };
             };
             /** @description not logged in */
@@ -6165,6 +6673,9 @@ export interface operations {
                 setting?: string;
                 version?: number | null;
                 bins?: number;
+                /** @description default: every annotator */
+                annotator_ids?: number[] | null;
+                review?: string;
             };
             header?: never;
             path: {
@@ -6479,6 +6990,66 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content?: never;
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
+    "labels-list_reviews": {
+        parameters: {
+            query?: {
+                status?: string;
+            };
+            header?: never;
+            path: {
+                project_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ReviewsPublic"];
+                };
             };
             /** @description not logged in */
             401: {
