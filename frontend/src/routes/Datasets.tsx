@@ -3,7 +3,7 @@ import { ProjectPicker, Status, useProject } from "../components/Dashboard/proje
 import { useLoad } from "../components/Dashboard/useLoad";
 import "../components/Dashboard/dashboard.css";
 import { FeedbackSummary } from "../components/Datasets/FeedbackSummary";
-import { SnapshotForm } from "../components/Datasets/SnapshotForm";
+import { labelsText, SnapshotForm } from "../components/Datasets/SnapshotForm";
 import { Link } from "../components/Link/Link";
 import { num } from "../lib/charts";
 import { navigate, useLocation } from "../router";
@@ -65,6 +65,7 @@ export function Datasets() {
                     <th scope="col" class="num">Frames</th>
                     <th scope="col" class="num">Drives</th>
                     <th scope="col" class="num">Normalizer</th>
+                    <th scope="col">Labels</th>
                     <th scope="col">Status</th>
                     <th scope="col" class="actions" />
                   </tr>
@@ -80,6 +81,7 @@ export function Datasets() {
                       <td class="num">{d.n_frames.toLocaleString()}</td>
                       <td class="num">{Array.isArray(d.params.drive_ids) ? d.params.drive_ids.length : "–"}</td>
                       <td class="num">{d.normalizer_deg ? `${num(d.normalizer_deg, 1)}°` : "–"}</td>
+                      <td>{labelsText(d.params)}</td>
                       <td>
                         <span class={`badge badge--${d.status === "ready" ? "succeeded" : d.status === "failed" ? "failed" : "queued"}`}>{d.status}</span>
                       </td>
@@ -94,7 +96,7 @@ export function Datasets() {
                   ))}
                   {!items.length && !list.loading && (
                     <tr>
-                      <td colSpan={6} class="empty">
+                      <td colSpan={7} class="empty">
                         No snapshots yet.
                       </td>
                     </tr>

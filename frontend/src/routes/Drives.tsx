@@ -1,4 +1,5 @@
 import { ProjectPicker, Status, useProject } from "../components/Dashboard/project";
+import { BulkAssign } from "../components/Assign/BulkAssign";
 import { useLoad } from "../components/Dashboard/useLoad";
 import "../components/Dashboard/dashboard.css";
 import { listDrives } from "../components/Drives/api";
@@ -25,8 +26,10 @@ export function Drives() {
       </header>
       <Status loading={loading} error={error} />
       {!loading && !project && <p class="empty">Create a project on the Admin page first.</p>}
-      {project && <UploadForm key={project.id} projectId={project.id} onUploaded={() => void list.reload()} />}
+      {/* Only admins may upload or assign (the API refuses the others): not offered to them either. */}
+      {project && admin && <UploadForm key={project.id} projectId={project.id} onUploaded={() => void list.reload()} />}
       {project && <DriveList list={list} canRestore={admin} />}
+      {project && admin && <BulkAssign key={project.id} projectId={project.id} drives={list.data?.items ?? []} />}
     </section>
   );
 }

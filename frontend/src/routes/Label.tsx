@@ -5,10 +5,11 @@ import { useLocation } from "../router";
 
 /** /label: the annotator's queue; /label/<drive id>: replay and label that drive. */
 export function Label() {
-  const { path } = useLocation();
+  const { path, query } = useLocation();
   const { state } = useSession();
   const match = /^\/label\/(\d+)\/?$/.exec(path);
   if (state.status !== "authenticated") return null;
-  if (match) return <LabelDrive key={match[1]} driveId={Number(match[1])} user={state.user} />;
+  const reviewOf = query.get("review");
+  if (match) return <LabelDrive key={`${match[1]}:${reviewOf ?? ""}`} driveId={Number(match[1])} user={state.user} reviewOf={reviewOf} />;
   return <Queue />;
 }

@@ -10,6 +10,7 @@ import { Home } from "./Home";
 import { Jobs } from "./Jobs";
 import { Label } from "./Label";
 import { Models } from "./Models";
+import { Review } from "./Review";
 
 export interface Page {
   path: string;
@@ -24,6 +25,7 @@ export const HOME: Page = { path: "/", title: "Overview", component: Home };
 export const PAGES: Page[] = [
   { path: "/label", title: "Label", component: Label },
   { path: "/dashboard", title: "Dashboard", component: Dashboard },
+  { path: "/review", title: "Review", component: Review, roles: ["admin"] },
   { path: "/drives", title: "Drives", component: Drives, roles: ["admin"] },
   { path: "/datasets", title: "Datasets", component: Datasets },
   { path: "/jobs", title: "Jobs", component: Jobs },

@@ -28,6 +28,10 @@ export function useLoad<T>(
       if (result.data !== undefined) {
         setData(result.data);
         setError(null);
+      } else if (result.error === undefined) {
+        // Nothing to load (no project, no snapshot yet): an empty state, not an error.
+        setData(null);
+        setError(null);
       } else setError(errorMessage(result.error));
     } catch (exc) {
       if (ticket === latest.current) setError(errorMessage(exc, "The API cannot be reached."));

@@ -7,6 +7,14 @@ import { useLoad } from "../Dashboard/useLoad";
 import { FeedbackSummary } from "./FeedbackSummary";
 
 type Dataset = components["schemas"]["DatasetPublic"];
+type Review = "all" | "approved" | "not_rejected";
+
+/** How a snapshot chose its labels (params.labels), in words. */
+export function labelsText(params: Record<string, unknown>): string {
+  const l = (params.labels ?? {}) as { review?: string; annotator_ids?: number[] | null };
+  const passes = l.review === "approved" ? "approved passes" : l.review === "not_rejected" ? "all but rejected passes" : "every pass";
+  return l.annotator_ids ? `${passes}, ${l.annotator_ids.length} annotator${l.annotator_ids.length === 1 ? "" : "s"}` : passes;
+}
 
 /** Pick drives and a feedback setting, see the feedback they give, then freeze the snapshot. */
 export function SnapshotForm({ projectId, onCreated }: { projectId: number; onCreated: (d: Dataset) => void }) {
@@ -20,6 +28,10 @@ export function SnapshotForm({ projectId, onCreated }: { projectId: number; onCr
   const [setting, setSetting] = useState("default@");
   const [fps, setFps] = useState("2");
   const [valFrac, setValFrac] = useState("0.15");
+  const [review, setReview] = useState<Review>("all");
+  const [annotators, setAnnotators] = useState<number[] | null>(null);
+  const members = useLoad(() => api.GET("/api/projects/{project_id}/members", { params: { path: { project_id: projectId } } }), [projectId]);
+  const people = (members.data?.items ?? []).filter((m) => m.role !== "viewer");
   const [busy, setBusy] = useState(false);
   const [failure, setFailure] = useState<string | null>(null);
 
@@ -31,11 +43,17 @@ export function SnapshotForm({ projectId, onCreated }: { projectId: number; onCr
     async () =>
       chosen.length
         ? api.GET("/api/projects/{project_id}/feedback-histogram", {
-            params: { path: { project_id: projectId }, query: { drive_ids: chosen, setting: settingName, version, bins: 40 } },
+            params: {
+              path: { project_id: projectId },
+              query: { drive_ids: chosen, setting: settingName, version, bins: 40, review, ...(annotators ? { annotator_ids: annotators } : {}) },
+            },
           })
         : { data: undefined, error: { error: { message: "Choose at least one drive." } } },
-    [projectId, chosen.join(","), setting],
+    [projectId, chosen.join(","), setting, review, annotators?.join(",") ?? "all"],
   );
+  const chosenPeople = annotators ?? people.map((m) => m.user_id);
+  const togglePerson = (id: number) =>
+    setAnnotators(chosenPeople.includes(id) ? chosenPeople.filter((x) => x !== id) : [...chosenPeople, id]);
 
   const toggle = (id: number) => setPicked(chosen.includes(id) ? chosen.filter((x) => x !== id) : [...chosen, id]);
 
@@ -52,6 +70,7 @@ export function SnapshotForm({ projectId, onCreated }: { projectId: number; onCr
         feedback_version: version ?? null,
         fps: fps === "" ? null : Number(fps),
         split: { val_frac: Number(valFrac), how: "blocks", seed: 0 },
+        labels: { review, annotator_ids: annotators },
       },
     });
     setBusy(false);
@@ -106,6 +125,25 @@ export function SnapshotForm({ projectId, onCreated }: { projectId: number; onCr
               </label>
             ))}
             {!drives.loading && !all.length && <span class="muted">No drives in this project yet.</span>}
+          </div>
+        </fieldset>
+        <fieldset class="fieldset">
+          <legend>Labels</legend>
+          <label class="field">
+            Passes
+            <select aria-label="Passes" value={review} onChange={(e) => setReview((e.target as HTMLSelectElement).value as Review)}>
+              <option value="all">Every pass</option>
+              <option value="approved">Approved passes only</option>
+              <option value="not_rejected">Every pass but rejected ones</option>
+            </select>
+          </label>
+          <div class="drive-list" role="group" aria-label="Annotators">
+            {people.map((m) => (
+              <label key={m.user_id} class="field field--check">
+                <input type="checkbox" checked={chosenPeople.includes(m.user_id)} onChange={() => togglePerson(m.user_id)} />
+                {m.username}
+              </label>
+            ))}
           </div>
         </fieldset>
         <div class="form-actions">

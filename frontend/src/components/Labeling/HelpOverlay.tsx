@@ -12,6 +12,9 @@ export const SHORTCUTS: [string, string][] = [
   ["[ / ]", "Slower / faster (0.25× to 2×)"],
   ["Home / End", "First / last frame"],
   ["R", "Label the selected range (again)"],
+  ["U", "Undo the last take: its frames go back to their previous labels"],
+  ["Delete", "Clear your labels on the selected range"],
+  ["Shift + U", "Undo the last undo or clear"],
   ["?", "This help"],
 ];
 

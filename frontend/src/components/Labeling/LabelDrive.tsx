@@ -1,8 +1,8 @@
 import { useCallback, useEffect, useRef, useState } from "preact/hooks";
 import type { UserPublic } from "../../api/client";
 import { errorMessage } from "../../api/errors";
-import { labelingApi } from "../../lib/labeling/client";
-import type { DriveInfo } from "../../lib/labeling/api";
+import { labelEdits, labelingApi } from "../../lib/labeling/client";
+import type { DriveInfo, QueueItem } from "../../lib/labeling/api";
 import { SPEEDS } from "../../lib/labeling/clock";
 import { LabelingEngine, type Range } from "../../lib/labeling/engine";
 import { FrameCache, type FrameHealth } from "../../lib/labeling/frames";
@@ -24,6 +24,8 @@ import "./labeling.css";
 interface Props {
   driveId: number;
   user: UserPublic;
+  /** Review mode: replay this annotator's labels, read-only (no pass opened, nothing recorded). */
+  reviewOf?: string | null;
 }
 
 interface Session {
@@ -73,7 +75,7 @@ function isTyping(target: EventTarget | null): boolean {
 }
 
 /** Replays one drive and records the annotator's corrections frame by frame. */
-export function LabelDrive({ driveId, user }: Props) {
+export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
   const [session, setSession] = useState<Session | null>(null);
   const [error, setError] = useState<string | null>(null);
   const [settings, setSettings] = useState<InputSettings>(DEFAULT_SETTINGS);
@@ -96,6 +98,16 @@ export function LabelDrive({ driveId, user }: Props) {
   const [ready, setReady] = useState(false);
   const [thumbs, setThumbs] = useState<ThumbStrip | null>(null);
   const [done, setDone] = useState<{ at: string | null; busy: boolean; error: string | null }>({ at: null, busy: false, error: null });
+  /** Asking "complete below 100 %?" before marking complete. */
+  const [confirmLow, setConfirmLow] = useState(false);
+  const [next, setNext] = useState<QueueItem | null>(null);
+  /** This drive's queue entry: the reviewer's verdict on the last completed pass. */
+  const [review, setReview] = useState<{ status: QueueItem["reviewStatus"]; comment: string }>({ status: null, comment: "" });
+  /** Undo / clear: busy, and what the last one did (or why it failed). */
+  const [edit, setEdit] = useState<{ busy: boolean; text: string | null; bad: boolean }>({ busy: false, text: null, bad: false });
+  /** The frames recorded in the last take (one stretch of playback while recording). */
+  const take = useRef<{ start: number; end: number } | null>(null);
+  const wasPlaying = useRef(false);
 
   const canvas = useRef<HTMLCanvasElement>(null);
   const engine = useRef<LabelingEngine | null>(null);
@@ -119,11 +131,14 @@ export function LabelDrive({ driveId, user }: Props) {
         setSettings(s);
         const store = await IdbSampleStore.open(user.id);
         // Continue this browser's open pass (its seq numbers are ours), else start a new one.
-        const pass = await labelingApi.openPassFor(driveId, s, async (passId) => (await store.nextSeq({ driveId, passId })) > 0);
+        // Reviewing opens none: the page only shows the annotator's labels.
+        const pass = reviewOf
+          ? { passId: -1, nextSeq: 0, rangeDeg: s.rangeDeg }
+          : await labelingApi.openPassFor(driveId, s, async (passId) => (await store.nextSeq({ driveId, passId })) > 0);
         const scope = { driveId, passId: pass.passId };
-        await store.raiseSeq(scope, pass.nextSeq);
+        if (!reviewOf) await store.raiseSeq(scope, pass.nextSeq);
         const [correctionDeg, feedback] = await Promise.all([
-          labelingApi.corrections(driveId, drive.nFrames, user.username),
+          labelingApi.corrections(driveId, drive.nFrames, reviewOf ?? user.username),
           labelingApi.feedback(driveId, drive.nFrames),
         ]);
         const sender = new SampleSender({ store, post: (b, signal) => labelingApi.postBatch(b, signal), onStatus: setStatus });
@@ -151,7 +166,7 @@ export function LabelDrive({ driveId, user }: Props) {
         });
       }
     };
-  }, [driveId, user.id, user.username]);
+  }, [driveId, user.id, user.username, reviewOf]);
 
   const onSamples = useCallback(
     (samples: Sample[]) => {
@@ -159,6 +174,12 @@ export function LabelDrive({ driveId, user }: Props) {
       if (!s || samples.length === 0) return;
       const inDeg = samples.map((x) => ({ ...x, c: clamp(x.c) * s.rangeDeg }));
       for (const x of inDeg) s.correctionDeg[x.frame] = x.c;
+      const t = take.current ?? { start: Number.POSITIVE_INFINITY, end: -1 };
+      for (const x of inDeg) {
+        t.start = Math.min(t.start, x.frame);
+        t.end = Math.max(t.end, x.frame);
+      }
+      take.current = t;
       s.sender.added(inDeg.length);
       void s.store.add(s.scope, inDeg);
     },
@@ -181,6 +202,8 @@ export function LabelDrive({ driveId, user }: Props) {
         onSamples,
         drawPlaceholder: drawNoImage(s.drive),
         onFrame: (v) => {
+          if (v.playing && !wasPlaying.current && v.recording) take.current = null; // a new take
+          wasPlaying.current = v.playing;
           const theta = (s.drive.theta[v.frame] ?? 0) * s.drive.thetaMaxDeg;
           wheel.current?.update(theta, v.input.value * s.rangeDeg);
           timeline.current?.setFrame(v.frame);
@@ -201,6 +224,7 @@ export function LabelDrive({ driveId, user }: Props) {
         },
       });
       engine.current = e;
+      if (reviewOf) e.setRecording(false);
       e.start();
       e.seek(0);
       setReady(true);
@@ -246,16 +270,30 @@ export function LabelDrive({ driveId, user }: Props) {
       (at) => !stale && setDone((d) => ({ ...d, at })),
       () => {},
     );
+    labelingApi.queue().then(
+      (items) => {
+        const mine = items.find((i) => i.driveId === s.drive.id);
+        if (!stale && mine) setReview({ status: mine.reviewStatus, comment: mine.reviewComment });
+      },
+      () => {},
+    );
     return () => {
       stale = true;
     };
   }, [session]);
 
   // Send what is buffered, then mark the pass complete (the drive counts as done in the queue).
-  const markComplete = async () => {
+  // Below 100 % coverage it asks first, saying how much is labeled.
+  const markComplete = async (force = false) => {
     const s = session;
     if (!s || done.busy) return;
     engine.current?.pause();
+    const labeledNow = s.correctionDeg.reduce((n, v) => (Number.isNaN(v) ? n : n + 1), 0);
+    if (!force && labeledNow < s.drive.nFrames) {
+      setConfirmLow(true);
+      return;
+    }
+    setConfirmLow(false);
     setDone((d) => ({ ...d, busy: true, error: null }));
     try {
       await s.sender.flush();
@@ -264,6 +302,9 @@ export function LabelDrive({ driveId, user }: Props) {
       }
       const at = await completePass(s.scope.passId);
       setDone({ at, busy: false, error: null });
+      setReview({ status: null, comment: "" });
+      const queue = await labelingApi.queue().catch(() => [] as QueueItem[]);
+      setNext(queue.find((i) => !i.completed && i.driveId !== s.drive.id) ?? null);
     } catch (e) {
       setDone((d) => ({ ...d, busy: false, error: errorMessage(e, "Could not mark the drive complete.") }));
     }
@@ -328,6 +369,9 @@ export function LabelDrive({ driveId, user }: Props) {
         End: () => eng.seek(eng.clock.length - 1),
         r: () => labelRange(),
         R: () => labelRange(),
+        u: () => editKeys.current.undoTake(),
+        U: () => editKeys.current.undoEdit(),
+        Delete: () => editKeys.current.clearRange(),
       };
       const act = actions[e.key];
       if (act) {
@@ -353,9 +397,47 @@ export function LabelDrive({ driveId, user }: Props) {
     };
   }, [help, inputOpen]);
 
+  // Undo and clear go to the server (which keeps the history); the timeline then shows its labels.
+  const runEdit = async (what: string, call: (s: Session) => Promise<{ changedFrames: number; start: number; end: number }>) => {
+    const s = session;
+    if (!s || edit.busy || reviewOf) return;
+    engine.current?.pause();
+    setEdit({ busy: true, text: null, bad: false });
+    try {
+      await s.sender.flush();
+      if (s.sender.current.buffered > 0) throw new Error("corrections are still being saved; try again once they are");
+      const r = await call(s);
+      s.correctionDeg.set(await labelingApi.corrections(s.drive.id, s.drive.nFrames, user.username));
+      take.current = null;
+      setVersion((v) => v + 1);
+      setEdit({ busy: false, text: `${what}: frames ${r.start}–${r.end} (${r.changedFrames} changed).`, bad: false });
+    } catch (e) {
+      setEdit({ busy: false, text: `${what} failed: ${errorMessage(e, "no answer from the server")}`, bad: true });
+    }
+  };
+  const undoTake = () => {
+    const t = take.current;
+    if (!t || t.end < 0) {
+      setEdit({ busy: false, text: "Nothing recorded on this page yet to undo.", bad: true });
+      return;
+    }
+    void runEdit("Undid the last take", (s) => labelEdits.edit(s.drive.id, "revert", t.start, t.end));
+  };
+  const clearRange = () => {
+    const r = engine.current?.range;
+    if (!r) {
+      setEdit({ busy: false, text: "Select a range first (shift-drag on the timeline).", bad: true });
+      return;
+    }
+    void runEdit("Cleared", (s) => labelEdits.edit(s.drive.id, "clear", r.start, r.end));
+  };
+  const undoEdit = () => void runEdit("Undid the last undo or clear", (s) => labelEdits.undo(s.drive.id));
+  const editKeys = useRef({ undoTake, clearRange, undoEdit });
+  editKeys.current = { undoTake, clearRange, undoEdit };
+
   const labelRange = () => {
     const eng = engine.current;
-    if (!eng) return;
+    if (!eng || reviewOf) return;
     const r = eng.range ?? { start: 0, end: eng.clock.length - 1 };
     eng.setRecording(true);
     eng.seek(r.start);
@@ -402,7 +484,13 @@ export function LabelDrive({ driveId, user }: Props) {
     <section class="page label" aria-labelledby="page-title">
       <header class="label__header">
         <h1 id="page-title">{drive.name}</h1>
-        <SaveIndicator status={status} now={now} />
+        {reviewOf ? (
+          <p class="badge" aria-label="Reviewing">
+            Reviewing {reviewOf}'s labels (read-only) · <Link href="/review">Back to the review queue</Link>
+          </p>
+        ) : (
+          <SaveIndicator status={status} now={now} />
+        )}
       </header>
       <FramesBanner buffering={view.buffering} health={frameHealth} frame={view.frame} />
       <div class="label__main">
@@ -447,7 +535,7 @@ export function LabelDrive({ driveId, user }: Props) {
             ))}
           </select>
         </label>
-        <label class="controls__check">
+        <label class="controls__check" hidden={!!reviewOf}>
           <input type="checkbox" checked={view.recording} onChange={(e) => eng?.setRecording((e.currentTarget as HTMLInputElement).checked)} />
           Record corrections
         </label>
@@ -480,7 +568,7 @@ export function LabelDrive({ driveId, user }: Props) {
         <button type="button" class="button button--quiet" disabled={!view.range} onClick={() => eng?.setRange(null)}>
           Clear range
         </button>
-        <button type="button" class="button" aria-keyshortcuts="R" onClick={labelRange}>
+        <button type="button" class="button" aria-keyshortcuts="R" onClick={labelRange} hidden={!!reviewOf}>
           {view.range ? `Label frames ${view.range.start}–${view.range.end}` : "Label from the start"}
         </button>
         <span class="muted">
@@ -488,10 +576,43 @@ export function LabelDrive({ driveId, user }: Props) {
         </span>
       </fieldset>
 
-      <div class="label__complete">
+      <fieldset class="range" aria-label="Undo and clear" disabled={!ready || edit.busy} hidden={!!reviewOf}>
+        <button type="button" class="button button--quiet" aria-keyshortcuts="U" onClick={undoTake}>
+          Undo last take
+        </button>
+        <button type="button" class="button button--quiet" aria-keyshortcuts="Delete" disabled={!view.range} onClick={clearRange}>
+          {view.range ? `Clear labels ${view.range.start}–${view.range.end}` : "Clear range"}
+        </button>
+        <button type="button" class="button button--quiet" aria-keyshortcuts="Shift+U" onClick={undoEdit}>
+          Undo last undo/clear
+        </button>
+        {edit.text && (
+          <span role={edit.bad ? "alert" : "status"} aria-label="Edit result" class={edit.bad ? "error" : "muted"}>
+            {edit.text}
+          </span>
+        )}
+      </fieldset>
+
+      {review.status === "rejected" && (
+        <p role="alert" aria-label="Review" class="review-note">
+          A reviewer sent this drive back: “{review.comment}”. Fix it, then mark it complete again.
+        </p>
+      )}
+      <div class="label__complete" hidden={!!reviewOf}>
         <button type="button" class="button" disabled={!ready || done.busy} onClick={() => void markComplete()}>
           {done.busy ? "Saving…" : done.at ? "Mark complete again" : "Mark labeling complete"}
         </button>
+        {confirmLow && (
+          <span role="alertdialog" aria-label="Complete below full coverage" class="confirm">
+            Only {Math.floor((labeled / Math.max(1, drive.nFrames)) * 100)} % of the frames are labeled ({labeled} of {drive.nFrames}). Complete anyway?{" "}
+            <button type="button" class="button" onClick={() => void markComplete(true)}>
+              Complete anyway
+            </button>{" "}
+            <button type="button" class="button button--quiet" onClick={() => setConfirmLow(false)}>
+              Keep labeling
+            </button>
+          </span>
+        )}
         {done.at && (
           <span role="status" aria-label="Completion" class="badge badge--ok">
             Completed {new Date(done.at).toLocaleString()}
@@ -503,6 +624,7 @@ export function LabelDrive({ driveId, user }: Props) {
             {done.error}
           </span>
         )}
+        {done.at && next && <Link href={`/label/${next.driveId}`}>Next drive: {next.name}</Link>}
         {done.at && <Link href="/label">Back to the queue</Link>}
       </div>
 

@@ -24,6 +24,7 @@ export function Queue() {
       )}
       {!items && !error && <p role="status">Loading your queue…</p>}
       {items && items.length === 0 && <p>No drives are assigned to you yet. An admin assigns drives in a project.</p>}
+      {items && items.length > 0 && <NextDrive items={items} />}
       {items && items.length > 0 && (
         <table class="table queue" aria-label="Your labeling queue">
           <thead>
@@ -32,6 +33,7 @@ export function Queue() {
               <th scope="col">Project</th>
               <th scope="col">Length</th>
               <th scope="col">Labeled</th>
+              <th scope="col">Status</th>
             </tr>
           </thead>
           <tbody>
@@ -46,13 +48,41 @@ export function Queue() {
                 </td>
                 <td>
                   <progress max={Math.max(1, item.nFrames)} value={item.labeledFrames} aria-label={`${item.name} labeled`} />{" "}
-                  {Math.round((item.labeledFrames / Math.max(1, item.nFrames)) * 100)} %{item.completed ? " · done" : ""}
+                  {Math.floor((item.labeledFrames / Math.max(1, item.nFrames)) * 100)} % of frames
                 </td>
+                <td>{statusText(item)}</td>
               </tr>
             ))}
           </tbody>
         </table>
       )}
     </section>
+  );
+}
+
+/** Completion and review, apart from coverage (a drive can be completed at 54 %). */
+function statusText(item: QueueItem) {
+  if (item.reviewStatus === "rejected") {
+    return (
+      <span class="error">
+        Sent back: “{item.reviewComment}”
+      </span>
+    );
+  }
+  if (item.reviewStatus === "approved") return <span class="badge badge--ok">Approved</span>;
+  if (item.completed) return item.labeledFrames < item.nFrames ? "Completed (not every frame labeled) · awaiting review" : "Completed · awaiting review";
+  return item.labeledFrames > 0 ? "In progress" : "To do";
+}
+
+/** The first drive to work on: one sent back by a reviewer, else the first not completed. */
+function NextDrive({ items }: { items: QueueItem[] }) {
+  const next = items.find((i) => i.reviewStatus === "rejected") ?? items.find((i) => !i.completed);
+  if (!next) return <p class="badge badge--ok">Every drive in your queue is completed.</p>;
+  return (
+    <p>
+      <Link class="button" href={`/label/${next.driveId}`}>
+        Next drive: {next.name}
+      </Link>
+    </p>
   );
 }

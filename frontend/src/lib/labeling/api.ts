@@ -13,7 +13,10 @@ export interface QueueItem {
   fps: number;
   durationS: number;
   labeledFrames: number;
+  /** Completed and not sent back by a reviewer. */
   completed: boolean;
+  reviewStatus: "approved" | "rejected" | null;
+  reviewComment: string;
 }
 
 export interface DriveInfo {

@@ -49,6 +49,8 @@ export const labelingApi: LabelingApi & {
       durationS: item.drive.duration_s,
       labeledFrames: item.labeled_frames,
       completed: item.completed,
+      reviewStatus: item.review_status ?? null,
+      reviewComment: item.review_comment ?? "",
     }));
   },
 
@@ -164,5 +166,30 @@ export const labelingApi: LabelingApi & {
       }),
       "save calibration",
     );
+  },
+};
+
+/** A revert or clear of the caller's labels on frames [start, end], or an undo of one. */
+export interface LabelEdit {
+  kind: string;
+  start: number;
+  end: number;
+  changedFrames: number;
+}
+
+export const labelEdits = {
+  /** Revert (each frame back to its previous label) or clear the caller's labels on [start, end]. */
+  async edit(driveId: number, kind: "revert" | "clear", start: number, end: number): Promise<LabelEdit> {
+    const r = must(
+      await api.POST("/api/drives/{drive_id}/labels/edits", { params: { path: { drive_id: driveId } }, body: { kind, start, end } }),
+      kind === "clear" ? "clear the range" : "undo",
+    );
+    return { kind: r.kind, start: r.start, end: r.end, changedFrames: r.changed_frames };
+  },
+
+  /** Undo the caller's last revert or clear on the drive. */
+  async undo(driveId: number): Promise<LabelEdit> {
+    const r = must(await api.POST("/api/drives/{drive_id}/labels/undo", { params: { path: { drive_id: driveId } } }), "undo");
+    return { kind: r.kind, start: r.start, end: r.end, changedFrames: r.changed_frames };
   },
 };

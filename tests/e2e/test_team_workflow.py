@@ -1,0 +1,174 @@
+"""The annotation team's workflow in real Chromium against the real server: an admin splits
+drives over annotators with an overlap k = 2 from the Drives page; an annotator labels part
+of a drive (fake gamepad), undoes a take and clears a range on the labeling page, is asked
+before completing below 100 % and goes on to the next drive; the admin rejects the pass on
+the Review page, the annotator sees it back in the queue with the comment; and a snapshot of
+approved passes only shows another feedback preview than one of every pass."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+from playwright.sync_api import expect
+
+from tests.e2e.test_labeling import FAKE_GAMEPAD, INPUT, Api, current_frame, log_in, simulated_drive_zip
+
+pytestmark = pytest.mark.browser
+
+
+def labels_of(api: Api, drive_id: int, username: str) -> list[float | None]:
+    return api.call("GET", f"/api/drives/{drive_id}/labels")["annotators"].get(username, [])
+
+
+def test_assign_label_undo_complete_review_and_snapshot(
+    browser: Any, live_server: Any, tmp_path: Path
+) -> None:
+    base = live_server.url
+    admin_ctx = browser.new_context(viewport={"width": 1200, "height": 900})
+    admin_page = admin_ctx.new_page()
+    log_in(admin_page, live_server)
+    admin = Api(admin_page, base)
+    tag = time.time_ns()
+    project = admin.call("POST", "/api/projects", {"name": f"team-{tag}"})
+    drives = [  # named by their length: swerve-5s, -6s, -7s
+        admin.upload(
+            f"/api/projects/{project['id']}/drives", simulated_drive_zip(tmp_path / str(s), seconds=s)
+        )
+        for s in (5.0, 6.0, 7.0)
+    ]
+    people = []
+    for i in range(3):
+        name, password = f"t{i}-{tag}", f"pw-{tag}-{i}"
+        user = admin.call("POST", "/api/users", {"username": name, "password": password})
+        admin.call("PUT", f"/api/projects/{project['id']}/members", {"user_id": user["id"]})
+        people.append({"name": name, "password": password, "id": user["id"]})
+
+    # Bulk assignment from the Drives page: 3 drives x 3 annotators, k = 2.
+    admin_page.goto(f"{base}/drives?project={project['id']}")
+    form = admin_page.get_by_role("form", name="Assign drives")
+    for d in drives:
+        form.get_by_role("group", name="Drives to assign").get_by_label(d["name"]).check()
+    for p in people:
+        form.get_by_label(p["name"]).check()
+    form.get_by_label("Annotators per drive (k)").fill("2")
+    form.get_by_role("button", name="Assign").click()
+    expect(form.get_by_role("status", name="Assignment result")).to_contain_text("6 assignments made")
+    counts = [
+        sum(
+            1
+            for d in drives
+            if any(
+                a["user_id"] == p["id"]
+                for a in admin.call("GET", f"/api/drives/{d['id']}/assignments")["items"]
+            )
+        )
+        for p in people
+    ]
+    assert sorted(counts) == [2, 2, 2], counts
+
+    # The first annotator labels their first drive in part.
+    ann = people[counts.index(2)]
+    ctx = browser.new_context(viewport={"width": 1100, "height": 900})
+    page = ctx.new_page()
+    page.add_init_script(FAKE_GAMEPAD)
+    page.goto(base + "/login")
+    page.get_by_label("Username").fill(ann["name"])
+    page.get_by_label("Password").fill(ann["password"])
+    page.get_by_role("button", name="Log in").click()
+    expect(page.get_by_role("group", name="Account")).to_contain_text(ann["name"])
+    ann_api = Api(page, base)
+    ann_api.call("PUT", "/api/me/input-settings", INPUT)
+    page.goto(base + "/label")
+    next_link = page.get_by_role("link", name="Next drive:")
+    expect(next_link).to_be_visible()
+    next_link.click()
+    heading = page.get_by_role("heading", level=1)
+    expect(page.get_by_text("Input: gamepad")).to_be_visible()
+    drive_name = heading.inner_text()
+    did = int(page.url.rstrip("/").split("/")[-1])
+
+    def take(level: float, seconds: float) -> int:
+        page.evaluate("v => { window.__fakePad.axes[1] = v; }", level)
+        page.keyboard.press("Space")
+        expect(page.get_by_role("button", name="Pause")).to_be_visible()
+        time.sleep(seconds)
+        page.keyboard.press("Space")
+        expect(page.get_by_role("button", name="Play")).to_be_visible()
+        expect(page.get_by_role("status", name="Save status")).to_have_text(
+            "All corrections saved", timeout=15_000
+        )
+        return current_frame(page)
+
+    page.keyboard.press("Home")
+    first_end = take(0.6, 1.5)
+    good = labels_of(ann_api, did, ann["name"])
+    assert all(c is not None for c in good[: first_end + 1])
+    # A second take over the same frames, then "Undo last take" (U): the first take is back.
+    page.keyboard.press("Home")
+    take(-0.4, 1.0)
+    assert labels_of(ann_api, did, ann["name"]) != good
+    page.keyboard.press("u")
+    result = page.get_by_role("status", name="Edit result")
+    expect(result).to_contain_text("Undid the last take")
+    assert labels_of(ann_api, did, ann["name"]) == good
+    # Clear a range (Range start/end at frames 0 and 9), then undo the clear.
+    page.keyboard.press("Home")
+    page.get_by_role("button", name="Range start here").click()
+    for _ in range(9):
+        page.keyboard.press(".")
+    page.get_by_role("button", name="Range end here").click()
+    page.get_by_role("button", name="Clear labels 0–9").click()
+    expect(result).to_contain_text("Cleared: frames 0–9")
+    after = labels_of(ann_api, did, ann["name"])
+    assert after[:10] == [None] * 10 and after[10 : first_end + 1] == good[10 : first_end + 1]
+    page.get_by_role("button", name="Undo last undo/clear").click()
+    expect(result).to_contain_text("Undid the last undo or clear")
+    assert labels_of(ann_api, did, ann["name"]) == good
+    # The history kept everything: two takes' samples are still there.
+    hist = ann_api.call("GET", f"/api/drives/{did}/labels/history?count=500")["items"]
+    assert len([h for h in hist if h["username"] == ann["name"]]) > first_end + 1
+
+    # Completing below 100 % asks first and says how much is labeled.
+    page.get_by_role("button", name="Mark labeling complete").click()
+    ask = page.get_by_role("alertdialog", name="Complete below full coverage")
+    expect(ask).to_contain_text("of the frames are labeled")
+    page.get_by_role("button", name="Complete anyway").click()
+    expect(page.get_by_role("status", name="Completion")).to_be_visible()
+    expect(page.get_by_role("link", name="Next drive:")).to_be_visible()
+
+    # The admin rejects the pass on the Review page.
+    admin_page.goto(f"{base}/review?project={project['id']}")
+    reviews = admin_page.get_by_role("table", name="Passes to review")
+    expect(reviews).to_contain_text(ann["name"])
+    admin_page.get_by_role("button", name=f"Reject {ann['name']}'s pass 1 of {drive_name}").click()
+    admin_page.get_by_label("What to fix").fill("frames 0-9 are missing")
+    admin_page.get_by_role("button", name=f"Send back to {ann['name']}").click()
+    expect(admin_page.get_by_text("Nothing to review")).to_be_visible()
+
+    # Back in the annotator's queue, with the comment; on the drive's page too.
+    page.goto(base + "/label")
+    row = page.get_by_role("row", name=drive_name)
+    expect(row).to_contain_text("Sent back: “frames 0-9 are missing”")
+    expect(page.get_by_role("link", name=f"Next drive: {drive_name}")).to_be_visible()
+    page.get_by_role("link", name=f"Next drive: {drive_name}").click()
+    expect(page.get_by_role("alert", name="Review")).to_contain_text("frames 0-9 are missing")
+
+    # A snapshot of approved passes only: the preview changes, and the list says so.
+    admin_page.goto(f"{base}/datasets?project={project['id']}")
+    form = admin_page.get_by_role("form", name="New snapshot")
+    preview = admin_page.get_by_role("figure", name="Preview: feedback of the chosen drives")
+    n = sum(c is not None for c in good)
+    expect(preview).to_contain_text(f"{n} frames", timeout=20_000)
+    form.get_by_label("Passes").select_option("not_rejected")  # the only pass is rejected
+    expect(preview).to_contain_text("0 frames", timeout=20_000)
+    form.get_by_label("Passes").select_option("all")
+    expect(preview).to_contain_text(f"{n} frames", timeout=20_000)
+    form.get_by_label("Name").fill("every pass")
+    form.get_by_role("button", name="Create snapshot").click()
+    table = admin_page.get_by_role("table", name="Snapshots")
+    expect(table.get_by_role("row", name="every pass")).to_contain_text("every pass")
+    admin_ctx.close()
+    ctx.close()
