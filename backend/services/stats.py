@@ -108,7 +108,20 @@ def team_progress(db: Session, *, project: Project, session_gap_s: float = SESSI
         select(DriveAssignment.drive_id, DriveAssignment.user_id).where(DriveAssignment.drive_id.in_(ids))
     ).all():
         assigned.setdefault(d, set()).add(u)
-    user_ids = {u for _, u, _ in per_user_drive} | {u for s in assigned.values() for u in s}
+    passes_of = {
+        int(u): int(k)
+        for u, k in db.execute(
+            select(LabelingPass.user_id, func.count(LabelingPass.id))
+            .where(LabelingPass.drive_id.in_(ids), LabelingPass.n_batches > 0)
+            .group_by(LabelingPass.user_id)
+        ).all()
+    }
+    user_ids = (
+        {u for _, u, _ in per_user_drive}
+        | {u for s in assigned.values() for u in s}
+        | {u for _, u in completed}
+        | set(passes_of)
+    )
     names: dict[int, str] = {
         uid: name
         for uid, name in db.execute(select(User.id, User.username).where(User.id.in_(user_ids or {-1})))
@@ -128,6 +141,7 @@ def team_progress(db: Session, *, project: Project, session_gap_s: float = SESSI
                 "drives_done": 0,
                 "drives_assigned": 0,
                 "sessions": 0,
+                "passes": 0,
                 "last_active": None,
             },
         )
@@ -153,7 +167,6 @@ def team_progress(db: Session, *, project: Project, session_gap_s: float = SESSI
         a["labeled_minutes"] += n * frame_seconds(d) / 60.0
         a["drives_labeled"] += 1
         done = (d_id, u) in completed
-        a["drives_done"] += int(done)
         row = drive_rows[d_id]
         row["n_annotators"] += 1
         row["annotators"].append(
@@ -168,6 +181,12 @@ def team_progress(db: Session, *, project: Project, session_gap_s: float = SESSI
     for members in assigned.values():
         for u in members:
             ann(u)["drives_assigned"] += 1
+    # Done counts every completed drive, labeled or not (it was only those with labels, so an
+    # admin who completed assigned drives read "0 / 0"); the table shows it out of assigned.
+    for _d, u in completed:
+        ann(u)["drives_done"] += 1
+    for u, k in passes_of.items():
+        ann(u)["passes"] = k
 
     sessions = label_sessions(db, drive_ids=list(by_id), drives=by_id, names=names, gap_s=session_gap_s)
     for s in sessions:

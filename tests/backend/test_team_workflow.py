@@ -211,3 +211,22 @@ def test_bulk_assign_with_overlap_k_balances_minutes(team, tmp_path):
         f"/api/projects/{pid}/assignments", json={"drive_ids": all_drives, "user_ids": ids, "k": 1}
     )
     assert r.status_code == 403
+
+
+def test_team_counts_done_out_of_assigned_and_passes(team):
+    admin, (ann, _, _), ids, pid, (d0, d1) = team
+    me = admin.get("/api/auth/me").json()["id"]
+    for d in (d0, d1):
+        admin.post(f"/api/drives/{d}/assignments", json={"user_id": me})
+        admin.post(f"/api/drives/{d}/assignments", json={"user_id": ids[0]})
+    # The admin completes a drive without labeling it; the annotator labels in three passes.
+    empty = admin.post(f"/api/drives/{d0}/passes", json={}).json()["id"]
+    admin.post(f"/api/passes/{empty}/complete")
+    for k in range(3):
+        lp = label(ann, d0, range(k * 5, k * 5 + 5), 1.0, f"p{k}")
+        if k == 2:
+            ann.post(f"/api/passes/{lp}/complete")
+    by_name = {a["username"]: a for a in admin.get(f"/api/projects/{pid}/team").json()["annotators"]}
+    assert by_name["root"]["drives_done"] == 1 and by_name["root"]["drives_assigned"] == 2
+    assert by_name["ann"]["drives_done"] == 1 and by_name["ann"]["passes"] == 3
+    assert by_name["ann"]["sessions"] == 1  # one sitting (batches minutes apart) over three passes

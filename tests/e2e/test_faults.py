@@ -375,7 +375,14 @@ def test_requests_hang_while_the_network_is_gone(
     expect(status(page)).to_contain_text("Unsaved", timeout=25_000)
     shown = time.monotonic() - t_drop
     f = current_frame(page)
-    wait_until(lambda: current_frame(page) >= min(person["drive"]["n_frames"] - 1, f + 20), 20, "playing")
+    # The chunk requests hang too: once the frames fetched ahead run out, playback waits for
+    # them (and records nothing) instead of running on without a picture.
+    waiting = page.get_by_role("alert", name="Frames")
+    wait_until(
+        lambda: current_frame(page) >= min(person["drive"]["n_frames"] - 1, f + 20) or waiting.is_visible(),
+        20,
+        "playing, or waiting for the frames",
+    )
     last = pause(page)
     page.unroute("**/api/**")
     for route in held:  # the network is back: what hung ends as a reset connection

@@ -26,9 +26,12 @@ class AnnotatorProgress(BaseModel):
     labeled_frames: int
     labeled_minutes: float = Field(description="drive time covered by the annotator's current labels")
     drives_labeled: int
-    drives_done: int = Field(description="drives with a completed labeling pass")
+    drives_done: int = Field(description="drives with a completed labeling pass (labeled or not)")
     drives_assigned: int
-    sessions: int
+    sessions: int = Field(
+        description="sittings: label batches less than 30 min apart, over any passes and drives"
+    )
+    passes: int = Field(0, description="labeling passes with at least one stored batch")
     last_active: datetime | None
 
 

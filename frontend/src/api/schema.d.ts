@@ -1311,7 +1311,7 @@ export interface components {
             drives_assigned: number;
             /**
              * Drives Done
-             * @description drives with a completed labeling pass
+             * @description drives with a completed labeling pass (labeled or not)
              */
             drives_done: number;
             /** Drives Labeled */
@@ -1325,7 +1325,16 @@ export interface components {
             labeled_minutes: number;
             /** Last Active */
             last_active: string | null;
-            /** Sessions */
+            /**
+             * Passes
+             * @description labeling passes with at least one stored batch
+             * @default 0
+             */
+            passes: number;
+            /**
+             * Sessions
+             * @description sittings: label batches less than 30 min apart, over any passes and drives
+             */
             sessions: number;
             /** User Id */
             user_id: number;

@@ -24,16 +24,21 @@ export function Dashboard() {
   const selected = Number(query.get("drive")) || shared[0]?.drive_id || null;
 
   const perDay = useMemo(() => minutesPerDay(team?.sessions ?? []), [team]);
+  // One colour per annotator on every chart of the page (by name, so the orders may differ).
+  const colorOf = useMemo(() => {
+    const names = [...new Set([...(team?.annotators ?? []).map((a) => a.username), ...perDay.users])].sort();
+    return (u: string) => PALETTE[names.indexOf(u) % PALETTE.length] as string;
+  }, [team, perDay]);
   // Stacked bars: each series carries the running sum and later (shorter) ones draw on top.
   const dayLines = useMemo(() => {
     const running = perDay.days.map(() => 0);
     const stacked = perDay.users.map((u, i) => ({
       label: u,
-      color: PALETTE[i % PALETTE.length],
+      color: colorOf(u),
       values: (perDay.minutes[i] ?? []).map((v, d) => (running[d] = (running[d] ?? 0) + v)),
     }));
     return stacked.reverse();
-  }, [perDay]);
+  }, [perDay, colorOf]);
   const dayX = useMemo(() => perDay.days.map((_, i) => i), [perDay]);
   const totalMinutes = (team?.annotators ?? []).reduce((s, a) => s + a.labeled_minutes, 0);
   const covered = (team?.drives ?? []).filter((d) => d.coverage >= 0.999).length;
@@ -65,12 +70,15 @@ export function Dashboard() {
           <div class="grid-2 section">
             <ChartCard title="Labeled minutes per annotator">
               <HBarList
-                items={team.annotators.map((a) => ({ label: a.username, value: a.labeled_minutes }))}
+                items={team.annotators.map((a) => ({ label: a.username, value: a.labeled_minutes, color: colorOf(a.username) }))}
                 unit="min"
                 label="Labeled minutes per annotator"
               />
             </ChartCard>
-            <ChartCard title="Sessions over time" caption="Minutes of drive labeled per day (imports included)">
+            <ChartCard
+              title="Sessions over time"
+              caption="Minutes of drive played while labeling per day, relabels and imports included (so more than the current labels' minutes)"
+            >
               <LineChart
                 x={dayX}
                 lines={dayLines}
@@ -93,9 +101,14 @@ export function Dashboard() {
                     <th scope="col">Annotator</th>
                     <th scope="col" class="num">Labeled minutes</th>
                     <th scope="col" class="num">Frames</th>
-                    <th scope="col" class="num">Drives done</th>
-                    <th scope="col" class="num">Assigned</th>
-                    <th scope="col" class="num">Sessions</th>
+                    <th scope="col" class="num">Drives done / assigned</th>
+                    <th scope="col" class="num">Drives labeled</th>
+                    <th scope="col" class="num" title="Labeling passes with stored corrections">
+                      Passes
+                    </th>
+                    <th scope="col" class="num" title="Sittings: batches less than 30 min apart, over any passes and drives">
+                      Sessions
+                    </th>
                     <th scope="col">Last active</th>
                   </tr>
                 </thead>
@@ -106,16 +119,17 @@ export function Dashboard() {
                       <td class="num">{num(a.labeled_minutes, 1)}</td>
                       <td class="num">{a.labeled_frames.toLocaleString()}</td>
                       <td class="num">
-                        {a.drives_done} / {a.drives_labeled}
+                        {a.drives_done} / {a.drives_assigned}
                       </td>
-                      <td class="num">{a.drives_assigned}</td>
+                      <td class="num">{a.drives_labeled}</td>
+                      <td class="num">{a.passes ?? 0}</td>
                       <td class="num">{a.sessions}</td>
                       <td>{a.last_active ? new Date(a.last_active).toLocaleString() : "–"}</td>
                     </tr>
                   ))}
                   {!team.annotators.length && (
                     <tr>
-                      <td colSpan={7} class="empty">
+                      <td colSpan={8} class="empty">
                         Nobody has labeled yet.
                       </td>
                     </tr>

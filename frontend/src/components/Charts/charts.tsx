@@ -204,7 +204,7 @@ export function ErrorBarChart({
 }
 
 /** Horizontal bars as plain HTML: long names stay readable, values sit beside the bars. */
-export function HBarList({ items, unit, label }: { items: { label: string; value: number }[]; unit: string; label: string }) {
+export function HBarList({ items, unit, label }: { items: { label: string; value: number; color?: string }[]; unit: string; label: string }) {
   const max = Math.max(1e-9, ...items.map((i) => i.value));
   return (
     <ul class="hbars" aria-label={label}>
@@ -212,7 +212,7 @@ export function HBarList({ items, unit, label }: { items: { label: string; value
         <li key={i.label}>
           <span class="hbars__label">{i.label}</span>
           <span class="hbars__track">
-            <span style={{ width: `${(i.value / max) * 100}%`, background: PALETTE[k % PALETTE.length] }} />
+            <span style={{ width: `${(i.value / max) * 100}%`, background: i.color ?? PALETTE[k % PALETTE.length] }} />
           </span>
           <span class="hbars__value">
             {i.value.toFixed(1)} {unit}

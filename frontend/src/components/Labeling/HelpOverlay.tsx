@@ -15,6 +15,7 @@ export const SHORTCUTS: [string, string][] = [
   ["U", "Undo the last take: its frames go back to their previous labels"],
   ["Delete", "Clear your labels on the selected range"],
   ["Shift + U", "Undo the last undo or clear"],
+  ["+ / − / 0", "Timeline: zoom in / out around the playhead, whole drive (or the wheel over the timeline; shift-wheel pans)"],
   ["?", "This help"],
 ];
 

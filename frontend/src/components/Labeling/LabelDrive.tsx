@@ -369,6 +369,10 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
         End: () => eng.seek(eng.clock.length - 1),
         r: () => labelRange(),
         R: () => labelRange(),
+        "+": () => timeline.current?.zoom(0.5),
+        "=": () => timeline.current?.zoom(0.5),
+        "-": () => timeline.current?.zoom(2),
+        "0": () => timeline.current?.reset(),
         u: () => editKeys.current.undoTake(),
         U: () => editKeys.current.undoEdit(),
         Delete: () => editKeys.current.clearRange(),
@@ -556,6 +560,8 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
         onSeek={(f) => eng?.seek(f)}
         onSelect={(r) => eng?.setRange(r)}
         thumbnails={thumbs}
+        thetaMaxDeg={drive.thetaMaxDeg}
+        rangeDeg={session.rangeDeg}
       />
 
       <fieldset class="range" aria-label="Range" disabled={!ready}>

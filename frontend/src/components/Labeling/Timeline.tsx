@@ -1,9 +1,14 @@
-import { useEffect, useRef } from "preact/hooks";
+import { useEffect, useRef, useState } from "preact/hooks";
 import type { Range } from "../../lib/labeling/engine";
 import { type ThumbStrip, thumbTiles } from "./thumbnails";
+import { follow, frameAt as frameInView, pan, type View, whole, xOf, zoomAt } from "./timelineView";
 
 export interface TimelineHandle {
   setFrame(frame: number): void;
+  /** Zoom in (factor < 1) or out around the playhead. */
+  zoom(factor: number): void;
+  /** Show the whole drive. */
+  reset(): void;
 }
 
 interface Props {
@@ -23,6 +28,9 @@ interface Props {
   onSelect: (range: Range | null) => void;
   /** The drive's thumbnail strip, drawn under the traces (none for a telemetry-only drive). */
   thumbnails?: ThumbStrip | null;
+  /** For the hover readout in degrees: θ's full scale and the correction's device range. */
+  thetaMaxDeg: number;
+  rangeDeg: number;
 }
 
 const HEIGHT = 120;
@@ -32,12 +40,13 @@ const COLORS = { theta: "#1d5fd1", correction: "#d1461d", feedback: "#1f7a3d", r
 function drawTrace(
   ctx: CanvasRenderingContext2D,
   values: ArrayLike<number>,
+  view: View,
   width: number,
   color: string,
   dashed = false,
 ): void {
-  const n = values.length;
-  if (n === 0) return;
+  const n = Math.min(values.length, view.end + 1) - view.start; // the frames in view
+  if (n <= 0) return;
   ctx.strokeStyle = color;
   ctx.lineWidth = 1.5;
   ctx.setLineDash(dashed ? [4, 3] : []);
@@ -51,7 +60,7 @@ function drawTrace(
     let sum = 0;
     let k = 0;
     for (let i = a; i < b; i++) {
-      const v = values[i] as number;
+      const v = values[view.start + i] as number;
       if (!Number.isNaN(v)) {
         sum += v;
         k++;
@@ -61,7 +70,7 @@ function drawTrace(
       pen = false;
       continue;
     }
-    const x = ((col + 0.5) / cols) * width;
+    const x = xOf(view, view.start + ((col + 0.5) / cols) * (n - 1), width);
     const y = HEIGHT / 2 - (sum / k) * (HEIGHT / 2 - 6);
     if (pen) ctx.lineTo(x, y);
     else ctx.moveTo(x, y);
@@ -71,8 +80,18 @@ function drawTrace(
   ctx.setLineDash([]);
 }
 
-/** θ, correction and feedback over the whole drive; click to seek, shift-drag to select a range. */
-export function Timeline({ nFrames, fps, theta, correction, feedback, version, range, handle, onSeek, onSelect, thumbnails }: Props) {
+/**
+ * θ, correction and feedback over the drive; click to seek, shift-drag to select a range;
+ * wheel (or a trackpad pinch) zooms around the pointer, shift-wheel pans, and the hover
+ * readout gives the frame's θ, correction and feedback.
+ */
+export function Timeline(props: Props) {
+  const { nFrames, fps, theta, correction, feedback, version, range, handle, onSeek, onSelect, thumbnails } = props;
+  const [view, setView] = useState<View>(() => whole(nFrames));
+  const viewRef = useRef(view);
+  viewRef.current = view;
+  const playhead = useRef(0);
+  const [hover, setHover] = useState<number | null>(null);
   const wrap = useRef<HTMLDivElement>(null);
   const canvas = useRef<HTMLCanvasElement>(null);
   const strip = useRef<HTMLCanvasElement>(null);
@@ -84,7 +103,14 @@ export function Timeline({ nFrames, fps, theta, correction, feedback, version, r
     let lastText = "";
     handle({
       setFrame(frame) {
-        if (cursor.current) cursor.current.style.left = `${(frame / Math.max(1, nFrames - 1)) * 100}%`;
+        playhead.current = frame;
+        const v = viewRef.current;
+        const moved = follow(v, nFrames, frame); // zoomed in: the view keeps the playhead in sight
+        if (moved !== v) {
+          viewRef.current = moved;
+          setView(moved);
+        }
+        if (cursor.current) cursor.current.style.left = `${xOf(viewRef.current, frame, 1) * 100}%`;
         const text = String(frame);
         if (slider.current && text !== lastText) {
           slider.current.setAttribute("aria-valuenow", text);
@@ -92,9 +118,41 @@ export function Timeline({ nFrames, fps, theta, correction, feedback, version, r
           lastText = text;
         }
       },
+      zoom(factor) {
+        setView((v) => zoomAt(v, nFrames, factor, playhead.current));
+      },
+      reset() {
+        setView(whole(nFrames));
+      },
     });
     return () => handle(null);
   }, [handle, nFrames, fps]);
+
+  // The cursor follows a zoom at once (setFrame only runs while the engine ticks).
+  useEffect(() => {
+    if (cursor.current) cursor.current.style.left = `${xOf(view, playhead.current, 1) * 100}%`;
+  }, [view]);
+
+  // Wheel zoom / pan: a non-passive listener, so the page does not scroll meanwhile.
+  useEffect(() => {
+    const w = wrap.current;
+    if (!w) return;
+    const onWheel = (e: WheelEvent) => {
+      e.preventDefault();
+      const rect = w.getBoundingClientRect();
+      const v = viewRef.current;
+      const horizontal = e.shiftKey || Math.abs(e.deltaX) > Math.abs(e.deltaY);
+      if (horizontal) {
+        const d = e.shiftKey ? e.deltaY || e.deltaX : e.deltaX;
+        setView(pan(v, nFrames, (d / Math.max(1, rect.width)) * (v.end - v.start)));
+      } else {
+        const anchor = frameInView(v, e.clientX - rect.left, rect.width);
+        setView(zoomAt(v, nFrames, Math.exp(e.deltaY * (e.ctrlKey ? 0.01 : 0.002)), anchor));
+      }
+    };
+    w.addEventListener("wheel", onWheel, { passive: false });
+    return () => w.removeEventListener("wheel", onWheel);
+  }, [nFrames]);
 
   useEffect(() => {
     const c = canvas.current;
@@ -111,8 +169,8 @@ export function Timeline({ nFrames, fps, theta, correction, feedback, version, r
       ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
       ctx.clearRect(0, 0, width, HEIGHT);
       if (range) {
-        const x0 = (range.start / Math.max(1, nFrames - 1)) * width;
-        const x1 = (range.end / Math.max(1, nFrames - 1)) * width;
+        const x0 = xOf(view, range.start, width);
+        const x1 = xOf(view, range.end, width);
         ctx.fillStyle = COLORS.range;
         ctx.fillRect(x0, 0, Math.max(2, x1 - x0), HEIGHT);
       }
@@ -122,15 +180,15 @@ export function Timeline({ nFrames, fps, theta, correction, feedback, version, r
       ctx.moveTo(0, HEIGHT / 2);
       ctx.lineTo(width, HEIGHT / 2);
       ctx.stroke();
-      drawTrace(ctx, theta, width, COLORS.theta);
-      drawTrace(ctx, feedback, width, COLORS.feedback, true);
-      drawTrace(ctx, correction, width, COLORS.correction);
+      drawTrace(ctx, theta, view, width, COLORS.theta);
+      drawTrace(ctx, feedback, view, width, COLORS.feedback, true);
+      drawTrace(ctx, correction, view, width, COLORS.correction);
     };
     draw();
     const ro = new ResizeObserver(draw);
     ro.observe(w);
     return () => ro.disconnect();
-  }, [theta, correction, feedback, version, range, nFrames]);
+  }, [theta, correction, feedback, version, range, nFrames, view]);
 
   // The thumbnail strip: tiles placed by frame (thumbnails.ts), redrawn on resize.
   useEffect(() => {
@@ -148,7 +206,7 @@ export function Timeline({ nFrames, fps, theta, correction, feedback, version, r
       if (!ctx || !img) return;
       ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
       ctx.clearRect(0, 0, width, THUMB_HEIGHT);
-      for (const t of thumbTiles(thumbnails, nFrames, width, THUMB_HEIGHT)) {
+      for (const t of thumbTiles(thumbnails, nFrames, width, THUMB_HEIGHT, viewRef.current)) {
         ctx.drawImage(img, t.k * thumbnails.width, 0, thumbnails.width, thumbnails.height, t.x, 0, t.w + 0.5, THUMB_HEIGHT);
       }
     };
@@ -166,13 +224,13 @@ export function Timeline({ nFrames, fps, theta, correction, feedback, version, r
       ro.disconnect();
       image.onload = null;
     };
-  }, [thumbnails, nFrames]);
+  }, [thumbnails, nFrames, view]);
 
   const frameAt = (e: PointerEvent) => {
     const rect = (wrap.current as HTMLDivElement).getBoundingClientRect();
-    const x = Math.min(1, Math.max(0, (e.clientX - rect.left) / Math.max(1, rect.width)));
-    return Math.round(x * (nFrames - 1));
+    return frameInView(view, e.clientX - rect.left, rect.width);
   };
+  const zoomed = view.start > 0 || view.end < nFrames - 1;
 
   return (
     <div class="timeline">
@@ -193,18 +251,37 @@ export function Timeline({ nFrames, fps, theta, correction, feedback, version, r
         }}
         onPointerMove={(e) => {
           const d = drag.current;
-          if (!d) return;
           const f = frameAt(e);
+          setHover(f);
+          if (!d) return;
           if (d.mode === "seek") onSeek(f);
           else onSelect({ start: Math.min(d.from, f), end: Math.max(d.from, f) });
         }}
         onPointerUp={() => (drag.current = null)}
+        onPointerLeave={() => setHover(null)}
       >
         <div ref={wrap} class="timeline__canvas">
           <canvas ref={canvas} aria-hidden="true" />
           {thumbnails && <canvas ref={strip} class="timeline__thumbs" role="img" aria-label="Thumbnail strip" />}
           <div ref={cursor} class="timeline__cursor" />
         </div>
+      </div>
+      <div class="timeline__bar">
+        <span class="timeline__zoom" role="group" aria-label="Zoom">
+          <button type="button" class="button button--small button--quiet" aria-keyshortcuts="+" onClick={() => setView(zoomAt(view, nFrames, 0.5, playhead.current))}>
+            Zoom in
+          </button>
+          <button type="button" class="button button--small button--quiet" aria-keyshortcuts="-" onClick={() => setView(zoomAt(view, nFrames, 2, playhead.current))}>
+            Zoom out
+          </button>
+          <button type="button" class="button button--small button--quiet" aria-keyshortcuts="0" disabled={!zoomed} onClick={() => setView(whole(nFrames))}>
+            Whole drive
+          </button>
+          <span class="muted" aria-label="Showing">
+            {zoomed ? `frames ${view.start}–${view.end}` : "whole drive"}
+          </span>
+        </span>
+        <Readout frame={hover} {...props} />
       </div>
       <ul class="timeline__legend" aria-label="Traces">
         <li style={{ color: COLORS.theta }}>θ (recorded steering)</li>
@@ -213,5 +290,19 @@ export function Timeline({ nFrames, fps, theta, correction, feedback, version, r
         {range && <li>selected: frames {range.start}–{range.end}</li>}
       </ul>
     </div>
+  );
+}
+
+/** The hovered frame's θ, correction and feedback (what the traces show there, in numbers). */
+function Readout({ frame, fps, theta, correction, feedback, thetaMaxDeg, rangeDeg }: Props & { frame: number | null }) {
+  if (frame === null) return <span class="timeline__readout muted">Hover the timeline for a frame's θ, c and f</span>;
+  const c = correction[frame] as number;
+  const f = feedback[frame] as number;
+  const th = ((theta[frame] as number) ?? 0) * thetaMaxDeg;
+  return (
+    <output class="timeline__readout" aria-label="Frame readout">
+      frame {frame} · {(frame / fps).toFixed(2)} s · θ {th.toFixed(1)}° · c {Number.isNaN(c) ? "–" : `${(c * rangeDeg).toFixed(1)}°`} · f{" "}
+      {Number.isNaN(f) ? "–" : f.toFixed(2)}
+    </output>
   );
 }

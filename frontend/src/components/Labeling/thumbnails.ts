@@ -36,14 +36,24 @@ export function frameAtX(x: number, nFrames: number, width: number): number {
  * (aspect kept), each showing the thumbnail whose frame is nearest the frame at the tile's
  * centre, so a tile's picture is what the cursor shows at its middle.
  */
-export function thumbTiles(strip: Omit<ThumbStrip, "url">, nFrames: number, width: number, height: number): Tile[] {
+export function thumbTiles(
+  strip: Omit<ThumbStrip, "url">,
+  nFrames: number,
+  width: number,
+  height: number,
+  view: { start: number; end: number } = { start: 0, end: nFrames - 1 },
+): Tile[] {
   if (strip.count <= 0 || nFrames <= 0 || width <= 0 || height <= 0 || strip.width <= 0 || strip.height <= 0) return [];
   const natural = (strip.width * height) / strip.height;
-  const n = Math.max(1, Math.min(strip.count, Math.round(width / natural)));
+  const span = Math.max(1, view.end - view.start);
+  // No more tiles than thumbnails in the view (a tile would repeat its neighbour's picture).
+  const inView = Math.max(1, Math.round((strip.count * Math.min(nFrames, span + 1)) / nFrames));
+  const n = Math.max(1, Math.min(inView, Math.round(width / natural)));
   const w = width / n;
   const tiles: Tile[] = [];
   for (let i = 0; i < n; i++) {
-    const centre = frameAtX((i + 0.5) * w, nFrames, width);
+    // The frame at the tile's centre, in the timeline's zoomed view (the whole drive unzoomed).
+    const centre = Math.min(nFrames - 1, Math.max(0, Math.round(view.start + (((i + 0.5) * w) / width) * span)));
     const k = Math.min(strip.count - 1, Math.max(0, Math.round(centre / Math.max(1, strip.every))));
     tiles.push({ k, frame: Math.min(nFrames - 1, k * strip.every), x: i * w, w });
   }
