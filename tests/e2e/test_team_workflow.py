@@ -14,7 +14,15 @@ from typing import Any
 import pytest
 from playwright.sync_api import expect
 
-from tests.e2e.test_labeling import FAKE_GAMEPAD, INPUT, Api, current_frame, log_in, simulated_drive_zip
+from tests.e2e.test_labeling import (  # noqa: F401 (drive: a fixture)
+    FAKE_GAMEPAD,
+    INPUT,
+    Api,
+    current_frame,
+    drive,
+    log_in,
+    simulated_drive_zip,
+)
 
 pytestmark = pytest.mark.browser
 
@@ -172,3 +180,44 @@ def test_assign_label_undo_complete_review_and_snapshot(
     expect(table.get_by_role("row", name="every pass")).to_contain_text("every pass")
     admin_ctx.close()
     ctx.close()
+
+
+def test_timeline_zooms_and_reads_out_a_frame(page: Any, drive: dict[str, Any], live_server: Any) -> None:  # noqa: F811
+    """Hover readout of θ, c and f at the frame under the pointer; + / − / 0 and the wheel zoom."""
+    page.goto(f"{live_server.url}/label/{drive['id']}")
+    expect(page.get_by_role("heading", level=1, name=drive["name"])).to_be_visible()
+    track = page.get_by_role("slider", name="Timeline")
+    expect(page.get_by_role("button", name="Play")).to_be_enabled()
+    box = track.bounding_box()
+    assert box is not None
+    n = drive["n_frames"]  # 200
+
+    def hover(fraction: float) -> str:
+        page.mouse.move(box["x"] + fraction * box["width"], box["y"] + 30)
+        readout = page.get_by_label("Frame readout")
+        expect(readout).to_be_visible()
+        return readout.inner_text()
+
+    def theta_deg(frame: int) -> float:
+        f = drive["api"].call("GET", f"/api/drives/{drive['id']}/frames?start={frame}&count=1")["items"][0]
+        return f["theta"] * drive["theta_max_deg"]
+
+    mid = round(0.5 * (n - 1))
+    text = hover(0.5)
+    assert f"frame {mid} " in text and f"θ {theta_deg(mid):.1f}°" in text and "c –" in text, text
+    # Zoom in around the playhead (frame 0): half the drive across the same width.
+    page.mouse.move(box["x"] - 50, box["y"] - 50)
+    page.keyboard.press("+")
+    showing = page.get_by_label("Showing")
+    half = int((n - 1) / 2 + 0.5)  # rounded as the page rounds
+    expect(showing).to_have_text(f"frames 0–{half}")
+    text = hover(0.5)
+    quarter = int(half / 2 + 0.5)
+    assert f"frame {quarter} " in text and f"θ {theta_deg(quarter):.1f}°" in text, text
+    # The wheel zooms in further around the pointer; 0 shows the whole drive again.
+    page.mouse.wheel(0, -400)
+    expect(showing).not_to_have_text(f"frames 0–{half}")
+    span = [int(x) for x in showing.inner_text().removeprefix("frames ").split("–")]
+    assert span[1] - span[0] < half and span[0] <= quarter <= span[1], span
+    page.keyboard.press("0")
+    expect(showing).to_have_text("whole drive")

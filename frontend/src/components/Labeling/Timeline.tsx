@@ -103,9 +103,11 @@ export function Timeline(props: Props) {
     let lastText = "";
     handle({
       setFrame(frame) {
+        const stepped = frame !== playhead.current;
         playhead.current = frame;
         const v = viewRef.current;
-        const moved = follow(v, nFrames, frame); // zoomed in: the view keeps the playhead in sight
+        // Zoomed in, the view follows a moving playhead (not a paused one: the user may be looking elsewhere).
+        const moved = stepped ? follow(v, nFrames, frame) : v;
         if (moved !== v) {
           viewRef.current = moved;
           setView(moved);

@@ -16,7 +16,7 @@ export function whole(nFrames: number): View {
 /** Clamped into the drive, at least MIN_SPAN frames wide (or the whole drive if shorter). */
 export function clampView(v: View, nFrames: number): View {
   const last = Math.max(0, nFrames - 1);
-  const span = Math.min(last, Math.max(MIN_SPAN, v.end - v.start));
+  const span = Math.min(last, Math.max(MIN_SPAN, Math.round(v.end - v.start)));
   let start = Math.round(v.start);
   start = Math.min(Math.max(0, start), last - span);
   return { start, end: start + span };
