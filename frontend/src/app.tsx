@@ -26,11 +26,15 @@ export function App() {
       </p>
     );
   }
-  if (state.status === "anonymous") return path === "/login" ? <Login /> : null;
+  if (state.status === "anonymous") {
+    document.title = "Log in · Backseat";
+    return path === "/login" ? <Login /> : null;
+  }
   if (path === "/login") return null;
 
   const page = path === HOME.path ? HOME : PAGES.find((candidate) => isUnder(path, candidate.path));
   const Page = page?.component;
+  document.title = `${page ? page.title : "Not found"} · Backseat`;
   return (
     <AppShell user={state.user} path={path} onLogout={() => void logout()}>
       {Page ? <Page /> : <NotFound path={path} />}

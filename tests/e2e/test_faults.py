@@ -473,7 +473,7 @@ def test_chunks_failing_for_10_s_pause_playback_and_recording(
     else:
         page.route("**/api/drives/*/chunks/*", lambda route: route.fulfill(status=503, body="busy"))
     # The frames fetched ahead run out: playback waits on the last one, and says why.
-    reason = "no connection" if how == "offline" else "HTTP 503"
+    reason = "no connection to the server" if how == "offline" else "HTTP 503"
     expect(banner).to_contain_text(f"Frames unavailable ({reason})", timeout=FAULT_SECONDS * 1000)
     expect(banner).to_contain_text("no corrections are recorded")
     expect(page.get_by_role("button", name="Pause")).to_be_visible()  # still "playing"

@@ -71,3 +71,38 @@ def test_logout_ends_the_session(page: Any, live_server: Any) -> None:
 
     page.goto(live_server.url + "/jobs")
     expect(page).to_have_url(re.compile(r"/login\?next=%2Fjobs$"))
+
+
+def test_fresh_load_titles_and_next_steps(page: Any, live_server: Any) -> None:
+    """No console error on a fresh load (it once asked /api/auth/me with no session: a 401),
+    a title per page, the admin's getting-started checklist, and empty states that are no
+    errors (Datasets with no snapshot, Jobs pointing to Datasets)."""
+    errors: list[str] = []
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    page.goto(live_server.url + "/")
+    expect(page).to_have_title("Log in · Backseat")
+    log_in(page, live_server.username, live_server.password)
+    expect(page).to_have_title("Overview · Backseat")
+    steps = page.get_by_role("list", name="Getting started")
+    expect(steps).to_be_visible()
+    expect(steps.get_by_role("listitem").first).to_be_visible()
+    r = page.request.post(
+        live_server.url + "/api/projects",
+        data={"name": f"empty-{page.evaluate('Date.now()')}"},
+        headers={
+            "X-CSRF-Token": next(c["value"] for c in page.context.cookies() if c["name"] == "backseat_csrf")
+        },
+    )
+    assert r.ok, r.text()
+    pid = r.json()["id"]
+    page.goto(f"{live_server.url}/datasets?project={pid}")
+    expect(page).to_have_title("Datasets · Backseat")
+    expect(page.get_by_text("No snapshots yet.")).to_be_visible()
+    expect(page.get_by_text("Something went wrong")).to_have_count(0)
+    page.goto(f"{live_server.url}/jobs?project={pid}")
+    expect(page).to_have_title("Jobs · Backseat")
+    note = page.get_by_role("note")
+    expect(note).to_contain_text("No dataset snapshot is ready")
+    note.get_by_role("link", name="Make a snapshot on Datasets").click()
+    expect(page).to_have_title("Datasets · Backseat")
+    assert not errors, errors

@@ -89,6 +89,12 @@ def test_assign_label_undo_complete_review_and_snapshot(
     expect(page.get_by_role("group", name="Account")).to_contain_text(ann["name"])
     ann_api = Api(page, base)
     ann_api.call("PUT", "/api/me/input-settings", INPUT)
+    # Opened by URL, the Drives page offers an annotator no upload and no assignment.
+    page.goto(f"{base}/drives?project={project['id']}")
+    expect(page.get_by_role("heading", level=1, name="Drives")).to_be_visible()
+    expect(page.get_by_role("table")).to_contain_text(drives[0]["name"])
+    expect(page.get_by_role("form", name="Upload a drive")).to_have_count(0)
+    expect(page.get_by_role("form", name="Assign drives")).to_have_count(0)
     page.goto(base + "/label")
     next_link = page.get_by_role("link", name="Next drive:")
     expect(next_link).to_be_visible()

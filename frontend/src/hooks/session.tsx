@@ -5,6 +5,7 @@ import { createContext } from "preact";
 import { useCallback, useContext, useEffect, useMemo, useState } from "preact/hooks";
 import { api, onSessionLost, type UserPublic } from "../api/client";
 import { errorMessage } from "../api/errors";
+import { CSRF_COOKIE, readCookie } from "../api/middleware";
 import { navigate } from "../router";
 
 export type SessionState =
@@ -31,6 +32,12 @@ export function SessionProvider({ children }: { children: ComponentChildren }) {
   const [state, setState] = useState<SessionState>({ status: "loading" });
 
   const refresh = useCallback(async () => {
+    // The login sets the readable CSRF cookie beside the http-only session cookie, with the
+    // same lifetime: without it there is no session to ask about (and no 401 in the console).
+    if (!readCookie(document.cookie, CSRF_COOKIE)) {
+      setState({ status: "anonymous" });
+      return;
+    }
     const { data } = await api.GET("/api/auth/me");
     setState(data ? { status: "authenticated", user: data } : { status: "anonymous" });
   }, []);

@@ -4,6 +4,7 @@ import { useLoad } from "../components/Dashboard/useLoad";
 import "../components/Dashboard/dashboard.css";
 import { JobDetail, StatusBadge } from "../components/Jobs/JobDetail";
 import { JobForm } from "../components/Jobs/JobForm";
+import { Link } from "../components/Link/Link";
 import { duration, pct } from "../lib/charts";
 import { navigate, useLocation } from "../router";
 
@@ -31,6 +32,12 @@ export function Jobs() {
         <p class="lede">Queue training on a snapshot; each job is evaluated in the simulator when it succeeds.</p>
       </header>
       {detail && <JobDetail jobId={detail} onStatus={reloadJobs} />}
+      {datasets.data && !datasets.data.items.some((d) => d.status === "ready") && (
+        <p class="notice" role="note">
+          No dataset snapshot is ready in this project yet: training needs one. <Link href="/datasets">Make a snapshot on Datasets</Link> (label some
+          drives first), then come back; the smoke preset trains on it in seconds.
+        </p>
+      )}
       <div class="grid-2 section">
         {datasets.data ? (
           <JobForm

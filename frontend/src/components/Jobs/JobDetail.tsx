@@ -2,11 +2,12 @@ import { useEffect, useMemo, useRef, useState } from "preact/hooks";
 import { api } from "../../api/client";
 import { errorMessage } from "../../api/errors";
 import type { components } from "../../api/schema";
-import { curveSeries, duration, pct } from "../../lib/charts";
+import { curveSeries, duration, num, pct } from "../../lib/charts";
 import { ChartCard, LineChart } from "../Charts/charts";
 import { Status } from "../Dashboard/project";
 import { useLoad } from "../Dashboard/useLoad";
 import { Link } from "../Link/Link";
+import { meanStd } from "../Models/labels";
 
 type Job = components["schemas"]["JobPublic"];
 type Metric = components["schemas"]["JobMetricPublic"];
@@ -124,6 +125,7 @@ export function JobDetail({ jobId, onStatus }: { jobId: number; onStatus?: (stat
               Evaluates <Link href={`/models?model=${j.model_id}`}>model {j.model_id}</Link>
             </p>
           )}
+          {j.kind === "evaluate" && j.model_id && <EvaluationResult jobId={j.id} modelId={j.model_id} done={TERMINAL.includes(j.status)} />}
           {j.kind === "train" && (
             <div class="grid-2" style={{ marginTop: "1rem" }}>
               <ChartCard title="Loss" caption="Per optimizer step (train) and per epoch end (validation)">
@@ -162,5 +164,33 @@ export function JobProgress({ job }: { job: Job }) {
         {job.worker ? ` · ${job.worker}` : ""}
       </p>
     </div>
+  );
+}
+
+/** An evaluation job's result: its evaluation's summary and trials (from the model's evaluations). */
+function EvaluationResult({ jobId, modelId, done }: { jobId: number; modelId: number; done: boolean }) {
+  const evals = useLoad(
+    () => api.GET("/api/models/{model_id}/evaluations", { params: { path: { model_id: modelId } } }),
+    [modelId, done],
+    done ? null : 3000,
+  );
+  const ev = (evals.data?.items ?? []).find((e) => e.job_id === jobId);
+  if (!ev) return <Status loading={evals.loading} error={evals.error} />;
+  return (
+    <section aria-label="Evaluation result" style={{ marginTop: "0.8rem" }}>
+      <h3 style={{ fontSize: "0.95rem", margin: "0 0 0.4rem" }}>
+        {ev.simulator}/{ev.track} · {ev.trials} trials · <span class={`badge badge--${ev.status}`}>{ev.status}</span>
+      </h3>
+      {(ev.trial_rows ?? []).length > 0 ? (
+        <p>
+          Time lasted {meanStd(ev.summary.time_lasted_s as never)} s · distance{" "}
+          {num((ev.trial_rows ?? []).reduce((s, t) => s + t.distance_m, 0) / Math.max(1, (ev.trial_rows ?? []).length), 0)} m per trial ·{" "}
+          {(ev.trial_rows ?? []).map((t) => t.reason.replace(/_/g, " ")).join(", ")}.{" "}
+          <Link href={`/models?model=${modelId}`}>Trials and videos</Link>
+        </p>
+      ) : (
+        <p class="muted">No trials yet.</p>
+      )}
+    </section>
   );
 }

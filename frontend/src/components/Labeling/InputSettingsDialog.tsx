@@ -21,13 +21,14 @@ function Meter({ value, label }: { value: number; label: string }) {
   const pct = ((value + 1) / 2) * 100;
   return (
     <>
-      <div class="meter__label" aria-hidden="true">
-        {label}
+      {/* Its own class names: the dashboard's .meter (a small coverage bar) is global CSS too. */}
+      <div class="input-meter__label" aria-hidden="true">
+        <span>{label}</span>
+        <span class="input-meter__text">{value.toFixed(2)}</span>
       </div>
-      <div class="meter" role="meter" aria-label={label} aria-valuemin={-1} aria-valuemax={1} aria-valuenow={value}>
-        <div class="meter__zero" />
-        <div class="meter__mark" style={{ left: `${pct}%` }} />
-        <span class="meter__text">{value.toFixed(2)}</span>
+      <div class="input-meter" role="meter" aria-label={label} aria-valuemin={-1} aria-valuemax={1} aria-valuenow={value}>
+        <div class="input-meter__zero" />
+        <div class="input-meter__mark" style={{ left: `${pct}%` }} />
       </div>
     </>
   );

@@ -234,7 +234,7 @@ describe("SampleSender", () => {
     await store.add(scope, samples(0, 1));
     sender.start();
     await advance(0);
-    expect(sender.current).toMatchObject({ state: "unsaved", reason: "Failed to fetch" });
+    expect(sender.current).toMatchObject({ state: "unsaved", reason: "no connection to the server" });
     offline = false;
     sender.nudge();
     await advance(0);

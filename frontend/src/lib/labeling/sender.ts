@@ -10,6 +10,7 @@
 //   field). It stays in the buffer so nothing is silently lost, the sender
 //   stops, and the UI shows the server's message.
 
+import { readableError } from "../../api/errors";
 import { backoffDelay, type BackoffOptions, DEFAULT_BACKOFF } from "./backoff";
 import type { Batch, SampleStore } from "./store";
 
@@ -142,7 +143,7 @@ export class SampleSender {
         delay = Math.max(0, this.status.retryAt - this.o.timers.now());
       }
     } catch (e) {
-      this.update({ state: "unsaved", reason: e instanceof Error ? e.message : String(e) });
+      this.update({ state: "unsaved", reason: readableError(e) });
     }
     if (this.status.state !== "rejected") this.schedule(delay);
   }
@@ -207,7 +208,7 @@ export class SampleSender {
     try {
       return await Promise.race([this.o.post(batch, ctrl.signal), timeout]);
     } catch (e) {
-      return { kind: "retry", reason: e instanceof Error ? e.message : String(e) };
+      return { kind: "retry", reason: readableError(e) };
     } finally {
       this.o.timers.clearTimeout(timer);
     }
