@@ -480,9 +480,15 @@ def edit_labels(db: Session, *, drive: Drive, user: User, kind: str, start: int,
                 on.append(prev[frame])
         else:
             prev[frame] = cid
-    # Samples newer than the current one (made history by an earlier revert) are not "previous".
+    # (A sample newer than the current one, made history by an earlier revert, comes after it
+    # in this order, so it is never taken for the previous one.)
     edit = LabelEdit(
-        drive_id=drive.id, user_id=user.id, kind=kind, start=start, end=end, changes={"on": on, "off": off}
+        drive_id=drive.id,
+        user_id=user.id,
+        kind=kind,
+        start=start,
+        end=end,
+        changes={"on": on, "off": off, "frames": len(off)},  # one current sample per frame
     )
     _recount(db, _flip(db, on, off))
     db.add(edit)
@@ -525,13 +531,15 @@ def undo_edit(db: Session, *, drive: Drive, user: User) -> LabelEdit:
             )
         )
     )
-    back = [
-        cid
+    restored = [
+        (cid, frame)
         for cid, frame in db.execute(
             select(Correction.id, Correction.frame_index).where(Correction.id.in_(made_off or [-1]))
         ).all()
         if frame not in busy
     ]
+    back = [cid for cid, _ in restored]
+    frames_off = set(db.scalars(select(Correction.frame_index).where(Correction.id.in_(still_on or [-1]))))
     passes = _flip(db, back, []) | set(
         db.scalars(select(Correction.pass_id).where(Correction.id.in_(still_on or [-1])).distinct())
     )
@@ -543,7 +551,7 @@ def undo_edit(db: Session, *, drive: Drive, user: User) -> LabelEdit:
         kind="undo",
         start=last.start,
         end=last.end,
-        changes={"on": back, "off": still_on},
+        changes={"on": back, "off": still_on, "frames": len(frames_off | {f for _, f in restored})},
         undoes=last.id,
     )
     db.add(edit)

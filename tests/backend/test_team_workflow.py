@@ -132,18 +132,24 @@ def test_revert_clear_and_undo_keep_the_history(team):
     assert before[5:10] == [4.0] * 5
 
     # Revert the bad take: frames 5-9 back to their previous label, the rest untouched.
+    r = ann.post(f"/api/drives/{d0}/labels/edits", json={"kind": "revert", "start": 0, "end": N - 1})
+    assert r.status_code == 201, r.text
+    assert mine(ann, d0, "ann")[:5] == [None] * 5  # no earlier label: back to unlabeled
+    assert ann.post(f"/api/drives/{d0}/labels/undo").json()["changed_frames"] == N
     r = ann.post(f"/api/drives/{d0}/labels/edits", json={"kind": "revert", "start": 5, "end": 9})
     assert r.status_code == 201, r.text
     assert r.json()["changed_frames"] == 5
     assert mine(ann, d0, "ann") == [1.0] * N
     assert mine(ann, d0, "bea") == [-2.0] * N  # another annotator's labels are not touched
     # Clear a range: unlabeled, counted so in the queue and the pass.
-    ann.post(f"/api/drives/{d0}/labels/edits", json={"kind": "clear", "start": 0, "end": 3})
+    r = ann.post(f"/api/drives/{d0}/labels/edits", json={"kind": "clear", "start": 0, "end": 3})
+    assert r.json()["changed_frames"] == 4
     assert mine(ann, d0, "ann")[:5] == [None] * 4 + [1.0]
     (q,) = ann.get("/api/me/queue").json()["items"]
     assert q["labeled_frames"] == N - 4
     # Undo the clear, then the revert.
-    assert ann.post(f"/api/drives/{d0}/labels/undo").status_code == 201
+    r = ann.post(f"/api/drives/{d0}/labels/undo")
+    assert r.status_code == 201 and r.json()["changed_frames"] == 4 and r.json()["kind"] == "undo"
     assert mine(ann, d0, "ann") == [1.0] * N
     assert ann.post(f"/api/drives/{d0}/labels/undo").status_code == 201
     assert mine(ann, d0, "ann") == before

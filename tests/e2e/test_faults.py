@@ -448,7 +448,7 @@ FAULT_SECONDS = 10.0
 
 @pytest.mark.parametrize("how", ["offline", "503"])
 def test_chunks_failing_for_10_s_pause_playback_and_recording(
-    restartable_server: Any, admin: Api, annotators: Any, how: str
+    restartable_server: Any, admin: Api, annotators: Any, how: str, screenshot: Any
 ) -> None:
     """Frames are fetched ~4 s ahead; when chunk requests fail for longer than that, the
     picture must not freeze while the counter and recording go on (the fault of issue 16:
@@ -476,6 +476,8 @@ def test_chunks_failing_for_10_s_pause_playback_and_recording(
     reason = "no connection to the server" if how == "offline" else "HTTP 503"
     expect(banner).to_contain_text(f"Frames unavailable ({reason})", timeout=FAULT_SECONDS * 1000)
     expect(banner).to_contain_text("no corrections are recorded")
+    if how == "503":
+        screenshot(page, "labeling-frames-unavailable")
     expect(page.get_by_role("button", name="Pause")).to_be_visible()  # still "playing"
     held = current_frame(page)
     time.sleep(1.0)

@@ -73,7 +73,7 @@ def test_logout_ends_the_session(page: Any, live_server: Any) -> None:
     expect(page).to_have_url(re.compile(r"/login\?next=%2Fjobs$"))
 
 
-def test_fresh_load_titles_and_next_steps(page: Any, live_server: Any) -> None:
+def test_fresh_load_titles_and_next_steps(page: Any, live_server: Any, screenshot: Any) -> None:
     """No console error on a fresh load (it once asked /api/auth/me with no session: a 401),
     a title per page, the admin's getting-started checklist, and empty states that are no
     errors (Datasets with no snapshot, Jobs pointing to Datasets)."""
@@ -86,6 +86,7 @@ def test_fresh_load_titles_and_next_steps(page: Any, live_server: Any) -> None:
     steps = page.get_by_role("list", name="Getting started")
     expect(steps).to_be_visible()
     expect(steps.get_by_role("listitem").first).to_be_visible()
+    screenshot(page, "overview-admin")
     r = page.request.post(
         live_server.url + "/api/projects",
         data={"name": f"empty-{page.evaluate('Date.now()')}"},
@@ -103,6 +104,6 @@ def test_fresh_load_titles_and_next_steps(page: Any, live_server: Any) -> None:
     expect(page).to_have_title("Jobs · Backseat")
     note = page.get_by_role("note")
     expect(note).to_contain_text("No dataset snapshot is ready")
-    note.get_by_role("link", name="Make a snapshot on Datasets").click()
+    note.get_by_role("link", name="Make a snapshot first").click()
     expect(page).to_have_title("Datasets · Backseat")
     assert not errors, errors

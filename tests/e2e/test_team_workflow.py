@@ -14,15 +14,7 @@ from typing import Any
 import pytest
 from playwright.sync_api import expect
 
-from tests.e2e.test_labeling import (  # noqa: F401 (drive: a fixture)
-    FAKE_GAMEPAD,
-    INPUT,
-    Api,
-    current_frame,
-    drive,
-    log_in,
-    simulated_drive_zip,
-)
+from tests.e2e.test_labeling import FAKE_GAMEPAD, INPUT, Api, current_frame, log_in, simulated_drive_zip
 
 pytestmark = pytest.mark.browser
 
@@ -32,7 +24,7 @@ def labels_of(api: Api, drive_id: int, username: str) -> list[float | None]:
 
 
 def test_assign_label_undo_complete_review_and_snapshot(
-    browser: Any, live_server: Any, tmp_path: Path
+    browser: Any, live_server: Any, tmp_path: Path, screenshot: Any
 ) -> None:
     base = live_server.url
     admin_ctx = browser.new_context(viewport={"width": 1200, "height": 900})
@@ -64,6 +56,8 @@ def test_assign_label_undo_complete_review_and_snapshot(
     form.get_by_label("Annotators per drive (k)").fill("2")
     form.get_by_role("button", name="Assign").click()
     expect(form.get_by_role("status", name="Assignment result")).to_contain_text("6 assignments made")
+    form.scroll_into_view_if_needed()
+    screenshot(admin_page, "assign")
     counts = [
         sum(
             1
@@ -136,6 +130,7 @@ def test_assign_label_undo_complete_review_and_snapshot(
     page.get_by_role("button", name="Range end here").click()
     page.get_by_role("button", name="Clear labels 0–9").click()
     expect(result).to_contain_text("Cleared: frames 0–9")
+    screenshot(page, "labeling-undo-clear", full_page=True)
     after = labels_of(ann_api, did, ann["name"])
     assert after[:10] == [None] * 10 and after[10 : first_end + 1] == good[10 : first_end + 1]
     page.get_by_role("button", name="Undo last undo/clear").click()
@@ -157,8 +152,18 @@ def test_assign_label_undo_complete_review_and_snapshot(
     admin_page.goto(f"{base}/review?project={project['id']}")
     reviews = admin_page.get_by_role("table", name="Passes to review")
     expect(reviews).to_contain_text(ann["name"])
+    # The pass opens read-only on the replay view: the annotator's labels, no pass opened.
+    reviews.get_by_role("link", name=drive_name).click()
+    expect(admin_page.get_by_label("Reviewing")).to_contain_text(f"Reviewing {ann['name']}'s labels")
+    n_labeled = sum(c is not None for c in good)
+    expect(admin_page.get_by_text(f"Labeled {n_labeled} of ")).to_be_visible()
+    expect(admin_page.get_by_role("button", name="Mark labeling complete")).to_be_hidden()
+    me = admin.call("GET", "/api/auth/me")["id"]
+    assert not [p for p in admin.call("GET", f"/api/drives/{did}/passes")["items"] if p["user_id"] == me]
+    admin_page.get_by_role("link", name="Back to the review queue").click()
     admin_page.get_by_role("button", name=f"Reject {ann['name']}'s pass 1 of {drive_name}").click()
     admin_page.get_by_label("What to fix").fill("frames 0-9 are missing")
+    screenshot(admin_page, "review")
     admin_page.get_by_role("button", name=f"Send back to {ann['name']}").click()
     expect(admin_page.get_by_text("Nothing to review")).to_be_visible()
 
@@ -166,6 +171,7 @@ def test_assign_label_undo_complete_review_and_snapshot(
     page.goto(base + "/label")
     row = page.get_by_role("row", name=drive_name)
     expect(row).to_contain_text("Sent back: “frames 0-9 are missing”")
+    screenshot(page, "labeling-queue-sent-back")
     expect(page.get_by_role("link", name=f"Next drive: {drive_name}")).to_be_visible()
     page.get_by_role("link", name=f"Next drive: {drive_name}").click()
     expect(page.get_by_role("alert", name="Review")).to_contain_text("frames 0-9 are missing")
@@ -188,8 +194,17 @@ def test_assign_label_undo_complete_review_and_snapshot(
     ctx.close()
 
 
-def test_timeline_zooms_and_reads_out_a_frame(page: Any, drive: dict[str, Any], live_server: Any) -> None:  # noqa: F811
+def test_timeline_zooms_and_reads_out_a_frame(
+    page: Any, live_server: Any, tmp_path: Path, screenshot: Any
+) -> None:
     """Hover readout of θ, c and f at the frame under the pointer; + / − / 0 and the wheel zoom."""
+    log_in(page, live_server)
+    api = Api(page, live_server.url)
+    project = api.call("POST", "/api/projects", {"name": f"timeline-{time.time_ns()}"})
+    # An admin may open any drive of the project (no assignment: the admin's queue stays as
+    # the other tests expect it).
+    d = api.upload(f"/api/projects/{project['id']}/drives", simulated_drive_zip(tmp_path, seconds=10.0))
+    drive = {**d, "api": api}
     page.goto(f"{live_server.url}/label/{drive['id']}")
     expect(page.get_by_role("heading", level=1, name=drive["name"])).to_be_visible()
     track = page.get_by_role("slider", name="Timeline")
@@ -225,5 +240,7 @@ def test_timeline_zooms_and_reads_out_a_frame(page: Any, drive: dict[str, Any], 
     expect(showing).not_to_have_text(f"frames 0–{half}")
     span = [int(x) for x in showing.inner_text().removeprefix("frames ").split("–")]
     assert span[1] - span[0] < half and span[0] <= quarter <= span[1], span
+    hover(0.4)
+    screenshot(page, "labeling-timeline-zoom", full_page=True)
     page.keyboard.press("0")
     expect(showing).to_have_text("whole drive")

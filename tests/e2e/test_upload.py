@@ -115,6 +115,8 @@ def test_upload_drives_through_the_page(page: Any, live_server: Any, tmp_path: P
     box_strip, box_line = strip.bounding_box(), page.get_by_role("slider", name="Timeline").bounding_box()
     assert abs(box_strip["x"] - box_line["x"]) < 12 and abs(box_strip["width"] - box_line["width"]) < 24
     page.get_by_role("button", name="Mark labeling complete").click()
+    # Nothing labeled: the page asks first (completing below 100 % coverage).
+    page.get_by_role("button", name="Complete anyway").click()
     expect(page.get_by_role("status", name="Completion")).to_contain_text("Completed")
     screenshot(page, "labeling-complete", full_page=True)
     queue = {q["drive"]["id"]: q for q in api.call("GET", "/api/me/queue")["items"]}

@@ -281,14 +281,13 @@ def list_reviews(
 
 
 def _edit_public(e: LabelEdit) -> LabelEditPublic:
-    changed = len({*e.changes.get("on", []), *e.changes.get("off", [])})
     return LabelEditPublic(
         id=e.id,
         drive_id=e.drive_id,
         kind=e.kind,
         start=e.start,
         end=e.end,
-        changed_frames=min(changed, e.end - e.start + 1),
+        changed_frames=int(e.changes.get("frames", 0)),
         undoes=e.undoes,
         created_at=e.created_at,
     )

@@ -4,8 +4,9 @@ import { errorMessage } from "../api/errors";
 import { Members } from "../components/Admin/Members";
 import { Tokens } from "../components/Admin/Tokens";
 import { Users } from "../components/Admin/Users";
-import { ProjectPicker, useProject } from "../components/Dashboard/project";
-import { useLoad } from "../components/Dashboard/useLoad";
+import { ProjectPicker } from "../components/Dashboard/project";
+import { useProject } from "../hooks/useProject";
+import { useLoad } from "../hooks/useLoad";
 import "../components/Dashboard/dashboard.css";
 
 /** Users and roles, project members and drive assignments, API tokens. */

@@ -1,6 +1,7 @@
 import { api } from "../api/client";
-import { ProjectPicker, Status, useProject } from "../components/Dashboard/project";
-import { useLoad } from "../components/Dashboard/useLoad";
+import { ProjectPicker, Status } from "../components/Dashboard/project";
+import { useProject } from "../hooks/useProject";
+import { useLoad } from "../hooks/useLoad";
 import "../components/Dashboard/dashboard.css";
 import { FeedbackSummary } from "../components/Datasets/FeedbackSummary";
 import { labelsText, SnapshotForm } from "../components/Datasets/SnapshotForm";

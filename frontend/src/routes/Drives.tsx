@@ -1,6 +1,7 @@
-import { ProjectPicker, Status, useProject } from "../components/Dashboard/project";
+import { ProjectPicker, Status } from "../components/Dashboard/project";
+import { useProject } from "../hooks/useProject";
 import { BulkAssign } from "../components/Assign/BulkAssign";
-import { useLoad } from "../components/Dashboard/useLoad";
+import { useLoad } from "../hooks/useLoad";
 import "../components/Dashboard/dashboard.css";
 import { listDrives } from "../components/Drives/api";
 import { DriveList } from "../components/Drives/DriveList";

@@ -1,6 +1,7 @@
 import { api } from "../api/client";
-import { ProjectPicker, Status, useProject } from "../components/Dashboard/project";
-import { useLoad } from "../components/Dashboard/useLoad";
+import { ProjectPicker, Status } from "../components/Dashboard/project";
+import { useProject } from "../hooks/useProject";
+import { useLoad } from "../hooks/useLoad";
 import "../components/Dashboard/dashboard.css";
 import { JobDetail, StatusBadge } from "../components/Jobs/JobDetail";
 import { JobForm } from "../components/Jobs/JobForm";
@@ -34,7 +35,7 @@ export function Jobs() {
       {detail && <JobDetail jobId={detail} onStatus={reloadJobs} />}
       {datasets.data && !datasets.data.items.some((d) => d.status === "ready") && (
         <p class="notice" role="note">
-          No dataset snapshot is ready in this project yet: training needs one. <Link href="/datasets">Make a snapshot on Datasets</Link> (label some
+          No dataset snapshot is ready in this project yet: training needs one. <Link href="/datasets">Make a snapshot first</Link> (label some
           drives first), then come back; the smoke preset trains on it in seconds.
         </p>
       )}

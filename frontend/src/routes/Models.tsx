@@ -2,7 +2,7 @@ import { useMemo, useState } from "preact/hooks";
 import { api } from "../api/client";
 import { ChartCard, ErrorBarChart } from "../components/Charts/charts";
 import { Status } from "../components/Dashboard/project";
-import { useLoad } from "../components/Dashboard/useLoad";
+import { useLoad } from "../hooks/useLoad";
 import "../components/Dashboard/dashboard.css";
 import { Compare } from "../components/Models/Compare";
 import { configLabel, meanStd } from "../components/Models/labels";

@@ -1,4 +1,5 @@
-import { ProjectPicker, Status, useProject } from "../components/Dashboard/project";
+import { ProjectPicker, Status } from "../components/Dashboard/project";
+import { useProject } from "../hooks/useProject";
 import "../components/Dashboard/dashboard.css";
 import "../components/Labeling/labeling.css";
 import { ReviewQueue } from "../components/Review/ReviewQueue";

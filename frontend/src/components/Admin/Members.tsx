@@ -2,7 +2,7 @@ import { useState } from "preact/hooks";
 import { api, type UserPublic } from "../../api/client";
 import { errorMessage } from "../../api/errors";
 import { Status } from "../Dashboard/project";
-import { useLoad } from "../Dashboard/useLoad";
+import { useLoad } from "../../hooks/useLoad";
 
 type Role = UserPublic["role"];
 

@@ -2,7 +2,7 @@ import { useState } from "preact/hooks";
 import { api } from "../../api/client";
 import { errorMessage } from "../../api/errors";
 import { Status } from "../Dashboard/project";
-import { useLoad } from "../Dashboard/useLoad";
+import { useLoad } from "../../hooks/useLoad";
 
 /** The caller's API tokens for scripts: create (shown once) and revoke. */
 export function Tokens() {

@@ -2,7 +2,7 @@ import { useState } from "preact/hooks";
 import { api, type UserPublic } from "../../api/client";
 import { errorMessage } from "../../api/errors";
 import { Status } from "../Dashboard/project";
-import type { Loaded } from "../Dashboard/useLoad";
+import type { Loaded } from "../../hooks/useLoad";
 
 const ROLES: UserPublic["role"][] = ["admin", "annotator", "viewer"];
 

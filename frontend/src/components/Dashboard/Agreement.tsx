@@ -4,7 +4,7 @@ import type { components } from "../../api/schema";
 import { num, PALETTE, pct } from "../../lib/charts";
 import { ChartCard, LineChart } from "../Charts/charts";
 import { Status } from "./project";
-import { useLoad } from "./useLoad";
+import { useLoad } from "../../hooks/useLoad";
 
 type Agreement = components["schemas"]["AgreementPublic"];
 

@@ -5,7 +5,7 @@ import type { components } from "../../api/schema";
 import { curveSeries, duration, num, pct } from "../../lib/charts";
 import { ChartCard, LineChart } from "../Charts/charts";
 import { Status } from "../Dashboard/project";
-import { useLoad } from "../Dashboard/useLoad";
+import { useLoad } from "../../hooks/useLoad";
 import { Link } from "../Link/Link";
 import { meanStd } from "../Models/labels";
 

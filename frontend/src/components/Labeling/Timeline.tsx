@@ -1,6 +1,6 @@
 import { useEffect, useRef, useState } from "preact/hooks";
 import type { Range } from "../../lib/labeling/engine";
-import { type ThumbStrip, thumbTiles } from "./thumbnails";
+import { type ThumbStrip, thumbTiles } from "../../lib/labeling/thumbnails";
 import { follow, frameAt as frameInView, pan, type View, whole, xOf, zoomAt } from "./timelineView";
 
 export interface TimelineHandle {

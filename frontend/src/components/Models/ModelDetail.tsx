@@ -2,7 +2,7 @@ import { useState } from "preact/hooks";
 import { api } from "../../api/client";
 import { num } from "../../lib/charts";
 import { Status } from "../Dashboard/project";
-import { useLoad } from "../Dashboard/useLoad";
+import { useLoad } from "../../hooks/useLoad";
 import { Link } from "../Link/Link";
 import { configLabel, meanStd } from "./labels";
 

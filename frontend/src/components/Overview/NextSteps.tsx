@@ -75,8 +75,9 @@ function AdminSteps() {
       {steps.map((s, i) => (
         <li key={s.text} class={s.done ? "steps__done" : i === next ? "steps__next" : ""}>
           <span aria-hidden="true">{s.done ? "✓" : i === next ? "→" : "·"}</span> {s.text}{" "}
-          <Link href={s.href} class={i === next ? "button button--small" : ""}>
-            {s.action}
+          {/* "go", not the page's name: the navigation already has a link of that name. */}
+          <Link href={s.href} class={i === next ? "button button--small" : ""} title={`${s.action} page`}>
+            go
           </Link>
         </li>
       ))}

@@ -3,7 +3,7 @@ import { api } from "../../api/client";
 import { errorMessage } from "../../api/errors";
 import type { components } from "../../api/schema";
 import { Status } from "../Dashboard/project";
-import { useLoad } from "../Dashboard/useLoad";
+import { useLoad } from "../../hooks/useLoad";
 import { Link } from "../Link/Link";
 
 type Item = components["schemas"]["ReviewItem"];

@@ -21,6 +21,7 @@ export interface QueueItem {
 
 export interface DriveInfo {
   id: number;
+  projectId: number;
   name: string;
   nFrames: number;
   fps: number;

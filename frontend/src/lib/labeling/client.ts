@@ -8,6 +8,7 @@ import { splitChunk } from "./api";
 import { DEFAULT_SETTINGS, type InputSettings, normalizeSettings } from "./mapping";
 import type { PostResult } from "./sender";
 import type { Batch } from "./store";
+import type { ThumbStrip } from "./thumbnails";
 
 /** Throws the API's error (with its message) when a call failed. */
 function must<T>(result: { data?: T; error?: unknown; response: Response }, what: string): T {
@@ -69,7 +70,7 @@ export const labelingApi: LabelingApi & {
         theta[f.index] = f.theta;
       }
     }
-    return { id: d.id, name: d.name, nFrames: d.n_frames, fps: d.fps || 20, thetaMaxDeg: d.theta_max_deg, hasImages: d.has_images, times, theta };
+    return { id: d.id, projectId: d.project_id, name: d.name, nFrames: d.n_frames, fps: d.fps || 20, thetaMaxDeg: d.theta_max_deg, hasImages: d.has_images, times, theta };
   },
 
   async chunkIndex(driveId: number): Promise<ChunkIndex> {
@@ -193,3 +194,26 @@ export const labelEdits = {
     return { kind: r.kind, start: r.start, end: r.end, changedFrames: r.changed_frames };
   },
 };
+
+// The timeline's thumbnail strip and completing a pass (were components/Labeling/extras.ts).
+
+/** The drive's thumbnail strip from its chunk index (null: telemetry-only or no strip). */
+export async function thumbnailStrip(driveId: number): Promise<ThumbStrip | null> {
+  const r = await api.GET("/api/drives/{drive_id}/chunks", { params: { path: { drive_id: driveId } } });
+  const t = r.data?.thumbnails;
+  return t && t.count > 0 ? { url: t.url, every: t.every, count: t.count, width: t.width, height: t.height } : null;
+}
+
+/** When the caller last completed a pass of this drive (ISO time), or null. */
+export async function completedAt(driveId: number): Promise<string | null> {
+  const r = await api.GET("/api/drives/{drive_id}/passes", { params: { path: { drive_id: driveId }, query: { mine: true } } });
+  const done = (r.data?.items ?? []).map((p) => p.completed_at).filter((t): t is string => !!t);
+  return done.sort().at(-1) ?? null;
+}
+
+/** Marks the pass complete: the drive counts as done in the queue and on the team dashboard. */
+export async function completePass(passId: number): Promise<string> {
+  const r = await api.POST("/api/passes/{pass_id}/complete", { params: { path: { pass_id: passId } } });
+  if (!r.data) throw new Error(errorMessage(r.error, `HTTP ${r.response.status}`));
+  return r.data.completed_at ?? new Date().toISOString();
+}

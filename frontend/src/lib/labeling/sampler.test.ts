@@ -20,7 +20,9 @@ describe("FrameSampler", () => {
     sampler.end();
     expect(out.map((s) => s.frame)).toEqual([4, 5, 6, 7]);
     expect(out[1]?.c).toBeCloseTo(0.4);
+    expect(out[1]?.t).toBe(50); // the held frame keeps the time it came on screen
     expect(out[2]?.c).toBeCloseTo(0.6);
+    expect(out[2]?.t).toBe(5050); // interpolated from the end of the wait, not across it
   });
 
   it("gives a frame the mean of the polls while it was on screen", () => {

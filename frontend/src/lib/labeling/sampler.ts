@@ -52,8 +52,13 @@ export class FrameSampler {
   /** One input poll while `frame` is on screen and recording is on. */
   poll(frame: number, value: number, now: number): void {
     if (!Number.isInteger(frame) || frame < 0 || !Number.isFinite(value)) return;
-    // After a hold, the held frame has its sample: further polls of it add nothing.
-    if (this.cur < 0 && this.prev && frame === this.prev.frame) return;
+    // After a hold, the held frame has its sample: further polls of it add nothing, but they
+    // move the interpolation anchor's time to now, so frames skipped right after the wait get
+    // times after it (not times inside the wait, when they were not on screen).
+    if (this.cur < 0 && this.prev && frame === this.prev.frame) {
+      this.prev = { ...this.prev, t: now };
+      return;
+    }
     if (this.cur < 0 && this.prev && frame < this.prev.frame) this.end();
     if (this.cur >= 0 && frame < this.cur) this.end(); // went backwards: a new segment
     if (frame !== this.cur) {
