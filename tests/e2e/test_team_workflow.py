@@ -7,6 +7,7 @@ approved passes only shows another feedback preview than one of every pass."""
 
 from __future__ import annotations
 
+import re
 import time
 from pathlib import Path
 from typing import Any
@@ -244,3 +245,30 @@ def test_timeline_zooms_and_reads_out_a_frame(
     screenshot(page, "labeling-timeline-zoom", full_page=True)
     page.keyboard.press("0")
     expect(showing).to_have_text("whole drive")
+
+    # A two-finger pinch on a touch screen zooms too (Chromium's touch input, through CDP).
+    touch_ctx = page.context.browser.new_context(has_touch=True, viewport={"width": 1100, "height": 900})
+    touch = touch_ctx.new_page()
+    log_in(touch, live_server)
+    touch.goto(f"{live_server.url}/label/{drive['id']}")
+    expect(touch.get_by_role("button", name="Play")).to_be_enabled()
+    tb = touch.get_by_role("slider", name="Timeline").bounding_box()
+    assert tb is not None
+    cdp = touch.context.new_cdp_session(touch)
+    y, mid = tb["y"] + 30, tb["x"] + tb["width"] / 2
+
+    def fingers(kind: str, half: float) -> None:
+        points = [{"x": mid - half, "y": y, "id": 0}, {"x": mid + half, "y": y, "id": 1}]
+        cdp.send(
+            "Input.dispatchTouchEvent", {"type": kind, "touchPoints": [] if kind == "touchEnd" else points}
+        )
+
+    fingers("touchStart", 40)
+    for half in (80, 120, 160):
+        fingers("touchMove", half)
+    fingers("touchEnd", 160)
+    zoomed = touch.get_by_label("Showing")
+    expect(zoomed).to_have_text(re.compile(r"^frames \d+–\d+$"))
+    lo, hi = (int(x) for x in zoomed.inner_text().removeprefix("frames ").split("–"))
+    assert hi - lo < (n - 1) / 2, (lo, hi)  # spread 4x: about a quarter of the drive
+    touch_ctx.close()

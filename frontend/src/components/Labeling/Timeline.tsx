@@ -98,6 +98,13 @@ export function Timeline(props: Props) {
   const cursor = useRef<HTMLDivElement>(null);
   const slider = useRef<HTMLDivElement>(null);
   const drag = useRef<{ mode: "seek" | "select"; from: number } | null>(null);
+  /** Touches on the track; two of them pinch-zoom (from the view and spread they started with). */
+  const touches = useRef(new Map<number, number>());
+  const pinch = useRef<{ view: View; spread: number; anchor: number } | null>(null);
+  const spread = () => {
+    const xs = [...touches.current.values()];
+    return Math.abs((xs[0] ?? 0) - (xs[1] ?? 0));
+  };
 
   useEffect(() => {
     let lastText = "";
@@ -248,10 +255,25 @@ export function Timeline(props: Props) {
         onPointerDown={(e) => {
           const f = frameAt(e);
           (e.currentTarget as HTMLElement).setPointerCapture(e.pointerId);
+          if (e.pointerType === "touch") touches.current.set(e.pointerId, e.clientX);
+          if (touches.current.size === 2) {
+            // A second finger: a pinch, not a seek.
+            drag.current = null;
+            const rect = (wrap.current as HTMLDivElement).getBoundingClientRect();
+            const mid = ([...touches.current.values()].reduce((a, b) => a + b, 0) / 2) - rect.left;
+            pinch.current = { view, spread: Math.max(1, spread()), anchor: frameInView(view, mid, rect.width) };
+            return;
+          }
           drag.current = { mode: e.shiftKey ? "select" : "seek", from: f };
           if (!e.shiftKey) onSeek(f);
         }}
         onPointerMove={(e) => {
+          if (touches.current.has(e.pointerId)) touches.current.set(e.pointerId, e.clientX);
+          const p = pinch.current;
+          if (p && touches.current.size === 2) {
+            setView(zoomAt(p.view, nFrames, p.spread / Math.max(1, spread()), p.anchor));
+            return;
+          }
           const d = drag.current;
           const f = frameAt(e);
           setHover(f);
@@ -259,7 +281,15 @@ export function Timeline(props: Props) {
           if (d.mode === "seek") onSeek(f);
           else onSelect({ start: Math.min(d.from, f), end: Math.max(d.from, f) });
         }}
-        onPointerUp={() => (drag.current = null)}
+        onPointerUp={(e) => {
+          drag.current = null;
+          touches.current.delete(e.pointerId);
+          if (touches.current.size < 2) pinch.current = null;
+        }}
+        onPointerCancel={(e) => {
+          touches.current.delete(e.pointerId);
+          pinch.current = null;
+        }}
         onPointerLeave={() => setHover(null)}
       >
         <div ref={wrap} class="timeline__canvas">
