@@ -4,6 +4,7 @@ from fastapi import APIRouter
 from fastapi.routing import APIRoute
 
 from backend.api.routes import (
+    assignments,
     auth,
     dashboard,
     datasets,
@@ -78,6 +79,7 @@ for module in (
     *ISSUE5_ROUTERS,
     me_settings,
     dashboard,
+    assignments,
 ):
     _declare_shared_errors(module.router)
     api_router.include_router(module.router)

@@ -1,5 +1,7 @@
-import { ProjectPicker, Status, useProject } from "../components/Dashboard/project";
-import { useLoad } from "../components/Dashboard/useLoad";
+import { ProjectPicker, Status } from "../components/Dashboard/project";
+import { useProject } from "../hooks/useProject";
+import { BulkAssign } from "../components/Assign/BulkAssign";
+import { useLoad } from "../hooks/useLoad";
 import "../components/Dashboard/dashboard.css";
 import { listDrives } from "../components/Drives/api";
 import { DriveList } from "../components/Drives/DriveList";
@@ -25,8 +27,10 @@ export function Drives() {
       </header>
       <Status loading={loading} error={error} />
       {!loading && !project && <p class="empty">Create a project on the Admin page first.</p>}
-      {project && <UploadForm key={project.id} projectId={project.id} onUploaded={() => void list.reload()} />}
+      {/* Only admins may upload or assign (the API refuses the others): not offered to them either. */}
+      {project && admin && <UploadForm key={project.id} projectId={project.id} onUploaded={() => void list.reload()} />}
       {project && <DriveList list={list} canRestore={admin} />}
+      {project && admin && <BulkAssign key={project.id} projectId={project.id} drives={list.data?.items ?? []} />}
     </section>
   );
 }
