@@ -1,7 +1,7 @@
 import { useState } from "preact/hooks";
 import type { DrivePublic } from "../../lib/drives/upload";
 import { Status } from "../Dashboard/project";
-import type { Loaded } from "../Dashboard/useLoad";
+import type { Loaded } from "../../hooks/useLoad";
 import { Link } from "../Link/Link";
 import { deleteDrive, restoreDrive } from "./api";
 
@@ -77,9 +77,11 @@ export function DriveList({ list, canRestore }: { list: Loaded<{ items: DrivePub
                       </button>
                     )
                   ) : (
-                    <button type="button" class="button button--small button--danger button--quiet" aria-label={`Delete ${d.name}`} onClick={() => remove(d)}>
-                      Delete
-                    </button>
+                    canRestore && (
+                      <button type="button" class="button button--small button--danger button--quiet" aria-label={`Delete ${d.name}`} onClick={() => remove(d)}>
+                        Delete
+                      </button>
+                    )
                   )}
                 </td>
               </tr>
