@@ -172,7 +172,19 @@ MODES = {
         "standard",
         scale=1 / 6,
         segment_s=60.0,
-        variants=ALL,
+        # the product's method and the paper's comparison first: a run cut short has those
+        variants=(
+            "corrected",
+            "bc",
+            "bc_optimal",
+            "scalar",
+            "scalar_alpha0",
+            "scalar_thresholded",
+            "regression_all",
+            "weighted",
+            "exponential",
+            "fnet",
+        ),
         lrs=(1e-3, 3e-3),
         seeds=(0, 1, 2),
         epochs=30,
@@ -577,7 +589,9 @@ def run_experiment(
     log: Callable[[str], None],
     lr_source: dict[str, float] | None = None,
 ) -> None:
-    """LR sweep (seed 0, tuning tracks), then every seed at the chosen lr, then tests."""
+    """Variant by variant (so the first ones are complete when a run is cut short): the lr
+    sweep (seed 0, tuning tracks), then every seed at the chosen lr, then the tests. With
+    ``--resume`` finished runs are kept and each trained model is reloaded from ``models/``."""
     exp = state.exp(name)
     exp["data"] = describe_parts(parts)
     data = datasets(parts, {VARIANTS[v].data for v in variants})
@@ -589,73 +603,98 @@ def run_experiment(
     tune_where = test_where[0][0] if name == "authors" else "tune"
     lrs = mode.lrs if sweep and lr_source is None else None
     source = lr_source if lr_source is not None else state.exp("synthetic")["selected_lr"]
+    models = state.out / "models"
+
+    def done(v: str, lr: float, seed: int, key: str) -> dict[str, Any] | None:
+        return next(
+            (r for r in exp["runs"] if (r["variant"], r["lr"], r["seed"]) == (v, lr, seed) and key in r), None
+        )
+
+    def trained(v: str, lr: float, seed: int) -> tuple[Trainer, dict[str, Any] | None]:
+        """The model of (v, lr, seed): reloaded when a finished run saved it, else trained."""
+        path = models / f"{name}-{v}-{lr:g}-{seed}.pt"
+        rec = next((r for r in exp["runs"] if (r["variant"], r["lr"], r["seed"]) == (v, lr, seed)), None)
+        if rec is not None and path.is_file():
+            trainer, _ = _untrained(v, lr, seed, data, mode, device)
+            trainer.net.load_state_dict(torch.load(path, map_location=trainer.device, weights_only=True))
+            return trainer, rec
+        trainer, new = train_run(v, lr, seed, data, mode, device)
+        models.mkdir(parents=True, exist_ok=True)
+        torch.save(trainer.net.state_dict(), path)
+        if rec is None:
+            exp["runs"].append(new)
+            return trainer, new
+        rec.update({k: x for k, x in new.items() if k not in rec})  # a swept run, its model not kept
+        return trainer, rec
+
     for v in variants:
         if lrs is None:
-            chosen = source.get(v, mode.lrs[len(mode.lrs) // 2])
-            exp["selected_lr"][v] = chosen
-            continue
-        scores = {}
-        for lr in lrs:
-            trainer, rec = train_run(v, lr, mode.seeds[0], data, mode, device)
-            if tune_where == "tune":
-                ev = run_eval(
-                    make_policy(trainer),
-                    TEST_PRESET,
-                    mode.tune_trials,
-                    TUNE_SEED,
-                    mode.tune_cap_s or mode.cap_s,
-                    reneg_track,
+            exp["selected_lr"][v] = source.get(v, mode.lrs[len(mode.lrs) // 2])
+        else:
+            scores = {}
+            for lr in lrs:
+                rec = done(v, lr, mode.seeds[0], "tune")
+                if rec is None:
+                    trainer, rec = trained(v, lr, mode.seeds[0])
+                    assert rec is not None
+                    if tune_where == "tune":
+                        ev = run_eval(
+                            make_policy(trainer),
+                            TEST_PRESET,
+                            mode.tune_trials,
+                            TUNE_SEED,
+                            mode.tune_cap_s or mode.cap_s,
+                            reneg_track,
+                        )
+                    else:
+                        ev = run_eval(
+                            make_policy(trainer),
+                            "reneg-unity",
+                            mode.tune_trials,
+                            TUNE_SEED,
+                            mode.unity_cap_s,
+                            reneg_track,
+                        )
+                    rec.update(phase="sweep", tune=ev)
+                    state.save()
+                scores[lr] = _tune_score(rec["tune"])
+                log(
+                    f"  [{name}] {v} lr={lr:g}: tune time {scores[lr][0]:.1f} s, "
+                    f"val loss {_fmt(rec['val_loss'], 4)}, {rec['samples_per_s']:.0f} samples/s"
                 )
-            else:
-                ev = run_eval(
-                    make_policy(trainer),
-                    "reneg-unity",
-                    mode.tune_trials,
-                    TUNE_SEED,
-                    mode.unity_cap_s,
-                    reneg_track,
-                )
-            rec.update(phase="sweep", tune=ev)
-            rec["_trainer_key"] = f"{v}/{lr}/{mode.seeds[0]}"
-            scores[lr] = _tune_score(ev)
-            _KEEP[rec["_trainer_key"]] = trainer
-            exp["runs"].append(rec)
-            log(
-                f"  [{name}] {v} lr={lr:g}: tune time {scores[lr][0]:.1f} s, "
-                f"val loss {rec['val_loss']:.4g}, {rec['samples_per_s']:.0f} samples/s"
-            )
+            exp["selected_lr"][v] = max(lrs, key=lambda lr: scores[lr])
+            log(f"  [{name}] {v}: chose lr={exp['selected_lr'][v]:g}")
             state.save()
-        best = max(lrs, key=lambda lr: scores[lr])
-        exp["selected_lr"][v] = best
-        for key in [k for k in _KEEP if k.startswith(f"{v}/") and k != f"{v}/{best}/{mode.seeds[0]}"]:
-            del _KEEP[key]
-        log(f"  [{name}] {v}: chose lr={best:g}")
-        state.save()
-    for v in variants:
         lr = exp["selected_lr"][v]
         for seed in mode.seeds:
-            key = f"{v}/{lr}/{seed}"
-            trainer_or_none = _KEEP.pop(key, None)
-            if trainer_or_none is None:
-                trainer, rec = train_run(v, lr, seed, data, mode, device)
-                rec["phase"] = "final"
-                exp["runs"].append(rec)
-            else:
-                trainer = trainer_or_none
-                rec = next(r for r in exp["runs"] if r.get("_trainer_key") == key)
-                rec["phase"] = "sweep+final"
+            if done(v, lr, seed, "test") is not None:
+                continue
+            trainer, rec = trained(v, lr, seed)
+            assert rec is not None
+            rec["phase"] = "sweep+final" if rec.get("phase") == "sweep" else "final"
             policy = make_policy(trainer)
-            rec["test"] = {}
+            tests = {}
             for where, trials, cap in test_where:
-                if trials <= 0:
-                    continue
-                rec["test"][where] = run_eval(policy, where, trials, TEST_SEED, cap, reneg_track)
-            first = rec["test"][test_where[0][0]]["summary"]["time_lasted_s"]
+                if trials > 0:
+                    tests[where] = run_eval(policy, where, trials, TEST_SEED, cap, reneg_track)
+            rec["test"] = tests
+            first = tests[test_where[0][0]]["summary"]["time_lasted_s"]
             log(f"  [{name}] {v} seed={seed}: test time {first['mean']:.1f} ± {first['std']:.1f} s")
             state.save()
 
 
-_KEEP: dict[str, Trainer] = {}
+def _untrained(
+    variant: str,
+    lr: float,
+    seed: int,
+    data: dict[str, tuple[FeedbackDataset, FeedbackDataset]],
+    mode: Mode,
+    device: str,
+) -> tuple[Trainer, None]:
+    v = VARIANTS[variant]
+    tr, va = data[v.data]
+    cfg = TrainConfig(**v.train, lr=lr, seed=seed, batch_size=mode.batch_size, device=device)
+    return Trainer(cfg, tr, va), None
 
 
 class UnderCorrecting:
@@ -1139,6 +1178,11 @@ def main(argv: list[str] | None = None) -> int:
         for k, v in old.get("experiments", {}).items():
             if k not in parts_wanted:
                 state.doc["experiments"][k] = v
+            else:  # finished runs of the experiments about to run are kept (and skipped)
+                state.exp(k)["runs"] = [r for r in v.get("runs", []) if r["variant"] in mode.variants]
+                state.exp(k)["selected_lr"] = {
+                    x: lr for x, lr in v.get("selected_lr", {}).items() if x in mode.variants
+                }
         if not set(parts_wanted) & {"synthetic", "references"}:
             state.doc["references"] = old.get("references", {})
     from backseat.sim.reneg_unity import reneg_unity_track
