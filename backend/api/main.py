@@ -6,6 +6,7 @@ from backend.api.routes import (
     auth,
     dashboard,
     datasets,
+    drive_sim,
     drives,
     evaluations,
     export,
@@ -51,5 +52,6 @@ for module in (
     *ISSUE5_ROUTERS,
     me_settings,
     dashboard,
+    drive_sim,
 ):
     api_router.include_router(module.router)

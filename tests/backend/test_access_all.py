@@ -175,6 +175,8 @@ def all_cases(
         ("GET", f"/api/projects/{opid}/feedback-histogram", None, READ_O),
         ("GET", f"/api/drives/{did}/agreement", None, READ_P),
         ("GET", f"/api/datasets/{ds}/histogram", None, READ_P),
+        # the Drive page's choices (driving itself is a WebSocket: tests/backend/test_drive_sim.py)
+        ("GET", "/api/sim-drive/options", None, ANYONE),
         # last: it ends every session
         ("POST", "/api/auth/logout", None, ANYONE),
     ]

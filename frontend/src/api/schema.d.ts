@@ -1037,6 +1037,26 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/sim-drive/options": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Drive Options
+         * @description What the Drive page offers: tracks, the kinds a recording is tagged with, the rate.
+         */
+        get: operations["drive_sim-drive_options"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/tokens": {
         parameters: {
             query?: never;
@@ -1641,6 +1661,13 @@ export interface components {
             /** Positive */
             positive: number;
         };
+        /** DriveKind */
+        DriveKind: {
+            /** Id */
+            id: string;
+            /** Label */
+            label: string;
+        };
         /** DriveProgress */
         DriveProgress: {
             /** Annotators */
@@ -1699,6 +1726,28 @@ export interface components {
             source_format: string;
             /** Theta Max Deg */
             theta_max_deg: number;
+        };
+        /** DriveSimOptions */
+        DriveSimOptions: {
+            /** Countdown S */
+            countdown_s: number;
+            /**
+             * Fps
+             * @description simulator steps (and frames) per second
+             */
+            fps: number;
+            /**
+             * Kinds
+             * @description the paper's kinds of demonstration a recording is tagged with
+             */
+            kinds: components["schemas"]["DriveKind"][];
+            /**
+             * Max Seconds
+             * @description a recording ends by itself after this long
+             */
+            max_seconds: number;
+            /** Tracks */
+            tracks: string[];
         };
         /** DrivesPublic */
         DrivesPublic: {
@@ -6536,6 +6585,62 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["TeamPublic"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
+    "drive_sim-drive_options": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["DriveSimOptions"];
                 };
             };
             /** @description not logged in */
