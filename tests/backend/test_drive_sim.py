@@ -16,7 +16,6 @@ from backend.api.routes import drive_sim
 from backend.models import Role
 from backseat.sim.env import FPS
 
-
 pytestmark = pytest.mark.timeout(60)  # a protocol bug shows as a hang on receive
 
 
