@@ -8,6 +8,6 @@ const apiTarget = process.env.BACKSEAT_API_URL ?? "http://127.0.0.1:8000";
 export default defineConfig({
   plugins: [preact()],
   build: { outDir: "dist", emptyOutDir: true, sourcemap: true },
-  server: { proxy: { "/api": { target: apiTarget, changeOrigin: false } } },
+  server: { proxy: { "/api": { target: apiTarget, changeOrigin: false, ws: true } } }, // ws: the Drive page's socket
   test: { environment: "node", include: ["src/**/*.test.ts"] },
 });

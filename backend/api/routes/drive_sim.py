@@ -50,6 +50,7 @@ from backend.models import Role, User
 from backend.services import access, users
 from backend.services import sim_drives as service
 from backend.services.sim_drives import COUNTDOWN_S, MAX_DRIVE_S, DriveSession
+from backseat.sim.dynamics import VehicleParams
 from backseat.sim.env import FPS
 from backseat.sim.live import DRIVE_KINDS, TRACKS
 
@@ -74,6 +75,7 @@ class DriveSimOptions(BaseModel):
     fps: float = Field(description="simulator steps (and frames) per second")
     countdown_s: int
     max_seconds: float = Field(description="a recording ends by itself after this long")
+    theta_max_deg: float = Field(description="the simulated car's steering lock: steering 1.0")
 
 
 @router.get("/sim-drive/options", response_model=DriveSimOptions)
@@ -85,6 +87,7 @@ def drive_options(user: CurrentUser) -> DriveSimOptions:
         fps=FPS,
         countdown_s=COUNTDOWN_S,
         max_seconds=MAX_DRIVE_S,
+        theta_max_deg=VehicleParams().theta_max_deg,
     )
 
 

@@ -1746,6 +1746,11 @@ export interface components {
              * @description a recording ends by itself after this long
              */
             max_seconds: number;
+            /**
+             * Theta Max Deg
+             * @description the simulated car's steering lock: steering 1.0
+             */
+            theta_max_deg: number;
             /** Tracks */
             tracks: string[];
         };

@@ -5,6 +5,7 @@ import type { UserPublic } from "../api/client";
 import { Admin } from "./Admin";
 import { Dashboard } from "./Dashboard";
 import { Datasets } from "./Datasets";
+import { Drive } from "./Drive";
 import { Drives } from "./Drives";
 import { Home } from "./Home";
 import { Jobs } from "./Jobs";
@@ -25,6 +26,7 @@ export const PAGES: Page[] = [
   { path: "/label", title: "Label", component: Label },
   { path: "/dashboard", title: "Dashboard", component: Dashboard },
   { path: "/drives", title: "Drives", component: Drives, roles: ["admin"] },
+  { path: "/drive", title: "Drive", component: Drive, roles: ["admin"] },
   { path: "/datasets", title: "Datasets", component: Datasets },
   { path: "/jobs", title: "Jobs", component: Jobs },
   { path: "/models", title: "Models", component: Models },

@@ -1,0 +1,324 @@
+import { useEffect, useRef, useState } from "preact/hooks";
+import type { components } from "../../api/schema";
+import { labelingApi } from "../../lib/labeling/client";
+import { getInputSettings, inputState, keyDown, keyUp, pollInput, releaseAll, setInputSettings } from "../../lib/labeling/input";
+import { DEFAULT_SETTINGS, type InputSettings, normalizeSettings } from "../../lib/labeling/mapping";
+import {
+  changed,
+  type DriveState,
+  DriveStats,
+  driveUrl,
+  endReason,
+  type FrameHeader,
+  parseFrame,
+  type ServerMessage,
+} from "../../lib/driving/protocol";
+import { InputSettingsDialog } from "../Labeling/InputSettingsDialog";
+import { Link } from "../Link/Link";
+import "./driving.css";
+
+export type DriveSimOptions = components["schemas"]["DriveSimOptions"];
+
+interface Props {
+  projectId: number;
+  options: DriveSimOptions;
+  track: string;
+  seed: number;
+  kind: string;
+  onLeave: () => void;
+}
+
+declare global {
+  interface Window {
+    /** The running drive's numbers, for bench/browser_drive_latency.py. */
+    __backseatDrive?: DriveStats;
+  }
+}
+
+function isTyping(target: EventTarget | null): boolean {
+  return target instanceof HTMLInputElement || target instanceof HTMLSelectElement || target instanceof HTMLTextAreaElement;
+}
+
+/**
+ * One driving session on the simulator socket: the server steps the car and streams frames,
+ * this component draws them and sends the stick (the labeling app's input code and settings).
+ */
+export function DriveSim({ projectId, options, track, seed, kind: initialKind, onLeave }: Props) {
+  const canvas = useRef<HTMLCanvasElement>(null);
+  const socket = useRef<WebSocket | null>(null);
+  const stats = useRef(new DriveStats(1000 / options.fps));
+  const stateRef = useRef<DriveState>("connecting");
+  const [state, setState] = useState<DriveState>("connecting");
+  const [count, setCount] = useState<number | null>(null);
+  const [reason, setReason] = useState<string | null>(null);
+  const [error, setError] = useState<string | null>(null);
+  const [saved, setSaved] = useState<{ id: number; name: string; n_frames: number } | null>(null);
+  const [hud, setHud] = useState({ t: 0, k: 0, theta: 0, stick: 0, p95: null as number | null, late: 0 });
+  const [kind, setKind] = useState(initialKind);
+  const [name, setName] = useState("");
+  const [settings, setSettings] = useState<InputSettings>(getInputSettings());
+  const [inputOpen, setInputOpen] = useState(false);
+  const last = useRef<FrameHeader | null>(null);
+
+  const send = (msg: object) => {
+    const ws = socket.current;
+    if (ws && ws.readyState === WebSocket.OPEN) ws.send(JSON.stringify(msg));
+  };
+
+  // The input settings are the annotator's labeling settings (same device, axis, calibration).
+  useEffect(() => {
+    void labelingApi
+      .loadSettings()
+      .then((saved) => setSettings(normalizeSettings(saved)))
+      .catch(() => setSettings(DEFAULT_SETTINGS));
+  }, []);
+  // Applied here, after the dialog's own effects (a parent's run after its children's): the
+  // dialog's cleanup puts back the settings it was last rendered with.
+  useEffect(() => setInputSettings(settings), [settings]);
+
+  // The socket: frames are drawn in order as they decode; state messages drive the page.
+  useEffect(() => {
+    const st = new DriveStats(1000 / options.fps);
+    stats.current = st;
+    window.__backseatDrive = st;
+    const ws = new WebSocket(driveUrl(window.location, projectId, track, seed));
+    ws.binaryType = "arraybuffer";
+    socket.current = ws;
+    let drawn = -1;
+    ws.onmessage = (ev: MessageEvent) => {
+      if (ev.data instanceof ArrayBuffer) {
+        const { header, jpeg } = parseFrame(ev.data);
+        const running = stateRef.current === "running";
+        void createImageBitmap(new Blob([jpeg], { type: "image/jpeg" })).then((bmp) => {
+          const c = canvas.current;
+          if (!c || header.k < drawn) return bmp.close();
+          drawn = header.k;
+          const ctx = c.getContext("2d");
+          ctx?.drawImage(bmp, 0, 0, c.width, c.height);
+          bmp.close();
+          st.shown(header.ack, performance.now(), running);
+          last.current = header;
+        });
+        return;
+      }
+      const msg = JSON.parse(String(ev.data)) as ServerMessage;
+      if (msg.type === "error") {
+        setError(msg.message);
+        return;
+      }
+      if (msg.type === "hello") return;
+      setError(null);
+      stateRef.current = msg.state;
+      setState(msg.state);
+      setCount(msg.state === "countdown" ? (msg.count ?? null) : null);
+      if (msg.state !== "running") st.stopped();
+      if (msg.state === "ended") setReason(msg.reason ?? null);
+      if (msg.state === "countdown") {
+        setReason(null);
+        setSaved(null);
+      }
+      if (msg.state === "saved" && msg.drive) setSaved(msg.drive);
+    };
+    ws.onclose = (ev: CloseEvent) => {
+      stateRef.current = "closed";
+      setState("closed");
+      if (ev.code >= 4000) setError((prev) => prev ?? (ev.reason || `The server closed the drive (${ev.code}).`));
+    };
+    return () => {
+      ws.onclose = null;
+      ws.close();
+      socket.current = null;
+    };
+  }, [projectId, track, seed, options.fps]);
+
+  // Every animation frame: read the stick (gamepad, else arrow keys) and send it when it moved.
+  useEffect(() => {
+    let raf = 0;
+    let seq = 0;
+    let lastSent: number | null = null;
+    let lastHud = 0;
+    const loop = (now: number) => {
+      raf = requestAnimationFrame(loop);
+      const value = pollInput(now).value;
+      if (changed(value, lastSent) && socket.current?.readyState === WebSocket.OPEN) {
+        seq += 1;
+        stats.current.sent(seq, performance.now());
+        send({ type: "steer", value, seq });
+        lastSent = value;
+      }
+      if (now - lastHud > 100) {
+        lastHud = now;
+        const h = last.current;
+        setHud({
+          t: h?.t ?? 0,
+          k: h?.k ?? 0,
+          theta: h?.theta ?? 0,
+          stick: inputState.value,
+          p95: stats.current.percentile(95),
+          late: stats.current.lateFrames,
+        });
+      }
+    };
+    raf = requestAnimationFrame(loop);
+    return () => cancelAnimationFrame(raf);
+  }, []);
+
+  const togglePause = () => {
+    const s = stateRef.current;
+    if (s === "ready") send({ type: "start" });
+    else if (s === "running" || s === "countdown") send({ type: "pause" });
+    else if (s === "paused") send({ type: "resume" });
+  };
+
+  // Keyboard: arrows steer (the labeling fallback), Space starts / pauses / resumes.
+  useEffect(() => {
+    const down = (e: KeyboardEvent) => {
+      if (isTyping(e.target) || inputOpen || e.ctrlKey || e.metaKey || e.altKey) return;
+      if (keyDown(e.key)) {
+        e.preventDefault();
+        return;
+      }
+      if (e.key === " ") {
+        e.preventDefault();
+        if (!e.repeat) togglePause();
+      }
+    };
+    const up = (e: KeyboardEvent) => {
+      if (keyUp(e.key)) e.preventDefault();
+      else if (e.key === " " && !isTyping(e.target)) e.preventDefault();
+    };
+    const blur = () => releaseAll();
+    window.addEventListener("keydown", down);
+    window.addEventListener("keyup", up);
+    window.addEventListener("blur", blur);
+    return () => {
+      window.removeEventListener("keydown", down);
+      window.removeEventListener("keyup", up);
+      window.removeEventListener("blur", blur);
+      releaseAll();
+    };
+  }, [inputOpen]);
+
+  const saveSettings = async (next: InputSettings): Promise<string | null> => {
+    try {
+      await labelingApi.saveSettings(next);
+      setSettings(next);
+      return null;
+    } catch (e) {
+      return e instanceof Error ? e.message : "Could not save the settings.";
+    }
+  };
+
+  const canSave = (state === "paused" || state === "ended") && !saved;
+  const thetaDeg = hud.theta * options.theta_max_deg;
+  return (
+    <section class="drive" aria-label="Driving">
+      <div class="drive__screen">
+        <canvas ref={canvas} width={640} height={480} class="drive__canvas" aria-label="Front camera" />
+        {state === "connecting" && <div class="drive__overlay">Connecting…</div>}
+        {state === "ready" && (
+          <div class="drive__overlay">
+            <button type="button" class="button" onClick={() => send({ type: "start" })}>
+              Start driving
+            </button>
+            <span>or press Space</span>
+          </div>
+        )}
+        {state === "countdown" && (
+          <div class="drive__overlay drive__count" role="status" aria-label="Countdown">
+            {count}
+          </div>
+        )}
+        {state === "paused" && <div class="drive__overlay">Paused — Space to resume</div>}
+        {state === "ended" && (
+          <div class="drive__overlay" role="status">
+            {endReason(reason)}
+          </div>
+        )}
+      </div>
+      <div class="drive__side">
+        <p class="drive__state" role="status" aria-label="Drive state">
+          {state}
+        </p>
+        <dl class="drive__hud">
+          <dt>Time</dt>
+          <dd aria-label="Drive time">{hud.t.toFixed(1)} s</dd>
+          <dt>Frame</dt>
+          <dd aria-label="Frame">{hud.k}</dd>
+          <dt>Stick</dt>
+          <dd aria-label="Stick">{hud.stick.toFixed(2)}</dd>
+          <dt>Wheels</dt>
+          <dd>{thetaDeg.toFixed(1)}°</dd>
+          <dt>Input → frame p95</dt>
+          <dd aria-label="Latency p95">{hud.p95 === null ? "–" : `${hud.p95.toFixed(0)} ms`}</dd>
+          <dt>Frames shown late</dt>
+          <dd>{hud.late} (recorded at their time all the same)</dd>
+        </dl>
+        <div class="drive__buttons">
+          {(state === "running" || state === "countdown") && (
+            <button type="button" class="button" onClick={() => send({ type: "pause" })}>
+              Pause
+            </button>
+          )}
+          {state === "paused" && (
+            <button type="button" class="button" onClick={() => send({ type: "resume" })}>
+              Resume
+            </button>
+          )}
+          {state !== "connecting" && state !== "closed" && state !== "saving" && state !== "ready" && (
+            <button type="button" class="button button--quiet" onClick={() => send({ type: "restart" })}>
+              Restart
+            </button>
+          )}
+          <button type="button" class="button button--quiet" onClick={() => setInputOpen(true)}>
+            Input settings
+          </button>
+          <button type="button" class="button button--quiet" onClick={onLeave}>
+            Change track
+          </button>
+        </div>
+        <form
+          class="card drive__save"
+          aria-label="Save the drive"
+          onSubmit={(e) => {
+            e.preventDefault();
+            send({ type: "save", kind, name });
+          }}
+        >
+          <label class="field">
+            Kind
+            <select value={kind} onChange={(e) => setKind((e.target as HTMLSelectElement).value)}>
+              {options.kinds.map((k) => (
+                <option key={k.id} value={k.id}>
+                  {k.label}
+                </option>
+              ))}
+            </select>
+          </label>
+          <label class="field">
+            Name
+            <input value={name} maxLength={200} placeholder="(default: kind, track and seed)" onInput={(e) => setName((e.target as HTMLInputElement).value)} />
+          </label>
+          <button type="submit" class="button" disabled={!canSave}>
+            {state === "saving" ? "Saving…" : "Save drive"}
+          </button>
+          {!canSave && !saved && <span class="muted">Pause or finish the drive to save it.</span>}
+        </form>
+        {saved && (
+          <p role="status" aria-label="Saved drive">
+            Saved as drive #{saved.id} “{saved.name}” ({saved.n_frames} frames). <Link href={`/label/${saved.id}`}>Label it</Link>
+          </p>
+        )}
+        {error && (
+          <p role="alert" class="error">
+            {error}
+          </p>
+        )}
+        <p class="muted">
+          Steer with the gamepad (full stick = full lock) or hold ← →. Space: start, pause, resume. Track {track}, seed {seed}.
+        </p>
+      </div>
+      <InputSettingsDialog open={inputOpen} settings={settings} onClose={() => setInputOpen(false)} onSave={saveSettings} />
+    </section>
+  );
+}

@@ -1,0 +1,68 @@
+import { describe, expect, it } from "vitest";
+import { changed, DriveStats, driveUrl, parseFrame } from "./protocol";
+
+function frame(header: object, jpeg: number[]): ArrayBuffer {
+  const head = new TextEncoder().encode(JSON.stringify(header));
+  const out = new Uint8Array(4 + head.length + jpeg.length);
+  new DataView(out.buffer).setUint32(0, head.length, false);
+  out.set(head, 4);
+  out.set(jpeg, 4 + head.length);
+  return out.buffer;
+}
+
+describe("parseFrame", () => {
+  it("splits the header from the JPEG", () => {
+    const { header, jpeg } = parseFrame(frame({ k: 7, t: 0.35, theta: -0.2, lateral: 0.1, wheels_off: 0, ack: 3 }, [0xff, 0xd8, 1]));
+    expect(header.k).toBe(7);
+    expect(header.ack).toBe(3);
+    expect(Array.from(jpeg)).toEqual([0xff, 0xd8, 1]);
+  });
+});
+
+describe("driveUrl", () => {
+  it("follows the page's scheme", () => {
+    expect(driveUrl({ protocol: "https:", host: "h:1" }, 4, "easy", 9)).toBe("wss://h:1/api/projects/4/sim-drive?track=easy&seed=9");
+    expect(driveUrl({ protocol: "http:", host: "h" }, 4, "hard", 0)).toBe("ws://h/api/projects/4/sim-drive?track=hard&seed=0");
+  });
+});
+
+describe("DriveStats", () => {
+  it("times each input to the first frame that answers it", () => {
+    const s = new DriveStats(50);
+    s.sent(1, 1000);
+    s.shown(0, 1030, true); // made before the input arrived
+    s.shown(1, 1070, true);
+    s.shown(1, 1120, true); // answers nothing new
+    expect(s.latencies).toEqual([70]);
+  });
+
+  it("counts only the newest of inputs overtaken before a step", () => {
+    const s = new DriveStats(50);
+    s.sent(1, 0);
+    s.sent(2, 10);
+    s.shown(2, 40, true);
+    expect(s.latencies).toEqual([30]);
+    expect(s.percentile(95)).toBe(30);
+  });
+
+  it("counts frames shown late while running, not across a pause", () => {
+    const s = new DriveStats(50);
+    s.shown(0, 0, true);
+    s.shown(0, 50, true);
+    s.shown(0, 200, true); // late
+    s.stopped();
+    s.shown(0, 5000, true);
+    expect(s.lateFrames).toBe(1);
+    expect(s.framesShown).toBe(4);
+  });
+});
+
+describe("changed", () => {
+  it("ignores axis noise but never a return to centre", () => {
+    expect(changed(0.5, null)).toBe(true);
+    expect(changed(0.5005, 0.5)).toBe(false);
+    expect(changed(0.51, 0.5)).toBe(true);
+    expect(changed(0, 0.001)).toBe(true);
+    expect(changed(0, 0)).toBe(false);
+  });
+});

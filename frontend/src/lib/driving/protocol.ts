@@ -1,0 +1,124 @@
+// The Drive page's side of the simulator socket (backend/api/routes/drive_sim.py has the
+// protocol and why the server runs the simulator): pure functions and a small client over
+// any WebSocket-like object, so the rules are testable without a browser.
+
+export type DriveState = "connecting" | "ready" | "countdown" | "running" | "paused" | "ended" | "saving" | "saved" | "closed";
+
+export interface FrameHeader {
+  /** The simulator step this frame shows (it becomes frame k of the drive once driven on). */
+  k: number;
+  t: number;
+  /** The wheels' steering, fraction of θ max (+ right). */
+  theta: number;
+  lateral: number;
+  wheels_off: number;
+  /** Seq of the last steer message the step that made this frame used. */
+  ack: number;
+}
+
+export interface Hello {
+  type: "hello";
+  track: string;
+  seed: number;
+  fps: number;
+  countdown_s: number;
+  max_seconds: number;
+}
+
+export interface StateMessage {
+  type: "state";
+  state: Exclude<DriveState, "connecting" | "closed">;
+  n_frames: number;
+  t: number;
+  count?: number;
+  reason?: string | null;
+  drive?: { id: number; name: string; n_frames: number };
+}
+
+export interface ErrorMessage {
+  type: "error";
+  code: string;
+  message: string;
+  status: number;
+  details: { field?: string; message?: string }[];
+}
+
+export type ServerMessage = Hello | StateMessage | ErrorMessage;
+
+/** Splits a binary frame message: 4-byte big-endian header length, JSON header, JPEG. */
+export function parseFrame(data: ArrayBuffer): { header: FrameHeader; jpeg: Uint8Array<ArrayBuffer> } {
+  const view = new DataView(data);
+  const n = view.getUint32(0, false);
+  const header = JSON.parse(new TextDecoder().decode(new Uint8Array(data, 4, n))) as FrameHeader;
+  return { header, jpeg: new Uint8Array(data, 4 + n) };
+}
+
+/** The socket's URL for this page's origin (ws: or wss: as the page). */
+export function driveUrl(loc: { protocol: string; host: string }, projectId: number, track: string, seed: number): string {
+  const scheme = loc.protocol === "https:" ? "wss" : "ws";
+  const q = new URLSearchParams({ track, seed: String(seed) });
+  return `${scheme}://${loc.host}/api/projects/${projectId}/sim-drive?${q.toString()}`;
+}
+
+/** Why a drive ended, in words. */
+export function endReason(reason: string | null | undefined): string {
+  if (reason === "off_road") return "You left the road.";
+  if (reason === "no_progress") return "The car stopped making progress.";
+  if (reason === "time_limit") return "Time is up: the longest drive is recorded.";
+  return "The drive ended.";
+}
+
+/**
+ * Input-to-frame latency: from the moment the page read a new stick value (and sent it
+ * with its seq) to the moment it drew the first frame the server made with that value
+ * (frame.ack >= seq). Also counts frames drawn later than 1.5 steps after the previous one
+ * while running: they are shown late, but the server records them at their own step.
+ */
+export class DriveStats {
+  readonly latencies: number[] = [];
+  framesShown = 0;
+  lateFrames = 0;
+  private pending: { seq: number; at: number }[] = [];
+  private lastShown: number | null = null;
+
+  constructor(private readonly stepMs = 50) {}
+
+  sent(seq: number, at: number): void {
+    this.pending.push({ seq, at });
+    if (this.pending.length > 256) this.pending.shift();
+  }
+
+  /** A frame was drawn at `at`; `running`: the clock was stepping (not a countdown frame). */
+  shown(ack: number, at: number, running: boolean): void {
+    this.framesShown++;
+    if (running && this.lastShown !== null && at - this.lastShown > 1.5 * this.stepMs) this.lateFrames++;
+    this.lastShown = running ? at : null;
+    let keep = 0;
+    for (const p of this.pending) {
+      if (p.seq <= ack) {
+        // only the newest input a frame answers: older ones were overtaken before any step used them
+        if (!this.pending.some((q) => q.seq > p.seq && q.seq <= ack)) this.latencies.push(at - p.at);
+      } else this.pending[keep++] = p;
+    }
+    this.pending.length = keep;
+  }
+
+  /** The clock stopped (pause, countdown): the next frame's gap is not lateness. */
+  stopped(): void {
+    this.lastShown = null;
+  }
+
+  percentile(p: number): number | null {
+    if (!this.latencies.length) return null;
+    const sorted = [...this.latencies].sort((a, b) => a - b);
+    const i = Math.min(sorted.length - 1, Math.max(0, Math.ceil((p / 100) * sorted.length) - 1));
+    return sorted[i] ?? null;
+  }
+}
+
+/** Whether a newly read stick value is worth a message (a change beyond the axis' noise). */
+export function changed(value: number, lastSent: number | null): boolean {
+  if (lastSent === null) return true;
+  if (value === 0) return lastSent !== 0;
+  return Math.abs(value - lastSent) >= 0.002;
+}

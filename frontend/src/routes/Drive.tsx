@@ -1,0 +1,82 @@
+import { useState } from "preact/hooks";
+import { api } from "../api/client";
+import { ProjectPicker, Status, useProject } from "../components/Dashboard/project";
+import { useLoad } from "../components/Dashboard/useLoad";
+import "../components/Dashboard/dashboard.css";
+import { DriveSim } from "../components/Driving/DriveSim";
+import "../components/Driving/driving.css";
+
+function randomSeed(): number {
+  return Math.floor(Math.random() * 1_000_000);
+}
+
+/** /drive: drive the built-in simulator with the gamepad (or arrow keys) and save the drive to a project. */
+export function Drive() {
+  const { projects, project, error, loading } = useProject();
+  const options = useLoad(() => api.GET("/api/sim-drive/options"), []);
+  const [track, setTrack] = useState("easy");
+  const [seed, setSeed] = useState(randomSeed);
+  const [kind, setKind] = useState("optimal");
+  const [driving, setDriving] = useState(false);
+  const opts = options.data;
+  return (
+    <section class="page" aria-labelledby="page-title">
+      <header class="page-header">
+        <h1 id="page-title">Drive</h1>
+        <ProjectPicker projects={projects} project={project} />
+        <p class="lede">
+          Record a demonstration in the simulator: optimal driving, swerves or lane changes. The drive is saved to the project and can be labeled like any other.
+        </p>
+      </header>
+      <Status loading={loading || options.loading} error={error ?? options.error} />
+      {!loading && !project && <p class="empty">Create a project on the Admin page first.</p>}
+      {project && opts && !driving && (
+        <form
+          class="card drive__setup"
+          aria-label="Choose a track"
+          onSubmit={(e) => {
+            e.preventDefault();
+            setDriving(true);
+          }}
+        >
+          <label class="field">
+            Track
+            <select value={track} onChange={(e) => setTrack((e.target as HTMLSelectElement).value)}>
+              {opts.tracks.map((t) => (
+                <option key={t} value={t}>
+                  {t}
+                </option>
+              ))}
+            </select>
+          </label>
+          <label class="field">
+            Seed
+            <input
+              type="number"
+              min={0}
+              step={1}
+              value={seed}
+              onInput={(e) => setSeed(Math.max(0, Math.floor(Number((e.target as HTMLInputElement).value) || 0)))}
+            />
+          </label>
+          <label class="field">
+            Kind
+            <select value={kind} onChange={(e) => setKind((e.target as HTMLSelectElement).value)}>
+              {opts.kinds.map((k) => (
+                <option key={k.id} value={k.id}>
+                  {k.label}
+                </option>
+              ))}
+            </select>
+          </label>
+          <button type="submit" class="button">
+            Drive
+          </button>
+        </form>
+      )}
+      {project && opts && driving && (
+        <DriveSim key={`${project.id}-${track}-${seed}`} projectId={project.id} options={opts} track={track} seed={seed} kind={kind} onLeave={() => setDriving(false)} />
+      )}
+    </section>
+  );
+}
