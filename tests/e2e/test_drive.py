@@ -32,13 +32,19 @@ def set_axis(page: Any, v: float) -> None:
     page.evaluate("v => { window.__fakePad.axes[1] = v; }", v)
 
 
-def test_drive_with_a_gamepad_and_save_a_labelable_drive(page: Any, live_server: Any, screenshot: Any) -> None:
+def test_drive_with_a_gamepad_and_save_a_labelable_drive(
+    page: Any, live_server: Any, screenshot: Any
+) -> None:
     page.add_init_script(FAKE_GAMEPAD)
     log_in(page, live_server)
     api = Api(page, live_server.url)
     pid = api.call("POST", "/api/projects", {"name": "Driven"})["id"]
     api.call("PUT", "/api/me/input-settings", INPUT)
-    api.call("PUT", "/api/me/settings", {"settings": {"labeling": {"calibration": {"min": -1, "center": 0, "max": 1}}}})
+    api.call(
+        "PUT",
+        "/api/me/settings",
+        {"settings": {"labeling": {"calibration": {"min": -1, "center": 0, "max": 1}}}},
+    )
 
     page.goto(f"{live_server.url}/drive?project={pid}")
     setup = page.get_by_role("form", name="Choose a track")
