@@ -75,6 +75,7 @@ class Frame:
     jpeg: bytes
     theta: float
     lateral: float
+    heading_error: float
     wheels_off: int
 
 
@@ -107,7 +108,13 @@ class DriveSession:
         # spooled under the index it will have in the drive; the last one is never driven on
         (self._spool / f"{k:06d}.jpg").write_bytes(jpeg)
         self.frame = Frame(
-            k, float(info["t"]), jpeg, float(info["theta"]), float(info["lateral"]), int(info["wheels_off"])
+            k,
+            float(info["t"]),
+            jpeg,
+            float(info["theta"]),
+            float(info["lateral"]),
+            float(info["heading_error"]),
+            int(info["wheels_off"]),
         )
         return self.frame
 

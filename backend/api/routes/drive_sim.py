@@ -20,7 +20,7 @@ the same right as uploading a drive):
   "code", "message", "details"}`` (the socket closes after an error at connect, code
   4000 + HTTP status).
 - server → browser, binary: one frame = 4-byte big-endian header length, the JSON header
-  ``{"k", "t", "theta", "lateral", "wheels_off", "ack"}`` (``ack``: the seq of the last
+  ``{"k", "t", "theta", "lateral", "heading_error", "wheels_off", "ack"}`` (``ack``: the seq of the last
   steer message the step used), then the JPEG.
 - browser → server, text JSON: ``{"type": "steer", "value": [-1, 1], "seq": n}``;
   ``start``, ``pause``, ``resume``, ``restart``; ``{"type": "save", "kind", "name"}``.
@@ -184,6 +184,7 @@ class _Driver:
                 "t": f.t,
                 "theta": f.theta,
                 "lateral": f.lateral,
+                "heading_error": f.heading_error,
                 "wheels_off": f.wheels_off,
                 "ack": self.seq,
             }

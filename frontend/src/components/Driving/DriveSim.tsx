@@ -96,7 +96,7 @@ export function DriveSim({ projectId, options, track, seed, kind: initialKind, o
           const ctx = c.getContext("2d");
           ctx?.drawImage(bmp, 0, 0, c.width, c.height);
           bmp.close();
-          st.shown(header.ack, performance.now(), running);
+          st.shown(header, performance.now(), running);
           last.current = header;
         });
         return;
@@ -142,7 +142,7 @@ export function DriveSim({ projectId, options, track, seed, kind: initialKind, o
       const value = pollInput(now).value;
       if (changed(value, lastSent) && socket.current?.readyState === WebSocket.OPEN) {
         seq += 1;
-        stats.current.sent(seq, performance.now());
+        if (stateRef.current === "running") stats.current.sent(seq, performance.now());
         send({ type: "steer", value, seq });
         lastSent = value;
       }

@@ -30,9 +30,9 @@ describe("DriveStats", () => {
   it("times each input to the first frame that answers it", () => {
     const s = new DriveStats(50);
     s.sent(1, 1000);
-    s.shown(0, 1030, true); // made before the input arrived
-    s.shown(1, 1070, true);
-    s.shown(1, 1120, true); // answers nothing new
+    s.shown({ ack: 0 }, 1030, true); // made before the input arrived
+    s.shown({ ack: 1 }, 1070, true);
+    s.shown({ ack: 1 }, 1120, true); // answers nothing new
     expect(s.latencies).toEqual([70]);
   });
 
@@ -40,19 +40,21 @@ describe("DriveStats", () => {
     const s = new DriveStats(50);
     s.sent(1, 0);
     s.sent(2, 10);
-    s.shown(2, 40, true);
+    s.shown({ ack: 2 }, 40, true);
     expect(s.latencies).toEqual([30]);
     expect(s.percentile(95)).toBe(30);
   });
 
   it("counts frames shown late while running, not across a pause", () => {
     const s = new DriveStats(50);
-    s.shown(0, 0, true);
-    s.shown(0, 50, true);
-    s.shown(0, 200, true); // late
+    s.shown({ ack: 0 }, 0, true);
+    s.shown({ ack: 0 }, 50, true);
+    s.shown({ ack: 0 }, 200, true); // late
+    s.sent(1, 4000);
     s.stopped();
-    s.shown(0, 5000, true);
+    s.shown({ ack: 1 }, 5000, true);
     expect(s.lateFrames).toBe(1);
+    expect(s.latencies).toEqual([]); // waited out a pause: not latency
     expect(s.framesShown).toBe(4);
   });
 });

@@ -10,7 +10,10 @@ export interface FrameHeader {
   t: number;
   /** The wheels' steering, fraction of θ max (+ right). */
   theta: number;
+  /** Metres right of the centreline. */
   lateral: number;
+  /** Radians, + when the car points left of the road. */
+  heading_error: number;
   wheels_off: number;
   /** Seq of the last steer message the step that made this frame used. */
   ack: number;
@@ -78,6 +81,8 @@ export class DriveStats {
   readonly latencies: number[] = [];
   framesShown = 0;
   lateFrames = 0;
+  /** The last frame drawn. */
+  last: FrameHeader | null = null;
   private pending: { seq: number; at: number }[] = [];
   private lastShown: number | null = null;
 
@@ -89,8 +94,10 @@ export class DriveStats {
   }
 
   /** A frame was drawn at `at`; `running`: the clock was stepping (not a countdown frame). */
-  shown(ack: number, at: number, running: boolean): void {
+  shown(header: Pick<FrameHeader, "ack"> & Partial<FrameHeader>, at: number, running: boolean): void {
+    const ack = header.ack;
     this.framesShown++;
+    if (header.k !== undefined) this.last = header as FrameHeader;
     if (running && this.lastShown !== null && at - this.lastShown > 1.5 * this.stepMs) this.lateFrames++;
     this.lastShown = running ? at : null;
     let keep = 0;
@@ -103,9 +110,11 @@ export class DriveStats {
     this.pending.length = keep;
   }
 
-  /** The clock stopped (pause, countdown): the next frame's gap is not lateness. */
+  /** The clock stopped (pause, countdown): the next frame's gap is not lateness, and an
+   * input waiting for a frame is answered only after the countdown, which is no latency. */
   stopped(): void {
     this.lastShown = null;
+    this.pending.length = 0;
   }
 
   percentile(p: number): number | null {
