@@ -83,6 +83,11 @@ class User(Base):
         """Made for imported labels (backend.services.drives): no password, no login."""
         return bool((self.settings or {}).get("imported"))
 
+    @property
+    def synthetic(self) -> bool:
+        """The synthetic backseat driver's account (backend.services.synthetic): no login."""
+        return bool((self.settings or {}).get("synthetic"))
+
     """Per-user preferences (e.g. the labeling app's gamepad calibration)."""
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
 

@@ -45,6 +45,7 @@ class UserPublic(Public):
         False,
         description="an account made for imported labels: nobody can log in as it until it gets a password",
     )
+    synthetic: bool = Field(False, description="the synthetic backseat driver's account, not a person")
 
 
 class UsersPublic(BaseModel):
@@ -552,6 +553,7 @@ class QueueItem(BaseModel):
     fraction: float
     completed: bool
     assigned_at: datetime
+    synthetic_labels: bool = Field(False, description="the synthetic backseat driver has labeled the drive")
 
 
 class QueuePublic(BaseModel):

@@ -20,6 +20,7 @@ from backend.api.routes import (
     members,
     models,
     projects,
+    synthetic,
     tokens,
     users,
 )
@@ -53,5 +54,6 @@ for module in (
     me_settings,
     dashboard,
     drive_sim,
+    synthetic,
 ):
     api_router.include_router(module.router)

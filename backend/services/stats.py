@@ -33,6 +33,7 @@ from backend.models import (
     User,
 )
 from backend.services import feedback as feedback_service
+from backend.services.synthetic import SOURCE as SYNTHETIC
 from backend.storage import Storage
 from backseat.feedback import FeedbackError, compute_feedback, disagreement, feedback_summary
 from backseat.snapshot import FEEDBACK_NPZ
@@ -108,10 +109,14 @@ def team_progress(db: Session, *, project: Project, session_gap_s: float = SESSI
     ).all():
         assigned.setdefault(d, set()).add(u)
     user_ids = {u for _, u, _ in per_user_drive} | {u for s in assigned.values() for u in s}
-    names: dict[int, str] = {
-        uid: name
-        for uid, name in db.execute(select(User.id, User.username).where(User.id.in_(user_ids or {-1})))
-    }
+    names: dict[int, str] = {}
+    synthetic: set[int] = set()  # the synthetic backseat driver's accounts (User.synthetic)
+    for uid, name, settings in db.execute(
+        select(User.id, User.username, User.settings).where(User.id.in_(user_ids or {-1}))
+    ):
+        names[uid] = name
+        if (settings or {}).get("synthetic"):
+            synthetic.add(uid)
 
     annotators: dict[int, dict[str, Any]] = {}
 
@@ -121,6 +126,7 @@ def team_progress(db: Session, *, project: Project, session_gap_s: float = SESSI
             {
                 "user_id": u,
                 "username": names.get(u, "?"),
+                "synthetic": u in synthetic,
                 "labeled_frames": 0,
                 "labeled_minutes": 0.0,
                 "drives_labeled": 0,
@@ -159,6 +165,7 @@ def team_progress(db: Session, *, project: Project, session_gap_s: float = SESSI
             {
                 "user_id": u,
                 "username": names.get(u, "?"),
+                "synthetic": u in synthetic,
                 "labeled_frames": n,
                 "fraction": n / d.n_frames if d.n_frames else 0.0,
                 "completed": done,
@@ -242,6 +249,7 @@ def label_sessions(
     user = np.array([p[1] for p in passes], dtype=np.int64)[of_pass]
     drive = np.array([p[2] for p in passes], dtype=np.int64)[of_pass]
     imp = np.array([p[3] != "app" for p in passes], dtype=bool)[of_pass]
+    synth = np.array([p[3] == SYNTHETIC for p in passes], dtype=bool)[of_pass]
     n, batch = np.array(cols[1], dtype=np.int64)[seen], np.array(cols[2], dtype=np.int64)[seen]
     at_us = to_us(cols[3])[seen]
     m = len(batch)
@@ -249,7 +257,7 @@ def label_sessions(
         return []
     # ORDER BY user, received_at, id
     order = np.lexsort((batch, at_us, user))
-    user, drive, imp, n, batch, at_us = (a[order] for a in (user, drive, imp, n, batch, at_us))
+    user, drive, imp, synth, n, batch, at_us = (a[order] for a in (user, drive, imp, synth, n, batch, at_us))
     new = np.ones(m, dtype=bool)
     # the same test as timedelta.total_seconds() > gap_s (microseconds / 10**6, correctly rounded)
     new[1:] = (user[1:] != user[:-1]) | ((at_us[1:] - at_us[:-1]) / 1e6 > gap_s)
@@ -286,6 +294,7 @@ def label_sessions(
             "labeled_minutes": minutes[k],
             "drive_ids": drive_lists[k],
             "imported": bool(imp[i]),
+            "synthetic": bool(synth[i]),
         }
         for k, (i, j) in enumerate(zip(first.tolist(), last.tolist(), strict=True))
     ]
@@ -343,10 +352,14 @@ def drive_agreement(
     eps, normalize = float(p["eps_deg"]), p["normalize"]
     users, stack = _current_labels(db, drive)
     t, theta = feedback_service.drive_telemetry(db, drive.id)
-    names: dict[int, str] = {
-        uid: name
-        for uid, name in db.execute(select(User.id, User.username).where(User.id.in_(users or [-1])))
-    }
+    names: dict[int, str] = {}
+    synthetic: list[str] = []
+    for uid, name, settings in db.execute(
+        select(User.id, User.username, User.settings).where(User.id.in_(users or [-1]))
+    ):
+        names[uid] = name
+        if (settings or {}).get("synthetic"):
+            synthetic.append(name)
     labeled = ~np.isnan(stack)
     pairs = []
     for i, ua in enumerate(users):
@@ -410,6 +423,7 @@ def drive_agreement(
         "name": drive.name,
         "n_frames": n,
         "annotators": [names.get(u, "?") for u in users],
+        "synthetic": sorted(synthetic),
         "params": {"eps_deg": eps, "normalize": normalize},
         "pairs": pairs,
         "timeline": timeline,

@@ -177,6 +177,13 @@ def all_cases(
         ("GET", f"/api/datasets/{ds}/histogram", None, READ_P),
         # the Drive page's choices (driving itself is a WebSocket: tests/backend/test_drive_sim.py)
         ("GET", "/api/sim-drive/options", None, ANYONE),
+        # the synthetic backseat driver: project admins; this drive has no track (422)
+        (
+            "POST",
+            f"/api/drives/{did}/synthetic-labels",
+            None,
+            {"admin": 422, "annotator": 403, "viewer": 403, "outsider": 404, "anonymous": 401},
+        ),
         # last: it ends every session
         ("POST", "/api/auth/logout", None, ANYONE),
     ]

@@ -74,6 +74,7 @@ def test_team_progress_counts_minutes_drives_and_sessions(admin, login, tmp_path
     assert drives[core["id"]]["annotators"][0] == {
         "user_id": ann_id,
         "username": "ann",
+        "synthetic": False,
         "labeled_frames": 5,
         "fraction": 0.5,
         "completed": True,

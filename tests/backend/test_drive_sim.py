@@ -133,6 +133,11 @@ def test_drive_pause_and_save_a_drive_that_follows_the_stick(admin):
     assert np.allclose(theta[: n - 1], [f["theta"] for f in s.frames[1:n]], atol=1e-5)
     chunk = admin.get(f"/api/drives/{drive['id']}/chunks/0")
     assert chunk.status_code == 200 and chunk.content[:2] == b"\xff\xd8"
+    # labelable like any drive, by the synthetic backseat driver too: the meta names its track
+    r = admin.post(f"/api/drives/{drive['id']}/synthetic-labels")
+    assert r.status_code == 201, r.text
+    labels = admin.get(f"/api/drives/{drive['id']}/labels").json()["annotators"]
+    assert len(labels["synthetic:synthetic-0"]) == n
 
 
 def test_leaving_the_road_ends_and_restart_starts_over(admin):

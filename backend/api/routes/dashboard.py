@@ -22,6 +22,7 @@ router = APIRouter(tags=["dashboard"])
 class AnnotatorProgress(BaseModel):
     user_id: int
     username: str
+    synthetic: bool = Field(False, description="the synthetic backseat driver, not a person")
     labeled_frames: int
     labeled_minutes: float = Field(description="drive time covered by the annotator's current labels")
     drives_labeled: int
@@ -34,6 +35,7 @@ class AnnotatorProgress(BaseModel):
 class DriveAnnotator(BaseModel):
     user_id: int
     username: str
+    synthetic: bool = Field(False, description="the synthetic backseat driver, not a person")
     labeled_frames: int
     fraction: float
     completed: bool
@@ -60,6 +62,7 @@ class LabelSession(BaseModel):
     labeled_minutes: float
     drive_ids: list[int]
     imported: bool = Field(description="labels imported from a file, not recorded in the app")
+    synthetic: bool = Field(False, description="labels by the synthetic backseat driver")
 
 
 class TeamPublic(BaseModel):
@@ -93,6 +96,7 @@ class AgreementPublic(BaseModel):
     name: str
     n_frames: int
     annotators: list[str]
+    synthetic: list[str] = Field([], description="those annotators that are the synthetic backseat driver")
     params: dict[str, object]
     pairs: list[AgreementPair]
     timeline: AgreementTimeline

@@ -27,6 +27,7 @@ from backend.schemas import (
 from backend.services import access
 from backend.services import labels as label_service
 from backend.services.labels import as_dict
+from backend.services.synthetic import SOURCE as SYNTHETIC
 
 router = APIRouter(tags=["labels"])
 
@@ -169,6 +170,13 @@ def my_queue(db: SessionDep, user: CurrentUser) -> QueuePublic:
             )
         )
     )
+    synthetic = set(
+        db.scalars(
+            select(LabelingPass.drive_id).where(
+                LabelingPass.source == SYNTHETIC, LabelingPass.drive_id.in_(ids or [-1])
+            )
+        )
+    )
     items = []
     for d, at in rows:
         if access.project_role(db, user, d.project_id) not in (Role.annotator, Role.admin):
@@ -181,6 +189,7 @@ def my_queue(db: SessionDep, user: CurrentUser) -> QueuePublic:
                 fraction=n / d.n_frames if d.n_frames else 0.0,
                 completed=d.id in done,
                 assigned_at=at,
+                synthetic_labels=d.id in synthetic,
             )
         )
     return QueuePublic(items=items)

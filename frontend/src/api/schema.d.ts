@@ -400,6 +400,28 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/drives/{drive_id}/synthetic-labels": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Label With Synthetic Driver
+         * @description Admins: have the synthetic backseat driver label every frame of a drive recorded in
+         *     the built-in simulator (422 for any other drive: it needs the track); stored as a pass
+         *     of its own account, marked synthetic. 409 if it has labeled the drive already.
+         */
+        post: operations["synthetic-label_with_synthetic_driver"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/drives/{drive_id}/thumbnails": {
         parameters: {
             query?: never;
@@ -1184,6 +1206,12 @@ export interface components {
             params: {
                 [key: string]: unknown;
             };
+            /**
+             * Synthetic
+             * @description those annotators that are the synthetic backseat driver
+             * @default []
+             */
+            synthetic: string[];
             timeline: components["schemas"]["AgreementTimeline"];
         };
         /** AgreementTimeline */
@@ -1238,6 +1266,12 @@ export interface components {
             last_active: string | null;
             /** Sessions */
             sessions: number;
+            /**
+             * Synthetic
+             * @description the synthetic backseat driver, not a person
+             * @default false
+             */
+            synthetic: boolean;
             /** User Id */
             user_id: number;
             /** Username */
@@ -1614,6 +1648,12 @@ export interface components {
             fraction: number;
             /** Labeled Frames */
             labeled_frames: number;
+            /**
+             * Synthetic
+             * @description the synthetic backseat driver, not a person
+             * @default false
+             */
+            synthetic: boolean;
             /** User Id */
             user_id: number;
             /** Username */
@@ -2380,6 +2420,12 @@ export interface components {
              * Format: date-time
              */
             start: string;
+            /**
+             * Synthetic
+             * @description labels by the synthetic backseat driver
+             * @default false
+             */
+            synthetic: boolean;
             /** User Id */
             user_id: number;
             /** Username */
@@ -2619,6 +2665,12 @@ export interface components {
             fraction: number;
             /** Labeled Frames */
             labeled_frames: number;
+            /**
+             * Synthetic Labels
+             * @description the synthetic backseat driver has labeled the drive
+             * @default false
+             */
+            synthetic_labels: boolean;
         };
         /** QueuePublic */
         QueuePublic: {
@@ -2792,6 +2844,12 @@ export interface components {
             /** Is Active */
             is_active: boolean;
             role: components["schemas"]["Role"];
+            /**
+             * Synthetic
+             * @description the synthetic backseat driver's account, not a person
+             * @default false
+             */
+            synthetic: boolean;
             /** Username */
             username: string;
         };
@@ -4168,6 +4226,64 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["DrivePublic"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
+    "synthetic-label_with_synthetic_driver": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                drive_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["PassPublic"];
                 };
             };
             /** @description not logged in */
