@@ -107,3 +107,15 @@ def test_drive_with_a_gamepad_and_save_a_labelable_drive(
     # the drive plays in the labeling app like any other
     page.get_by_role("link", name="Label it").click()
     expect(page.get_by_label("Current frame")).to_have_text("0", timeout=15_000)
+
+    # the synthetic backseat driver labels it from the drive list, and shows as synthetic
+    page.goto(f"{live_server.url}/drives?project={pid}")
+    page.get_by_role("button", name="Synthetic labels for e2e swerve").click()
+    expect(
+        page.get_by_role("status").filter(has_text="labeled by the synthetic backseat driver")
+    ).to_be_visible()
+    labels = api.call("GET", f"/api/drives/{drive['id']}/labels")["annotators"]
+    assert len(labels["synthetic:synthetic-0"]) == n
+    page.goto(f"{live_server.url}/dashboard?project={pid}")
+    row = page.get_by_role("row").filter(has_text="synthetic:synthetic-0").first
+    expect(row.get_by_text("synthetic", exact=True)).to_be_visible()

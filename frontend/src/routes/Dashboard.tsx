@@ -7,6 +7,7 @@ import { useLoad } from "../components/Dashboard/useLoad";
 import "../components/Dashboard/dashboard.css";
 import { minutesPerDay, num, PALETTE, pct } from "../lib/charts";
 import { navigate, useLocation } from "../router";
+import { SyntheticBadge } from "../components/Drives/synthetic";
 
 /** The team page: labeling progress per annotator and per drive, and annotator agreement. */
 export function Dashboard() {
@@ -102,7 +103,9 @@ export function Dashboard() {
                 <tbody>
                   {team.annotators.map((a) => (
                     <tr key={a.user_id}>
-                      <th scope="row">{a.username}</th>
+                      <th scope="row">
+                        {a.username} {a.synthetic && <SyntheticBadge />}
+                      </th>
                       <td class="num">{num(a.labeled_minutes, 1)}</td>
                       <td class="num">{a.labeled_frames.toLocaleString()}</td>
                       <td class="num">
@@ -151,7 +154,7 @@ export function Dashboard() {
                         {pct(d.coverage)}
                       </td>
                       <td class="num">{d.n_annotators}</td>
-                      <td class="muted">{d.annotators.map((a) => `${a.username} ${pct(a.fraction)}`).join(", ") || "–"}</td>
+                      <td class="muted">{d.annotators.map((a) => `${a.username}${a.synthetic ? " (synthetic)" : ""} ${pct(a.fraction)}`).join(", ") || "–"}</td>
                       <td class="actions">
                         {d.n_annotators >= 2 && (
                           <button type="button" class="button button--quiet button--small" onClick={() => pick(d.drive_id)} aria-label={`Agreement on ${d.name}`}>

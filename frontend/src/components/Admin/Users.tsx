@@ -57,7 +57,11 @@ export function Users({ users }: { users: Loaded<{ items: UserPublic[] }> }) {
                 </select>
               </td>
               <td>
-                {u.imported ? (
+                {u.synthetic ? (
+                  <span class="badge" title="The synthetic backseat driver's labels; nobody can log in as it">
+                    synthetic
+                  </span>
+                ) : u.imported ? (
                   <span class="badge" title="Holds imported labels; nobody can log in as it">
                     imported labels
                   </span>

@@ -5,6 +5,7 @@ import { num, PALETTE, pct } from "../../lib/charts";
 import { ChartCard, LineChart } from "../Charts/charts";
 import { Status } from "./project";
 import { useLoad } from "./useLoad";
+import { SyntheticBadge } from "../Drives/synthetic";
 
 type Agreement = components["schemas"]["AgreementPublic"];
 
@@ -65,7 +66,7 @@ function AgreementView({ data }: { data: Agreement }) {
             {data.pairs.map((p) => (
               <tr key={`${p.a}-${p.b}`}>
                 <th scope="row">
-                  {p.a} · {p.b}
+                  {p.a} {data.synthetic?.includes(p.a) && <SyntheticBadge />} · {p.b} {data.synthetic?.includes(p.b) && <SyntheticBadge />}
                 </th>
                 <td class="num">{p.n_frames.toLocaleString()}</td>
                 <td class="num">{num(p.pearson_r)}</td>

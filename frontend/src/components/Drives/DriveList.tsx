@@ -4,6 +4,7 @@ import { Status } from "../Dashboard/project";
 import type { Loaded } from "../Dashboard/useLoad";
 import { Link } from "../Link/Link";
 import { deleteDrive, restoreDrive } from "./api";
+import { isSimulated, labelWithSyntheticDriver } from "./synthetic";
 
 function duration(s: number): string {
   const m = Math.floor(s / 60);
@@ -34,6 +35,8 @@ export function DriveList({ list, canRestore }: { list: Loaded<{ items: DrivePub
     );
   };
   const restore = (d: DrivePublic) => void act(async () => `“${(await restoreDrive(d.id)).name}” restored.`);
+  const synthetic = (d: DrivePublic) =>
+    void act(async () => `“${d.name}” labeled by the synthetic backseat driver (pass ${(await labelWithSyntheticDriver(d.id)).id}).`);
 
   return (
     <section class="section" aria-labelledby="drives-title">
@@ -77,9 +80,16 @@ export function DriveList({ list, canRestore }: { list: Loaded<{ items: DrivePub
                       </button>
                     )
                   ) : (
-                    <button type="button" class="button button--small button--danger button--quiet" aria-label={`Delete ${d.name}`} onClick={() => remove(d)}>
-                      Delete
-                    </button>
+                    <>
+                      {canRestore && isSimulated(d) && (
+                        <button type="button" class="button button--small button--quiet" aria-label={`Synthetic labels for ${d.name}`} onClick={() => synthetic(d)}>
+                          Synthetic labels
+                        </button>
+                      )}
+                      <button type="button" class="button button--small button--danger button--quiet" aria-label={`Delete ${d.name}`} onClick={() => remove(d)}>
+                        Delete
+                      </button>
+                    </>
                   )}
                 </td>
               </tr>

@@ -3,6 +3,7 @@ import { errorMessage } from "../../api/errors";
 import type { QueueItem } from "../../lib/labeling/api";
 import { labelingApi } from "../../lib/labeling/client";
 import { Link } from "../Link/Link";
+import { SyntheticBadge } from "../Drives/synthetic";
 
 /** The annotator's queue: the drives assigned to them, with how much is labeled. */
 export function Queue() {
@@ -47,6 +48,7 @@ export function Queue() {
                 <td>
                   <progress max={Math.max(1, item.nFrames)} value={item.labeledFrames} aria-label={`${item.name} labeled`} />{" "}
                   {Math.round((item.labeledFrames / Math.max(1, item.nFrames)) * 100)} %{item.completed ? " · done" : ""}
+                  {item.syntheticLabels && <> · also labeled by <SyntheticBadge /></>}
                 </td>
               </tr>
             ))}

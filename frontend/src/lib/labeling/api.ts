@@ -14,6 +14,8 @@ export interface QueueItem {
   durationS: number;
   labeledFrames: number;
   completed: boolean;
+  /** The synthetic backseat driver has labeled the drive too. */
+  syntheticLabels: boolean;
 }
 
 export interface DriveInfo {

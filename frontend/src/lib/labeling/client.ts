@@ -49,6 +49,7 @@ export const labelingApi: LabelingApi & {
       durationS: item.drive.duration_s,
       labeledFrames: item.labeled_frames,
       completed: item.completed,
+      syntheticLabels: item.synthetic_labels ?? false,
     }));
   },
 
