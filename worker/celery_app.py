@@ -49,7 +49,7 @@ def make_celery(settings: Settings | None = None) -> Celery:
         "backseat",
         broker=settings.broker_url,
         backend=settings.result_backend,
-        include=["worker.tasks"],
+        include=["worker.tasks", "worker.rollouts"],
     )
     app.conf.update(
         task_serializer="json",

@@ -20,6 +20,7 @@ from backend.api.routes import (
     members,
     models,
     projects,
+    rollouts,
     synthetic,
     tokens,
     users,
@@ -55,5 +56,6 @@ for module in (
     dashboard,
     drive_sim,
     synthetic,
+    rollouts,
 ):
     api_router.include_router(module.router)

@@ -165,6 +165,13 @@ def all_cases(
         ("GET", f"/api/evaluations/{o['ev']}", None, READ_O),
         ("GET", f"/api/evaluations/{p['ev']}/trials/0/video", None, READ_P),
         ("GET", f"/api/evaluations/{o['ev']}/trials/0/video", None, READ_O),
+        # rollouts sent to labeling: project admins (they add drives)
+        (
+            "POST",
+            f"/api/evaluations/{p['ev']}/rollouts",
+            {"json": {"trials": 1, "max_minutes": 1}},
+            {"admin": OK, "annotator": 403, "viewer": 403, "outsider": 404, "anonymous": 401},
+        ),
         # dashboard
         ("GET", "/api/leaderboard", None, ANYONE),
         ("GET", f"/api/leaderboard?project_id={pid}", None, READ_P),

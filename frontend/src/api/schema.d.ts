@@ -459,6 +459,29 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/evaluations/{evaluation_id}/rollouts": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Send To Labeling
+         * @description Project admins: an eval worker drives the evaluation's first ``trials`` trials again and
+         *     saves them as drives of the project (frames from the simulator's camera, θ the policy's
+         *     steering, provenance in the meta), within ``max_minutes`` in all; they then appear in the
+         *     drive list to assign. Idempotent per (evaluation, trial, round).
+         */
+        post: operations["rollouts-send_to_labeling"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/evaluations/{evaluation_id}/trials/{trial}/video": {
         parameters: {
             query?: never;
@@ -2682,6 +2705,38 @@ export interface components {
          * @enum {string}
          */
         Role: "admin" | "annotator" | "viewer";
+        /** RolloutsCreate */
+        RolloutsCreate: {
+            /**
+             * Max Minutes
+             * @description drive time of all of them together, at most
+             * @default 5
+             */
+            max_minutes: number;
+            /**
+             * Round
+             * @description the round these rollouts belong to (round 0: demonstrations)
+             * @default 1
+             */
+            round: number;
+            /**
+             * Trials
+             * @description the evaluation's first this many trials
+             * @default 2
+             */
+            trials: number;
+        };
+        /** RolloutsQueued */
+        RolloutsQueued: {
+            /** Evaluation Id */
+            evaluation_id: number;
+            /** Max Minutes */
+            max_minutes: number;
+            /** Round */
+            round: number;
+            /** Trials */
+            trials: number;
+        };
         /** SplitParams */
         SplitParams: {
             /**
@@ -4415,6 +4470,68 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["EvaluationPublic"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
+    "rollouts-send_to_labeling": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                evaluation_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["RolloutsCreate"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            202: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["RolloutsQueued"];
                 };
             };
             /** @description not logged in */

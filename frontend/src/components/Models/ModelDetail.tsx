@@ -5,6 +5,8 @@ import { Status } from "../Dashboard/project";
 import { useLoad } from "../Dashboard/useLoad";
 import { Link } from "../Link/Link";
 import { configLabel, meanStd } from "./labels";
+import { SendToLabeling } from "./SendToLabeling";
+import "../Driving/driving.css";
 
 /** One model: its config, its evaluations per track, every trial and the trials' videos. */
 export function ModelDetail({ modelId }: { modelId: number }) {
@@ -38,6 +40,7 @@ export function ModelDetail({ modelId }: { modelId: number }) {
                 {ev.simulator}/{ev.track} · {ev.trials} trials · <span class={`badge badge--${ev.status}`}>{ev.status}</span>{" "}
                 <span class="muted">time lasted {meanStd(ev.summary.time_lasted_s as never)} s</span>
               </h3>
+              {ev.simulator === "lanefollow" && (ev.trial_rows ?? []).length > 0 && <SendToLabeling evaluationId={ev.id} trials={ev.trials} />}
               <div class="table-wrap">
                 <table class="table" aria-label={`Trials on ${ev.track}`}>
                   <thead>

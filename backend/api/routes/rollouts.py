@@ -1,0 +1,62 @@
+"""An evaluation's trials sent to labeling as drives of the project (worker/rollouts.py)."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Request
+from pydantic import BaseModel, Field
+from sqlalchemy import func, select
+
+from backend.api.deps import CurrentUser, SessionDep
+from backend.errors import ApiError
+from backend.models import EvalTrial, Role
+from backend.services import access
+
+router = APIRouter(tags=["rollouts"])
+
+ROLLOUTS_TASK = "backseat.rollouts"
+
+
+class RolloutsCreate(BaseModel):
+    trials: int = Field(2, ge=1, le=64, description="the evaluation's first this many trials")
+    max_minutes: float = Field(5.0, gt=0, le=120, description="drive time of all of them together, at most")
+    round: int = Field(1, ge=0, description="the round these rollouts belong to (round 0: demonstrations)")
+
+
+class RolloutsQueued(BaseModel):
+    evaluation_id: int
+    trials: int
+    max_minutes: float
+    round: int
+
+
+@router.post("/evaluations/{evaluation_id}/rollouts", response_model=RolloutsQueued, status_code=202)
+def send_to_labeling(
+    evaluation_id: int, body: RolloutsCreate, request: Request, db: SessionDep, user: CurrentUser
+) -> RolloutsQueued:
+    """Project admins: an eval worker drives the evaluation's first ``trials`` trials again and
+    saves them as drives of the project (frames from the simulator's camera, θ the policy's
+    steering, provenance in the meta), within ``max_minutes`` in all; they then appear in the
+    drive list to assign. Idempotent per (evaluation, trial, round)."""
+    ev = access.require_evaluation(db, user, evaluation_id, Role.admin)
+    if ev.simulator != "lanefollow":
+        raise ApiError(
+            422,
+            "validation_error",
+            f"evaluation {ev.id} ran on {ev.simulator}: only the built-in simulator's trials can be driven "
+            "again",
+        )
+    n = db.scalar(select(func.count()).select_from(EvalTrial).where(EvalTrial.evaluation_id == ev.id)) or 0
+    if n == 0:
+        raise ApiError(409, "conflict", f"evaluation {ev.id} has no finished trials yet")
+    trials = min(body.trials, n)
+    request.app.state.celery.send_task(
+        ROLLOUTS_TASK,
+        kwargs={
+            "evaluation_id": ev.id,
+            "trials": trials,
+            "max_minutes": body.max_minutes,
+            "round": body.round,
+        },
+        queue="eval",
+    )
+    return RolloutsQueued(evaluation_id=ev.id, trials=trials, max_minutes=body.max_minutes, round=body.round)
