@@ -33,6 +33,7 @@ from backend.models import Drive, EvalTrial, Evaluation, Job, Project, TrainedMo
 from backend.services.drives import ingest
 from backend.storage import Storage
 from backseat.drive import Drive as CoreDrive
+from backseat.sim.demonstrators import Driver
 from worker.celery_app import app
 
 log = logging.getLogger(__name__)
@@ -40,7 +41,7 @@ log = logging.getLogger(__name__)
 Policy = Callable[[np.ndarray], float]
 
 
-class PolicyDriver:
+class PolicyDriver(Driver):
     """A trained policy in the demonstrators' driver interface (bind, call, describe)."""
 
     def __init__(self, policy: Policy, describe: dict[str, Any]) -> None:
@@ -49,7 +50,8 @@ class PolicyDriver:
     def bind(self, env: Any) -> PolicyDriver:
         return self
 
-    def __call__(self, obs: np.ndarray) -> float:
+    def __call__(self, obs: np.ndarray | None = None) -> float:
+        assert obs is not None, "a policy steers from the camera frame"
         return float(np.clip(self.policy(obs), -1.0, 1.0))
 
     def describe(self) -> dict[str, Any]:
