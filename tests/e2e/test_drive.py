@@ -117,5 +117,9 @@ def test_drive_with_a_gamepad_and_save_a_labelable_drive(
     labels = api.call("GET", f"/api/drives/{drive['id']}/labels")["annotators"]
     assert len(labels["synthetic:synthetic-0"]) == n
     page.goto(f"{live_server.url}/dashboard?project={pid}")
-    row = page.get_by_role("row").filter(has_text="synthetic:synthetic-0").first
+    row = (
+        page.get_by_role("table", name="Annotators")
+        .get_by_role("row")
+        .filter(has_text="synthetic:synthetic-0")
+    )
     expect(row.get_by_text("synthetic", exact=True)).to_be_visible()
