@@ -633,6 +633,10 @@ class SplitParams(BaseModel):
 class DatasetCreate(BaseModel):
     name: str = Field(min_length=1, max_length=100)
     drive_ids: list[int] | None = Field(None, description="default: every labeled drive of the project")
+    rounds: list[int] | None = Field(
+        None,
+        description="only drives of these rounds (0: demonstrations and imports; k: rollouts); default: all",
+    )
     feedback_setting: str = "default"
     feedback_version: int | None = Field(None, description="default: the latest version")
     fps: float | None = Field(2.0, description="training sampling rate; null keeps every labeled frame")

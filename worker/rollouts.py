@@ -31,6 +31,7 @@ from backend.db import write_session
 from backend.importers import ImportOptions
 from backend.models import Drive, EvalTrial, Evaluation, Job, Project, TrainedModel
 from backend.services.drives import ingest
+from backend.services.rounds import ROUND_KEY
 from backend.storage import Storage
 from backseat.drive import Drive as CoreDrive
 from backseat.sim.demonstrators import Driver
@@ -150,8 +151,8 @@ def save_rollouts(
         )
         budget_s -= drive.duration_s + 1.0 / 20.0
         drive.meta.update(
+            {ROUND_KEY: round_},
             provenance=provenance,
-            round=round_,
             rollout_key=key,
             name=f"rollout: {model_name} · evaluation {evaluation_id} trial {trial} (round {round_})",
         )

@@ -15,6 +15,7 @@ from sqlalchemy.orm import Session
 from backend.errors import ApiError
 from backend.models import DatasetSnapshot, Drive, Project, User
 from backend.services import feedback as feedback_service
+from backend.services.rounds import drive_round
 from backend.storage import Storage
 from backseat.snapshot import SnapshotDrive, write_snapshot
 
@@ -36,6 +37,7 @@ def create_snapshot(
     params: dict[str, Any] | None,
     fps: float | None,
     split: dict[str, Any],
+    rounds: Sequence[int] | None = None,
 ) -> DatasetSnapshot:
     q = select(Drive).where(Drive.project_id == project.id, Drive.deleted_at.is_(None)).order_by(Drive.id)
     if drive_ids is not None:
@@ -50,6 +52,8 @@ def create_snapshot(
                 f"body.drive_ids: drive {missing[0]} is not a drive of project {project.name!r}",
                 details=[{"field": "body.drive_ids", "message": f"unknown drives {missing}"}],
             )
+    if rounds is not None:
+        drives = [d for d in drives if drive_round(d.meta) in set(rounds)]
     if params is not None:
         setting_info: dict[str, Any] = {"name": None, "version": None}
         p = feedback_service.check_params(params)
@@ -69,6 +73,7 @@ def create_snapshot(
             "feedback_setting": setting_info,
             "normalizers_deg": result.normalizers,
             "drive_ids": [d.id for d in labeled],
+            "rounds": None if rounds is None else sorted(set(rounds)),
             "label_version": result.label_version,
             "fps": fps,
             "split": split,

@@ -43,6 +43,7 @@ def create_dataset(
         params=None,
         fps=body.fps,
         split=body.split.model_dump(),
+        rounds=body.rounds,
     )
     db.commit()
     return DatasetPublic.model_validate(snap)

@@ -1617,6 +1617,11 @@ export interface components {
             fps: number | null;
             /** Name */
             name: string;
+            /**
+             * Rounds
+             * @description only drives of these rounds (0: demonstrations and imports; k: rollouts); default: all
+             */
+            rounds?: number[] | null;
             split?: components["schemas"]["SplitParams"];
         };
         /** DatasetPublic */
