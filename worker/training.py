@@ -5,9 +5,10 @@ or re-queued job resumes from its last finished epoch instead of starting over."
 
 from __future__ import annotations
 
+import hashlib
+import json
 import logging
 import math
-import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -23,20 +24,6 @@ from worker.jobs import Claim, JobCancelled
 from worker.version import code_version
 
 log = logging.getLogger(__name__)
-
-TRAIN_FIELDS = (
-    "loss",
-    "alpha",
-    "threshold",
-    "lr",
-    "weight_decay",
-    "batch_size",
-    "epochs",
-    "net",
-    "seed",
-    "device",
-    "max_steps",
-)
 
 
 def checkpoint_key(job_id: int) -> str:
@@ -65,14 +52,12 @@ def load_dataset(storage: Storage, snapshot_prefix: str, config: dict[str, Any])
         for d in snap.drives:
             storage.local_dir(d.path, cache)
     pre = preprocess_for(config["net"])
-    frames = sum(len(d.frames) for d in snap.drives)
-    # Above ~2 GB of preprocessed images, memory-map them from the worker's disk cache.
-    big = frames * 3 * pre.height * pre.width > 2 * 1024**3
-    name = f"{Path(snapshot_prefix).name}-{config['net']}-{os.getpid()}.npy"  # one writer per file
-    image_cache = cache / "datasets" / name if big else None
-    ds = snap.dataset(preprocess=pre, workers=1, cache=image_cache)
-    if image_cache is not None:
-        image_cache.unlink()  # the mapping keeps the data until this process ends; nothing piles up
+    # Snapshots never change: their preprocessed frames are cached once per (snapshot, network
+    # input, sampling rate) and memory-mapped by every later job, with no JPEG decoding.
+    # (named by a hash of the snapshot's manifest, not its id: a database may reuse a deleted id)
+    digest = hashlib.sha256(json.dumps(snap.doc, sort_keys=True, default=str).encode()).hexdigest()[:16]
+    key = f"{digest}-{pre.height}x{pre.width}-{snap.fps or 'all'}fps"
+    ds = snap.dataset(preprocess=pre, workers=1, cache=cache / "datasets" / f"snapshot-{key}.npy")
     max_frames = config.get("max_frames")
     if max_frames and ds.n_frames > max_frames:
         import numpy as np
@@ -89,7 +74,7 @@ def _finite(metrics: dict[str, Any]) -> dict[str, Any]:
 
 
 def run_train(claim: Claim, sender: Any) -> dict[str, Any]:
-    from backseat.train import Progress, TrainConfig, Trainer
+    from backseat.train import JOB_FIELDS, Progress, TrainConfig, Trainer
 
     settings = get_settings()
     storage = Storage.from_settings(settings)
@@ -105,7 +90,7 @@ def run_train(claim: Claim, sender: Any) -> dict[str, Any]:
         job.message = "loading the dataset"
     train_ds, val_ds, theta_max = load_dataset(storage, prefix, cfg)
     claim.check()
-    tc = TrainConfig(**{k: cfg[k] for k in TRAIN_FIELDS if k in cfg}, theta_max_deg=theta_max)
+    tc = TrainConfig(**{k: cfg[k] for k in JOB_FIELDS if k in cfg}, theta_max_deg=theta_max)
     trainer = Trainer(tc, train_ds, val_ds)
     work = Path(tempfile.mkdtemp(prefix=f"backseat-job-{claim.job_id}-"))
     try:
@@ -164,7 +149,11 @@ def run_train(claim: Claim, sender: Any) -> dict[str, Any]:
         trainer.export(work / "model")
         storage.put_dir(work / "model", model_key(claim.job_id))
         history = [_finite(r) for r in result.history]
-        final = history[-1] if history else {}
+        # the metrics of the weights the model keeps (the best validation row with keep_best)
+        final = next(
+            (r for r in history if result.best_step is not None and r.get("step") == result.best_step),
+            history[-1] if history else {},
+        )
         to_send = []
         with write_session() as db:
             job = claim.locked_job(db)
@@ -181,7 +170,13 @@ def run_train(claim: Claim, sender: Any) -> dict[str, Any]:
                         "max_frames": cfg.get("max_frames"),
                         "snapshot_id": cfg.get("snapshot_id"),
                     },
-                    metrics={"final": final, "history": history, "steps": result.step},
+                    metrics={
+                        "final": final,
+                        "history": history,
+                        "steps": result.step,
+                        "best_step": result.best_step,
+                        "stopped_early": result.stopped_early,
+                    },
                     artifact_key=model_key(job.id),
                     code_version=code_version(),
                     created_by_id=job.created_by_id,

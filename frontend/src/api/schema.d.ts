@@ -17,6 +17,9 @@ export interface paths {
          * Login
          * @description Log in a browser: sets an http-only session cookie and a readable CSRF cookie whose
          *     value must come back in the ``X-CSRF-Token`` header of unsafe requests.
+         *
+         *     Failures are throttled per (username, client address) and per address: 429 with
+         *     Retry-After, the same for a username that does not exist.
          */
         post: operations["auth-login"];
         delete?: never;
@@ -88,6 +91,28 @@ export interface paths {
          * @description The distribution of the feedback frozen in the snapshot, overall and per drive.
          */
         get: operations["dashboard-dataset_histogram"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/drive-formats": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Drive Formats
+         * @description The import formats and options: what each format's upload holds, which options it
+         *     refuses and why. The upload form is built from this; the upload route and the CLI
+         *     validate against the same registry.
+         */
+        get: operations["drives-drive_formats"];
         put?: never;
         post?: never;
         delete?: never;
@@ -944,13 +969,12 @@ export interface paths {
         /**
          * Upload Drive
          * @description Import a drive (admins). Validation errors are 4xx naming the file, row and field;
-         *     a failed import leaves nothing behind.
+         *     a failed import leaves nothing behind. Every path the drive names (image columns, tub
+         *     records, archive members, uploaded file names) must stay inside the upload.
          *
-         *     Options each format honours (any other given is refused, 422 naming the field):
-         *     backseat: name only (drive.json records the rest); udacity: all but annotator (which only
-         *     the authors' 15-column variant honours); authors: all but steering_units and fps;
-         *     donkey, video: all but annotator. fps only applies to a source without timestamps: one
-         *     with them refuses it. Neutral values (steering_sign 1, fps 0, empty) are always accepted.
+         *     GET /api/drive-formats lists the formats and the options each refuses (a 422 naming the
+         *     field when given). fps only applies to a source without timestamps: one with them
+         *     refuses it. Neutral values (steering_sign 1, fps 0, empty, off) are always accepted.
          */
         post: operations["drives-upload_drive"];
         delete?: never;
@@ -1115,6 +1139,8 @@ export interface paths {
         /**
          * Create Token
          * @description Create a bearer token for scripts (``Authorization: Bearer bst_...``). Shown once.
+         *     Every token expires: at most ``BACKSEAT_API_TOKEN_MAX_DAYS`` (90 by default) from now,
+         *     which is also the default; a longer lifetime is refused (422).
          */
         post: operations["tokens-create_token"];
         delete?: never;
@@ -1135,6 +1161,27 @@ export interface paths {
         post?: never;
         /** Revoke Token */
         delete: operations["tokens-revoke_token"];
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/training-options": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Training Options
+         * @description The presets (the default first), the losses with the config fields each reads, and
+         *     the networks with their default learning rates.
+         */
+        get: operations["jobs-training_options"];
+        put?: never;
+        post?: never;
+        delete?: never;
         options?: never;
         head?: never;
         patch?: never;
@@ -1171,7 +1218,11 @@ export interface paths {
         delete?: never;
         options?: never;
         head?: never;
-        /** Update User */
+        /**
+         * Update User
+         * @description Change a role, (de)activate, or set a new password. Deactivating and a new password
+         *     both end the user's browser sessions and revoke every API token of theirs.
+         */
         patch: operations["users-update_user"];
         trace?: never;
     };
@@ -1304,10 +1355,9 @@ export interface components {
         ApiTokenCreate: {
             /**
              * Expires In Days
-             * @description null: never expires
-             * @default 90
+             * @description days until the token expires; omitted: the server's maximum (BACKSEAT_API_TOKEN_MAX_DAYS, 90 by default). More than the maximum is refused: every token expires
              */
-            expires_in_days: number | null;
+            expires_in_days?: number;
             /** Name */
             name: string;
         };
@@ -1318,8 +1368,12 @@ export interface components {
              * Format: date-time
              */
             created_at: string;
-            /** Expires At */
-            expires_at: string | null;
+            /**
+             * Expires At
+             * Format: date-time
+             * @description every token expires (at most BACKSEAT_API_TOKEN_MAX_DAYS after it was made)
+             */
+            expires_at: string;
             /** Id */
             id: number;
             /** Last Used At */
@@ -1343,8 +1397,12 @@ export interface components {
              * Format: date-time
              */
             created_at: string;
-            /** Expires At */
-            expires_at: string | null;
+            /**
+             * Expires At
+             * Format: date-time
+             * @description every token expires (at most BACKSEAT_API_TOKEN_MAX_DAYS after it was made)
+             */
+            expires_at: string;
             /** Id */
             id: number;
             /** Last Used At */
@@ -1446,42 +1504,11 @@ export interface components {
         /** Body_drives-upload_drive */
         "Body_drives-upload_drive": {
             /**
-             * Annotator
-             * @default
-             */
-            annotator: string;
-            /**
              * File
-             * @description an archive (zip/tar) or a CSV; video: video + CSV
+             * @description an archive (zip/tar), a CSV, or several files with their relative paths (video + CSV; driving_log.csv + IMG/...)
              */
             file: string[];
-            /**
-             * Format
-             * @default backseat
-             * @enum {string}
-             */
-            format: "backseat" | "udacity" | "authors" | "donkey" | "video";
-            /**
-             * Fps
-             * @default 0
-             */
-            fps: number;
-            /**
-             * Name
-             * @default
-             */
-            name: string;
-            /**
-             * Steering Sign
-             * @description 1, or -1 when positive means left
-             * @default 1
-             */
-            steering_sign: number;
-            /** Steering Units */
-            steering_units?: ("normalized" | "degrees" | "radians") | null;
-            /** Theta Max Deg */
-            theta_max_deg?: number | null;
-        };
+        } & components["schemas"]["DriveImportForm"];
         /** ChunkIndexPublic */
         ChunkIndexPublic: {
             /** Chunk Frames */
@@ -1729,6 +1756,110 @@ export interface components {
             /** Positive */
             positive: number;
         };
+        /** DriveFormatPublic */
+        DriveFormatPublic: {
+            /**
+             * Accept
+             * @description file patterns of an upload (extensions, MIME types)
+             */
+            accept: string[];
+            /**
+             * Description
+             * @description what to upload
+             */
+            description: string;
+            /**
+             * Folder Only
+             * @description the drive is a folder: a single file must be an archive of it
+             */
+            folder_only: boolean;
+            /**
+             * Label
+             * @description one line for a menu
+             */
+            label: string;
+            /**
+             * Multiple
+             * @description an upload may be several files (sent with their relative paths)
+             */
+            multiple: boolean;
+            /** Name */
+            name: string;
+            /**
+             * Notes
+             * @description honoured option -> when it applies
+             */
+            notes: {
+                [key: string]: string;
+            };
+            /**
+             * Refuses
+             * @description option -> why this format refuses it (a 422 if given)
+             */
+            refuses: {
+                [key: string]: string;
+            };
+        };
+        /** DriveFormatsPublic */
+        DriveFormatsPublic: {
+            /** Items */
+            items: components["schemas"]["DriveFormatPublic"][];
+            /** Options */
+            options: components["schemas"]["ImportOptionPublic"][];
+        };
+        /**
+         * DriveImportForm
+         * @description A drive upload's options. Each format honours some and refuses the others (GET /api/drive-formats says which and why); a refused option is a 422 naming it.
+         */
+        DriveImportForm: {
+            /**
+             * Annotator
+             * @description name of the annotator the labels the source carries belong to
+             * @default
+             */
+            annotator: string;
+            /**
+             * Format
+             * @description the drive's format (GET /api/drive-formats lists them)
+             * @default backseat
+             * @enum {string}
+             */
+            format: "backseat" | "udacity" | "authors" | "donkey" | "video";
+            /**
+             * Fps
+             * @description frame rate for a source without timestamps (0: the format's default)
+             * @default 0
+             */
+            fps: number;
+            /**
+             * Name
+             * @description the drive's name (empty: from the source)
+             * @default
+             */
+            name: string;
+            /**
+             * Steering Sign
+             * @description 1, or -1 when the source's positive steering means left
+             * @default 1
+             */
+            steering_sign: number;
+            /**
+             * Steering Units
+             * @description normalized | degrees | radians (empty: the format's own, normalized for every format)
+             */
+            steering_units?: ("normalized" | "degrees" | "radians") | null;
+            /**
+             * Telemetry Only
+             * @description import the telemetry without the images its rows name; otherwise every named image must be in the upload
+             * @default false
+             */
+            telemetry_only: boolean;
+            /**
+             * Theta Max Deg
+             * @description the vehicle's maximum steering angle: theta 1 means this many degrees (empty: the server's default)
+             */
+            theta_max_deg?: number | null;
+        };
         /** DriveKind */
         DriveKind: {
             /** Id */
@@ -1927,7 +2058,7 @@ export interface components {
              */
             max_seconds?: number | null;
             /** Preset */
-            preset?: ("smoke" | "paper") | null;
+            preset?: ("backseat" | "paper" | "bc" | "smoke") | null;
             /**
              * Seed
              * @description spawns the per-trial seeds
@@ -2181,7 +2312,7 @@ export interface components {
              */
             name: string;
             /** Preset */
-            preset?: ("smoke" | "paper") | null;
+            preset?: ("backseat" | "paper" | "bc" | "smoke") | null;
         };
         /**
          * GridGroup
@@ -2249,6 +2380,38 @@ export interface components {
             /** Version */
             version: string;
         };
+        /** ImportOptionPublic */
+        ImportOptionPublic: {
+            /** Choices */
+            choices?: unknown[] | null;
+            /**
+             * Default
+             * @description the neutral value: an option at it is never refused
+             */
+            default: unknown;
+            /** Exclusive Minimum */
+            exclusive_minimum?: number | null;
+            /** Help */
+            help: string;
+            /**
+             * Kind
+             * @description number | choice | sign | text | flag: the input a form shows
+             */
+            kind: string;
+            /** Label */
+            label: string;
+            /** Max Length */
+            max_length?: number | null;
+            /** Maximum */
+            maximum?: number | null;
+            /** Minimum */
+            minimum?: number | null;
+            /**
+             * Name
+             * @description the form field (and, with dashes, the CLI option)
+             */
+            name: string;
+        };
         /**
          * InputSettings
          * @description The labeling app's per-annotator input calibration.
@@ -2302,9 +2465,9 @@ export interface components {
             name: string;
             /**
              * Preset
-             * @description fills config fields the request leaves out (smoke: ~200 frames, 1 epoch, 1 trial, 20 s)
+             * @description fills config fields the request leaves out (GET /api/training-options lists them)
              */
-            preset?: ("smoke" | "paper") | null;
+            preset?: ("backseat" | "paper" | "bc" | "smoke") | null;
         };
         /**
          * JobKind
@@ -2806,44 +2969,74 @@ export interface components {
         };
         /**
          * TrainJobConfig
-         * @description A training job's config (backseat.train.TrainConfig plus the data it reads).
+         * @description A training job's config: backseat.train.TrainConfig's job fields plus the data it reads.
          */
         TrainJobConfig: {
             /**
              * Alpha
-             * @description negative-feedback scale: f := max(f, alpha*f)
+             * @description negative-feedback scale: f := max(f, alpha*f), after thresholding
              * @default 1
              */
             alpha: number;
             /**
              * Batch Size
-             * @default 100
+             * @description examples per optimizer step
+             * @default 32
              */
             batch_size: number;
             /**
+             * Corrected K
+             * @description 'corrected' loss gain k on the correction
+             * @default 1
+             */
+            corrected_k: number;
+            /**
+             * D Floor
+             * @description floor on D for the exponential / inverse losses
+             * @default 0.01
+             */
+            d_floor: number;
+            /**
              * Device
-             * @description auto: the GPU when present
+             * @description 'auto' (cuda, then mps, then cpu), or a torch device
              * @default auto
              */
             device: string;
             /**
              * Epochs
-             * @default 5
+             * @description at most this many passes over the flip-augmented training set (early stopping may end sooner)
+             * @default 30
              */
             epochs: number;
             /**
+             * Fnet Angles Deg
+             * @description candidate angles (degrees) an FNet policy chooses among
+             */
+            fnet_angles_deg?: number[];
+            /**
+             * Grad Clip
+             * @description clip the gradient norm to this (empty: no clipping)
+             * @default 1
+             */
+            grad_clip: number | null;
+            /**
+             * Keep Best
+             * @description end with the weights of the best validation loss, not the last
+             * @default true
+             */
+            keep_best: boolean;
+            /**
              * Loss
-             * @description a ReNeg loss, or 'fnet'
-             * @default scalar
+             * @description a loss in backseat.losses.REGISTRY, or 'fnet'
+             * @default corrected
              * @enum {string}
              */
             loss: "scalar" | "exponential" | "inverse" | "absolute" | "weighted" | "corrected" | "fnet";
             /**
              * Lr
-             * @description Adam learning rate
-             * @default 0.00001
+             * @description Adam learning rate; empty: the network's default (backseat.nets.NET_DEFAULTS)
              */
-            lr: number;
+            lr?: number | null;
             /**
              * Max Frames
              * @description use at most this many snapshot frames
@@ -2851,17 +3044,37 @@ export interface components {
             max_frames?: number | null;
             /**
              * Max Steps
-             * @description stop after this many optimizer steps
+             * @description stop after this many optimizer steps in total (empty: no cap)
              */
             max_steps?: number | null;
             /**
+             * Min Steps
+             * @description train at least this many optimizer steps (more epochs on small data sets)
+             * @default 0
+             */
+            min_steps: number;
+            /**
+             * Mixed Precision
+             * @description on CUDA: bf16 autocast and channels_last (ignored elsewhere)
+             * @default true
+             */
+            mixed_precision: boolean;
+            /**
              * Net
+             * @description 'pilotnet' (default on CPU) or 'inception' (the paper's)
              * @default pilotnet
              * @enum {string}
              */
             net: "pilotnet" | "inception";
             /**
+             * Patience
+             * @description stop when the validation loss has not improved for this many validations (empty: never)
+             * @default 5
+             */
+            patience: number | null;
+            /**
              * Seed
+             * @description seeds python, numpy, torch and the data order
              * @default 0
              */
             seed: number;
@@ -2878,9 +3091,118 @@ export interface components {
             threshold: boolean;
             /**
              * Weight Decay
+             * @description Adam weight decay
              * @default 0
              */
             weight_decay: number;
+            /**
+             * Weighted Beta
+             * @description 'weighted' loss temperature beta
+             * @default 1
+             */
+            weighted_beta: number;
+            /**
+             * Weighted W Max
+             * @description 'weighted' loss weight cap
+             * @default 20
+             */
+            weighted_w_max: number;
+        };
+        /** TrainingFieldPublic */
+        TrainingFieldPublic: {
+            /** Default */
+            default?: unknown;
+            /** Description */
+            description: string;
+            /** Exclusive Minimum */
+            exclusive_minimum?: number | null;
+            /**
+             * Kind
+             * @enum {string}
+             */
+            kind: "number" | "integer" | "boolean" | "text" | "list";
+            /** Maximum */
+            maximum?: number | null;
+            /** Minimum */
+            minimum?: number | null;
+            /** Name */
+            name: string;
+            /**
+             * Optional
+             * @description empty means 'none' / the default rule in the description
+             */
+            optional: boolean;
+        };
+        /** TrainingLossPublic */
+        TrainingLossPublic: {
+            /**
+             * Hyperparams
+             * @description TrainJobConfig fields this loss reads
+             */
+            hyperparams: string[];
+            /** Name */
+            name: string;
+            /** Summary */
+            summary: string;
+        };
+        /** TrainingNetPublic */
+        TrainingNetPublic: {
+            /** Default Lr */
+            default_lr: number;
+            /** Name */
+            name: string;
+            /** Why */
+            why: string;
+        };
+        /**
+         * TrainingOptionsPublic
+         * @description What the job form offers: presets, losses with their hyperparameters, networks, tracks,
+         *     and every TrainJobConfig field with its help text, default and bounds.
+         */
+        TrainingOptionsPublic: {
+            /** Fields */
+            fields: components["schemas"]["TrainingFieldPublic"][];
+            /** Losses */
+            losses: components["schemas"]["TrainingLossPublic"][];
+            /** Nets */
+            nets: components["schemas"]["TrainingNetPublic"][];
+            /** Presets */
+            presets: components["schemas"]["TrainingPresetPublic"][];
+            /** Tracks */
+            tracks: string[];
+        };
+        /** TrainingPresetPublic */
+        TrainingPresetPublic: {
+            /**
+             * Config
+             * @description the TrainJobConfig fields it sets
+             */
+            config: {
+                [key: string]: unknown;
+            };
+            /** Default */
+            default: boolean;
+            /**
+             * Duration
+             * @description how long it should take on the Demo project with 2 CPU cores
+             */
+            duration: string;
+            /**
+             * Evaluate
+             * @description the EvalSpec fields it sets
+             */
+            evaluate: {
+                [key: string]: unknown;
+            };
+            /** Name */
+            name: string;
+            /**
+             * Note
+             * @description what the preset does
+             */
+            note: string;
+            /** Title */
+            title: string;
         };
         /** UserCreate */
         UserCreate: {
@@ -2957,6 +3279,15 @@ export interface operations {
                     "application/json": components["schemas"]["UserPublic"];
                 };
             };
+            /** @description the body cannot be parsed (e.g. malformed multipart data) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description not logged in */
             401: {
                 headers: {
@@ -2984,8 +3315,44 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the body is over this route's size limit (BACKSEAT_MAX_BODY_BYTES, or BACKSEAT_MAX_UPLOAD_BYTES for routes that take files); checked before it is read */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description too many failed logins from this client; see Retry-After */
+            429: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -3038,8 +3405,26 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -3103,6 +3488,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "datasets-get_dataset": {
@@ -3154,6 +3548,15 @@ export interface operations {
             };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -3221,6 +3624,80 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
+    "drives-drive_formats": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["DriveFormatsPublic"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "drives-get_drive": {
@@ -3279,6 +3756,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "drives-delete_drive": {
@@ -3328,8 +3814,26 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -3399,6 +3903,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "drives-list_assignments": {
@@ -3457,6 +3970,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "drives-assign_drive": {
@@ -3481,6 +4003,15 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["AssignmentPublic"];
+                };
+            };
+            /** @description the body cannot be parsed (e.g. malformed multipart data) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
             /** @description not logged in */
@@ -3510,8 +4041,35 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the body is over this route's size limit (BACKSEAT_MAX_BODY_BYTES, or BACKSEAT_MAX_UPLOAD_BYTES for routes that take files); checked before it is read */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -3567,8 +4125,26 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -3627,6 +4203,15 @@ export interface operations {
             };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -3708,6 +4293,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "labels-drive_coverage": {
@@ -3759,6 +4353,15 @@ export interface operations {
             };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -3828,6 +4431,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "frames-list_frames": {
@@ -3882,6 +4494,15 @@ export interface operations {
             };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -3963,6 +4584,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "labels-get_labels": {
@@ -4014,6 +4644,15 @@ export interface operations {
             };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -4082,6 +4721,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "drives-import_drive_labels": {
@@ -4106,6 +4754,15 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["PassPublic"];
+                };
+            };
+            /** @description the body cannot be parsed (e.g. malformed multipart data) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
             /** @description not logged in */
@@ -4135,8 +4792,35 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the body is over this route's size limit (BACKSEAT_MAX_BODY_BYTES, or BACKSEAT_MAX_UPLOAD_BYTES for routes that take files); checked before it is read */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -4204,6 +4888,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "labels-create_pass": {
@@ -4228,6 +4921,15 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["PassPublic"];
+                };
+            };
+            /** @description the body cannot be parsed (e.g. malformed multipart data) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
             /** @description not logged in */
@@ -4257,8 +4959,35 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the body is over this route's size limit (BACKSEAT_MAX_BODY_BYTES, or BACKSEAT_MAX_UPLOAD_BYTES for routes that take files); checked before it is read */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -4315,8 +5044,26 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -4373,8 +5120,26 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -4455,6 +5220,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "evaluations-read_evaluation": {
@@ -4513,6 +5287,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "rollouts-send_to_labeling": {
@@ -4537,6 +5320,15 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["RolloutsQueued"];
+                };
+            };
+            /** @description the body cannot be parsed (e.g. malformed multipart data) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
             /** @description not logged in */
@@ -4566,8 +5358,35 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the body is over this route's size limit (BACKSEAT_MAX_BODY_BYTES, or BACKSEAT_MAX_UPLOAD_BYTES for routes that take files); checked before it is read */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -4625,6 +5444,15 @@ export interface operations {
             };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -4690,6 +5518,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "grids-create_grid": {
@@ -4712,6 +5549,15 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["GridPublic"];
+                };
+            };
+            /** @description the body cannot be parsed (e.g. malformed multipart data) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
             /** @description not logged in */
@@ -4741,8 +5587,35 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the body is over this route's size limit (BACKSEAT_MAX_BODY_BYTES, or BACKSEAT_MAX_UPLOAD_BYTES for routes that take files); checked before it is read */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -4808,6 +5681,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "grids-cancel_grid": {
@@ -4857,8 +5739,26 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -4915,6 +5815,15 @@ export interface operations {
             };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -4985,6 +5894,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "jobs-create_job": {
@@ -5007,6 +5925,15 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["JobPublic"];
+                };
+            };
+            /** @description the body cannot be parsed (e.g. malformed multipart data) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
             /** @description not logged in */
@@ -5036,8 +5963,35 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the body is over this route's size limit (BACKSEAT_MAX_BODY_BYTES, or BACKSEAT_MAX_UPLOAD_BYTES for routes that take files); checked before it is read */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -5103,6 +6057,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "jobs-cancel_job": {
@@ -5152,8 +6115,26 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -5224,6 +6205,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "dashboard-leaderboard": {
@@ -5277,6 +6267,15 @@ export interface operations {
             };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -5340,6 +6339,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "labels-put_input_settings": {
@@ -5362,6 +6370,15 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["InputSettings"];
+                };
+            };
+            /** @description the body cannot be parsed (e.g. malformed multipart data) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
             /** @description not logged in */
@@ -5391,8 +6408,35 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the body is over this route's size limit (BACKSEAT_MAX_BODY_BYTES, or BACKSEAT_MAX_UPLOAD_BYTES for routes that take files); checked before it is read */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -5456,6 +6500,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "me-get_settings": {
@@ -5512,6 +6565,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "me-put_settings": {
@@ -5534,6 +6596,15 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["MeSettings"];
+                };
+            };
+            /** @description the body cannot be parsed (e.g. malformed multipart data) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
             /** @description not logged in */
@@ -5563,8 +6634,35 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the body is over this route's size limit (BACKSEAT_MAX_BODY_BYTES, or BACKSEAT_MAX_UPLOAD_BYTES for routes that take files); checked before it is read */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -5631,6 +6729,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "models-read_model": {
@@ -5689,6 +6796,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "models-download_model": {
@@ -5738,6 +6854,15 @@ export interface operations {
             };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -5803,6 +6928,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "models-evaluate_model": {
@@ -5827,6 +6961,15 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["EvaluationPublic"];
+                };
+            };
+            /** @description the body cannot be parsed (e.g. malformed multipart data) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
             /** @description not logged in */
@@ -5856,8 +6999,35 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the body is over this route's size limit (BACKSEAT_MAX_BODY_BYTES, or BACKSEAT_MAX_UPLOAD_BYTES for routes that take files); checked before it is read */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -5891,6 +7061,15 @@ export interface operations {
                     "application/json": components["schemas"]["BatchResult"];
                 };
             };
+            /** @description the body cannot be parsed (e.g. malformed multipart data) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description not logged in */
             401: {
                 headers: {
@@ -5918,8 +7097,35 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the body is over this route's size limit (BACKSEAT_MAX_BODY_BYTES, or BACKSEAT_MAX_UPLOAD_BYTES for routes that take files); checked before it is read */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -5976,8 +7182,26 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -6041,6 +7265,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "members-create_project": {
@@ -6063,6 +7296,15 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["ProjectPublic"];
+                };
+            };
+            /** @description the body cannot be parsed (e.g. malformed multipart data) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
             /** @description not logged in */
@@ -6092,8 +7334,35 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the body is over this route's size limit (BACKSEAT_MAX_BODY_BYTES, or BACKSEAT_MAX_UPLOAD_BYTES for routes that take files); checked before it is read */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -6159,6 +7428,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "datasets-create_dataset": {
@@ -6183,6 +7461,15 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["DatasetPublic"];
+                };
+            };
+            /** @description the body cannot be parsed (e.g. malformed multipart data) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
             /** @description not logged in */
@@ -6212,8 +7499,35 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the body is over this route's size limit (BACKSEAT_MAX_BODY_BYTES, or BACKSEAT_MAX_UPLOAD_BYTES for routes that take files); checked before it is read */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -6281,6 +7595,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "drives-upload_drive": {
@@ -6301,7 +7624,7 @@ export interface operations {
             };
         };
         responses: {
-            /** @description with stream=true: one DriveImportProgress JSON object per line; the last has stage done (with the drive) or error */
+            /** @description with stream=true: one DriveImportProgress JSON object per line; the last has stage done (with the drive) or error (the same code, message and details as a 4xx answer) */
             200: {
                 headers: {
                     [name: string]: unknown;
@@ -6339,6 +7662,15 @@ export interface operations {
                     "application/json": components["schemas"]["DrivePublic"];
                 };
             };
+            /** @description the upload cannot be opened safely (not an archive, links, members that leave it) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description not logged in */
             401: {
                 headers: {
@@ -6366,8 +7698,35 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description too large, or too many archive members */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -6447,6 +7806,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "dashboard-feedback_histogram_preview": {
@@ -6504,6 +7872,15 @@ export interface operations {
             };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -6569,6 +7946,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "feedback-create_feedback_setting": {
@@ -6593,6 +7979,15 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["FeedbackSettingPublic"];
+                };
+            };
+            /** @description the body cannot be parsed (e.g. malformed multipart data) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
             /** @description not logged in */
@@ -6622,8 +8017,35 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the body is over this route's size limit (BACKSEAT_MAX_BODY_BYTES, or BACKSEAT_MAX_UPLOAD_BYTES for routes that take files); checked before it is read */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -6689,6 +8111,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "members-upsert_member": {
@@ -6713,6 +8144,15 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["MemberPublic"];
+                };
+            };
+            /** @description the body cannot be parsed (e.g. malformed multipart data) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
             /** @description not logged in */
@@ -6742,8 +8182,35 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the body is over this route's size limit (BACKSEAT_MAX_BODY_BYTES, or BACKSEAT_MAX_UPLOAD_BYTES for routes that take files); checked before it is read */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -6799,8 +8266,26 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -6866,6 +8351,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "drive_sim-drive_options": {
@@ -6915,6 +8409,15 @@ export interface operations {
             };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -6978,6 +8481,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "tokens-create_token": {
@@ -7000,6 +8512,15 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["ApiTokenCreated"];
+                };
+            };
+            /** @description the body cannot be parsed (e.g. malformed multipart data) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
             /** @description not logged in */
@@ -7029,8 +8550,35 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the body is over this route's size limit (BACKSEAT_MAX_BODY_BYTES, or BACKSEAT_MAX_UPLOAD_BYTES for routes that take files); checked before it is read */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -7087,8 +8635,91 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
+    "jobs-training_options": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["TrainingOptionsPublic"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -7152,6 +8783,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
         };
     };
     "users-create_user": {
@@ -7174,6 +8814,15 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["UserPublic"];
+                };
+            };
+            /** @description the body cannot be parsed (e.g. malformed multipart data) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
             /** @description not logged in */
@@ -7203,8 +8852,35 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the body is over this route's size limit (BACKSEAT_MAX_BODY_BYTES, or BACKSEAT_MAX_UPLOAD_BYTES for routes that take files); checked before it is read */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -7238,6 +8914,15 @@ export interface operations {
                     "application/json": components["schemas"]["UserPublic"];
                 };
             };
+            /** @description the body cannot be parsed (e.g. malformed multipart data) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description not logged in */
             401: {
                 headers: {
@@ -7265,8 +8950,35 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorResponse"];
                 };
             };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the body is over this route's size limit (BACKSEAT_MAX_BODY_BYTES, or BACKSEAT_MAX_UPLOAD_BYTES for routes that take files); checked before it is read */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
             /** @description invalid input; details name each field */
             422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
                 headers: {
                     [name: string]: unknown;
                 };

@@ -7,6 +7,11 @@ import typer
 app = typer.Typer(help="Accounts: create users, reset passwords.", no_args_is_help=True)
 
 
+def register(cli: typer.Typer) -> None:
+    cli.add_typer(app, name="admin")
+    cli.add_typer(db_app, name="db")
+
+
 @app.command("create-user")
 def create_user(
     username: str,
@@ -39,7 +44,7 @@ def reset_password(
     username: str = typer.Argument("admin"),
     password: str = typer.Option(None, help="default: generate and print one"),
 ) -> None:
-    """Set a new password (and log out every browser of that user)."""
+    """Set a new password (and log out every browser and revoke every API token of that user)."""
     from sqlalchemy import select
 
     from backend.core.security import generate_password
