@@ -25,7 +25,8 @@ export function Drive() {
         <h1 id="page-title">Drive</h1>
         <ProjectPicker projects={projects} project={project} />
         <p class="lede">
-          Record a demonstration in the simulator: optimal driving, swerves or lane changes. The drive is saved to the project and can be labeled like any other.
+          Record a demonstration in the simulator: optimal driving, swerves or lane changes. The drive is
+          saved to the project and can be labeled like any other.
         </p>
       </header>
       <Status loading={loading || options.loading} error={error ?? options.error} />
@@ -56,7 +57,9 @@ export function Drive() {
               min={0}
               step={1}
               value={seed}
-              onInput={(e) => setSeed(Math.max(0, Math.floor(Number((e.target as HTMLInputElement).value) || 0)))}
+              onInput={(e) =>
+                setSeed(Math.max(0, Math.floor(Number((e.target as HTMLInputElement).value) || 0)))
+              }
             />
           </label>
           <label class="field">
@@ -75,7 +78,15 @@ export function Drive() {
         </form>
       )}
       {project && opts && driving && (
-        <DriveSim key={`${project.id}-${track}-${seed}`} projectId={project.id} options={opts} track={track} seed={seed} kind={kind} onLeave={() => setDriving(false)} />
+        <DriveSim
+          key={`${project.id}-${track}-${seed}`}
+          projectId={project.id}
+          options={opts}
+          track={track}
+          seed={seed}
+          kind={kind}
+          onLeave={() => setDriving(false)}
+        />
       )}
     </section>
   );

@@ -11,7 +11,9 @@ export function isSimulated(d: DrivePublic): boolean {
 
 /** Has the synthetic backseat driver label every frame; resolves with its pass, throws the server's reason. */
 export async function labelWithSyntheticDriver(driveId: number): Promise<{ id: number }> {
-  const r = await api.POST("/api/drives/{drive_id}/synthetic-labels", { params: { path: { drive_id: driveId } } });
+  const r = await api.POST("/api/drives/{drive_id}/synthetic-labels", {
+    params: { path: { drive_id: driveId } },
+  });
   if (!r.data) throw new Error(errorMessage(r.error, `HTTP ${r.response.status}`));
   return r.data;
 }

@@ -1,7 +1,15 @@
 import { useEffect, useRef, useState } from "preact/hooks";
 import type { components } from "../../api/schema";
 import { labelingApi } from "../../lib/labeling/client";
-import { getInputSettings, inputState, keyDown, keyUp, pollInput, releaseAll, setInputSettings } from "../../lib/labeling/input";
+import {
+  getInputSettings,
+  inputState,
+  keyDown,
+  keyUp,
+  pollInput,
+  releaseAll,
+  setInputSettings,
+} from "../../lib/labeling/input";
 import { DEFAULT_SETTINGS, type InputSettings, normalizeSettings } from "../../lib/labeling/mapping";
 import {
   changed,
@@ -36,7 +44,11 @@ declare global {
 }
 
 function isTyping(target: EventTarget | null): boolean {
-  return target instanceof HTMLInputElement || target instanceof HTMLSelectElement || target instanceof HTMLTextAreaElement;
+  return (
+    target instanceof HTMLInputElement ||
+    target instanceof HTMLSelectElement ||
+    target instanceof HTMLTextAreaElement
+  );
 }
 
 /**
@@ -122,7 +134,8 @@ export function DriveSim({ projectId, options, track, seed, kind: initialKind, o
     ws.onclose = (ev: CloseEvent) => {
       stateRef.current = "closed";
       setState("closed");
-      if (ev.code >= 4000) setError((prev) => prev ?? (ev.reason || `The server closed the drive (${ev.code}).`));
+      if (ev.code >= 4000)
+        setError((prev) => prev ?? (ev.reason || `The server closed the drive (${ev.code}).`));
     };
     return () => {
       ws.onclose = null;
@@ -163,15 +176,14 @@ export function DriveSim({ projectId, options, track, seed, kind: initialKind, o
     return () => cancelAnimationFrame(raf);
   }, []);
 
-  const togglePause = () => {
-    const s = stateRef.current;
-    if (s === "ready") send({ type: "start" });
-    else if (s === "running" || s === "countdown") send({ type: "pause" });
-    else if (s === "paused") send({ type: "resume" });
-  };
-
   // Keyboard: arrows steer (the labeling fallback), Space starts / pauses / resumes.
   useEffect(() => {
+    const togglePause = () => {
+      const s = stateRef.current;
+      if (s === "ready") send({ type: "start" });
+      else if (s === "running" || s === "countdown") send({ type: "pause" });
+      else if (s === "paused") send({ type: "resume" });
+    };
     const down = (e: KeyboardEvent) => {
       if (isTyping(e.target) || inputOpen || e.ctrlKey || e.metaKey || e.altKey) return;
       if (keyDown(e.key)) {
@@ -297,7 +309,12 @@ export function DriveSim({ projectId, options, track, seed, kind: initialKind, o
           </label>
           <label class="field">
             Name
-            <input value={name} maxLength={200} placeholder="(default: kind, track and seed)" onInput={(e) => setName((e.target as HTMLInputElement).value)} />
+            <input
+              value={name}
+              maxLength={200}
+              placeholder="(default: kind, track and seed)"
+              onInput={(e) => setName((e.target as HTMLInputElement).value)}
+            />
           </label>
           <button type="submit" class="button" disabled={!canSave}>
             {state === "saving" ? "Saving…" : "Save drive"}
@@ -306,7 +323,8 @@ export function DriveSim({ projectId, options, track, seed, kind: initialKind, o
         </form>
         {saved && (
           <p role="status" aria-label="Saved drive">
-            Saved as drive #{saved.id} “{saved.name}” ({saved.n_frames} frames). <Link href={`/label/${saved.id}`}>Label it</Link>
+            Saved as drive #{saved.id} “{saved.name}” ({saved.n_frames} frames).{" "}
+            <Link href={`/label/${saved.id}`}>Label it</Link>
           </p>
         )}
         {error && (
@@ -315,10 +333,16 @@ export function DriveSim({ projectId, options, track, seed, kind: initialKind, o
           </p>
         )}
         <p class="muted">
-          Steer with the gamepad (full stick = full lock) or hold ← →. Space: start, pause, resume. Track {track}, seed {seed}.
+          Steer with the gamepad (full stick = full lock) or hold ← →. Space: start, pause, resume. Track{" "}
+          {track}, seed {seed}.
         </p>
       </div>
-      <InputSettingsDialog open={inputOpen} settings={settings} onClose={() => setInputOpen(false)} onSave={saveSettings} />
+      <InputSettingsDialog
+        open={inputOpen}
+        settings={settings}
+        onClose={() => setInputOpen(false)}
+        onSave={saveSettings}
+      />
     </section>
   );
 }

@@ -12,7 +12,9 @@ function frame(header: object, jpeg: number[]): ArrayBuffer {
 
 describe("parseFrame", () => {
   it("splits the header from the JPEG", () => {
-    const { header, jpeg } = parseFrame(frame({ k: 7, t: 0.35, theta: -0.2, lateral: 0.1, wheels_off: 0, ack: 3 }, [0xff, 0xd8, 1]));
+    const { header, jpeg } = parseFrame(
+      frame({ k: 7, t: 0.35, theta: -0.2, lateral: 0.1, wheels_off: 0, ack: 3 }, [0xff, 0xd8, 1]),
+    );
     expect(header.k).toBe(7);
     expect(header.ack).toBe(3);
     expect(Array.from(jpeg)).toEqual([0xff, 0xd8, 1]);
@@ -21,8 +23,12 @@ describe("parseFrame", () => {
 
 describe("driveUrl", () => {
   it("follows the page's scheme", () => {
-    expect(driveUrl({ protocol: "https:", host: "h:1" }, 4, "easy", 9)).toBe("wss://h:1/api/projects/4/sim-drive?track=easy&seed=9");
-    expect(driveUrl({ protocol: "http:", host: "h" }, 4, "hard", 0)).toBe("ws://h/api/projects/4/sim-drive?track=hard&seed=0");
+    expect(driveUrl({ protocol: "https:", host: "h:1" }, 4, "easy", 9)).toBe(
+      "wss://h:1/api/projects/4/sim-drive?track=easy&seed=9",
+    );
+    expect(driveUrl({ protocol: "http:", host: "h" }, 4, "hard", 0)).toBe(
+      "ws://h/api/projects/4/sim-drive?track=hard&seed=0",
+    );
   });
 });
 

@@ -2,7 +2,8 @@
 // protocol and why the server runs the simulator): pure functions and a small client over
 // any WebSocket-like object, so the rules are testable without a browser.
 
-export type DriveState = "connecting" | "ready" | "countdown" | "running" | "paused" | "ended" | "saving" | "saved" | "closed";
+export type DriveState =
+  "connecting" | "ready" | "countdown" | "running" | "paused" | "ended" | "saving" | "saved" | "closed";
 
 export interface FrameHeader {
   /** The simulator step this frame shows (it becomes frame k of the drive once driven on). */
@@ -57,7 +58,12 @@ export function parseFrame(data: ArrayBuffer): { header: FrameHeader; jpeg: Uint
 }
 
 /** The socket's URL for this page's origin (ws: or wss: as the page). */
-export function driveUrl(loc: { protocol: string; host: string }, projectId: number, track: string, seed: number): string {
+export function driveUrl(
+  loc: { protocol: string; host: string },
+  projectId: number,
+  track: string,
+  seed: number,
+): string {
   const scheme = loc.protocol === "https:" ? "wss" : "ws";
   const q = new URLSearchParams({ track, seed: String(seed) });
   return `${scheme}://${loc.host}/api/projects/${projectId}/sim-drive?${q.toString()}`;
