@@ -184,3 +184,8 @@ def test_who_may_drive(admin, login, client, db):
     assert code == 4422 and err["details"][0]["field"] == "query.seed"
     # a page on another site cannot drive with the admin's cookie
     assert _close_code(admin, url, headers={"Origin": "https://evil.example"})[0] == 4403
+    # a script drives with an API token (the same credential check as every route)
+    token = admin.post("/api/tokens", json={"name": "bench"}).json()["token"]
+    with client.websocket_connect(url, headers={"Authorization": f"Bearer {token}"}) as ws:
+        assert Socket(ws).next()["type"] == "hello"
+    assert _close_code(client, url, headers={"Authorization": "Bearer nope"})[0] == 4401

@@ -92,22 +92,21 @@ def drive_options(user: CurrentUser) -> DriveSimOptions:
 
 
 def _socket_user(ws: WebSocket, db: Session) -> User:
-    """The caller, by API token or by the browser's session cookie. A browser sends no CSRF
-    header on a WebSocket, so the Origin must be this server (cross-site WebSocket hijacking)."""
+    """The caller, by API token or by the browser's session cookie (the one credential check,
+    ``users.user_for_credentials``). A browser sends no CSRF header on a WebSocket, so the
+    Origin must be this server instead (cross-site WebSocket hijacking)."""
     origin = ws.headers.get("origin")
     if origin is not None and urlsplit(origin).netloc != ws.headers.get("host", ""):
         raise ApiError(403, "forbidden", f"origin {origin} is not this server")
     auth = ws.headers.get("authorization", "")
-    if auth.lower().startswith("bearer "):
-        user = users.user_for_api_token(db, auth[7:].strip())
-        if user is None:
-            raise ApiError(401, "unauthorized", "invalid, expired or revoked API token")
-        return user
-    cookie = ws.cookies.get(SESSION_COOKIE)
-    session = users.session_for(db, cookie) if cookie else None
-    if session is None:
-        raise ApiError(401, "unauthorized", "log in or send an API token")
-    return session.user
+    user, _ = users.user_for_credentials(
+        db,
+        bearer=auth[7:].strip() if auth.lower().startswith("bearer ") else None,
+        session_cookie=ws.cookies.get(SESSION_COOKIE),
+        csrf_header=None,
+        settings=ws.app.state.settings,
+    )
+    return user
 
 
 def _int_param(ws: WebSocket, name: str, default: int) -> int:
