@@ -49,6 +49,7 @@ class UserPublic(Public):
         False,
         description="an account made for imported labels: nobody can log in as it until it gets a password",
     )
+    synthetic: bool = Field(False, description="the synthetic backseat driver's account, not a person")
 
 
 class UsersPublic(BaseModel):
@@ -633,6 +634,7 @@ class QueueItem(BaseModel):
         None, description="the review of the latest completed pass"
     )
     review_comment: str = ""
+    synthetic_labels: bool = Field(False, description="the synthetic backseat driver has labeled the drive")
 
 
 class QueuePublic(BaseModel):
@@ -728,6 +730,10 @@ class LabelSelection(BaseModel):
 class DatasetCreate(BaseModel):
     name: str = Field(min_length=1, max_length=100)
     drive_ids: list[int] | None = Field(None, description="default: every labeled drive of the project")
+    rounds: list[int] | None = Field(
+        None,
+        description="only drives of these rounds (0: demonstrations and imports; k: rollouts); default: all",
+    )
     feedback_setting: str = "default"
     feedback_version: int | None = Field(None, description="default: the latest version")
     fps: float | None = Field(2.0, description="training sampling rate; null keeps every labeled frame")

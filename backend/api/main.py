@@ -8,6 +8,7 @@ from backend.api.routes import (
     auth,
     dashboard,
     datasets,
+    drive_sim,
     drives,
     evaluations,
     export,
@@ -21,6 +22,8 @@ from backend.api.routes import (
     members,
     models,
     projects,
+    rollouts,
+    synthetic,
     tokens,
     training_options,
     users,
@@ -80,6 +83,9 @@ for module in (
     me_settings,
     dashboard,
     assignments,
+    drive_sim,
+    synthetic,
+    rollouts,
 ):
     _declare_shared_errors(module.router)
     api_router.include_router(module.router)

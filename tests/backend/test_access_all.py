@@ -166,6 +166,13 @@ def all_cases(
         ("GET", f"/api/evaluations/{o['ev']}", None, READ_O),
         ("GET", f"/api/evaluations/{p['ev']}/trials/0/video", None, READ_P),
         ("GET", f"/api/evaluations/{o['ev']}/trials/0/video", None, READ_O),
+        # rollouts sent to labeling: project admins (they add drives)
+        (
+            "POST",
+            f"/api/evaluations/{p['ev']}/rollouts",
+            {"json": {"trials": 1, "max_minutes": 1}},
+            {"admin": OK, "annotator": 403, "viewer": 403, "outsider": 404, "anonymous": 401},
+        ),
         # dashboard
         ("GET", "/api/leaderboard", None, ANYONE),
         ("GET", f"/api/leaderboard?project_id={pid}", None, READ_P),
@@ -182,6 +189,15 @@ def all_cases(
             f"/api/projects/{pid}/assignments",
             {"json": {"drive_ids": [did], "user_ids": [ids["ann"]], "k": 1}},
             ADMIN | {"outsider": 404},
+        ),
+        # the Drive page's choices (driving itself is a WebSocket: tests/backend/test_drive_sim.py)
+        ("GET", "/api/sim-drive/options", None, ANYONE),
+        # the synthetic backseat driver: project admins; this drive has no track (422)
+        (
+            "POST",
+            f"/api/drives/{did}/synthetic-labels",
+            None,
+            {"admin": 422, "annotator": 403, "viewer": 403, "outsider": 404, "anonymous": 401},
         ),
         # last: it ends every session
         ("POST", "/api/auth/logout", None, ANYONE),

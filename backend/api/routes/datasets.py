@@ -45,6 +45,7 @@ def create_dataset(
         fps=body.fps,
         split=body.split.model_dump(),
         labels=LabelFilter(annotator_ids=body.labels.annotator_ids, review=body.labels.review),
+        rounds=body.rounds,
     )
     db.commit()
     return DatasetPublic.model_validate(snap)

@@ -43,6 +43,7 @@ from backend.schemas import (
 from backend.services import access
 from backend.services import labels as label_service
 from backend.services.labels import as_dict
+from backend.services.synthetic import SOURCE as SYNTHETIC
 
 router = APIRouter(tags=["labels"])
 
@@ -189,6 +190,13 @@ def my_queue(db: SessionDep, user: CurrentUser) -> QueuePublic:
         .order_by(LabelingPass.completed_at, LabelingPass.id)
     ):
         latest[lp.drive_id] = lp
+    synthetic = set(
+        db.scalars(
+            select(LabelingPass.drive_id).where(
+                LabelingPass.source == SYNTHETIC, LabelingPass.drive_id.in_(ids or [-1])
+            )
+        )
+    )
     items = []
     for d, at in rows:
         if access.project_role(db, user, d.project_id) not in (Role.annotator, Role.admin):
@@ -204,6 +212,7 @@ def my_queue(db: SessionDep, user: CurrentUser) -> QueuePublic:
                 assigned_at=at,
                 review_status=last.review_status if last else None,  # type: ignore[arg-type]
                 review_comment=last.review_comment if last else "",
+                synthetic_labels=d.id in synthetic,
             )
         )
     return QueuePublic(items=items)

@@ -467,6 +467,28 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/drives/{drive_id}/synthetic-labels": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Label With Synthetic Driver
+         * @description Admins: have the synthetic backseat driver label every frame of a drive recorded in
+         *     the built-in simulator (422 for any other drive: it needs the track); stored as a pass
+         *     of its own account, marked synthetic. 409 if it has labeled the drive already.
+         */
+        post: operations["synthetic-label_with_synthetic_driver"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/drives/{drive_id}/thumbnails": {
         parameters: {
             query?: never;
@@ -498,6 +520,29 @@ export interface paths {
         get: operations["evaluations-read_evaluation"];
         put?: never;
         post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/evaluations/{evaluation_id}/rollouts": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Send To Labeling
+         * @description Project admins: an eval worker drives the evaluation's first ``trials`` trials again and
+         *     saves them as drives of the project (frames from the simulator's camera, θ the policy's
+         *     steering, provenance in the meta), within ``max_minutes`` in all; they then appear in the
+         *     drive list to assign. Idempotent per (evaluation, trial, round).
+         */
+        post: operations["rollouts-send_to_labeling"];
         delete?: never;
         options?: never;
         head?: never;
@@ -1170,6 +1215,26 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/sim-drive/options": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Drive Options
+         * @description What the Drive page offers: tracks, the kinds a recording is tagged with, the rate.
+         */
+        get: operations["drive_sim-drive_options"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/tokens": {
         parameters: {
             query?: never;
@@ -1324,6 +1389,12 @@ export interface components {
             params: {
                 [key: string]: unknown;
             };
+            /**
+             * Synthetic
+             * @description those annotators that are the synthetic backseat driver
+             * @default []
+             */
+            synthetic: string[];
             timeline: components["schemas"]["AgreementTimeline"];
         };
         /** AgreementTimeline */
@@ -1387,6 +1458,12 @@ export interface components {
              * @description sittings: label batches less than 30 min apart, over any passes and drives
              */
             sessions: number;
+            /**
+             * Synthetic
+             * @description the synthetic backseat driver, not a person
+             * @default false
+             */
+            synthetic: boolean;
             /** User Id */
             user_id: number;
             /** Username */
@@ -1710,6 +1787,11 @@ export interface components {
             labels?: components["schemas"]["LabelSelection"];
             /** Name */
             name: string;
+            /**
+             * Rounds
+             * @description only drives of these rounds (0: demonstrations and imports; k: rollouts); default: all
+             */
+            rounds?: number[] | null;
             split?: components["schemas"]["SplitParams"];
         };
         /** DatasetPublic */
@@ -1764,6 +1846,12 @@ export interface components {
             fraction: number;
             /** Labeled Frames */
             labeled_frames: number;
+            /**
+             * Synthetic
+             * @description the synthetic backseat driver, not a person
+             * @default false
+             */
+            synthetic: boolean;
             /** User Id */
             user_id: number;
             /** Username */
@@ -1915,6 +2003,13 @@ export interface components {
              */
             theta_max_deg?: number | null;
         };
+        /** DriveKind */
+        DriveKind: {
+            /** Id */
+            id: string;
+            /** Label */
+            label: string;
+        };
         /** DriveProgress */
         DriveProgress: {
             /** Annotators */
@@ -1973,6 +2068,33 @@ export interface components {
             source_format: string;
             /** Theta Max Deg */
             theta_max_deg: number;
+        };
+        /** DriveSimOptions */
+        DriveSimOptions: {
+            /** Countdown S */
+            countdown_s: number;
+            /**
+             * Fps
+             * @description simulator steps (and frames) per second
+             */
+            fps: number;
+            /**
+             * Kinds
+             * @description the paper's kinds of demonstration a recording is tagged with
+             */
+            kinds: components["schemas"]["DriveKind"][];
+            /**
+             * Max Seconds
+             * @description a recording ends by itself after this long
+             */
+            max_seconds: number;
+            /**
+             * Theta Max Deg
+             * @description the simulated car's steering lock: steering 1.0
+             */
+            theta_max_deg: number;
+            /** Tracks */
+            tracks: string[];
         };
         /** DrivesPublic */
         DrivesPublic: {
@@ -2694,6 +2816,12 @@ export interface components {
              * Format: date-time
              */
             start: string;
+            /**
+             * Synthetic
+             * @description labels by the synthetic backseat driver
+             * @default false
+             */
+            synthetic: boolean;
             /** User Id */
             user_id: number;
             /** Username */
@@ -2955,6 +3083,12 @@ export interface components {
              * @description the review of the latest completed pass
              */
             review_status?: ("approved" | "rejected") | null;
+            /**
+             * Synthetic Labels
+             * @description the synthetic backseat driver has labeled the drive
+             * @default false
+             */
+            synthetic_labels: boolean;
         };
         /** QueuePublic */
         QueuePublic: {
@@ -3018,6 +3152,38 @@ export interface components {
          * @enum {string}
          */
         Role: "admin" | "annotator" | "viewer";
+        /** RolloutsCreate */
+        RolloutsCreate: {
+            /**
+             * Max Minutes
+             * @description drive time of all of them together, at most
+             * @default 5
+             */
+            max_minutes: number;
+            /**
+             * Round
+             * @description the round these rollouts belong to (round 0: demonstrations)
+             * @default 1
+             */
+            round: number;
+            /**
+             * Trials
+             * @description the evaluation's first this many trials
+             * @default 2
+             */
+            trials: number;
+        };
+        /** RolloutsQueued */
+        RolloutsQueued: {
+            /** Evaluation Id */
+            evaluation_id: number;
+            /** Max Minutes */
+            max_minutes: number;
+            /** Round */
+            round: number;
+            /** Trials */
+            trials: number;
+        };
         /** SplitParams */
         SplitParams: {
             /**
@@ -3339,6 +3505,12 @@ export interface components {
             /** Is Active */
             is_active: boolean;
             role: components["schemas"]["Role"];
+            /**
+             * Synthetic
+             * @description the synthetic backseat driver's account, not a person
+             * @default false
+             */
+            synthetic: boolean;
             /** Username */
             username: string;
         };
@@ -5354,6 +5526,82 @@ export interface operations {
             };
         };
     };
+    "synthetic-label_with_synthetic_driver": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                drive_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["PassPublic"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
     "frames-get_thumbnails": {
         parameters: {
             query?: never;
@@ -5476,6 +5724,104 @@ export interface operations {
             };
             /** @description not found */
             404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
+    "rollouts-send_to_labeling": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                evaluation_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["RolloutsCreate"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            202: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["RolloutsQueued"];
+                };
+            };
+            /** @description the body cannot be parsed (e.g. malformed multipart data) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the body is over this route's size limit (BACKSEAT_MAX_BODY_BYTES, or BACKSEAT_MAX_UPLOAD_BYTES for routes that take files); checked before it is read */
+            413: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -8688,6 +9034,71 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["TeamPublic"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
+    "drive_sim-drive_options": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["DriveSimOptions"];
                 };
             };
             /** @description not logged in */

@@ -17,6 +17,8 @@ export interface QueueItem {
   completed: boolean;
   reviewStatus: "approved" | "rejected" | null;
   reviewComment: string;
+  /** The synthetic backseat driver has labeled the drive too. */
+  syntheticLabels: boolean;
 }
 
 export interface DriveInfo {

@@ -52,6 +52,7 @@ export const labelingApi: LabelingApi & {
       completed: item.completed,
       reviewStatus: item.review_status ?? null,
       reviewComment: item.review_comment ?? "",
+      syntheticLabels: item.synthetic_labels ?? false,
     }));
   },
 
