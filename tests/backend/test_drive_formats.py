@@ -12,9 +12,9 @@ import sys
 
 import typer
 
-from backend.importers.registry import served
 from backend.cli.drives import app as drives_cli
 from backend.cli.drives import cli_name
+from backend.importers.registry import served
 from backseat.formats import FORMAT_NAMES, FORMATS, OPTION_NAMES
 from tests.conftest import ROOT
 

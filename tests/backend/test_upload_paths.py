@@ -16,8 +16,8 @@ import pytest
 from sqlalchemy import func, select
 from typer.testing import CliRunner
 
-from backend.models import Drive
 from backend.cli.drives import app as drives_cli
+from backend.models import Drive
 from backseat.formats import FORMATS
 from tests.backend.drive_helpers import core_drive, jpeg, video_files
 
