@@ -61,7 +61,7 @@ def _declare_shared_errors(router: APIRouter) -> None:
         codes = dict(_ALWAYS)
         if route.body_field is not None:
             codes |= _BODY_ERRORS
-        if route.methods & {"POST", "PUT", "PATCH", "DELETE"}:
+        if (route.methods or set()) & {"POST", "PUT", "PATCH", "DELETE"}:
             codes |= _UNSAFE_ERRORS
         for code, text in codes.items():
             route.responses.setdefault(code, {"model": ErrorResponse, "description": text})

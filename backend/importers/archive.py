@@ -82,7 +82,7 @@ def safe_extract(
     return root
 
 
-def _unzip(archive: Path, root: Path, name: str, check, report: Progress) -> None:  # type: ignore[no-untyped-def]
+def _unzip(archive: Path, root: Path, name: str, check, report: Progress) -> None:
     with zipfile.ZipFile(archive) as zf:
         infos = zf.infolist()
         check(len(infos), 0)
@@ -108,7 +108,7 @@ def _unzip(archive: Path, root: Path, name: str, check, report: Progress) -> Non
         tick.finish()
 
 
-def _untar(archive: Path, root: Path, name: str, check, report: Progress) -> None:  # type: ignore[no-untyped-def]
+def _untar(archive: Path, root: Path, name: str, check, report: Progress) -> None:
     with tarfile.open(archive) as tf:
         members = tf.getmembers()
         check(len(members), 0)

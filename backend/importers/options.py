@@ -30,7 +30,7 @@ def _choices_validator(name: str, choices: tuple[Any, ...]) -> Any:
 def _build() -> type[BaseModel]:
     fields: dict[str, Any] = {
         "format": (
-            Literal[FORMAT_NAMES],  # type: ignore[valid-type]
+            Literal[FORMAT_NAMES],
             Field(DEFAULT_FORMAT, description="the drive's format (GET /api/drive-formats lists them)"),
         ),
         "name": (str, Field("", max_length=200, description="the drive's name (empty: from the source)")),

@@ -123,7 +123,7 @@ def build_chunks(drive_dir: Path, n: int, progress: Progress | None = None) -> d
     index = {"chunk_frames": CHUNK_FRAMES, "n_frames": n, "chunks": chunks}
     (out / "index.json").write_text(json.dumps(index))
     # thumbnail strip: every `every`-th frame, THUMB_WIDTH wide
-    thumbs = []
+    thumbs: list[np.ndarray] = []
     for i in range(0, n, every):
         img = cv2.imread(str(frames / f"{i:06d}.jpg"), cv2.IMREAD_COLOR)
         assert img is not None  # validated at import

@@ -113,7 +113,7 @@ class Attempt:
             row.blocked_until = self.now + timedelta(seconds=wait)
 
 
-def _insert_missing(db: Session, key: str, now: datetime):  # type: ignore[no-untyped-def]
+def _insert_missing(db: Session, key: str, now: datetime):
     dialect = postgresql if db.get_bind().dialect.name == "postgresql" else sqlite
     return (
         dialect.insert(LoginThrottle)

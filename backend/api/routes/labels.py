@@ -210,7 +210,7 @@ def my_queue(db: SessionDep, user: CurrentUser) -> QueuePublic:
                 fraction=n / d.n_frames if d.n_frames else 0.0,
                 completed=last is not None and last.review_status != "rejected",
                 assigned_at=at,
-                review_status=last.review_status if last else None,  # type: ignore[arg-type]
+                review_status=last.review_status if last else None,
                 review_comment=last.review_comment if last else "",
                 synthetic_labels=d.id in synthetic,
             )
@@ -280,7 +280,7 @@ def list_reviews(
                 username=u,
                 labeled_frames=lp.labeled_frames,
                 completed_at=lp.completed_at,
-                review_status=lp.review_status,  # type: ignore[arg-type]
+                review_status=lp.review_status,
                 review_comment=lp.review_comment,
                 reviewed_at=lp.reviewed_at,
             )

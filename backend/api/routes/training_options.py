@@ -42,7 +42,7 @@ def _fields() -> list[TrainingFieldPublic]:
             TrainingFieldPublic(
                 name=f.name,
                 description=f.metadata["doc"],
-                kind=_kind(ann),  # type: ignore[arg-type]
+                kind=_kind(ann),
                 default=default,
                 optional="None" in ann,
                 minimum=f.metadata.get("ge"),
