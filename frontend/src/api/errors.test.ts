@@ -8,6 +8,8 @@ describe("error texts", () => {
       expect(errorMessage(new TypeError(raw))).toBe("no connection to the server");
     }
     expect(readableError(new Error("chunk 3: HTTP 503"))).toBe("chunk 3: HTTP 503");
-    expect(errorMessage({ error: { code: "x", message: "body.name: too long", details: [] } })).toBe("body.name: too long");
+    expect(errorMessage({ error: { code: "x", message: "body.name: too long", details: [] } })).toBe(
+      "body.name: too long",
+    );
   });
 });

@@ -14,7 +14,8 @@ export function errorCode(body: unknown): string | null {
 }
 
 /** The browser's words for a request that got no answer, in every engine. */
-const NETWORK = /^(Failed to fetch|NetworkError when attempting to fetch resource\.?|Load failed|Network request failed)$/i;
+const NETWORK =
+  /^(Failed to fetch|NetworkError when attempting to fetch resource\.?|Load failed|Network request failed)$/i;
 
 /** "no connection to the server" for a fetch that got no answer (the browser's raw "Failed to fetch"), else the message. */
 export function readableError(e: unknown): string {

@@ -48,7 +48,10 @@ describe("auth middleware", () => {
   });
 
   it("reports a lost session on 401 and on a refused CSRF token", async () => {
-    for (const [status, code] of [[401, "unauthorized"], [403, "csrf_failed"]] as const) {
+    for (const [status, code] of [
+      [401, "unauthorized"],
+      [403, "csrf_failed"],
+    ] as const) {
       const { client, onSessionLost } = clientWith(status, "", code);
       await client.GET("/api/auth/me");
       expect(onSessionLost).toHaveBeenCalledTimes(1);
@@ -83,7 +86,9 @@ describe("auth middleware", () => {
 
   it("leaves a wrong-password 401 from the login endpoint to the form", async () => {
     const { client, onSessionLost } = clientWith(401);
-    const { error, response } = await client.POST("/api/auth/login", { body: { username: "u", password: "p" } });
+    const { error, response } = await client.POST("/api/auth/login", {
+      body: { username: "u", password: "p" },
+    });
     expect(response.status).toBe(401);
     expect((error as unknown as ApiError).error.message).toBe("m");
     expect(onSessionLost).not.toHaveBeenCalled();

@@ -9,9 +9,7 @@ import { CSRF_COOKIE, readCookie } from "../api/middleware";
 import { navigate } from "../router";
 
 export type SessionState =
-  | { status: "loading" }
-  | { status: "anonymous" }
-  | { status: "authenticated"; user: UserPublic };
+  { status: "loading" } | { status: "anonymous" } | { status: "authenticated"; user: UserPublic };
 
 export interface Session {
   state: SessionState;

@@ -6,7 +6,12 @@ import { useLoad } from "./useLoad";
 export type Project = components["schemas"]["ProjectPublic"];
 
 /** The project the page shows: ?project=<id>, else the first the user can see. */
-export function useProject(): { projects: Project[]; project: Project | null; error: string | null; loading: boolean } {
+export function useProject(): {
+  projects: Project[];
+  project: Project | null;
+  error: string | null;
+  loading: boolean;
+} {
   const { query } = useLocation();
   const { data, error, loading } = useLoad(() => api.GET("/api/projects"), []);
   const projects = data?.items ?? [];

@@ -39,7 +39,11 @@ export interface SessionLike {
 }
 
 /** Labeled minutes per annotator per day: the "sessions over time" chart's series. */
-export function minutesPerDay(sessions: SessionLike[]): { days: string[]; users: string[]; minutes: number[][] } {
+export function minutesPerDay(sessions: SessionLike[]): {
+  days: string[];
+  users: string[];
+  minutes: number[][];
+} {
   const days = dayRange(sessions.map((s) => new Date(s.start)));
   const users = [...new Set(sessions.map((s) => s.username))].sort();
   const minutes = users.map(() => days.map(() => 0));
@@ -69,7 +73,8 @@ export function curveSeries(rows: MetricRow[], keys: { key: string; kind: "step"
       const v = r.metrics[key];
       const i = index.get(r.step);
       const line = series[k];
-      if (r.kind === kind && typeof v === "number" && Number.isFinite(v) && i !== undefined && line) line[i] = v;
+      if (r.kind === kind && typeof v === "number" && Number.isFinite(v) && i !== undefined && line)
+        line[i] = v;
     });
   }
   return { steps, series };

@@ -30,17 +30,36 @@ export function Admin() {
       <header class="page-header">
         <h1 id="page-title">Admin</h1>
         <ProjectPicker projects={projects} project={project} />
-        <form onSubmit={createProject} class="field--inline field" aria-label="New project" style={{ marginLeft: "auto" }}>
-          <input value={name} placeholder="new project name" required aria-label="New project name" onInput={(e) => setName((e.target as HTMLInputElement).value)} />
+        <form
+          onSubmit={createProject}
+          class="field--inline field"
+          aria-label="New project"
+          style={{ marginLeft: "auto" }}
+        >
+          <input
+            value={name}
+            placeholder="new project name"
+            required
+            aria-label="New project name"
+            onInput={(e) => setName((e.target as HTMLInputElement).value)}
+          />
           <button type="submit" class="button button--small">
             Create project
           </button>
-          {failure && <span role="alert" class="error">{failure}</span>}
+          {failure && (
+            <span role="alert" class="error">
+              {failure}
+            </span>
+          )}
         </form>
       </header>
       <div class="grid-2">
         <Users users={users} />
-        {project ? <Members projectId={project.id} users={users.data?.items ?? []} /> : <p class="empty">Create a project first.</p>}
+        {project ? (
+          <Members projectId={project.id} users={users.data?.items ?? []} />
+        ) : (
+          <p class="empty">Create a project first.</p>
+        )}
       </div>
       <div class="section">
         <Tokens />

@@ -14,7 +14,11 @@ import { SyntheticBadge } from "../components/Drives/synthetic";
 export function Dashboard() {
   const { projects, project, error: pErr, loading: pLoading } = useProject();
   const { query } = useLocation();
-  const { data: team, error, loading } = useLoad(
+  const {
+    data: team,
+    error,
+    loading,
+  } = useLoad(
     async () =>
       project
         ? api.GET("/api/projects/{project_id}/team", { params: { path: { project_id: project.id } } })
@@ -56,7 +60,9 @@ export function Dashboard() {
       <header class="page-header">
         <h1 id="page-title">Team</h1>
         <ProjectPicker projects={projects} project={project} />
-        <p class="lede">Labeling progress per annotator and drive, and how well annotators agree on the drives they share.</p>
+        <p class="lede">
+          Labeling progress per annotator and drive, and how well annotators agree on the drives they share.
+        </p>
       </header>
       <Status loading={(pLoading || loading) && !team} error={pErr ?? error} />
       {!pLoading && !project && <p class="empty">No project yet. An admin creates one under Admin.</p>}
@@ -72,7 +78,11 @@ export function Dashboard() {
           <div class="grid-2 section">
             <ChartCard title="Labeled minutes per annotator">
               <HBarList
-                items={team.annotators.map((a) => ({ label: a.username, value: a.labeled_minutes, color: colorOf(a.username) }))}
+                items={team.annotators.map((a) => ({
+                  label: a.username,
+                  value: a.labeled_minutes,
+                  color: colorOf(a.username),
+                }))}
                 unit="min"
                 label="Labeled minutes per annotator"
               />
@@ -101,14 +111,26 @@ export function Dashboard() {
                 <thead>
                   <tr>
                     <th scope="col">Annotator</th>
-                    <th scope="col" class="num">Labeled minutes</th>
-                    <th scope="col" class="num">Frames</th>
-                    <th scope="col" class="num">Drives done / assigned</th>
-                    <th scope="col" class="num">Drives labeled</th>
+                    <th scope="col" class="num">
+                      Labeled minutes
+                    </th>
+                    <th scope="col" class="num">
+                      Frames
+                    </th>
+                    <th scope="col" class="num">
+                      Drives done / assigned
+                    </th>
+                    <th scope="col" class="num">
+                      Drives labeled
+                    </th>
                     <th scope="col" class="num" title="Labeling passes with stored corrections">
                       Passes
                     </th>
-                    <th scope="col" class="num" title="Sittings: batches less than 30 min apart, over any passes and drives">
+                    <th
+                      scope="col"
+                      class="num"
+                      title="Sittings: batches less than 30 min apart, over any passes and drives"
+                    >
                       Sessions
                     </th>
                     <th scope="col">Last active</th>
@@ -150,9 +172,13 @@ export function Dashboard() {
                 <thead>
                   <tr>
                     <th scope="col">Drive</th>
-                    <th scope="col" class="num">Length</th>
+                    <th scope="col" class="num">
+                      Length
+                    </th>
                     <th scope="col">Coverage</th>
-                    <th scope="col" class="num">Annotators</th>
+                    <th scope="col" class="num">
+                      Annotators
+                    </th>
                     <th scope="col">Who</th>
                     <th scope="col" class="actions" />
                   </tr>
@@ -169,10 +195,19 @@ export function Dashboard() {
                         {pct(d.coverage)}
                       </td>
                       <td class="num">{d.n_annotators}</td>
-                      <td class="muted">{d.annotators.map((a) => `${a.username}${a.synthetic ? " (synthetic)" : ""} ${pct(a.fraction)}`).join(", ") || "–"}</td>
+                      <td class="muted">
+                        {d.annotators
+                          .map((a) => `${a.username}${a.synthetic ? " (synthetic)" : ""} ${pct(a.fraction)}`)
+                          .join(", ") || "–"}
+                      </td>
                       <td class="actions">
                         {d.n_annotators >= 2 && (
-                          <button type="button" class="button button--quiet button--small" onClick={() => pick(d.drive_id)} aria-label={`Agreement on ${d.name}`}>
+                          <button
+                            type="button"
+                            class="button button--quiet button--small"
+                            onClick={() => pick(d.drive_id)}
+                            aria-label={`Agreement on ${d.name}`}
+                          >
                             Agreement
                           </button>
                         )}

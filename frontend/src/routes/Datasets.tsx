@@ -25,7 +25,9 @@ export function Datasets() {
   const hist = useLoad(
     async () =>
       selected
-        ? api.GET("/api/datasets/{dataset_id}/histogram", { params: { path: { dataset_id: selected }, query: { bins: 40 } } })
+        ? api.GET("/api/datasets/{dataset_id}/histogram", {
+            params: { path: { dataset_id: selected }, query: { bins: 40 } },
+          })
         : { data: undefined, error: undefined },
     [selected],
   );
@@ -41,7 +43,10 @@ export function Datasets() {
       <header class="page-header">
         <h1 id="page-title">Datasets</h1>
         <ProjectPicker projects={projects} project={project} />
-        <p class="lede">Snapshots of drives and feedback parameters: immutable, so every model names exactly what it learned from.</p>
+        <p class="lede">
+          Snapshots of drives and feedback parameters: immutable, so every model names exactly what it learned
+          from.
+        </p>
       </header>
       <Status loading={pLoading} error={pErr} />
       {project && (
@@ -63,9 +68,15 @@ export function Datasets() {
                 <thead>
                   <tr>
                     <th scope="col">Name</th>
-                    <th scope="col" class="num">Frames</th>
-                    <th scope="col" class="num">Drives</th>
-                    <th scope="col" class="num">Normalizer</th>
+                    <th scope="col" class="num">
+                      Frames
+                    </th>
+                    <th scope="col" class="num">
+                      Drives
+                    </th>
+                    <th scope="col" class="num">
+                      Normalizer
+                    </th>
                     <th scope="col">Labels</th>
                     <th scope="col">Status</th>
                     <th scope="col" class="actions" />
@@ -80,11 +91,17 @@ export function Datasets() {
                         </button>
                       </th>
                       <td class="num">{d.n_frames.toLocaleString()}</td>
-                      <td class="num">{Array.isArray(d.params.drive_ids) ? d.params.drive_ids.length : "–"}</td>
+                      <td class="num">
+                        {Array.isArray(d.params.drive_ids) ? d.params.drive_ids.length : "–"}
+                      </td>
                       <td class="num">{d.normalizer_deg ? `${num(d.normalizer_deg, 1)}°` : "–"}</td>
                       <td>{labelsText(d.params)}</td>
                       <td>
-                        <span class={`badge badge--${d.status === "ready" ? "succeeded" : d.status === "failed" ? "failed" : "queued"}`}>{d.status}</span>
+                        <span
+                          class={`badge badge--${d.status === "ready" ? "succeeded" : d.status === "failed" ? "failed" : "queued"}`}
+                        >
+                          {d.status}
+                        </span>
                       </td>
                       <td class="actions">
                         {d.status === "ready" && (
@@ -106,7 +123,9 @@ export function Datasets() {
               </table>
             </div>
             <div>
-              {hist.data && current && <FeedbackSummary hist={hist.data} title={`Feedback in “${current.name}”`} />}
+              {hist.data && current && (
+                <FeedbackSummary hist={hist.data} title={`Feedback in “${current.name}”`} />
+              )}
               <Status loading={hist.loading && !!selected && !hist.data} error={hist.error} />
             </div>
           </div>

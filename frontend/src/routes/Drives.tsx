@@ -28,9 +28,13 @@ export function Drives() {
       <Status loading={loading} error={error} />
       {!loading && !project && <p class="empty">Create a project on the Admin page first.</p>}
       {/* Only admins may upload or assign (the API refuses the others): not offered to them either. */}
-      {project && admin && <UploadForm key={project.id} projectId={project.id} onUploaded={() => void list.reload()} />}
+      {project && admin && (
+        <UploadForm key={project.id} projectId={project.id} onUploaded={() => void list.reload()} />
+      )}
       {project && <DriveList list={list} canRestore={admin} />}
-      {project && admin && <BulkAssign key={project.id} projectId={project.id} drives={list.data?.items ?? []} />}
+      {project && admin && (
+        <BulkAssign key={project.id} projectId={project.id} drives={list.data?.items ?? []} />
+      )}
     </section>
   );
 }

@@ -30,13 +30,16 @@ export function Jobs() {
       <header class="page-header">
         <h1 id="page-title">Jobs</h1>
         <ProjectPicker projects={projects} project={project} />
-        <p class="lede">Queue training on a snapshot; each job is evaluated in the simulator when it succeeds.</p>
+        <p class="lede">
+          Queue training on a snapshot; each job is evaluated in the simulator when it succeeds.
+        </p>
       </header>
       {detail && <JobDetail jobId={detail} onStatus={reloadJobs} />}
       {datasets.data && !datasets.data.items.some((d) => d.status === "ready") && (
         <p class="notice" role="note">
-          No dataset snapshot is ready in this project yet: training needs one. <Link href="/datasets">Make a snapshot first</Link> (label some
-          drives first), then come back; the smoke preset trains on it in seconds.
+          No dataset snapshot is ready in this project yet: training needs one.{" "}
+          <Link href="/datasets">Make a snapshot first</Link> (label some drives first), then come back; the
+          smoke preset trains on it in seconds.
         </p>
       )}
       <div class="grid-2 section">
@@ -63,8 +66,12 @@ export function Jobs() {
               <tr>
                 <th scope="col">Job</th>
                 <th scope="col">Status</th>
-                <th scope="col" class="num">Progress</th>
-                <th scope="col" class="num">ETA</th>
+                <th scope="col" class="num">
+                  Progress
+                </th>
+                <th scope="col" class="num">
+                  ETA
+                </th>
               </tr>
             </thead>
             <tbody>

@@ -10,6 +10,14 @@ export function Label() {
   const match = /^\/label\/(\d+)\/?$/.exec(path);
   if (state.status !== "authenticated") return null;
   const reviewOf = query.get("review");
-  if (match) return <LabelDrive key={`${match[1]}:${reviewOf ?? ""}`} driveId={Number(match[1])} user={state.user} reviewOf={reviewOf} />;
+  if (match)
+    return (
+      <LabelDrive
+        key={`${match[1]}:${reviewOf ?? ""}`}
+        driveId={Number(match[1])}
+        user={state.user}
+        reviewOf={reviewOf}
+      />
+    );
   return <Queue />;
 }

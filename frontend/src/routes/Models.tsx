@@ -16,8 +16,14 @@ export function Models() {
   const board = useLoad(() => api.GET("/api/leaderboard"), [], 5000);
   const tracks = board.data?.tracks ?? [];
   const track = query.get("track") ?? tracks[0] ?? "";
-  const rows = useMemo(() => (board.data?.rows ?? []).filter((r) => `${r.simulator}/${r.track}` === track), [board.data, track]);
-  const groups = useMemo(() => (board.data?.groups ?? []).filter((g) => `${g.simulator}/${g.track}` === track), [board.data, track]);
+  const rows = useMemo(
+    () => (board.data?.rows ?? []).filter((r) => `${r.simulator}/${r.track}` === track),
+    [board.data, track],
+  );
+  const groups = useMemo(
+    () => (board.data?.groups ?? []).filter((g) => `${g.simulator}/${g.track}` === track),
+    [board.data, track],
+  );
   const [compare, setCompare] = useState<number[]>([]);
   const selected = Number(query.get("model")) || null;
 
@@ -43,7 +49,15 @@ export function Models() {
     () =>
       rows.slice(0, 12).flatMap((r) => {
         const s = r.metrics.time_lasted_s;
-        return s ? [{ label: `#${r.model_id}`, spread: s, color: r.config.threshold && r.config.alpha === 0 ? "#8a3ffc" : "#1d5fd1" }] : [];
+        return s
+          ? [
+              {
+                label: `#${r.model_id}`,
+                spread: s,
+                color: r.config.threshold && r.config.alpha === 0 ? "#8a3ffc" : "#1d5fd1",
+              },
+            ]
+          : [];
       }),
     [rows],
   );
@@ -62,18 +76,37 @@ export function Models() {
             </select>
           </label>
         )}
-        <p class="lede">How long each policy stays on the road in the simulator (time lasted), over its evaluation trials.</p>
+        <p class="lede">
+          How long each policy stays on the road in the simulator (time lasted), over its evaluation trials.
+        </p>
       </header>
       <Status loading={board.loading && !board.data} error={board.error} />
-      {board.data && !rows.length && <p class="empty">No evaluated models yet: queue a training job under Jobs.</p>}
+      {board.data && !rows.length && (
+        <p class="empty">No evaluated models yet: queue a training job under Jobs.</p>
+      )}
       {rows.length > 0 && (
         <>
           <div class="grid-2">
-            <ChartCard title="Time lasted per configuration" caption="Mean over training runs (seeds); whiskers: min–max of the runs' means, as in the paper">
-              <ErrorBarChart bars={groupBars} yLabel="seconds" label="Time lasted per configuration with min-max error bars" />
+            <ChartCard
+              title="Time lasted per configuration"
+              caption="Mean over training runs (seeds); whiskers: min–max of the runs' means, as in the paper"
+            >
+              <ErrorBarChart
+                bars={groupBars}
+                yLabel="seconds"
+                label="Time lasted per configuration with min-max error bars"
+              />
             </ChartCard>
-            <ChartCard title="Time lasted per model" caption="Mean over trials; whiskers: ± one standard deviation">
-              <ErrorBarChart bars={modelBars} kind="std" yLabel="seconds" label="Time lasted per model with standard deviation error bars" />
+            <ChartCard
+              title="Time lasted per model"
+              caption="Mean over trials; whiskers: ± one standard deviation"
+            >
+              <ErrorBarChart
+                bars={modelBars}
+                kind="std"
+                yLabel="seconds"
+                label="Time lasted per model with standard deviation error bars"
+              />
             </ChartCard>
           </div>
           <section class="section" aria-labelledby="lb-title">
@@ -85,15 +118,29 @@ export function Models() {
               <table class="table" aria-label="Leaderboard">
                 <thead>
                   <tr>
-                    <th scope="col" class="num">#</th>
+                    <th scope="col" class="num">
+                      #
+                    </th>
                     <th scope="col">Model</th>
                     <th scope="col">Configuration</th>
-                    <th scope="col" class="num">Time lasted (s)</th>
-                    <th scope="col" class="num">Min–max</th>
-                    <th scope="col" class="num">Distance (m)</th>
-                    <th scope="col" class="num">Cloning error</th>
-                    <th scope="col" class="num">Trials</th>
-                    <th scope="col" class="actions">Compare</th>
+                    <th scope="col" class="num">
+                      Time lasted (s)
+                    </th>
+                    <th scope="col" class="num">
+                      Min–max
+                    </th>
+                    <th scope="col" class="num">
+                      Distance (m)
+                    </th>
+                    <th scope="col" class="num">
+                      Cloning error
+                    </th>
+                    <th scope="col" class="num">
+                      Trials
+                    </th>
+                    <th scope="col" class="actions">
+                      Compare
+                    </th>
                   </tr>
                 </thead>
                 <tbody>
@@ -103,7 +150,11 @@ export function Models() {
                       <tr key={r.model_id} aria-selected={r.model_id === selected}>
                         <td class="num">{i + 1}</td>
                         <th scope="row">
-                          <button type="button" class="linkish" onClick={() => go("model", String(r.model_id))}>
+                          <button
+                            type="button"
+                            class="linkish"
+                            onClick={() => go("model", String(r.model_id))}
+                          >
                             #{r.model_id} {r.model_name}
                           </button>
                         </th>
@@ -113,7 +164,9 @@ export function Models() {
                         <td class="num">{meanStd(t)}</td>
                         <td class="num">{t ? `${num(t.min, 1)}–${num(t.max, 1)}` : "–"}</td>
                         <td class="num">{num(r.metrics.distance_m?.mean, 0)}</td>
-                        <td class="num">{r.cloning_error_deg === null ? "–" : `${num(r.cloning_error_deg, 2)}°`}</td>
+                        <td class="num">
+                          {r.cloning_error_deg === null ? "–" : `${num(r.cloning_error_deg, 2)}°`}
+                        </td>
                         <td class="num">{r.n_trials}</td>
                         <td class="actions">
                           <input

@@ -13,8 +13,8 @@ export function Review() {
         <h1 id="page-title">Review</h1>
         <ProjectPicker projects={projects} project={project} />
         <p class="lede">
-          Open a completed pass on the replay view (its corrections and feedback on the timeline), then approve it, or send it back with what
-          to fix. Datasets can then take approved passes only.
+          Open a completed pass on the replay view (its corrections and feedback on the timeline), then
+          approve it, or send it back with what to fix. Datasets can then take approved passes only.
         </p>
       </header>
       <Status loading={loading} error={error} />

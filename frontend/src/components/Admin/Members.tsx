@@ -8,8 +8,14 @@ type Role = UserPublic["role"];
 
 /** Who is in the project with which role, and which drives each annotator is assigned. */
 export function Members({ projectId, users }: { projectId: number; users: UserPublic[] }) {
-  const members = useLoad(() => api.GET("/api/projects/{project_id}/members", { params: { path: { project_id: projectId } } }), [projectId]);
-  const drives = useLoad(() => api.GET("/api/projects/{project_id}/drives", { params: { path: { project_id: projectId } } }), [projectId]);
+  const members = useLoad(
+    () => api.GET("/api/projects/{project_id}/members", { params: { path: { project_id: projectId } } }),
+    [projectId],
+  );
+  const drives = useLoad(
+    () => api.GET("/api/projects/{project_id}/drives", { params: { path: { project_id: projectId } } }),
+    [projectId],
+  );
   const [userId, setUserId] = useState<number | null>(null);
   const [role, setRole] = useState<Role>("annotator");
   const [driveId, setDriveId] = useState<number | null>(null);
@@ -17,7 +23,10 @@ export function Members({ projectId, users }: { projectId: number; users: UserPu
   const [failure, setFailure] = useState<string | null>(null);
   const drive = driveId ?? drives.data?.items[0]?.id ?? null;
   const assignments = useLoad(
-    async () => (drive ? api.GET("/api/drives/{drive_id}/assignments", { params: { path: { drive_id: drive } } }) : { data: undefined, error: undefined }),
+    async () =>
+      drive
+        ? api.GET("/api/drives/{drive_id}/assignments", { params: { path: { drive_id: drive } } })
+        : { data: undefined, error: undefined },
     [drive],
   );
   const memberList = members.data?.items ?? [];
@@ -26,24 +35,34 @@ export function Members({ projectId, users }: { projectId: number; users: UserPu
   const assignId = assignee ?? memberList.find((m) => m.role !== "viewer")?.user_id ?? null;
 
   const upsert = async (uid: number, r: Role) => {
-    const { error } = await api.PUT("/api/projects/{project_id}/members", { params: { path: { project_id: projectId } }, body: { user_id: uid, role: r } });
+    const { error } = await api.PUT("/api/projects/{project_id}/members", {
+      params: { path: { project_id: projectId } },
+      body: { user_id: uid, role: r },
+    });
     setFailure(error ? errorMessage(error) : null);
     void members.reload();
   };
   const remove = async (uid: number) => {
-    const { error } = await api.DELETE("/api/projects/{project_id}/members/{user_id}", { params: { path: { project_id: projectId, user_id: uid } } });
+    const { error } = await api.DELETE("/api/projects/{project_id}/members/{user_id}", {
+      params: { path: { project_id: projectId, user_id: uid } },
+    });
     setFailure(error ? errorMessage(error) : null);
     void members.reload();
   };
   const assign = async () => {
     if (!drive || !assignId) return;
-    const { error } = await api.POST("/api/drives/{drive_id}/assignments", { params: { path: { drive_id: drive } }, body: { user_id: assignId } });
+    const { error } = await api.POST("/api/drives/{drive_id}/assignments", {
+      params: { path: { drive_id: drive } },
+      body: { user_id: assignId },
+    });
     setFailure(error ? errorMessage(error) : null);
     void assignments.reload();
   };
   const unassign = async (uid: number) => {
     if (!drive) return;
-    const { error } = await api.DELETE("/api/drives/{drive_id}/assignments/{user_id}", { params: { path: { drive_id: drive, user_id: uid } } });
+    const { error } = await api.DELETE("/api/drives/{drive_id}/assignments/{user_id}", {
+      params: { path: { drive_id: drive, user_id: uid } },
+    });
     setFailure(error ? errorMessage(error) : null);
     void assignments.reload();
   };
@@ -65,14 +84,22 @@ export function Members({ projectId, users }: { projectId: number; users: UserPu
             <tr key={m.user_id}>
               <th scope="row">{m.username}</th>
               <td>
-                <select aria-label={`Project role of ${m.username}`} value={m.role} onChange={(e) => void upsert(m.user_id, (e.target as HTMLSelectElement).value as Role)}>
+                <select
+                  aria-label={`Project role of ${m.username}`}
+                  value={m.role}
+                  onChange={(e) => void upsert(m.user_id, (e.target as HTMLSelectElement).value as Role)}
+                >
                   <option>admin</option>
                   <option>annotator</option>
                   <option>viewer</option>
                 </select>
               </td>
               <td class="actions">
-                <button type="button" class="button button--quiet button--small" onClick={() => void remove(m.user_id)}>
+                <button
+                  type="button"
+                  class="button button--quiet button--small"
+                  onClick={() => void remove(m.user_id)}
+                >
                   Remove
                 </button>
               </td>
@@ -90,7 +117,10 @@ export function Members({ projectId, users }: { projectId: number; users: UserPu
       <div class="form-actions">
         <label class="field">
           Add user
-          <select value={addId ?? ""} onChange={(e) => setUserId(Number((e.target as HTMLSelectElement).value))}>
+          <select
+            value={addId ?? ""}
+            onChange={(e) => setUserId(Number((e.target as HTMLSelectElement).value))}
+          >
             {outside.map((u) => (
               <option key={u.id} value={u.id}>
                 {u.username}
@@ -106,7 +136,13 @@ export function Members({ projectId, users }: { projectId: number; users: UserPu
             <option>admin</option>
           </select>
         </label>
-        <button type="button" class="button" style={{ alignSelf: "flex-end" }} disabled={!addId} onClick={() => addId && void upsert(addId, role)}>
+        <button
+          type="button"
+          class="button"
+          style={{ alignSelf: "flex-end" }}
+          disabled={!addId}
+          onClick={() => addId && void upsert(addId, role)}
+        >
           Add member
         </button>
       </div>
@@ -115,7 +151,10 @@ export function Members({ projectId, users }: { projectId: number; users: UserPu
       <div class="form-actions" style={{ marginTop: "0.4rem" }}>
         <label class="field">
           Drive
-          <select value={drive ?? ""} onChange={(e) => setDriveId(Number((e.target as HTMLSelectElement).value))}>
+          <select
+            value={drive ?? ""}
+            onChange={(e) => setDriveId(Number((e.target as HTMLSelectElement).value))}
+          >
             {(drives.data?.items ?? []).map((d) => (
               <option key={d.id} value={d.id}>
                 {d.name}
@@ -125,7 +164,10 @@ export function Members({ projectId, users }: { projectId: number; users: UserPu
         </label>
         <label class="field">
           Annotator
-          <select value={assignId ?? ""} onChange={(e) => setAssignee(Number((e.target as HTMLSelectElement).value))}>
+          <select
+            value={assignId ?? ""}
+            onChange={(e) => setAssignee(Number((e.target as HTMLSelectElement).value))}
+          >
             {memberList
               .filter((m) => m.role !== "viewer")
               .map((m) => (
@@ -135,7 +177,13 @@ export function Members({ projectId, users }: { projectId: number; users: UserPu
               ))}
           </select>
         </label>
-        <button type="button" class="button" style={{ alignSelf: "flex-end" }} disabled={!drive || !assignId} onClick={() => void assign()}>
+        <button
+          type="button"
+          class="button"
+          style={{ alignSelf: "flex-end" }}
+          disabled={!drive || !assignId}
+          onClick={() => void assign()}
+        >
           Assign
         </button>
       </div>
@@ -143,14 +191,25 @@ export function Members({ projectId, users }: { projectId: number; users: UserPu
         {(assignments.data?.items ?? []).map((a) => (
           <li key={a.user_id}>
             {a.username} <span class="muted">since {new Date(a.assigned_at).toLocaleDateString()}</span>{" "}
-            <button type="button" class="button button--quiet button--small" onClick={() => void unassign(a.user_id)} aria-label={`Unassign ${a.username}`}>
+            <button
+              type="button"
+              class="button button--quiet button--small"
+              onClick={() => void unassign(a.user_id)}
+              aria-label={`Unassign ${a.username}`}
+            >
               Unassign
             </button>
           </li>
         ))}
-        {drive && assignments.data && !assignments.data.items.length && <li class="muted">Nobody is assigned this drive.</li>}
+        {drive && assignments.data && !assignments.data.items.length && (
+          <li class="muted">Nobody is assigned this drive.</li>
+        )}
       </ul>
-      {failure && <p role="alert" class="error">{failure}</p>}
+      {failure && (
+        <p role="alert" class="error">
+          {failure}
+        </p>
+      )}
     </section>
   );
 }

@@ -15,7 +15,9 @@ export function Tokens() {
   const create = async (e: Event) => {
     e.preventDefault();
     // Left empty: the server's maximum lifetime (every token expires).
-    const { data, error } = await api.POST("/api/tokens", { body: days ? { name, expires_in_days: Number(days) } : { name } });
+    const { data, error } = await api.POST("/api/tokens", {
+      body: days ? { name, expires_in_days: Number(days) } : { name },
+    });
     if (error || !data) return setFailure(errorMessage(error));
     setFailure(null);
     setCreated(data.token);
@@ -58,7 +60,12 @@ export function Tokens() {
                 {t.revoked_at ? (
                   <span class="badge badge--queued">revoked</span>
                 ) : (
-                  <button type="button" class="button button--danger button--quiet button--small" onClick={() => void revoke(t.id)} aria-label={`Revoke ${t.name}`}>
+                  <button
+                    type="button"
+                    class="button button--danger button--quiet button--small"
+                    onClick={() => void revoke(t.id)}
+                    aria-label={`Revoke ${t.name}`}
+                  >
                     Revoke
                   </button>
                 )}
@@ -77,11 +84,22 @@ export function Tokens() {
       <form onSubmit={create} aria-label="New API token" class="form-actions">
         <label class="field">
           Token name
-          <input value={name} required maxLength={100} onInput={(e) => setName((e.target as HTMLInputElement).value)} />
+          <input
+            value={name}
+            required
+            maxLength={100}
+            onInput={(e) => setName((e.target as HTMLInputElement).value)}
+          />
         </label>
         <label class="field">
           Expires in (days)
-          <input type="number" min="1" value={days} placeholder="the maximum" onInput={(e) => setDays((e.target as HTMLInputElement).value)} />
+          <input
+            type="number"
+            min="1"
+            value={days}
+            placeholder="the maximum"
+            onInput={(e) => setDays((e.target as HTMLInputElement).value)}
+          />
         </label>
         <button type="submit" class="button" style={{ alignSelf: "flex-end" }}>
           Create token
@@ -92,7 +110,11 @@ export function Tokens() {
           New token (shown once): <code aria-label="New token">{created}</code>
         </p>
       )}
-      {failure && <p role="alert" class="error">{failure}</p>}
+      {failure && (
+        <p role="alert" class="error">
+          {failure}
+        </p>
+      )}
     </section>
   );
 }

@@ -32,7 +32,8 @@ export function Users({ users }: { users: Loaded<{ items: UserPublic[] }> }) {
     <section class="card" aria-labelledby="users-title">
       <h2 id="users-title">Users</h2>
       <p class="muted" style={{ margin: "0.25rem 0 0.6rem" }}>
-        Deactivating a user, or giving them a new password, signs them out everywhere and revokes their API tokens.
+        Deactivating a user, or giving them a new password, signs them out everywhere and revokes their API
+        tokens.
       </p>
       <Status loading={users.loading && !users.data} error={users.error} />
       <table class="table" aria-label="Users">
@@ -52,7 +53,9 @@ export function Users({ users }: { users: Loaded<{ items: UserPublic[] }> }) {
                 <select
                   aria-label={`Role of ${u.username}`}
                   value={u.role}
-                  onChange={(e) => void update(u.id, { role: (e.target as HTMLSelectElement).value as UserPublic["role"] })}
+                  onChange={(e) =>
+                    void update(u.id, { role: (e.target as HTMLSelectElement).value as UserPublic["role"] })
+                  }
                 >
                   {ROLES.map((r) => (
                     <option key={r}>{r}</option>
@@ -69,14 +72,20 @@ export function Users({ users }: { users: Loaded<{ items: UserPublic[] }> }) {
                     imported labels
                   </span>
                 ) : (
-                  <span class={`badge badge--${u.is_active ? "ok" : "queued"}`}>{u.is_active ? "active" : "inactive"}</span>
+                  <span class={`badge badge--${u.is_active ? "ok" : "queued"}`}>
+                    {u.is_active ? "active" : "inactive"}
+                  </span>
                 )}
               </td>
               <td class="actions">
                 {u.imported ? (
                   <span class="muted">no login</span>
                 ) : (
-                  <button type="button" class="button button--quiet button--small" onClick={() => void update(u.id, { is_active: !u.is_active })}>
+                  <button
+                    type="button"
+                    class="button button--quiet button--small"
+                    onClick={() => void update(u.id, { is_active: !u.is_active })}
+                  >
                     {u.is_active ? "Deactivate" : "Activate"}
                   </button>
                 )}
@@ -88,15 +97,28 @@ export function Users({ users }: { users: Loaded<{ items: UserPublic[] }> }) {
       <form onSubmit={create} aria-label="New user" class="form-actions">
         <label class="field">
           Username
-          <input value={username} required onInput={(e) => setUsername((e.target as HTMLInputElement).value)} />
+          <input
+            value={username}
+            required
+            onInput={(e) => setUsername((e.target as HTMLInputElement).value)}
+          />
         </label>
         <label class="field">
           Password
-          <input type="password" minLength={8} required value={password} onInput={(e) => setPassword((e.target as HTMLInputElement).value)} />
+          <input
+            type="password"
+            minLength={8}
+            required
+            value={password}
+            onInput={(e) => setPassword((e.target as HTMLInputElement).value)}
+          />
         </label>
         <label class="field">
           Role
-          <select value={role} onChange={(e) => setRole((e.target as HTMLSelectElement).value as UserPublic["role"])}>
+          <select
+            value={role}
+            onChange={(e) => setRole((e.target as HTMLSelectElement).value as UserPublic["role"])}
+          >
             {ROLES.map((r) => (
               <option key={r}>{r}</option>
             ))}
@@ -106,7 +128,11 @@ export function Users({ users }: { users: Loaded<{ items: UserPublic[] }> }) {
           Add user
         </button>
       </form>
-      {failure && <p role="alert" class="error">{failure}</p>}
+      {failure && (
+        <p role="alert" class="error">
+          {failure}
+        </p>
+      )}
     </section>
   );
 }

@@ -45,7 +45,19 @@ interface LineProps {
   y2Label?: string;
 }
 
-export function LineChart({ x, lines, xLabel, yLabel, label, height, yRange, xFormat: fmt, bars, categories, y2Label }: LineProps) {
+export function LineChart({
+  x,
+  lines,
+  xLabel,
+  yLabel,
+  label,
+  height,
+  yRange,
+  xFormat: fmt,
+  bars,
+  categories,
+  y2Label,
+}: LineProps) {
   const xFormat = categories ? (v: number) => categories[v] ?? "" : fmt;
   const options = useMemo<Omit<uPlot.Options, "width" | "height">>(
     () => ({
@@ -63,10 +75,15 @@ export function LineChart({ x, lines, xLabel, yLabel, label, height, yRange, xFo
           ...(xFormat ? { values: (_u: uPlot, vals: number[]) => vals.map((v) => xFormat(v)) } : {}),
         },
         { ...AXIS, label: yLabel, size: 56 },
-        ...(lines.some((l) => l.right) ? [{ ...AXIS, label: y2Label, scale: "y2", side: 1, size: 56, grid: { show: false } }] : []),
+        ...(lines.some((l) => l.right)
+          ? [{ ...AXIS, label: y2Label, scale: "y2", side: 1, size: 56, grid: { show: false } }]
+          : []),
       ],
       series: [
-        { label: xLabel, value: (_u, v) => (v === null ? "–" : xFormat ? xFormat(v) : String(+v.toFixed(3))) },
+        {
+          label: xLabel,
+          value: (_u, v) => (v === null ? "–" : xFormat ? xFormat(v) : String(+v.toFixed(3))),
+        },
         ...lines.map((l, i) => ({
           label: l.label,
           scale: l.right ? "y2" : "y",
@@ -88,11 +105,22 @@ export function LineChart({ x, lines, xLabel, yLabel, label, height, yRange, xFo
 }
 
 /** Histogram of feedback f over [-1, 1]: negative bins red, positive bins green. */
-export function FeedbackHistogram({ edges, counts, height = 200 }: { edges: number[]; counts: number[]; height?: number }) {
+export function FeedbackHistogram({
+  edges,
+  counts,
+  height = 200,
+}: {
+  edges: number[];
+  counts: number[];
+  height?: number;
+}) {
   const { centers, negative, positive } = useMemo(() => histogramSeries(edges, counts), [edges, counts]);
   const options = useMemo<Omit<uPlot.Options, "width" | "height">>(
     () => ({
-      scales: { x: { time: false, range: [-1, 1] }, y: { range: (_u, _min, max) => [0, Math.max(1, max * 1.08)] } },
+      scales: {
+        x: { time: false, range: [-1, 1] },
+        y: { range: (_u, _min, max) => [0, Math.max(1, max * 1.08)] },
+      },
       legend: { show: false },
       cursor: { drag: { x: false, y: false } },
       axes: [
@@ -101,13 +129,28 @@ export function FeedbackHistogram({ edges, counts, height = 200 }: { edges: numb
       ],
       series: [
         { label: "f", value: (_u, v) => (v === null ? "–" : v.toFixed(2)) },
-        { label: "negative", fill: "#d9534fd9", stroke: "#b42318", width: 0, paths: uPlotLib.paths.bars!({ size: [0.92, 60], align: 0 }) },
-        { label: "positive", fill: "#2e9e57d9", stroke: "#1f7a3d", width: 0, paths: uPlotLib.paths.bars!({ size: [0.92, 60], align: 0 }) },
+        {
+          label: "negative",
+          fill: "#d9534fd9",
+          stroke: "#b42318",
+          width: 0,
+          paths: uPlotLib.paths.bars!({ size: [0.92, 60], align: 0 }),
+        },
+        {
+          label: "positive",
+          fill: "#2e9e57d9",
+          stroke: "#1f7a3d",
+          width: 0,
+          paths: uPlotLib.paths.bars!({ size: [0.92, 60], align: 0 }),
+        },
       ],
     }),
     [],
   );
-  const data = useMemo(() => [centers, negative, positive] as uPlot.AlignedData, [centers, negative, positive]);
+  const data = useMemo(
+    () => [centers, negative, positive] as uPlot.AlignedData,
+    [centers, negative, positive],
+  );
   return <UPlotChart options={options} data={data} height={height} label="Histogram of feedback values" />;
 }
 
@@ -157,7 +200,10 @@ export function ErrorBarChart({
           paths: uPlotLib.paths.bars!({
             size: [0.55, 90],
             disp: {
-              fill: { unit: 3, values: () => bars.map((b, i) => `${b.color ?? PALETTE[i % PALETTE.length]}d0`) },
+              fill: {
+                unit: 3,
+                values: () => bars.map((b, i) => `${b.color ?? PALETTE[i % PALETTE.length]}d0`),
+              },
               stroke: { unit: 3, values: () => bars.map((b, i) => b.color ?? PALETTE[i % PALETTE.length]!) },
             },
           }),
@@ -188,7 +234,11 @@ export function ErrorBarChart({
               ctx.moveTo(x - cap, y1);
               ctx.lineTo(x + cap, y1);
               ctx.stroke();
-              ctx.fillText(b.spread.mean.toFixed(1), x + cap + 4 * devicePixelRatio + ctx.measureText(b.spread.mean.toFixed(1)).width / 2, Math.min(y1, u.valToPos(b.spread.mean, "y", true)) + 4 * devicePixelRatio);
+              ctx.fillText(
+                b.spread.mean.toFixed(1),
+                x + cap + 4 * devicePixelRatio + ctx.measureText(b.spread.mean.toFixed(1)).width / 2,
+                Math.min(y1, u.valToPos(b.spread.mean, "y", true)) + 4 * devicePixelRatio,
+              );
             });
             ctx.restore();
           },
@@ -204,7 +254,15 @@ export function ErrorBarChart({
 }
 
 /** Horizontal bars as plain HTML: long names stay readable, values sit beside the bars. */
-export function HBarList({ items, unit, label }: { items: { label: string; value: number; color?: string }[]; unit: string; label: string }) {
+export function HBarList({
+  items,
+  unit,
+  label,
+}: {
+  items: { label: string; value: number; color?: string }[];
+  unit: string;
+  label: string;
+}) {
   const max = Math.max(1e-9, ...items.map((i) => i.value));
   return (
     <ul class="hbars" aria-label={label}>
@@ -212,7 +270,12 @@ export function HBarList({ items, unit, label }: { items: { label: string; value
         <li key={i.label}>
           <span class="hbars__label">{i.label}</span>
           <span class="hbars__track">
-            <span style={{ width: `${(i.value / max) * 100}%`, background: i.color ?? PALETTE[k % PALETTE.length] }} />
+            <span
+              style={{
+                width: `${(i.value / max) * 100}%`,
+                background: i.color ?? PALETTE[k % PALETTE.length],
+              }}
+            />
           </span>
           <span class="hbars__value">
             {i.value.toFixed(1)} {unit}

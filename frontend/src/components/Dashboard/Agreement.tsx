@@ -14,7 +14,10 @@ const mmss = (s: number) => `${Math.floor(s / 60)}:${String(Math.floor(s % 60)).
 /** Pairwise agreement of a drive's annotators and where on the drive they disagree. */
 export function AgreementPanel({ driveId }: { driveId: number }) {
   const { data, error, loading } = useLoad(
-    () => api.GET("/api/drives/{drive_id}/agreement", { params: { path: { drive_id: driveId }, query: { max_points: 240 } } }),
+    () =>
+      api.GET("/api/drives/{drive_id}/agreement", {
+        params: { path: { drive_id: driveId }, query: { max_points: 240 } },
+      }),
     [driveId],
   );
   return (
@@ -29,7 +32,12 @@ export function AgreementPanel({ driveId }: { driveId: number }) {
 function AgreementView({ data }: { data: Agreement }) {
   const tl = data.timeline;
   const cLines = useMemo(
-    () => Object.entries(tl.c_deg).map(([name, values], i) => ({ label: name, values, color: PALETTE[i % PALETTE.length] })),
+    () =>
+      Object.entries(tl.c_deg).map(([name, values], i) => ({
+        label: name,
+        values,
+        color: PALETTE[i % PALETTE.length],
+      })),
     [tl],
   );
   const disagreement = useMemo(
@@ -46,7 +54,9 @@ function AgreementView({ data }: { data: Agreement }) {
     [tl],
   );
   if (data.annotators.length < 2) {
-    return <p class="empty">Only {data.annotators.length} annotator labeled this drive: nothing to compare yet.</p>;
+    return (
+      <p class="empty">Only {data.annotators.length} annotator labeled this drive: nothing to compare yet.</p>
+    );
   }
   return (
     <>
@@ -55,18 +65,29 @@ function AgreementView({ data }: { data: Agreement }) {
           <thead>
             <tr>
               <th scope="col">Annotators</th>
-              <th scope="col" class="num">Shared frames</th>
-              <th scope="col" class="num">Correlation of c</th>
-              <th scope="col" class="num">… beyond ε</th>
-              <th scope="col" class="num">Same sign of f</th>
-              <th scope="col" class="num">Mean |Δc|</th>
+              <th scope="col" class="num">
+                Shared frames
+              </th>
+              <th scope="col" class="num">
+                Correlation of c
+              </th>
+              <th scope="col" class="num">
+                … beyond ε
+              </th>
+              <th scope="col" class="num">
+                Same sign of f
+              </th>
+              <th scope="col" class="num">
+                Mean |Δc|
+              </th>
             </tr>
           </thead>
           <tbody>
             {data.pairs.map((p) => (
               <tr key={`${p.a}-${p.b}`}>
                 <th scope="row">
-                  {p.a} {data.synthetic?.includes(p.a) && <SyntheticBadge />} · {p.b} {data.synthetic?.includes(p.b) && <SyntheticBadge />}
+                  {p.a} {data.synthetic?.includes(p.a) && <SyntheticBadge />} · {p.b}{" "}
+                  {data.synthetic?.includes(p.b) && <SyntheticBadge />}
                 </th>
                 <td class="num">{p.n_frames.toLocaleString()}</td>
                 <td class="num">{num(p.pearson_r)}</td>
@@ -79,11 +100,32 @@ function AgreementView({ data }: { data: Agreement }) {
         </table>
       </div>
       <div class="grid-2 section">
-        <ChartCard title="Corrections along the drive" caption={`Mean c per bin, degrees (ε = ${String(data.params.eps_deg)}°)`}>
-          <LineChart x={tl.t} lines={cLines} xLabel="drive time" yLabel="c (deg)" xFormat={mmss} label="Each annotator's corrections along the drive" />
+        <ChartCard
+          title="Corrections along the drive"
+          caption={`Mean c per bin, degrees (ε = ${String(data.params.eps_deg)}°)`}
+        >
+          <LineChart
+            x={tl.t}
+            lines={cLines}
+            xLabel="drive time"
+            yLabel="c (deg)"
+            xFormat={mmss}
+            label="Each annotator's corrections along the drive"
+          />
         </ChartCard>
-        <ChartCard title="Disagreement along the drive" caption="Spread of c between annotators and share of frames whose feedback signs differ">
-          <LineChart x={tl.t} lines={disagreement} xLabel="drive time" yLabel="spread (deg)" y2Label="opposite f (%)" xFormat={mmss} label="Per-frame disagreement on the drive's timeline" />
+        <ChartCard
+          title="Disagreement along the drive"
+          caption="Spread of c between annotators and share of frames whose feedback signs differ"
+        >
+          <LineChart
+            x={tl.t}
+            lines={disagreement}
+            xLabel="drive time"
+            yLabel="spread (deg)"
+            y2Label="opposite f (%)"
+            xFormat={mmss}
+            label="Per-frame disagreement on the drive's timeline"
+          />
         </ChartCard>
       </div>
     </>

@@ -28,7 +28,17 @@ export function ProjectPicker({ projects, project }: { projects: Project[]; proj
 }
 
 export function Status({ loading, error }: { loading: boolean; error: string | null }) {
-  if (error) return <p role="alert" class="error">{error}</p>;
-  if (loading) return <p class="muted" role="status">Loading…</p>;
+  if (error)
+    return (
+      <p role="alert" class="error">
+        {error}
+      </p>
+    );
+  if (loading)
+    return (
+      <p class="muted" role="status">
+        Loading…
+      </p>
+    );
   return null;
 }

@@ -10,16 +10,20 @@ export function FeedbackSummary({ hist, title }: { hist: Histogram; title: strin
     <figure class="chart-card" style={{ margin: 0 }} aria-label={title}>
       <h3>{title}</h3>
       <p class="chart-caption">
-        {hist.n.toLocaleString()} frames · normalizer {hist.normalizer_deg ? `${num(hist.normalizer_deg, 1)}°` : "–"} · mean f{" "}
-        {num(hist.mean)}
+        {hist.n.toLocaleString()} frames · normalizer{" "}
+        {hist.normalizer_deg ? `${num(hist.normalizer_deg, 1)}°` : "–"} · mean f {num(hist.mean)}
       </p>
       <div class="tiles" role="group" aria-label="Feedback shares">
         <div class="tile">
-          <div class="tile__value" style={{ color: "var(--ok)" }}>{pct(hist.positive, 1)}</div>
+          <div class="tile__value" style={{ color: "var(--ok)" }}>
+            {pct(hist.positive, 1)}
+          </div>
           <div class="tile__label">positive (f &gt; 0)</div>
         </div>
         <div class="tile">
-          <div class="tile__value" style={{ color: "var(--bad)" }}>{pct(hist.negative, 1)}</div>
+          <div class="tile__value" style={{ color: "var(--bad)" }}>
+            {pct(hist.negative, 1)}
+          </div>
           <div class="tile__label">negative (f &lt; 0)</div>
         </div>
         <div class="tile">
@@ -33,7 +37,9 @@ export function FeedbackSummary({ hist, title }: { hist: Histogram; title: strin
           <thead>
             <tr>
               <th scope="col">Drive</th>
-              <th scope="col" class="num">Frames</th>
+              <th scope="col" class="num">
+                Frames
+              </th>
               <th scope="col">Positive / negative</th>
             </tr>
           </thead>

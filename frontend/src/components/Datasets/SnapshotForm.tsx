@@ -12,15 +12,34 @@ type Review = "all" | "approved" | "not_rejected";
 /** How a snapshot chose its labels (params.labels), in words. */
 export function labelsText(params: Record<string, unknown>): string {
   const l = (params.labels ?? {}) as { review?: string; annotator_ids?: number[] | null };
-  const passes = l.review === "approved" ? "approved passes" : l.review === "not_rejected" ? "all but rejected passes" : "every pass";
-  return l.annotator_ids ? `${passes}, ${l.annotator_ids.length} annotator${l.annotator_ids.length === 1 ? "" : "s"}` : passes;
+  const passes =
+    l.review === "approved"
+      ? "approved passes"
+      : l.review === "not_rejected"
+        ? "all but rejected passes"
+        : "every pass";
+  return l.annotator_ids
+    ? `${passes}, ${l.annotator_ids.length} annotator${l.annotator_ids.length === 1 ? "" : "s"}`
+    : passes;
 }
 
 /** Pick drives and a feedback setting, see the feedback they give, then freeze the snapshot. */
-export function SnapshotForm({ projectId, onCreated }: { projectId: number; onCreated: (d: Dataset) => void }) {
-  const drives = useLoad(() => api.GET("/api/projects/{project_id}/drives", { params: { path: { project_id: projectId } } }), [projectId]);
+export function SnapshotForm({
+  projectId,
+  onCreated,
+}: {
+  projectId: number;
+  onCreated: (d: Dataset) => void;
+}) {
+  const drives = useLoad(
+    () => api.GET("/api/projects/{project_id}/drives", { params: { path: { project_id: projectId } } }),
+    [projectId],
+  );
   const settings = useLoad(
-    () => api.GET("/api/projects/{project_id}/feedback-settings", { params: { path: { project_id: projectId } } }),
+    () =>
+      api.GET("/api/projects/{project_id}/feedback-settings", {
+        params: { path: { project_id: projectId } },
+      }),
     [projectId],
   );
   const [name, setName] = useState("");
@@ -30,7 +49,10 @@ export function SnapshotForm({ projectId, onCreated }: { projectId: number; onCr
   const [valFrac, setValFrac] = useState("0.15");
   const [review, setReview] = useState<Review>("all");
   const [annotators, setAnnotators] = useState<number[] | null>(null);
-  const members = useLoad(() => api.GET("/api/projects/{project_id}/members", { params: { path: { project_id: projectId } } }), [projectId]);
+  const members = useLoad(
+    () => api.GET("/api/projects/{project_id}/members", { params: { path: { project_id: projectId } } }),
+    [projectId],
+  );
   const people = (members.data?.items ?? []).filter((m) => m.role !== "viewer");
   const [busy, setBusy] = useState(false);
   const [failure, setFailure] = useState<string | null>(null);
@@ -45,7 +67,14 @@ export function SnapshotForm({ projectId, onCreated }: { projectId: number; onCr
         ? api.GET("/api/projects/{project_id}/feedback-histogram", {
             params: {
               path: { project_id: projectId },
-              query: { drive_ids: chosen, setting: settingName, version, bins: 40, review, ...(annotators ? { annotator_ids: annotators } : {}) },
+              query: {
+                drive_ids: chosen,
+                setting: settingName,
+                version,
+                bins: 40,
+                review,
+                ...(annotators ? { annotator_ids: annotators } : {}),
+              },
             },
           })
         : { data: undefined, error: { error: { message: "Choose at least one drive." } } },
@@ -55,7 +84,8 @@ export function SnapshotForm({ projectId, onCreated }: { projectId: number; onCr
   const togglePerson = (id: number) =>
     setAnnotators(chosenPeople.includes(id) ? chosenPeople.filter((x) => x !== id) : [...chosenPeople, id]);
 
-  const toggle = (id: number) => setPicked(chosen.includes(id) ? chosen.filter((x) => x !== id) : [...chosen, id]);
+  const toggle = (id: number) =>
+    setPicked(chosen.includes(id) ? chosen.filter((x) => x !== id) : [...chosen, id]);
 
   const submit = async (e: Event) => {
     e.preventDefault();
@@ -90,7 +120,12 @@ export function SnapshotForm({ projectId, onCreated }: { projectId: number; onCr
         <div class="form-grid">
           <label class="field" style={{ gridColumn: "span 2" }}>
             Name
-            <input value={name} required maxLength={100} onInput={(e) => setName((e.target as HTMLInputElement).value)} />
+            <input
+              value={name}
+              required
+              maxLength={100}
+              onInput={(e) => setName((e.target as HTMLInputElement).value)}
+            />
           </label>
           <label class="field">
             Feedback setting
@@ -107,15 +142,30 @@ export function SnapshotForm({ projectId, onCreated }: { projectId: number; onCr
           </label>
           <label class="field">
             Sampling (frames/s)
-            <input type="number" min="0" step="any" value={fps} onInput={(e) => setFps((e.target as HTMLInputElement).value)} />
+            <input
+              type="number"
+              min="0"
+              step="any"
+              value={fps}
+              onInput={(e) => setFps((e.target as HTMLInputElement).value)}
+            />
           </label>
           <label class="field">
             Validation share
-            <input type="number" min="0" max="0.9" step="0.01" value={valFrac} onInput={(e) => setValFrac((e.target as HTMLInputElement).value)} />
+            <input
+              type="number"
+              min="0"
+              max="0.9"
+              step="0.01"
+              value={valFrac}
+              onInput={(e) => setValFrac((e.target as HTMLInputElement).value)}
+            />
           </label>
         </div>
         <fieldset class="fieldset">
-          <legend>Drives ({chosen.length} of {all.length})</legend>
+          <legend>
+            Drives ({chosen.length} of {all.length})
+          </legend>
           <Status loading={drives.loading} error={drives.error} />
           <div class="drive-list">
             {all.map((d) => (
@@ -131,7 +181,11 @@ export function SnapshotForm({ projectId, onCreated }: { projectId: number; onCr
           <legend>Labels</legend>
           <label class="field">
             Passes
-            <select aria-label="Passes" value={review} onChange={(e) => setReview((e.target as HTMLSelectElement).value as Review)}>
+            <select
+              aria-label="Passes"
+              value={review}
+              onChange={(e) => setReview((e.target as HTMLSelectElement).value as Review)}
+            >
               <option value="all">Every pass</option>
               <option value="approved">Approved passes only</option>
               <option value="not_rejected">Every pass but rejected ones</option>
@@ -140,7 +194,11 @@ export function SnapshotForm({ projectId, onCreated }: { projectId: number; onCr
           <div class="drive-list" role="group" aria-label="Annotators">
             {people.map((m) => (
               <label key={m.user_id} class="field field--check">
-                <input type="checkbox" checked={chosenPeople.includes(m.user_id)} onChange={() => togglePerson(m.user_id)} />
+                <input
+                  type="checkbox"
+                  checked={chosenPeople.includes(m.user_id)}
+                  onChange={() => togglePerson(m.user_id)}
+                />
                 {m.username}
               </label>
             ))}

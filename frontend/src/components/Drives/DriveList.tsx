@@ -12,7 +12,13 @@ function duration(s: number): string {
 }
 
 /** The project's drives; delete (soft when labeled) and, for admins, restore. */
-export function DriveList({ list, canRestore }: { list: Loaded<{ items: DrivePublic[] }>; canRestore: boolean }) {
+export function DriveList({
+  list,
+  canRestore,
+}: {
+  list: Loaded<{ items: DrivePublic[] }>;
+  canRestore: boolean;
+}) {
   const [note, setNote] = useState<string | null>(null);
   const [failure, setFailure] = useState<string | null>(null);
   const items = [...(list.data?.items ?? [])].reverse();
@@ -29,21 +35,39 @@ export function DriveList({ list, canRestore }: { list: Loaded<{ items: DrivePub
   };
 
   const remove = (d: DrivePublic) => {
-    if (!window.confirm(`Delete “${d.name}”? A drive with labels can be restored by an admin; one without is removed.`)) return;
+    if (
+      !window.confirm(
+        `Delete “${d.name}”? A drive with labels can be restored by an admin; one without is removed.`,
+      )
+    )
+      return;
     void act(async () =>
-      (await deleteDrive(d.id)) === "soft" ? `“${d.name}” deleted (it has labels: an admin can restore it).` : `“${d.name}” removed (it had no labels).`,
+      (await deleteDrive(d.id)) === "soft"
+        ? `“${d.name}” deleted (it has labels: an admin can restore it).`
+        : `“${d.name}” removed (it had no labels).`,
     );
   };
   const restore = (d: DrivePublic) => void act(async () => `“${(await restoreDrive(d.id)).name}” restored.`);
   const synthetic = (d: DrivePublic) =>
-    void act(async () => `“${d.name}” labeled by the synthetic backseat driver (pass ${(await labelWithSyntheticDriver(d.id)).id}).`);
+    void act(
+      async () =>
+        `“${d.name}” labeled by the synthetic backseat driver (pass ${(await labelWithSyntheticDriver(d.id)).id}).`,
+    );
 
   return (
     <section class="section" aria-labelledby="drives-title">
       <div class="section-head">
         <h2 id="drives-title">Drives</h2>
-        {note && <span role="status" class="muted">{note}</span>}
-        {failure && <span role="alert" class="error">{failure}</span>}
+        {note && (
+          <span role="status" class="muted">
+            {note}
+          </span>
+        )}
+        {failure && (
+          <span role="alert" class="error">
+            {failure}
+          </span>
+        )}
       </div>
       <Status loading={list.loading && !list.data} error={list.error} />
       <div class="table-wrap">
@@ -52,9 +76,15 @@ export function DriveList({ list, canRestore }: { list: Loaded<{ items: DrivePub
             <tr>
               <th scope="col">Name</th>
               <th scope="col">Format</th>
-              <th scope="col" class="num">Frames</th>
-              <th scope="col" class="num">Duration</th>
-              <th scope="col" class="num">θ max</th>
+              <th scope="col" class="num">
+                Frames
+              </th>
+              <th scope="col" class="num">
+                Duration
+              </th>
+              <th scope="col" class="num">
+                θ max
+              </th>
               <th scope="col">Images</th>
               <th scope="col">Uploaded</th>
               <th scope="col">Status</th>
@@ -71,28 +101,47 @@ export function DriveList({ list, canRestore }: { list: Loaded<{ items: DrivePub
                 <td class="num">{d.theta_max_deg}°</td>
                 <td>{d.has_images ? "yes" : "telemetry only"}</td>
                 <td>{new Date(d.created_at).toLocaleString()}</td>
-                <td>{d.deleted_at ? <span class="badge badge--cancelled">deleted</span> : <span class="badge badge--succeeded">active</span>}</td>
-                <td class="actions">
+                <td>
                   {d.deleted_at ? (
-                    canRestore && (
-                      <button type="button" class="button button--small" aria-label={`Restore ${d.name}`} onClick={() => restore(d)}>
-                        Restore
-                      </button>
-                    )
+                    <span class="badge badge--cancelled">deleted</span>
                   ) : (
-                    canRestore && (
-                      <>
-                        {isSimulated(d) && (
-                          <button type="button" class="button button--small button--quiet" aria-label={`Synthetic labels for ${d.name}`} onClick={() => synthetic(d)}>
-                            Synthetic labels
-                          </button>
-                        )}
-                        <button type="button" class="button button--small button--danger button--quiet" aria-label={`Delete ${d.name}`} onClick={() => remove(d)}>
-                          Delete
-                        </button>
-                      </>
-                    )
+                    <span class="badge badge--succeeded">active</span>
                   )}
+                </td>
+                <td class="actions">
+                  {d.deleted_at
+                    ? canRestore && (
+                        <button
+                          type="button"
+                          class="button button--small"
+                          aria-label={`Restore ${d.name}`}
+                          onClick={() => restore(d)}
+                        >
+                          Restore
+                        </button>
+                      )
+                    : canRestore && (
+                        <>
+                          {isSimulated(d) && (
+                            <button
+                              type="button"
+                              class="button button--small button--quiet"
+                              aria-label={`Synthetic labels for ${d.name}`}
+                              onClick={() => synthetic(d)}
+                            >
+                              Synthetic labels
+                            </button>
+                          )}
+                          <button
+                            type="button"
+                            class="button button--small button--danger button--quiet"
+                            aria-label={`Delete ${d.name}`}
+                            onClick={() => remove(d)}
+                          >
+                            Delete
+                          </button>
+                        </>
+                      )}
                 </td>
               </tr>
             ))}

@@ -1,7 +1,16 @@
 import { useEffect, useRef, useState } from "preact/hooks";
 import { type DrivePublic, type ProgressView, progressView, sendingView } from "../../lib/drives/upload";
 import { listFormats, uploadDrive } from "./api";
-import { type DriveFormatInfo, type DriveFormats, type ImportOptionInfo, type OptionValues, importView, offers, optionHint, uploadOptions } from "./importOptions";
+import {
+  type DriveFormatInfo,
+  type DriveFormats,
+  type ImportOptionInfo,
+  type OptionValues,
+  importView,
+  offers,
+  optionHint,
+  uploadOptions,
+} from "./importOptions";
 
 /** One import option's input, as its declaration says (number, choice, sign, text, flag). */
 function OptionField({
@@ -29,7 +38,13 @@ function OptionField({
   if (option.kind === "sign" || option.kind === "flag") {
     return (
       <label class="field field--check upload__wide" title={hint}>
-        <input type="checkbox" disabled={!on} checked={ticked} aria-describedby={described} onChange={(e) => onChange((e.currentTarget as HTMLInputElement).checked)} />
+        <input
+          type="checkbox"
+          disabled={!on}
+          checked={ticked}
+          aria-describedby={described}
+          onChange={(e) => onChange((e.currentTarget as HTMLInputElement).checked)}
+        />
         {option.label}
         {hintLine}
       </label>
@@ -39,7 +54,13 @@ function OptionField({
     return (
       <label class="field">
         {option.label}
-        <select aria-label={option.label} disabled={!on} value={text} aria-describedby={described} onChange={(e) => onChange((e.currentTarget as HTMLSelectElement).value)}>
+        <select
+          aria-label={option.label}
+          disabled={!on}
+          value={text}
+          aria-describedby={described}
+          onChange={(e) => onChange((e.currentTarget as HTMLSelectElement).value)}
+        >
           <option value="">the format's default</option>
           {(option.choices ?? []).map((c) => (
             <option key={String(c)} value={String(c)}>
@@ -73,7 +94,13 @@ function OptionField({
 }
 
 /** Upload a drive to a project (admins), with the import's progress streamed back. */
-export function UploadForm({ projectId, onUploaded }: { projectId: number; onUploaded: (d: DrivePublic) => void }) {
+export function UploadForm({
+  projectId,
+  onUploaded,
+}: {
+  projectId: number;
+  onUploaded: (d: DrivePublic) => void;
+}) {
   const [registry, setRegistry] = useState<DriveFormats | null>(null);
   const [formatName, setFormatName] = useState("");
   const [name, setName] = useState("");
@@ -127,7 +154,8 @@ export function UploadForm({ projectId, onUploaded }: { projectId: number; onUpl
     }
   };
 
-  const pct = view?.fraction === null || view?.fraction === undefined ? null : Math.round(view.fraction * 100);
+  const pct =
+    view?.fraction === null || view?.fraction === undefined ? null : Math.round(view.fraction * 100);
 
   return (
     <form class="card upload" aria-label="Upload a drive" onSubmit={submit}>
@@ -136,7 +164,12 @@ export function UploadForm({ projectId, onUploaded }: { projectId: number; onUpl
         <div class="field upload__wide">
           <label class="field">
             Format
-            <select aria-label="Format" aria-describedby="upload-format-hint" value={format?.name ?? ""} onChange={(e) => setFormatName((e.currentTarget as HTMLSelectElement).value)}>
+            <select
+              aria-label="Format"
+              aria-describedby="upload-format-hint"
+              value={format?.name ?? ""}
+              onChange={(e) => setFormatName((e.currentTarget as HTMLSelectElement).value)}
+            >
               {(registry?.items ?? []).map((f) => (
                 <option key={f.name} value={f.name}>
                   {f.label}
@@ -150,11 +183,22 @@ export function UploadForm({ projectId, onUploaded }: { projectId: number; onUpl
         </div>
         <label class="field">
           Drive name
-          <input value={name} maxLength={200} placeholder="from the file" onInput={(e) => setName((e.currentTarget as HTMLInputElement).value)} />
+          <input
+            value={name}
+            maxLength={200}
+            placeholder="from the file"
+            onInput={(e) => setName((e.currentTarget as HTMLInputElement).value)}
+          />
         </label>
         {format &&
           registry?.options.map((o) => (
-            <OptionField key={o.name} format={format} option={o} value={values[o.name]} onChange={(v) => setValues((old) => ({ ...old, [o.name]: v }))} />
+            <OptionField
+              key={o.name}
+              format={format}
+              option={o}
+              value={values[o.name]}
+              onChange={(v) => setValues((old) => ({ ...old, [o.name]: v }))}
+            />
           ))}
         <label class="field upload__wide">
           {format?.multiple ? "Drive files" : "Drive file"}

@@ -1,7 +1,13 @@
 // The drive page's server calls, over the shared typed client (CSRF and 401 in middleware.ts).
 import { api } from "../../api/client";
 import { errorMessage } from "../../api/errors";
-import { type DrivePublic, type ImportProgress, importErrorText, readProgress, xhrFetch } from "../../lib/drives/upload";
+import {
+  type DrivePublic,
+  type ImportProgress,
+  importErrorText,
+  readProgress,
+  xhrFetch,
+} from "../../lib/drives/upload";
 import type { DriveFormats } from "./importOptions";
 
 export interface UploadOptions {
@@ -51,7 +57,8 @@ export async function uploadDrive(
     fetch: xhrFetch(form, onUpload),
     signal,
   });
-  if (r.error !== undefined || !r.data) throw new Error(importErrorText(r.error ?? `HTTP ${r.response.status}`));
+  if (r.error !== undefined || !r.data)
+    throw new Error(importErrorText(r.error ?? `HTTP ${r.response.status}`));
   const last = await readProgress(r.data as unknown as ReadableStream<Uint8Array>, onLine);
   if (last?.stage === "done" && last.drive) return last.drive;
   if (last?.stage === "error") throw new Error(importErrorText(last.error));

@@ -6,7 +6,14 @@ import { type DriveFormats, importView, offers, optionHint, uploadOptions } from
 import { uploadForm } from "./api";
 
 const registry = served as unknown as DriveFormats;
-const typed = { theta_max_deg: "25", steering_units: "degrees", steering_sign: true, fps: "10", annotator: " amy ", telemetry_only: true };
+const typed = {
+  theta_max_deg: "25",
+  steering_units: "degrees",
+  steering_sign: true,
+  fps: "10",
+  annotator: " amy ",
+  telemetry_only: true,
+};
 const fmt = (name: string) => {
   const f = registry.items.find((x) => x.name === name);
   if (!f) throw new Error(name);
@@ -20,7 +27,8 @@ describe("import options from the served registry", () => {
       expect(o.format).toBe(f.name);
       expect(o.name).toBe("n");
       for (const k of Object.keys(o.values)) expect(f.refuses[k]).toBeUndefined();
-      for (const opt of registry.options) if (!(opt.name in f.refuses)) expect(o.values[opt.name]).toBeDefined();
+      for (const opt of registry.options)
+        if (!(opt.name in f.refuses)) expect(o.values[opt.name]).toBeDefined();
     }
   });
 
@@ -31,12 +39,25 @@ describe("import options from the served registry", () => {
 
   it("sends the values as the server's form fields", () => {
     const o = uploadOptions(fmt("udacity"), registry.options, "", typed, []);
-    expect(o.values).toMatchObject({ theta_max_deg: "25", steering_units: "degrees", steering_sign: "-1", fps: "10", telemetry_only: "true" });
+    expect(o.values).toMatchObject({
+      theta_max_deg: "25",
+      steering_units: "degrees",
+      steering_sign: "-1",
+      fps: "10",
+      telemetry_only: "true",
+    });
     expect(uploadOptions(fmt("authors"), registry.options, "", typed, []).values.annotator).toBe("amy");
   });
 
   it("leaves blank fields and unticked boxes to the server's defaults", () => {
-    const blank = { theta_max_deg: " ", steering_units: "", steering_sign: false, fps: "", annotator: "", telemetry_only: false };
+    const blank = {
+      theta_max_deg: " ",
+      steering_units: "",
+      steering_sign: false,
+      fps: "",
+      annotator: "",
+      telemetry_only: false,
+    };
     expect(uploadOptions(fmt("udacity"), registry.options, "", blank, []).values).toEqual({});
   });
 

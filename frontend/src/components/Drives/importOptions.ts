@@ -23,7 +23,8 @@ export function optionHint(format: DriveFormatInfo, option: ImportOptionInfo): s
 
 /** The form value sent for an option, or null when it is neutral (the server's default). */
 export function formValue(option: ImportOptionInfo, value: string | boolean | undefined): string | null {
-  if (option.kind === "sign") return value === true ? String((option.choices ?? [1, -1]).find((c) => c !== option.default)) : null;
+  if (option.kind === "sign")
+    return value === true ? String((option.choices ?? [1, -1]).find((c) => c !== option.default)) : null;
   if (option.kind === "flag") return value === true ? "true" : null;
   const v = typeof value === "string" ? value.trim() : "";
   return v === "" ? null : v;

@@ -66,7 +66,9 @@ export function HealthPanel({ compact = false }: { compact?: boolean }) {
               <tr key={name}>
                 <th scope="row">{name}</th>
                 <td>
-                  <span class={`badge badge--${component.ok ? "ok" : "bad"}`}>{component.ok ? "ok" : "down"}</span>
+                  <span class={`badge badge--${component.ok ? "ok" : "bad"}`}>
+                    {component.ok ? "ok" : "down"}
+                  </span>
                 </td>
                 {!compact && <td>{component.detail}</td>}
               </tr>

@@ -21,7 +21,11 @@ export function StatusBadge({ status }: { status: string }) {
 /** Polls the job (1 s while it runs) and its new metric rows; curves of loss and cloning error. */
 export function JobDetail({ jobId, onStatus }: { jobId: number; onStatus?: (status: string) => void }) {
   const [live, setLive] = useState(true);
-  const job = useLoad(() => api.GET("/api/jobs/{job_id}", { params: { path: { job_id: jobId } } }), [jobId], live ? 1000 : null);
+  const job = useLoad(
+    () => api.GET("/api/jobs/{job_id}", { params: { path: { job_id: jobId } } }),
+    [jobId],
+    live ? 1000 : null,
+  );
   const [rows, setRows] = useState<Metric[]>([]);
   const lastId = useRef(0);
   const [cancelError, setCancelError] = useState<string | null>(null);
@@ -103,13 +107,22 @@ export function JobDetail({ jobId, onStatus }: { jobId: number; onStatus?: (stat
             <StatusBadge status={j.status} />
             <span class="spacer" />
             {!TERMINAL.includes(j.status) && (
-              <button type="button" class="button button--danger button--quiet button--small" onClick={() => void cancel()} disabled={j.cancel_requested}>
+              <button
+                type="button"
+                class="button button--danger button--quiet button--small"
+                onClick={() => void cancel()}
+                disabled={j.cancel_requested}
+              >
                 {j.cancel_requested ? "Cancelling…" : "Cancel"}
               </button>
             )}
           </div>
           <JobProgress job={j} />
-          {cancelError && <p role="alert" class="error">{cancelError}</p>}
+          {cancelError && (
+            <p role="alert" class="error">
+              {cancelError}
+            </p>
+          )}
           {j.error && (
             <pre class="error-box" role="alert" aria-label="Job error">
               {j.error}
@@ -117,7 +130,8 @@ export function JobDetail({ jobId, onStatus }: { jobId: number; onStatus?: (stat
           )}
           {j.kind === "train" && (j.model_id ?? null) !== null && (
             <p class="notice">
-              Model {j.model_id} registered. <Link href={`/models?model=${j.model_id}`}>See it on the leaderboard</Link>
+              Model {j.model_id} registered.{" "}
+              <Link href={`/models?model=${j.model_id}`}>See it on the leaderboard</Link>
             </p>
           )}
           {j.kind === "evaluate" && j.model_id && (
@@ -125,14 +139,28 @@ export function JobDetail({ jobId, onStatus }: { jobId: number; onStatus?: (stat
               Evaluates <Link href={`/models?model=${j.model_id}`}>model {j.model_id}</Link>
             </p>
           )}
-          {j.kind === "evaluate" && j.model_id && <EvaluationResult jobId={j.id} modelId={j.model_id} done={TERMINAL.includes(j.status)} />}
+          {j.kind === "evaluate" && j.model_id && (
+            <EvaluationResult jobId={j.id} modelId={j.model_id} done={TERMINAL.includes(j.status)} />
+          )}
           {j.kind === "train" && (
             <div class="grid-2" style={{ marginTop: "1rem" }}>
               <ChartCard title="Loss" caption="Per optimizer step (train) and per epoch end (validation)">
-                <LineChart x={curves.loss.x} lines={curves.loss.lines} xLabel="step" yLabel="loss" label="Training curve of the loss" />
+                <LineChart
+                  x={curves.loss.x}
+                  lines={curves.loss.lines}
+                  xLabel="step"
+                  yLabel="loss"
+                  label="Training curve of the loss"
+                />
               </ChartCard>
               <ChartCard title="Cloning error" caption="Mean |θ̂ − θ| in degrees on frames with f > 0">
-                <LineChart x={curves.clone.x} lines={curves.clone.lines} xLabel="step" yLabel="degrees" label="Training curve of the cloning error" />
+                <LineChart
+                  x={curves.clone.x}
+                  lines={curves.clone.lines}
+                  xLabel="step"
+                  yLabel="degrees"
+                  label="Training curve of the cloning error"
+                />
               </ChartCard>
             </div>
           )}
@@ -179,13 +207,18 @@ function EvaluationResult({ jobId, modelId, done }: { jobId: number; modelId: nu
   return (
     <section aria-label="Evaluation result" style={{ marginTop: "0.8rem" }}>
       <h3 style={{ fontSize: "0.95rem", margin: "0 0 0.4rem" }}>
-        {ev.simulator}/{ev.track} · {ev.trials} trials · <span class={`badge badge--${ev.status}`}>{ev.status}</span>
+        {ev.simulator}/{ev.track} · {ev.trials} trials ·{" "}
+        <span class={`badge badge--${ev.status}`}>{ev.status}</span>
       </h3>
       {(ev.trial_rows ?? []).length > 0 ? (
         <p>
           Time lasted {meanStd(ev.summary.time_lasted_s as never)} s · distance{" "}
-          {num((ev.trial_rows ?? []).reduce((s, t) => s + t.distance_m, 0) / Math.max(1, (ev.trial_rows ?? []).length), 0)} m per trial ·{" "}
-          {(ev.trial_rows ?? []).map((t) => t.reason.replace(/_/g, " ")).join(", ")}.{" "}
+          {num(
+            (ev.trial_rows ?? []).reduce((s, t) => s + t.distance_m, 0) /
+              Math.max(1, (ev.trial_rows ?? []).length),
+            0,
+          )}{" "}
+          m per trial · {(ev.trial_rows ?? []).map((t) => t.reason.replace(/_/g, " ")).join(", ")}.{" "}
           <Link href={`/models?model=${modelId}`}>Trials and videos</Link>
         </p>
       ) : (

@@ -30,7 +30,8 @@ function initialValues(fields: FieldSpec[]): Values {
   const out: Values = {};
   for (const f of fields) {
     if (f.kind === "boolean") out[f.name] = Boolean(f.default);
-    else if (f.kind !== "list") out[f.name] = f.default === null || f.default === undefined ? "" : String(f.default);
+    else if (f.kind !== "list")
+      out[f.name] = f.default === null || f.default === undefined ? "" : String(f.default);
   }
   return out;
 }
@@ -77,7 +78,12 @@ export function JobForm({
   const [track, setTrack] = useState("paper-like");
   const [trials, setTrials] = useState("8");
   const [maxSeconds, setMaxSeconds] = useState("");
-  const [grid, setGrid] = useState({ on: false, seeds: "0, 1, 2", alphas: "0, 1", lrs: "0.0003, 0.001, 0.003" });
+  const [grid, setGrid] = useState({
+    on: false,
+    seeds: "0, 1, 2",
+    alphas: "0, 1",
+    lrs: "0.0003, 0.001, 0.003",
+  });
   const [name, setName] = useState("");
   const [busy, setBusy] = useState(false);
   const [failure, setFailure] = useState<string | null>(null);
@@ -133,8 +139,12 @@ export function JobForm({
   const loss = options.losses.find((l) => l.name === values["loss"]);
   const net = options.nets.find((n) => n.name === values["net"]);
   const allHyper = new Set(options.losses.flatMap((l) => l.hyperparams));
-  const lossFields = (loss?.hyperparams ?? []).map((n) => byName[n]).filter((f): f is FieldSpec => !!f && f.kind !== "list");
-  const more = fields.filter((f) => !(MAIN as readonly string[]).includes(f.name) && !allHyper.has(f.name) && !HIDDEN.has(f.name));
+  const lossFields = (loss?.hyperparams ?? [])
+    .map((n) => byName[n])
+    .filter((f): f is FieldSpec => !!f && f.kind !== "list");
+  const more = fields.filter(
+    (f) => !(MAIN as readonly string[]).includes(f.name) && !allHyper.has(f.name) && !HIDDEN.has(f.name),
+  );
 
   const set = (key: string, value: string | boolean) => {
     setValues((old) => ({ ...old, [key]: value }));
@@ -145,7 +155,11 @@ export function JobForm({
     if (f.kind === "boolean")
       return (
         <label class="field field--check" key={f.name} title={f.description}>
-          <input type="checkbox" checked={Boolean(values[f.name])} onChange={(e) => set(f.name, (e.target as HTMLInputElement).checked)} />
+          <input
+            type="checkbox"
+            checked={Boolean(values[f.name])}
+            onChange={(e) => set(f.name, (e.target as HTMLInputElement).checked)}
+          />
           {label(f.name)}
         </label>
       );
@@ -195,7 +209,13 @@ export function JobForm({
     ];
     if (grid.on) {
       const { data, error } = await api.POST("/api/grids", {
-        body: { name, base: config, axes: { seed: list(grid.seeds), alpha: list(grid.alphas), lr: list(grid.lrs) }, evaluate, max_jobs: 200 },
+        body: {
+          name,
+          base: config,
+          axes: { seed: list(grid.seeds), alpha: list(grid.alphas), lr: list(grid.lrs) },
+          evaluate,
+          max_jobs: 200,
+        },
       });
       setBusy(false);
       if (data) onQueued((data.jobs ?? []).map((j) => j.id));
@@ -208,7 +228,11 @@ export function JobForm({
     else setFailure(errorMessage(error, "The job could not be queued."));
   };
 
-  const nJobs = grid.on ? Math.max(1, list(grid.seeds).length) * Math.max(1, list(grid.alphas).length) * Math.max(1, list(grid.lrs).length) : 1;
+  const nJobs = grid.on
+    ? Math.max(1, list(grid.seeds).length) *
+      Math.max(1, list(grid.alphas).length) *
+      Math.max(1, list(grid.lrs).length)
+    : 1;
   const chosen = options.presets.find((p) => p.name === preset);
 
   return (
@@ -216,19 +240,31 @@ export function JobForm({
       <h2>Train a policy</h2>
       <div class="presets" role="group" aria-label="Presets" style={{ margin: "0.6rem 0" }}>
         {options.presets.map((p) => (
-          <button key={p.name} type="button" class="preset" aria-pressed={preset === p.name} onClick={() => applyPreset(options, p.name)}>
+          <button
+            key={p.name}
+            type="button"
+            class="preset"
+            aria-pressed={preset === p.name}
+            onClick={() => applyPreset(options, p.name)}
+          >
             {p.title}
             <small>{p.note}</small>
           </button>
         ))}
       </div>
       <p class="muted" aria-live="polite">
-        {chosen ? `${chosen.title}: ${chosen.duration} on the Demo project with 2 CPU cores.` : "Custom settings."}
+        {chosen
+          ? `${chosen.title}: ${chosen.duration} on the Demo project with 2 CPU cores.`
+          : "Custom settings."}
       </p>
       <div class="form-grid">
         <label class="field" style={{ gridColumn: "span 2" }}>
           Dataset snapshot
-          <select value={snap ?? ""} required onChange={(e) => setSnapshot(Number((e.target as HTMLSelectElement).value))}>
+          <select
+            value={snap ?? ""}
+            required
+            onChange={(e) => setSnapshot(Number((e.target as HTMLSelectElement).value))}
+          >
             {!ready.length && <option value="">no ready snapshot</option>}
             {ready.map((d) => (
               <option key={d.id} value={d.id}>
@@ -239,11 +275,21 @@ export function JobForm({
         </label>
         <label class="field" style={{ gridColumn: "span 2" }}>
           Job name
-          <input value={name} placeholder="automatic" maxLength={200} onInput={(e) => setName((e.target as HTMLInputElement).value)} />
+          <input
+            value={name}
+            placeholder="automatic"
+            maxLength={200}
+            onInput={(e) => setName((e.target as HTMLInputElement).value)}
+          />
         </label>
         <div class="field">
           <label for="train-loss">Loss</label>
-          <select id="train-loss" aria-describedby="train-loss-help" value={String(values["loss"])} onChange={(e) => set("loss", (e.target as HTMLSelectElement).value)}>
+          <select
+            id="train-loss"
+            aria-describedby="train-loss-help"
+            value={String(values["loss"])}
+            onChange={(e) => set("loss", (e.target as HTMLSelectElement).value)}
+          >
             {options.losses.map((l) => (
               <option key={l.name} value={l.name}>
                 {l.name}
@@ -256,7 +302,10 @@ export function JobForm({
         </div>
         <label class="field" title={byName["net"]?.description}>
           Network
-          <select value={String(values["net"])} onChange={(e) => set("net", (e.target as HTMLSelectElement).value)}>
+          <select
+            value={String(values["net"])}
+            onChange={(e) => set("net", (e.target as HTMLSelectElement).value)}
+          >
             {options.nets.map((n) => (
               <option key={n.name} value={n.name}>
                 {n.name}
@@ -264,11 +313,23 @@ export function JobForm({
             ))}
           </select>
         </label>
-        {byName["lr"] && input(byName["lr"], { placeholder: net ? `${net.default_lr} (${net.name}'s default)` : "" })}
-        {(["epochs", "batch_size", "alpha", "seed"] as const).map((n) => byName[n] && input(byName[n], n === "seed" ? { disabled: grid.on } : undefined))}
+        {byName["lr"] &&
+          input(byName["lr"], { placeholder: net ? `${net.default_lr} (${net.name}'s default)` : "" })}
+        {(["epochs", "batch_size", "alpha", "seed"] as const).map(
+          (n) => byName[n] && input(byName[n], n === "seed" ? { disabled: grid.on } : undefined),
+        )}
         <label class="field">
           Max frames
-          <input type="number" min="10" value={maxFrames} placeholder="all" onInput={(e) => { setMaxFrames((e.target as HTMLInputElement).value); setPreset(null); }} />
+          <input
+            type="number"
+            min="10"
+            value={maxFrames}
+            placeholder="all"
+            onInput={(e) => {
+              setMaxFrames((e.target as HTMLInputElement).value);
+              setPreset(null);
+            }}
+          />
         </label>
         {byName["threshold"] && input(byName["threshold"])}
         {lossFields.map((f) => input(f))}
@@ -290,18 +351,34 @@ export function JobForm({
           </label>
           <label class="field">
             Trials
-            <input type="number" min="1" max="100" value={trials} onInput={(e) => setTrials((e.target as HTMLInputElement).value)} />
+            <input
+              type="number"
+              min="1"
+              max="100"
+              value={trials}
+              onInput={(e) => setTrials((e.target as HTMLInputElement).value)}
+            />
           </label>
           <label class="field">
             Max seconds per trial
-            <input type="number" min="1" value={maxSeconds} placeholder="no cap" onInput={(e) => setMaxSeconds((e.target as HTMLInputElement).value)} />
+            <input
+              type="number"
+              min="1"
+              value={maxSeconds}
+              placeholder="no cap"
+              onInput={(e) => setMaxSeconds((e.target as HTMLInputElement).value)}
+            />
           </label>
         </div>
       </fieldset>
       <fieldset class="fieldset">
         <legend>
           <label class="field field--check">
-            <input type="checkbox" checked={grid.on} onChange={(e) => setGrid({ ...grid, on: (e.target as HTMLInputElement).checked })} />
+            <input
+              type="checkbox"
+              checked={grid.on}
+              onChange={(e) => setGrid({ ...grid, on: (e.target as HTMLInputElement).checked })}
+            />
             Grid (every combination)
           </label>
         </legend>
@@ -309,15 +386,24 @@ export function JobForm({
           <div class="form-grid">
             <label class="field">
               Seeds
-              <input value={grid.seeds} onInput={(e) => setGrid({ ...grid, seeds: (e.target as HTMLInputElement).value })} />
+              <input
+                value={grid.seeds}
+                onInput={(e) => setGrid({ ...grid, seeds: (e.target as HTMLInputElement).value })}
+              />
             </label>
             <label class="field">
               α values
-              <input value={grid.alphas} onInput={(e) => setGrid({ ...grid, alphas: (e.target as HTMLInputElement).value })} />
+              <input
+                value={grid.alphas}
+                onInput={(e) => setGrid({ ...grid, alphas: (e.target as HTMLInputElement).value })}
+              />
             </label>
             <label class="field">
               Learning rates
-              <input value={grid.lrs} onInput={(e) => setGrid({ ...grid, lrs: (e.target as HTMLInputElement).value })} />
+              <input
+                value={grid.lrs}
+                onInput={(e) => setGrid({ ...grid, lrs: (e.target as HTMLInputElement).value })}
+              />
             </label>
           </div>
         )}

@@ -26,7 +26,14 @@ function Meter({ value, label }: { value: number; label: string }) {
         <span>{label}</span>
         <span class="input-meter__text">{value.toFixed(2)}</span>
       </div>
-      <div class="input-meter" role="meter" aria-label={label} aria-valuemin={-1} aria-valuemax={1} aria-valuenow={value}>
+      <div
+        class="input-meter"
+        role="meter"
+        aria-label={label}
+        aria-valuemin={-1}
+        aria-valuemax={1}
+        aria-valuenow={value}
+      >
         <div class="input-meter__zero" />
         <div class="input-meter__mark" style={{ left: `${pct}%` }} />
       </div>
@@ -61,7 +68,8 @@ export function InputSettingsDialog({ open, settings, onClose, onSave }: Props) 
     return () => setInputSettings(settings);
   }, [open, draft, settings]);
 
-  const set = <K extends keyof InputSettings>(key: K, value: InputSettings[K]) => setDraft({ ...draft, [key]: value });
+  const set = <K extends keyof InputSettings>(key: K, value: InputSettings[K]) =>
+    setDraft({ ...draft, [key]: value });
   const raw = live.rawAxes[draft.axis] ?? 0;
 
   const nextStep = () => {
@@ -118,7 +126,11 @@ export function InputSettingsDialog({ open, settings, onClose, onSave }: Props) 
         </select>
 
         <label for="in-axis">Axis</label>
-        <select id="in-axis" value={draft.axis} onChange={(e) => set("axis", Number((e.currentTarget as HTMLSelectElement).value))}>
+        <select
+          id="in-axis"
+          value={draft.axis}
+          onChange={(e) => set("axis", Number((e.currentTarget as HTMLSelectElement).value))}
+        >
           {Array.from({ length: Math.max(4, live.rawAxes.length) }, (_, i) => (
             <option key={i} value={i}>
               Axis {i}
@@ -128,7 +140,12 @@ export function InputSettingsDialog({ open, settings, onClose, onSave }: Props) 
         </select>
 
         <label for="in-invert">Invert</label>
-        <input id="in-invert" type="checkbox" checked={draft.invert} onChange={(e) => set("invert", (e.currentTarget as HTMLInputElement).checked)} />
+        <input
+          id="in-invert"
+          type="checkbox"
+          checked={draft.invert}
+          onChange={(e) => set("invert", (e.currentTarget as HTMLInputElement).checked)}
+        />
 
         <label for="in-dead">Dead zone</label>
         <span>
@@ -184,12 +201,15 @@ export function InputSettingsDialog({ open, settings, onClose, onSave }: Props) 
       <section class="calibration" aria-labelledby="cal-title">
         <h3 id="cal-title">Calibration</h3>
         <p class="muted">
-          Raw axis {draft.axis}: left {draft.calibration.min.toFixed(2)}, centre {draft.calibration.center.toFixed(2)}, right{" "}
-          {draft.calibration.max.toFixed(2)}
+          Raw axis {draft.axis}: left {draft.calibration.min.toFixed(2)}, centre{" "}
+          {draft.calibration.center.toFixed(2)}, right {draft.calibration.max.toFixed(2)}
           {pads.length === 0 && " — no gamepad connected: press a button on it to wake it up"}
         </p>
         <Meter label="Raw axis value" value={raw} />
-        <Meter label="Correction after the mapping" value={live.raw === null ? live.value : mapAxis(raw, draft)} />
+        <Meter
+          label="Correction after the mapping"
+          value={live.raw === null ? live.value : mapAxis(raw, draft)}
+        />
         {step ? (
           <p role="status" class="calibration__step">
             {STEPS[step]}{" "}

@@ -2,7 +2,13 @@ import { useCallback, useEffect, useRef, useState } from "preact/hooks";
 import type { UserPublic } from "../../api/client";
 import { errorMessage } from "../../api/errors";
 import type { QueueItem } from "../../lib/labeling/api";
-import { completedAt, completePass, labelEdits, labelingApi, thumbnailStrip } from "../../lib/labeling/client";
+import {
+  completedAt,
+  completePass,
+  labelEdits,
+  labelingApi,
+  thumbnailStrip,
+} from "../../lib/labeling/client";
 import type { FrameCache, FrameHealth } from "../../lib/labeling/frames";
 import { setInputSettings } from "../../lib/labeling/input";
 import { clamp, type InputSettings } from "../../lib/labeling/mapping";
@@ -33,18 +39,35 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
   const [version, setVersion] = useState(0);
   const [help, setHelp] = useState(false);
   const [inputOpen, setInputOpen] = useState(false);
-  const [stats, setStats] = useState({ late: 0, stalls: 0, stalledMs: 0, seekMs: null as number | null, maxSeekMs: 0 });
+  const [stats, setStats] = useState({
+    late: 0,
+    stalls: 0,
+    stalledMs: 0,
+    seekMs: null as number | null,
+    maxSeekMs: 0,
+  });
   const [frameHealth, setFrameHealth] = useState<FrameHealth>({ failures: 0, reason: null, retryAt: null });
   const [now, setNow] = useState(Date.now());
   const [thumbs, setThumbs] = useState<ThumbStrip | null>(null);
-  const [done, setDone] = useState<{ at: string | null; busy: boolean; error: string | null }>({ at: null, busy: false, error: null });
+  const [done, setDone] = useState<{ at: string | null; busy: boolean; error: string | null }>({
+    at: null,
+    busy: false,
+    error: null,
+  });
   /** Asking "complete below 100 %?" before marking complete. */
   const [confirmLow, setConfirmLow] = useState(false);
   const [next, setNext] = useState<QueueItem | null>(null);
   /** This drive's queue entry: the reviewer's verdict on the last completed pass. */
-  const [review, setReview] = useState<{ status: QueueItem["reviewStatus"]; comment: string }>({ status: null, comment: "" });
+  const [review, setReview] = useState<{ status: QueueItem["reviewStatus"]; comment: string }>({
+    status: null,
+    comment: "",
+  });
   /** Undo / clear: busy, and what the last one did (or why it failed). */
-  const [edit, setEdit] = useState<{ busy: boolean; text: string | null; bad: boolean }>({ busy: false, text: null, bad: false });
+  const [edit, setEdit] = useState<{ busy: boolean; text: string | null; bad: boolean }>({
+    busy: false,
+    text: null,
+    bad: false,
+  });
   /** The frames recorded in the last take (one stretch of playback while recording). */
   const take = useRef<{ start: number; end: number } | null>(null);
   const wasPlaying = useRef(false);
@@ -137,7 +160,9 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
     try {
       await s.sender.flush();
       if (s.sender.current.buffered > 0) {
-        throw new Error(`${s.sender.current.buffered} corrections are not saved yet; try again once they are.`);
+        throw new Error(
+          `${s.sender.current.buffered} corrections are not saved yet; try again once they are.`,
+        );
       }
       const at = await completePass(s.scope.passId);
       setDone({ at, busy: false, error: null });
@@ -155,29 +180,51 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
       setVersion((v) => v + 1);
       setNow(Date.now());
       const st = engine.current?.stats;
-      if (st) setStats({ late: st.lateFrames, stalls: st.stalls, stalledMs: st.stalledMs, seekMs: st.lastSeekMs, maxSeekMs: st.maxSeekMs });
+      if (st)
+        setStats({
+          late: st.lateFrames,
+          stalls: st.stalls,
+          stalledMs: st.stalledMs,
+          seekMs: st.lastSeekMs,
+          maxSeekMs: st.maxSeekMs,
+        });
       const h = frameCache.current?.health;
-      if (h) setFrameHealth((old) => (old.failures === h.failures && old.reason === h.reason && old.retryAt === h.retryAt ? old : h));
+      if (h)
+        setFrameHealth((old) =>
+          old.failures === h.failures && old.reason === h.reason && old.retryAt === h.retryAt ? old : h,
+        );
     }, 500);
     return () => clearInterval(id);
   }, []);
 
   // Undo and clear go to the server (which keeps the history); the timeline then shows its labels.
-  const runEdit = async (what: string, call: (s: Session) => Promise<{ changedFrames: number; start: number; end: number }>) => {
+  const runEdit = async (
+    what: string,
+    call: (s: Session) => Promise<{ changedFrames: number; start: number; end: number }>,
+  ) => {
     const s = session;
     if (!s || edit.busy || reviewOf) return;
     engine.current?.pause();
     setEdit({ busy: true, text: null, bad: false });
     try {
       await s.sender.flush();
-      if (s.sender.current.buffered > 0) throw new Error("corrections are still being saved; try again once they are");
+      if (s.sender.current.buffered > 0)
+        throw new Error("corrections are still being saved; try again once they are");
       const r = await call(s);
       s.correctionDeg.set(await labelingApi.corrections(s.drive.id, s.drive.nFrames, user.username));
       take.current = null;
       setVersion((v) => v + 1);
-      setEdit({ busy: false, text: `${what}: frames ${r.start}–${r.end} (${r.changedFrames} changed).`, bad: false });
+      setEdit({
+        busy: false,
+        text: `${what}: frames ${r.start}–${r.end} (${r.changedFrames} changed).`,
+        bad: false,
+      });
     } catch (e) {
-      setEdit({ busy: false, text: `${what} failed: ${errorMessage(e, "no answer from the server")}`, bad: true });
+      setEdit({
+        busy: false,
+        text: `${what} failed: ${errorMessage(e, "no answer from the server")}`,
+        bad: true,
+      });
     }
   };
   const undoTake = () => {
@@ -256,7 +303,8 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
   const { drive } = session;
   const eng = engine.current;
   const correctionNorm = new Float32Array(session.correctionDeg.length);
-  for (let i = 0; i < correctionNorm.length; i++) correctionNorm[i] = (session.correctionDeg[i] as number) / session.rangeDeg;
+  for (let i = 0; i < correctionNorm.length; i++)
+    correctionNorm[i] = (session.correctionDeg[i] as number) / session.rangeDeg;
   const labeled = session.correctionDeg.reduce((n, v) => (Number.isNaN(v) ? n : n + 1), 0);
 
   return (
@@ -265,7 +313,8 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
         <h1 id="page-title">{drive.name}</h1>
         {reviewOf ? (
           <p class="badge" aria-label="Reviewing">
-            Reviewing {reviewOf}'s labels (read-only) · <Link href={`/review?project=${drive.projectId}`}>Back to the review queue</Link>
+            Reviewing {reviewOf}'s labels (read-only) ·{" "}
+            <Link href={`/review?project=${drive.projectId}`}>Back to the review queue</Link>
           </p>
         ) : (
           <SaveIndicator status={status} now={now} />
@@ -274,23 +323,44 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
       <FramesBanner buffering={view.buffering} health={frameHealth} frame={view.frame} />
       <div class="label__main">
         <div class="label__video">
-          <canvas ref={canvas} class="label__canvas" role="img" aria-label={`Frame ${view.frame} of ${drive.nFrames}`} width={640} height={360} />
+          <canvas
+            ref={canvas}
+            class="label__canvas"
+            role="img"
+            aria-label={`Frame ${view.frame} of ${drive.nFrames}`}
+            width={640}
+            height={360}
+          />
         </div>
         <aside class="label__side">
           <SteeringWheel handle={(h) => (wheel.current = h)} rangeDeg={session.rangeDeg} />
-          <p class="muted">Input: {view.source === "none" ? "no input (connect a gamepad, or use ← →)" : view.source}</p>
+          <p class="muted">
+            Input: {view.source === "none" ? "no input (connect a gamepad, or use ← →)" : view.source}
+          </p>
           <div class="label__buttons">
             <button type="button" class="button button--quiet" onClick={() => setInputOpen(true)}>
               Input settings
             </button>
-            <button type="button" class="button button--quiet" onClick={() => setHelp(true)} aria-keyshortcuts="?">
+            <button
+              type="button"
+              class="button button--quiet"
+              onClick={() => setHelp(true)}
+              aria-keyshortcuts="?"
+            >
               Help
             </button>
           </div>
         </aside>
       </div>
 
-      <PlaybackControls engine={eng} view={view} ready={ready} nFrames={drive.nFrames} fps={drive.fps} reviewOf={reviewOf} />
+      <PlaybackControls
+        engine={eng}
+        view={view}
+        ready={ready}
+        nFrames={drive.nFrames}
+        fps={drive.fps}
+        reviewOf={reviewOf}
+      />
 
       <Timeline
         nFrames={drive.nFrames}
@@ -309,13 +379,28 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
       />
 
       <fieldset class="range" aria-label="Range" disabled={!ready}>
-        <button type="button" class="button button--quiet" onClick={() => eng?.setRange({ start: eng.frame, end: Math.max(eng.frame, eng.range?.end ?? drive.nFrames - 1) })}>
+        <button
+          type="button"
+          class="button button--quiet"
+          onClick={() =>
+            eng?.setRange({ start: eng.frame, end: Math.max(eng.frame, eng.range?.end ?? drive.nFrames - 1) })
+          }
+        >
           Range start here
         </button>
-        <button type="button" class="button button--quiet" onClick={() => eng?.setRange({ start: Math.min(eng.frame, eng.range?.start ?? 0), end: eng.frame })}>
+        <button
+          type="button"
+          class="button button--quiet"
+          onClick={() => eng?.setRange({ start: Math.min(eng.frame, eng.range?.start ?? 0), end: eng.frame })}
+        >
           Range end here
         </button>
-        <button type="button" class="button button--quiet" disabled={!view.range} onClick={() => eng?.setRange(null)}>
+        <button
+          type="button"
+          class="button button--quiet"
+          disabled={!view.range}
+          onClick={() => eng?.setRange(null)}
+        >
           Clear range
         </button>
         {!reviewOf && (
@@ -329,22 +414,32 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
       </fieldset>
 
       {!reviewOf && (
-      <fieldset class="range" aria-label="Undo and clear" disabled={!ready || edit.busy}>
-        <button type="button" class="button button--quiet" aria-keyshortcuts="U" onClick={undoTake}>
-          Undo last take
-        </button>
-        <button type="button" class="button button--quiet" aria-keyshortcuts="Delete" disabled={!view.range} onClick={clearRange}>
-          {view.range ? `Clear labels ${view.range.start}–${view.range.end}` : "Clear range"}
-        </button>
-        <button type="button" class="button button--quiet" aria-keyshortcuts="Shift+U" onClick={undoEdit}>
-          Undo last undo/clear
-        </button>
-        {edit.text && (
-          <span role={edit.bad ? "alert" : "status"} aria-label="Edit result" class={edit.bad ? "error" : "muted"}>
-            {edit.text}
-          </span>
-        )}
-      </fieldset>
+        <fieldset class="range" aria-label="Undo and clear" disabled={!ready || edit.busy}>
+          <button type="button" class="button button--quiet" aria-keyshortcuts="U" onClick={undoTake}>
+            Undo last take
+          </button>
+          <button
+            type="button"
+            class="button button--quiet"
+            aria-keyshortcuts="Delete"
+            disabled={!view.range}
+            onClick={clearRange}
+          >
+            {view.range ? `Clear labels ${view.range.start}–${view.range.end}` : "Clear range"}
+          </button>
+          <button type="button" class="button button--quiet" aria-keyshortcuts="Shift+U" onClick={undoEdit}>
+            Undo last undo/clear
+          </button>
+          {edit.text && (
+            <span
+              role={edit.bad ? "alert" : "status"}
+              aria-label="Edit result"
+              class={edit.bad ? "error" : "muted"}
+            >
+              {edit.text}
+            </span>
+          )}
+        </fieldset>
       )}
 
       {review.status === "rejected" && (
@@ -353,35 +448,46 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
         </p>
       )}
       {!reviewOf && (
-      <div class="label__complete">
-        <button type="button" class="button" disabled={!ready || done.busy} onClick={() => void markComplete()}>
-          {done.busy ? "Saving…" : done.at ? "Mark complete again" : "Mark labeling complete"}
-        </button>
-        {confirmLow && (
-          <span role="alertdialog" aria-label="Complete below full coverage" class="confirm">
-            Only {Math.floor((labeled / Math.max(1, drive.nFrames)) * 100)} % of the frames are labeled ({labeled} of {drive.nFrames}). Complete anyway?{" "}
-            <button type="button" class="button" onClick={() => void markComplete(true)}>
-              Complete anyway
-            </button>{" "}
-            <button type="button" class="button button--quiet" onClick={() => setConfirmLow(false)}>
-              Keep labeling
-            </button>
-          </span>
-        )}
-        {done.at && (
-          <span role="status" aria-label="Completion" class="badge badge--ok">
-            Completed {new Date(done.at).toLocaleString()}
-          </span>
-        )}
-        {!done.at && !done.error && <span class="muted">When you are done with this drive: it then counts as labeled in your queue and on the team dashboard.</span>}
-        {done.error && (
-          <span role="alert" class="error">
-            {done.error}
-          </span>
-        )}
-        {done.at && next && <Link href={`/label/${next.driveId}`}>Next drive: {next.name}</Link>}
-        {done.at && <Link href="/label">Back to the queue</Link>}
-      </div>
+        <div class="label__complete">
+          <button
+            type="button"
+            class="button"
+            disabled={!ready || done.busy}
+            onClick={() => void markComplete()}
+          >
+            {done.busy ? "Saving…" : done.at ? "Mark complete again" : "Mark labeling complete"}
+          </button>
+          {confirmLow && (
+            <span role="alertdialog" aria-label="Complete below full coverage" class="confirm">
+              Only {Math.floor((labeled / Math.max(1, drive.nFrames)) * 100)} % of the frames are labeled (
+              {labeled} of {drive.nFrames}). Complete anyway?{" "}
+              <button type="button" class="button" onClick={() => void markComplete(true)}>
+                Complete anyway
+              </button>{" "}
+              <button type="button" class="button button--quiet" onClick={() => setConfirmLow(false)}>
+                Keep labeling
+              </button>
+            </span>
+          )}
+          {done.at && (
+            <span role="status" aria-label="Completion" class="badge badge--ok">
+              Completed {new Date(done.at).toLocaleString()}
+            </span>
+          )}
+          {!done.at && !done.error && (
+            <span class="muted">
+              When you are done with this drive: it then counts as labeled in your queue and on the team
+              dashboard.
+            </span>
+          )}
+          {done.error && (
+            <span role="alert" class="error">
+              {done.error}
+            </span>
+          )}
+          {done.at && next && <Link href={`/label/${next.driveId}`}>Next drive: {next.name}</Link>}
+          {done.at && <Link href="/label">Back to the queue</Link>}
+        </div>
       )}
 
       <details class="diagnostics">
@@ -399,7 +505,12 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
       </details>
 
       <HelpOverlay open={help} onClose={() => setHelp(false)} />
-      <InputSettingsDialog open={inputOpen} settings={settings} onClose={() => setInputOpen(false)} onSave={saveSettings} />
+      <InputSettingsDialog
+        open={inputOpen}
+        settings={settings}
+        onClose={() => setInputOpen(false)}
+        onSave={saveSettings}
+      />
     </section>
   );
 }

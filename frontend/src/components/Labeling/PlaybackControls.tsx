@@ -15,13 +15,25 @@ interface Props {
 export function PlaybackControls({ engine: eng, view, ready, nFrames, fps, reviewOf }: Props) {
   return (
     <fieldset class="controls" aria-label="Playback" disabled={!ready}>
-      <button type="button" class="button button--quiet" aria-label="Step back one frame" aria-keyshortcuts="," onClick={() => eng?.step(-1)}>
+      <button
+        type="button"
+        class="button button--quiet"
+        aria-label="Step back one frame"
+        aria-keyshortcuts=","
+        onClick={() => eng?.step(-1)}
+      >
         ◀︎|
       </button>
       <button type="button" class="button" aria-keyshortcuts="Space" onClick={() => eng?.togglePlay()}>
         {view.playing ? "Pause" : "Play"}
       </button>
-      <button type="button" class="button button--quiet" aria-label="Step forward one frame" aria-keyshortcuts="." onClick={() => eng?.step(1)}>
+      <button
+        type="button"
+        class="button button--quiet"
+        aria-label="Step forward one frame"
+        aria-keyshortcuts="."
+        onClick={() => eng?.step(1)}
+      >
         |▶︎
       </button>
       <label class="controls__speed">
@@ -40,12 +52,17 @@ export function PlaybackControls({ engine: eng, view, ready, nFrames, fps, revie
       </label>
       {!reviewOf && (
         <label class="controls__check">
-          <input type="checkbox" checked={view.recording} onChange={(e) => eng?.setRecording((e.currentTarget as HTMLInputElement).checked)} />
+          <input
+            type="checkbox"
+            checked={view.recording}
+            onChange={(e) => eng?.setRecording((e.currentTarget as HTMLInputElement).checked)}
+          />
           Record corrections
         </label>
       )}
       <span class="controls__pos" aria-live="off">
-        Frame <output aria-label="Current frame">{view.frame}</output> / {nFrames - 1} · {(view.frame / fps).toFixed(2)} s
+        Frame <output aria-label="Current frame">{view.frame}</output> / {nFrames - 1} ·{" "}
+        {(view.frame / fps).toFixed(2)} s
       </span>
     </fieldset>
   );

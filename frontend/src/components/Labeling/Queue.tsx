@@ -17,14 +17,19 @@ export function Queue() {
   return (
     <section class="page" aria-labelledby="page-title">
       <h1 id="page-title">Label</h1>
-      <p>Replay a drive and hold the stick toward where the car should steer more. Zero stick: the driver is doing fine.</p>
+      <p>
+        Replay a drive and hold the stick toward where the car should steer more. Zero stick: the driver is
+        doing fine.
+      </p>
       {error && (
         <p role="alert" class="error">
           {error}
         </p>
       )}
       {!items && !error && <p role="status">Loading your queue…</p>}
-      {items && items.length === 0 && <p>No drives are assigned to you yet. An admin assigns drives in a project.</p>}
+      {items && items.length === 0 && (
+        <p>No drives are assigned to you yet. An admin assigns drives in a project.</p>
+      )}
       {items && items.length > 0 && <NextDrive items={items} />}
       {items && items.length > 0 && (
         <table class="table queue" aria-label="Your labeling queue">
@@ -48,9 +53,18 @@ export function Queue() {
                   {item.durationS.toFixed(1)} s · {item.nFrames} frames
                 </td>
                 <td>
-                  <progress max={Math.max(1, item.nFrames)} value={item.labeledFrames} aria-label={`${item.name} labeled`} />{" "}
+                  <progress
+                    max={Math.max(1, item.nFrames)}
+                    value={item.labeledFrames}
+                    aria-label={`${item.name} labeled`}
+                  />{" "}
                   {Math.floor((item.labeledFrames / Math.max(1, item.nFrames)) * 100)} % of frames
-                  {item.syntheticLabels && <> · also labeled by <SyntheticBadge /></>}
+                  {item.syntheticLabels && (
+                    <>
+                      {" "}
+                      · also labeled by <SyntheticBadge />
+                    </>
+                  )}
                 </td>
                 <td>{statusText(item)}</td>
               </tr>
@@ -65,14 +79,13 @@ export function Queue() {
 /** Completion and review, apart from coverage (a drive can be completed at 54 %). */
 function statusText(item: QueueItem) {
   if (item.reviewStatus === "rejected") {
-    return (
-      <span class="error">
-        Sent back: “{item.reviewComment}”
-      </span>
-    );
+    return <span class="error">Sent back: “{item.reviewComment}”</span>;
   }
   if (item.reviewStatus === "approved") return <span class="badge badge--ok">Approved</span>;
-  if (item.completed) return item.labeledFrames < item.nFrames ? "Completed (not every frame labeled) · awaiting review" : "Completed · awaiting review";
+  if (item.completed)
+    return item.labeledFrames < item.nFrames
+      ? "Completed (not every frame labeled) · awaiting review"
+      : "Completed · awaiting review";
   return item.labeledFrames > 0 ? "In progress" : "To do";
 }
 

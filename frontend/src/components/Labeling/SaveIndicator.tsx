@@ -14,14 +14,19 @@ const samples = (n: number) => `${n} ${n === 1 ? "sample" : "samples"}`;
 
 export function saveText(status: SenderStatus, now: number): { text: string; bad: boolean; ok: boolean } {
   if (status.state === "rejected") {
-    return { text: `Not saved: the server refused a batch (${status.reason ?? "unknown"})`, bad: true, ok: false };
+    return {
+      text: `Not saved: the server refused a batch (${status.reason ?? "unknown"})`,
+      bad: true,
+      ok: false,
+    };
   }
   if (status.state === "unsaved") {
     const wait = status.retryAt ? Math.max(0, Math.ceil((status.retryAt - now) / 1000)) : 0;
     const text = `Unsaved: ${samples(status.buffered)} buffered, retrying in ${wait} s (${status.reason ?? "no answer"})`;
     return { text, bad: true, ok: false };
   }
-  if (status.state === "saved" && status.buffered === 0) return { text: "All corrections saved", bad: false, ok: true };
+  if (status.state === "saved" && status.buffered === 0)
+    return { text: "All corrections saved", bad: false, ok: true };
   if (status.buffered > 0) return { text: `Saving ${samples(status.buffered)}…`, bad: false, ok: false };
   return { text: "Saving…", bad: false, ok: false };
 }

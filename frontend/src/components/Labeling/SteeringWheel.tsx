@@ -65,7 +65,17 @@ export function SteeringWheel({ handle, rangeDeg }: Props) {
           <path d="M20 100 H84 M116 100 H180 M100 116 V180" stroke="#334" stroke-width="10" />
           <rect x="94" y="13" width="12" height="16" rx="2" fill="#e5a100" />
         </g>
-        <line ref={target} x1="100" y1="100" x2="100" y2="12" stroke="#d1461d" stroke-width="5" stroke-linecap="round" opacity="0" />
+        <line
+          ref={target}
+          x1="100"
+          y1="100"
+          x2="100"
+          y2="12"
+          stroke="#d1461d"
+          stroke-width="5"
+          stroke-linecap="round"
+          opacity="0"
+        />
       </svg>
       <figcaption>
         <p ref={label} class="wheel__label" aria-live="off">

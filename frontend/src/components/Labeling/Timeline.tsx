@@ -35,7 +35,12 @@ interface Props {
 
 const HEIGHT = 120;
 const THUMB_HEIGHT = 40;
-const COLORS = { theta: "#1d5fd1", correction: "#d1461d", feedback: "#1f7a3d", range: "rgba(229,161,0,0.18)" };
+const COLORS = {
+  theta: "#1d5fd1",
+  correction: "#d1461d",
+  feedback: "#1f7a3d",
+  range: "rgba(229,161,0,0.18)",
+};
 
 function drawTrace(
   ctx: CanvasRenderingContext2D,
@@ -86,7 +91,8 @@ function drawTrace(
  * readout gives the frame's θ, correction and feedback.
  */
 export function Timeline(props: Props) {
-  const { nFrames, fps, theta, correction, feedback, version, range, handle, onSeek, onSelect, thumbnails } = props;
+  const { nFrames, fps, theta, correction, feedback, version, range, handle, onSeek, onSelect, thumbnails } =
+    props;
   const [view, setView] = useState<View>(() => whole(nFrames));
   const viewRef = useRef(view);
   viewRef.current = view;
@@ -123,7 +129,10 @@ export function Timeline(props: Props) {
         const text = String(frame);
         if (slider.current && text !== lastText) {
           slider.current.setAttribute("aria-valuenow", text);
-          slider.current.setAttribute("aria-valuetext", `frame ${frame} of ${nFrames}, ${(frame / fps).toFixed(1)} s`);
+          slider.current.setAttribute(
+            "aria-valuetext",
+            `frame ${frame} of ${nFrames}, ${(frame / fps).toFixed(1)} s`,
+          );
           lastText = text;
         }
       },
@@ -216,7 +225,17 @@ export function Timeline(props: Props) {
       ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
       ctx.clearRect(0, 0, width, THUMB_HEIGHT);
       for (const t of thumbTiles(thumbnails, nFrames, width, THUMB_HEIGHT, viewRef.current)) {
-        ctx.drawImage(img, t.k * thumbnails.width, 0, thumbnails.width, thumbnails.height, t.x, 0, t.w + 0.5, THUMB_HEIGHT);
+        ctx.drawImage(
+          img,
+          t.k * thumbnails.width,
+          0,
+          thumbnails.width,
+          thumbnails.height,
+          t.x,
+          0,
+          t.w + 0.5,
+          THUMB_HEIGHT,
+        );
       }
     };
     const image = new Image();
@@ -260,8 +279,12 @@ export function Timeline(props: Props) {
             // A second finger: a pinch, not a seek.
             drag.current = null;
             const rect = (wrap.current as HTMLDivElement).getBoundingClientRect();
-            const mid = ([...touches.current.values()].reduce((a, b) => a + b, 0) / 2) - rect.left;
-            pinch.current = { view, spread: Math.max(1, spread()), anchor: frameInView(view, mid, rect.width) };
+            const mid = [...touches.current.values()].reduce((a, b) => a + b, 0) / 2 - rect.left;
+            pinch.current = {
+              view,
+              spread: Math.max(1, spread()),
+              anchor: frameInView(view, mid, rect.width),
+            };
             return;
           }
           drag.current = { mode: e.shiftKey ? "select" : "seek", from: f };
@@ -294,19 +317,37 @@ export function Timeline(props: Props) {
       >
         <div ref={wrap} class="timeline__canvas">
           <canvas ref={canvas} aria-hidden="true" />
-          {thumbnails && <canvas ref={strip} class="timeline__thumbs" role="img" aria-label="Thumbnail strip" />}
+          {thumbnails && (
+            <canvas ref={strip} class="timeline__thumbs" role="img" aria-label="Thumbnail strip" />
+          )}
           <div ref={cursor} class="timeline__cursor" />
         </div>
       </div>
       <div class="timeline__bar">
         <span class="timeline__zoom" role="group" aria-label="Zoom">
-          <button type="button" class="button button--small button--quiet" aria-keyshortcuts="+" onClick={() => setView(zoomAt(view, nFrames, 0.5, playhead.current))}>
+          <button
+            type="button"
+            class="button button--small button--quiet"
+            aria-keyshortcuts="+"
+            onClick={() => setView(zoomAt(view, nFrames, 0.5, playhead.current))}
+          >
             Zoom in
           </button>
-          <button type="button" class="button button--small button--quiet" aria-keyshortcuts="-" onClick={() => setView(zoomAt(view, nFrames, 2, playhead.current))}>
+          <button
+            type="button"
+            class="button button--small button--quiet"
+            aria-keyshortcuts="-"
+            onClick={() => setView(zoomAt(view, nFrames, 2, playhead.current))}
+          >
             Zoom out
           </button>
-          <button type="button" class="button button--small button--quiet" aria-keyshortcuts="0" disabled={!zoomed} onClick={() => setView(whole(nFrames))}>
+          <button
+            type="button"
+            class="button button--small button--quiet"
+            aria-keyshortcuts="0"
+            disabled={!zoomed}
+            onClick={() => setView(whole(nFrames))}
+          >
             Whole drive
           </button>
           <span class="muted" aria-label="Showing">
@@ -319,22 +360,35 @@ export function Timeline(props: Props) {
         <li style={{ color: COLORS.theta }}>θ (recorded steering)</li>
         <li style={{ color: COLORS.correction }}>correction</li>
         <li style={{ color: COLORS.feedback }}>feedback</li>
-        {range && <li>selected: frames {range.start}–{range.end}</li>}
+        {range && (
+          <li>
+            selected: frames {range.start}–{range.end}
+          </li>
+        )}
       </ul>
     </div>
   );
 }
 
 /** The hovered frame's θ, correction and feedback (what the traces show there, in numbers). */
-function Readout({ frame, fps, theta, correction, feedback, thetaMaxDeg, rangeDeg }: Props & { frame: number | null }) {
-  if (frame === null) return <span class="timeline__readout muted">Hover the timeline for a frame's θ, c and f</span>;
+function Readout({
+  frame,
+  fps,
+  theta,
+  correction,
+  feedback,
+  thetaMaxDeg,
+  rangeDeg,
+}: Props & { frame: number | null }) {
+  if (frame === null)
+    return <span class="timeline__readout muted">Hover the timeline for a frame's θ, c and f</span>;
   const c = correction[frame] as number;
   const f = feedback[frame] as number;
   const th = ((theta[frame] as number) ?? 0) * thetaMaxDeg;
   return (
     <output class="timeline__readout" aria-label="Frame readout">
-      frame {frame} · {(frame / fps).toFixed(2)} s · θ {th.toFixed(1)}° · c {Number.isNaN(c) ? "–" : `${(c * rangeDeg).toFixed(1)}°`} · f{" "}
-      {Number.isNaN(f) ? "–" : f.toFixed(2)}
+      frame {frame} · {(frame / fps).toFixed(2)} s · θ {th.toFixed(1)}° · c{" "}
+      {Number.isNaN(c) ? "–" : `${(c * rangeDeg).toFixed(1)}°`} · f {Number.isNaN(f) ? "–" : f.toFixed(2)}
     </output>
   );
 }

@@ -24,7 +24,13 @@ export interface Session {
 }
 
 // Not "saved" before the sender has looked in the buffer (see saveText).
-const INITIAL_STATUS: SenderStatus = { buffered: 0, state: "saving", reason: null, retryAt: null, failures: 0 };
+const INITIAL_STATUS: SenderStatus = {
+  buffered: 0,
+  state: "saving",
+  reason: null,
+  retryAt: null,
+  failures: 0,
+};
 
 interface Options {
   driveId: number;
@@ -62,14 +68,22 @@ export function useLabelingSession({ driveId, user, reviewOf, onOnline }: Option
         // Reviewing opens none: the page only shows the annotator's labels.
         const pass = reviewOf
           ? { passId: -1, nextSeq: 0, rangeDeg: s.rangeDeg }
-          : await labelingApi.openPassFor(driveId, s, async (passId) => (await store.nextSeq({ driveId, passId })) > 0);
+          : await labelingApi.openPassFor(
+              driveId,
+              s,
+              async (passId) => (await store.nextSeq({ driveId, passId })) > 0,
+            );
         const scope = { driveId, passId: pass.passId };
         if (!reviewOf) await store.raiseSeq(scope, pass.nextSeq);
         const [correctionDeg, feedback] = await Promise.all([
           labelingApi.corrections(driveId, drive.nFrames, reviewOf ?? user.username),
           labelingApi.feedback(driveId, drive.nFrames),
         ]);
-        const sender = new SampleSender({ store, post: (b, signal) => labelingApi.postBatch(b, signal), onStatus: setStatus });
+        const sender = new SampleSender({
+          store,
+          post: (b, signal) => labelingApi.postBatch(b, signal),
+          onStatus: setStatus,
+        });
         if (cancelled) {
           store.close();
           return;

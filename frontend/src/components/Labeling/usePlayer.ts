@@ -22,7 +22,15 @@ export interface ViewState {
   buffering: boolean;
 }
 
-const INITIAL_VIEW: ViewState = { frame: 0, playing: false, speed: 1, recording: true, range: null, source: "none", buffering: false };
+const INITIAL_VIEW: ViewState = {
+  frame: 0,
+  playing: false,
+  speed: 1,
+  recording: true,
+  range: null,
+  source: "none",
+  buffering: false,
+};
 
 function drawNoImage(drive: DriveInfo) {
   return (ctx: CanvasRenderingContext2D, frame: number) => {
@@ -70,7 +78,13 @@ export function usePlayer({ session, canvas, onSamples, reviewOf, onFrame, onErr
     let lastUi = 0;
     const create = (cache: FrameCache | null) => {
       const e = new LabelingEngine({
-        drive: { nFrames: s.drive.nFrames, times: s.drive.times, theta: s.drive.theta, thetaMaxDeg: s.drive.thetaMaxDeg, fps: s.drive.fps },
+        drive: {
+          nFrames: s.drive.nFrames,
+          times: s.drive.times,
+          theta: s.drive.theta,
+          thetaMaxDeg: s.drive.thetaMaxDeg,
+          fps: s.drive.fps,
+        },
         frames: cache,
         canvas: c,
         onSamples,
@@ -89,7 +103,9 @@ export function usePlayer({ session, canvas, onSamples, reviewOf, onFrame, onErr
               source: v.input.source,
               buffering: v.buffering,
             };
-            setView((old) => ((Object.keys(next) as (keyof ViewState)[]).every((k) => old[k] === next[k]) ? old : next));
+            setView((old) =>
+              (Object.keys(next) as (keyof ViewState)[]).every((k) => old[k] === next[k]) ? old : next,
+            );
           }
         },
       });

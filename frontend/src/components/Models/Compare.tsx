@@ -59,7 +59,15 @@ export function Compare({ a, b }: { a: Row; b: Row }) {
           bars={[a, b].flatMap((m) => {
             const s = m.metrics.time_lasted_s;
             const bc = m.config.threshold && m.config.alpha === 0;
-            return s ? [{ label: `#${m.model_id} ${configLabel(m.config)}`, spread: s, color: bc ? "#8a3ffc" : "#1d5fd1" }] : [];
+            return s
+              ? [
+                  {
+                    label: `#${m.model_id} ${configLabel(m.config)}`,
+                    spread: s,
+                    color: bc ? "#8a3ffc" : "#1d5fd1",
+                  },
+                ]
+              : [];
           })}
           yLabel="seconds"
           label="Time lasted of the two models"

@@ -10,7 +10,10 @@ import "../Driving/driving.css";
 
 /** One model: its config, its evaluations per track, every trial and the trials' videos. */
 export function ModelDetail({ modelId }: { modelId: number }) {
-  const model = useLoad(() => api.GET("/api/models/{model_id}", { params: { path: { model_id: modelId } } }), [modelId]);
+  const model = useLoad(
+    () => api.GET("/api/models/{model_id}", { params: { path: { model_id: modelId } } }),
+    [modelId],
+  );
   const evals = useLoad(
     () => api.GET("/api/models/{model_id}/evaluations", { params: { path: { model_id: modelId } } }),
     [modelId],
@@ -37,21 +40,34 @@ export function ModelDetail({ modelId }: { modelId: number }) {
           {(evals.data?.items ?? []).map((ev) => (
             <div key={ev.id} style={{ marginTop: "0.8rem" }}>
               <h3 style={{ fontSize: "0.95rem", margin: "0 0 0.4rem" }}>
-                {ev.simulator}/{ev.track} · {ev.trials} trials · <span class={`badge badge--${ev.status}`}>{ev.status}</span>{" "}
+                {ev.simulator}/{ev.track} · {ev.trials} trials ·{" "}
+                <span class={`badge badge--${ev.status}`}>{ev.status}</span>{" "}
                 <span class="muted">time lasted {meanStd(ev.summary.time_lasted_s as never)} s</span>
               </h3>
-              {ev.simulator === "lanefollow" && (ev.trial_rows ?? []).length > 0 && <SendToLabeling evaluationId={ev.id} trials={ev.trials} />}
+              {ev.simulator === "lanefollow" && (ev.trial_rows ?? []).length > 0 && (
+                <SendToLabeling evaluationId={ev.id} trials={ev.trials} />
+              )}
               <div class="table-wrap">
                 <table class="table" aria-label={`Trials on ${ev.track}`}>
                   <thead>
                     <tr>
                       <th scope="col">Trial</th>
-                      <th scope="col" class="num">Time lasted (s)</th>
-                      <th scope="col" class="num">Distance (m)</th>
-                      <th scope="col" class="num">Mean |lateral| (m)</th>
-                      <th scope="col" class="num">Interventions / km</th>
+                      <th scope="col" class="num">
+                        Time lasted (s)
+                      </th>
+                      <th scope="col" class="num">
+                        Distance (m)
+                      </th>
+                      <th scope="col" class="num">
+                        Mean |lateral| (m)
+                      </th>
+                      <th scope="col" class="num">
+                        Interventions / km
+                      </th>
                       <th scope="col">Ended by</th>
-                      <th scope="col" class="actions">Video</th>
+                      <th scope="col" class="actions">
+                        Video
+                      </th>
                     </tr>
                   </thead>
                   <tbody>
@@ -68,7 +84,9 @@ export function ModelDetail({ modelId }: { modelId: number }) {
                             <button
                               type="button"
                               class="button button--quiet button--small"
-                              onClick={() => setVideo({ url: t.video_url!, title: `Trial ${t.trial + 1} on ${ev.track}` })}
+                              onClick={() =>
+                                setVideo({ url: t.video_url!, title: `Trial ${t.trial + 1} on ${ev.track}` })
+                              }
                             >
                               Play trial {t.trial + 1}
                             </button>

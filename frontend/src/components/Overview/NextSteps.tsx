@@ -35,28 +35,56 @@ function useAdminSteps(): Step[] | null {
       const nModels = models?.data?.items.length ?? 0;
       if (stale) return;
       setSteps([
-        { done: !!p, text: p ? `Project “${p.name}” exists.` : "Create a project.", href: "/admin", action: "Admin" },
         {
-          done: annotators > 0,
-          text: annotators ? `${annotators} annotator${annotators === 1 ? "" : "s"} in the project.` : "Add user accounts and make them annotators of the project.",
+          done: !!p,
+          text: p ? `Project “${p.name}” exists.` : "Create a project.",
           href: "/admin",
           action: "Admin",
         },
-        { done: nDrives > 0, text: nDrives ? `${nDrives} drive${nDrives === 1 ? "" : "s"} uploaded.` : "Upload recorded drives.", href: "/drives", action: "Drives" },
-        { done: false, text: "Assign drives to annotators (k per drive to measure agreement).", href: "/drives", action: "Assign" },
+        {
+          done: annotators > 0,
+          text: annotators
+            ? `${annotators} annotator${annotators === 1 ? "" : "s"} in the project.`
+            : "Add user accounts and make them annotators of the project.",
+          href: "/admin",
+          action: "Admin",
+        },
+        {
+          done: nDrives > 0,
+          text: nDrives ? `${nDrives} drive${nDrives === 1 ? "" : "s"} uploaded.` : "Upload recorded drives.",
+          href: "/drives",
+          action: "Drives",
+        },
+        {
+          done: false,
+          text: "Assign drives to annotators (k per drive to measure agreement).",
+          href: "/drives",
+          action: "Assign",
+        },
         {
           done: pending === 0 && nDrives > 0,
-          text: pending ? `${pending} completed pass${pending === 1 ? "" : "es"} to review.` : "Review passes as annotators complete them.",
+          text: pending
+            ? `${pending} completed pass${pending === 1 ? "" : "es"} to review.`
+            : "Review passes as annotators complete them.",
           href: "/review",
           action: "Review",
         },
         {
           done: ready > 0,
-          text: ready ? `${ready} dataset snapshot${ready === 1 ? "" : "s"} ready.` : "Freeze a dataset snapshot of the (approved) labels.",
+          text: ready
+            ? `${ready} dataset snapshot${ready === 1 ? "" : "s"} ready.`
+            : "Freeze a dataset snapshot of the (approved) labels.",
           href: "/datasets",
           action: "Datasets",
         },
-        { done: nModels > 0, text: nModels ? `${nModels} model${nModels === 1 ? "" : "s"} trained.` : "Train a policy on a snapshot (the smoke preset takes seconds).", href: "/jobs", action: "Jobs" },
+        {
+          done: nModels > 0,
+          text: nModels
+            ? `${nModels} model${nModels === 1 ? "" : "s"} trained.`
+            : "Train a policy on a snapshot (the smoke preset takes seconds).",
+          href: "/jobs",
+          action: "Jobs",
+        },
       ]);
     })().catch(() => !stale && setSteps([]));
     return () => {
@@ -96,10 +124,16 @@ function AnnotatorSteps() {
   const next = back[0] ?? todo[0];
   return (
     <div aria-label="Your next steps" role="region">
-      {queue.length === 0 && <p>No drives are assigned to you yet: an admin of your project assigns them. They will show up under Label.</p>}
+      {queue.length === 0 && (
+        <p>
+          No drives are assigned to you yet: an admin of your project assigns them. They will show up under
+          Label.
+        </p>
+      )}
       {back.length > 0 && (
         <p class="error">
-          {back.length} drive{back.length === 1 ? "" : "s"} sent back by a reviewer: “{back[0]?.reviewComment}”.
+          {back.length} drive{back.length === 1 ? "" : "s"} sent back by a reviewer: “{back[0]?.reviewComment}
+          ”.
         </p>
       )}
       {queue.length > 0 && (
@@ -115,8 +149,9 @@ function AnnotatorSteps() {
         </p>
       )}
       <p class="muted">
-        On a drive: connect a gamepad (or use ← →), press Space to play and hold the stick toward where the car should steer more; press ? for
-        every shortcut. Corrections save by themselves; mark the drive complete when you are done.
+        On a drive: connect a gamepad (or use ← →), press Space to play and hold the stick toward where the
+        car should steer more; press ? for every shortcut. Corrections save by themselves; mark the drive
+        complete when you are done.
       </p>
     </div>
   );
@@ -126,13 +161,20 @@ function AnnotatorSteps() {
 export function NextSteps({ user }: { user: UserPublic }) {
   return (
     <section class="section" aria-labelledby="next-title">
-      <h2 id="next-title">{user.role === "admin" ? "Getting started" : user.role === "annotator" ? "Your next steps" : "What you can see"}</h2>
+      <h2 id="next-title">
+        {user.role === "admin"
+          ? "Getting started"
+          : user.role === "annotator"
+            ? "Your next steps"
+            : "What you can see"}
+      </h2>
       {user.role === "admin" && <AdminSteps />}
       {user.role === "annotator" && <AnnotatorSteps />}
       {user.role === "viewer" && (
         <p>
           You can follow the team's labeling on the <Link href="/dashboard">Dashboard</Link>, the snapshots on{" "}
-          <Link href="/datasets">Datasets</Link> and the trained policies on <Link href="/models">Models</Link>.
+          <Link href="/datasets">Datasets</Link> and the trained policies on{" "}
+          <Link href="/models">Models</Link>.
         </p>
       )}
     </section>

@@ -18,7 +18,10 @@ const FILTERS = [
 export function ReviewQueue({ projectId }: { projectId: number }) {
   const [filter, setFilter] = useState<(typeof FILTERS)[number][0]>("pending");
   const list = useLoad(
-    () => api.GET("/api/projects/{project_id}/reviews", { params: { path: { project_id: projectId }, query: { status: filter } } }),
+    () =>
+      api.GET("/api/projects/{project_id}/reviews", {
+        params: { path: { project_id: projectId }, query: { status: filter } },
+      }),
     [projectId, filter],
   );
   const items = list.data?.items ?? [];
@@ -27,14 +30,24 @@ export function ReviewQueue({ projectId }: { projectId: number }) {
       <h2 id="reviews-title">Review queue</h2>
       <div class="tabs" role="group" aria-label="Show">
         {FILTERS.map(([value, text]) => (
-          <button key={value} type="button" class={`button${filter === value ? "" : " button--quiet"}`} aria-pressed={filter === value} onClick={() => setFilter(value)}>
+          <button
+            key={value}
+            type="button"
+            class={`button${filter === value ? "" : " button--quiet"}`}
+            aria-pressed={filter === value}
+            onClick={() => setFilter(value)}
+          >
             {text}
           </button>
         ))}
       </div>
       <Status loading={list.loading && !list.data} error={list.error} />
       {list.data && items.length === 0 && (
-        <p class="muted">{filter === "pending" ? "Nothing to review: no annotator has completed a drive since the last review." : "None."}</p>
+        <p class="muted">
+          {filter === "pending"
+            ? "Nothing to review: no annotator has completed a drive since the last review."
+            : "None."}
+        </p>
       )}
       {items.length > 0 && (
         <table class="table" aria-label="Passes to review">
@@ -67,7 +80,10 @@ function ReviewRow({ item, onDone }: { item: Item; onDone: () => void }) {
   const send = async (status: "approved" | "rejected") => {
     setBusy(true);
     setError(null);
-    const r = await api.POST("/api/passes/{pass_id}/review", { params: { path: { pass_id: item.pass_id } }, body: { status, comment } });
+    const r = await api.POST("/api/passes/{pass_id}/review", {
+      params: { path: { pass_id: item.pass_id } },
+      body: { status, comment },
+    });
     setBusy(false);
     if (r.error) setError(errorMessage(r.error, "Could not save the review."));
     else onDone();
@@ -76,7 +92,9 @@ function ReviewRow({ item, onDone }: { item: Item; onDone: () => void }) {
   return (
     <tr>
       <th scope="row">
-        <Link href={`/label/${item.drive_id}?review=${encodeURIComponent(item.username)}`}>{item.drive_name}</Link>
+        <Link href={`/label/${item.drive_id}?review=${encodeURIComponent(item.username)}`}>
+          {item.drive_name}
+        </Link>
       </th>
       <td>{item.username}</td>
       <td>
@@ -90,11 +108,23 @@ function ReviewRow({ item, onDone }: { item: Item; onDone: () => void }) {
           </p>
         )}
         <div class="review-actions">
-          <button type="button" class="button" disabled={busy} aria-label={`Approve ${who}`} onClick={() => void send("approved")}>
+          <button
+            type="button"
+            class="button"
+            disabled={busy}
+            aria-label={`Approve ${who}`}
+            onClick={() => void send("approved")}
+          >
             Approve
           </button>
           {!rejecting && (
-            <button type="button" class="button button--quiet" disabled={busy} aria-label={`Reject ${who}`} onClick={() => setRejecting(true)}>
+            <button
+              type="button"
+              class="button button--quiet"
+              disabled={busy}
+              aria-label={`Reject ${who}`}
+              onClick={() => setRejecting(true)}
+            >
               Reject…
             </button>
           )}
@@ -109,7 +139,12 @@ function ReviewRow({ item, onDone }: { item: Item; onDone: () => void }) {
           >
             <label>
               What to fix
-              <textarea required rows={2} value={comment} onInput={(e) => setComment((e.currentTarget as HTMLTextAreaElement).value)} />
+              <textarea
+                required
+                rows={2}
+                value={comment}
+                onInput={(e) => setComment((e.currentTarget as HTMLTextAreaElement).value)}
+              />
             </label>
             <button type="submit" class="button" disabled={busy || !comment.trim()}>
               Send back to {item.username}

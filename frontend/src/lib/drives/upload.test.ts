@@ -1,5 +1,14 @@
 import { describe, expect, it } from "vitest";
-import { importErrorText, NdjsonSplitter, parseHeaders, progressView, readProgress, sendingView, xhrFetch, type ImportProgress } from "./upload";
+import {
+  importErrorText,
+  NdjsonSplitter,
+  parseHeaders,
+  progressView,
+  readProgress,
+  sendingView,
+  xhrFetch,
+  type ImportProgress,
+} from "./upload";
 
 const drive = {
   id: 7,
@@ -63,20 +72,33 @@ describe("readProgress", () => {
   });
 
   it("takes a last line without a newline", async () => {
-    const last = await readProgress(streamOf(['{"stage":"error","done":0,"total":0,"error":{"code":"invalid_drive","message":"x"}}']), () => {});
+    const last = await readProgress(
+      streamOf(['{"stage":"error","done":0,"total":0,"error":{"code":"invalid_drive","message":"x"}}']),
+      () => {},
+    );
     expect(last?.stage).toBe("error");
   });
 });
 
 describe("progressView", () => {
   it("gives the stage's fraction, indeterminate without a total", () => {
-    expect(progressView({ stage: "frames", done: 20, total: 80 })).toEqual({ stage: "frames", fraction: 0.25, text: "Checking frames: 20 of 80" });
-    expect(progressView({ stage: "unpack", done: 0, total: 0 })).toEqual({ stage: "unpack", fraction: null, text: "Unpacking…" });
+    expect(progressView({ stage: "frames", done: 20, total: 80 })).toEqual({
+      stage: "frames",
+      fraction: 0.25,
+      text: "Checking frames: 20 of 80",
+    });
+    expect(progressView({ stage: "unpack", done: 0, total: 0 })).toEqual({
+      stage: "unpack",
+      fraction: null,
+      text: "Unpacking…",
+    });
     expect(progressView({ stage: "rows", done: 9, total: 4 }).fraction).toBe(1);
   });
 
   it("names the drive when done and the error's location when failed", () => {
-    expect(progressView({ stage: "done", done: 1, total: 1, drive }).text).toBe("Imported “swerve”: 80 frames, 4.0 s");
+    expect(progressView({ stage: "done", done: 1, total: 1, drive }).text).toBe(
+      "Imported “swerve”: 80 frames, 4.0 s",
+    );
     const message = "driving_log.csv, row 3, field 'steering': 'abc' is not a number";
     const v = progressView({
       stage: "error",
@@ -88,16 +110,28 @@ describe("progressView", () => {
   });
 
   it("bytes sent", () => {
-    expect(sendingView(512 * 1024, 2 * 1024 * 1024)).toEqual({ stage: "sending", fraction: 0.25, text: "Uploading 512 KB of 2.0 MB" });
+    expect(sendingView(512 * 1024, 2 * 1024 * 1024)).toEqual({
+      stage: "sending",
+      fraction: 0.25,
+      text: "Uploading 512 KB of 2.0 MB",
+    });
     expect(sendingView(10, null).fraction).toBeNull();
   });
 });
 
 describe("importErrorText", () => {
   it("reads the API error body, a 422's field list, strings and Errors", () => {
-    expect(importErrorText({ error: { code: "forbidden", message: "admins only", details: [] } })).toBe("admins only");
+    expect(importErrorText({ error: { code: "forbidden", message: "admins only", details: [] } })).toBe(
+      "admins only",
+    );
     expect(
-      importErrorText({ error: { code: "validation_error", message: "invalid form", details: [{ field: "body.theta_max_deg", message: "must be > 0" }] } }),
+      importErrorText({
+        error: {
+          code: "validation_error",
+          message: "invalid form",
+          details: [{ field: "body.theta_max_deg", message: "must be > 0" }],
+        },
+      }),
     ).toBe("invalid form; body.theta_max_deg: must be > 0");
     expect(importErrorText("HTTP 502")).toBe("HTTP 502");
     expect(importErrorText(new TypeError("offline"))).toBe("offline");
@@ -156,7 +190,11 @@ describe("xhrFetch", () => {
       body: form,
       headers: { "X-CSRF-Token": "tok" },
     });
-    const pending = xhrFetch(form, (l, t) => sent.push([l, t]), () => xhr as never)(request);
+    const pending = xhrFetch(
+      form,
+      (l, t) => sent.push([l, t]),
+      () => xhr as never,
+    )(request);
     expect(xhr.opened).toEqual(["POST", "http://x/api/projects/1/drives?stream=true"]);
     expect(xhr.headers["x-csrf-token"]).toBe("tok");
     expect(Object.keys(xhr.headers).map((k) => k.toLowerCase())).not.toContain("content-type");
@@ -182,7 +220,11 @@ describe("xhrFetch", () => {
 
   it("rejects like fetch when the server cannot be reached", async () => {
     const xhr = new FakeXhr();
-    const pending = xhrFetch(new FormData(), () => {}, () => xhr as never)(new Request("http://x/", { method: "POST" }));
+    const pending = xhrFetch(
+      new FormData(),
+      () => {},
+      () => xhr as never,
+    )(new Request("http://x/", { method: "POST" }));
     xhr.readyState = 4;
     xhr.onreadystatechange?.();
     xhr.onerror?.();

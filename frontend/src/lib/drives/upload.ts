@@ -77,7 +77,11 @@ export function progressView(p: ImportProgress): ProgressView {
   if (p.stage === "error") return { stage: "error", fraction: null, text: importErrorText(p.error) };
   if (p.stage === "done") {
     const d = p.drive;
-    return { stage: "done", fraction: 1, text: d ? `Imported “${d.name}”: ${d.n_frames} frames, ${d.duration_s.toFixed(1)} s` : "Imported" };
+    return {
+      stage: "done",
+      fraction: 1,
+      text: d ? `Imported “${d.name}”: ${d.n_frames} frames, ${d.duration_s.toFixed(1)} s` : "Imported",
+    };
   }
   const fraction = p.total > 0 ? Math.min(1, Math.max(0, p.done / p.total)) : null;
   const text = p.total > 0 ? `${stageName(p.stage)}: ${p.done} of ${p.total}` : `${stageName(p.stage)}…`;
@@ -101,7 +105,11 @@ export function importErrorText(error: unknown): string {
         .map((d) => {
           const field = d && typeof d === "object" ? (d as { field?: unknown }).field : undefined;
           const msg = d && typeof d === "object" ? (d as { message?: unknown }).message : undefined;
-          return typeof msg === "string" && !message.includes(msg) ? (typeof field === "string" ? `${field}: ${msg}` : msg) : "";
+          return typeof msg === "string" && !message.includes(msg)
+            ? typeof field === "string"
+              ? `${field}: ${msg}`
+              : msg
+            : "";
         })
         .filter(Boolean);
       const all = [message, ...extra].filter(Boolean).join("; ");
@@ -150,7 +158,15 @@ export function parseHeaders(raw: string): Headers {
 
 type XhrLike = Pick<
   XMLHttpRequest,
-  "open" | "send" | "abort" | "setRequestHeader" | "getAllResponseHeaders" | "readyState" | "status" | "statusText" | "responseText"
+  | "open"
+  | "send"
+  | "abort"
+  | "setRequestHeader"
+  | "getAllResponseHeaders"
+  | "readyState"
+  | "status"
+  | "statusText"
+  | "responseText"
 > & {
   upload: { onprogress: ((e: ProgressEvent) => void) | null };
   onreadystatechange: (() => void) | null;

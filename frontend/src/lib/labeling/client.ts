@@ -17,10 +17,24 @@ function must<T>(result: { data?: T; error?: unknown; response: Response }, what
 }
 
 /** The server's input settings (snake_case, the fields it validates) to and from ours. */
-type ServerInput = { device?: string; axis?: number; invert?: boolean; dead_zone?: number; gain?: number; range_deg?: number };
+type ServerInput = {
+  device?: string;
+  axis?: number;
+  invert?: boolean;
+  dead_zone?: number;
+  gain?: number;
+  range_deg?: number;
+};
 
 function toServerInput(s: InputSettings): Required<ServerInput> & { device: "gamepad" } {
-  return { device: "gamepad", axis: Math.min(15, s.axis), invert: s.invert, dead_zone: s.deadZone, gain: s.gain, range_deg: Math.min(90, s.rangeDeg) };
+  return {
+    device: "gamepad",
+    axis: Math.min(15, s.axis),
+    invert: s.invert,
+    dead_zone: s.deadZone,
+    gain: s.gain,
+    range_deg: Math.min(90, s.rangeDeg),
+  };
 }
 
 /** The batch result's status, classified for the sender (sender.ts). */
@@ -36,7 +50,11 @@ export function classify(status: number, body: unknown, batch: Batch): PostResul
 }
 
 export const labelingApi: LabelingApi & {
-  openPassFor(driveId: number, s: InputSettings, knows: (passId: number) => Promise<boolean>): Promise<PassInfo>;
+  openPassFor(
+    driveId: number,
+    s: InputSettings,
+    knows: (passId: number) => Promise<boolean>,
+  ): Promise<PassInfo>;
 } = {
   async queue(): Promise<QueueItem[]> {
     const [queue, projects] = await Promise.all([api.GET("/api/me/queue"), api.GET("/api/projects")]);
@@ -57,13 +75,18 @@ export const labelingApi: LabelingApi & {
   },
 
   async drive(driveId: number): Promise<DriveInfo> {
-    const d = must(await api.GET("/api/drives/{drive_id}", { params: { path: { drive_id: driveId } } }), `drive ${driveId}`);
+    const d = must(
+      await api.GET("/api/drives/{drive_id}", { params: { path: { drive_id: driveId } } }),
+      `drive ${driveId}`,
+    );
     const times = new Float64Array(d.n_frames);
     const theta = new Float32Array(d.n_frames);
     const page = 20000;
     for (let start = 0; start < d.n_frames; start += page) {
       const r = must(
-        await api.GET("/api/drives/{drive_id}/frames", { params: { path: { drive_id: driveId }, query: { start, count: page } } }),
+        await api.GET("/api/drives/{drive_id}/frames", {
+          params: { path: { drive_id: driveId }, query: { start, count: page } },
+        }),
         `drive ${driveId} telemetry`,
       );
       for (const f of r.items) {
@@ -71,12 +94,28 @@ export const labelingApi: LabelingApi & {
         theta[f.index] = f.theta;
       }
     }
-    return { id: d.id, projectId: d.project_id, name: d.name, nFrames: d.n_frames, fps: d.fps || 20, thetaMaxDeg: d.theta_max_deg, hasImages: d.has_images, times, theta };
+    return {
+      id: d.id,
+      projectId: d.project_id,
+      name: d.name,
+      nFrames: d.n_frames,
+      fps: d.fps || 20,
+      thetaMaxDeg: d.theta_max_deg,
+      hasImages: d.has_images,
+      times,
+      theta,
+    };
   },
 
   async chunkIndex(driveId: number): Promise<ChunkIndex> {
-    const r = must(await api.GET("/api/drives/{drive_id}/chunks", { params: { path: { drive_id: driveId } } }), "frame index");
-    return { chunkFrames: r.chunk_frames, chunks: r.chunks.map((c) => ({ index: c.index, start: c.start, count: c.count, offsets: c.offsets })) };
+    const r = must(
+      await api.GET("/api/drives/{drive_id}/chunks", { params: { path: { drive_id: driveId } } }),
+      "frame index",
+    );
+    return {
+      chunkFrames: r.chunk_frames,
+      chunks: r.chunks.map((c) => ({ index: c.index, start: c.start, count: c.count, offsets: c.offsets })),
+    };
   },
 
   async chunk(driveId: number, chunk: number, index: ChunkIndex, signal: AbortSignal): Promise<Blob[]> {
@@ -92,8 +131,15 @@ export const labelingApi: LabelingApi & {
   },
 
   async openPass(driveId: number, device: Record<string, unknown>, rangeDeg: number): Promise<PassInfo> {
-    const body = { device: { ...toServerInput({ ...DEFAULT_SETTINGS, rangeDeg }), ...device } as ReturnType<typeof toServerInput> };
-    const p = must(await api.POST("/api/drives/{drive_id}/passes", { params: { path: { drive_id: driveId } }, body }), "start a labeling pass");
+    const body = {
+      device: { ...toServerInput({ ...DEFAULT_SETTINGS, rangeDeg }), ...device } as ReturnType<
+        typeof toServerInput
+      >,
+    };
+    const p = must(
+      await api.POST("/api/drives/{drive_id}/passes", { params: { path: { drive_id: driveId } }, body }),
+      "start a labeling pass",
+    );
     return { passId: p.id, nextSeq: 0, rangeDeg: p.range_deg ?? rangeDeg };
   },
 
@@ -102,13 +148,27 @@ export const labelingApi: LabelingApi & {
    * this browser has sent batches on it (so our seq numbers continue the server's),
    * else a new pass (a later pass supersedes an earlier one frame by frame).
    */
-  async openPassFor(driveId: number, s: InputSettings, knows: (passId: number) => Promise<boolean>): Promise<PassInfo> {
-    const list = must(await api.GET("/api/drives/{drive_id}/passes", { params: { path: { drive_id: driveId }, query: { mine: true } } }), "your passes");
+  async openPassFor(
+    driveId: number,
+    s: InputSettings,
+    knows: (passId: number) => Promise<boolean>,
+  ): Promise<PassInfo> {
+    const list = must(
+      await api.GET("/api/drives/{drive_id}/passes", {
+        params: { path: { drive_id: driveId }, query: { mine: true } },
+      }),
+      "your passes",
+    );
     const range = toServerInput(s).range_deg;
-    const open = list.items.filter((p) => p.completed_at === null && p.source === "app" && p.range_deg === range).at(-1);
+    const open = list.items
+      .filter((p) => p.completed_at === null && p.source === "app" && p.range_deg === range)
+      .at(-1);
     if (open && (await knows(open.id))) return { passId: open.id, nextSeq: 0, rangeDeg: range };
     const p = must(
-      await api.POST("/api/drives/{drive_id}/passes", { params: { path: { drive_id: driveId } }, body: { device: toServerInput(s) } }),
+      await api.POST("/api/drives/{drive_id}/passes", {
+        params: { path: { drive_id: driveId } },
+        body: { device: toServerInput(s) },
+      }),
       "start a labeling pass",
     );
     return { passId: p.id, nextSeq: 0, rangeDeg: p.range_deg ?? range };
@@ -128,7 +188,9 @@ export const labelingApi: LabelingApi & {
   },
 
   async corrections(driveId: number, nFrames: number, username: string): Promise<Float32Array> {
-    const labels = await api.GET("/api/drives/{drive_id}/labels", { params: { path: { drive_id: driveId } } });
+    const labels = await api.GET("/api/drives/{drive_id}/labels", {
+      params: { path: { drive_id: driveId } },
+    });
     const out = new Float32Array(nFrames).fill(Number.NaN);
     const mine = must(labels, "your labels").annotators[username] ?? [];
     mine.forEach((c, i) => {
@@ -145,7 +207,10 @@ export const labelingApi: LabelingApi & {
   },
 
   async loadSettings(): Promise<unknown> {
-    const [input, extra] = await Promise.all([api.GET("/api/me/input-settings"), api.GET("/api/me/settings")]);
+    const [input, extra] = await Promise.all([
+      api.GET("/api/me/input-settings"),
+      api.GET("/api/me/settings"),
+    ]);
     const i: ServerInput = input.data ?? {};
     const labeling = ((extra.data?.settings ?? {}) as Record<string, unknown>).labeling ?? {};
     return normalizeSettings({
@@ -164,7 +229,11 @@ export const labelingApi: LabelingApi & {
     // What the server's input schema has no field for: the calibration, the chosen device and the key ramp.
     must(
       await api.PUT("/api/me/settings", {
-        body: { settings: { labeling: { deviceId: s.deviceId, calibration: s.calibration, keyRampPerS: s.keyRampPerS } } },
+        body: {
+          settings: {
+            labeling: { deviceId: s.deviceId, calibration: s.calibration, keyRampPerS: s.keyRampPerS },
+          },
+        },
       }),
       "save calibration",
     );
@@ -183,7 +252,10 @@ export const labelEdits = {
   /** Revert (each frame back to its previous label) or clear the caller's labels on [start, end]. */
   async edit(driveId: number, kind: "revert" | "clear", start: number, end: number): Promise<LabelEdit> {
     const r = must(
-      await api.POST("/api/drives/{drive_id}/labels/edits", { params: { path: { drive_id: driveId } }, body: { kind, start, end } }),
+      await api.POST("/api/drives/{drive_id}/labels/edits", {
+        params: { path: { drive_id: driveId } },
+        body: { kind, start, end },
+      }),
       kind === "clear" ? "clear the range" : "undo",
     );
     return { kind: r.kind, start: r.start, end: r.end, changedFrames: r.changed_frames };
@@ -191,7 +263,10 @@ export const labelEdits = {
 
   /** Undo the caller's last revert or clear on the drive. */
   async undo(driveId: number): Promise<LabelEdit> {
-    const r = must(await api.POST("/api/drives/{drive_id}/labels/undo", { params: { path: { drive_id: driveId } } }), "undo");
+    const r = must(
+      await api.POST("/api/drives/{drive_id}/labels/undo", { params: { path: { drive_id: driveId } } }),
+      "undo",
+    );
     return { kind: r.kind, start: r.start, end: r.end, changedFrames: r.changed_frames };
   },
 };
@@ -202,12 +277,16 @@ export const labelEdits = {
 export async function thumbnailStrip(driveId: number): Promise<ThumbStrip | null> {
   const r = await api.GET("/api/drives/{drive_id}/chunks", { params: { path: { drive_id: driveId } } });
   const t = r.data?.thumbnails;
-  return t && t.count > 0 ? { url: t.url, every: t.every, count: t.count, width: t.width, height: t.height } : null;
+  return t && t.count > 0
+    ? { url: t.url, every: t.every, count: t.count, width: t.width, height: t.height }
+    : null;
 }
 
 /** When the caller last completed a pass of this drive (ISO time), or null. */
 export async function completedAt(driveId: number): Promise<string | null> {
-  const r = await api.GET("/api/drives/{drive_id}/passes", { params: { path: { drive_id: driveId }, query: { mine: true } } });
+  const r = await api.GET("/api/drives/{drive_id}/passes", {
+    params: { path: { drive_id: driveId }, query: { mine: true } },
+  });
   const done = (r.data?.items ?? []).map((p) => p.completed_at).filter((t): t is string => !!t);
   return done.sort().at(-1) ?? null;
 }

@@ -21,7 +21,8 @@ function setup() {
       if (state.failing && chunk >= 2) throw new Error("HTTP 503");
       return Array.from({ length: 10 }, (_, i) => new Blob([String(chunk * 10 + i)]));
     },
-    decode: async (blob) => ({ width: 1, height: 1, close() {}, frame: Number(await blob.text()) }) as unknown as ImageBitmap,
+    decode: async (blob) =>
+      ({ width: 1, height: 1, close() {}, frame: Number(await blob.text()) }) as unknown as ImageBitmap,
   });
   const ctx = { drawImage: (b: { frame: number }) => drawn.push(b.frame) };
   const canvas = { width: 1, height: 1, getContext: () => ctx } as unknown as HTMLCanvasElement;

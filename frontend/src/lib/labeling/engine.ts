@@ -97,7 +97,15 @@ export class LabelingEngine {
     this.clock = new PlaybackClock(o.drive.times);
     this.sampler = new FrameSampler(o.onSamples);
     this.ctx = o.canvas.getContext("2d");
-    this.view = { frame: 0, playing: false, speed: 1, recording: true, input: pollInput(0), range: null, buffering: false };
+    this.view = {
+      frame: 0,
+      playing: false,
+      speed: 1,
+      recording: true,
+      input: pollInput(0),
+      range: null,
+      buffering: false,
+    };
     if (o.frames) o.frames.onReady = () => (this.dirty = true);
   }
 
@@ -272,7 +280,10 @@ export class LabelingEngine {
   private framesReady(frame: number): boolean {
     const frames = this.o.frames;
     if (!frames) return true;
-    const end = Math.min(this.activeRange().end, frame + Math.ceil(this.o.drive.fps * this.clock.speed * 0.5));
+    const end = Math.min(
+      this.activeRange().end,
+      frame + Math.ceil(this.o.drive.fps * this.clock.speed * 0.5),
+    );
     for (let f = frame; f <= end; f++) if (!frames.get(f)) return false;
     return true;
   }

@@ -230,6 +230,10 @@ function failureReason(e: unknown): string {
   const m = e instanceof Error ? e.message : String(e);
   if (/HTTP \d+/.test(m)) return m.match(/HTTP \d+/)?.[0] ?? m;
   if (/no answer/.test(m)) return "no answer from the server";
-  if (/fetch|network|load failed/i.test(m) || (typeof navigator !== "undefined" && navigator.onLine === false)) return "no connection to the server";
+  if (
+    /fetch|network|load failed/i.test(m) ||
+    (typeof navigator !== "undefined" && navigator.onLine === false)
+  )
+    return "no connection to the server";
   return m || "unknown error";
 }

@@ -100,7 +100,13 @@ describe("drag", () => {
 describe("normalizeSettings", () => {
   it("defaults what is missing and clamps what is out of range", () => {
     expect(normalizeSettings(null)).toEqual(DEFAULT_SETTINGS);
-    const s = normalizeSettings({ axis: 2, deadZone: 5, gain: "x", invert: true, calibration: { min: 1, center: 0, max: -1 } });
+    const s = normalizeSettings({
+      axis: 2,
+      deadZone: 5,
+      gain: "x",
+      invert: true,
+      calibration: { min: 1, center: 0, max: -1 },
+    });
     expect(s.axis).toBe(2);
     expect(s.deadZone).toBe(0.9);
     expect(s.gain).toBe(1);

@@ -66,7 +66,10 @@ export function applyGain(x: number, gain: number): number {
 }
 
 /** The whole mapping: calibrate, dead zone, invert, gain, clamp. */
-export function mapAxis(raw: number, s: Pick<InputSettings, "calibration" | "deadZone" | "invert" | "gain">): number {
+export function mapAxis(
+  raw: number,
+  s: Pick<InputSettings, "calibration" | "deadZone" | "invert" | "gain">,
+): number {
   let x = applyDeadZone(calibrate(raw, s.calibration), s.deadZone);
   if (s.invert) x = -x;
   const out = applyGain(x, s.gain);
@@ -100,7 +103,10 @@ export function normalizeSettings(value: unknown): InputSettings {
   const v = (value && typeof value === "object" ? value : {}) as Record<string, unknown>;
   const num = (x: unknown, d: number, lo: number, hi: number) =>
     typeof x === "number" && Number.isFinite(x) ? clamp(x, lo, hi) : d;
-  const cal = (v.calibration && typeof v.calibration === "object" ? v.calibration : {}) as Record<string, unknown>;
+  const cal = (v.calibration && typeof v.calibration === "object" ? v.calibration : {}) as Record<
+    string,
+    unknown
+  >;
   const calibration = {
     min: num(cal.min, DEFAULT_SETTINGS.calibration.min, -1, 1),
     center: num(cal.center, DEFAULT_SETTINGS.calibration.center, -1, 1),

@@ -49,7 +49,9 @@ async function newStore() {
 describe("backoffDelay", () => {
   it("doubles from the base up to the cap, with jitter below the nominal delay", () => {
     const opts = { baseMs: 1000, maxMs: 8000, jitter: 0 };
-    expect([1, 2, 3, 4, 5, 9].map((n) => backoffDelay(n, opts))).toEqual([1000, 2000, 4000, 8000, 8000, 8000]);
+    expect([1, 2, 3, 4, 5, 9].map((n) => backoffDelay(n, opts))).toEqual([
+      1000, 2000, 4000, 8000, 8000, 8000,
+    ]);
     const jittered = { ...opts, jitter: 0.5 };
     expect(backoffDelay(3, jittered, () => 0)).toBe(4000);
     expect(backoffDelay(3, jittered, () => 1)).toBe(2000);
@@ -114,7 +116,13 @@ describe("SampleSender", () => {
     const { timers, advance } = fakeTimers();
     const { sent, post } = recordingPost([]);
     const statuses: SenderStatus[] = [];
-    const sender = new SampleSender({ store, post, timers, onStatus: (s) => statuses.push(s), newId: () => `id${sent.length}` });
+    const sender = new SampleSender({
+      store,
+      post,
+      timers,
+      onStatus: (s) => statuses.push(s),
+      newId: () => `id${sent.length}`,
+    });
     sender.start();
     await store.add(scope, samples(0, 29));
     await advance(1000);
@@ -271,7 +279,12 @@ describe("SampleSender", () => {
     expect(sender.current.state).toBe("saving");
     await advance(10_000);
     expect(aborted).toEqual([true]);
-    expect(sender.current).toMatchObject({ state: "unsaved", buffered: 10, failures: 1, reason: "no answer in 10 s" });
+    expect(sender.current).toMatchObject({
+      state: "unsaved",
+      buffered: 10,
+      failures: 1,
+      reason: "no answer in 10 s",
+    });
     hang = false;
     await advance(1000); // the backoff
     expect(sent).toEqual(["b0", "b0"]);

@@ -173,14 +173,20 @@ export class SampleSender {
           continue outer;
         }
         if (result.kind === "renumber" || result.kind === "rejected") {
-          const reason = result.kind === "rejected" ? result.reason : `seq ${result.seq} conflict keeps recurring`;
+          const reason =
+            result.kind === "rejected" ? result.reason : `seq ${result.seq} conflict keeps recurring`;
           this.update({ state: "rejected", reason, retryAt: null });
           await this.refreshCount();
           return;
         }
         const failures = this.status.failures + 1;
         const wait = backoffDelay(failures, this.o.backoff, this.o.random);
-        this.update({ state: "unsaved", reason: result.reason, failures, retryAt: this.o.timers.now() + wait });
+        this.update({
+          state: "unsaved",
+          reason: result.reason,
+          failures,
+          retryAt: this.o.timers.now() + wait,
+        });
         await this.refreshCount();
         return;
       }

@@ -116,7 +116,10 @@ export class IdbSampleStore implements SampleStore {
     // One scope per batch: the one holding the oldest sample.
     let oldest = all[0] as PendingSample;
     for (const s of all) if (s.t < oldest.t) oldest = s;
-    const rows = all.filter((s) => s.scope === oldest.scope).sort((a, b) => a.frame - b.frame).slice(0, max);
+    const rows = all
+      .filter((s) => s.scope === oldest.scope)
+      .sort((a, b) => a.frame - b.frame)
+      .slice(0, max);
     const meta = tx.objectStore("meta");
     const seqKey = `seq:${oldest.scope}`;
     const seq = ((await req(meta.get(seqKey))) as number | undefined) ?? 0;

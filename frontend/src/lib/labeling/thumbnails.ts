@@ -43,7 +43,8 @@ export function thumbTiles(
   height: number,
   view: { start: number; end: number } = { start: 0, end: nFrames - 1 },
 ): Tile[] {
-  if (strip.count <= 0 || nFrames <= 0 || width <= 0 || height <= 0 || strip.width <= 0 || strip.height <= 0) return [];
+  if (strip.count <= 0 || nFrames <= 0 || width <= 0 || height <= 0 || strip.width <= 0 || strip.height <= 0)
+    return [];
   const natural = (strip.width * height) / strip.height;
   const span = Math.max(1, view.end - view.start);
   // No more tiles than thumbnails in the view (a tile would repeat its neighbour's picture).
@@ -53,7 +54,10 @@ export function thumbTiles(
   const tiles: Tile[] = [];
   for (let i = 0; i < n; i++) {
     // The frame at the tile's centre, in the timeline's zoomed view (the whole drive unzoomed).
-    const centre = Math.min(nFrames - 1, Math.max(0, Math.round(view.start + (((i + 0.5) * w) / width) * span)));
+    const centre = Math.min(
+      nFrames - 1,
+      Math.max(0, Math.round(view.start + (((i + 0.5) * w) / width) * span)),
+    );
     const k = Math.min(strip.count - 1, Math.max(0, Math.round(centre / Math.max(1, strip.every))));
     tiles.push({ k, frame: Math.min(nFrames - 1, k * strip.every), x: i * w, w });
   }
