@@ -214,9 +214,9 @@ def test_a_token_from_before_the_limit_expires_the_maximum_after_it_was_made(log
 
 
 def test_backseat_admin_reset_password_revokes_the_users_tokens(login, client, settings, monkeypatch):
-    from backseat.commands.admin import app as admin_cli
     from typer.testing import CliRunner
 
+    from backend.cli.admin import app as admin_cli
     from backend.core.config import get_settings
     from backend.db import get_engine
 
