@@ -1,0 +1,651 @@
+"""On-policy rounds (DAgger-style) with the synthetic backseat driver, against cloning more
+demonstrations and against DAgger with the privileged expert's steering.
+
+    .venv/bin/python bench/rounds.py --quick        # seconds of driving, 2 steps: a smoke run
+    .venv/bin/python bench/rounds.py --standard     # the committed experiment (2 CPU cores)
+
+Protocol (fixed before any run; the sizes are the mode's, written into the report):
+
+- Round 0: the paper's demonstrations (scripted optimal + swerve / lane-change drives in the
+  paper's proportions, on training-split ``paper-like`` tracks, ``demo_minutes`` in all),
+  labeled by the synthetic backseat driver (``backseat.sim.labeler.Annotator``, defaults);
+  model 0 is trained with the ``corrected`` loss (the product default).
+- Round k >= 1: model k-1 drives new training-split ``paper-like`` tracks (a new track seed
+  per rollout segment, ``rollout_minutes`` per round); after each failure the car is put back
+  on the road (``env.intervene()``, as ``evaluate(interventions=True)`` does) and the rollout
+  goes on; a rollout is cut into drives at its interventions. Theta is the steering the car
+  drove with (the model's command after the steering-rate limit, as ``backseat.sim.record``
+  logs it). The rollouts join the data and a new model is trained from scratch on rounds <= k.
+- Arms, each at the same minutes of driving per round:
+  (a) ``feedback``: the synthetic backseat driver labels the rollouts; ``corrected`` loss.
+  (b) ``bc``: instead of rollouts, more scripted demonstrations (same kind mix, new tracks),
+      labeled by the synthetic backseat driver; behavioral cloning (threshold + alpha 0:
+      MSE on the frames with f > 0), round 0 included.
+  (c) ``dagger``: the rollouts are labeled with the privileged expert's steering
+      (``optimal_theta`` at each frame's pose: the correction is ``(optimal - theta) * theta_max``,
+      so the corrected target is the expert's steering: the upper bound a perfect critic gives).
+      Round 0 is arm (a)'s model 0 (same data, same loss); only rollouts get expert labels.
+- Feedback f is computed as in ``bench/reproduce.py`` (5 degree tolerance, normalized by the
+  largest correction over the arm's labeled drives, optimal drives f = 1; 2 fps, flip-augmented,
+  85:15 block split). The corrected loss does not read f; BC keeps the frames with f > 0.
+- Training: the core ``Trainer`` at the network's default lr (no sweep), one training seed,
+  until the validation loss stops improving (``patience``) or ``max_steps``, best weights kept.
+- Test: every model on the same held-out evaluation-split ``paper-like`` tracks (``trials``,
+  ``cap_s``, seed ``TEST_SEED`` of bench/reproduce.py). Reported: time lasted mean ± std over
+  trials and the share of trials at the cap, against minutes of driving in the training data
+  (demonstrations + rollouts: every minute a person would label).
+- Target (issue): a round reaches the best offline result (~120 s, the cap, with ~10 minutes
+  of labeled driving) with at most half of those minutes. Read here as: >= 90% of trials at the
+  cap with <= 5 minutes of driving.
+
+Writes ``results.json``, ``report.md`` and ``rounds.png`` into ``--out`` (default
+``bench/results/rounds``) after every model; ``--resume`` skips models already in results.json
+(their weights are kept in ``<out>/models`` so later rounds can roll them out again).
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import math
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any
+
+if __package__ in (None, ""):
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+from backseat.drive import Drive  # noqa: E402
+from backseat.nets import NET_DEFAULTS  # noqa: E402
+from backseat.sim.demonstrators import OptimalDriver, make_driver, optimal_theta  # noqa: E402
+from backseat.sim.env import LaneFollowEnv  # noqa: E402
+from backseat.sim.labeler import Annotator  # noqa: E402
+from backseat.sim.record import record  # noqa: E402
+from backseat.train import TrainConfig, Trainer  # noqa: E402
+from bench.charts import PALETTE, _bgr, _text, nice_ticks  # noqa: E402
+from bench.reproduce import (  # noqa: E402
+    MODES as REPRODUCE_MODES,
+)
+from bench.reproduce import (  # noqa: E402
+    PAPER_MINUTES,
+    TEST_PRESET,
+    TEST_SEED,
+    VARIANTS,
+    Part,
+    _render,
+    datasets,
+    describe_parts,
+    feedback_parts,
+    machine,
+    make_policy,
+    run_eval,
+    train_run,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+ARMS = {
+    "feedback": ("Rounds + synthetic backseat driver (corrected)", "corrected"),
+    "bc": ("BC on more demonstrations", "bc"),
+    "dagger": ("DAgger, expert labels (corrected)", "corrected"),
+}
+"""arm -> (label, bench/reproduce.py variant that trains it)."""
+OFFLINE_BEST = {"time_s": 119.3, "minutes": 10.0}
+"""The best offline result the target refers to (issue 13: corrected, 16 tracks, 120 s cap)."""
+Raw = tuple[str, Drive, np.ndarray, Callable[[Drive, np.ndarray], np.ndarray]]
+
+
+@dataclass(frozen=True)
+class Mode:
+    name: str
+    demo_minutes: float
+    """Minutes of round-0 demonstrations (the paper's kind mix)."""
+    demo_segment_s: float
+    """Demonstrations are recorded in segments of this long, each on its own track."""
+    rounds: int
+    """Rounds after round 0."""
+    rollout_minutes: float
+    """Minutes of rollout (or, for BC, of extra demonstrations) per round."""
+    rollout_segment_s: float
+    """Each rollout drives one track for this long (a new track seed per segment)."""
+    batch_size: int = 32
+    epochs: int = 30
+    max_steps: int | None = 600
+    patience: int | None = 4
+    seed: int = 0
+    trials: int = 8
+    cap_s: float = 120.0
+
+
+MODES = {
+    "quick": Mode(
+        "quick",
+        demo_minutes=0.25,
+        demo_segment_s=5.0,
+        rounds=1,
+        rollout_minutes=5 / 60,
+        rollout_segment_s=5.0,
+        batch_size=16,
+        epochs=1,
+        max_steps=2,
+        trials=1,
+        cap_s=3.0,
+    ),
+    "standard": Mode(
+        "standard",
+        demo_minutes=5.0,
+        demo_segment_s=50.0,
+        rounds=3,
+        rollout_minutes=1.5,
+        rollout_segment_s=30.0,
+    ),
+}
+
+DEMO_TRACKS = 1000
+"""Track seeds of the round-0 demonstrations: bench/reproduce.py's (1000 * (kind + 1) + segment)."""
+EXTRA_DEMO_TRACKS = 300_000
+"""Track seeds of BC's extra demonstrations: 300000 + 1000 * round + 100 * kind + segment."""
+ROLLOUT_TRACKS = 200_000
+"""Track seeds of the rollouts: 200000 + 1000 * round + segment (the same for arms a and c)."""
+
+
+# ---- data -------------------------------------------------------------------------------------
+def record_demos(
+    minutes: float, segment_s: float, track_base: int, seed_base: int, log: Callable[[str], None]
+) -> list[Raw]:
+    """Scripted demonstrations in the paper's kind mix, labeled by the synthetic backseat driver.
+
+    Copied from bench/reproduce.py's ``record_synthetic`` (which fixes its track seeds and
+    minutes) with the seeds and the total minutes as arguments, so BC's extra drives are on new
+    tracks; round 0 uses reproduce's seeds (track 1000 * (kind + 1) + segment)."""
+    raw: list[Raw] = []
+    scale = minutes / sum(PAPER_MINUTES.values())
+    n = 0
+    for j, (kind, paper_min) in enumerate(PAPER_MINUTES.items()):
+        total = paper_min * 60.0 * scale
+        n_seg = max(1, int(round(total / segment_s)))
+        for s in range(n_seg):
+            n += 1
+            seconds = total / n_seg
+            track_seed = DEMO_TRACKS * (j + 1) + s if track_base == DEMO_TRACKS else track_base + 100 * j + s
+            env = LaneFollowEnv(track=TEST_PRESET, track_seed=track_seed, time_limit_s=seconds + 1)
+            name, _, side = kind.rpartition("_") if kind != "optimal" else ("optimal", "", "")
+            driver = OptimalDriver() if kind == "optimal" else make_driver(name, side)
+            d = record(driver, env=env, seconds=seconds, seed=seed_base + n, frames=False)
+            d.meta["name"] = f"{kind}-{track_seed}"
+            if d.meta.get("reason") == "off_road":
+                log(f"  note: {kind} on track {track_seed} left the road after {d.duration_s:.0f} s (kept)")
+            assert env.track is not None
+            c = (
+                np.zeros(len(d), np.float32)
+                if kind == "optimal"
+                else Annotator(seed=seed_base + n).label(d, env.track, env.vehicle)
+            )
+            raw.append((kind, d, c, functools.partial(_render, env)))
+    return raw
+
+
+def _drive(rows: list[tuple[float, float, float, tuple[float, float, float]]], env: LaneFollowEnv) -> Drive:
+    theta, t, speed, pose = zip(*rows, strict=True)
+    return Drive(
+        theta=np.asarray(theta),
+        t=np.asarray(t),
+        speed=np.asarray(speed),
+        pose=np.asarray(pose),
+        theta_max_deg=env.vehicle.theta_max_deg,
+        meta={**env.config(), "driver": "policy"},
+    )
+
+
+def rollout(
+    policy: Any, track_seed: int, seconds: float, seed: int
+) -> tuple[list[Drive], LaneFollowEnv, int]:
+    """Drive ``policy`` for ``seconds`` on one training track, putting the car back on the road
+    after each failure. Returns the drives (the rollout cut at its interventions), the
+    environment (for labels and frames) and the number of interventions."""
+    env = LaneFollowEnv(track=TEST_PRESET, split="train", track_seed=track_seed, time_limit_s=seconds + 1)
+    obs, info = env.reset(seed=seed)
+    drives: list[Drive] = []
+    rows: list[tuple[float, float, float, tuple[float, float, float]]] = []
+    failures = 0
+    for _ in range(int(round(seconds * env.fps))):
+        car = env.car
+        pose, speed, t = (car.x, car.y, car.yaw), car.speed, env.time_s
+        action = float(np.clip(policy(obs), -1.0, 1.0))
+        obs, _, terminated, _, info = env.step(np.array([action], np.float32))
+        rows.append((info["theta"], t, speed, pose))
+        if terminated:
+            failures += 1
+            if len(rows) >= 2:
+                drives.append(_drive(rows, env))
+            rows = []
+            env.intervene()
+            obs = env._obs  # the frame after the intervention (as evaluate() reads it)
+    if len(rows) >= 2:
+        drives.append(_drive(rows, env))
+    for k, d in enumerate(drives):
+        d.meta["name"] = f"rollout-{track_seed}-{k}"
+    return drives, env, failures
+
+
+def expert_corrections(drive: Drive, env: LaneFollowEnv) -> np.ndarray:
+    """Degrees that take each frame's theta to the privileged optimal controller's steering."""
+    track = env.track
+    assert track is not None
+    opt = np.empty(len(drive))
+    hint: int | None = None
+    for i, (x, y, yaw) in enumerate(drive.pose.astype(np.float64)):
+        hint = int(track.project(np.array([[x, y]]), hint).index[0])
+        opt[i] = optimal_theta(track, x, y, yaw, float(drive.speed[i]), env.vehicle, hint=hint)
+    return ((opt - drive.theta) * drive.theta_max_deg).astype(np.float32)
+
+
+def record_rollouts(
+    policy: Any, mode: Mode, round_k: int, labels: str, log: Callable[[str], None]
+) -> tuple[list[Raw], dict[str, Any]]:
+    """``mode.rollout_minutes`` of ``policy`` on new training tracks, labeled by the synthetic
+    backseat driver (``labels='annotator'``) or the privileged expert (``'expert'``)."""
+    total = mode.rollout_minutes * 60.0
+    n_seg = max(1, int(round(total / mode.rollout_segment_s)))
+    raw: list[Raw] = []
+    failures, frames = 0, 0
+    for s in range(n_seg):
+        track_seed = ROLLOUT_TRACKS + 1000 * round_k + s
+        seed = 10_000 * round_k + s
+        drives, env, n_fail = rollout(policy, track_seed, total / n_seg, seed)
+        failures += n_fail
+        assert env.track is not None
+        for k, d in enumerate(drives):
+            frames += len(d)
+            if labels == "expert":
+                c = expert_corrections(d, env)
+            else:
+                c = Annotator(seed=seed * 100 + k).label(d, env.track, env.vehicle)
+            raw.append(("rollout", d, c, functools.partial(_render, env)))
+    minutes = frames / 20.0 / 60.0
+    stats = {
+        "minutes": round(minutes, 3),
+        "segments": n_seg,
+        "interventions": failures,
+        "interventions_per_min": round(failures / max(minutes, 1e-9), 2),
+    }
+    log(f"  rollouts round {round_k} ({labels}): {minutes:.2f} min, {failures} interventions")
+    return raw, stats
+
+
+def minutes_of(raw: list[Raw]) -> float:
+    return sum(len(d) for _, d, _, _ in raw) / 20.0 / 60.0
+
+
+# ---- bookkeeping ------------------------------------------------------------------------------
+class State:
+    def __init__(self, out: Path, mode: Mode, args: dict[str, Any], old: dict[str, Any] | None) -> None:
+        self.out = out
+        self.doc: dict[str, Any] = {
+            "format": "backseat-rounds/1",
+            "mode": mode.name,
+            "mode_config": asdict(mode),
+            "args": args,
+            "machine": machine(),
+            "started": time.strftime("%Y-%m-%d %H:%M:%S"),
+            "complete": False,
+            "models": {},
+        }
+        if old is not None:
+            self.doc["models"] = old.get("models", {})
+            self.doc["started"] = old.get("started", self.doc["started"])
+            self.doc["resumed"] = time.strftime("%Y-%m-%d %H:%M:%S")
+        self.t0 = time.perf_counter()
+        self.elapsed0 = float(old.get("elapsed_s", 0.0)) if old else 0.0
+
+    def save(self) -> None:
+        self.doc["elapsed_s"] = round(self.elapsed0 + time.perf_counter() - self.t0, 1)
+        self.out.mkdir(parents=True, exist_ok=True)
+        tmp = self.out / "results.json.tmp"
+        tmp.write_text(json.dumps(self.doc, indent=1, default=_json_default))
+        tmp.replace(self.out / "results.json")
+        write_report(self.out, self.doc)
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"not JSON serializable: {type(o)}")
+
+
+# ---- training ---------------------------------------------------------------------------------
+def train_model(
+    state: State,
+    name: str,
+    arm: str,
+    round_k: int,
+    raw: list[Raw],
+    mode: Mode,
+    device: str,
+    log: Callable[[str], None],
+    extra: dict[str, Any],
+) -> Any:
+    """Train (or, resumed, load) one model on ``raw``, test it, save the results; returns its
+    policy."""
+    variant = ARMS[arm][1]
+    rmode = replace(
+        REPRODUCE_MODES["standard"],
+        batch_size=mode.batch_size,
+        epochs=mode.epochs,
+        max_steps=mode.max_steps,
+        patience=mode.patience,
+    )
+    lr = NET_DEFAULTS["pilotnet"].lr
+    weights = state.out / "models" / f"{name}.pt"
+    parts: list[Part] = feedback_parts(raw)
+    data = datasets(parts, {"all"})
+    done = state.doc["models"].get(name)
+    if done and weights.is_file():
+        tr, _ = data["all"]
+        v = VARIANTS[variant]
+        trainer = Trainer(TrainConfig(**v.train, lr=lr, seed=mode.seed, device=device), tr, None)
+        trainer.net.load_state_dict(torch.load(weights, map_location=device))
+        log(f"  {name}: kept from results.json ({done['time_mean']:.1f} s)")
+        return make_policy(trainer)
+    t0 = time.perf_counter()
+    trainer, rec = train_run(variant, lr, mode.seed, data, rmode, device)
+    policy = make_policy(trainer)
+    weights.parent.mkdir(parents=True, exist_ok=True)
+    (weights.parent / ".gitignore").write_text("*\n")
+    torch.save(trainer.net.state_dict(), weights)
+    train_s = time.perf_counter() - t0
+    ev = run_eval(policy, TEST_PRESET, mode.trials, TEST_SEED, mode.cap_s, None)
+    eval_s = time.perf_counter() - t0 - train_s
+    times = [t["time_lasted_s"] for t in ev["trials"]]
+    at_cap = [t["reason"] == "time_limit" for t in ev["trials"]]
+    rec.pop("history", None)
+    state.doc["models"][name] = {
+        "arm": arm,
+        "round": round_k,
+        "minutes": round(minutes_of(raw), 3),
+        "data": describe_parts(parts),
+        "train": rec,
+        "test": ev,
+        "time_mean": float(np.mean(times)),
+        "time_std": float(np.std(times)),
+        "share_at_cap": float(np.mean(at_cap)),
+        "train_wall_s": round(train_s, 1),
+        "eval_wall_s": round(eval_s, 1),
+        **extra,
+    }
+    m = state.doc["models"][name]
+    log(
+        f"  {name}: {m['minutes']:.2f} min of driving, {rec['steps']} steps "
+        f"(best {rec['best_step']}), val {rec['val_loss']:.4g}; test {m['time_mean']:.1f} ± "
+        f"{m['time_std']:.1f} s, {m['share_at_cap']:.0%} at cap; train {train_s:.0f} s, eval {eval_s:.0f} s"
+    )
+    state.save()
+    return policy
+
+
+# ---- the experiment ---------------------------------------------------------------------------
+def run(mode: Mode, state: State, device: str, log: Callable[[str], None]) -> None:
+    t0 = time.perf_counter()
+    demos = record_demos(mode.demo_minutes, mode.demo_segment_s, DEMO_TRACKS, 0, log)
+    state.doc["demo_record_s"] = round(time.perf_counter() - t0, 1)
+    state.doc["annotator"] = Annotator().describe()
+    data: dict[str, list[Raw]] = {arm: list(demos) for arm in ARMS}
+    policies: dict[str, Any] = {}
+    log(f"round 0: {minutes_of(demos):.2f} min of demonstrations")
+    p0 = train_model(state, "feedback-r0", "feedback", 0, demos, mode, device, log, {})
+    policies["feedback"] = policies["dagger"] = p0
+    # DAgger's round 0 is the same model (same data, same loss): recorded under both names
+    if "dagger-r0" not in state.doc["models"]:
+        state.doc["models"]["dagger-r0"] = {
+            **state.doc["models"]["feedback-r0"],
+            "arm": "dagger",
+            "same_as": "feedback-r0",
+        }
+        state.save()
+    train_model(state, "bc-r0", "bc", 0, demos, mode, device, log, {})
+    for k in range(1, mode.rounds + 1):
+        log(f"round {k}")
+        for arm, labels in (("feedback", "annotator"), ("dagger", "expert")):
+            new, stats = record_rollouts(policies[arm], mode, k, labels, log)
+            data[arm] += new
+            policies[arm] = train_model(
+                state, f"{arm}-r{k}", arm, k, data[arm], mode, device, log, {"rollout": stats}
+            )
+        extra_demos = record_demos(
+            mode.rollout_minutes, mode.rollout_segment_s, EXTRA_DEMO_TRACKS + 1000 * k, 1000 * k, log
+        )
+        data["bc"] += extra_demos
+        train_model(state, f"bc-r{k}", "bc", k, data["bc"], mode, device, log, {})
+
+
+# ---- report -----------------------------------------------------------------------------------
+def series(doc: dict[str, Any]) -> dict[str, list[dict[str, Any]]]:
+    out: dict[str, list[dict[str, Any]]] = {arm: [] for arm in ARMS}
+    for m in doc["models"].values():
+        out[m["arm"]].append(m)
+    for arm in out:
+        out[arm].sort(key=lambda m: m["round"])
+    return out
+
+
+def line_chart(path: Path, doc: dict[str, Any], width: int = 900, height: int = 580) -> None:
+    """Time lasted per round against minutes of driving, one line per arm (mean, whisker ±
+    std over trials), with the episode cap dashed."""
+    cap = float(doc["mode_config"]["cap_s"])
+    ser = series(doc)
+    xs = [m["minutes"] for ms in ser.values() for m in ms]
+    xmax = max(xs) * 1.05 if xs else 1.0
+    xt = nice_ticks(xmax, 8)
+    yt = nice_ticks(cap * 1.05)
+    img = np.full((height, width, 3), 255, np.uint8)
+    left, right, top, bottom = 80, 30, 60, 130
+    pw, ph = width - left - right, height - top - bottom
+
+    def px(x: float, y: float) -> tuple[int, int]:
+        return (
+            int(round(left + pw * x / xt[-1])),
+            int(round(top + ph * (1 - max(0.0, min(y, yt[-1])) / yt[-1]))),
+        )
+
+    _text(
+        img,
+        "On-policy rounds: time lasted vs minutes of labeled driving",
+        (width // 2, 22),
+        0.6,
+        thick=2,
+        anchor="center",
+    )
+    _text(
+        img,
+        f"{doc['mode_config']['trials']} held-out eval-split paper-like tracks, cap {cap:g} s; "
+        "whisker: +/- std over trials",
+        (width // 2, 44),
+        0.42,
+        (90, 90, 90),
+        anchor="center",
+    )
+    for tv in yt:
+        y = px(0, tv)[1]
+        cv2.line(img, (left, y), (left + pw, y), (225, 225, 225), 1)
+        _text(img, f"{tv:g}", (left - 8, y), 0.42, anchor="right")
+    for tv in xt:
+        x = px(tv, 0)[0]
+        cv2.line(img, (x, top), (x, top + ph), (235, 235, 235), 1)
+        _text(img, f"{tv:g}", (x, top + ph + 14), 0.42, anchor="center")
+    cv2.line(img, (left, top), (left, top + ph), (60, 60, 60), 1)
+    cv2.line(img, (left, top + ph), (left + pw, top + ph), (60, 60, 60), 1)
+    _text(
+        img,
+        "minutes of driving in the training data (demonstrations + rollouts)",
+        (left + pw // 2, top + ph + 36),
+        0.45,
+        anchor="center",
+    )
+    _text(img, "time lasted (s)", (10, top - 16), 0.45)
+    y = px(0, cap)[1]
+    for x in range(left, left + pw, 14):
+        cv2.line(img, (x, y), (min(x + 7, left + pw), y), (90, 90, 90), 1)
+    _text(img, f"cap {cap:g} s", (left + pw - 4, y - 9), 0.4, (90, 90, 90), anchor="right")
+    for i, (arm, ms) in enumerate(ser.items()):
+        colour = _bgr(PALETTE[i])
+        off = (i - 1) * 4  # a few pixels apart so overlapping points stay visible
+        pts = [(px(m["minutes"], m["time_mean"])[0] + off, px(m["minutes"], m["time_mean"])[1]) for m in ms]
+        for a, b in zip(pts, pts[1:], strict=False):
+            cv2.line(img, a, b, colour, 2, cv2.LINE_AA)
+        for m, p in zip(ms, pts, strict=True):
+            lo = px(0, m["time_mean"] - m["time_std"])[1]
+            hi = px(0, m["time_mean"] + m["time_std"])[1]
+            cv2.line(img, (p[0], lo), (p[0], hi), colour, 1)
+            cv2.circle(img, p, 5, colour, -1)
+        ly = height - 14 - 18 * (len(ser) - 1 - i)
+        cv2.line(img, (left + 10, ly), (left + 40, ly), colour, 2)
+        _text(img, ARMS[arm][0], (left + 48, ly), 0.45)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if not cv2.imwrite(str(path), img):
+        raise OSError(f"{path}: could not write the PNG")
+
+
+def write_report(out: Path, doc: dict[str, Any]) -> None:
+    mode = doc["mode_config"]
+    cap = float(mode["cap_s"])
+    ser = series(doc)
+    line_chart(out / "rounds.png", doc)
+    lines = [
+        f"# On-policy rounds (`bench/rounds.py --{doc['mode']}`)",
+        "",
+        f"Started {doc['started']}; {doc.get('elapsed_s', 0) / 60:.1f} min so far"
+        + ("" if doc.get("complete") else " (**incomplete**: the run is still going or was interrupted)")
+        + f". Machine: {doc['machine'].get('cpu', '?')}, {doc['machine'].get('cpu_count')} cores "
+        f"(shared), torch {doc['machine'].get('torch')} on {doc['machine'].get('torch_threads')} thread(s).",
+        "",
+        "## Protocol (fixed before the run)",
+        "",
+        f"- Round 0: {mode['demo_minutes']:g} min of scripted demonstrations (optimal, swerve and "
+        "lane-change drives in the paper's proportions) on training-split `paper-like` tracks, "
+        "labeled by the synthetic backseat driver; model 0 trained with the `corrected` loss.",
+        f"- {mode['rounds']} rounds after it. Round k rolls out model k−1 for "
+        f"{mode['rollout_minutes']:.3g} min on new training-split tracks "
+        f"({mode['rollout_segment_s']:g} s per track), the car put back on the road after each "
+        "failure; the rollouts join the data and "
+        "the model is retrained from scratch on every round so far.",
+        "- Arms at the same minutes per round: **feedback**: the synthetic backseat driver labels the "
+        "rollouts (corrected loss); **bc**: more scripted demonstrations instead of rollouts, "
+        "behavioral cloning (threshold + α 0); **dagger**: the rollouts labeled with the privileged "
+        "expert's steering (`optimal_theta`), corrected loss, i.e. regression toward the expert "
+        "(the upper bound a perfect critic gives). DAgger's round 0 is the feedback arm's model 0.",
+        f"- Training: core `Trainer`, PilotNet, lr {NET_DEFAULTS['pilotnet'].lr:g} (the network's "
+        f"default, no sweep), batch {mode['batch_size']}, at most {mode['epochs']} epochs / "
+        f"{mode['max_steps']} steps, patience {mode['patience']}, best weights kept; one training "
+        f"seed ({mode['seed']}).",
+        f"- Test: {mode['trials']} trials on held-out evaluation-split `paper-like` tracks, cap "
+        f"{cap:g} s, seed {TEST_SEED} (the same tracks, starts and disturbances for every model).",
+        f"- Target: ≥ 90% of trials at the cap with ≤ {OFFLINE_BEST['minutes'] / 2:g} min of driving "
+        f"(half of the ~{OFFLINE_BEST['minutes']:g} min of the offline benchmark, whose best model "
+        f"lasted {OFFLINE_BEST['time_s']} s).",
+        "",
+        "## Results",
+        "",
+        "![rounds](rounds.png)",
+        "",
+        "| arm | round | minutes of driving | train examples | steps (best) | val loss | time lasted (s) "
+        "| at cap | rollout interventions / min | train + eval (s) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for arm, ms in ser.items():
+        for m in ms:
+            tr = m["train"]
+            ro = m.get("rollout")
+            same = f" (= {m['same_as']})" if m.get("same_as") else ""
+            lines.append(
+                f"| {ARMS[arm][0]} | {m['round']}{same} | {m['minutes']:.2f} | {tr['train_examples']} | "
+                f"{tr['steps']} ({tr['best_step']}) | {_fmt(tr['val_loss'], 4)} | {m['time_mean']:.1f} ± "
+                f"{m['time_std']:.1f} | {m['share_at_cap']:.0%} | "
+                f"{'–' if not ro else ro['interventions_per_min']} | "
+                f"{m['train_wall_s']:.0f} + {m['eval_wall_s']:.0f} |"
+            )
+    lines += [
+        "",
+        "Rollout interventions / min: how often model k−1 left the road while its round-k data was recorded.",
+        "",
+    ]
+    lines += ["## Target", ""]
+    for arm, ms in ser.items():
+        hit = [m for m in ms if m["share_at_cap"] >= 0.9]
+        if hit:
+            m = min(hit, key=lambda m: m["minutes"])
+            ok = m["minutes"] <= OFFLINE_BEST["minutes"] / 2
+            lines.append(
+                f"- {ARMS[arm][0]}: first ≥ 90% at cap at round {m['round']} with {m['minutes']:.2f} min "
+                f"({m['time_mean']:.1f} s) — target "
+                f"{'met' if ok else 'not met (more than half the minutes)'}."
+            )
+        elif ms:
+            best = max(ms, key=lambda m: m["time_mean"])
+            lines.append(
+                f"- {ARMS[arm][0]}: never ≥ 90% at cap; best {best['time_mean']:.1f} s "
+                f"({best['share_at_cap']:.0%} at cap) at round {best['round']} with "
+                f"{best['minutes']:.2f} min — target not met."
+            )
+    lines.append("")
+    notes = out / "interpretation.md"
+    if notes.is_file():
+        lines += ["## Interpretation", "", notes.read_text().strip(), ""]
+    (out / "report.md").write_text("\n".join(lines) + "\n")
+
+
+def _fmt(v: Any, nd: int = 1) -> str:
+    return "–" if v is None or not math.isfinite(float(v)) else f"{float(v):.{nd}f}"
+
+
+# ---- main -------------------------------------------------------------------------------------
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    g = ap.add_mutually_exclusive_group()
+    for m in MODES:
+        g.add_argument(f"--{m}", dest="mode", action="store_const", const=m)
+    ap.add_argument("--out", type=Path, default=None, help="output folder (default bench/results/rounds)")
+    ap.add_argument("--rounds", type=int, default=None, help="override the mode's rounds after round 0")
+    ap.add_argument("--resume", action="store_true", help="skip the models already in results.json")
+    ap.add_argument("--report", action="store_true", help="only rewrite report.md and rounds.png")
+    args = ap.parse_args(argv)
+    mode = MODES[args.mode or "quick"]
+    if args.rounds is not None:
+        mode = replace(mode, rounds=args.rounds)
+    out = args.out or ROOT / "bench" / "results" / "rounds"
+    if args.report:
+        write_report(out, json.loads((out / "results.json").read_text()))
+        return 0
+    # 1 thread: the machine has 2 cores shared with other benchmarks
+    torch.set_num_threads(1)
+    cv2.setNumThreads(1)
+    device = "cuda" if torch.cuda.is_available() else "cpu"
+    old = (
+        json.loads((out / "results.json").read_text())
+        if args.resume and (out / "results.json").is_file()
+        else None
+    )
+    state = State(out, mode, {k: str(v) for k, v in vars(args).items()}, old)
+    state.doc["mode_config"] = asdict(mode)
+
+    def log(msg: str) -> None:
+        print(f"[{time.strftime('%H:%M:%S')}] {msg}", flush=True)
+
+    log(f"rounds --{mode.name}: device {device}, output {out}")
+    run(mode, state, device, log)
+    state.doc["complete"] = True
+    state.save()
+    log(f"done in {state.doc['elapsed_s'] / 60:.1f} min: {out / 'report.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
