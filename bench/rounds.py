@@ -557,8 +557,8 @@ def write_report(out: Path, doc: dict[str, Any]) -> None:
         "![rounds](rounds.png)",
         "",
         "| arm | round | minutes of driving | train examples | steps (best) | val loss | time lasted (s) "
-        "| at cap | rollout interventions / min | train + eval (s) |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| at cap | mean abs lateral (m) | smoothness | rollout interventions / min | train + eval (s) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for arm, ms in ser.items():
         for m in ms:
@@ -569,14 +569,25 @@ def write_report(out: Path, doc: dict[str, Any]) -> None:
                 f"| {ARMS[arm][0]} | {m['round']}{same} | {m['minutes']:.2f} | {tr['train_examples']} | "
                 f"{tr['steps']} ({tr['best_step']}) | {_fmt(tr['val_loss'], 4)} | {m['time_mean']:.1f} ± "
                 f"{m['time_std']:.1f} | {m['share_at_cap']:.0%} | "
+                f"{m['test']['summary']['mean_abs_lateral_m']['mean']:.2f} | "
+                f"{m['test']['summary']['smoothness']['mean']:.4f} | "
                 f"{'–' if not ro else ro['interventions_per_min']} | "
                 f"{m['train_wall_s']:.0f} + {m['eval_wall_s']:.0f} |"
             )
     lines += [
         "",
-        "Rollout interventions / min: how often model k−1 left the road while its round-k data was recorded.",
+        "Time lasted: mean ± std over the test trials (one training seed per model). Smoothness: "
+        "mean |Δθ̂| per step. Rollout interventions / min: how often model k−1 left the road "
+        "while its round-k data was recorded.",
+        "",
+        "Time lasted per test trial (s):",
         "",
     ]
+    for arm, ms in ser.items():
+        for m in ms:
+            per = ", ".join(f"{t['time_lasted_s']:.1f}" for t in m["test"]["trials"])
+            lines.append(f"- {arm} round {m['round']}: {per}")
+    lines.append("")
     lines += ["## Target", ""]
     for arm, ms in ser.items():
         hit = [m for m in ms if m["share_at_cap"] >= 0.9]
