@@ -95,8 +95,11 @@ ARMS = {
     "feedback": ("Rounds + synthetic backseat driver (corrected)", "corrected"),
     "bc": ("BC on more demonstrations", "bc"),
     "dagger": ("DAgger, expert labels (corrected)", "corrected"),
+    "demos": ("Corrected on more demonstrations (post hoc)", "corrected"),
 }
-"""arm -> (label, bench/reproduce.py variant that trains it)."""
+"""arm -> (label, bench/reproduce.py variant that trains it). ``demos`` is a control added after
+the first (seed 0) run: the corrected loss on BC's data (more demonstrations instead of
+rollouts), to tell on-policy data apart from more data under the same loss."""
 OFFLINE_BEST = {"time_s": 119.3, "minutes": 10.0}
 """The best offline result the target refers to (issue 13: corrected, 16 tracks, 120 s cap)."""
 Raw = tuple[str, Drive, np.ndarray, Callable[[Drive, np.ndarray], np.ndarray]]
@@ -403,14 +406,15 @@ def run(mode: Mode, state: State, device: str, log: Callable[[str], None]) -> No
     log(f"round 0: {minutes_of(demos):.2f} min of demonstrations")
     p0 = train_model(state, "feedback-r0", "feedback", 0, demos, mode, device, log, {})
     policies["feedback"] = policies["dagger"] = p0
-    # DAgger's round 0 is the same model (same data, same loss): recorded under both names
-    if "dagger-r0" not in state.doc["models"]:
-        state.doc["models"]["dagger-r0"] = {
-            **state.doc["models"]["feedback-r0"],
-            "arm": "dagger",
-            "same_as": "feedback-r0",
-        }
-        state.save()
+    # DAgger's and the control's round 0 is the same model (same data, same loss)
+    for arm in ("dagger", "demos"):
+        if f"{arm}-r0" not in state.doc["models"]:
+            state.doc["models"][f"{arm}-r0"] = {
+                **state.doc["models"]["feedback-r0"],
+                "arm": arm,
+                "same_as": "feedback-r0",
+            }
+            state.save()
     train_model(state, "bc-r0", "bc", 0, demos, mode, device, log, {})
     for k in range(1, mode.rounds + 1):
         log(f"round {k}")
@@ -425,6 +429,7 @@ def run(mode: Mode, state: State, device: str, log: Callable[[str], None]) -> No
         )
         data["bc"] += extra_demos
         train_model(state, f"bc-r{k}", "bc", k, data["bc"], mode, device, log, {})
+        train_model(state, f"demos-r{k}", "demos", k, data["bc"], mode, device, log, {})
 
 
 # ---- report -----------------------------------------------------------------------------------
@@ -527,6 +532,8 @@ def write_report(out: Path, doc: dict[str, Any]) -> None:
         + f". Machine: {doc['machine'].get('cpu', '?')}, {doc['machine'].get('cpu_count')} cores "
         f"(shared), torch {doc['machine'].get('torch')} on {doc['machine'].get('torch_threads')} thread(s).",
         "",
+        "Commands (in order): " + "; ".join(f"`{c}`" for c in doc.get("commands", [])) + ".",
+        "",
         "## Protocol (fixed before the run)",
         "",
         f"- Round 0: {mode['demo_minutes']:g} min of scripted demonstrations (optimal, swerve and "
@@ -542,6 +549,9 @@ def write_report(out: Path, doc: dict[str, Any]) -> None:
         "behavioral cloning (threshold + α 0); **dagger**: the rollouts labeled with the privileged "
         "expert's steering (`optimal_theta`), corrected loss, i.e. regression toward the expert "
         "(the upper bound a perfect critic gives). DAgger's round 0 is the feedback arm's model 0.",
+        "- Added after the first (seed 0) run, as a control: **demos**: the corrected loss on the bc "
+        "arm's data (more demonstrations instead of rollouts), so feedback vs demos isolates "
+        "on-policy data from more data under the same loss; its round 0 is model 0.",
         f"- Training: core `Trainer`, PilotNet, lr {NET_DEFAULTS['pilotnet'].lr:g} (the network's "
         f"default, no sweep), batch {mode['batch_size']}, at most {mode['epochs']} epochs / "
         f"{mode['max_steps']} steps, patience {mode['patience']}, best weights kept; one training "
@@ -625,12 +635,15 @@ def main(argv: list[str] | None = None) -> int:
         g.add_argument(f"--{m}", dest="mode", action="store_const", const=m)
     ap.add_argument("--out", type=Path, default=None, help="output folder (default bench/results/rounds)")
     ap.add_argument("--rounds", type=int, default=None, help="override the mode's rounds after round 0")
+    ap.add_argument("--seed", type=int, default=None, help="override the training seed (default 0)")
     ap.add_argument("--resume", action="store_true", help="skip the models already in results.json")
     ap.add_argument("--report", action="store_true", help="only rewrite report.md and rounds.png")
     args = ap.parse_args(argv)
     mode = MODES[args.mode or "quick"]
     if args.rounds is not None:
         mode = replace(mode, rounds=args.rounds)
+    if args.seed is not None:
+        mode = replace(mode, seed=args.seed)
     out = args.out or ROOT / "bench" / "results" / "rounds"
     if args.report:
         write_report(out, json.loads((out / "results.json").read_text()))
@@ -646,6 +659,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     state = State(out, mode, {k: str(v) for k, v in vars(args).items()}, old)
     state.doc["mode_config"] = asdict(mode)
+    cmd = "python bench/rounds.py " + " ".join(sys.argv[1:] if argv is None else argv)
+    state.doc["commands"] = [*(old or {}).get("commands", []), cmd.strip()]
 
     def log(msg: str) -> None:
         print(f"[{time.strftime('%H:%M:%S')}] {msg}", flush=True)

@@ -35,7 +35,9 @@ def test_rounds_quick(tmp_path: Path) -> None:
     assert doc["complete"] is True
     rounds = doc["mode_config"]["rounds"]
     models = doc["models"]
-    assert set(models) == {f"{arm}-r{k}" for arm in ("feedback", "bc", "dagger") for k in range(rounds + 1)}
+    assert set(models) == {
+        f"{arm}-r{k}" for arm in ("feedback", "bc", "dagger", "demos") for k in range(rounds + 1)
+    }
     for name, m in models.items():
         assert math.isfinite(m["train"]["val_loss"]), name
         assert len(m["test"]["trials"]) == doc["mode_config"]["trials"], name
@@ -44,7 +46,7 @@ def test_rounds_quick(tmp_path: Path) -> None:
         assert math.isfinite(m["time_mean"]) and 0.0 <= m["share_at_cap"] <= 1.0, name
     # every arm gets the same minutes of driving per round; later rounds have more of it
     for k in range(rounds + 1):
-        minutes = {models[f"{arm}-r{k}"]["minutes"] for arm in ("feedback", "bc", "dagger")}
+        minutes = {models[f"{arm}-r{k}"]["minutes"] for arm in ("feedback", "bc", "dagger", "demos")}
         assert max(minutes) - min(minutes) < 0.02, (k, minutes)
     assert models["feedback-r1"]["minutes"] > models["feedback-r0"]["minutes"]
     assert models["feedback-r1"]["rollout"]["minutes"] > 0
@@ -55,5 +57,6 @@ def test_rounds_quick(tmp_path: Path) -> None:
 
     again = _run(out, "--resume")
     assert again.returncode == 0, again.stdout[-3000:] + again.stderr[-3000:]
-    assert again.stdout.count("kept from results.json") == len(models) - 1  # dagger-r0 is feedback-r0
+    # dagger-r0 and demos-r0 are feedback-r0
+    assert again.stdout.count("kept from results.json") == len(models) - 2
     assert json.loads((out / "results.json").read_text())["models"] == models
