@@ -156,8 +156,9 @@ def test_snapshot_train_and_find_it_on_the_leaderboard(
     card.get_by_role("link", name="See it on the leaderboard").click()
     board = page.get_by_role("table", name="Leaderboard")
     expect(board).to_contain_text("scalar tiny")
-    expect(board).to_contain_text("scalar α=1 lr=1e-5")
-    expect(board).to_contain_text("BC lr=1e-5")
+    # the presets train at the network's own rate (PilotNet: 1e-3), not the paper's 1e-5
+    expect(board).to_contain_text("scalar α=1 lr=1e-3")
+    expect(board).to_contain_text("BC lr=1e-3")
     expect(page.get_by_role("img", name=re.compile("Time lasted per configuration"))).to_be_visible()
     board.get_by_role("checkbox").first.check()
     board.get_by_role("checkbox").last.check()
