@@ -54,6 +54,7 @@ from backseat.sim.track import Track  # noqa: E402
 from backseat.train import TrainConfig, Trainer  # noqa: E402
 from bench.charts import bar_chart  # noqa: E402
 from bench.machine import machine  # noqa: E402
+from bench.results_file import write_results  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = {"scalar": 113.4, "bc": 72.3}
@@ -252,19 +253,8 @@ class State:
 
     def save(self) -> None:
         self.doc["elapsed_s"] = round(time.perf_counter() - self.t0, 1)
-        self.out.mkdir(parents=True, exist_ok=True)
-        tmp = self.out / "results.json.tmp"
-        tmp.write_text(json.dumps(self.doc, indent=1, default=_json_default))
-        tmp.replace(self.out / "results.json")
+        write_results(self.out, self.doc)
         write_report(self.out, self.doc)
-
-
-def _json_default(o: Any) -> Any:
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(f"not JSON serializable: {type(o)}")
 
 
 # ---- data -------------------------------------------------------------------------------------

@@ -89,6 +89,7 @@ from bench.reproduce import (  # noqa: E402
     run_eval,
     train_run,
 )
+from bench.results_file import write_results  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 ARMS = {
@@ -310,19 +311,8 @@ class State:
 
     def save(self) -> None:
         self.doc["elapsed_s"] = round(self.elapsed0 + time.perf_counter() - self.t0, 1)
-        self.out.mkdir(parents=True, exist_ok=True)
-        tmp = self.out / "results.json.tmp"
-        tmp.write_text(json.dumps(self.doc, indent=1, default=_json_default))
-        tmp.replace(self.out / "results.json")
+        write_results(self.out, self.doc)
         write_report(self.out, self.doc)
-
-
-def _json_default(o: Any) -> Any:
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(f"not JSON serializable: {type(o)}")
 
 
 # ---- training ---------------------------------------------------------------------------------
