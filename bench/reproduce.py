@@ -435,16 +435,15 @@ def datasets(parts: list[Part], names: set[str]) -> dict[str, tuple[FeedbackData
 
 
 # ---- training and evaluation -----------------------------------------------------------------
-def train_run(
+def make_trainer(
     variant: str,
     lr: float,
     seed: int,
     data: dict[str, tuple[FeedbackDataset, FeedbackDataset]],
     mode: Mode,
     device: str,
-) -> tuple[Trainer, dict[str, Any]]:
-    """One model, trained as the workers train it: the core Trainer, until the validation loss
-    stops improving (``mode.patience``) or ``mode.max_steps``, ending with its best weights."""
+) -> Trainer:
+    """An untrained model of ``variant`` with the mode's training settings."""
     v = VARIANTS[variant]
     tr, va = data[v.data]
     cfg = TrainConfig(
@@ -457,7 +456,22 @@ def train_run(
         patience=mode.patience,
         device=device,
     )
-    trainer = Trainer(cfg, tr, va)
+    return Trainer(cfg, tr, va)
+
+
+def train_run(
+    variant: str,
+    lr: float,
+    seed: int,
+    data: dict[str, tuple[FeedbackDataset, FeedbackDataset]],
+    mode: Mode,
+    device: str,
+) -> tuple[Trainer, dict[str, Any]]:
+    """One model, trained as the workers train it: the core Trainer, until the validation loss
+    stops improving (``mode.patience``) or ``mode.max_steps``, ending with its best weights."""
+    trainer = make_trainer(variant, lr, seed, data, mode, device)
+    tr, va = trainer.train_ds, trainer.val_ds
+    assert va is not None
     bar = tqdm(
         total=trainer.total_steps,
         desc=f"train {variant} lr={lr:g} seed={seed}",
@@ -605,7 +619,7 @@ def run_experiment(
         path = models / f"{name}-{v}-{lr:g}-{seed}.pt"
         rec = next((r for r in exp["runs"] if (r["variant"], r["lr"], r["seed"]) == (v, lr, seed)), None)
         if rec is not None and path.is_file():
-            trainer, _ = _untrained(v, lr, seed, data, mode, device)
+            trainer = make_trainer(v, lr, seed, data, mode, device)
             trainer.net.load_state_dict(torch.load(path, map_location=trainer.device, weights_only=True))
             return trainer, rec
         trainer, new = train_run(v, lr, seed, data, mode, device)
@@ -671,20 +685,6 @@ def run_experiment(
             first = tests[test_where[0][0]]["summary"]["time_lasted_s"]
             log(f"  [{name}] {v} seed={seed}: test time {first['mean']:.1f} ± {first['std']:.1f} s")
             state.save()
-
-
-def _untrained(
-    variant: str,
-    lr: float,
-    seed: int,
-    data: dict[str, tuple[FeedbackDataset, FeedbackDataset]],
-    mode: Mode,
-    device: str,
-) -> tuple[Trainer, None]:
-    v = VARIANTS[variant]
-    tr, va = data[v.data]
-    cfg = TrainConfig(**v.train, lr=lr, seed=seed, batch_size=mode.batch_size, device=device)
-    return Trainer(cfg, tr, va), None
 
 
 class UnderCorrecting:
