@@ -57,7 +57,7 @@ class UTCDateTime(TypeDecorator[datetime]):
 
 class Base(DeclarativeBase):
     metadata = MetaData(naming_convention=NAMING)
-    type_annotation_map = {datetime: UTCDateTime(), dict[str, Any]: JSON}
+    type_annotation_map = {datetime: UTCDateTime(), dict[str, Any]: JSON, list[int]: JSON}
 
 
 class Role(enum.StrEnum):
@@ -538,3 +538,40 @@ class EvalTrial(Base):
     video_key: Mapped[str | None] = mapped_column(String(500), default=None)
 
     evaluation: Mapped[Evaluation] = relationship(back_populates="trial_rows")
+
+
+class Round(Base):
+    """One round of on-policy labeling (see :mod:`backend.services.rounds`): a snapshot of the
+    chosen earlier rounds, a model trained on it (and, to compare, behavioral cloning on the
+    same snapshot), that model evaluated, then driven on training tracks and its drives sent
+    to labeling as round ``number``. The worker's ``backseat.round`` task moves it along."""
+
+    __tablename__ = "rounds"
+    __table_args__ = (UniqueConstraint("project_id", "number", name="uq_rounds_project_number"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    project_id: Mapped[int] = mapped_column(ForeignKey("projects.id", ondelete="CASCADE"), index=True)
+    number: Mapped[int] = mapped_column(Integer)
+    status: Mapped[JobStatus] = mapped_column(
+        Enum(JobStatus, native_enum=False, length=16), default=JobStatus.running
+    )
+    step: Mapped[str] = mapped_column(String(16), default="train")
+    """train (its jobs queued or running), rollouts, labeling, done."""
+    spec: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    """The validated request (backend.schemas.RoundCreate)."""
+    snapshot_id: Mapped[int | None] = mapped_column(
+        ForeignKey("dataset_snapshots.id", ondelete="SET NULL"), default=None
+    )
+    train_job_id: Mapped[int | None] = mapped_column(ForeignKey("jobs.id", ondelete="SET NULL"), default=None)
+    bc_job_id: Mapped[int | None] = mapped_column(ForeignKey("jobs.id", ondelete="SET NULL"), default=None)
+    drive_ids: Mapped[list[int]] = mapped_column(default=list)
+    """The rollouts saved as drives of this round."""
+    message: Mapped[str] = mapped_column(String(500), default="")
+    lease_until: Mapped[datetime | None] = mapped_column(default=None)
+    """While a worker advances it (a duplicate message waits its turn)."""
+    created_by_id: Mapped[int | None] = mapped_column(
+        ForeignKey("users.id", ondelete="SET NULL"), default=None
+    )
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    updated_at: Mapped[datetime] = mapped_column(default=utcnow)
+    finished_at: Mapped[datetime | None] = mapped_column(default=None)

@@ -49,7 +49,7 @@ def make_celery(settings: Settings | None = None) -> Celery:
         "backseat",
         broker=settings.broker_url,
         backend=settings.result_backend,
-        include=["worker.tasks", "worker.rollouts"],
+        include=["worker.tasks", "worker.rollouts", "worker.rounds"],
     )
     app.conf.update(
         task_serializer="json",
@@ -59,7 +59,12 @@ def make_celery(settings: Settings | None = None) -> Celery:
         broker_connection_retry_on_startup=True,
         task_queues=[Queue("train"), Queue("eval"), Queue("celery")],
         task_default_queue="celery",
-        task_routes={"backseat.train": {"queue": "train"}, "backseat.evaluate": {"queue": "eval"}},
+        task_routes={
+            "backseat.train": {"queue": "train"},
+            "backseat.evaluate": {"queue": "eval"},
+            "backseat.rollouts": {"queue": "eval"},
+            "backseat.round": {"queue": "eval"},
+        },
         worker_prefetch_multiplier=1,
         # one job per child process: torch / simulator memory (and a GPU context) is handed
         # back after every job

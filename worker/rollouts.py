@@ -67,14 +67,50 @@ def record_rollout(
     trial_seed: int,
     seconds: float,
     describe: dict[str, Any],
+    split: str = "eval",
 ) -> CoreDrive:
-    """One trial driven again, as the evaluation drove it (``backseat.evaluate.env_factory``'s
-    environment, reset with the trial's seed), for at most ``seconds``."""
+    """One drive of the policy, reset with ``trial_seed``, for at most ``seconds`` (it ends
+    where the car leaves the road). ``split="eval"`` drives an evaluation's trial again as it
+    was evaluated (``backseat.evaluate.env_factory``'s environment); ``"train"`` draws a
+    training-split track instead (a round's rollouts: never the tracks models are tested on)."""
     from backseat.sim.env import LaneFollowEnv
     from backseat.sim.record import record
 
-    env = LaneFollowEnv(track=track, track_seed=track_seed, split="eval", time_limit_s=seconds)
+    env = LaneFollowEnv(track=track, track_seed=track_seed, split=split, time_limit_s=seconds)
     return record(PolicyDriver(policy, describe), env=env, seconds=seconds, seed=trial_seed)
+
+
+def ingest_rollout(
+    drive: CoreDrive,
+    *,
+    project_id: int,
+    key: str,
+    round_: int,
+    provenance: dict[str, Any],
+    name: str,
+    storage: Storage,
+    engine: Engine | None = None,
+) -> int:
+    """Save a recorded rollout as a drive of the project (the one ingest path), tagged with
+    its round, provenance and idempotency ``key``; returns the drive id."""
+    drive.meta.update({ROUND_KEY: round_}, provenance=provenance, rollout_key=key, name=name)
+    with tempfile.TemporaryDirectory(prefix="backseat-rollout-") as tmp:
+        folder = drive.save(Path(tmp) / "drive")
+        with write_session(engine) as db:
+            project = db.get(Project, project_id)
+            if project is None:
+                raise ValueError(f"project {project_id} no longer exists")
+            options = ImportOptions(format="backseat")
+            return ingest(db, storage, project=project, source=folder, options=options).id
+
+
+def saved_rollouts(db: Any, project_id: int) -> dict[str, int]:
+    """Rollout key → drive id of the project's rollouts saved so far (the idempotency check)."""
+    return {
+        d.meta.get("rollout_key"): d.id
+        for d in db.scalars(select(Drive).where(Drive.project_id == project_id, Drive.deleted_at.is_(None)))
+        if (d.meta or {}).get("rollout_key")
+    }
 
 
 def rollout_key(evaluation_id: int, trial: int, round_: int) -> str:
@@ -113,13 +149,7 @@ def save_rollouts(
             )
         )
         plan = [(r.trial, int(r.seed), min(r.time_lasted_s + 1.0, ev.max_seconds or 1e9)) for r in rows]
-        saved = {
-            d.meta.get("rollout_key"): d.id
-            for d in db.scalars(
-                select(Drive).where(Drive.project_id == ev.project_id, Drive.deleted_at.is_(None))
-            )
-            if (d.meta or {}).get("rollout_key")
-        }
+        saved = saved_rollouts(db, ev.project_id)
         project_id, model_id, model_name, track = ev.project_id, model.id, model.name, ev.track
         artifact = model.artifact_key
     if policy is None:
@@ -150,21 +180,19 @@ def save_rollouts(
             policy, track=track, track_seed=track_seed, trial_seed=seed, seconds=seconds, describe=provenance
         )
         budget_s -= drive.duration_s + 1.0 / 20.0
-        drive.meta.update(
-            {ROUND_KEY: round_},
-            provenance=provenance,
-            rollout_key=key,
-            name=f"rollout: {model_name} · evaluation {evaluation_id} trial {trial} (round {round_})",
+        name = f"rollout: {model_name} · evaluation {evaluation_id} trial {trial} (round {round_})"
+        ids.append(
+            ingest_rollout(
+                drive,
+                project_id=project_id,
+                key=key,
+                round_=round_,
+                provenance=provenance,
+                name=name,
+                storage=storage,
+                engine=engine,
+            )
         )
-        with tempfile.TemporaryDirectory(prefix="backseat-rollout-") as tmp:
-            folder = drive.save(Path(tmp) / "drive")
-            with write_session(engine) as db:
-                project = db.get(Project, project_id)
-                assert project is not None
-                row = ingest(
-                    db, storage, project=project, source=folder, options=ImportOptions(format="backseat")
-                )
-                ids.append(row.id)
     return ids
 
 

@@ -105,6 +105,9 @@ class SweepThread(threading.Thread):
         while True:
             try:
                 sweep(self.sender)
+                from worker.rounds import poke_running  # here: the sweep itself needs no simulator
+
+                poke_running(self.sender)
             except Exception:  # noqa: BLE001 (database briefly down: sweep again next time)
                 log.warning("sweep failed", exc_info=True)
             if self.stopped.wait(self.interval_s):

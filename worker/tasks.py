@@ -52,5 +52,8 @@ def train(self: Any, job_id: int) -> dict[str, Any]:
 def evaluate(self: Any, job_id: int) -> dict[str, Any]:
     """Evaluate the job's model on its simulator and track."""
     from worker.evaluation import run_evaluate
+    from worker.rounds import notify_for_evaluation
 
-    return _run(self.request.id, job_id, run_evaluate)
+    result = _run(self.request.id, job_id, run_evaluate)
+    notify_for_evaluation(app, job_id)  # a round waiting on this evaluation moves on now
+    return result

@@ -23,6 +23,7 @@ from backend.api.routes import (
     models,
     projects,
     rollouts,
+    rounds,
     synthetic,
     tokens,
     training_options,
@@ -86,6 +87,7 @@ for module in (
     drive_sim,
     synthetic,
     rollouts,
+    rounds,
 ):
     _declare_shared_errors(module.router)
     api_router.include_router(module.router)

@@ -189,6 +189,7 @@ def _template(path: str) -> str:
         "grids": "{grid_id}",
         "models": "{model_id}",
         "evaluations": "{evaluation_id}",
+        "rounds": "{round_id}",
         "trials": "{trial}",
     }
     out = []

@@ -21,6 +21,7 @@ from backend.models import (
     JobMetric,
     JobStatus,
     Role,
+    Round,
     TrainedModel,
     User,
 )
@@ -38,6 +39,7 @@ ADMIN = {"admin": OK, "annotator": 403, "viewer": 403, "outsider": 403, "anonymo
 READ_P = {"admin": OK, "annotator": OK, "viewer": OK, "outsider": 404, "anonymous": 401}
 WRITE_P = {"admin": OK, "annotator": OK, "viewer": 403, "outsider": 404, "anonymous": 401}
 READ_O = {"admin": OK, "annotator": 404, "viewer": 404, "outsider": OK, "anonymous": 401}
+PROJECT_ADMIN = {"admin": OK, "annotator": 403, "viewer": 403, "outsider": 404, "anonymous": 401}
 # the outsider is an annotator of the other project; a viewer account is refused any write
 # before anything is looked up (the same 403 for every id, so nothing leaks)
 WRITE_O = READ_O | {"viewer": 403}
@@ -84,12 +86,14 @@ def _project_data(db: Any, storage: Path, pid: int, tag: str, user_id: int) -> d
         )
     ]
     db.add(ev)
+    rnd = Round(project_id=pid, number=1, spec={}, train_job_id=done.id)
+    db.add(rnd)
     db.commit()
     (storage / "models" / tag).mkdir(parents=True)
     (storage / "models" / tag / "config.json").write_text("{}")
     (storage / "videos" / tag).mkdir(parents=True)
     (storage / "videos" / tag / "0.webm").write_bytes(b"\x1a\x45\xdf\xa3webm")
-    return {"snap": snap.id, "job": job.id, "grid": grid.id, "model": model.id, "ev": ev.id}
+    return {"snap": snap.id, "job": job.id, "grid": grid.id, "model": model.id, "ev": ev.id, "round": rnd.id}
 
 
 def all_cases(
@@ -171,8 +175,16 @@ def all_cases(
             "POST",
             f"/api/evaluations/{p['ev']}/rollouts",
             {"json": {"trials": 1, "max_minutes": 1}},
-            {"admin": OK, "annotator": 403, "viewer": 403, "outsider": 404, "anonymous": 401},
+            PROJECT_ADMIN,
         ),
+        # rounds: anyone in the project follows them; project admins start and cancel them
+        # (cancel first: one round runs at a time)
+        ("GET", f"/api/projects/{pid}/rounds", None, READ_P),
+        ("GET", f"/api/projects/{opid}/rounds", None, READ_O),
+        ("GET", f"/api/rounds/{p['round']}", None, READ_P),
+        ("GET", f"/api/rounds/{o['round']}", None, READ_O),
+        ("POST", f"/api/rounds/{p['round']}/cancel", None, PROJECT_ADMIN),
+        ("POST", f"/api/projects/{pid}/rounds", {"json": {"preset": "smoke"}}, PROJECT_ADMIN),
         # dashboard
         ("GET", "/api/leaderboard", None, ANYONE),
         ("GET", f"/api/leaderboard?project_id={pid}", None, READ_P),
@@ -304,7 +316,7 @@ def test_access_matrix_of_every_other_endpoint(app, login, db, settings, tmp_pat
 def test_every_api_route_is_in_an_access_matrix(app):
     """Generated from the app's routes: a new endpoint fails here until it is in a matrix."""
     ids = {"ann": 1, "vic": 2, "out": 3, "ann_token": 4, "spare": 5}
-    data = {"snap": 6, "job": 7, "grid": 8, "model": 9, "ev": 10}
+    data = {"snap": 6, "job": 7, "grid": 8, "model": 9, "ev": 10, "round": 16}
     cases = all_cases(pid=11, opid=12, p=data, o=data, did=13, ds=14, ids=ids)
     cases += drive_cases(pid=11, did=13, ann_pass=15, ds=14, ids=ids, zipped=b"")
     covered = {(m, _template(path.split("?")[0])) for m, path, _, _ in cases}

@@ -1195,6 +1195,33 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/projects/{project_id}/rounds": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * List Rounds
+         * @description Every round of the project, first to last, with its model's and BC's time lasted.
+         */
+        get: operations["rounds-list_rounds"];
+        put?: never;
+        /**
+         * Start Round
+         * @description Project admins: start the next round — snapshot of the chosen earlier rounds, train with
+         *     the preset (and BC on the same snapshot), evaluate, drive the model on training tracks and
+         *     queue those drives for labeling (synthetic labeler or the chosen annotators). 409 while
+         *     another round of the project is running.
+         */
+        post: operations["rounds-start_round"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/projects/{project_id}/team": {
         parameters: {
             query?: never;
@@ -1209,6 +1236,43 @@ export interface paths {
         get: operations["dashboard-team"];
         put?: never;
         post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/rounds/{round_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Get Round */
+        get: operations["rounds-get_round"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/rounds/{round_id}/cancel": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Cancel Round
+         * @description Project admins: cancel its unfinished jobs and stop the chain (409 if it has ended).
+         */
+        post: operations["rounds-cancel_round"];
         delete?: never;
         options?: never;
         head?: never;
@@ -3183,6 +3247,132 @@ export interface components {
             round: number;
             /** Trials */
             trials: number;
+        };
+        /**
+         * RoundCreate
+         * @description Start the project's next round.
+         */
+        RoundCreate: {
+            /**
+             * Annotator Ids
+             * @description labeler 'annotators': the rollouts are shared among them
+             */
+            annotator_ids?: number[];
+            /**
+             * Compare Bc
+             * @description also train behavioral cloning on the same snapshot
+             * @default true
+             */
+            compare_bc: boolean;
+            /**
+             * Fps
+             * @description the snapshot's training sampling rate
+             * @default 2
+             */
+            fps: number | null;
+            /**
+             * Labeler
+             * @description who labels the rollouts: the synthetic backseat driver, or people
+             * @default synthetic
+             * @enum {string}
+             */
+            labeler: "synthetic" | "annotators";
+            /** @description whose passes the snapshot takes */
+            labels?: components["schemas"]["LabelSelection"];
+            /**
+             * Max Minutes
+             * @description rollouts: drive time of all of them, at most
+             * @default 2
+             */
+            max_minutes: number;
+            /**
+             * Preset
+             * @description training preset: one of backseat, paper, bc, smoke
+             * @default backseat
+             */
+            preset: string;
+            /**
+             * Rounds
+             * @description the earlier rounds the model trains on (0: demonstrations); default: all
+             */
+            rounds?: number[] | null;
+            /**
+             * Trials
+             * @description rollouts: drives of the new model, each to its failure
+             * @default 4
+             */
+            trials: number;
+        };
+        /** RoundModel */
+        RoundModel: {
+            /** Evaluation Id */
+            evaluation_id: number | null;
+            /** Job Id */
+            job_id: number;
+            /** Model Id */
+            model_id: number | null;
+            /**
+             * Status
+             * @description the training job's status
+             */
+            status: string;
+            /**
+             * Time Lasted S
+             * @description mean, std, min, max, n over its evaluation's trials; null until evaluated
+             */
+            time_lasted_s: {
+                [key: string]: number;
+            } | null;
+        };
+        /** RoundPublic */
+        RoundPublic: {
+            /** @description behavioral cloning on the same snapshot */
+            bc: components["schemas"]["RoundModel"] | null;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /**
+             * Drive Ids
+             * @description its rollouts, saved as drives of round `number`
+             */
+            drive_ids: number[];
+            /** Finished At */
+            finished_at: string | null;
+            /** Id */
+            id: number;
+            /**
+             * Labeled Minutes
+             * @description minutes of labeled driving it trained on
+             */
+            labeled_minutes: number | null;
+            /** Message */
+            message: string;
+            /** @description the model trained with the round's preset */
+            model: components["schemas"]["RoundModel"] | null;
+            /** Number */
+            number: number;
+            /** Project Id */
+            project_id: number;
+            /** Snapshot Id */
+            snapshot_id: number | null;
+            /** Spec */
+            spec: {
+                [key: string]: unknown;
+            };
+            /** Status */
+            status: string;
+            /**
+             * Step
+             * @description what it waits for: train, rollouts, labeling; done
+             */
+            step: string;
+        };
+        /** RoundsPublic */
+        RoundsPublic: {
+            /** Items */
+            items: components["schemas"]["RoundPublic"][];
         };
         /** SplitParams */
         SplitParams: {
@@ -9016,6 +9206,171 @@ export interface operations {
             };
         };
     };
+    "rounds-list_rounds": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                project_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["RoundsPublic"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
+    "rounds-start_round": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                project_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["RoundCreate"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["RoundPublic"];
+                };
+            };
+            /** @description the body cannot be parsed (e.g. malformed multipart data) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the body is over this route's size limit (BACKSEAT_MAX_BODY_BYTES, or BACKSEAT_MAX_UPLOAD_BYTES for routes that take files); checked before it is read */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
     "dashboard-team": {
         parameters: {
             query?: never;
@@ -9056,6 +9411,149 @@ export interface operations {
             };
             /** @description not found */
             404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
+    "rounds-get_round": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                round_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["RoundPublic"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
+    "rounds-cancel_round": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                round_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["RoundPublic"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
                 headers: {
                     [name: string]: unknown;
                 };

@@ -1,0 +1,249 @@
+"""The chain of jobs a round runs (rounds: :mod:`backend.services.rounds`). Round k's drives
+are rollouts of a model trained on rounds < k, sent to labeling (the paper's "Future
+Research": a safety driver à la DAgger, here safely in simulation).
+
+"Start next round" (:func:`start_round`) freezes a snapshot of the chosen earlier rounds and
+queues, on it, a training job with the chosen preset (evaluated as the preset says, on
+evaluation-split tracks: the leaderboard row of round k) and behavioral cloning with the same
+budget, to compare on the same labeled minutes. The worker's ``backseat.round`` task
+(:mod:`worker.rounds`) does the rest once the model is evaluated: drives it on training-split
+tracks (never the ones it is evaluated on), saves those drives as round k, and has them
+labeled by the synthetic backseat driver or assigns them to the chosen annotators."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+from pydantic import BaseModel, Field, field_validator
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from backend.errors import ApiError
+from backend.models import (
+    TERMINAL_JOB_STATUSES,
+    DatasetSnapshot,
+    Drive,
+    Evaluation,
+    Job,
+    JobKind,
+    JobStatus,
+    Project,
+    Round,
+    TrainedModel,
+    User,
+    utcnow,
+)
+from backend.schemas import EvalSpec, LabelSelection, TrainJobConfig
+from backend.services import access
+from backend.services import datasets as dataset_service
+from backend.services import jobs as job_service
+from backend.services.labels import LabelFilter
+from backend.storage import Storage
+from backseat.losses import BEHAVIORAL_CLONING
+from backseat.presets import DEFAULT_PRESET, PRESETS
+
+ROUND_STEPS = ("train", "rollouts", "labeling", "done")
+"""What an active round waits for: its model's training and evaluation, then the worker
+driving it (rollouts), then the labeling step (synthetic labels or assignments)."""
+
+
+class RoundCreate(BaseModel):
+    """Start the project's next round."""
+
+    preset: str = Field(DEFAULT_PRESET, description=f"training preset: one of {', '.join(PRESETS)}")
+    rounds: list[int] | None = Field(
+        None, description="the earlier rounds the model trains on (0: demonstrations); default: all"
+    )
+    labels: LabelSelection = Field(
+        default_factory=lambda: LabelSelection(), description="whose passes the snapshot takes"
+    )
+    fps: float | None = Field(2.0, gt=0, le=60, description="the snapshot's training sampling rate")
+    labeler: Literal["synthetic", "annotators"] = Field(
+        "synthetic", description="who labels the rollouts: the synthetic backseat driver, or people"
+    )
+    annotator_ids: list[int] = Field(
+        default_factory=list, description="labeler 'annotators': the rollouts are shared among them"
+    )
+    trials: int = Field(4, ge=1, le=32, description="rollouts: drives of the new model, each to its failure")
+    max_minutes: float = Field(2.0, gt=0, le=60, description="rollouts: drive time of all of them, at most")
+    compare_bc: bool = Field(True, description="also train behavioral cloning on the same snapshot")
+
+    @field_validator("preset")
+    @classmethod
+    def _known_preset(cls, v: str) -> str:
+        if v not in PRESETS:
+            raise ValueError(f"unknown preset {v!r}; one of {', '.join(PRESETS)}")
+        return v
+
+
+def _bad(field: str, message: str, status: int = 422) -> ApiError:
+    code = "validation_error" if status == 422 else "conflict"
+    return ApiError(status, code, f"{field}: {message}", details=[{"field": field, "message": message}])
+
+
+def _snapshot_name(db: Session, project: Project, number: int) -> str:
+    taken = set(db.scalars(select(DatasetSnapshot.name).where(DatasetSnapshot.project_id == project.id)))
+    name, n = f"round {number}", 2
+    while name in taken:
+        name, n = f"round {number} ({n})", n + 1
+    return name
+
+
+def start_round(
+    db: Session,
+    storage: Storage,
+    *,
+    project: Project,
+    user: User,
+    spec: RoundCreate,
+    max_attempts: int = job_service.DEFAULT_MAX_ATTEMPTS,
+) -> tuple[Round, list[Job]]:
+    """Snapshot, round row and its training jobs (uncommitted; the caller commits and then
+    dispatches the jobs and the round's first ``backseat.round`` message)."""
+    active = db.scalar(
+        select(Round).where(Round.project_id == project.id, Round.status.not_in(TERMINAL_JOB_STATUSES))
+    )
+    if active is not None:
+        raise _bad("project", f"round {active.number} is still {active.step}: wait for it or cancel it", 409)
+    number = int(db.scalar(select(func.max(Round.number)).where(Round.project_id == project.id)) or 0) + 1
+    rounds = sorted(set(spec.rounds)) if spec.rounds is not None else list(range(number))
+    if not rounds or rounds[-1] >= number or rounds[0] < 0:
+        raise _bad("body.rounds", f"round {number} trains on earlier rounds only (0 to {number - 1})")
+    if spec.labeler == "annotators":
+        if not spec.annotator_ids:
+            raise _bad("body.annotator_ids", "name at least one annotator, or choose the synthetic labeler")
+        for uid in spec.annotator_ids:
+            target = db.get(User, uid)
+            if target is None or access.project_role(db, target, project.id) is None:
+                raise _bad("body.annotator_ids", f"user {uid} is not a member of project {project.name!r}")
+    snap = dataset_service.create_snapshot(
+        db,
+        storage,
+        project=project,
+        user=user,
+        name=_snapshot_name(db, project, number),
+        drive_ids=None,
+        setting_name="default",
+        setting_version=None,
+        params=None,
+        fps=spec.fps,
+        split={"val_frac": 0.15, "how": "blocks", "seed": 0},
+        labels=LabelFilter(annotator_ids=spec.labels.annotator_ids, review=spec.labels.review),
+        rounds=rounds,
+    )
+    db.flush()
+    base = job_service.apply_preset(TrainJobConfig.model_validate({"snapshot_id": snap.id}), spec.preset)
+    evaluate = [job_service.apply_eval_preset(EvalSpec(), spec.preset)]
+    train = job_service.create_train_job(
+        db,
+        config=base,
+        evaluate=evaluate,
+        name=f"round {number}: {spec.preset} ({base.loss}) on rounds {_span(rounds)}",
+        user_id=user.id,
+        max_attempts=max_attempts,
+    )
+    jobs = [train]
+    bc = None
+    if spec.compare_bc:
+        bc_config = TrainJobConfig.model_validate({**base.model_dump(), **BEHAVIORAL_CLONING})
+        bc = job_service.create_train_job(
+            db,
+            config=bc_config,
+            evaluate=evaluate,
+            name=f"round {number}: behavioral cloning on the same data",
+            user_id=user.id,
+            max_attempts=max_attempts,
+        )
+        jobs.append(bc)
+    row = Round(
+        project_id=project.id,
+        number=number,
+        status=JobStatus.running,
+        step="train",
+        spec={**spec.model_dump(mode="json"), "rounds": rounds},
+        snapshot_id=snap.id,
+        train_job_id=train.id,
+        bc_job_id=bc.id if bc is not None else None,
+        message=f"training on {snap.n_frames} frames of rounds {_span(rounds)}",
+        created_by_id=user.id,
+    )
+    db.add(row)
+    db.flush()
+    return row, jobs
+
+
+def _span(rounds: Sequence[int]) -> str:
+    return ", ".join(str(r) for r in rounds)
+
+
+def cancel_round(db: Session, row: Round) -> Round:
+    """Stop the round: its jobs still queued or running are cancelled; its rollouts so far
+    stay drives of the project."""
+    if row.status in TERMINAL_JOB_STATUSES:
+        raise _bad("round", f"round {row.number} is already {row.status.value}", 409)
+    for job_id in (row.train_job_id, row.bc_job_id):
+        job = db.get(Job, job_id) if job_id is not None else None
+        if job is not None and job.status not in TERMINAL_JOB_STATUSES:
+            job_service.cancel_job(db, job)
+        for child in db.scalars(select(Job).where(Job.parent_id == job_id)) if job_id is not None else []:
+            if child.status not in TERMINAL_JOB_STATUSES:
+                job_service.cancel_job(db, child)
+    finish(row, JobStatus.cancelled, "cancelled")
+    return row
+
+
+def finish(row: Round, status: JobStatus, message: str) -> None:
+    row.status, row.message = status, message[:500]
+    row.step = "done" if status == JobStatus.succeeded else row.step
+    row.finished_at = row.updated_at = utcnow()
+    row.lease_until = None
+
+
+# -- read model ----------------------------------------------------------------------------
+@dataclass
+class ModelResult:
+    """A round's trained model (its own, or behavioral cloning on the same data)."""
+
+    job_id: int
+    status: str
+    model_id: int | None = None
+    evaluation_id: int | None = None
+    time_lasted_s: dict[str, float] | None = None
+    """mean, std, min, max, n over the evaluation's trials; None until it is evaluated."""
+
+
+def model_result(db: Session, job_id: int | None) -> ModelResult | None:
+    job = db.get(Job, job_id) if job_id is not None else None
+    if job is None:
+        return None
+    out = ModelResult(job_id=job.id, status=job.status.value)
+    model = db.scalar(select(TrainedModel).where(TrainedModel.job_id == job.id))
+    if model is None:
+        return out
+    out.model_id = model.id
+    ev = db.scalar(
+        select(Evaluation)
+        .join(Job, Evaluation.job_id == Job.id)
+        .where(Evaluation.model_id == model.id, Job.parent_id == job.id, Job.kind == JobKind.evaluate)
+        .order_by(Evaluation.id)
+    )
+    if ev is not None:
+        out.evaluation_id = ev.id
+        out.time_lasted_s = (ev.summary or {}).get("time_lasted_s") or None
+    return out
+
+
+def labeled_minutes(db: Session, snapshot_id: int | None) -> float | None:
+    """Minutes of driving in the snapshot (its labeled drives, whole)."""
+    snap = db.get(DatasetSnapshot, snapshot_id) if snapshot_id is not None else None
+    if snap is None:
+        return None
+    ids = (snap.params or {}).get("drive_ids") or []
+    total = db.scalar(select(func.sum(Drive.duration_s)).where(Drive.id.in_(ids))) if ids else 0.0
+    return float(total or 0.0) / 60.0
+
+
+def project_rounds(db: Session, project: Project) -> list[Round]:
+    return list(db.scalars(select(Round).where(Round.project_id == project.id).order_by(Round.number)))

@@ -1,0 +1,244 @@
+"""The ``backseat.round`` task: moves a round (:mod:`backend.services.round_chain`) along.
+
+A round waits for its model's training job and that job's evaluation; then this task drives
+the model on training-split tracks (``trials`` drives, each to its failure or its share of
+``max_minutes``), saves the drives as the round's rollouts, and has them labeled by the
+synthetic backseat driver or shares them among the chosen annotators; the round is then done
+(people's labels arrive afterwards, through the labeling page).
+
+It is sent when an evaluation finishes (worker/tasks.py) and by every worker's sweep for each
+running round (so a lost message or a failed training job is noticed within a sweep). Any
+number of messages is harmless: a lease on the row lets one worker at a time advance it, and
+each step is idempotent (a rollout is saved once per (round, drive) key, a drive labeled or
+assigned once).
+"""
+
+from __future__ import annotations
+
+import logging
+from datetime import timedelta
+from typing import Any
+
+from sqlalchemy import Engine, select
+
+from backend.core.config import get_settings
+from backend.db import read_session, write_session
+from backend.errors import ApiError
+from backend.models import TERMINAL_JOB_STATUSES, Drive, Job, JobStatus, Project, Round, TrainedModel, utcnow
+from backend.services.assignments import bulk_assign
+from backend.services.jobs import Sender
+from backend.services.round_chain import finish, model_result
+from backend.services.synthetic import label_drive
+from backend.storage import Storage
+from worker.celery_app import app
+from worker.rollouts import Policy, ingest_rollout, record_rollout, saved_rollouts
+
+log = logging.getLogger(__name__)
+
+TASK = "backseat.round"
+LEASE_S = 900.0
+"""How long one worker may hold a round while it drives and labels (minutes of rollouts take
+seconds to record); a worker that died holding it lets the next sweep's message take over."""
+
+
+def rollout_seed(number: int, trial: int) -> int:
+    """Seed of round ``number``'s ``trial``-th rollout: other rounds drive other tracks."""
+    return 1_000_003 * number + trial
+
+
+def send(sender: Sender, round_id: int) -> None:
+    sender.send_task(TASK, kwargs={"round_id": round_id}, queue="eval")
+
+
+def notify_for_evaluation(sender: Sender, job_id: int) -> None:
+    """After an evaluation job: the round waiting on it (if any) moves on now."""
+    with read_session() as db:
+        job = db.get(Job, job_id)
+        parent = job.parent_id if job is not None else None
+        row = (
+            db.scalar(select(Round.id).where(Round.train_job_id == parent, Round.status == JobStatus.running))
+            if parent is not None
+            else None
+        )
+    if row is not None:
+        send(sender, row)
+
+
+def poke_running(sender: Sender, *, engine: Engine | None = None) -> list[int]:
+    """The sweep's part: a message for every running round nobody holds."""
+    now = utcnow()
+    with read_session(engine) as db:
+        ids = [
+            r.id
+            for r in db.scalars(select(Round).where(Round.status == JobStatus.running))
+            if r.lease_until is None or r.lease_until < now
+        ]
+    for rid in ids:
+        send(sender, rid)
+    return ids
+
+
+def _take(round_id: int, engine: Engine | None) -> dict[str, Any] | None:
+    """The lease and what the next step needs, or None when there is nothing to do now."""
+    with write_session(engine) as db:
+        row = db.get(Round, round_id, with_for_update=True)
+        now = utcnow()
+        if row is None or row.status in TERMINAL_JOB_STATUSES:
+            return None
+        if row.lease_until is not None and row.lease_until > now:
+            return None
+        if row.step == "train":
+            job = db.get(Job, row.train_job_id) if row.train_job_id is not None else None
+            result = model_result(db, row.train_job_id)
+            if job is None or result is None:
+                finish(row, JobStatus.failed, "its training job was deleted")
+                return None
+            if job.status in (JobStatus.failed, JobStatus.cancelled):
+                finish(row, JobStatus.failed, f"training job {job.id} {job.status.value}: {job.error or ''}")
+                return None
+            ev_job = db.scalar(select(Job).where(Job.parent_id == job.id).order_by(Job.id))
+            if ev_job is None or ev_job.status not in TERMINAL_JOB_STATUSES:
+                return None
+            if ev_job.status != JobStatus.succeeded:
+                finish(row, JobStatus.failed, f"evaluation job {ev_job.id} {ev_job.status.value}")
+                return None
+            row.step = "rollouts"
+            lasted = (result.time_lasted_s or {}).get("mean")
+            row.message = f"model {result.model_id} lasted {lasted or 0:.1f} s; driving it on training tracks"
+        row.lease_until = now + timedelta(seconds=LEASE_S)
+        row.updated_at = now
+        model = db.scalar(select(TrainedModel).where(TrainedModel.job_id == row.train_job_id))
+        train_job = db.get(Job, row.train_job_id) if row.train_job_id is not None else None
+        assert model is not None and train_job is not None
+        evaluation = (train_job.config.get("evaluate") or [{}])[0]
+        return {
+            "id": row.id,
+            "number": row.number,
+            "project_id": row.project_id,
+            "step": row.step,
+            "spec": dict(row.spec),
+            "drive_ids": list(row.drive_ids or []),
+            "model_id": model.id,
+            "model_name": model.name,
+            "artifact": model.artifact_key,
+            # rollouts drive the family of tracks the model is evaluated on, from the training split
+            "track": evaluation.get("track", "paper-like"),
+            "max_seconds": evaluation.get("max_seconds") or 60.0,
+        }
+
+
+def advance(
+    round_id: int,
+    *,
+    policy: Policy | None = None,
+    storage: Storage | None = None,
+    engine: Engine | None = None,
+) -> str:
+    """Do what the round waits for, if it can be done now; returns its step afterwards."""
+    todo = _take(round_id, engine)
+    if todo is None:
+        with read_session(engine) as db:
+            row = db.get(Round, round_id)
+            return row.step if row is not None else "gone"
+    storage = storage or Storage.from_settings(get_settings())
+    try:
+        if todo["step"] == "rollouts":
+            todo["drive_ids"] = save_round_rollouts(todo, policy=policy, storage=storage, engine=engine)
+            with write_session(engine) as db:
+                row = db.get(Round, round_id)
+                assert row is not None
+                row.drive_ids, row.step, row.updated_at = todo["drive_ids"], "labeling", utcnow()
+            todo["step"] = "labeling"
+        if todo["step"] == "labeling":
+            with write_session(engine) as db:
+                row = db.get(Round, round_id)
+                assert row is not None
+                finish(row, JobStatus.succeeded, label_rollouts(db, todo))
+    except Exception as exc:  # noqa: BLE001 (the round says what failed; its drives so far stay)
+        log.exception("round %s failed in step %s", round_id, todo["step"])
+        with write_session(engine) as db:
+            row = db.get(Round, round_id)
+            if row is not None:
+                finish(row, JobStatus.failed, f"{todo['step']} failed: {type(exc).__name__}: {exc}")
+    with read_session(engine) as db:
+        row = db.get(Round, round_id)
+        return row.step if row is not None else "gone"
+
+
+def save_round_rollouts(
+    todo: dict[str, Any], *, policy: Policy | None, storage: Storage, engine: Engine | None
+) -> list[int]:
+    spec = todo["spec"]
+    trials, number = int(spec["trials"]), int(todo["number"])
+    per_drive_s = min(float(spec["max_minutes"]) * 60.0 / trials, float(todo["max_seconds"]))
+    with read_session(engine) as db:
+        saved = saved_rollouts(db, todo["project_id"])
+    if policy is None:
+        from backseat.policy import load_policy
+        from worker.training import cache_dir
+
+        policy = load_policy(storage.local_dir(todo["artifact"], cache_dir()))
+    ids: list[int] = []
+    for trial in range(trials):
+        key = f"round {todo['id']}:{trial}"
+        if key in saved:
+            ids.append(saved[key])
+            continue
+        seed = rollout_seed(number, trial)
+        provenance = {
+            "source": "rollout",
+            "model_id": todo["model_id"],
+            "model": todo["model_name"],
+            "round_id": todo["id"],
+            "trial": trial,
+            "trial_seed": seed,
+            "split": "train",
+            "round": number,
+        }
+        drive = record_rollout(
+            policy,
+            track=todo["track"],
+            track_seed=None,
+            trial_seed=seed,
+            seconds=per_drive_s,
+            describe=provenance,
+            split="train",
+        )
+        ids.append(
+            ingest_rollout(
+                drive,
+                project_id=todo["project_id"],
+                key=key,
+                round_=number,
+                provenance=provenance,
+                name=f"round {number} rollout {trial}: {todo['model_name']}",
+                storage=storage,
+                engine=engine,
+            )
+        )
+    return ids
+
+
+def label_rollouts(db: Any, todo: dict[str, Any]) -> str:
+    """Synthetic labels, or assignments; returns the round's closing message."""
+    spec, ids = todo["spec"], todo["drive_ids"]
+    drives = list(db.scalars(select(Drive).where(Drive.id.in_(ids), Drive.deleted_at.is_(None))))
+    minutes = sum(d.duration_s for d in drives) / 60.0
+    if spec["labeler"] == "synthetic":
+        for d in drives:
+            try:
+                label_drive(db, drive=d)
+            except ApiError as e:
+                if e.status != 409:  # 409: labeled by an earlier delivery
+                    raise
+        return f"{len(drives)} rollouts ({minutes:.1f} min) labeled by the synthetic backseat driver"
+    project = db.get(Project, todo["project_id"])
+    people = spec["annotator_ids"]
+    bulk_assign(db, project=project, drive_ids=[d.id for d in drives], user_ids=people, k=1)
+    return f"{len(drives)} rollouts ({minutes:.1f} min) queued for labeling by {len(people)} annotators"
+
+
+@app.task(name=TASK)
+def advance_round(round_id: int) -> dict[str, Any]:
+    """Move the round along (see the module docstring)."""
+    return {"round_id": round_id, "step": advance(round_id)}
