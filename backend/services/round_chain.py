@@ -211,7 +211,7 @@ class ModelResult:
     model_id: int | None = None
     evaluation_id: int | None = None
     time_lasted_s: dict[str, float] | None = None
-    """mean, std, min, max, n over the evaluation's trials; None until it is evaluated."""
+    """mean, std, min, max over the evaluation's trials; None until it is evaluated."""
 
 
 def model_result(db: Session, job_id: int | None) -> ModelResult | None:

@@ -27,7 +27,7 @@ class RoundModel(BaseModel):
     model_id: int | None
     evaluation_id: int | None
     time_lasted_s: dict[str, float] | None = Field(
-        description="mean, std, min, max, n over its evaluation's trials; null until evaluated"
+        description="mean, std, min, max over its evaluation's trials; null until evaluated"
     )
 
 

@@ -3318,7 +3318,7 @@ export interface components {
             status: string;
             /**
              * Time Lasted S
-             * @description mean, std, min, max, n over its evaluation's trials; null until evaluated
+             * @description mean, std, min, max over its evaluation's trials; null until evaluated
              */
             time_lasted_s: {
                 [key: string]: number;
