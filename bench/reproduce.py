@@ -17,6 +17,8 @@ reneg-unity track rebuilt from the authors' poses.
 
 Writes ``results.json`` (after every run, so an interrupted run still leaves results),
 ``report.md`` and PNG charts into ``--out`` (default ``bench/results/reproduce-<mode>``).
+The variants and modes are defined in ``bench/reproduce_protocol.py``, the report is written
+by ``bench/reproduce_report.py``.
 """
 
 from __future__ import annotations
@@ -24,7 +26,6 @@ from __future__ import annotations
 import argparse
 import functools
 import json
-import math
 import sys
 import time
 from collections.abc import Callable
@@ -43,7 +44,6 @@ from backseat.datasets import PREPROCESS, FeedbackDataset, subsample_indices  # 
 from backseat.drive import Drive  # noqa: E402
 from backseat.evaluate import EvaluationResult, evaluate  # noqa: E402
 from backseat.feedback import compute_feedback, feedback_summary  # noqa: E402
-from backseat.losses import BEHAVIORAL_CLONING  # noqa: E402
 from backseat.policy import Policy  # noqa: E402
 from backseat.sim.conditions import CONDITIONS  # noqa: E402
 from backseat.sim.demonstrators import OptimalDriver, make_driver, optimal_theta  # noqa: E402
@@ -52,179 +52,21 @@ from backseat.sim.labeler import Annotator  # noqa: E402
 from backseat.sim.record import record  # noqa: E402
 from backseat.sim.track import Track  # noqa: E402
 from backseat.train import TrainConfig, Trainer  # noqa: E402
-from bench.charts import bar_chart  # noqa: E402
 from bench.machine import machine  # noqa: E402
+from bench.reproduce_protocol import (  # noqa: E402
+    MODES,
+    PAPER_MINUTES,
+    TEST_PRESET,
+    TEST_SEED,
+    TUNE_SEED,
+    UNITY_SPEED_MPS,
+    VARIANTS,
+    Mode,
+)
+from bench.reproduce_report import fmt, write_report  # noqa: E402
 from bench.results_file import write_results  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-PAPER = {"scalar": 113.4, "bc": 72.3}
-"""The paper's Figure 5: time lasted (s), mean over 3 training runs x 8 trials."""
-PAPER_ERR = {"scalar": (113.4 - 7.3, 113.4 + 14.6), "bc": (72.3 - 67.1, 72.3 + 33.6)}
-PAPER_MINUTES = {
-    "optimal": 20.0,
-    "swerve_left": 10.0,
-    "swerve_right": 10.0,
-    "lane_change_left": 10.0,
-    "lane_change_right": 10.0,
-}
-TEST_PRESET = "paper-like"
-TEST_SEED = 20_190_115
-"""Seed of the test trials (tracks, starts, disturbances); tuning uses another."""
-TUNE_SEED = 777
-UNITY_SPEED_MPS = 15.2 * 0.44704
-"""The authors drove at 15.2 mph; reneg-unity episodes use that speed."""
-
-
-@dataclass(frozen=True)
-class Variant:
-    label: str
-    train: dict[str, Any]
-    data: str = "all"
-    """'all' (every drive), 'optimal' (the optimal drive only), 'all_f1' (every drive, f = 1)."""
-    note: str = ""
-
-
-VARIANTS: dict[str, Variant] = {
-    "scalar": Variant("Scalar a=1 (ReNeg)", {"loss": "scalar", "alpha": 1.0}),
-    "scalar_thresholded": Variant("Scalar thresholded", {"loss": "scalar", "threshold": True, "alpha": 1.0}),
-    "scalar_alpha0": Variant("Scalar a=0", {"loss": "scalar", "alpha": 0.0}),
-    "bc": Variant(
-        "Behavioral cloning",
-        dict(BEHAVIORAL_CLONING),
-        note="threshold + alpha 0: MSE on the frames with f > 0",
-    ),
-    "bc_optimal": Variant(
-        "BC optimal only", dict(BEHAVIORAL_CLONING), data="optimal", note="MSE on the optimal drive alone"
-    ),
-    "regression_all": Variant(
-        "Regression all frames",
-        {"loss": "scalar", "alpha": 1.0},
-        data="all_f1",
-        note="MSE on every frame, ignoring f",
-    ),
-    "exponential": Variant("Exponential a=0.1", {"loss": "exponential", "alpha": 0.1}),
-    "fnet": Variant("FNet", {"loss": "fnet"}),
-    "weighted": Variant("Weighted (AWR-style)", {"loss": "weighted"}),
-    "corrected": Variant("Corrected target", {"loss": "corrected"}),
-}
-
-
-@dataclass(frozen=True)
-class Mode:
-    name: str
-    scale: float
-    """Fraction of the paper's minutes of driving recorded."""
-    segment_s: float
-    """Each drive is recorded in segments of this long, each on another training track."""
-    variants: tuple[str, ...]
-    lrs: tuple[float, ...]
-    seeds: tuple[int, ...]
-    epochs: int = 5
-    batch_size: int = 100
-    max_steps: int | None = None
-    tune_trials: int = 6
-    tune_cap_s: float | None = None
-    """Episode cap on the tuning tracks (None: the test cap)."""
-    test_trials: int = 12
-    cap_s: float = 60.0
-    unity_trials: int = 4
-    unity_cap_s: float = 120.0
-    authors_rows: int | None = None
-    """Rows per authors' file (None: all)."""
-    authors_optimal_s: float = 600.0
-    authors_variants: tuple[str, ...] = ("scalar", "bc", "bc_optimal")
-    authors_sweep: bool = False
-    """Sweep lr for the authors' experiment too (else reuse the synthetic experiment's)."""
-    authors_test_trials: int = 0
-    """Trials on procedural test tracks for the authors' models (generalization)."""
-    patience: int | None = 4
-    """Early stopping: validations without improvement before a run stops (best weights kept)."""
-    conditions: tuple[str, ...] = ()
-    """Covariate-shift test conditions (backseat.sim.conditions) every final model also meets."""
-    condition_trials: int = 8
-    condition_cap_s: float = 60.0
-
-
-ALL = tuple(VARIANTS)
-MODES = {
-    "quick": Mode(
-        "quick",
-        scale=1 / 60,
-        segment_s=10.0,
-        variants=ALL,
-        lrs=(3e-4, 1e-3),
-        seeds=(0, 1),
-        epochs=1,
-        batch_size=16,
-        max_steps=2,
-        tune_trials=1,
-        test_trials=2,
-        cap_s=3.0,
-        unity_trials=1,
-        unity_cap_s=3.0,
-        authors_rows=300,
-        authors_optimal_s=20.0,
-        authors_test_trials=1,
-        conditions=("off-centre",),
-        condition_trials=1,
-        condition_cap_s=3.0,
-    ),
-    "standard": Mode(
-        "standard",
-        scale=1 / 6,
-        segment_s=60.0,
-        # the product's method and the paper's comparison first: a run cut short has those
-        variants=(
-            "corrected",
-            "bc",
-            "bc_optimal",
-            "scalar",
-            "scalar_alpha0",
-            "scalar_thresholded",
-            "regression_all",
-            "weighted",
-            "exponential",
-            "fnet",
-        ),
-        lrs=(1e-3, 3e-3),
-        seeds=(0, 1, 2),
-        epochs=30,
-        batch_size=32,
-        max_steps=800,
-        tune_trials=4,
-        tune_cap_s=60.0,
-        test_trials=16,
-        cap_s=120.0,
-        unity_trials=4,
-        unity_cap_s=120.0,
-        authors_optimal_s=300.0,
-        authors_variants=("scalar", "bc", "bc_optimal", "corrected"),
-        authors_test_trials=8,
-        conditions=("off-centre", "steering-bias", "latency", "gusts"),
-        condition_trials=8,
-        condition_cap_s=60.0,
-    ),
-    "full": Mode(
-        "full",
-        scale=1.0,
-        segment_s=120.0,
-        variants=ALL,
-        lrs=(1e-4, 3e-4, 1e-3, 3e-3),
-        seeds=(0, 1, 2),
-        tune_trials=8,
-        test_trials=16,
-        cap_s=120.0,
-        unity_trials=8,
-        unity_cap_s=180.0,
-        authors_optimal_s=1200.0,
-        authors_variants=ALL[:6],
-        authors_sweep=True,
-        authors_test_trials=12,
-        conditions=("off-centre", "steering-bias", "latency", "gusts"),
-        condition_trials=16,
-        condition_cap_s=120.0,
-    ),
-}
 
 
 # ---- bookkeeping ------------------------------------------------------------------------------
@@ -664,7 +506,7 @@ def run_experiment(
                 scores[lr] = _tune_score(rec["tune"])
                 log(
                     f"  [{name}] {v} lr={lr:g}: tune time {scores[lr][0]:.1f} s, "
-                    f"val loss {_fmt(rec['val_loss'], 4)}, {rec['samples_per_s']:.0f} samples/s"
+                    f"val loss {fmt(rec['val_loss'], 4)}, {rec['samples_per_s']:.0f} samples/s"
                 )
             exp["selected_lr"][v] = max(lrs, key=lambda lr: scores[lr])
             log(f"  [{name}] {v}: chose lr={exp['selected_lr'][v]:g}")
@@ -730,285 +572,6 @@ def run_references(mode: Mode, state: State, reneg_track: Track | None, log: Cal
         t = rec["test"][TEST_PRESET]["summary"]["time_lasted_s"]
         log(f"  reference {key}: {t['mean']:.1f} ± {t['std']:.1f} s (cap {mode.cap_s:g})")
     state.save()
-
-
-# ---- aggregation and report -------------------------------------------------------------------
-def aggregate(exp: dict[str, Any], variant: str, where: str) -> dict[str, Any] | None:
-    lr = exp["selected_lr"].get(variant)
-    runs = [
-        r for r in exp["runs"] if r["variant"] == variant and r["lr"] == lr and where in r.get("test", {})
-    ]
-    if not runs:
-        return None
-    per_seed = [r["test"][where]["summary"]["time_lasted_s"]["mean"] for r in runs]
-    trials = [t for r in runs for t in r["test"][where]["trials"]]
-    locs: dict[str, int] = {}
-    for t in trials:
-        locs[t["location"]] = locs.get(t["location"], 0) + 1
-
-    def mean(k: str) -> float:
-        return float(np.mean([t[k] for t in trials]))
-
-    times = np.array([t["time_lasted_s"] for t in trials])
-    return {
-        "variant": variant,
-        "lr": lr,
-        "seeds": len(runs),
-        "trials": len(trials),
-        "per_seed_time": per_seed,
-        "time_mean": float(np.mean(per_seed)),
-        "time_trial_std": float(times.std()),
-        "time_seed_min": float(min(per_seed)),
-        "time_seed_max": float(max(per_seed)),
-        "lasted_cap_share": None,  # set by the report, which knows the cap
-        "mean_abs_lateral_m": mean("mean_abs_lateral_m"),
-        "smoothness": mean("smoothness"),
-        "saturated_share": mean("saturated_share"),
-        "distance_m": mean("distance_m"),
-        "failures": locs,
-        "cloning_error_deg": float(np.mean([r["cloning_error_deg"] or np.nan for r in runs])),
-        "per_trial_time": [
-            float(np.mean([r["test"][where]["trials"][i]["time_lasted_s"] for r in runs]))
-            for i in range(min(len(r["test"][where]["trials"]) for r in runs))
-        ],
-    }
-
-
-def paired(a: dict[str, Any], b: dict[str, Any], n_boot: int = 4000) -> dict[str, float]:
-    """Mean over trials of (a - b), trials paired by track/start/disturbance seed (each trial's
-    time averaged over training seeds first), with a 95% bootstrap interval over trials."""
-    x = np.array(a["per_trial_time"]) - np.array(b["per_trial_time"])
-    rng = np.random.default_rng(0)
-    boots = rng.choice(x, size=(n_boot, len(x)), replace=True).mean(axis=1)
-    return {
-        "mean_diff_s": float(x.mean()),
-        "ci95_lo": float(np.percentile(boots, 2.5)),
-        "ci95_hi": float(np.percentile(boots, 97.5)),
-        "wins": int((x > 0).sum()),
-        "losses": int((x < 0).sum()),
-        "ties": int((x == 0).sum()),
-    }
-
-
-def _fmt(v: Any, nd: int = 1) -> str:
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return "–"
-    return f"{v:.{nd}f}"
-
-
-def _cap(mode: dict[str, Any], where: str) -> float:
-    if "@" in where:
-        return float(mode["condition_cap_s"])
-    return float(mode["cap_s"] if where == TEST_PRESET else mode["unity_cap_s"])
-
-
-def write_report(out: Path, doc: dict[str, Any]) -> None:
-    mode = doc["mode_config"]
-    lines = [f"# Reproduction of the paper's comparison — `--{doc['mode']}`", ""]
-    status = "complete" if doc.get("complete") else "**PARTIAL (run still going or interrupted)**"
-    lines += [
-        f"Status: {status}; elapsed {doc.get('elapsed_s', 0) / 60:.1f} min; started {doc['started']}.",
-        f"Machine: {doc['machine'].get('cpu', '?')}, {doc['machine'].get('cpu_count')} cores, "
-        f"torch {doc['machine']['torch']} ({doc['machine']['torch_threads']} threads), "
-        f"CUDA: {doc['machine'].get('gpu', 'none')}.",
-        "",
-        f"Protocol: {mode['scale'] * 60:.0f} min of driving ({mode['scale']:.3g} × the paper's hour), "
-        f"2 fps, flip augmentation, 85:15 block split; PilotNet; batch {mode['batch_size']}; "
-        f"lr sweep {', '.join(f'{x:g}' for x in mode['lrs'])} (seed 0, chosen by time lasted on "
-        f"{mode['tune_trials']} tuning tracks); seeds {list(mode['seeds'])} at the chosen lr. "
-        f"Test: {mode['test_trials']} held-out `{TEST_PRESET}` tracks (evaluation split, never "
-        f"recorded on), seeded disturbances, episode cap {mode['cap_s']:g} s, the same "
-        f"tracks/starts/disturbances for every model; reneg-unity: {mode['unity_trials']} trials, "
-        f"cap {mode['unity_cap_s']:g} s at the authors' 6.8 m/s.",
-        "",
-    ]
-    refs = doc.get("references", {})
-    if refs:
-        lines += [
-            "## Calibration (scripted, privileged policies)",
-            "",
-            "| policy | paper-like tracks: time lasted (s) | reneg-unity (s) | mean abs lateral (m) |",
-            "|---|---|---|---|",
-        ]
-        for _key, r in refs.items():
-            s = r["test"][TEST_PRESET]["summary"]
-            u = r["test"].get("reneg-unity", {}).get("summary", {}).get("time_lasted_s")
-            lines.append(
-                f"| {r['label']} | {_fmt(s['time_lasted_s']['mean'])} ± "
-                f"{_fmt(s['time_lasted_s']['std'])} | "
-                f"{_fmt(u['mean']) + ' ± ' + _fmt(u['std']) if u else '–'} | "
-                f"{_fmt(s['mean_abs_lateral_m']['mean'], 2)} |"
-            )
-        lines.append("")
-    for name, exp in doc["experiments"].items():
-        title = {
-            "synthetic": "Synthetic data (scripted demonstrators + synthetic backseat driver)",
-            "authors": "The authors' real labels, replayed on reneg-unity",
-        }.get(name, name)
-        lines += [f"## {title}", ""]
-        if exp.get("skipped"):
-            lines += [f"Skipped: {exp['skipped']}", ""]
-            continue
-        if exp.get("data"):
-            lines += [
-                "Data (at 2 fps):",
-                "",
-                "| drive | min | frames | f>0 | f<0 | f>0 but abs c>5° (under-correcting) | mean f | "
-                "mean abs c (deg) |",
-                "|---|---|---|---|---|---|---|---|",
-            ]
-            for kind, s in exp["data"].items():
-                lines.append(
-                    f"| {kind} | {s['minutes']:.1f} | {s['frames_2fps']} | {s['positive']:.0%} | "
-                    f"{s['negative']:.0%} | {s.get('positive_but_corrected', float('nan')):.0%} | "
-                    f"{s['mean']:.2f} | {s['mean_abs_correction_deg']:.1f} |"
-                )
-            lines += [
-                "",
-                f"Each model trains until its validation loss stops improving (patience "
-                f"{mode.get('patience')} epochs, best weights kept), at most {mode['epochs']} epochs or "
-                f"{exp.get('optimizer_steps')} optimizer steps.",
-                "",
-            ]
-        places = list(dict.fromkeys(w for r in exp["runs"] for w in r.get("test", {})))
-        wheres = [w for w in (TEST_PRESET, "reneg-unity") if w in places] + [w for w in places if "@" in w]
-        by_where: dict[str, dict[str, dict[str, Any]]] = {}
-        for where in wheres:
-            aggs = [a for v in VARIANTS if (a := aggregate(exp, v, where)) is not None]
-            if not aggs:
-                continue
-            cap = _cap(mode, where)
-            for a in aggs:
-                times = [
-                    t["time_lasted_s"]
-                    for r in exp["runs"]
-                    if r["variant"] == a["variant"] and r["lr"] == a["lr"] and where in r.get("test", {})
-                    for t in r["test"][where]["trials"]
-                ]
-                a["lasted_cap_share"] = float(np.mean([t >= cap - 1e-6 for t in times])) if times else None
-            by_where[where] = {a["variant"]: a for a in aggs}
-            paper_col = (
-                name == "synthetic" and where == TEST_PRESET or name == "authors" and where == "reneg-unity"
-            )
-            lines += [
-                f"### Test on {where}",
-                "",
-                "| model | lr | seeds × trials | time lasted (s): mean ± std over trials | min–max over "
-                "seeds | at the cap | paper (s) | mean abs lateral (m) | smoothness (mean abs dθ) | "
-                "saturated | cloning err (deg) | failures |",
-                "|---|---|---|---|---|---|---|---|---|---|---|---|",
-            ]
-            for a in aggs:
-                paper = PAPER.get(a["variant"]) if paper_col else None
-                fails = (
-                    ", ".join(f"{k}: {n}" for k, n in sorted(a["failures"].items()) if k != "none") or "none"
-                )
-                lines.append(
-                    f"| {VARIANTS[a['variant']].label} | {a['lr']:g} | "
-                    f"{a['seeds']} × {a['trials'] // a['seeds']} "
-                    f"| {a['time_mean']:.1f} ± {a['time_trial_std']:.1f} | {a['time_seed_min']:.1f}–"
-                    f"{a['time_seed_max']:.1f} | {_fmt(a['lasted_cap_share'] * 100, 0)}% | {_fmt(paper)} | "
-                    f"{a['mean_abs_lateral_m']:.2f} | "
-                    f"{a['smoothness']:.3f} | {a['saturated_share']:.1%} | {_fmt(a['cloning_error_deg'])} | "
-                    f"{fails} |"
-                )
-            lines.append("")
-            by = by_where[where]
-            for other in ("bc", "bc_optimal"):
-                if other not in by or not by[other]["per_trial_time"]:
-                    continue
-                lines += [
-                    "",
-                    f"Paired against {VARIANTS[other].label} (by test trial, seeds averaged first):",
-                    "",
-                ]
-                for v, a in by.items():
-                    if v == other or len(a["per_trial_time"]) != len(by[other]["per_trial_time"]):
-                        continue
-                    p = paired(a, by[other])
-                    ratio = (
-                        a["time_mean"] / by[other]["time_mean"] if by[other]["time_mean"] else float("nan")
-                    )
-                    lines.append(
-                        f"- {VARIANTS[v].label} − {VARIANTS[other].label}: {p['mean_diff_s']:+.1f} s "
-                        f"({ratio:.2f}×; 95% bootstrap CI {p['ci95_lo']:+.1f} to {p['ci95_hi']:+.1f}); "
-                        f"longer on {p['wins']}, shorter on {p['losses']}, equal on {p['ties']} trials."
-                    )
-            chart = f"{name}-{where}.png"
-            ref_lines: list[tuple[float, str]] = [(cap, f"episode cap {cap:g} s")]
-            bar_chart(
-                out / chart,
-                title=f"{title.split(' (')[0]}: time lasted on {where}",
-                ylabel="time lasted (s)",
-                labels=[VARIANTS[a["variant"]].label for a in aggs],
-                values=[a["time_mean"] for a in aggs],
-                err_lo=[a["time_seed_min"] for a in aggs],
-                err_hi=[a["time_seed_max"] for a in aggs],
-                points=[a["per_seed_time"] for a in aggs],
-                hlines=ref_lines,
-                note=f"{aggs[0]['trials'] // max(aggs[0]['seeds'], 1)} trials per "
-                f"seed, disturbances on; bars are not comparable with the paper's Unity seconds",
-            )
-            lines += ["", f"![{name} {where}]({chart})", ""]
-        conds = [w for w in by_where if "@" in w]
-        if conds:
-            base = by_where.get(TEST_PRESET, {})
-            lines += [
-                "### Every model on every test condition (mean time lasted, s; cap "
-                f"{mode['condition_cap_s']:g} s; the paper's ordering is scalar > BC)",
-                "",
-                "| model | " + " | ".join([TEST_PRESET] + [w.split("@")[1] for w in conds]) + " |",
-                "|---|" + "---|" * (len(conds) + 1),
-            ]
-            for v in VARIANTS:
-                cells = [_fmt(base[v]["time_mean"]) if v in base else "–"]
-                cells += [_fmt(by_where[w][v]["time_mean"]) if v in by_where[w] else "–" for w in conds]
-                lines.append(f"| {VARIANTS[v].label} | " + " | ".join(cells) + " |")
-            lines.append("")
-            for w in [TEST_PRESET, *conds]:
-                b = by_where.get(w, {})
-                if "scalar" in b and "bc" in b and b["bc"]["time_mean"]:
-                    order = (
-                        "scalar > BC (the paper's)"
-                        if b["scalar"]["time_mean"] > b["bc"]["time_mean"]
-                        else "BC ≥ scalar"
-                    )
-                    lines.append(
-                        f"- {w}: {order}, scalar/BC = {b['scalar']['time_mean'] / b['bc']['time_mean']:.2f}×"
-                    )
-            lines.append("")
-        sweep = [r for r in exp["runs"] if "tune" in r]
-        if sweep:
-            lines += [
-                "LR sweep (seed 0; tuning tracks, not the test tracks):",
-                "",
-                "| model | lr | tune time (s) | val loss | cloning err (deg) | train s | samples/s |",
-                "|---|---|---|---|---|---|---|",
-            ]
-            for r in sweep:
-                t = r["tune"]["summary"]["time_lasted_s"]
-                chosen = " (chosen)" if exp["selected_lr"].get(r["variant"]) == r["lr"] else ""
-                lines.append(
-                    f"| {VARIANTS[r['variant']].label} | {r['lr']:g}{chosen} | {t['mean']:.1f} ± "
-                    f"{t['std']:.1f} | {_fmt(r['val_loss'], 4)} | {_fmt(r['cloning_error_deg'])} | "
-                    f"{r['train_s']:.0f} | {r['samples_per_s']:.0f} |"
-                )
-            lines.append("")
-    bar_chart(
-        out / "paper.png",
-        title="The paper (Unity, Inception v3): time lasted",
-        ylabel="time lasted (s)",
-        labels=["Scalar (ReNeg)", "Behavioral cloning"],
-        values=[PAPER["scalar"], PAPER["bc"]],
-        err_lo=[PAPER_ERR["scalar"][0], PAPER_ERR["bc"][0]],
-        err_hi=[PAPER_ERR["scalar"][1], PAPER_ERR["bc"][1]],
-        note="Figure 5 of the paper: 3 training runs x 8 trials; whiskers as published",
-    )
-    lines += ["For comparison, the paper's Figure 5 redrawn: ![paper](paper.png)", ""]
-    notes = out / "interpretation.md"
-    if notes.is_file():
-        lines += ["## Interpretation", "", notes.read_text().strip(), ""]
-    (out / "report.md").write_text("\n".join(lines) + "\n")
 
 
 # ---- parallel jobs ----------------------------------------------------------------------------
