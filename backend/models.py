@@ -405,7 +405,7 @@ class Job(Base):
     )
     name: Mapped[str] = mapped_column(String(200), default="")
     config: Mapped[dict[str, Any]] = mapped_column(default=dict)
-    """The validated job config (backend.schemas.TrainJobConfig / EvalJobConfig)."""
+    """The validated job config (backend.schemas.jobs.TrainJobConfig / EvalJobConfig)."""
     snapshot_id: Mapped[int | None] = mapped_column(
         ForeignKey("dataset_snapshots.id", ondelete="SET NULL"), default=None, index=True
     )

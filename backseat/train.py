@@ -45,7 +45,7 @@ class TrainConfig:
     """Everything a training run depends on; stored in checkpoints and exports.
 
     Each field's ``metadata`` holds its help text (``doc``) and bounds (``ge``, ``gt``, ``le``):
-    the web's job config is built from these fields (``backend.schemas.TrainJobConfig``), so a
+    the web's job config is built from these fields (``backend.schemas.jobs.TrainJobConfig``), so a
     field added here with metadata is settable from the web and the CLI without a second list.
     Fields without metadata (threads, checkpointing, theta_max_deg) belong to the process
     running the job, not to the job.

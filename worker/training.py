@@ -17,7 +17,7 @@ from typing import Any
 from backend.core.config import get_settings
 from backend.db import write_session
 from backend.models import DatasetSnapshot, JobStatus, TrainedModel, utcnow
-from backend.schemas import EvalSpec
+from backend.schemas.jobs import EvalSpec
 from backend.services.jobs import create_eval_job, dispatch
 from backend.storage import Storage
 from worker.jobs import Claim, JobCancelled

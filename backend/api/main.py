@@ -28,7 +28,7 @@ from backend.api.routes import (
     training_options,
     users,
 )
-from backend.schemas import ErrorResponse
+from backend.schemas.errors import ErrorResponse
 
 ISSUE5_ROUTERS = (members, drives, frames, labels, feedback, datasets, export)
 

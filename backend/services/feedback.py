@@ -24,7 +24,7 @@ from sqlalchemy.orm import Session
 from backend.db import fetch_tuples
 from backend.errors import ApiError, not_found
 from backend.models import Drive, FeedbackSetting, Frame, Project, User
-from backend.schemas import FeedbackParams
+from backend.schemas.feedback import FeedbackParams
 from backend.services import labels as label_service
 from backseat.feedback import (
     AUTHORS_NORMALIZER_DEG,
@@ -39,7 +39,7 @@ DEFAULT_NAME = "default"
 
 
 def check_params(params: dict[str, Any]) -> dict[str, Any]:
-    """Stored or requested parameters, validated by the one model (backend.schemas.FeedbackParams)
+    """Stored or requested parameters, validated by the one model (backend.schemas.feedback.FeedbackParams)
     that also types the API; a 422 names each bad field."""
     try:
         return FeedbackParams.model_validate(params).model_dump()

@@ -30,12 +30,8 @@ from backend.models import (
     TrainedModel,
     utcnow,
 )
-from backend.schemas import (
-    EVAL_PRESETS,
-    EvalSpec,
-    GridCreate,
-    TrainJobConfig,
-)
+from backend.schemas.grids import GridCreate
+from backend.schemas.jobs import EvalSpec, TrainJobConfig
 from backseat.nets import NET_DEFAULTS
 from backseat.presets import PRESETS
 
@@ -61,9 +57,10 @@ def apply_preset(config: TrainJobConfig, preset: str | None) -> TrainJobConfig:
 
 
 def apply_eval_preset(spec: EvalSpec, preset: str | None) -> EvalSpec:
+    """Fill the evaluation fields the request left out from a named preset."""
     if not preset:
         return spec
-    values = {k: v for k, v in EVAL_PRESETS[preset].items() if k not in spec.model_fields_set}
+    values = {k: v for k, v in PRESETS[preset].evaluate.items() if k not in spec.model_fields_set}
     return spec.model_copy(update=values)
 
 

@@ -8,7 +8,7 @@ from fastapi import APIRouter
 
 from backend.api.deps import CurrentUser, SessionDep
 from backend.models import Role
-from backend.schemas import AssignmentPublic, BulkAssign, BulkAssignPublic
+from backend.schemas.assignments import AssignmentPublic, BulkAssign, BulkAssignPublic
 from backend.services import access
 from backend.services import assignments as assignment_service
 

@@ -3,7 +3,9 @@ from __future__ import annotations
 from fastapi import APIRouter, Request, Response
 
 from backend.api.deps import CSRF_COOKIE, SESSION_COOKIE, CurrentUser, SessionDep, SettingsDep
-from backend.schemas import ErrorResponse, LoginRequest, UserPublic
+from backend.schemas.auth import LoginRequest
+from backend.schemas.errors import ErrorResponse
+from backend.schemas.users import UserPublic
 from backend.services import users
 
 router = APIRouter(prefix="/auth", tags=["auth"])

@@ -9,7 +9,7 @@ from sqlalchemy import select
 from backend.api.deps import CurrentUser, SessionDep
 from backend.api.routes.drives import storage_of
 from backend.models import DatasetSnapshot, Role
-from backend.schemas import DatasetCreate, DatasetPublic, DatasetsPublic
+from backend.schemas.datasets import DatasetCreate, DatasetPublic, DatasetsPublic
 from backend.services import access
 from backend.services import datasets as dataset_service
 from backend.services.labels import LabelFilter

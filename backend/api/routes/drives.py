@@ -21,17 +21,10 @@ from backend.importers import ImportFailed, ImportOptions, OptionRefused, author
 from backend.importers.options import DriveImportForm, to_core
 from backend.importers.registry import DriveFormatsPublic, served
 from backend.models import Drive, DriveAssignment, Project, Role, User
-from backend.schemas import (
-    AssignmentCreate,
-    AssignmentPublic,
-    AssignmentsPublic,
-    DeleteResult,
-    DriveImportProgress,
-    DrivePublic,
-    DrivesPublic,
-    ErrorResponse,
-    PassPublic,
-)
+from backend.schemas.assignments import AssignmentCreate, AssignmentPublic, AssignmentsPublic
+from backend.schemas.drives import DeleteResult, DriveImportProgress, DrivePublic, DrivesPublic
+from backend.schemas.errors import ErrorResponse
+from backend.schemas.labels import PassPublic
 from backend.services import access
 from backend.services import drives as drive_service
 from backend.services import labels as label_service

@@ -12,7 +12,7 @@ from sqlalchemy.orm import Session
 from backend.api.deps import CurrentUser, SessionDep
 from backend.errors import not_found
 from backend.models import EvalTrial, Evaluation, Job
-from backend.schemas import EvalTrialPublic, EvaluationPublic
+from backend.schemas.evaluations import EvalTrialPublic, EvaluationPublic
 from backend.services import access
 from backend.storage import Storage
 

@@ -8,7 +8,7 @@ from sqlalchemy import select
 
 from backend.api.deps import CurrentUser, SessionDep
 from backend.models import FeedbackSetting, Role
-from backend.schemas import (
+from backend.schemas.feedback import (
     DriveFeedbackPublic,
     FeedbackSettingCreate,
     FeedbackSettingPublic,

@@ -14,7 +14,7 @@ from backend.api.deps import CurrentUser, SessionDep
 from backend.api.routes.drives import storage_of
 from backend.errors import ApiError
 from backend.models import Frame
-from backend.schemas import ChunkIndexPublic, ChunkPublic, FramePublic, FramesPublic, ThumbnailsPublic
+from backend.schemas.frames import ChunkIndexPublic, ChunkPublic, FramePublic, FramesPublic, ThumbnailsPublic
 from backend.services import access
 from backend.services import drives as drive_service
 from backend.storage import Storage

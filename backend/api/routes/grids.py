@@ -9,7 +9,7 @@ from sqlalchemy import select
 from backend.api.deps import AnnotatorUser, CurrentUser, SessionDep
 from backend.api.routes.jobs import job_public, queue_committed
 from backend.models import TERMINAL_JOB_STATUSES, Grid, Job, Role
-from backend.schemas import GridCreate, GridGroup, GridPublic, GridsPublic
+from backend.schemas.grids import GridCreate, GridGroup, GridPublic, GridsPublic
 from backend.services import access
 from backend.services import jobs as service
 

@@ -5,7 +5,7 @@ from typing import Literal
 from fastapi import APIRouter, Request
 from sqlalchemy import text
 
-from backend.schemas import ComponentHealth, HealthPublic
+from backend.schemas.health import ComponentHealth, HealthPublic
 
 router = APIRouter(tags=["health"])
 

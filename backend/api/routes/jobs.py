@@ -11,7 +11,7 @@ from sqlalchemy.orm import Session
 from backend.api.deps import AnnotatorUser, CurrentUser, SessionDep
 from backend.errors import ApiError
 from backend.models import Job, JobKind, JobMetric, JobStatus, Role
-from backend.schemas import JobCreate, JobMetricPublic, JobMetricsPublic, JobPublic, JobsPublic
+from backend.schemas.jobs import JobCreate, JobMetricPublic, JobMetricsPublic, JobPublic, JobsPublic
 from backend.services import access
 from backend.services import jobs as service
 

@@ -19,13 +19,13 @@ from backend.models import (
     User,
     utcnow,
 )
-from backend.schemas import (
+from backend.schemas.drives import DrivePublic
+from backend.schemas.labels import (
     BatchResult,
     CorrectionBatch,
     CorrectionHistoryItem,
     CoveragePublic,
     DriveCoveragePublic,
-    DrivePublic,
     InputSettings,
     LabelEditCreate,
     LabelEditPublic,

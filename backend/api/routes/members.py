@@ -9,7 +9,8 @@ from sqlalchemy.exc import IntegrityError
 from backend.api.deps import AdminUser, CurrentUser, SessionDep
 from backend.errors import ApiError, not_found
 from backend.models import Project, ProjectMember, Role, User
-from backend.schemas import MemberPublic, MembersPublic, MemberUpsert, ProjectCreate, ProjectPublic
+from backend.schemas.members import MemberPublic, MembersPublic, MemberUpsert
+from backend.schemas.projects import ProjectCreate, ProjectPublic
 from backend.services import access
 
 router = APIRouter(tags=["members"])

@@ -15,14 +15,9 @@ from backend.api.routes.evaluations import evaluation_public
 from backend.api.routes.jobs import queue_committed
 from backend.errors import not_found
 from backend.models import Evaluation, Role, TrainedModel
-from backend.schemas import (
-    EvalSpec,
-    EvaluationCreate,
-    EvaluationPublic,
-    EvaluationsPublic,
-    ModelPublic,
-    ModelsPublic,
-)
+from backend.schemas.evaluations import EvaluationCreate, EvaluationPublic, EvaluationsPublic
+from backend.schemas.jobs import EvalSpec
+from backend.schemas.models import ModelPublic, ModelsPublic
 from backend.services import access
 from backend.services import jobs as service
 from backend.storage import Storage

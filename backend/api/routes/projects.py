@@ -5,7 +5,7 @@ from sqlalchemy import select
 
 from backend.api.deps import CurrentUser, SessionDep
 from backend.models import Project, ProjectMember, Role
-from backend.schemas import ProjectPublic, ProjectsPublic
+from backend.schemas.projects import ProjectPublic, ProjectsPublic
 
 router = APIRouter(prefix="/projects", tags=["projects"])
 

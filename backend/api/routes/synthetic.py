@@ -6,7 +6,7 @@ from fastapi import APIRouter
 
 from backend.api.deps import CurrentUser, SessionDep
 from backend.models import Role
-from backend.schemas import PassPublic
+from backend.schemas.labels import PassPublic
 from backend.services import access
 from backend.services import synthetic as service
 

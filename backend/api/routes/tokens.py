@@ -6,7 +6,7 @@ from sqlalchemy import select
 from backend.api.deps import CurrentUser, SessionDep, SettingsDep
 from backend.core.config import Settings
 from backend.models import ApiToken
-from backend.schemas import ApiTokenCreate, ApiTokenCreated, ApiTokenPublic, ApiTokensPublic
+from backend.schemas.tokens import ApiTokenCreate, ApiTokenCreated, ApiTokenPublic, ApiTokensPublic
 from backend.services import users
 
 router = APIRouter(prefix="/tokens", tags=["tokens"])

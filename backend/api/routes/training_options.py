@@ -10,8 +10,8 @@ import dataclasses
 from fastapi import APIRouter
 
 from backend.api.deps import CurrentUser
-from backend.schemas import (
-    TRACKS,
+from backend.schemas.jobs import TRACKS
+from backend.schemas.training_options import (
     TrainingFieldPublic,
     TrainingLossPublic,
     TrainingNetPublic,

@@ -6,7 +6,7 @@ from sqlalchemy import select
 from backend.api.deps import AdminUser, SessionDep
 from backend.errors import ApiError, not_found
 from backend.models import User
-from backend.schemas import UserCreate, UserPublic, UsersPublic, UserUpdate
+from backend.schemas.users import UserCreate, UserPublic, UsersPublic, UserUpdate
 from backend.services import users
 
 router = APIRouter(prefix="/users", tags=["users"])

@@ -38,5 +38,5 @@ def test_the_authors_track_is_built_by_the_one_environment() -> None:
 
 
 def test_the_web_offers_exactly_the_registered_tracks() -> None:
-    schemas = pytest.importorskip("backend.schemas", reason="the server extra is not installed")
+    schemas = pytest.importorskip("backend.schemas.jobs", reason="the server extra is not installed")
     assert tuple(schemas.TRACKS) == track_names()

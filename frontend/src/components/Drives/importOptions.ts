@@ -60,7 +60,7 @@ export function importView(p: ImportProgress): ProgressView {
   return { ...view, text: p.total > 0 ? `${name}: ${p.done} of ${p.total}` : `${name}…` };
 }
 
-/** One NDJSON line as the OpenAPI document describes it (generated from backend/schemas.py). */
+/** One NDJSON line as the OpenAPI document describes it (generated from backend/schemas/drives.py). */
 export type ProgressLine =
   paths["/api/projects/{project_id}/drives"]["post"]["responses"][200]["content"]["application/x-ndjson"];
 

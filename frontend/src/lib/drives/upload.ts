@@ -7,7 +7,7 @@ import type { components } from "../../api/schema";
 
 export type DrivePublic = components["schemas"]["DrivePublic"];
 
-/** One NDJSON line (backend/schemas.py DriveImportProgress). */
+/** One NDJSON line (backend/schemas/drives.py DriveImportProgress). */
 export interface ImportProgress {
   stage: string;
   done: number;

@@ -1,0 +1,165 @@
+"""Training jobs: the job config (read from backseat.train.TrainConfig), where to evaluate
+the model it makes, and the job rows."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import TYPE_CHECKING, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, create_model, field_validator
+
+from backend.schemas.base import Public
+from backseat import losses as _losses
+from backseat import nets as _nets
+from backseat import presets as _presets
+from backseat.sim import tracks as _tracks
+
+Simulator = Literal["lanefollow", "carracing"]
+TRACKS = _tracks.track_names()
+"""Tracks of the built-in simulator (backseat.sim.env.make_track)."""
+
+
+class EvalSpec(BaseModel):
+    """Where and how long to evaluate a model."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    simulator: Simulator = Field("lanefollow", description="built-in LaneFollow-v0, or CarRacing-v3 (Box2D)")
+    track: str = Field(
+        "paper-like",
+        validate_default=True,
+        description=f"built-in simulator: one of {', '.join(TRACKS)}; CarRacing: 'carracing'",
+    )
+    track_seed: int | None = Field(
+        None, ge=0, description="a fixed track; null: a new eval-split track per trial"
+    )
+    trials: int = Field(8, ge=1, le=100, description="independent trials (the paper: 8)")
+    seed: int = Field(0, ge=0, description="spawns the per-trial seeds")
+    max_seconds: float | None = Field(None, gt=0, le=3600, description="cap on each trial (s)")
+    video: bool = Field(True, description="record a VP8 .webm per trial")
+
+    @field_validator("track")
+    @classmethod
+    def _check_track(cls, track: str, info: ValidationInfo) -> str:
+        simulator = info.data.get("simulator", "lanefollow")
+        if simulator == "carracing":
+            return "carracing"
+        if track not in TRACKS:
+            raise ValueError(f"{track!r} is not one of {list(TRACKS)}")
+        return track
+
+
+def _train_job_fields() -> dict[str, Any]:
+    """TrainJobConfig's fields, read from backseat.train.TrainConfig: its defaults, help texts
+    and bounds. The loss and network fields accept the names the core's registries hold."""
+    import dataclasses
+    import typing
+
+    from backseat.train import JOB_FIELDS, TrainConfig
+
+    hints = typing.get_type_hints(TrainConfig)
+    types: dict[str, Any] = {"loss": TrainLoss, "net": NetName}
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(TrainConfig):
+        if f.name not in JOB_FIELDS:
+            continue
+        meta = dict(f.metadata)
+        kw: dict[str, Any] = {k: meta[k] for k in ("ge", "gt", "le") if k in meta}
+        kw["description"] = meta["doc"]
+        if f.name == "device":
+            kw["pattern"] = r"^(auto|cpu|mps|cuda(:\d+)?)$"
+        if f.default_factory is not dataclasses.MISSING:
+            kw["default_factory"] = f.default_factory
+        else:
+            kw["default"] = f.default
+        out[f.name] = (types.get(f.name, hints[f.name]), Field(**kw))
+    return out
+
+
+TrainLoss = Literal[tuple([*_losses.REGISTRY, "fnet"])]  # type: ignore[valid-type]
+NetName = Literal[tuple(_nets.NET_DEFAULTS)]  # type: ignore[valid-type]
+PresetName = Literal[tuple(_presets.PRESETS)]  # type: ignore[valid-type]
+
+
+if TYPE_CHECKING:  # built at run time from TrainConfig; mypy sees its job-level fields and Any
+
+    class TrainJobConfig(BaseModel):
+        snapshot_id: int
+        max_frames: int | None
+
+        def __getattr__(self, name: str) -> Any: ...
+
+else:
+    TrainJobConfig = create_model(
+        "TrainJobConfig",
+        __config__=ConfigDict(extra="forbid"),
+        __doc__="A training job's config: backseat.train.TrainConfig's job fields plus the data it reads.",
+        snapshot_id=(int, Field(ge=1, description="the dataset snapshot to train on (must be ready)")),
+        max_frames=(int | None, Field(None, ge=10, description="use at most this many snapshot frames")),
+        **_train_job_fields(),
+    )
+
+
+class JobCreate(BaseModel):
+    """Queue a training job; ``evaluate`` lists the evaluations to queue when it succeeds."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field("", max_length=200)
+    preset: PresetName | None = Field(  # type: ignore[valid-type]
+        None,
+        description="fills config fields the request leaves out (GET /api/training-options lists them)",
+    )
+    config: TrainJobConfig
+    evaluate: list[EvalSpec] = Field(default_factory=list, max_length=20)
+
+
+class JobPublic(Public):
+    id: int
+    project_id: int
+    kind: str
+    status: str
+    name: str
+    config: dict[str, object]
+    snapshot_id: int | None
+    grid_id: int | None
+    parent_id: int | None
+    queue: str
+    progress: float
+    step: int
+    total_steps: int
+    epoch: int
+    eta_s: float | None
+    message: str
+    cancel_requested: bool
+    attempts: int
+    max_attempts: int
+    worker: str | None
+    heartbeat_at: datetime | None
+    checkpoint_step: int | None
+    resumed_from_step: int | None
+    result: dict[str, object]
+    error: str | None
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+    model_id: int | None = None
+    evaluation_id: int | None = None
+
+
+class JobsPublic(BaseModel):
+    items: list[JobPublic]
+    total: int
+
+
+class JobMetricPublic(Public):
+    id: int
+    kind: str
+    step: int
+    epoch: int
+    metrics: dict[str, object]
+    created_at: datetime
+
+
+class JobMetricsPublic(BaseModel):
+    items: list[JobMetricPublic]

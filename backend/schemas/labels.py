@@ -1,0 +1,172 @@
+"""Labeling passes, correction batches, coverage, the annotator's queue, reviews and label edits."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any, Literal
+
+from pydantic import BaseModel, Field
+
+from backend.schemas.base import Public
+from backend.schemas.drives import DrivePublic
+
+
+class InputSettings(BaseModel):
+    """The labeling app's per-annotator input calibration."""
+
+    device: Literal["gamepad", "wheel", "keyboard", "mouse"] = "gamepad"
+    axis: int = Field(0, ge=0, le=15)
+    invert: bool = False
+    dead_zone: float = Field(0.05, ge=0, lt=1)
+    gain: float = Field(1.0, gt=0, le=10)
+    range_deg: float = Field(22.0, gt=0, le=90, description="degrees of correction at full deflection")
+
+
+class PassCreate(BaseModel):
+    device: InputSettings = Field(default_factory=InputSettings)
+
+
+class PassPublic(Public):
+    id: int
+    drive_id: int
+    user_id: int
+    number: int
+    device: dict[str, Any]
+    range_deg: float | None
+    source: str
+    created_at: datetime
+    completed_at: datetime | None
+    review_status: Literal["approved", "rejected"] | None = None
+    review_comment: str = ""
+    reviewed_at: datetime | None = None
+
+
+class PassesPublic(BaseModel):
+    items: list[PassPublic]
+
+
+class CorrectionSample(BaseModel):
+    frame: int = Field(ge=0, description="frame index in the drive")
+    c_deg: float = Field(
+        description="correction in degrees, |c_deg| <= the pass's range_deg; + = steer more right"
+    )
+    client_t: float = Field(0.0, description="client clock (seconds) when sampled; stored, not interpreted")
+
+
+class CorrectionBatch(BaseModel):
+    batch_id: str = Field(
+        min_length=1, max_length=64, description="client-chosen unique id (a UUID); the retry key"
+    )
+    seq: int = Field(ge=0, description="0, 1, 2, ... per pass in sending order; newer seq wins per frame")
+    samples: list[CorrectionSample] = Field(max_length=2000)
+
+
+class BatchResult(BaseModel):
+    pass_id: int
+    batch_id: str
+    seq: int
+    accepted: int = Field(
+        description="samples stored by this batch (also on a duplicate: the original count)"
+    )
+    duplicate: bool = Field(description="true: this batch id was stored before; nothing new was written")
+    superseded: int = Field(description="older current samples this batch replaced (kept as history)")
+    last_seq: int = Field(description="highest seq the server holds for the pass")
+    missing_seqs: list[int] = Field(description="seqs below last_seq never received (resend them), first 100")
+    received_at: datetime
+    pass_labeled_frames: int
+
+
+class CoveragePublic(BaseModel):
+    user_id: int
+    username: str
+    labeled_frames: int
+    n_frames: int
+    fraction: float
+    completed: bool
+
+
+class DriveCoveragePublic(BaseModel):
+    drive_id: int
+    items: list[CoveragePublic]
+
+
+class QueueItem(BaseModel):
+    drive: DrivePublic
+    labeled_frames: int
+    fraction: float
+    completed: bool = Field(description="completed, and not sent back by a reviewer")
+    assigned_at: datetime
+    review_status: Literal["approved", "rejected"] | None = Field(
+        None, description="the review of the latest completed pass"
+    )
+    review_comment: str = ""
+    synthetic_labels: bool = Field(False, description="the synthetic backseat driver has labeled the drive")
+
+
+class QueuePublic(BaseModel):
+    items: list[QueueItem]
+
+
+class LabelsPublic(BaseModel):
+    drive_id: int
+    annotators: dict[str, list[float | None]] = Field(
+        description="username -> per-frame current c_deg (null: unlabeled)"
+    )
+
+
+class CorrectionHistoryItem(BaseModel):
+    frame: int
+    c_deg: float
+    client_t: float
+    pass_number: int
+    seq: int
+    current: bool
+    username: str
+
+
+class LabelHistoryPublic(BaseModel):
+    drive_id: int
+    items: list[CorrectionHistoryItem]
+
+
+class ReviewCreate(BaseModel):
+    status: Literal["approved", "rejected"]
+    comment: str = Field("", max_length=2000, description="required when rejecting: what to fix")
+
+
+class ReviewItem(BaseModel):
+    pass_id: int
+    pass_number: int
+    drive_id: int
+    drive_name: str
+    n_frames: int
+    user_id: int
+    username: str
+    labeled_frames: int = Field(description="frames whose current label comes from this pass")
+    completed_at: datetime
+    review_status: Literal["approved", "rejected"] | None
+    review_comment: str
+    reviewed_at: datetime | None
+
+
+class ReviewsPublic(BaseModel):
+    items: list[ReviewItem]
+
+
+class LabelEditCreate(BaseModel):
+    kind: Literal["revert", "clear"] = Field(
+        description="revert: each frame back to its previous label; clear: unlabeled"
+    )
+    start: int = Field(ge=0)
+    end: int = Field(ge=0, description="inclusive")
+
+
+class LabelEditPublic(Public):
+    id: int
+    drive_id: int
+    kind: str
+    start: int
+    end: int
+    changed_frames: int
+    undoes: int | None
+    created_at: datetime

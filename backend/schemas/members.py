@@ -1,0 +1,22 @@
+"""Project members."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel
+
+from backend.models import Role
+
+
+class MemberUpsert(BaseModel):
+    user_id: int
+    role: Role = Role.annotator
+
+
+class MemberPublic(BaseModel):
+    user_id: int
+    username: str
+    role: Role
+
+
+class MembersPublic(BaseModel):
+    items: list[MemberPublic]
