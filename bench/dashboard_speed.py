@@ -272,16 +272,16 @@ def profile(app: Any, built: dict[str, Any]) -> None:
     runs the app in another one, which cProfile does not see)."""
     from backend.db import session_factory
     from backend.models import Drive, Project
+    from backend.services import agreement, progress
     from backend.services import feedback as feedback_service
-    from backend.services import stats
 
     with session_factory(app.state.engine, write=False)() as db:
         project = db.get(Project, built["project_id"])
         assert project is not None
         params = feedback_service.get_setting(db, project).params
         calls = {
-            "team_progress": lambda: stats.team_progress(db, project=project),
-            "drive_agreement (shared drive)": lambda: stats.drive_agreement(
+            "team_progress": lambda: progress.team_progress(db, project=project),
+            "drive_agreement (shared drive)": lambda: agreement.drive_agreement(
                 db, drive=db.get(Drive, built["drive_ids"][0]), params=params
             ),
         }

@@ -216,11 +216,11 @@ def test_sessions_split_strictly_beyond_the_gap(admin, login, tmp_path, db):
     assert by_name["ann"]["sessions"] == 2 and _at(by_name["ann"]["last_active"]) == times[p2, 1]
     # a shorter gap splits the first session too (the service's parameter)
     from backend.models import Project
-    from backend.services import stats
+    from backend.services import progress
 
     project = db.get(Project, admin.project_id)
-    split = stats.team_progress(db, project=project, session_gap_s=60)["sessions"]
-    assert [s["samples"] for s in split if s["user_id"] == ann.user_id] == [7, 2, 7]
+    split = progress.team_progress(db, project=project, session_gap_s=60).sessions
+    assert [s.samples for s in split if s.user_id == ann.user_id] == [7, 2, 7]
 
 
 def _reference_bins(values: np.ndarray, edges: np.ndarray) -> list[float | None]:
