@@ -209,7 +209,7 @@ class Frame(Base):
 Index("ix_frames_drive_t", Frame.drive_id, Frame.t)
 
 
-# --- labeling, feedback, dataset snapshots (issue 5) ---
+# --- labeling, feedback, dataset snapshots -----------------------------------------------
 
 
 class DriveAssignment(Base):

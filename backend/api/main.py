@@ -30,8 +30,6 @@ from backend.api.routes import (
 )
 from backend.schemas.errors import ErrorResponse
 
-ISSUE5_ROUTERS = (members, drives, frames, labels, feedback, datasets, export)
-
 # Every route documents the shared error body, so the generated client types it.
 _ERRORS: dict[int | str, dict[str, Any]] = {
     code: {"model": ErrorResponse, "description": text}
@@ -79,7 +77,13 @@ for module in (
     models,
     evaluations,
     grids,
-    *ISSUE5_ROUTERS,
+    members,
+    drives,
+    frames,
+    labels,
+    feedback,
+    datasets,
+    export,
     me_settings,
     dashboard,
     assignments,
