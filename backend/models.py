@@ -209,7 +209,7 @@ class Frame(Base):
 Index("ix_frames_drive_t", Frame.drive_id, Frame.t)
 
 
-# --- labeling, feedback, dataset snapshots (issue 5) ---
+# --- labeling, feedback, dataset snapshots -----------------------------------------------
 
 
 class DriveAssignment(Base):
@@ -405,7 +405,7 @@ class Job(Base):
     )
     name: Mapped[str] = mapped_column(String(200), default="")
     config: Mapped[dict[str, Any]] = mapped_column(default=dict)
-    """The validated job config (backend.schemas.TrainJobConfig / EvalJobConfig)."""
+    """The validated job config (backend.schemas.jobs.TrainJobConfig / EvalJobConfig)."""
     snapshot_id: Mapped[int | None] = mapped_column(
         ForeignKey("dataset_snapshots.id", ondelete="SET NULL"), default=None, index=True
     )

@@ -29,9 +29,7 @@ from backend.api.routes import (
     training_options,
     users,
 )
-from backend.schemas import ErrorResponse
-
-ISSUE5_ROUTERS = (members, drives, frames, labels, feedback, datasets, export)
+from backend.schemas.errors import ErrorResponse
 
 # Every route documents the shared error body, so the generated client types it.
 _ERRORS: dict[int | str, dict[str, Any]] = {
@@ -80,7 +78,13 @@ for module in (
     models,
     evaluations,
     grids,
-    *ISSUE5_ROUTERS,
+    members,
+    drives,
+    frames,
+    labels,
+    feedback,
+    datasets,
+    export,
     me_settings,
     dashboard,
     assignments,
