@@ -14,9 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
 
-from pydantic import BaseModel, Field, field_validator
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
@@ -35,47 +33,18 @@ from backend.models import (
     User,
     utcnow,
 )
-from backend.schemas import EvalSpec, LabelSelection, TrainJobConfig
+from backend.schemas.jobs import EvalSpec, TrainJobConfig
+from backend.schemas.rounds import RoundCreate
 from backend.services import access
 from backend.services import datasets as dataset_service
 from backend.services import jobs as job_service
 from backend.services.labels import LabelFilter
 from backend.storage import Storage
 from backseat.losses import BEHAVIORAL_CLONING
-from backseat.presets import DEFAULT_PRESET, PRESETS
 
 ROUND_STEPS = ("train", "rollouts", "labeling", "done")
 """What an active round waits for: its model's training and evaluation, then the worker
 driving it (rollouts), then the labeling step (synthetic labels or assignments)."""
-
-
-class RoundCreate(BaseModel):
-    """Start the project's next round."""
-
-    preset: str = Field(DEFAULT_PRESET, description=f"training preset: one of {', '.join(PRESETS)}")
-    rounds: list[int] | None = Field(
-        None, description="the earlier rounds the model trains on (0: demonstrations); default: all"
-    )
-    labels: LabelSelection = Field(
-        default_factory=lambda: LabelSelection(), description="whose passes the snapshot takes"
-    )
-    fps: float | None = Field(2.0, gt=0, le=60, description="the snapshot's training sampling rate")
-    labeler: Literal["synthetic", "annotators"] = Field(
-        "synthetic", description="who labels the rollouts: the synthetic backseat driver, or people"
-    )
-    annotator_ids: list[int] = Field(
-        default_factory=list, description="labeler 'annotators': the rollouts are shared among them"
-    )
-    trials: int = Field(4, ge=1, le=32, description="rollouts: drives of the new model, each to its failure")
-    max_minutes: float = Field(2.0, gt=0, le=60, description="rollouts: drive time of all of them, at most")
-    compare_bc: bool = Field(True, description="also train behavioral cloning on the same snapshot")
-
-    @field_validator("preset")
-    @classmethod
-    def _known_preset(cls, v: str) -> str:
-        if v not in PRESETS:
-            raise ValueError(f"unknown preset {v!r}; one of {', '.join(PRESETS)}")
-        return v
 
 
 def _bad(field: str, message: str, status: int = 422) -> ApiError:

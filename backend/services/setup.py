@@ -92,9 +92,10 @@ def _seed_drives(
 
     from backend.importers import ImportOptions
     from backend.services.drives import ingest
+    from backend.services.synthetic import label_drive
     from backseat.sim.demonstrators import make_driver
-    from backseat.sim.labeler import Annotator, track_for_drive
-    from backseat.sim.record import record, save_labels
+    from backseat.sim.labeler import Annotator
+    from backseat.sim.record import record
 
     annotator = Annotator(name="synthetic-0")
     with tempfile.TemporaryDirectory(prefix="backseat-demo-") as tmp:
@@ -107,5 +108,8 @@ def _seed_drives(
                 name = kind.replace("_", " ") + (f" ({side})" if side else "")
                 drive.meta["name"] = f"demo: {name}" + (f", track {j + 1}" if tracks_per_kind > 1 else "")
                 folder = drive.save(Path(tmp) / f"drive-{k}-{j}")
-                save_labels(folder, annotator.name, drive, annotator.label(drive, track_for_drive(drive)))
-                ingest(db, storage, project=project, source=folder, options=ImportOptions(format="backseat"))
+                row = ingest(
+                    db, storage, project=project, source=folder, options=ImportOptions(format="backseat")
+                )
+                # labeled as an admin's "synthetic labels" would: marked synthetic wherever it shows
+                label_drive(db, drive=row, annotator=annotator)

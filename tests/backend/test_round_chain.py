@@ -96,7 +96,7 @@ def test_cancel_stops_its_jobs(project):
 def _as_if_trained_and_evaluated(db, round_id: int) -> None:
     """What the workers would have done: the training job succeeded with a model, and the
     model's evaluation job succeeded."""
-    from backend.schemas import EvalSpec
+    from backend.schemas.jobs import EvalSpec
     from backend.services.jobs import create_eval_job
 
     row = db.get(Round, round_id)

@@ -22,7 +22,8 @@ def test_seed_demo_is_labelable_at_once_and_idempotent(db, settings, login):
     queue = client.get("/api/me/queue").json()["items"]
     assert len(queue) == len(DEMO_DRIVES)
     cov = client.get(f"/api/drives/{drives[1].id}/coverage").json()["items"]
-    assert [c["username"] for c in cov] == ["synthetic-0"] and cov[0]["fraction"] == 1.0
+    assert [c["username"] for c in cov] == ["synthetic:synthetic-0"] and cov[0]["fraction"] == 1.0
+    assert client.get("/api/me/queue").json()["items"][0]["synthetic_labels"] is True  # marked as such
     users.create_user(db, username="late", password="correct horse", role=Role.annotator)
     seed_demo(db, storage=storage, seconds=1.0, tracks_per_kind=1)
     db.commit()

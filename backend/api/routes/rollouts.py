@@ -3,30 +3,17 @@
 from __future__ import annotations
 
 from fastapi import APIRouter, Request
-from pydantic import BaseModel, Field
 from sqlalchemy import func, select
 
 from backend.api.deps import CurrentUser, SessionDep
 from backend.errors import ApiError
 from backend.models import EvalTrial, Role
+from backend.schemas.rollouts import RolloutsCreate, RolloutsQueued
 from backend.services import access
 
 router = APIRouter(tags=["rollouts"])
 
 ROLLOUTS_TASK = "backseat.rollouts"
-
-
-class RolloutsCreate(BaseModel):
-    trials: int = Field(2, ge=1, le=64, description="the evaluation's first this many trials")
-    max_minutes: float = Field(5.0, gt=0, le=120, description="drive time of all of them together, at most")
-    round: int = Field(1, ge=0, description="the round these rollouts belong to (round 0: demonstrations)")
-
-
-class RolloutsQueued(BaseModel):
-    evaluation_id: int
-    trials: int
-    max_minutes: float
-    round: int
 
 
 @router.post("/evaluations/{evaluation_id}/rollouts", response_model=RolloutsQueued, status_code=202)

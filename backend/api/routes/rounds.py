@@ -3,53 +3,20 @@ cloning on the same labeled minutes (backend/services/round_chain.py, worker/rou
 
 from __future__ import annotations
 
-from datetime import datetime
 from typing import Any
 
 from fastapi import APIRouter, Request
-from pydantic import BaseModel, Field
 
 from backend.api.deps import CurrentUser, SessionDep
 from backend.api.routes.drives import storage_of
 from backend.api.routes.jobs import queue_committed
 from backend.errors import not_found
 from backend.models import Role, Round
+from backend.schemas.rounds import RoundCreate, RoundModel, RoundPublic, RoundsPublic
 from backend.services import access
 from backend.services import round_chain as service
-from backend.services.round_chain import RoundCreate
 
 router = APIRouter(tags=["rounds"])
-
-
-class RoundModel(BaseModel):
-    job_id: int
-    status: str = Field(description="the training job's status")
-    model_id: int | None
-    evaluation_id: int | None
-    time_lasted_s: dict[str, float] | None = Field(
-        description="mean, std, min, max over its evaluation's trials; null until evaluated"
-    )
-
-
-class RoundPublic(BaseModel):
-    id: int
-    project_id: int
-    number: int
-    status: str
-    step: str = Field(description="what it waits for: train, rollouts, labeling; done")
-    message: str
-    spec: dict[str, Any]
-    snapshot_id: int | None
-    labeled_minutes: float | None = Field(description="minutes of labeled driving it trained on")
-    model: RoundModel | None = Field(description="the model trained with the round's preset")
-    bc: RoundModel | None = Field(description="behavioral cloning on the same snapshot")
-    drive_ids: list[int] = Field(description="its rollouts, saved as drives of round `number`")
-    created_at: datetime
-    finished_at: datetime | None
-
-
-class RoundsPublic(BaseModel):
-    items: list[RoundPublic]
 
 
 def round_public(db: Any, row: Round) -> RoundPublic:
