@@ -223,7 +223,8 @@ def label_rollouts(db: Any, todo: dict[str, Any]) -> str:
     """Synthetic labels, or assignments; returns the round's closing message."""
     spec, ids = todo["spec"], todo["drive_ids"]
     drives = list(db.scalars(select(Drive).where(Drive.id.in_(ids), Drive.deleted_at.is_(None))))
-    minutes = sum(d.duration_s for d in drives) / 60.0
+    seconds = sum(d.duration_s for d in drives)
+    length = f"{seconds / 60:.1f} min" if seconds >= 60 else f"{seconds:.0f} s"
     if spec["labeler"] == "synthetic":
         for d in drives:
             try:
@@ -231,11 +232,11 @@ def label_rollouts(db: Any, todo: dict[str, Any]) -> str:
             except ApiError as e:
                 if e.status != 409:  # 409: labeled by an earlier delivery
                     raise
-        return f"{len(drives)} rollouts ({minutes:.1f} min) labeled by the synthetic backseat driver"
+        return f"{len(drives)} rollouts ({length}) labeled by the synthetic backseat driver"
     project = db.get(Project, todo["project_id"])
     people = spec["annotator_ids"]
     bulk_assign(db, project=project, drive_ids=[d.id for d in drives], user_ids=people, k=1)
-    return f"{len(drives)} rollouts ({minutes:.1f} min) queued for labeling by {len(people)} annotators"
+    return f"{len(drives)} rollouts ({length}) queued for labeling by {len(people)} annotators"
 
 
 @app.task(name=TASK)

@@ -9,6 +9,8 @@ import "../components/Dashboard/dashboard.css";
 import { minutesPerDay, num, PALETTE, pct } from "../lib/charts";
 import { navigate, useLocation } from "../router";
 import { SyntheticBadge } from "../components/Drives/synthetic";
+import { RoundsChart } from "../components/Rounds/RoundsChart";
+import { Link } from "../components/Link/Link";
 
 /** The team page: labeling progress per annotator and per drive, and annotator agreement. */
 export function Dashboard() {
@@ -22,6 +24,14 @@ export function Dashboard() {
     async () =>
       project
         ? api.GET("/api/projects/{project_id}/team", { params: { path: { project_id: project.id } } })
+        : { data: undefined, error: undefined },
+    [project?.id],
+    15_000,
+  );
+  const { data: rounds } = useLoad(
+    async () =>
+      project
+        ? api.GET("/api/projects/{project_id}/rounds", { params: { path: { project_id: project.id } } })
         : { data: undefined, error: undefined },
     [project?.id],
     15_000,
@@ -219,6 +229,15 @@ export function Dashboard() {
             </div>
           </section>
           {selected ? <AgreementPanel driveId={selected} /> : null}
+          {rounds && rounds.items.length > 0 && (
+            <section class="section" aria-labelledby="rounds-title">
+              <h2 id="rounds-title">Rounds</h2>
+              <RoundsChart rounds={rounds.items} />
+              <p class="muted">
+                <Link href={`/rounds?project=${project?.id ?? ""}`}>All rounds</Link>
+              </p>
+            </section>
+          )}
         </>
       )}
     </section>

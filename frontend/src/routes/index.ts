@@ -1,5 +1,4 @@
-// The app's pages. Issues 7 (labeling) and 8 (dashboard) replace the
-// placeholders here; the shell builds its navigation from this list.
+// The app's pages; the shell builds its navigation from this list.
 import type { ComponentType } from "preact";
 import type { UserPublic } from "../api/client";
 import { Admin } from "./Admin";
@@ -12,6 +11,7 @@ import { Jobs } from "./Jobs";
 import { Label } from "./Label";
 import { Models } from "./Models";
 import { Review } from "./Review";
+import { Rounds } from "./Rounds";
 
 export interface Page {
   path: string;
@@ -32,6 +32,7 @@ export const PAGES: Page[] = [
   { path: "/datasets", title: "Datasets", component: Datasets },
   { path: "/jobs", title: "Jobs", component: Jobs },
   { path: "/models", title: "Models", component: Models },
+  { path: "/rounds", title: "Rounds", component: Rounds },
   { path: "/admin", title: "Admin", component: Admin, roles: ["admin"] },
 ];
 

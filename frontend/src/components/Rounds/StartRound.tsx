@@ -1,0 +1,156 @@
+import { useState } from "preact/hooks";
+import { api } from "../../api/client";
+import { errorMessage } from "../../api/errors";
+import { useLoad } from "../../hooks/useLoad";
+import type { Round } from "./roundsChart";
+
+/** "Start next round": train on the chosen earlier rounds, evaluate, drive the model on training
+ * tracks and queue those drives for labeling (backend/services/round_chain.py). */
+export function StartRound({
+  projectId,
+  rounds,
+  onStarted,
+}: {
+  projectId: number;
+  rounds: Round[];
+  onStarted: () => void;
+}) {
+  const next = Math.max(0, ...rounds.map((r) => r.number)) + 1;
+  const earlier = Array.from({ length: next }, (_, i) => i);
+  const [include, setInclude] = useState<number[] | null>(null);
+  const chosen = include ?? earlier;
+  const [preset, setPreset] = useState("");
+  const [labeler, setLabeler] = useState<"synthetic" | "annotators">("synthetic");
+  const [people, setPeople] = useState<number[]>([]);
+  const [trials, setTrials] = useState(4);
+  const [minutes, setMinutes] = useState(2);
+  const [compareBc, setCompareBc] = useState(true);
+  const [failure, setFailure] = useState<string | null>(null);
+  const [busy, setBusy] = useState(false);
+  const { data: options } = useLoad(() => api.GET("/api/training-options"), []);
+  const { data: members } = useLoad(
+    () => api.GET("/api/projects/{project_id}/members", { params: { path: { project_id: projectId } } }),
+    [projectId],
+  );
+  const presetName = preset || options?.presets.find((p) => p.default)?.name || "backseat";
+  const running = rounds.find((r) => r.status === "running");
+
+  const submit = async (e: Event) => {
+    e.preventDefault();
+    setFailure(null);
+    setBusy(true);
+    const r = await api.POST("/api/projects/{project_id}/rounds", {
+      params: { path: { project_id: projectId } },
+      body: {
+        preset: presetName,
+        rounds: chosen,
+        labeler,
+        annotator_ids: labeler === "annotators" ? people : [],
+        trials,
+        max_minutes: minutes,
+        compare_bc: compareBc,
+        fps: 2,
+      },
+    });
+    setBusy(false);
+    if (r.data) {
+      setInclude(null);
+      onStarted();
+    } else setFailure(errorMessage(r.error, `HTTP ${r.response.status}`));
+  };
+  const toggle = (list: number[], v: number) =>
+    list.includes(v) ? list.filter((x) => x !== v) : [...list, v];
+
+  return (
+    <form class="card" aria-label="Start next round" onSubmit={(e) => void submit(e)}>
+      <h2>Start round {next}</h2>
+      <p class="muted">
+        Trains a model on the chosen rounds' labeled drives (and behavioral cloning on the same data, to
+        compare), evaluates it, drives it on training tracks and sends those drives to labeling as round{" "}
+        {next}.
+      </p>
+      <fieldset class="field">
+        <legend>Train on rounds</legend>
+        {earlier.map((k) => (
+          <label key={k} class="field--inline">
+            <input
+              type="checkbox"
+              checked={chosen.includes(k)}
+              onChange={() => setInclude(toggle(chosen, k).sort((a, b) => a - b))}
+            />{" "}
+            {k === 0 ? "0 (demonstrations and imports)" : String(k)}
+          </label>
+        ))}
+      </fieldset>
+      <label class="field field--inline">
+        Preset
+        <select value={presetName} onChange={(e) => setPreset((e.target as HTMLSelectElement).value)}>
+          {(options?.presets ?? []).map((p) => (
+            <option key={p.name} value={p.name}>
+              {p.title}
+            </option>
+          ))}
+        </select>
+      </label>
+      <label class="field field--inline">
+        Rollouts
+        <input
+          type="number"
+          min={1}
+          max={32}
+          value={trials}
+          onInput={(e) => setTrials(Number((e.target as HTMLInputElement).value))}
+        />
+      </label>
+      <label class="field field--inline">
+        At most (minutes in all)
+        <input
+          type="number"
+          min={0.1}
+          step={0.1}
+          value={minutes}
+          onInput={(e) => setMinutes(Number((e.target as HTMLInputElement).value))}
+        />
+      </label>
+      <fieldset class="field">
+        <legend>Who labels the rollouts</legend>
+        <label class="field--inline">
+          <input type="radio" checked={labeler === "synthetic"} onChange={() => setLabeler("synthetic")} />{" "}
+          The synthetic backseat driver
+        </label>
+        <label class="field--inline">
+          <input type="radio" checked={labeler === "annotators"} onChange={() => setLabeler("annotators")} />{" "}
+          Annotators
+        </label>
+        {labeler === "annotators" &&
+          (members?.items ?? [])
+            .filter((m) => m.role !== "viewer")
+            .map((m) => (
+              <label key={m.user_id} class="field--inline">
+                <input
+                  type="checkbox"
+                  checked={people.includes(m.user_id)}
+                  onChange={() => setPeople(toggle(people, m.user_id))}
+                />{" "}
+                {m.username}
+              </label>
+            ))}
+      </fieldset>
+      <label class="field--inline">
+        <input type="checkbox" checked={compareBc} onChange={() => setCompareBc(!compareBc)} /> Also train
+        behavioral cloning on the same data
+      </label>
+      <div>
+        <button type="submit" class="button" disabled={busy || !!running || !chosen.length}>
+          Start next round
+        </button>{" "}
+        {running && <span class="muted">Round {running.number} is still running.</span>}
+      </div>
+      {failure && (
+        <p role="alert" class="error">
+          {failure}
+        </p>
+      )}
+    </form>
+  );
+}
