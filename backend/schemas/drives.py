@@ -5,10 +5,11 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, computed_field
 
 from backend.schemas.base import Public
 from backend.schemas.errors import ErrorDetail
+from backend.services.rounds import drive_round
 
 
 class DrivePublic(Public):
@@ -24,6 +25,10 @@ class DrivePublic(Public):
     created_at: datetime
     deleted_at: datetime | None
     meta: dict[str, Any] = {}
+
+    @computed_field(description="0: demonstrations and imports; k: rollouts of a model of round k")
+    def round(self) -> int:
+        return drive_round(self.meta)
 
 
 class DrivesPublic(BaseModel):

@@ -8,6 +8,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, Field, field_validator
 
 from backend.schemas.datasets import LabelSelection
+from backend.schemas.jobs import EvalSpec
 from backseat.presets import DEFAULT_PRESET, PRESETS
 
 
@@ -31,6 +32,9 @@ class RoundCreate(BaseModel):
     trials: int = Field(4, ge=1, le=32, description="rollouts: drives of the new model, each to its failure")
     max_minutes: float = Field(2.0, gt=0, le=60, description="rollouts: drive time of all of them, at most")
     compare_bc: bool = Field(True, description="also train behavioral cloning on the same snapshot")
+    evaluate: EvalSpec | None = Field(
+        None, description="where both models are evaluated (fields left out: the preset's evaluation)"
+    )
 
     @field_validator("preset")
     @classmethod

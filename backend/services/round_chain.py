@@ -104,7 +104,7 @@ def start_round(
     )
     db.flush()
     base = job_service.apply_preset(TrainJobConfig.model_validate({"snapshot_id": snap.id}), spec.preset)
-    evaluate = [job_service.apply_eval_preset(EvalSpec(), spec.preset)]
+    evaluate = [job_service.apply_eval_preset(spec.evaluate or EvalSpec(), spec.preset)]
     train = job_service.create_train_job(
         db,
         config=base,

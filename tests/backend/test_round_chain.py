@@ -37,7 +37,8 @@ def project(admin, tmp_path):
 
 def test_start_round_queues_the_preset_and_bc_on_a_snapshot_of_round_0(project, db):
     pid = project.project_id
-    r = project.post(f"/api/projects/{pid}/rounds", json={"preset": "smoke", "trials": 2, "max_minutes": 1})
+    body = {"preset": "smoke", "trials": 2, "max_minutes": 1, "evaluate": {"max_seconds": 15}}
+    r = project.post(f"/api/projects/{pid}/rounds", json=body)
     assert r.status_code == 201, r.text
     rd = r.json()
     assert (rd["number"], rd["status"], rd["step"]) == (1, "running", "train")
@@ -51,6 +52,9 @@ def test_start_round_queues_the_preset_and_bc_on_a_snapshot_of_round_0(project, 
     assert {k: bc["config"][k] for k in BEHAVIORAL_CLONING} == BEHAVIORAL_CLONING
     assert train["config"]["epochs"] == bc["config"]["epochs"] == 1  # the preset's budget for both
     assert train["name"].startswith("round 1:") and train["status"] == "queued"
+    # both evaluated alike: the request's cap, the preset's number of trials
+    assert train["config"]["evaluate"] == bc["config"]["evaluate"]
+    assert (train["config"]["evaluate"][0]["max_seconds"], train["config"]["evaluate"][0]["trials"]) == (15, 1)
     # one round at a time
     again = project.post(f"/api/projects/{pid}/rounds", json={})
     assert again.status_code == 409 and "round 1" in again.json()["error"]["message"]
@@ -143,6 +147,8 @@ def test_the_worker_steps_drive_on_training_tracks_and_label(project, login, db,
         assert p["trial_seed"] == rollout_seed(1, trial) and d.meta["round"] == 1
         assert d.meta["track"] == "paper-like" and d.has_images
         assert d.duration_s <= 0.2 * 60 / 2 + 0.1  # its share of the minutes, at most
+    listed = {d["id"]: d["round"] for d in project.get(f"/api/projects/{pid}/drives").json()["items"]}
+    assert sorted(listed.values()) == [0, 1, 1] and all(listed[i] == 1 for i in row.drive_ids)
     passes = db.scalars(select(LabelingPass).where(LabelingPass.drive_id.in_(row.drive_ids))).all()
     if labeler == "synthetic":
         assert len(passes) == 2 and {db.get(User, p.user_id).username for p in passes} == {

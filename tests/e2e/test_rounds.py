@@ -49,6 +49,14 @@ def test_start_next_round_from_the_page_to_a_leaderboard_row(
     expect(form.get_by_label("1", exact=True)).to_be_checked()  # round 1's labeled rollouts
     shot(page, screenshot, "rounds")
 
+    # a snapshot can take or leave a round's drives at once
+    page.goto(f"{live_server.url}/datasets?project={project['id']}")
+    snap = page.get_by_role("form", name="New snapshot")
+    expect(snap.get_by_role("group", name="Rounds")).to_be_visible()
+    expect(snap.get_by_text("Drives (3 of 3)")).to_be_visible()
+    snap.get_by_label("Round 1 (rollouts)").uncheck()
+    expect(snap.get_by_text("Drives (1 of 3)")).to_be_visible()
+
     # the round's model, and BC on the same data, are on the leaderboard
     page.goto(f"{live_server.url}/models?project={project['id']}")
     board = page.get_by_role("table", name="Leaderboard")

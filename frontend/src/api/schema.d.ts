@@ -2128,6 +2128,11 @@ export interface components {
             name: string;
             /** Project Id */
             project_id: number;
+            /**
+             * Round
+             * @description 0: demonstrations and imports; k: rollouts of a model of round k
+             */
+            readonly round: number;
             /** Source Format */
             source_format: string;
             /** Theta Max Deg */
@@ -3264,6 +3269,8 @@ export interface components {
              * @default true
              */
             compare_bc: boolean;
+            /** @description where both models are evaluated (fields left out: the preset's evaluation) */
+            evaluate?: components["schemas"]["EvalSpec"] | null;
             /**
              * Fps
              * @description the snapshot's training sampling rate

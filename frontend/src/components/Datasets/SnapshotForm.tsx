@@ -86,6 +86,15 @@ export function SnapshotForm({
 
   const toggle = (id: number) =>
     setPicked(chosen.includes(id) ? chosen.filter((x) => x !== id) : [...chosen, id]);
+  // Rounds (0: demonstrations and imports; k: rollouts of round k's model): take or leave all
+  // of a round's drives at once.
+  const rounds = [...new Set(all.map((d) => d.round))].sort((a, b) => a - b);
+  const ofRound = (k: number) => all.filter((d) => d.round === k).map((d) => d.id);
+  const roundChosen = (k: number) => ofRound(k).every((id) => chosen.includes(id));
+  const toggleRound = (k: number) => {
+    const ids = ofRound(k);
+    setPicked(roundChosen(k) ? chosen.filter((x) => !ids.includes(x)) : [...new Set([...chosen, ...ids])]);
+  };
 
   const submit = async (e: Event) => {
     e.preventDefault();
@@ -167,11 +176,24 @@ export function SnapshotForm({
             Drives ({chosen.length} of {all.length})
           </legend>
           <Status loading={drives.loading} error={drives.error} />
+          {rounds.length > 1 && (
+            <div role="group" aria-label="Rounds">
+              {rounds.map((k) => (
+                <label key={k} class="field field--check">
+                  <input type="checkbox" checked={roundChosen(k)} onChange={() => toggleRound(k)} />
+                  {k === 0 ? "Round 0 (demonstrations and imports)" : `Round ${k} (rollouts)`}
+                </label>
+              ))}
+            </div>
+          )}
           <div class="drive-list">
             {all.map((d) => (
               <label key={d.id} class="field field--check">
                 <input type="checkbox" checked={chosen.includes(d.id)} onChange={() => toggle(d.id)} />
-                {d.name} <span class="muted">({(d.duration_s / 60).toFixed(1)} min)</span>
+                {d.name}{" "}
+                <span class="muted">
+                  ({(d.duration_s / 60).toFixed(1)} min{d.round ? `, round ${d.round}` : ""})
+                </span>
               </label>
             ))}
             {!drives.loading && !all.length && <span class="muted">No drives in this project yet.</span>}

@@ -23,6 +23,7 @@ const drive = {
   created_at: "2024-01-01T00:00:00Z",
   deleted_at: null,
   meta: {},
+  round: 0,
 };
 
 function streamOf(parts: string[]): ReadableStream<Uint8Array> {
