@@ -10,7 +10,7 @@ rollouts of at most 2 minutes in all per round, evaluation on 8 paper-like trial
 
     .venv/bin/python bench/product_rounds.py [--rounds 3] [--screenshot docs/screenshots/rounds.png]
 
-Writes bench/results/product_rounds.json after every round and product_rounds.png (time
+Writes bench/results/product-rounds/results.json after every round and time-lasted.png (time
 lasted per round, model and BC, min-max over trials); prints each round as it ends.
 """
 
@@ -88,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--preset", default=None, help="training preset (default: the API's default)")
     ap.add_argument("--threads", type=int, default=2, help="torch threads of the worker")
     ap.add_argument("--timeout-min", type=float, default=40.0, help="per round")
-    ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "product_rounds.json")
+    ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "product-rounds", help="folder")
     ap.add_argument("--screenshot", type=Path, default=None, help="a PNG of the Rounds page at the end")
     args = ap.parse_args(argv)
 
@@ -142,7 +142,7 @@ def main(argv: list[str] | None = None) -> int:
             screenshot(svc, args.screenshot)
     doc["complete"] = True
     write_results(args.out, doc)
-    plot(args.out.with_suffix(".png"), doc)
+    plot(args.out / "time-lasted.png", doc)
     return 0
 
 

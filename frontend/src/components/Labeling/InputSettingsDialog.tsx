@@ -62,11 +62,16 @@ export function InputSettingsDialog({ open, settings, onClose, onSave }: Props) 
     if (!open && d.open) d.close();
   }, [open, settings]);
 
-  // The draft drives the live input while the dialog is open, so the preview is what labeling will get.
+  // The draft drives the live input while the dialog is open, so the preview is what labeling will get;
+  // closing hands the input back to the settings in force then (the saved ones after a save, read
+  // through a ref: the effect's own `settings` would be those from before the save).
+  const current = useRef(settings);
+  current.current = settings;
   useEffect(() => {
-    if (open) setInputSettings(draft);
-    return () => setInputSettings(settings);
-  }, [open, draft, settings]);
+    if (!open) return;
+    setInputSettings(draft);
+    return () => setInputSettings(current.current);
+  }, [open, draft]);
 
   const set = <K extends keyof InputSettings>(key: K, value: InputSettings[K]) =>
     setDraft({ ...draft, [key]: value });
