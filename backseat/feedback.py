@@ -1,6 +1,6 @@
 """Backseat Driver feedback: turn demonstrated steering and a backseat driver's
 corrections into feedback ``f`` in [-1, 1] (paper, section "Backseat Driver
-Feedback"; DESIGN.md "Feedback").
+Feedback").
 
 Corrections are angles in degrees, signed like theta (positive = steer right).
 With ``c_norm = c_deg / normalizer_deg`` (the normalizer is the largest |c| in

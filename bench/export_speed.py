@@ -7,7 +7,7 @@ SQLite, streamed as CSV through the export service exactly as the API streams it
 rows/s (an untraced run) and the peak of Python memory allocated while streaming
 (tracemalloc, a second run) per size, so a flat peak shows the export does not hold the
 dataset. Chunks: GET /api/drives/{id}/chunks/{k}
-of a drive with frames, through the ASGI app, p50/p95 latency. Target (issue 5): >= 50,000
+of a drive with frames, through the ASGI app, p50/p95 latency. Target: >= 50,000
 CSV rows/s with memory flat as the dataset grows.
 """
 

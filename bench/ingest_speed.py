@@ -1,4 +1,4 @@
-"""Corrections ingest (issue 5's target: >= 1,500 samples/s sustained, batch p99 < 100 ms,
+"""Corrections ingest (target: >= 1,500 samples/s sustained, batch p99 < 100 ms,
 nothing lost or duplicated): 50 annotators posting 30 samples/s each in 1 s batches to the
 real API (``uvicorn --workers N`` in its own processes, locust as the client), on SQLite and
 on PostgreSQL. It is ``bench/load_test.py`` without the dashboard browsers; the database is

@@ -1,4 +1,4 @@
-"""Load test of the production set-up on this machine (issue 10, Load), with locust.
+"""Load test of the production set-up on this machine with locust.
 
 Creates a fresh PostgreSQL database ``backseat_load_<random>`` on 127.0.0.1:5432, uses
 Redis db 12 as the broker, storage in a temporary folder, runs ``backseat db upgrade``,
@@ -423,7 +423,7 @@ def write_markdown(path: Path, r: dict[str, Any]) -> None:
     if s["errors"]:
         lines.append(f"- top errors: {json.dumps(s['errors'])[:600]}")
     section = "\n".join(lines) + "\n"
-    old = path.read_text() if path.exists() else "# Load test results (issue 10)\n\n"
+    old = path.read_text() if path.exists() else "# Load test results\n\n"
     parts = old.split("\n## ")
     head, rest = parts[0], [p for p in parts[1:] if not p.startswith(key + "\n")]
     text = head.rstrip() + "\n\n" + "".join("## " + p.rstrip() + "\n\n" for p in rest) + section

@@ -1,4 +1,4 @@
-"""Locust users for ``bench/load_test.py`` (issue 10, Load): annotators posting correction
+"""Locust users for ``bench/load_test.py`` annotators posting correction
 batches and people browsing the dashboard, against a running Backseat API.
 
 Configuration comes from the seed file that load_test.py writes (``BACKSEAT_LOAD_SEED``):

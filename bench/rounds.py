@@ -102,7 +102,8 @@ ARMS = {
 the first (seed 0) run: the corrected loss on BC's data (more demonstrations instead of
 rollouts), to tell on-policy data apart from more data under the same loss."""
 OFFLINE_BEST = {"time_s": 119.3, "minutes": 10.0}
-"""The best offline result the target refers to (issue 13: corrected, 16 tracks, 120 s cap)."""
+"""The best offline result the target refers to (bench/reproduce.py --standard: the
+corrected target, 16 held-out tracks, 120 s cap)."""
 Raw = tuple[str, Drive, np.ndarray, Callable[[Drive, np.ndarray], np.ndarray]]
 
 

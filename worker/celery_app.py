@@ -1,7 +1,7 @@
 """The Celery app. JSON only, two queues (``train`` and ``eval``), broker from settings:
 the filesystem broker under var/ by default, Redis in production.
 
-Measured here (see DESIGN.md): the filesystem broker answers in ~110 ms at a 0.1 s
+Measured on the development machine: the filesystem broker answers in ~110 ms at a 0.1 s
 polling interval and supports revoke and ping; Redis redelivers an unacked task
 only after ``visibility_timeout``, which must exceed the longest job. Neither redelivers
 the job of a killed worker soon: worker.sweep does."""

@@ -2,8 +2,8 @@
 // testable and the same for gamepad, keyboard and pointer.
 //
 // A correction is a number in [-1, 1] of the device's declared range:
-// +1 = "steer `rangeDeg` degrees more to the right" (θ > 0 is steering right,
-// DESIGN.md), 0 = "the driver is doing fine". Degrees are `c * rangeDeg`.
+// +1 = "steer `rangeDeg` degrees more to the right" (θ > 0 is steering right),
+// 0 = "the driver is doing fine". Degrees are `c * rangeDeg`.
 
 export interface Calibration {
   /** Raw axis value at full left, at rest and at full right (measured on the calibration screen). */
@@ -23,7 +23,7 @@ export interface InputSettings {
   /** Multiplier after the dead zone; the result is clamped to [-1, 1]. */
   gain: number;
   calibration: Calibration;
-  /** Degrees that a full correction (1.0) stands for: the device's declared range (DESIGN.md: 22°). */
+  /** Degrees that a full correction (1.0) stands for: the device's declared range (a gamepad stick: 22°). */
   rangeDeg: number;
   /** How fast a held arrow key ramps the correction, in full range per second. */
   keyRampPerS: number;
