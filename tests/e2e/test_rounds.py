@@ -2,24 +2,29 @@
 labeled simulated drive (round 0), an admin starts round 1 from the Rounds page with the
 smoke preset and the synthetic labeler; the chain (snapshot, training and BC on the same data,
 evaluation, rollouts on training tracks, synthetic labels) runs to the end, the round's model
-is on the leaderboard, the chart plots it, and the next round offers rounds 0 and 1."""
+is on the leaderboard, the chart plots it, and the next round offers rounds 0 and 1. Then two
+trials of that model's evaluation are sent to labeling from the model page and an annotator
+finds them in the queue and labels one."""
 
 from __future__ import annotations
 
 import re
+import time
 from typing import Any
 
 import pytest
 from playwright.sync_api import expect
 
 from tests.e2e.test_dashboard import Api, shot, sim_drive_zip, upload
+from tests.e2e.test_labeling import FAKE_GAMEPAD, INPUT
+from tests.e2e.test_labeling import Api as Rest
 from tests.e2e.test_login import log_in
 
 pytestmark = pytest.mark.browser
 
 
 def test_start_next_round_from_the_page_to_a_leaderboard_row(
-    page: Any, live_server: Any, screenshot: Any
+    page: Any, browser: Any, live_server: Any, screenshot: Any
 ) -> None:
     page.set_viewport_size({"width": 1280, "height": 900})
     page.goto(live_server.url + "/login")
@@ -66,3 +71,59 @@ def test_start_next_round_from_the_page_to_a_leaderboard_row(
     drives = page.request.get(f"{live_server.url}/api/projects/{project['id']}/drives").json()["items"]
     rollouts = [d for d in drives if d["meta"].get("round") == 1]
     assert len(rollouts) == 2 and all(d["meta"]["provenance"]["split"] == "train" for d in rollouts)
+
+    # Send to labeling by hand: two trials of an evaluation, from the model page
+    url, pid = live_server.url, project["id"]
+    (rd,) = page.request.get(f"{url}/api/projects/{pid}/rounds").json()["items"]
+    mid = rd["model"]["model_id"]
+    rest = Rest(page, url)
+    ev = rest.call("POST", f"/api/models/{mid}/evaluations", {"trials": 2, "max_seconds": 10, "video": False})
+    deadline = time.monotonic() + 120
+    while not rest.call("GET", f"/api/evaluations/{ev['id']}")["trial_rows"] and time.monotonic() < deadline:
+        time.sleep(1)
+    page.goto(f"{url}/models?project={pid}&model={mid}")
+    send = page.get_by_role("form", name=f"Send evaluation {ev['id']} to labeling")
+    send.get_by_label("Trials").fill("2")
+    send.get_by_label("Round").fill("1")
+    send.get_by_role("button", name="Send to labeling").click()
+    expect(send.get_by_role("status")).to_contain_text("Queued: 2 trial(s)")
+
+    def sent() -> list[dict[str, Any]]:
+        items = page.request.get(f"{url}/api/projects/{pid}/drives").json()["items"]
+        return [d for d in items if d["meta"].get("provenance", {}).get("evaluation_id") == ev["id"]]
+
+    deadline = time.monotonic() + 120
+    while len(sent()) < 2 and time.monotonic() < deadline:
+        time.sleep(1)
+    trials = sent()
+    assert [d["meta"]["provenance"]["trial"] for d in trials] == [0, 1]
+
+    # an annotator finds them in the queue and labels one
+    name, password = f"ann-{time.time_ns()}", "annotator password"
+    user = rest.call("POST", "/api/users", {"username": name, "password": password})
+    rest.call("PUT", f"/api/projects/{pid}/members", {"user_id": user["id"]})
+    for d in trials:
+        rest.call("POST", f"/api/drives/{d['id']}/assignments", {"user_id": user["id"]})
+    ctx = browser.new_context(viewport={"width": 1100, "height": 900})
+    ann = ctx.new_page()
+    ann.add_init_script(FAKE_GAMEPAD)
+    ann.goto(url + "/login")
+    log_in(ann, name, password)
+    expect(ann.get_by_role("group", name="Account")).to_contain_text(name)
+    Rest(ann, url).call("PUT", "/api/me/input-settings", INPUT)
+    ann.goto(url + "/label")
+    for d in trials:
+        expect(ann.get_by_role("main")).to_contain_text(d["name"])
+    ann.goto(f"{url}/label/{trials[0]['id']}")
+    expect(ann.get_by_text("Input: gamepad")).to_be_visible()
+    ann.evaluate("v => { window.__fakePad.axes[1] = v; }", 0.5)
+    ann.keyboard.press("Space")
+    expect(ann.get_by_role("button", name="Pause")).to_be_visible()
+    time.sleep(1.0)
+    ann.keyboard.press("Space")
+    expect(ann.get_by_role("status", name="Save status")).to_have_text(
+        "All corrections saved", timeout=15_000
+    )
+    labels = page.request.get(f"{url}/api/drives/{trials[0]['id']}/labels").json()["annotators"]
+    assert len(labels.get(name, [])) > 0
+    ctx.close()

@@ -41,14 +41,16 @@ export function RoundsTable({ rounds, onCancel }: { rounds: Round[]; onCancel?: 
               </td>
               <td>
                 {r.model?.model_id ? (
-                  <Link href={`/models/${r.model.model_id}`}>{lasted(r.model)}</Link>
+                  <Link href={`/models?project=${r.project_id}&model=${r.model.model_id}`}>
+                    {lasted(r.model)}
+                  </Link>
                 ) : (
                   lasted(r.model)
                 )}
               </td>
               <td>
                 {r.bc?.model_id ? (
-                  <Link href={`/models/${r.bc.model_id}`}>{lasted(r.bc)}</Link>
+                  <Link href={`/models?project=${r.project_id}&model=${r.bc.model_id}`}>{lasted(r.bc)}</Link>
                 ) : (
                   lasted(r.bc)
                 )}
