@@ -119,16 +119,7 @@ def demo_service(
         t = time.perf_counter()
         seed_demo(db, storage=Storage.from_settings(s), **sizes)
     seed_s = time.perf_counter() - t
-    env = {
-        **os.environ,
-        "BACKSEAT_ENV": "test",
-        "BACKSEAT_DATA_DIR": str(s.data_dir),
-        "BACKSEAT_DATABASE_URL": s.database_url,
-        "BACKSEAT_BROKER_URL": s.broker_url,
-        "BACKSEAT_RESULT_BACKEND": s.result_backend,
-        "BACKSEAT_STORAGE_URL": s.storage_url,
-        "BACKSEAT_WORKER_THREADS": str(threads),
-    }
+    env = {**os.environ, **s.process_env(), "BACKSEAT_WORKER_THREADS": str(threads)}
     with TestClient(app, base_url="https://testserver") as c:
         c.post("/api/auth/login", json={"username": username, "password": PASSWORD}).raise_for_status()
         c.headers["X-CSRF-Token"] = c.cookies["backseat_csrf"]

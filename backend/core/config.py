@@ -107,6 +107,18 @@ class Settings(BaseSettings):
             raise ValueError("BACKSEAT_SECRET_KEY is a placeholder; set a long random value in production")
         return self
 
+    def process_env(self) -> dict[str, str]:
+        """The BACKSEAT_* variables that give another process (a worker, a server) these
+        settings' environment, data folder, database, broker and storage."""
+        return {
+            "BACKSEAT_ENV": self.env,
+            "BACKSEAT_DATA_DIR": str(self.data_dir),
+            "BACKSEAT_DATABASE_URL": self.database_url,
+            "BACKSEAT_BROKER_URL": self.broker_url,
+            "BACKSEAT_RESULT_BACKEND": self.result_backend,
+            "BACKSEAT_STORAGE_URL": self.storage_url,
+        }
+
     @property
     def threads(self) -> int:
         return self.worker_threads or (os.cpu_count() or 1)

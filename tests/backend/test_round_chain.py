@@ -54,7 +54,10 @@ def test_start_round_queues_the_preset_and_bc_on_a_snapshot_of_round_0(project, 
     assert train["name"].startswith("round 1:") and train["status"] == "queued"
     # both evaluated alike: the request's cap, the preset's number of trials
     assert train["config"]["evaluate"] == bc["config"]["evaluate"]
-    assert (train["config"]["evaluate"][0]["max_seconds"], train["config"]["evaluate"][0]["trials"]) == (15, 1)
+    assert (train["config"]["evaluate"][0]["max_seconds"], train["config"]["evaluate"][0]["trials"]) == (
+        15,
+        1,
+    )
     # one round at a time
     again = project.post(f"/api/projects/{pid}/rounds", json={})
     assert again.status_code == 409 and "round 1" in again.json()["error"]["message"]

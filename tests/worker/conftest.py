@@ -18,18 +18,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def worker_env(settings: Settings) -> dict[str, str]:
-    env = dict(os.environ)
-    env.update(
-        {
-            "BACKSEAT_ENV": "test",
-            "BACKSEAT_DATA_DIR": str(settings.data_dir),
-            "BACKSEAT_DATABASE_URL": settings.database_url,
-            "BACKSEAT_BROKER_URL": settings.broker_url,
-            "BACKSEAT_RESULT_BACKEND": settings.result_backend,
-            "BACKSEAT_STORAGE_URL": settings.storage_url,
-        }
-    )
-    return env
+    return {**os.environ, **settings.process_env()}
 
 
 @pytest.fixture
