@@ -48,7 +48,7 @@ from backseat.policy import Policy  # noqa: E402
 from backseat.sim.conditions import CONDITIONS  # noqa: E402
 from backseat.sim.demonstrators import OptimalDriver, make_driver, optimal_theta  # noqa: E402
 from backseat.sim.env import LaneFollowEnv, make_track  # noqa: E402
-from backseat.sim.labeler import Annotator  # noqa: E402
+from backseat.sim.labeler import LABELER_PRESETS, Annotator  # noqa: E402
 from backseat.sim.record import record  # noqa: E402
 from backseat.sim.track import Track  # noqa: E402
 from backseat.train import TrainConfig, Trainer  # noqa: E402
@@ -161,9 +161,9 @@ def feedback_parts(
     return parts
 
 
-def record_synthetic(mode: Mode, log: Callable[[str], None]) -> list[Part]:
+def record_synthetic(mode: Mode, log: Callable[[str], None], labeler: Annotator) -> list[Part]:
     """The paper's drives from the scripted demonstrators on training-split tracks, labeled by
-    the synthetic backseat driver."""
+    the synthetic backseat driver ``labeler`` (one of ``LABELER_PRESETS``)."""
     raw: list[tuple[str, Drive, np.ndarray, Callable[[Drive, np.ndarray], np.ndarray]]] = []
     jobs = []
     for j, (kind, minutes) in enumerate(PAPER_MINUTES.items()):
@@ -186,7 +186,7 @@ def record_synthetic(mode: Mode, log: Callable[[str], None]) -> list[Part]:
         c = (
             np.zeros(len(d), np.float32)
             if kind == "optimal"
-            else Annotator(seed=seg_seed).label(d, env.track, env.vehicle)
+            else replace(labeler, seed=seg_seed).label(d, env.track, env.vehicle)
         )
 
         raw.append((kind, d, c, functools.partial(_render, env)))
@@ -624,7 +624,7 @@ def run_jobs(
                 shutil.copy(out / "results.json", d / "results.json")
             cmd = [sys.executable, str(Path(__file__).resolve()), f"--{mode.name}", "--parts", phase]
             cmd += ["--variants", ",".join(g), "--out", str(d), "--threads", "1", "--resume"]
-            cmd += ["--device", args.device, "--jobs", "1"]
+            cmd += ["--device", args.device, "--jobs", "1", "--labeler", args.labeler]
             if args.max_steps is not None:
                 cmd += ["--max-steps", str(args.max_steps)]
             if args.lr_from is not None:
@@ -669,6 +669,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--parts", default="synthetic,authors", help="experiments to run, comma-separated")
     ap.add_argument("--variants", default=None, help="override the mode's variants (comma-separated)")
+    ap.add_argument(
+        "--labeler",
+        default="calibrated",
+        choices=list(LABELER_PRESETS),
+        help="the synthetic backseat driver labeling the synthetic drives (backseat.sim.labeler)",
+    )
     ap.add_argument("--resume", action="store_true", help="keep results.json's finished experiments")
     ap.add_argument(
         "--jobs", type=int, default=None, help="child processes, 1 thread each (default: 2 for --standard)"
@@ -693,7 +699,8 @@ def main(argv: list[str] | None = None) -> int:
     lr_source: dict[str, float] | None = None
     if args.lr_from is not None:
         lr_source = json.loads(args.lr_from.read_text())["experiments"]["synthetic"]["selected_lr"]
-    out = args.out or ROOT / "bench" / "results" / f"reproduce-{mode.name}"
+    labeled_by = "" if args.labeler == "calibrated" else f"-{args.labeler}"
+    out = args.out or ROOT / "bench" / "results" / f"reproduce-{mode.name}{labeled_by}"
     if args.report:
         write_report(out, json.loads((out / "results.json").read_text()))
         print(f"wrote {out / 'report.md'}")
@@ -750,10 +757,11 @@ def main(argv: list[str] | None = None) -> int:
     if "synthetic" in parts_wanted:
         log("synthetic: recording the paper's drives")
         t0 = time.perf_counter()
-        parts = record_synthetic(mode, log)
+        labeler = LABELER_PRESETS[args.labeler]
+        parts = record_synthetic(mode, log, labeler)
         state.exp("synthetic")["record_s"] = round(time.perf_counter() - t0, 1)
         # the synthetic labels depend on the labeler's defaults: keep them with the results
-        state.exp("synthetic")["annotator"] = Annotator().describe()
+        state.exp("synthetic")["annotator"] = {"preset": args.labeler, **labeler.describe()}
         if not args.no_references:
             run_references(mode, state, reneg_track, log)
         run_experiment(

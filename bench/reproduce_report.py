@@ -121,6 +121,14 @@ def write_report(out: Path, doc: dict[str, Any]) -> None:
         if exp.get("skipped"):
             lines += [f"Skipped: {exp['skipped']}", ""]
             continue
+        a = exp.get("annotator")
+        if a:
+            lines += [
+                f"Labeled by the synthetic backseat driver `{a.get('preset', 'calibrated')}` (gain "
+                f"{a['gain']:g}, reaction delay {a['delay_s']:g} s, noise {a['noise_deg']:g}°; "
+                "backseat.sim.labeler.LABELER_PRESETS).",
+                "",
+            ]
         if exp.get("data"):
             lines += [
                 "Data (at 2 fps):",

@@ -105,6 +105,21 @@ class Annotator:
         return {"annotator": "synthetic", **asdict(self)}
 
 
+LABELER_PRESETS: dict[str, Annotator] = {
+    "calibrated": Annotator(),
+    # The authors' own labels: 25–45% of frames get positive feedback although the correction
+    # is beyond the 5° tolerance (the person asks for more of the same steering: under-
+    # correcting driving that feedback still calls good). Ours gives 1–12%; a harder hand
+    # (gain 2.5) with a shakier one (noise 3°) gives 20–43% on the scripted swerves and lane
+    # changes (tests/core/sim/test_labeler_presets.py checks it).
+    "people-like": replace(Annotator(), name="people-like", gain=2.5, noise_deg=3.0),
+    "noisy": replace(Annotator(), name="noisy", noise_deg=4.0),
+    "late": replace(Annotator(), name="late", delay_s=1.6),
+}
+"""Named synthetic backseat drivers, fixed before any benchmark runs with them: the calibrated
+default and imperfections people measurably have (``bench/reproduce.py --labeler``)."""
+
+
 def annotators(n: int = 3, seed: int = 0) -> list[Annotator]:
     """``n`` seeded annotators whose parameters spread around the defaults (some react later,
     correct harder, or are noisier), like a team of people."""

@@ -19,7 +19,9 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_reproduce_quick(tmp_path: Path) -> None:
     out = tmp_path / "quick"
     proc = subprocess.run(
-        [sys.executable, str(ROOT / "bench" / "reproduce.py"), "--quick", "--out", str(out)],
+        # an imperfect labeler preset, so the flag's path runs too (the default is the same code)
+        [sys.executable, str(ROOT / "bench" / "reproduce.py"), "--quick", "--out", str(out)]
+        + ["--labeler", "people-like"],
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -44,6 +46,8 @@ def test_reproduce_quick(tmp_path: Path) -> None:
     assert "expert" in doc["references"]
     report = (out / "report.md").read_text()
     assert "Behavioral cloning" in report and "113.4" in report
+    assert doc["experiments"]["synthetic"]["annotator"]["preset"] == "people-like"
+    assert "synthetic backseat driver `people-like` (gain 2.5" in report
     assert (out / "synthetic-paper-like.png").stat().st_size > 1000
     authors = doc["experiments"]["authors"]
     if authors.get("skipped"):
