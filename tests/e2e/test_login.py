@@ -86,6 +86,7 @@ def test_fresh_load_titles_and_next_steps(page: Any, live_server: Any, screensho
     steps = page.get_by_role("list", name="Getting started")
     expect(steps).to_be_visible()
     expect(steps.get_by_role("listitem").first).to_be_visible()
+    expect(steps.get_by_role("listitem").last).to_contain_text("round")  # the last step: rounds
     screenshot(page, "overview-admin")
     r = page.request.post(
         live_server.url + "/api/projects",
@@ -106,4 +107,7 @@ def test_fresh_load_titles_and_next_steps(page: Any, live_server: Any, screensho
     expect(note).to_contain_text("No dataset snapshot is ready")
     note.get_by_role("link", name="Make a snapshot first").click()
     expect(page).to_have_title("Datasets · Backseat")
+    page.goto(f"{live_server.url}/rounds?project={pid}")
+    expect(page).to_have_title("Rounds · Backseat")
+    expect(page.get_by_role("table", name="Rounds")).to_contain_text("No round yet")
     assert not errors, errors

@@ -19,20 +19,22 @@ function useAdminSteps(): Step[] | null {
     (async () => {
       const projects = (await api.GET("/api/projects")).data?.items ?? [];
       const p = projects[0];
-      const [members, drives, datasets, reviews, models] = p
+      const [members, drives, datasets, reviews, models, rounds] = p
         ? await Promise.all([
             api.GET("/api/projects/{project_id}/members", { params: { path: { project_id: p.id } } }),
             api.GET("/api/projects/{project_id}/drives", { params: { path: { project_id: p.id } } }),
             api.GET("/api/projects/{project_id}/datasets", { params: { path: { project_id: p.id } } }),
             api.GET("/api/projects/{project_id}/reviews", { params: { path: { project_id: p.id } } }),
             api.GET("/api/models", { params: { query: { project_id: p.id } } }),
+            api.GET("/api/projects/{project_id}/rounds", { params: { path: { project_id: p.id } } }),
           ])
-        : [null, null, null, null, null];
+        : [null, null, null, null, null, null];
       const annotators = (members?.data?.items ?? []).filter((m) => m.role === "annotator").length;
       const nDrives = drives?.data?.items.length ?? 0;
       const pending = reviews?.data?.items.length ?? 0;
       const ready = (datasets?.data?.items ?? []).filter((d) => d.status === "ready").length;
       const nModels = models?.data?.items.length ?? 0;
+      const nRounds = rounds?.data?.items.filter((r) => r.status === "succeeded").length ?? 0;
       if (stale) return;
       setSteps([
         {
@@ -84,6 +86,14 @@ function useAdminSteps(): Step[] | null {
             : "Train a policy on a snapshot (the smoke preset takes seconds).",
           href: "/jobs",
           action: "Jobs",
+        },
+        {
+          done: nRounds > 0,
+          text: nRounds
+            ? `${nRounds} round${nRounds === 1 ? "" : "s"} of the model's own drives labeled.`
+            : "Label the model's own drives: start round 1 (train, evaluate, roll out, label).",
+          href: "/rounds",
+          action: "Rounds",
         },
       ]);
     })().catch(() => !stale && setSteps([]));
