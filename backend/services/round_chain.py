@@ -42,10 +42,6 @@ from backend.services.labels import LabelFilter
 from backend.storage import Storage
 from backseat.losses import BEHAVIORAL_CLONING
 
-ROUND_STEPS = ("train", "rollouts", "labeling", "done")
-"""What an active round waits for: its model's training and evaluation, then the worker
-driving it (rollouts), then the labeling step (synthetic labels or assignments)."""
-
 
 def _bad(field: str, message: str, status: int = 422) -> ApiError:
     code = "validation_error" if status == 422 else "conflict"
