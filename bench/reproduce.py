@@ -625,6 +625,7 @@ def run_jobs(
             cmd = [sys.executable, str(Path(__file__).resolve()), f"--{mode.name}", "--parts", phase]
             cmd += ["--variants", ",".join(g), "--out", str(d), "--threads", "1", "--resume"]
             cmd += ["--device", args.device, "--jobs", "1", "--labeler", args.labeler]
+            cmd += [f"--{k}={v}" for k in ("seeds", "conditions") if (v := getattr(args, k))]
             if args.max_steps is not None:
                 cmd += ["--max-steps", str(args.max_steps)]
             if args.lr_from is not None:
@@ -669,6 +670,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--parts", default="synthetic,authors", help="experiments to run, comma-separated")
     ap.add_argument("--variants", default=None, help="override the mode's variants (comma-separated)")
+    ap.add_argument("--seeds", default=None, help="override the mode's training seeds (comma-separated)")
+    ap.add_argument(
+        "--conditions", default=None, help="override the mode's test conditions (comma-separated; 'none')"
+    )
     ap.add_argument(
         "--labeler",
         default="calibrated",
@@ -694,6 +699,12 @@ def main(argv: list[str] | None = None) -> int:
     mode = MODES[args.mode or "quick"]
     if args.variants:
         mode = replace(mode, variants=tuple(args.variants.split(",")))
+    if args.seeds:
+        mode = replace(mode, seeds=tuple(int(x) for x in args.seeds.split(",")))
+    if args.conditions:
+        mode = replace(
+            mode, conditions=() if args.conditions == "none" else tuple(args.conditions.split(","))
+        )
     if args.max_steps is not None:
         mode = replace(mode, max_steps=args.max_steps or None)
     lr_source: dict[str, float] | None = None
