@@ -22,7 +22,7 @@ class RoundCreate(BaseModel):
     labels: LabelSelection = Field(
         default_factory=lambda: LabelSelection(), description="whose passes the snapshot takes"
     )
-    fps: float | None = Field(2.0, gt=0, le=60, description="the snapshot's training sampling rate")
+    fps: float | None = Field(2.0, ge=0.1, le=60, description="the snapshot's training sampling rate")
     labeler: Literal["synthetic", "annotators"] = Field(
         "synthetic", description="who labels the rollouts: the synthetic backseat driver, or people"
     )

@@ -76,6 +76,11 @@ def start_round(
     rounds = sorted(set(spec.rounds)) if spec.rounds is not None else list(range(number))
     if not rounds or rounds[-1] >= number or rounds[0] < 0:
         raise _bad("body.rounds", f"round {number} trains on earlier rounds only (0 to {number - 1})")
+    if spec.evaluate is not None and spec.evaluate.simulator != "lanefollow":
+        raise _bad(
+            "body.evaluate.simulator",
+            "a round drives its model in the built-in simulator (lanefollow): its rollouts become drives",
+        )
     if spec.labeler == "annotators":
         if not spec.annotator_ids:
             raise _bad("body.annotator_ids", "name at least one annotator, or choose the synthetic labeler")

@@ -84,6 +84,7 @@ def test_who_may_start_and_what_is_refused(project, login):
     refused({"labeler": "annotators"}, "body.annotator_ids")
     refused({"labeler": "annotators", "annotator_ids": [99999]}, "body.annotator_ids")
     refused({"preset": "nope"}, "preset")
+    refused({"evaluate": {"simulator": "carracing"}}, "body.evaluate.simulator")  # no rollouts there
     assert project.get(f"/api/projects/{pid}/rounds").json()["items"] == []  # nothing half-made
     assert project.get(f"/api/projects/{pid}/datasets").json()["items"] == []
 
