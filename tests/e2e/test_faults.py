@@ -480,6 +480,7 @@ def test_chunks_failing_for_10_s_pause_playback_and_recording(
         screenshot(page, "labeling-frames-unavailable")
     expect(page.get_by_role("button", name="Pause")).to_be_visible()  # still "playing"
     held = current_frame(page)
+    t_hold = page.evaluate("Date.now()")  # waiting from here on (the frames fetched ahead lasted this long)
     time.sleep(1.0)
     assert current_frame(page) == held, "the frame counter ran on while the picture waited"
     if how == "503":  # the corrections reached the server: the badge says so, truthfully
@@ -528,8 +529,9 @@ def test_chunks_failing_for_10_s_pause_playback_and_recording(
         or h["client_t"] * 1000 < arrived[h["frame"] // chunk_frames]
     ]
     assert not undisplayed, f"{len(undisplayed)} samples for frames not on screen, first {undisplayed[:10]}"
-    # ... and none was taken while playback waited.
-    in_wait = [
-        h["frame"] for h in mine if t_fault + 7000 <= h["client_t"] * 1000 <= t_fault + FAULT_SECONDS * 1000
-    ]
+    # ... and none was taken while playback waited: from the hold (the banner up, the counter
+    # on `held`) to the end of the fault. How long the frames fetched ahead last depends on the
+    # machine's speed, so the wait starts where the page held, not at a fixed time.
+    in_wait = [h["frame"] for h in mine if t_hold <= h["client_t"] * 1000 <= t_fault + FAULT_SECONDS * 1000]
     assert not in_wait, f"samples taken while playback waited: {in_wait[:10]}"
+    assert max(h["frame"] for h in mine if h["client_t"] * 1000 < t_fault + FAULT_SECONDS * 1000) <= held
