@@ -33,6 +33,7 @@ from backend.models import (
     User,
     utcnow,
 )
+from backend.schemas.datasets import SplitParams
 from backend.schemas.jobs import EvalSpec, TrainJobConfig
 from backend.schemas.rounds import RoundCreate
 from backend.services import access
@@ -99,34 +100,25 @@ def start_round(
         setting_version=None,
         params=None,
         fps=spec.fps,
-        split={"val_frac": 0.15, "how": "blocks", "seed": 0},
+        split=SplitParams().model_dump(),
         labels=LabelFilter(annotator_ids=spec.labels.annotator_ids, review=spec.labels.review),
         rounds=rounds,
     )
     db.flush()
     base = job_service.apply_preset(TrainJobConfig.model_validate({"snapshot_id": snap.id}), spec.preset)
     evaluate = [job_service.apply_eval_preset(spec.evaluate or EvalSpec(), spec.preset)]
-    train = job_service.create_train_job(
-        db,
-        config=base,
-        evaluate=evaluate,
-        name=f"round {number}: {spec.preset} ({base.loss}) on rounds {_span(rounds)}",
-        user_id=user.id,
-        max_attempts=max_attempts,
-    )
-    jobs = [train]
+
+    def queue(config: TrainJobConfig, name: str) -> Job:
+        return job_service.create_train_job(
+            db, config=config, evaluate=evaluate, name=name, user_id=user.id, max_attempts=max_attempts
+        )
+
+    train = queue(base, f"round {number}: {spec.preset} ({base.loss}) on rounds {_span(rounds)}")
     bc = None
     if spec.compare_bc:
         bc_config = TrainJobConfig.model_validate({**base.model_dump(), **BEHAVIORAL_CLONING})
-        bc = job_service.create_train_job(
-            db,
-            config=bc_config,
-            evaluate=evaluate,
-            name=f"round {number}: behavioral cloning on the same data",
-            user_id=user.id,
-            max_attempts=max_attempts,
-        )
-        jobs.append(bc)
+        bc = queue(bc_config, f"round {number}: behavioral cloning on the same data")
+    jobs = [train] + ([bc] if bc is not None else [])
     row = Round(
         project_id=project.id,
         number=number,
