@@ -110,7 +110,7 @@ def _take(round_id: int, engine: Engine | None) -> dict[str, Any] | None:
         model = db.scalar(select(TrainedModel).where(TrainedModel.job_id == row.train_job_id))
         train_job = db.get(Job, row.train_job_id) if row.train_job_id is not None else None
         assert model is not None and train_job is not None
-        evaluation = (train_job.config.get("evaluate") or [{}])[0]
+        evaluation = train_job.config["evaluate"][0]  # an EvalSpec, dumped whole by start_round
         return {
             "id": row.id,
             "number": row.number,
@@ -122,7 +122,7 @@ def _take(round_id: int, engine: Engine | None) -> dict[str, Any] | None:
             "model_name": model.name,
             "artifact": model.artifact_key,
             # rollouts drive the family of tracks the model is evaluated on, from the training split
-            "track": evaluation.get("track", "paper-like"),
+            "track": evaluation["track"],
             "max_seconds": evaluation.get("max_seconds") or 60.0,
         }
 
