@@ -77,8 +77,13 @@ class PilotNet(nn.Module):
             x = F.elu(conv(x))
         return x
 
+    def features(self, x: torch.Tensor) -> torch.Tensor:
+        """uint8 frames -> the trunk's features, the head's input (an FNet scores every
+        candidate angle from one pass of the trunk)."""
+        return self._features(_normalize(x))
+
     def forward(self, x: torch.Tensor, angle: torch.Tensor | None = None) -> torch.Tensor:
-        return self.head(self._features(_normalize(x)), angle)
+        return self.head(self.features(x), angle)
 
 
 class BasicConv2d(nn.Module):
@@ -185,13 +190,15 @@ class InceptionNet(nn.Module):
             feats = F.adaptive_avg_pool2d(feats, self.pool)
         return feats
 
-    def forward(self, x: torch.Tensor, angle: torch.Tensor | None = None) -> torch.Tensor:
+    def features(self, x: torch.Tensor) -> torch.Tensor:
+        """uint8 frames -> the trunk's features, the head's input."""
         if self.freeze_trunk:
             with torch.no_grad():
-                feats = self._features(_normalize(x))
-        else:
-            feats = self._features(_normalize(x))
-        return self.head(feats, angle)
+                return self._features(_normalize(x))
+        return self._features(_normalize(x))
+
+    def forward(self, x: torch.Tensor, angle: torch.Tensor | None = None) -> torch.Tensor:
+        return self.head(self.features(x), angle)
 
 
 NETS: dict[str, type[nn.Module]] = {"pilotnet": PilotNet, "inception": InceptionNet}

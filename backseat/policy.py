@@ -45,26 +45,32 @@ class Policy:
         if self.is_fnet and len(self.angles) == 0:
             raise ValueError("an FNet policy needs at least one candidate angle (fnet_angles_deg)")
 
-    @torch.no_grad()
+    def _input(self, obs: np.ndarray) -> torch.Tensor:
+        return torch.from_numpy(self.preprocess(obs)).to(self.device)
+
+    @torch.inference_mode()
     def steer_batch(self, obs: np.ndarray) -> np.ndarray:
         """(B, H, W, 3) uint8 RGB -> (B,) float32 steering in [-1, 1]."""
-        x = torch.from_numpy(self.preprocess(obs)).to(self.device)
+        x = self._input(obs)
         if not self.is_fnet:
             return self.net(x).clamp(-1, 1).cpu().numpy().astype(np.float32)
         b, k = x.shape[0], len(self.angles)
-        xs = x.repeat_interleave(k, dim=0)
-        angles = self.angles.repeat(b)
-        scores = self.net(xs, angles).reshape(b, k)
+        scores = self._scores(x).reshape(b, k)
         return self.angles[scores.argmax(dim=1)].clamp(-1, 1).cpu().numpy().astype(np.float32)
+
+    def _scores(self, x: torch.Tensor) -> torch.Tensor:
+        """An FNet's feedback for every (frame, candidate angle), frame-major. The trunk runs
+        once per frame and only the head once per angle: K times cheaper than K full passes."""
+        net: Any = self.net  # a backseat.nets network: features() and head
+        k = len(self.angles)
+        return net.head(net.features(x).repeat_interleave(k, dim=0), self.angles.repeat(x.shape[0]))
 
     def feedback(self, obs: np.ndarray) -> np.ndarray:
         """FNet only: (K,) predicted feedback of each candidate angle for one frame."""
         if not self.is_fnet:
             raise ValueError("feedback() needs an FNet (a model trained with loss='fnet')")
-        x = torch.from_numpy(self.preprocess(obs)).to(self.device)
-        with torch.no_grad():
-            out = self.net(x.repeat(len(self.angles), 1, 1, 1), self.angles)
-        return out.cpu().numpy()
+        with torch.inference_mode():
+            return self._scores(self._input(obs)).cpu().numpy()
 
     def __call__(self, obs: np.ndarray) -> float:
         arr = np.asarray(obs)

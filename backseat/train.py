@@ -123,6 +123,15 @@ class TrainConfig:
         default_factory=default_fnet_angles,
         metadata=_opt("candidate angles (degrees) an FNet policy chooses among"),
     )
+    collapse_restarts: int = field(
+        default=2,
+        metadata=_opt(
+            "when the network collapses to a constant output, start again from fresh weights at "
+            "half the lr, at most this many times (0: never)",
+            ge=0,
+            le=10,
+        ),
+    )
     checkpoint_every: int = 0
     """Save a checkpoint every this many steps (0: only at epoch ends and the end)."""
     max_steps: int | None = field(
@@ -176,6 +185,13 @@ class TrainConfig:
         return cls(**doc)
 
 
+COLLAPSE_STD = 1e-4
+"""A network whose outputs on the validation frames spread less than this (in its output's
+units) while its targets spread 100x more has collapsed to a constant output: at a high lr its
+ELU trunk can saturate, after which no gradient reaches it and training never recovers
+(seen at lr 3e-3 in bench/reproduce.py, 2 of 30 runs; smoothness 0 on the road)."""
+COLLAPSE_LR_FACTOR = 0.5
+
 JOB_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(TrainConfig) if "doc" in f.metadata)
 """The fields a training job sets (the others belong to the process that runs it)."""
 
@@ -208,7 +224,8 @@ class Progress:
     eta_s: float
     samples_per_s: float
     kind: str = "step"
-    """'step' after each optimizer step; 'epoch' at an epoch end (metrics = validation row)."""
+    """'step' after each optimizer step; 'epoch' at an epoch end (metrics = validation row);
+    'restart' when the network collapsed and the run starts over (metrics = the restart)."""
 
 
 @dataclass
@@ -223,6 +240,8 @@ class FitResult:
     """The step whose weights the model ends with (``keep_best``), None without validation."""
     stopped_early: bool = False
     """The validation loss stopped improving (``patience``) before the step budget ran out."""
+    restarts: list[dict[str, float]] = field(default_factory=list)
+    """Each collapse the run restarted after: its step, output spread and the new lr."""
 
 
 class Trainer:
@@ -234,19 +253,26 @@ class Trainer:
         self.config = config
         if config.threads:
             torch.set_num_threads(config.threads)
-        seed_everything(config.seed)
         self.device = resolve_device(config.device)
         # bf16 autocast and channels_last: ~2x on recent GPUs, no effect on the CPU path
         self.fast_cuda = self.device.type == "cuda" and config.mixed_precision
+        self.train_ds = train_ds
+        self.val_ds = val_ds
+        self.restarts: list[dict[str, float]] = []
+        self._val_target_std: float | None = None
+        self._start(config.seed, config.learning_rate)
+
+    def _start(self, seed: int, lr: float) -> None:
+        """Fresh weights and optimizer, step 0: the start of a run, or of a restart."""
+        config = self.config
+        seed_everything(seed)
         self.net = build_net(
-            config.net, fnet=config.is_fnet, input_hw=train_ds.input_hw, **config.net_kwargs
+            config.net, fnet=config.is_fnet, input_hw=self.train_ds.input_hw, **config.net_kwargs
         ).to(self.device)
         if self.fast_cuda:
             self.net = self.net.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
         params = [p for p in self.net.parameters() if p.requires_grad]
-        self.optimizer = torch.optim.Adam(params, lr=config.learning_rate, weight_decay=config.weight_decay)
-        self.train_ds = train_ds
-        self.val_ds = val_ds
+        self.optimizer = torch.optim.Adam(params, lr=lr, weight_decay=config.weight_decay)
         self.step = 0
         self.history: list[dict[str, float]] = []
         # early stopping: the best validation loss so far, its step and weights (on the CPU)
@@ -254,6 +280,11 @@ class Trainer:
         self.best_step: int | None = None
         self.best_state: dict[str, torch.Tensor] | None = None
         self.since_best = 0
+
+    @property
+    def lr(self) -> float:
+        """The learning rate in use (the config's, lowered by each restart)."""
+        return float(self.optimizer.param_groups[0]["lr"])
 
     # -- steps ---------------------------------------------------------------
     @property
@@ -330,17 +361,22 @@ class Trainer:
         self.net.eval()
         total, n = 0.0, 0
         abs_err, n_pos = 0.0, 0
+        preds, targets = [], []
         for start in range(0, ds.n_frames, batch_size):
             idx = torch.arange(start, min(start + batch_size, ds.n_frames))
             b = self._to_device(ds.batch(idx))
             loss, pred = self.compute_loss(b)
             total += float(loss) * len(idx)
             n += len(idx)
+            preds.append(pred.float().cpu())
+            targets.append(b["f" if self.config.is_fnet else "theta"].float().cpu())
             if not self.config.is_fnet:
                 pos = b["f"] > 0
                 abs_err += float((pred[pos] - b["theta"][pos]).abs().sum())
                 n_pos += int(pos.sum())
-        out = {"val_loss": total / n}
+        out = {"val_loss": total / n, "pred_std": float(torch.cat(preds).std(correction=0))}
+        if ds is self.val_ds:
+            self._val_target_std = float(torch.cat(targets).std(correction=0))
         if not self.config.is_fnet:
             out["cloning_error_deg"] = abs_err / n_pos * self.config.theta_max_deg if n_pos else float("nan")
         return out
@@ -419,6 +455,22 @@ class Trainer:
                 }
                 running = []
                 self.history.append(row)
+                if self._collapsed(row):
+                    self._restart(row)
+                    running = []
+                    if progress is not None:
+                        progress(
+                            Progress(
+                                step=0,
+                                total_steps=total,
+                                epoch=0,
+                                metrics=self.restarts[-1],
+                                eta_s=math.inf,
+                                samples_per_s=0.0,
+                                kind="restart",
+                            )
+                        )
+                    continue
                 self._track_best(row)
                 stopped_early = self.step < total and self._patience_ran_out()
                 if progress is not None:
@@ -447,7 +499,24 @@ class Trainer:
             checkpoint=last_ckpt,
             best_step=self.best_step if self.config.keep_best else None,
             stopped_early=stopped_early,
+            restarts=list(self.restarts),
         )
+
+    def _collapsed(self, row: dict[str, float]) -> bool:
+        """The network outputs a constant while its targets vary, and a restart is left."""
+        target_std = self._val_target_std or 0.0
+        return (
+            len(self.restarts) < self.config.collapse_restarts
+            and row.get("pred_std", math.inf) < COLLAPSE_STD
+            and target_std >= 100 * COLLAPSE_STD
+        )
+
+    def _restart(self, row: dict[str, float]) -> None:
+        """Start over from fresh weights (another init seed) at a lower lr, with the whole
+        step budget: a collapsed network gets no gradient, so going on would waste it."""
+        lr = self.lr * COLLAPSE_LR_FACTOR
+        self.restarts.append({"step": float(self.step), "pred_std": row["pred_std"], "lr": lr})
+        self._start(self.config.seed + len(self.restarts), lr)
 
     def _track_best(self, row: dict[str, float]) -> None:
         val = row.get("val_loss")
@@ -482,6 +551,7 @@ class Trainer:
                 {"best_val": self.best_val, "best_step": self.best_step, "since_best": self.since_best}
             ),
             "best_model": self.best_state or {},
+            "restarts": json.dumps(self.restarts),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -495,6 +565,7 @@ class Trainer:
                 f"checkpoint is net={saved.get('net')!r} loss={saved.get('loss')!r}, "
                 f"this run is net={self.config.net!r} loss={self.config.loss!r}"
             )
+        self.restarts = json.loads(state.get("restarts", "[]"))  # the optimizer's state has the lr
         self.net.load_state_dict(state["model"])
         self.optimizer.load_state_dict(state["optimizer"])
         self.step = int(state["step"])
@@ -530,6 +601,7 @@ class Trainer:
             "step": self.step,
             "best_step": self.best_step if self.config.keep_best else None,
             "history": self.history,
+            "restarts": self.restarts,
         }
         (out / "config.json").write_text(json.dumps(doc, indent=2))
         return out

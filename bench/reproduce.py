@@ -340,6 +340,7 @@ def train_run(
         "steps": res.step,
         "best_step": res.best_step,
         "stopped_early": res.stopped_early,
+        "restarts": res.restarts,
         "train_s": round(wall, 1),
         "samples_per_s": round(res.step * mode.batch_size / max(wall, 1e-9), 1),
         "train_examples": len(tr),
@@ -630,6 +631,8 @@ def run_jobs(
                 cmd += ["--max-steps", str(args.max_steps)]
             if args.lr_from is not None:
                 cmd += ["--lr-from", str(args.lr_from.resolve())]
+            if args.authors_sweep:
+                cmd.append("--authors-sweep")
             if k != len(groups) - 1:
                 cmd.append("--no-references")
             log(f"{phase}: job {k} runs {', '.join(g)} -> {d}/log.txt")
@@ -693,6 +696,11 @@ def main(argv: list[str] | None = None) -> int:
         help="skip the sweep: take the chosen lrs from this results.json",
     )
     ap.add_argument(
+        "--authors-sweep",
+        action="store_true",
+        help="sweep the lr on the authors' labels too (else reuse the synthetic experiment's)",
+    )
+    ap.add_argument(
         "--report", action="store_true", help="only rewrite report.md and charts from results.json"
     )
     args = ap.parse_args(argv)
@@ -707,6 +715,8 @@ def main(argv: list[str] | None = None) -> int:
         )
     if args.max_steps is not None:
         mode = replace(mode, max_steps=args.max_steps or None)
+    if args.authors_sweep:
+        mode = replace(mode, authors_sweep=True)
     lr_source: dict[str, float] | None = None
     if args.lr_from is not None:
         lr_source = json.loads(args.lr_from.read_text())["experiments"]["synthetic"]["selected_lr"]

@@ -113,7 +113,18 @@ def run_train(claim: Claim, sender: Any) -> dict[str, Any]:
         def on_progress(p: Progress) -> None:
             frac = p.step / p.total_steps if p.total_steps else 1.0
             eta = p.eta_s if math.isfinite(p.eta_s) else None
-            if p.kind == "epoch":
+            if p.kind == "restart":
+                claim.report(
+                    force=True,
+                    step=0,
+                    progress=0.0,
+                    eta_s=None,
+                    message=(
+                        f"training (restarted: the network collapsed to a constant output at step "
+                        f"{p.metrics['step']:.0f}; lr now {p.metrics['lr']:g})"
+                    ),
+                )
+            elif p.kind == "epoch":
                 # Trainer.fit saves its own checkpoint right after this call; save here so the
                 # upload and the row saying which step it holds are written together.
                 ckpt = trainer.save_checkpoint(work / "last.pt")
@@ -176,6 +187,7 @@ def run_train(claim: Claim, sender: Any) -> dict[str, Any]:
                         "steps": result.step,
                         "best_step": result.best_step,
                         "stopped_early": result.stopped_early,
+                        "restarts": result.restarts,
                     },
                     artifact_key=model_key(job.id),
                     code_version=code_version(),

@@ -47,6 +47,10 @@ def test_export_and_checkpoint_load_as_a_policy(tmp_path, loss):
         assert np.isclose(candidates, a).any()  # the argmax is one of the 21 angles
         scores = from_export.feedback(obs)
         assert scores.shape == (21,) and candidates[scores.argmax()] == pytest.approx(a)
+        with torch.no_grad():  # the trunk once per frame scores as a full pass per angle would
+            x = torch.from_numpy(from_export.preprocess(obs))
+            full = from_export.net(x.repeat(21, 1, 1, 1), from_export.angles).numpy()
+        assert scores == pytest.approx(full, abs=1e-6)
     else:
         with torch.no_grad():
             x = torch.from_numpy(from_export.preprocess(obs))

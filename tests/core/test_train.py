@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from backseat.datasets import FeedbackDataset
 from backseat.drive import Drive
-from backseat.train import TrainConfig, Trainer
+from backseat.train import COLLAPSE_STD, TrainConfig, Trainer
 
 torch.set_num_threads(1)
 
@@ -44,6 +44,32 @@ def test_pilotnet_smoke_loss_decreases():
     assert result.step == trainer.total_steps == 24 and not result.cancelled
     assert after["val_loss"] < 0.5 * before["val_loss"]
     assert len(result.history) == 6 and {"val_loss", "cloning_error_deg"} <= set(result.history[0])
+
+
+def test_a_collapsed_network_starts_over_at_half_the_lr():
+    ds = bar_dataset()
+    ds_eval = ds.subset(np.arange(ds.n_frames), flip=False)
+
+    def collapsed(restarts):
+        cfg = TrainConfig(lr=1e-3, batch_size=16, epochs=4, seed=0, threads=1, collapse_restarts=restarts)
+        trainer = Trainer(cfg, ds, ds_eval)
+        with torch.no_grad():  # the trunk's last ELUs all at -1: a constant output, and no gradient
+            trainer.net.convs[-1].bias.fill_(-1e4)
+        return trainer
+
+    stuck = collapsed(0)
+    result = stuck.fit()
+    assert result.restarts == [] and stuck.evaluate()["pred_std"] < COLLAPSE_STD
+
+    trainer, seen = collapsed(2), []
+    before = trainer.evaluate()["val_loss"]
+    result = trainer.fit(progress=seen.append)
+    assert [r["step"] for r in result.restarts] == [4.0]  # at the first validation
+    assert result.restarts[0]["lr"] == trainer.lr == pytest.approx(5e-4)
+    assert [p.kind for p in seen].count("restart") == 1
+    assert result.step == trainer.total_steps == 16  # the restarted run gets the whole budget
+    after = trainer.evaluate()
+    assert after["pred_std"] > 100 * COLLAPSE_STD and after["val_loss"] < 0.5 * before
 
 
 def test_resume_matches_an_uninterrupted_run(tmp_path):

@@ -3461,6 +3461,12 @@ export interface components {
              */
             batch_size: number;
             /**
+             * Collapse Restarts
+             * @description when the network collapses to a constant output, start again from fresh weights at half the lr, at most this many times (0: never)
+             * @default 2
+             */
+            collapse_restarts: number;
+            /**
              * Corrected K
              * @description 'corrected' loss gain k on the correction
              * @default 1
