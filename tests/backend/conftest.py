@@ -3,6 +3,7 @@ pointing at a temporary data dir, the app, and logged-in clients."""
 
 from __future__ import annotations
 
+import shutil
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -16,17 +17,39 @@ from backend.main import create_app
 from backend.migrate import upgrade
 from backend.models import Role
 from backend.services import users
+from tests.conftest import postgres_database
+
+
+@pytest.fixture(scope="session")
+def migrated_sqlite(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A SQLite database migrated to head once per session; each test gets a copy of the
+    file (migrating every test's database cost ~0.5 s a test)."""
+    path = tmp_path_factory.mktemp("migrated") / "head.sqlite"
+    upgrade(f"sqlite:///{path}")
+    return path
+
+
+@pytest.fixture(scope="session")
+def migrated_postgres(postgres_admin_url: str) -> Iterator[str]:
+    """A PostgreSQL database migrated to head once per session: the template each test's own
+    database is created from (CREATE DATABASE ... TEMPLATE copies it in ~50 ms)."""
+    with postgres_database(postgres_admin_url) as url:
+        upgrade(url)  # alembic disposes of its engine: no connection is left to block copying
+        yield url.rsplit("/", 1)[1]
 
 
 @pytest.fixture(params=["sqlite", pytest.param("postgres", marks=pytest.mark.postgres)])
-def database_url(request: pytest.FixtureRequest, tmp_path: Path) -> str:
-    """Each backend test runs on SQLite and on PostgreSQL, each with its own empty database."""
+def database_url(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[str]:
+    """Each backend test runs on SQLite and on PostgreSQL, each with its own database at the
+    migrations' head."""
     if request.param == "sqlite":
-        url = f"sqlite:///{tmp_path / 'test.sqlite'}"
-    else:
-        url = request.getfixturevalue("postgres_url")
-    upgrade(url)
-    return url
+        path = tmp_path / "test.sqlite"
+        shutil.copyfile(request.getfixturevalue("migrated_sqlite"), path)
+        yield f"sqlite:///{path}"
+        return
+    admin = request.getfixturevalue("postgres_admin_url")
+    with postgres_database(admin, template=request.getfixturevalue("migrated_postgres")) as url:
+        yield url
 
 
 @pytest.fixture
