@@ -813,7 +813,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             log("authors: replaying the authors' labeled drives on reneg-unity")
             aparts = authors_parts(mode, log)
-            variants = tuple(v for v in mode.authors_variants if v in mode.variants or mode.authors_sweep)
+            variants = tuple(v for v in mode.authors_variants if v in mode.variants)  # this job's share
             run_experiment(
                 "authors",
                 aparts,

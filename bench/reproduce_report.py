@@ -150,6 +150,19 @@ def write_report(out: Path, doc: dict[str, Any]) -> None:
                 f"{exp.get('optimizer_steps')} optimizer steps.",
                 "",
             ]
+        restarted = [r for r in exp["runs"] if r.get("restarts")]
+        if restarted:
+            lines += [
+                "Collapses: the trainer started these runs over from fresh weights at half the lr "
+                "after their network collapsed to a constant output: "
+                + "; ".join(
+                    f"{VARIANTS[r['variant']].label} lr {r['lr']:g} seed {r['seed']} at step "
+                    + ", ".join(f"{x['step']:.0f}" for x in r["restarts"])
+                    for r in restarted
+                )
+                + ".",
+                "",
+            ]
         places = list(dict.fromkeys(w for r in exp["runs"] for w in r.get("test", {})))
         wheres = [w for w in (TEST_PRESET, "reneg-unity") if w in places] + [w for w in places if "@" in w]
         by_where: dict[str, dict[str, dict[str, Any]]] = {}

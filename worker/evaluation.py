@@ -26,8 +26,10 @@ from worker.training import cache_dir
 log = logging.getLogger(__name__)
 
 
-class _CheckedPolicy:
-    """The policy, checking the job's cancel flag every step (a trial can be minutes)."""
+class CheckedPolicy:
+    """The policy, checking the job's cancel flag every step (a trial can be minutes). It
+    steers batches too, so ``evaluate`` drives all trials side by side with one forward pass
+    per step (without it, one trial at a time: 3x slower on 2 cores)."""
 
     def __init__(self, policy: Any, claim: Claim) -> None:
         self.policy, self.claim = policy, claim
@@ -35,6 +37,10 @@ class _CheckedPolicy:
     def __call__(self, obs: np.ndarray) -> float:
         self.claim.check()
         return float(self.policy(obs))
+
+    def steer_batch(self, obs: np.ndarray) -> np.ndarray:
+        self.claim.check()
+        return np.asarray(self.policy.steer_batch(obs))
 
 
 def run_evaluate(claim: Claim) -> dict[str, Any]:
@@ -68,7 +74,7 @@ def run_evaluate(claim: Claim) -> dict[str, Any]:
             )
 
         result = evaluate(
-            _CheckedPolicy(policy, claim),
+            CheckedPolicy(policy, claim),
             env_factory(cfg["simulator"], cfg["track"], cfg.get("track_seed")),
             trials=cfg["trials"],
             seed=cfg.get("seed", 0),
