@@ -185,11 +185,12 @@ class TrainConfig:
         return cls(**doc)
 
 
-COLLAPSE_STD = 1e-4
+COLLAPSE_STD = 1e-5
 """A network whose outputs on the validation frames spread less than this (in its output's
 units) while its targets spread 100x more has collapsed to a constant output: at a high lr its
 ELU trunk can saturate, after which no gradient reaches it and training never recovers
-(seen at lr 3e-3 in bench/reproduce.py, 2 of 30 runs; smoothness 0 on the road)."""
+(seen at lr 3e-3 in bench/reproduce.py, 2 of 30 runs; smoothness 0 on the road). A freshly
+initialized PilotNet spreads ~1e-3 on simulator frames, a trained one ~0.1."""
 COLLAPSE_LR_FACTOR = 0.5
 
 JOB_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(TrainConfig) if "doc" in f.metadata)
