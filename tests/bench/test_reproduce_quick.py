@@ -19,9 +19,10 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_reproduce_quick(tmp_path: Path) -> None:
     out = tmp_path / "quick"
     proc = subprocess.run(
-        # an imperfect labeler preset, so the flag's path runs too (the default is the same code)
+        # an imperfect labeler preset, so the flag's path runs too (the default is the same code),
+        # and the lr swept on the authors' labels
         [sys.executable, str(ROOT / "bench" / "reproduce.py"), "--quick", "--out", str(out)]
-        + ["--labeler", "people-like"],
+        + ["--labeler", "people-like", "--authors-sweep"],
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -54,3 +55,5 @@ def test_reproduce_quick(tmp_path: Path) -> None:
         assert "reneg-authors" in authors["skipped"]
     else:
         assert {r["variant"] for r in authors["runs"]} == set(authors["selected_lr"])
+        swept = {(r["variant"], r["lr"]) for r in authors["runs"] if "tune" in r}
+        assert swept == {(v, lr) for v in authors["selected_lr"] for lr in mode["lrs"]}
