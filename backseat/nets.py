@@ -26,7 +26,9 @@ from torch.nn import functional as F
 
 
 def _normalize(x: torch.Tensor) -> torch.Tensor:
-    return (x.float() - 128.0) / 128.0
+    """uint8 [0, 255] -> float [-1, 1) in one new tensor (in place after the copy: this runs on
+    every frame of training and evaluation; exact, since 128 is a power of two)."""
+    return x.to(torch.float32, copy=True).sub_(128.0).div_(128.0)
 
 
 class _Head(nn.Module):

@@ -627,8 +627,11 @@ def run_jobs(
             cmd += ["--variants", ",".join(g), "--out", str(d), "--threads", "1", "--resume"]
             cmd += ["--device", args.device, "--jobs", "1", "--labeler", args.labeler]
             cmd += [f"--{k}={v}" for k in ("seeds", "conditions") if (v := getattr(args, k))]
-            if args.max_steps is not None:
-                cmd += ["--max-steps", str(args.max_steps)]
+            cmd += [
+                f"--{k.replace('_', '-')}={v}"
+                for k in ("max_steps", "cap")
+                if (v := getattr(args, k)) is not None
+            ]
             if args.lr_from is not None:
                 cmd += ["--lr-from", str(args.lr_from.resolve())]
             if args.authors_sweep:
@@ -690,6 +693,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-references", action="store_true", help="skip the scripted reference policies")
     ap.add_argument("--max-steps", type=int, default=None, help="override the optimizer steps (0: 5 epochs)")
     ap.add_argument(
+        "--cap",
+        type=float,
+        default=None,
+        help="override the episode cap (s) on every test track (procedural, reneg-unity, conditions); "
+        "tuning keeps the mode's",
+    )
+    ap.add_argument(
         "--lr-from",
         type=Path,
         default=None,
@@ -715,6 +725,11 @@ def main(argv: list[str] | None = None) -> int:
         )
     if args.max_steps is not None:
         mode = replace(mode, max_steps=args.max_steps or None)
+    if args.cap is not None:
+        tune_cap = mode.tune_cap_s or mode.cap_s
+        mode = replace(
+            mode, tune_cap_s=tune_cap, cap_s=args.cap, unity_cap_s=args.cap, condition_cap_s=args.cap
+        )
     if args.authors_sweep:
         mode = replace(mode, authors_sweep=True)
     lr_source: dict[str, float] | None = None
