@@ -51,7 +51,8 @@ def default_data_dir() -> Path:
 
 def unity_yaw(drive: AuthorsDrive) -> np.ndarray:
     """The simulator's yaw (radians, CCW from +x in the (x, z) plane) of each logged frame."""
-    return math.pi / 2 - drive.yaw
+    yaw: np.ndarray = math.pi / 2 - drive.yaw
+    return yaw
 
 
 def to_sim_drive(drive: AuthorsDrive, name: str | None = None) -> Drive:
