@@ -101,7 +101,9 @@ def bar_chart(
     ticks = nice_ticks(max(finite) * 1.05 if finite else 1.0)
     ymax = ticks[-1]
     img = np.full((height, width, 3), 255, np.uint8)
-    left, right, top, bottom = 80, 30, 60, 110
+    # reference lines are named in the right margin, where no bar's value label can cover them
+    label_w = max((cv2.getTextSize(name, FONT, 0.4, 1)[0][0] for _, name in hlines), default=0)
+    left, right, top, bottom = 80, 30 + label_w, 60, 110
     pw, ph = width - left - right, height - top - bottom
 
     def ypx(v: float) -> int:
@@ -149,7 +151,7 @@ def bar_chart(
         y = ypx(hv)
         for x in range(left, left + pw, 14):
             cv2.line(img, (x, y), (min(x + 7, left + pw), y), (90, 90, 90), 1)
-        _text(img, name, (left + pw - 4, y - 9), 0.4, (90, 90, 90), anchor="right")
+        _text(img, name, (left + pw + 6, y), 0.4, (90, 90, 90))
     legend = "bar: mean over training seeds; whisker: min-max over seeds; dots: each seed"
     _text(img, legend, (width // 2, height - 14), 0.4, (90, 90, 90), anchor="center")
     out = Path(path)
