@@ -636,7 +636,7 @@ def run_jobs(
                 cmd += ["--lr-from", str(args.lr_from.resolve())]
             if args.authors_sweep:
                 cmd.append("--authors-sweep")
-            if k != len(groups) - 1:
+            if k != len(groups) - 1 or args.no_references:  # references run once, in the last job
                 cmd.append("--no-references")
             log(f"{phase}: job {k} runs {', '.join(g)} -> {d}/log.txt")
             with open(d / "log.txt", "w") as fh:
