@@ -617,7 +617,8 @@ def run_jobs(
     groups = [list(mode.variants[k :: args.jobs]) for k in range(args.jobs)]
     groups = [g for g in groups if g]
     dirs = [out / f"job-{k}" for k in range(len(groups))]
-    for phase in [p for p in ("synthetic", "authors") if p in args.parts.split(",")]:
+    phases = [p for p in ("synthetic", "authors") if p in args.parts.split(",")]
+    for phase in phases:
         procs = []
         for k, (g, d) in enumerate(zip(groups, dirs, strict=True)):
             d.mkdir(parents=True, exist_ok=True)
@@ -652,7 +653,7 @@ def run_jobs(
             state.save()
             log(f"{phase}: a job failed; see {out}/job-*/log.txt")
             return 1
-        if phase != "authors":
+        if phase != phases[-1]:
             state.doc["complete"] = False
         state.save()
     log(f"done in {(time.perf_counter() - state.t0) / 60:.1f} min: {out / 'report.md'}")
