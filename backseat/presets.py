@@ -29,13 +29,17 @@ class TrainingPreset:
     """Evaluation fields (``trials``, ``max_seconds``)."""
 
 
+FULL_JOB_DURATION = "about 1 min of training and 3 min of evaluation"
+"""A full-sized preset on the Demo: bench/demo_quality.py measured 56 s of training and 219 s
+from queueing to the leaderboard on 2 quiet cores (8 trials, each lasting the 300 s limit)."""
+
 PRESETS: dict[str, TrainingPreset] = {
     "backseat": TrainingPreset(
         "Backseat (corrected target)",
         "Regress toward the steering the annotators asked for (θ + c): the benchmark's best "
         "method. Trains until the validation loss stops improving, keeps the best weights; "
         "8 trials on the paper-like track.",
-        "about 1 min of training and 1-2 min of evaluation",
+        FULL_JOB_DURATION,
         train={"loss": "corrected", "alpha": 1.0, "threshold": False},
         evaluate={"trials": 8},
     ),
@@ -43,14 +47,14 @@ PRESETS: dict[str, TrainingPreset] = {
         "ReNeg scalar (paper)",
         "The paper's loss f·D² with negative examples (α = 1), at the network's learning rate; "
         "early stopping as above; 8 trials.",
-        "about 1 min of training and 1-2 min of evaluation",
+        FULL_JOB_DURATION,
         train={"loss": "scalar", "alpha": 1.0, "threshold": False},
         evaluate={"trials": 8},
     ),
     "bc": TrainingPreset(
         "Behavioral cloning",
         "The baseline: MSE on the frames with positive feedback only (threshold f, α = 0); 8 trials.",
-        "about 1 min of training and 1-2 min of evaluation",
+        FULL_JOB_DURATION,
         train=dict(BEHAVIORAL_CLONING),
         evaluate={"trials": 8},
     ),
