@@ -627,12 +627,8 @@ def run_jobs(
             cmd = [sys.executable, str(Path(__file__).resolve()), f"--{mode.name}", "--parts", phase]
             cmd += ["--variants", ",".join(g), "--out", str(d), "--threads", "1", "--resume"]
             cmd += ["--device", args.device, "--jobs", "1", "--labeler", args.labeler]
-            cmd += [f"--{k}={v}" for k in ("seeds", "conditions") if (v := getattr(args, k))]
-            cmd += [
-                f"--{k.replace('_', '-')}={v}"
-                for k in ("max_steps", "cap")
-                if (v := getattr(args, k)) is not None
-            ]
+            forwarded = ("seeds", "conditions", "max_steps", "cap")
+            cmd += [f"--{k.replace('_', '-')}={v}" for k in forwarded if (v := getattr(args, k)) is not None]
             if args.lr_from is not None:
                 cmd += ["--lr-from", str(args.lr_from.resolve())]
             if args.authors_sweep:
