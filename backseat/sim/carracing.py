@@ -17,7 +17,6 @@ when an adapter is made.
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import asdict
 from typing import Any
 
@@ -26,7 +25,7 @@ import numpy as np
 from gymnasium import spaces
 
 from backseat.sim.camera import Camera, CameraParams, RoadMap
-from backseat.sim.env import NO_PROGRESS_M, NO_PROGRESS_S, TIME_LIMIT_S
+from backseat.sim.env import TIME_LIMIT_S, ProgressWindow
 from backseat.sim.track import Track
 
 OFF_ROAD_REWARD = -100.0
@@ -129,7 +128,7 @@ class CarRacingFourWheel(gym.Env):
         self._s = 0.0
         self._hint = 0
         self._reason: str | None = None
-        self._progress_log: deque[tuple[float, float]] = deque()
+        self._progress = ProgressWindow()
 
     # ---- state ------------------------------------------------------------------------------
     @property
@@ -204,7 +203,7 @@ class CarRacingFourWheel(gym.Env):
         self._hint = int(self.track.project(centre[:1]).index[0])
         self._s, lateral, heading_error = self._project()
         self._reason = None
-        self._progress_log = deque([(0.0, 0.0)])
+        self._progress = ProgressWindow()
         return self._observe(native), self._info(lateral, heading_error, extra)
 
     def step(self, action):
@@ -221,16 +220,14 @@ class CarRacingFourWheel(gym.Env):
         s_prev = self._s
         self._s, lateral, heading_error = self._project()
         self._distance += self.track.ds(s_prev, self._s)
-        self._progress_log.append((self._t, self._distance))
-        while self._progress_log and self._progress_log[0][0] < self._t - NO_PROGRESS_S - 1e-9:
-            self._progress_log.popleft()
+        stalled = self._progress.stalled(self._t, self._distance)
 
         x, y, _, _ = self.pose()
         playfield = float(self._cr_module.PLAYFIELD)
         terminated = truncated = False
         if self.wheels_off() == 4 or abs(x) > playfield or abs(y) > playfield:
             terminated, self._reason = True, "off_road"
-        elif self._t >= NO_PROGRESS_S - 1e-9 and self._distance - self._progress_log[0][1] < NO_PROGRESS_M:
+        elif stalled:
             terminated, self._reason = True, "no_progress"
         elif self._t >= self.time_limit_s - 1e-9:
             truncated, self._reason = True, "time_limit"
@@ -264,7 +261,7 @@ class CarRacingFourWheel(gym.Env):
         cr.world.Step(0.0, 6 * 30, 2 * 30)  # a zero-length step: only finds the tile contacts
         self._s, _, _ = self._project()
         self._reason = None
-        self._progress_log = deque([(self._t, self._distance)])
+        self._progress = ProgressWindow(self._t, self._distance)
         if self.observation == "front":
             self._observe(None)
         else:

@@ -34,6 +34,24 @@ EVAL_SEEDS = (1_000_000, 2_000_000)
 """Track seeds drawn for ``split="eval"``: disjoint from training tracks."""
 
 
+class ProgressWindow:
+    """The no-progress rule: stalled when the car has advanced less than ``NO_PROGRESS_M``
+    along the track in the last ``NO_PROGRESS_S``. The window starts at reset and again at
+    each intervention, so a car just put back on the road has ``NO_PROGRESS_S`` to get going."""
+
+    def __init__(self, t: float = 0.0, distance: float = 0.0) -> None:
+        self._start = t
+        self._log: deque[tuple[float, float]] = deque([(t, distance)])
+
+    def stalled(self, t: float, distance: float) -> bool:
+        """Log this step's ``(t, distance)``; whether the episode has stalled."""
+        log = self._log
+        log.append((t, distance))
+        while log and log[0][0] < t - NO_PROGRESS_S - 1e-9:
+            log.popleft()
+        return t - self._start >= NO_PROGRESS_S - 1e-9 and distance - log[0][1] < NO_PROGRESS_M
+
+
 @dataclass(frozen=True)
 class Disturbances:
     """Seeded stochastic disturbances; all randomness comes from the env's ``np_random``."""
@@ -261,7 +279,7 @@ class LaneFollowEnv(gym.Env):
         self._distance = 0.0
         self._hint = int(self.track.project(np.array([[x, y]])).index[0])
         self._hint, self._s, self._lateral, self._wheels_off = self._project_car()
-        self._progress_log: deque[tuple[float, float]] = deque([(0.0, 0.0)])
+        self._progress = ProgressWindow()
         self._reason: str | None = None
         return self._observe(), self._info()
 
@@ -291,12 +309,10 @@ class LaneFollowEnv(gym.Env):
         reward = progress - 0.1 * abs(self._lateral) * dt
 
         terminated = truncated = False
-        self._progress_log.append((self._t, self._distance))
-        while self._progress_log and self._progress_log[0][0] < self._t - NO_PROGRESS_S - 1e-9:
-            self._progress_log.popleft()
+        stalled = self._progress.stalled(self._t, self._distance)
         if self._wheels_off == 4:
             terminated, self._reason = True, "off_road"
-        elif self._t >= NO_PROGRESS_S - 1e-9 and self._distance - self._progress_log[0][1] < NO_PROGRESS_M:
+        elif stalled:
             terminated, self._reason = True, "no_progress"
         elif self._t >= self.time_limit_s - 1e-9:
             truncated, self._reason = True, "time_limit"
@@ -331,7 +347,7 @@ class LaneFollowEnv(gym.Env):
         self._gust = 0.0
         self._hint, self._s, self._lateral, self._wheels_off = self._project_car()
         self._reason = None
-        self._progress_log = deque([(self._t, self._distance)])
+        self._progress = ProgressWindow(self._t, self._distance)
         self._observe()
 
     def render_pose(self, x: float, y: float, yaw: float) -> np.ndarray:

@@ -12,7 +12,7 @@ from gymnasium.utils.env_checker import check_env
 import backseat.sim  # noqa: F401  (registers the envs)
 from backseat.sim.carracing import box2d_available
 from backseat.sim.dynamics import CarState, VehicleParams, wheel_positions
-from backseat.sim.env import EVAL_SEEDS, TRAIN_SEEDS, Disturbances, LaneFollowEnv
+from backseat.sim.env import EVAL_SEEDS, NO_PROGRESS_S, TRAIN_SEEDS, Disturbances, LaneFollowEnv
 
 BACKSEAT_IDS = sorted(i for i in gym.registry if i.startswith("backseat/"))
 
@@ -133,6 +133,28 @@ def test_no_progress_is_a_failure():
     while not (te or tr):
         _, _, te, tr, info = env.step(np.zeros(1, np.float32))
     assert te and info["reason"] == "no_progress" and info["t"] == pytest.approx(5.0, abs=0.06)
+
+
+def test_a_car_put_back_on_the_road_gets_the_whole_no_progress_window_again():
+    """A safety driver's take-over restarts the no-progress clock: a car that drives on is not
+    failed on the next step, and a stuck one fails NO_PROGRESS_S after the take-over."""
+    env = LaneFollowEnv(track_seed=0, disturbances=None, time_limit_s=60.0)
+    env.reset(seed=0)
+    for _ in range(120):  # 6 s, past the first no-progress window
+        _, _, te, _, info = env.step(np.zeros(1, np.float32))
+        if te:
+            env.intervene()
+    env.intervene()
+    for _ in range(20):  # a second of driving on after the take-over: no failure
+        _, _, te, _, info = env.step(np.zeros(1, np.float32))
+        assert not te, info["reason"]
+    t_stop = info["t"]
+    env.intervene()
+    env.nominal_speed = 0.2  # now stuck: it fails NO_PROGRESS_S after this take-over
+    while not te:
+        _, _, te, _, info = env.step(np.zeros(1, np.float32))
+    assert info["reason"] == "no_progress"
+    assert info["t"] - t_stop == pytest.approx(NO_PROGRESS_S, abs=0.06)
 
 
 def test_steering_rate_is_limited_and_positive_theta_turns_right():

@@ -49,7 +49,9 @@ def test_summary_and_metrics():
 def test_interventions_mode_drives_on_and_counts(tmp_path):
     res = evaluate(lambda obs: 0.0, trials=1, seed=0, time_limit_s=15, interventions=True, video_dir=tmp_path)
     t = res.trials[0]
-    assert t.interventions >= 2 and t.steps == 300
+    # each take-over follows real driving off the road: at 10 m/s, leaving it from the centre
+    # line takes more than a second (a take-over once counted as a failure on every later step)
+    assert 2 <= t.interventions <= 10 and t.steps == 300
     assert t.time_lasted_s < 15 and t.interventions_per_km > 0
     cap = cv2.VideoCapture(str(tmp_path / "trial-00.webm"))
     n = 0
