@@ -159,9 +159,9 @@ class Camera:
         p = self.params
         c, s = math.cos(yaw), math.sin(yaw)
         cp, sp = math.cos(self.pitch), math.sin(self.pitch)
-        fwd = np.array([c, s, 0.0])
-        up = np.array([0.0, 0.0, 1.0])
-        rot = np.stack([np.array([s, -c, 0.0]), -cp * up - sp * fwd, cp * fwd - sp * up])
+        # rows: the camera's right, down and forward axes in world coordinates (forward is the
+        # car's heading tilted down by the pitch); built from floats, as this runs every frame
+        rot = np.array([[s, -c, 0.0], [-sp * c, -sp * s, -cp], [cp * c, cp * s, -sp]])
         centre = np.array([x + p.forward_m * c, y + p.forward_m * s, p.height_m])
         ground_to_cam = np.column_stack([rot[:, 0], rot[:, 1], -rot @ centre])
         return self._k @ ground_to_cam @ self.roadmap.world_from_px

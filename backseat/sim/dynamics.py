@@ -103,9 +103,11 @@ def step_bicycle(state: CarState, params: VehicleParams, dt: float, lateral_velo
 def wheel_positions(state: CarState, params: VehicleParams) -> np.ndarray:
     """(4, 2) world positions of the wheels: rear-left, rear-right, front-left, front-right."""
     c, s = math.cos(state.yaw), math.sin(state.yaw)
-    half = params.track_width_m / 2
-    fwd = np.array([0.0, 0.0, params.wheelbase_m, params.wheelbase_m])
-    left = np.array([half, -half, half, -half])
-    xs = state.x + fwd * c - left * s
-    ys = state.y + fwd * s + left * c
-    return np.stack([xs, ys], axis=1)
+    half, wb, x, y = params.track_width_m / 2, params.wheelbase_m, state.x, state.y
+    # plain floats: this runs on every step, and 4x2 numpy arithmetic costs more in overhead
+    return np.array(
+        [
+            [x + fwd * c - left * s, y + fwd * s + left * c]
+            for fwd, left in ((0.0, half), (0.0, -half), (wb, half), (wb, -half))
+        ]
+    )

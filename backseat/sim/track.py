@@ -92,6 +92,9 @@ class Track:
         if np.any(self.seg_len <= 1e-9):
             raise ValueError(f"track {self.name!r}: repeated centreline vertex")
         self.seg_len2 = self.seg_len**2
+        # contiguous columns: project() runs on every step, and slices of these are views
+        self._cx, self._cy = self.centre[:, 0].copy(), self.centre[:, 1].copy()
+        self._dx, self._dy = self.seg[:, 0].copy(), self.seg[:, 1].copy()
         self.s = np.concatenate([[0.0], np.cumsum(self.seg_len)[:-1]])
         self.length = float(self.seg_len.sum())
         self.tangent = self.seg / self.seg_len[:, None]
@@ -146,20 +149,23 @@ class Track:
         xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
         n = len(self.centre)
         if hint is None or 2 * window + 1 >= n:
-            idx = np.arange(n)
+            lo, hi = 0, n
         else:
-            idx = (hint + np.arange(-window, window + 1)) % n
-        a = self.centre[idx]
-        d = self.seg[idx]
-        q = xy[:, None, :] - a[None, :, :]
-        u = np.clip((q[..., 0] * d[:, 0] + q[..., 1] * d[:, 1]) / self.seg_len2[idx], 0.0, 1.0)
-        rx = q[..., 0] - u * d[:, 0]
-        ry = q[..., 1] - u * d[:, 1]
+            lo, hi = hint - window, hint + window + 1
+        # a window that does not wrap round is a slice (views, no copies)
+        win: slice | np.ndarray = slice(lo, hi) if lo >= 0 and hi <= n else np.arange(lo, hi) % n
+        cx, cy, dx, dy, len2 = self._cx[win], self._cy[win], self._dx[win], self._dy[win], self.seg_len2[win]
+        qx = xy[:, 0:1] - cx
+        qy = xy[:, 1:2] - cy
+        u = (qx * dx + qy * dy) / len2
+        np.minimum(np.maximum(u, 0.0, out=u), 1.0, out=u)
+        rx = qx - u * dx
+        ry = qy - u * dy
         d2 = rx * rx + ry * ry
         k = np.argmin(d2, axis=1)
         rows = np.arange(len(xy))
-        seg_i = idx[k]
-        cross = d[k, 0] * q[rows, k, 1] - d[k, 1] * q[rows, k, 0]
+        seg_i = lo + k if isinstance(win, slice) else win[k]
+        cross = dx[k] * qy[rows, k] - dy[k] * qx[rows, k]
         lateral = -np.sign(cross) * np.sqrt(d2[rows, k])
         s = (self.s[seg_i] + u[rows, k] * self.seg_len[seg_i]) % self.length
         return Projection(index=seg_i, s=s, lateral=lateral)
