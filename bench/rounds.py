@@ -3,6 +3,8 @@ demonstrations and against DAgger with the privileged expert's steering.
 
     .venv/bin/python bench/rounds.py --quick        # seconds of driving, 2 steps: a smoke run
     .venv/bin/python bench/rounds.py --standard     # the committed experiment (2 CPU cores)
+    .venv/bin/python bench/rounds.py --weak-start --out bench/results/rounds-weak-start
+                                                    # 2 min of demonstrations, 3 rounds of 1 min
 
 Protocol (fixed before any run; the sizes are the mode's, written into the report):
 
@@ -149,6 +151,17 @@ MODES = {
         demo_segment_s=50.0,
         rounds=3,
         rollout_minutes=1.5,
+        rollout_segment_s=30.0,
+    ),
+    # Fixed 2026-12-20 after --standard showed its model 0 never left the road in a rollout (so
+    # its rounds had no recoveries to label) and before any run of this mode: a smaller start
+    # whose models should fail in their rollouts, ending at the target's 5 minutes.
+    "weak-start": Mode(
+        "weak-start",
+        demo_minutes=2.0,
+        demo_segment_s=20.0,
+        rounds=3,
+        rollout_minutes=1.0,
         rollout_segment_s=30.0,
     ),
 }
