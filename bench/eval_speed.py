@@ -4,9 +4,11 @@ give the same results for the same seeds. Target: >= 1,000 steps/s on 2 CPU core
 
     .venv/bin/python bench/eval_speed.py [--trials 8] [--seconds 30] [--threads 2]
 
-Tracks are built once before the timed runs (a warm-up evaluation), so both loops time driving
-only. Trials run with interventions (the car is put back after each failure), so every trial drives
-its whole length whatever the untrained network does. Writes bench/results/eval_speed.json.
+Each run also splits a step's time into the network's batched forward pass and the rest (the
+simulator and the loop). Tracks are built once before the timed runs (a warm-up evaluation),
+so both loops time driving only. Trials run with interventions (the car is put back after each
+failure), so every trial drives its whole length whatever the untrained network does.
+Writes bench/results/eval_speed.json.
 """
 
 from __future__ import annotations
@@ -22,6 +24,21 @@ if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench.machine import machine  # noqa: E402
+
+
+class TimedPolicy:
+    """The policy's batched forward passes, timed: the rest of a step is the simulator and the
+    loop around it."""
+
+    def __init__(self, policy) -> None:
+        self.policy, self.seconds, self.frames = policy, 0.0, 0
+
+    def steer_batch(self, obs):
+        t0 = time.perf_counter()
+        out = self.policy.steer_batch(obs)
+        self.seconds += time.perf_counter() - t0
+        self.frames += len(obs)
+        return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -56,8 +73,9 @@ def main(argv: list[str] | None = None) -> int:
     evaluate(policy, parallel=args.trials, **common)  # builds (and caches) every trial's track
     runs = {}
     for name, parallel in (("one_at_a_time", 1), ("side_by_side", args.trials)):
+        timed = TimedPolicy(policy)
         t0 = time.perf_counter()
-        res = evaluate(policy, parallel=parallel, **common)
+        res = evaluate(timed, parallel=parallel, **common)
         wall = time.perf_counter() - t0
         steps = sum(t.steps for t in res.trials)
         runs[name] = {
@@ -65,11 +83,19 @@ def main(argv: list[str] | None = None) -> int:
             "steps": steps,
             "wall_s": round(wall, 2),
             "steps_per_s": round(steps / wall, 1),
+            "network_ms_per_step": round(timed.seconds / steps * 1e3, 3),
+            "rest_ms_per_step": round((wall - timed.seconds) / steps * 1e3, 3),
         }
         runs[name]["trials"] = [
             (t.time_lasted_s, t.distance_m, t.interventions, t.mean_abs_lateral_m) for t in res.trials
         ]
-        print(f"{name:>14}: {steps} steps in {wall:.1f} s = {steps / wall:.0f} steps/s", flush=True)
+        r = runs[name]
+        print(
+            f"{name:>14}: {steps} steps in {wall:.1f} s = {steps / wall:.0f} steps/s "
+            f"(network {r['network_ms_per_step']:.2f} ms a step, "
+            f"simulator and loop {r['rest_ms_per_step']:.2f} ms)",
+            flush=True,
+        )
     a, b = runs["one_at_a_time"].pop("trials"), runs["side_by_side"].pop("trials")
     identical = a == b
     max_diff = max(abs(x - y) for ra, rb in zip(a, b, strict=True) for x, y in zip(ra, rb, strict=True))
