@@ -98,11 +98,11 @@ ARMS = {
     "feedback": ("Rounds + synthetic backseat driver (corrected)", "corrected"),
     "bc": ("BC on more demonstrations", "bc"),
     "dagger": ("DAgger, expert labels (corrected)", "corrected"),
-    "demos": ("Corrected on more demonstrations (post hoc)", "corrected"),
+    "demos": ("Corrected on more demonstrations", "corrected"),
 }
-"""arm -> (label, bench/reproduce.py variant that trains it). ``demos`` is a control added after
-the first (seed 0) run: the corrected loss on BC's data (more demonstrations instead of
-rollouts), to tell on-policy data apart from more data under the same loss."""
+"""arm -> (label, bench/reproduce.py variant that trains it). ``demos`` (the corrected loss on
+BC's data: more demonstrations instead of rollouts) tells on-policy data apart from more data
+under the same loss; it was added to ``--standard`` after its first (seed 0) run."""
 OFFLINE_BEST = {"time_s": 119.3, "minutes": 10.0}
 """The best offline result the target refers to (bench/reproduce.py --standard: the
 corrected target, 16 held-out tracks, 120 s cap)."""
@@ -553,9 +553,14 @@ def write_report(out: Path, doc: dict[str, Any]) -> None:
         "behavioral cloning (threshold + α 0); **dagger**: the rollouts labeled with the privileged "
         "expert's steering (`optimal_theta`), corrected loss, i.e. regression toward the expert "
         "(the upper bound a perfect critic gives). DAgger's round 0 is the feedback arm's model 0.",
-        "- Added after the first (seed 0) run, as a control: **demos**: the corrected loss on the bc "
-        "arm's data (more demonstrations instead of rollouts), so feedback vs demos isolates "
-        "on-policy data from more data under the same loss; its round 0 is model 0.",
+        "- **demos**: the corrected loss on the bc arm's data (more demonstrations instead of "
+        "rollouts), so feedback vs demos isolates on-policy data from more data under the same "
+        "loss; its round 0 is model 0. "
+        + (
+            "Added after the first (seed 0) run, as a control."
+            if mode["name"] == "standard"
+            else "Fixed with the others, before the run."
+        ),
         f"- Training: core `Trainer`, PilotNet, lr {NET_DEFAULTS['pilotnet'].lr:g} (the network's "
         f"default, no sweep), batch {mode['batch_size']}, at most {mode['epochs']} epochs / "
         f"{mode['max_steps']} steps, patience {mode['patience']}, best weights kept; one training "
