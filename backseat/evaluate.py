@@ -183,7 +183,7 @@ class _Trial:
             raise ValueError(f"trial {self.k}: the policy returned {raw!r}")
         self.outs.append(raw)
         self.obs, _, terminated, truncated, info = self.env.step(
-            np.array([np.clip(raw, -1.0, 1.0)], np.float32)
+            np.array([min(max(raw, -1.0), 1.0)], np.float32)
         )
         self.info = info
         self.t = float(info.get("t", self.t + 1.0 / self.fps))

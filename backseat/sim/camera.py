@@ -163,7 +163,8 @@ class Camera:
         # car's heading tilted down by the pitch); built from floats, as this runs every frame
         rot = np.array([[s, -c, 0.0], [-sp * c, -sp * s, -cp], [cp * c, cp * s, -sp]])
         centre = np.array([x + p.forward_m * c, y + p.forward_m * s, p.height_m])
-        ground_to_cam = np.column_stack([rot[:, 0], rot[:, 1], -rot @ centre])
+        ground_to_cam = rot.copy()  # [r1 r2 t]: the ground plane to camera coordinates
+        ground_to_cam[:, 2] = -rot @ centre
         return self._k @ ground_to_cam @ self.roadmap.world_from_px
 
     def render(self, x: float, y: float, yaw: float) -> np.ndarray:

@@ -285,7 +285,7 @@ class LaneFollowEnv(gym.Env):
 
     def step(self, action):
         assert self.track is not None, "call reset() first"
-        a = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0], -1.0, 1.0))
+        a = min(max(float(np.asarray(action, dtype=np.float64).reshape(-1)[0]), -1.0), 1.0)
         d, dt, rng = self.disturbances, self.dt, self.np_random
         cmd = a + d.steer_bias + (d.steer_noise * float(rng.standard_normal()) if d.steer_noise > 0 else 0.0)
         if self._delayed:
