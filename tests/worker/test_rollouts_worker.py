@@ -25,7 +25,7 @@ def test_an_evaluated_trial_becomes_a_drive_of_the_project(api, settings, start_
             and items[0]["status"] == "succeeded"
             and items[0]
         ),
-        timeout=120,
+        timeout=300,  # a deadline, not a speed check: it took 15 s alone and >120 s once under load
     )
     pid = api.get(f"/api/models/{model_id}").json()["project_id"]
     before = {d["id"] for d in api.get(f"/api/projects/{pid}/drives").json()["items"]}
