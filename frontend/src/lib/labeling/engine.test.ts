@@ -101,4 +101,29 @@ describe("LabelingEngine while frames are missing", () => {
     const shown = new Set(drawn);
     expect(samples.every((s) => shown.has(s.frame))).toBe(true);
   });
+
+  it("starts on the frame it was played from, also when that frame was decoded but not drawn yet", async () => {
+    const { drawn, samples, engine } = setup();
+    let now = 1000;
+    engine.tick(now);
+    await settle(20); // chunk 0 decoded; no animation frame has drawn frame 0 yet
+    engine.play();
+    // The first animation frame after play comes late (a loaded machine): the clock alone
+    // would be 4 frames on, past frames nobody saw.
+    now += 200;
+    engine.tick(now);
+    for (let i = 0; i < 60; i++) {
+      now += 1000 / 60;
+      engine.tick(now);
+      await settle(1);
+    }
+    engine.pause();
+    engine.tick(now);
+    expect(drawn[0]).toBe(0);
+    const got = samples.map((s) => s.frame);
+    expect(got).toEqual(Array.from({ length: got.length }, (_, i) => i));
+    expect(got.length).toBeGreaterThanOrEqual(20); // 1 s at 1x from frame 0
+    const shown = new Set(drawn);
+    expect(samples.every((s) => shown.has(s.frame))).toBe(true);
+  });
 });

@@ -6,8 +6,9 @@
 // The picture never runs behind the clock: when the frame due is not decoded
 // (chunks slow or failing), playback waits on the frame on screen ("buffering":
 // the clock stops, the counter and cursor stay, nothing is recorded) and goes on
-// by itself once the next frames are decoded. Only the frame drawn on the
-// canvas is ever polled for a correction.
+// by itself once the next frames are decoded. Play pressed on a frame not drawn
+// yet waits for it the same way, so playback always starts on the frame it was
+// started from. Only the frame drawn on the canvas is ever polled for a correction.
 
 import { PlaybackClock, stepSpeed } from "./clock";
 import type { FrameCache } from "./frames";
@@ -156,11 +157,19 @@ export class LabelingEngine {
     const r = this.activeRange();
     // At (or past) the end of the range, play it again from its start.
     if (this.view.frame >= r.end || this.view.frame < r.start) this.seek(r.start);
+    if (this.o.frames && this.onScreen !== this.view.frame) {
+      // The frame to start from is not on the canvas yet (the page just opened, or a seek):
+      // wait for it as in a stall, so playback starts on it. Starting the clock now would
+      // let a late first animation frame skip it, and the frames after it, unseen.
+      this.clock.seek(this.view.frame);
+      this.stalledSince = now;
+      this.resumeFrame = -1;
+      return;
+    }
     this.clock.stopAt = r.end;
     this.clock.play(now);
     // The segment starts with the frame on screen when play is pressed, even if the
     // clock is past it by the first animation frame (rule 4 of sampler.ts).
-    // Only if that frame is on the canvas: after a seek it may still be decoding.
     this.resumeFrame = this.clock.playing && this.onScreen === this.view.frame ? this.view.frame : -1;
   }
 
