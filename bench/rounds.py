@@ -5,6 +5,8 @@ demonstrations and against DAgger with the privileged expert's steering.
     .venv/bin/python bench/rounds.py --standard     # the committed experiment (2 CPU cores)
     .venv/bin/python bench/rounds.py --weak-start --out bench/results/rounds-weak-start
                                                     # 2 min of demonstrations, 3 rounds of 1 min
+    .venv/bin/python bench/rounds.py --weak-start-labelers --out bench/results/rounds-labelers
+                                                    # the same, rollouts labeled three ways
 
 Protocol (fixed before any run; the sizes are the mode's, written into the report):
 
@@ -27,6 +29,10 @@ Protocol (fixed before any run; the sizes are the mode's, written into the repor
       (``optimal_theta`` at each frame's pose: the correction is ``(optimal - theta) * theta_max``,
       so the corrected target is the expert's steering: the upper bound a perfect critic gives).
       Round 0 is arm (a)'s model 0 (same data, same loss); only rollouts get expert labels.
+- ``--weak-start-labelers`` runs ``--weak-start``'s sizes with the feedback arm and two more
+  labelings of the same rollouts (``ROLLOUT_LABELS``): the driver without its reaction delay and
+  smoothing (``feedback-prompt``), and the calibrated driver's labels moved back by its delay
+  (``feedback-aligned``): is the driver's late answer why its rounds trail DAgger's?
 - Feedback f is computed as in ``bench/reproduce.py`` (5 degree tolerance, normalized by the
   largest correction over the arm's labeled drives, optimal drives f = 1; 2 fps, flip-augmented,
   85:15 block split). The corrected loss does not read f; BC keeps the frames with f > 0.
@@ -99,10 +105,28 @@ ARMS = {
     "bc": ("BC on more demonstrations", "bc"),
     "dagger": ("DAgger, expert labels (corrected)", "corrected"),
     "demos": ("Corrected on more demonstrations", "corrected"),
+    "feedback-prompt": ("Rounds + prompt backseat driver (corrected)", "corrected"),
+    "feedback-aligned": ("Rounds + synthetic driver, labels moved 0.8 s earlier", "corrected"),
 }
 """arm -> (label, bench/reproduce.py variant that trains it). ``demos`` (the corrected loss on
 BC's data: more demonstrations instead of rollouts) tells on-policy data apart from more data
-under the same loss; it was added to ``--standard`` after its first (seed 0) run."""
+under the same loss; it was added to ``--standard`` after its first (seed 0) run. The last two
+are the rollouts of arm (a) labeled another way (``ROLLOUT_LABELS``)."""
+ROLLOUT_LABELS = {
+    "feedback": "annotator",
+    "dagger": "expert",
+    "feedback-prompt": "prompt",
+    "feedback-aligned": "aligned",
+}
+"""The arms that roll their models out, and who labels the rollouts: ``annotator`` the
+calibrated synthetic backseat driver; ``expert`` the privileged expert's steering; ``prompt``
+the same driver without its reaction delay and smoothing (``PROMPT``); ``aligned`` the
+calibrated driver's labels, each moved back by its reaction delay to the frame it answers
+(``align_to_reaction``): what a product could do with people's labels."""
+PROMPT = replace(Annotator(), delay_s=0.0, smoothing_s=0.0)
+"""The calibrated synthetic backseat driver without its 0.8 s reaction delay and 0.3 s
+smoothing (gain and noise kept)."""
+DEFAULT_ARMS = ("feedback", "bc", "dagger", "demos")
 OFFLINE_BEST = {"time_s": 119.3, "minutes": 10.0}
 """The best offline result the target refers to (bench/reproduce.py --standard: the
 corrected target, 16 held-out tracks, 120 s cap)."""
@@ -129,6 +153,8 @@ class Mode:
     seed: int = 0
     trials: int = 8
     cap_s: float = 120.0
+    arms: tuple[str, ...] = DEFAULT_ARMS
+    """The arms this mode runs (keys of ``ARMS``); ``feedback`` always trains model 0."""
 
 
 MODES = {
@@ -163,6 +189,20 @@ MODES = {
         rounds=3,
         rollout_minutes=1.0,
         rollout_segment_s=30.0,
+    ),
+    # Fixed 2026-12-20 (evening) before any run of this mode, after --weak-start's synthetic-
+    # driver rounds fell short of DAgger's: is the driver's late, smoothed answer the reason?
+    # The same sizes and rollouts as --weak-start, labeled three ways: the calibrated driver
+    # (the same-run control), the driver without delay or smoothing, and the calibrated
+    # driver's labels moved 0.8 s earlier.
+    "weak-start-labelers": Mode(
+        "weak-start-labelers",
+        demo_minutes=2.0,
+        demo_segment_s=20.0,
+        rounds=3,
+        rollout_minutes=1.0,
+        rollout_segment_s=30.0,
+        arms=("feedback", "feedback-prompt", "feedback-aligned"),
     ),
 }
 
@@ -265,15 +305,32 @@ def expert_corrections(drive: Drive, env: LaneFollowEnv) -> np.ndarray:
     return ((opt - drive.theta) * drive.theta_max_deg).astype(np.float32)
 
 
+def align_to_reaction(drive: Drive, c: np.ndarray, delay_s: float) -> tuple[Drive, np.ndarray]:
+    """Moves each correction back by the labeler's reaction delay, to the frame it answers:
+    frame i gets the correction given ``delay_s`` later. The drive's last ``delay_s`` have no
+    answer in it, so they are dropped."""
+    n = int(np.searchsorted(drive.t, drive.t[-1] - delay_s + 1e-9))
+    answered = np.interp(drive.t[:n] + delay_s, drive.t, c).astype(np.float32)
+    head = Drive(
+        theta=drive.theta[:n],
+        t=drive.t[:n],
+        speed=drive.speed[:n],
+        pose=drive.pose[:n],
+        theta_max_deg=drive.theta_max_deg,
+        meta=drive.meta,
+    )
+    return head, answered
+
+
 def record_rollouts(
     policy: Any, mode: Mode, round_k: int, labels: str, log: Callable[[str], None]
 ) -> tuple[list[Raw], dict[str, Any]]:
-    """``mode.rollout_minutes`` of ``policy`` on new training tracks, labeled by the synthetic
-    backseat driver (``labels='annotator'``) or the privileged expert (``'expert'``)."""
+    """``mode.rollout_minutes`` of ``policy`` on new training tracks, labeled as
+    ``ROLLOUT_LABELS`` says for ``labels``."""
     total = mode.rollout_minutes * 60.0
     n_seg = max(1, int(round(total / mode.rollout_segment_s)))
     raw: list[Raw] = []
-    failures, frames = 0, 0
+    failures, frames, dropped = 0, 0, 0
     for s in range(n_seg):
         track_seed = ROLLOUT_TRACKS + 1000 * round_k + s
         seed = 10_000 * round_k + s
@@ -284,12 +341,21 @@ def record_rollouts(
             frames += len(d)
             if labels == "expert":
                 c = expert_corrections(d, env)
+            elif labels == "prompt":
+                c = replace(PROMPT, seed=seed * 100 + k).label(d, env.track, env.vehicle)
             else:
                 c = Annotator(seed=seed * 100 + k).label(d, env.track, env.vehicle)
+            if labels == "aligned":
+                n = len(d)
+                d, c = align_to_reaction(d, c, Annotator().delay_s)
+                dropped += n - len(d)
+                if len(d) < 2:
+                    continue
             raw.append(("rollout", d, c, functools.partial(_render, env)))
     minutes = frames / 20.0 / 60.0
     stats = {
         "minutes": round(minutes, 3),
+        "unanswered_minutes_dropped": round(dropped / 20.0 / 60.0, 3),
         "segments": n_seg,
         "interventions": failures,
         "interventions_per_min": round(failures / max(minutes, 1e-9), 2),
@@ -340,9 +406,11 @@ def train_model(
     device: str,
     log: Callable[[str], None],
     extra: dict[str, Any],
+    dropped_minutes: float = 0.0,
 ) -> Any:
     """Train (or, resumed, load) one model on ``raw``, test it, save the results; returns its
-    policy."""
+    policy. ``dropped_minutes``: driving that was labeled but is not in ``raw`` (the
+    unanswered ends of aligned rollouts), counted in the model's minutes."""
     variant = ARMS[arm][1]
     rmode = replace(
         REPRODUCE_MODES["standard"],
@@ -378,7 +446,7 @@ def train_model(
     state.doc["models"][name] = {
         "arm": arm,
         "round": round_k,
-        "minutes": round(minutes_of(raw), 3),
+        "minutes": round(minutes_of(raw) + dropped_minutes, 3),
         "data": describe_parts(parts),
         "train": rec,
         "test": ev,
@@ -405,40 +473,48 @@ def run(mode: Mode, state: State, device: str, log: Callable[[str], None]) -> No
     demos = record_demos(mode.demo_minutes, mode.demo_segment_s, DEMO_TRACKS, 0, log)
     state.doc["demo_record_s"] = round(time.perf_counter() - t0, 1)
     state.doc["annotator"] = Annotator().describe()
-    data: dict[str, list[Raw]] = {arm: list(demos) for arm in ARMS}
+    data: dict[str, list[Raw]] = {arm: list(demos) for arm in mode.arms}
+    dropped: dict[str, float] = {arm: 0.0 for arm in mode.arms}
+    rolling = [arm for arm in mode.arms if arm in ROLLOUT_LABELS]
     policies: dict[str, Any] = {}
     log(f"round 0: {minutes_of(demos):.2f} min of demonstrations")
     p0 = train_model(state, "feedback-r0", "feedback", 0, demos, mode, device, log, {})
-    policies["feedback"] = policies["dagger"] = p0
-    # DAgger's and the control's round 0 is the same model (same data, same loss)
-    for arm in ("dagger", "demos"):
-        if f"{arm}-r0" not in state.doc["models"]:
+    for arm in rolling:
+        policies[arm] = p0
+    # every corrected arm's round 0 is this model (same data, same loss)
+    for arm in mode.arms:
+        if arm not in ("feedback", "bc") and f"{arm}-r0" not in state.doc["models"]:
             state.doc["models"][f"{arm}-r0"] = {
                 **state.doc["models"]["feedback-r0"],
                 "arm": arm,
                 "same_as": "feedback-r0",
             }
             state.save()
-    train_model(state, "bc-r0", "bc", 0, demos, mode, device, log, {})
+    if "bc" in mode.arms:
+        train_model(state, "bc-r0", "bc", 0, demos, mode, device, log, {})
     for k in range(1, mode.rounds + 1):
         log(f"round {k}")
-        for arm, labels in (("feedback", "annotator"), ("dagger", "expert")):
-            new, stats = record_rollouts(policies[arm], mode, k, labels, log)
+        for arm in rolling:
+            new, stats = record_rollouts(policies[arm], mode, k, ROLLOUT_LABELS[arm], log)
             data[arm] += new
+            dropped[arm] += stats["unanswered_minutes_dropped"]
             policies[arm] = train_model(
-                state, f"{arm}-r{k}", arm, k, data[arm], mode, device, log, {"rollout": stats}
+                state, f"{arm}-r{k}", arm, k, data[arm], mode, device, log, {"rollout": stats}, dropped[arm]
             )
-        extra_demos = record_demos(
-            mode.rollout_minutes, mode.rollout_segment_s, EXTRA_DEMO_TRACKS + 1000 * k, 1000 * k, log
-        )
-        data["bc"] += extra_demos
-        train_model(state, f"bc-r{k}", "bc", k, data["bc"], mode, device, log, {})
-        train_model(state, f"demos-r{k}", "demos", k, data["bc"], mode, device, log, {})
+        demo_arms = [arm for arm in ("bc", "demos") if arm in mode.arms]
+        if demo_arms:
+            extra_demos = record_demos(
+                mode.rollout_minutes, mode.rollout_segment_s, EXTRA_DEMO_TRACKS + 1000 * k, 1000 * k, log
+            )
+            for arm in demo_arms:
+                data[arm] += extra_demos
+                train_model(state, f"{arm}-r{k}", arm, k, data[arm], mode, device, log, {})
 
 
 # ---- report -----------------------------------------------------------------------------------
 def series(doc: dict[str, Any]) -> dict[str, list[dict[str, Any]]]:
-    out: dict[str, list[dict[str, Any]]] = {arm: [] for arm in ARMS}
+    arms = doc["mode_config"].get("arms", DEFAULT_ARMS)
+    out: dict[str, list[dict[str, Any]]] = {arm: [] for arm in arms}
     for m in doc["models"].values():
         out[m["arm"]].append(m)
     for arm in out:
@@ -523,6 +599,22 @@ def line_chart(path: Path, doc: dict[str, Any], width: int = 900, height: int = 
         raise OSError(f"{path}: could not write the PNG")
 
 
+ARM_PROTOCOL = {
+    "feedback": "the synthetic backseat driver labels the rollouts (corrected loss)",
+    "bc": "more scripted demonstrations instead of rollouts, behavioral cloning (threshold + α 0)",
+    "dagger": "the rollouts labeled with the privileged expert's steering (`optimal_theta`), "
+    "corrected loss, i.e. regression toward the expert (the upper bound a perfect critic gives)",
+    "demos": "the corrected loss on the bc arm's data (more demonstrations instead of rollouts), "
+    "so feedback vs demos isolates on-policy data from more data under the same loss",
+    "feedback-prompt": "the feedback arm's driver without its 0.8 s reaction delay and 0.3 s "
+    "smoothing labels the rollouts (corrected loss)",
+    "feedback-aligned": "the feedback arm's driver labels the rollouts, and each correction is "
+    "moved back 0.8 s (its reaction delay) to the frame it answers; a drive's last 0.8 s have no "
+    "answer and are dropped from training but counted in the minutes (corrected loss)",
+}
+"""How each arm's rollouts or extra data are labeled, for the report's protocol."""
+
+
 def write_report(out: Path, doc: dict[str, Any]) -> None:
     mode = doc["mode_config"]
     cap = float(mode["cap_s"])
@@ -548,18 +640,13 @@ def write_report(out: Path, doc: dict[str, Any]) -> None:
         f"({mode['rollout_segment_s']:g} s per track), the car put back on the road after each "
         "failure; the rollouts join the data and "
         "the model is retrained from scratch on every round so far.",
-        "- Arms at the same minutes per round: **feedback**: the synthetic backseat driver labels the "
-        "rollouts (corrected loss); **bc**: more scripted demonstrations instead of rollouts, "
-        "behavioral cloning (threshold + α 0); **dagger**: the rollouts labeled with the privileged "
-        "expert's steering (`optimal_theta`), corrected loss, i.e. regression toward the expert "
-        "(the upper bound a perfect critic gives). DAgger's round 0 is the feedback arm's model 0.",
-        "- **demos**: the corrected loss on the bc arm's data (more demonstrations instead of "
-        "rollouts), so feedback vs demos isolates on-policy data from more data under the same "
-        "loss; its round 0 is model 0. "
+        "- Arms at the same minutes per round: "
+        + "; ".join(f"**{arm}**: {ARM_PROTOCOL[arm]}" for arm in mode.get("arms", DEFAULT_ARMS))
+        + ". Every corrected arm's round 0 is the feedback arm's model 0."
         + (
-            "Added after the first (seed 0) run, as a control."
+            " **demos** was added after the first (seed 0) run, as a control."
             if mode["name"] == "standard"
-            else "Fixed with the others, before the run."
+            else " All fixed before the run."
         ),
         f"- Training: core `Trainer`, PilotNet, lr {NET_DEFAULTS['pilotnet'].lr:g} (the network's "
         f"default, no sweep), batch {mode['batch_size']}, at most {mode['epochs']} epochs / "
@@ -645,6 +732,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=None, help="output folder (default bench/results/rounds)")
     ap.add_argument("--rounds", type=int, default=None, help="override the mode's rounds after round 0")
     ap.add_argument("--seed", type=int, default=None, help="override the training seed (default 0)")
+    ap.add_argument(
+        "--arms", default=None, help=f"override the mode's arms, comma-separated, of {', '.join(ARMS)}"
+    )
     ap.add_argument("--resume", action="store_true", help="skip the models already in results.json")
     ap.add_argument("--report", action="store_true", help="only rewrite report.md and rounds.png")
     args = ap.parse_args(argv)
@@ -653,6 +743,14 @@ def main(argv: list[str] | None = None) -> int:
         mode = replace(mode, rounds=args.rounds)
     if args.seed is not None:
         mode = replace(mode, seed=args.seed)
+    if args.arms is not None:
+        arms = tuple(a.strip() for a in args.arms.split(",") if a.strip())
+        unknown = sorted(set(arms) - set(ARMS))
+        if unknown or "feedback" not in arms:
+            ap.error(
+                f"--arms: unknown {unknown}" if unknown else "--arms: needs feedback (it trains model 0)"
+            )
+        mode = replace(mode, arms=arms)
     out = args.out or ROOT / "bench" / "results" / "rounds"
     if args.report:
         write_report(out, json.loads((out / "results.json").read_text()))
