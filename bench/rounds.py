@@ -522,9 +522,11 @@ def series(doc: dict[str, Any]) -> dict[str, list[dict[str, Any]]]:
     return out
 
 
-def line_chart(path: Path, doc: dict[str, Any], width: int = 900, height: int = 580) -> None:
+def line_chart(
+    path: Path, doc: dict[str, Any], width: int = 900, height: int = 580, subtitle: str | None = None
+) -> None:
     """Time lasted per round against minutes of driving, one line per arm (mean, whisker ±
-    std over trials), with the episode cap dashed."""
+    std over trials unless ``subtitle`` says otherwise), with the episode cap dashed."""
     cap = float(doc["mode_config"]["cap_s"])
     ser = series(doc)
     xs = [m["minutes"] for ms in ser.values() for m in ms]
@@ -551,7 +553,8 @@ def line_chart(path: Path, doc: dict[str, Any], width: int = 900, height: int = 
     )
     _text(
         img,
-        f"{doc['mode_config']['trials']} held-out eval-split paper-like tracks, cap {cap:g} s; "
+        subtitle
+        or f"{doc['mode_config']['trials']} held-out eval-split paper-like tracks, cap {cap:g} s; "
         "whisker: +/- std over trials",
         (width // 2, 44),
         0.42,

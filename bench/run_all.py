@@ -26,7 +26,17 @@ from bench.machine import machine  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 # load_test sets up PostgreSQL + Redis + uvicorn workers and runs for minutes: run it on its own.
-NOT_BENCHMARKS = {"run_all", "reproduce", "charts", "machine", "__init__", "load_test", "locustfile"}
+# rounds_summary measures nothing: it pools finished rounds.py runs.
+NOT_BENCHMARKS = {
+    "run_all",
+    "reproduce",
+    "charts",
+    "machine",
+    "__init__",
+    "load_test",
+    "locustfile",
+    "rounds_summary",
+}
 QUICK_ARGS = {
     "sim_speed": ["--seconds", "1"],
     "train_throughput": ["--seconds", "2"],
