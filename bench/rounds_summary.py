@@ -32,9 +32,15 @@ def load_runs(dirs: list[Path]) -> list[dict[str, Any]]:
         if not doc.get("complete"):
             raise SystemExit(f"{d}: the run is not complete")
         runs.append(doc)
-    first = {k: v for k, v in runs[0]["mode_config"].items() if k != "seed"}
+
+    def config(doc: dict[str, Any]) -> dict[str, Any]:
+        # runs from before modes named their arms ran the default ones
+        c = {"arms": list(DEFAULT_ARMS), **doc["mode_config"]}
+        return {k: v for k, v in c.items() if k != "seed"}
+
+    first = config(runs[0])
     for d, doc in zip(dirs, runs, strict=True):
-        other = {k: v for k, v in doc["mode_config"].items() if k != "seed"}
+        other = config(doc)
         if other != first:
             raise SystemExit(f"{d}: another mode than {dirs[0]} ({other} vs {first})")
     seeds = [doc["mode_config"]["seed"] for doc in runs]
