@@ -111,7 +111,8 @@ class Part:
     stats: dict[str, Any] = field(default_factory=dict)
 
 
-def _subsample(drive: Drive, frames: np.ndarray, idx: np.ndarray) -> Drive:
+def _subsample(drive: Drive, frames: np.ndarray | None, idx: np.ndarray) -> Drive:
+    """The drive's frames ``idx`` with these images (None: telemetry only)."""
     return Drive(
         theta=drive.theta[idx],
         t=drive.t[idx],
@@ -214,14 +215,7 @@ def authors_parts(mode: Mode, log: Callable[[str], None]) -> list[Part]:
         c = a.correction_deg[keep].astype(np.float32)
         if mode.authors_rows is not None:
             n = mode.authors_rows
-            d = Drive(
-                theta=d.theta[:n],
-                t=d.t[:n],
-                speed=d.speed[:n],
-                pose=d.pose[:n],
-                theta_max_deg=d.theta_max_deg,
-                meta=d.meta,
-            )
+            d = _subsample(d, None, np.arange(min(n, len(d))))
             c = c[:n]
         raw.append((name, d, c, render))
     n_seg = max(1, int(round(mode.authors_optimal_s / 120.0)))

@@ -30,7 +30,7 @@ Protocol (fixed before any run; the sizes are the mode's, written into the repor
       so the corrected target is the expert's steering: the upper bound a perfect critic gives).
       Round 0 is arm (a)'s model 0 (same data, same loss); only rollouts get expert labels.
 - ``--weak-start-labelers`` runs ``--weak-start``'s sizes with the feedback arm and two more
-  labelings of the same rollouts (``ROLLOUT_LABELS``): the driver without its reaction delay and
+  labelings of the same rollouts (``Arm.rollouts``): the driver without its reaction delay and
   smoothing (``feedback-prompt``), and the calibrated driver's labels moved back by its delay
   (``feedback-aligned``): is the driver's late answer why its rounds trail DAgger's?
 - Feedback f is computed as in ``bench/reproduce.py`` (5 degree tolerance, normalized by the
@@ -89,6 +89,7 @@ from bench.reproduce import (  # noqa: E402
     VARIANTS,
     Part,
     _render,
+    _subsample,
     datasets,
     describe_parts,
     feedback_parts,
@@ -100,29 +101,66 @@ from bench.reproduce import (  # noqa: E402
 from bench.results_file import write_results  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+@dataclass(frozen=True)
+class Arm:
+    label: str
+    variant: str
+    """The bench/reproduce.py variant that trains the arm's models."""
+    protocol: str
+    """How its rollouts or extra data are labeled, for the report."""
+    rollouts: str | None = None
+    """Who labels its rollouts: ``annotator`` the calibrated synthetic backseat driver;
+    ``expert`` the privileged expert's steering; ``prompt`` the same driver without its reaction
+    delay and smoothing (``PROMPT``); ``aligned`` the calibrated driver's labels, each moved back
+    by its reaction delay to the frame it answers (``align_to_reaction``), what a product could do
+    with people's labels. None: the arm adds scripted demonstrations instead of rollouts."""
+
+
 ARMS = {
-    "feedback": ("Rounds + synthetic backseat driver (corrected)", "corrected"),
-    "bc": ("BC on more demonstrations", "bc"),
-    "dagger": ("DAgger, expert labels (corrected)", "corrected"),
-    "demos": ("Corrected on more demonstrations", "corrected"),
-    "feedback-prompt": ("Rounds + prompt backseat driver (corrected)", "corrected"),
-    "feedback-aligned": ("Rounds + synthetic driver, labels moved 0.8 s earlier", "corrected"),
+    "feedback": Arm(
+        "Rounds + synthetic backseat driver (corrected)",
+        "corrected",
+        "the synthetic backseat driver labels the rollouts (corrected loss)",
+        "annotator",
+    ),
+    "bc": Arm(
+        "BC on more demonstrations",
+        "bc",
+        "more scripted demonstrations instead of rollouts, behavioral cloning (threshold + α 0)",
+    ),
+    "dagger": Arm(
+        "DAgger, expert labels (corrected)",
+        "corrected",
+        "the rollouts labeled with the privileged expert's steering (`optimal_theta`), corrected "
+        "loss, i.e. regression toward the expert (the upper bound a perfect critic gives)",
+        "expert",
+    ),
+    "demos": Arm(
+        "Corrected on more demonstrations",
+        "corrected",
+        "the corrected loss on the bc arm's data (more demonstrations instead of rollouts), so "
+        "feedback vs demos isolates on-policy data from more data under the same loss",
+    ),
+    "feedback-prompt": Arm(
+        "Rounds + prompt backseat driver (corrected)",
+        "corrected",
+        "the feedback arm's driver without its 0.8 s reaction delay and 0.3 s smoothing labels the "
+        "rollouts (corrected loss)",
+        "prompt",
+    ),
+    "feedback-aligned": Arm(
+        "Rounds + synthetic driver, labels moved 0.8 s earlier",
+        "corrected",
+        "the feedback arm's driver labels the rollouts, and each correction is moved back 0.8 s (its "
+        "reaction delay) to the frame it answers; a drive's last 0.8 s have no answer and are "
+        "dropped from training but counted in the minutes (corrected loss)",
+        "aligned",
+    ),
 }
-"""arm -> (label, bench/reproduce.py variant that trains it). ``demos`` (the corrected loss on
-BC's data: more demonstrations instead of rollouts) tells on-policy data apart from more data
-under the same loss; it was added to ``--standard`` after its first (seed 0) run. The last two
-are the rollouts of arm (a) labeled another way (``ROLLOUT_LABELS``)."""
-ROLLOUT_LABELS = {
-    "feedback": "annotator",
-    "dagger": "expert",
-    "feedback-prompt": "prompt",
-    "feedback-aligned": "aligned",
-}
-"""The arms that roll their models out, and who labels the rollouts: ``annotator`` the
-calibrated synthetic backseat driver; ``expert`` the privileged expert's steering; ``prompt``
-the same driver without its reaction delay and smoothing (``PROMPT``); ``aligned`` the
-calibrated driver's labels, each moved back by its reaction delay to the frame it answers
-(``align_to_reaction``): what a product could do with people's labels."""
+"""Every arm a mode can run. ``demos`` was added to ``--standard`` after its first (seed 0) run.
+The last two are the rollouts of arm (a) labeled another way."""
 PROMPT = replace(Annotator(), delay_s=0.0, smoothing_s=0.0)
 """The calibrated synthetic backseat driver without its 0.8 s reaction delay and 0.3 s
 smoothing (gain and noise kept)."""
@@ -311,22 +349,14 @@ def align_to_reaction(drive: Drive, c: np.ndarray, delay_s: float) -> tuple[Driv
     answer in it, so they are dropped."""
     n = int(np.searchsorted(drive.t, drive.t[-1] - delay_s + 1e-9))
     answered = np.interp(drive.t[:n] + delay_s, drive.t, c).astype(np.float32)
-    head = Drive(
-        theta=drive.theta[:n],
-        t=drive.t[:n],
-        speed=drive.speed[:n],
-        pose=drive.pose[:n],
-        theta_max_deg=drive.theta_max_deg,
-        meta=drive.meta,
-    )
-    return head, answered
+    return _subsample(drive, None, np.arange(n)), answered
 
 
 def record_rollouts(
     policy: Any, mode: Mode, round_k: int, labels: str, log: Callable[[str], None]
 ) -> tuple[list[Raw], dict[str, Any]]:
     """``mode.rollout_minutes`` of ``policy`` on new training tracks, labeled as
-    ``ROLLOUT_LABELS`` says for ``labels``."""
+    ``Arm.rollouts`` says for ``labels``."""
     total = mode.rollout_minutes * 60.0
     n_seg = max(1, int(round(total / mode.rollout_segment_s)))
     raw: list[Raw] = []
@@ -411,7 +441,7 @@ def train_model(
     """Train (or, resumed, load) one model on ``raw``, test it, save the results; returns its
     policy. ``dropped_minutes``: driving that was labeled but is not in ``raw`` (the
     unanswered ends of aligned rollouts), counted in the model's minutes."""
-    variant = ARMS[arm][1]
+    variant = ARMS[arm].variant
     rmode = replace(
         REPRODUCE_MODES["standard"],
         batch_size=mode.batch_size,
@@ -475,33 +505,35 @@ def run(mode: Mode, state: State, device: str, log: Callable[[str], None]) -> No
     state.doc["annotator"] = Annotator().describe()
     data: dict[str, list[Raw]] = {arm: list(demos) for arm in mode.arms}
     dropped: dict[str, float] = {arm: 0.0 for arm in mode.arms}
-    rolling = [arm for arm in mode.arms if arm in ROLLOUT_LABELS]
+    rolling = [arm for arm in mode.arms if ARMS[arm].rollouts]
     policies: dict[str, Any] = {}
     log(f"round 0: {minutes_of(demos):.2f} min of demonstrations")
     p0 = train_model(state, "feedback-r0", "feedback", 0, demos, mode, device, log, {})
     for arm in rolling:
         policies[arm] = p0
-    # every corrected arm's round 0 is this model (same data, same loss)
-    for arm in mode.arms:
-        if arm not in ("feedback", "bc") and f"{arm}-r0" not in state.doc["models"]:
+    # every arm with model 0's loss has model 0 as its round 0 (same data, same loss)
+    same_as_0 = [a for a in mode.arms if a != "feedback" and ARMS[a].variant == ARMS["feedback"].variant]
+    for arm in same_as_0:
+        if f"{arm}-r0" not in state.doc["models"]:
             state.doc["models"][f"{arm}-r0"] = {
                 **state.doc["models"]["feedback-r0"],
                 "arm": arm,
                 "same_as": "feedback-r0",
             }
             state.save()
-    if "bc" in mode.arms:
-        train_model(state, "bc-r0", "bc", 0, demos, mode, device, log, {})
+    for arm in mode.arms:
+        if arm != "feedback" and arm not in same_as_0:
+            train_model(state, f"{arm}-r0", arm, 0, demos, mode, device, log, {})
     for k in range(1, mode.rounds + 1):
         log(f"round {k}")
         for arm in rolling:
-            new, stats = record_rollouts(policies[arm], mode, k, ROLLOUT_LABELS[arm], log)
+            new, stats = record_rollouts(policies[arm], mode, k, str(ARMS[arm].rollouts), log)
             data[arm] += new
             dropped[arm] += stats["unanswered_minutes_dropped"]
             policies[arm] = train_model(
                 state, f"{arm}-r{k}", arm, k, data[arm], mode, device, log, {"rollout": stats}, dropped[arm]
             )
-        demo_arms = [arm for arm in ("bc", "demos") if arm in mode.arms]
+        demo_arms = [arm for arm in mode.arms if not ARMS[arm].rollouts]
         if demo_arms:
             extra_demos = record_demos(
                 mode.rollout_minutes, mode.rollout_segment_s, EXTRA_DEMO_TRACKS + 1000 * k, 1000 * k, log
@@ -596,26 +628,10 @@ def line_chart(
             cv2.circle(img, p, 5, colour, -1)
         ly = height - 14 - 18 * (len(ser) - 1 - i)
         cv2.line(img, (left + 10, ly), (left + 40, ly), colour, 2)
-        _text(img, ARMS[arm][0], (left + 48, ly), 0.45)
+        _text(img, ARMS[arm].label, (left + 48, ly), 0.45)
     path.parent.mkdir(parents=True, exist_ok=True)
     if not cv2.imwrite(str(path), img):
         raise OSError(f"{path}: could not write the PNG")
-
-
-ARM_PROTOCOL = {
-    "feedback": "the synthetic backseat driver labels the rollouts (corrected loss)",
-    "bc": "more scripted demonstrations instead of rollouts, behavioral cloning (threshold + α 0)",
-    "dagger": "the rollouts labeled with the privileged expert's steering (`optimal_theta`), "
-    "corrected loss, i.e. regression toward the expert (the upper bound a perfect critic gives)",
-    "demos": "the corrected loss on the bc arm's data (more demonstrations instead of rollouts), "
-    "so feedback vs demos isolates on-policy data from more data under the same loss",
-    "feedback-prompt": "the feedback arm's driver without its 0.8 s reaction delay and 0.3 s "
-    "smoothing labels the rollouts (corrected loss)",
-    "feedback-aligned": "the feedback arm's driver labels the rollouts, and each correction is "
-    "moved back 0.8 s (its reaction delay) to the frame it answers; a drive's last 0.8 s have no "
-    "answer and are dropped from training but counted in the minutes (corrected loss)",
-}
-"""How each arm's rollouts or extra data are labeled, for the report's protocol."""
 
 
 def write_report(out: Path, doc: dict[str, Any]) -> None:
@@ -644,7 +660,7 @@ def write_report(out: Path, doc: dict[str, Any]) -> None:
         "failure; the rollouts join the data and "
         "the model is retrained from scratch on every round so far.",
         "- Arms at the same minutes per round: "
-        + "; ".join(f"**{arm}**: {ARM_PROTOCOL[arm]}" for arm in mode.get("arms", DEFAULT_ARMS))
+        + "; ".join(f"**{arm}**: {ARMS[arm].protocol}" for arm in mode.get("arms", DEFAULT_ARMS))
         + ". Every corrected arm's round 0 is the feedback arm's model 0."
         + (
             " **demos** was added after the first (seed 0) run, as a control."
@@ -675,7 +691,7 @@ def write_report(out: Path, doc: dict[str, Any]) -> None:
             ro = m.get("rollout")
             same = f" (= {m['same_as']})" if m.get("same_as") else ""
             lines.append(
-                f"| {ARMS[arm][0]} | {m['round']}{same} | {m['minutes']:.2f} | {tr['train_examples']} | "
+                f"| {ARMS[arm].label} | {m['round']}{same} | {m['minutes']:.2f} | {tr['train_examples']} | "
                 f"{tr['steps']} ({tr['best_step']}) | {_fmt(tr['val_loss'], 4)} | {m['time_mean']:.1f} ± "
                 f"{m['time_std']:.1f} | {m['share_at_cap']:.0%} | "
                 f"{m['test']['summary']['mean_abs_lateral_m']['mean']:.2f} | "
@@ -704,14 +720,14 @@ def write_report(out: Path, doc: dict[str, Any]) -> None:
             m = min(hit, key=lambda m: m["minutes"])
             ok = m["minutes"] <= OFFLINE_BEST["minutes"] / 2
             lines.append(
-                f"- {ARMS[arm][0]}: first ≥ 90% at cap at round {m['round']} with {m['minutes']:.2f} min "
+                f"- {ARMS[arm].label}: first ≥ 90% at cap at round {m['round']} with {m['minutes']:.2f} min "
                 f"({m['time_mean']:.1f} s) — target "
                 f"{'met' if ok else 'not met (more than half the minutes)'}."
             )
         elif ms:
             best = max(ms, key=lambda m: m["time_mean"])
             lines.append(
-                f"- {ARMS[arm][0]}: never ≥ 90% at cap; best {best['time_mean']:.1f} s "
+                f"- {ARMS[arm].label}: never ≥ 90% at cap; best {best['time_mean']:.1f} s "
                 f"({best['share_at_cap']:.0%} at cap) at round {best['round']} with "
                 f"{best['minutes']:.2f} min — target not met."
             )

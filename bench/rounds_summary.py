@@ -130,7 +130,7 @@ def write(out: Path, dirs: list[Path], pooled: dict[str, Any]) -> None:
         vs = c.get("vs_" + base)
         cmp = "–" if not vs else f"{vs['mean_diff_s']:+.1f} [{vs['ci95_lo']:+.1f}, {vs['ci95_hi']:+.1f}]"
         lines.append(
-            f"| {ARMS[c['arm']][0]} | {c['round']} | {c['minutes']:.2f} | {c['time_mean']:.1f} ± "
+            f"| {ARMS[c['arm']].label} | {c['round']} | {c['minutes']:.2f} | {c['time_mean']:.1f} ± "
             f"{c['time_std']:.1f} | {c['at_cap']}/{c['trials']} ({c['share_at_cap']:.0%}) | "
             f"{' '.join(map(str, c['at_cap_per_seed']))} | {cmp} |"
         )

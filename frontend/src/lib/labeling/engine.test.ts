@@ -38,6 +38,17 @@ function setup() {
 
 const settle = (ms = 5) => new Promise((r) => setTimeout(r, ms));
 
+/** `ticks` animation frames at 60 Hz after `now`, letting decodes finish; then pauses. */
+async function playFor(engine: LabelingEngine, now: number, ticks: number): Promise<void> {
+  for (let i = 0; i < ticks; i++) {
+    now += 1000 / 60;
+    engine.tick(now);
+    await settle(1);
+  }
+  engine.pause();
+  engine.tick(now);
+}
+
 describe("LabelingEngine while frames are missing", () => {
   it("waits on the frame on screen, records nothing meanwhile, and goes on by itself", async () => {
     const { state, drawn, samples, frames, engine } = setup();
@@ -84,18 +95,12 @@ describe("LabelingEngine while frames are missing", () => {
 
   it("does not poll a frame it sought to before it is decoded", async () => {
     const { drawn, samples, engine } = setup();
-    let now = 1000;
+    const now = 1000;
     engine.seek(50);
     engine.play();
     engine.tick(now); // chunk 5 not decoded yet
     expect(engine.buffering).toBe(true);
-    for (let i = 0; i < 60; i++) {
-      now += 1000 / 60;
-      engine.tick(now);
-      await settle(1);
-    }
-    engine.pause();
-    engine.tick(now);
+    await playFor(engine, now, 60);
     expect(drawn[0]).toBe(50);
     expect(samples[0]?.frame).toBe(50);
     const shown = new Set(drawn);
@@ -112,13 +117,7 @@ describe("LabelingEngine while frames are missing", () => {
     // would be 4 frames on, past frames nobody saw.
     now += 200;
     engine.tick(now);
-    for (let i = 0; i < 60; i++) {
-      now += 1000 / 60;
-      engine.tick(now);
-      await settle(1);
-    }
-    engine.pause();
-    engine.tick(now);
+    await playFor(engine, now, 60);
     expect(drawn[0]).toBe(0);
     const got = samples.map((s) => s.frame);
     expect(got).toEqual(Array.from({ length: got.length }, (_, i) => i));

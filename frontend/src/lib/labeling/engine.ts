@@ -261,7 +261,7 @@ export class LabelingEngine {
 
   /**
    * The frame due (`due`) is not decoded: stop the clock on the frame on screen if this
-   * playback reached it, else on `due` itself (play pressed on a frame still decoding).
+   * playback reached it, else on the first frame due (the range moved past the one on screen).
    * The held frame gets its sample; nothing is recorded until frames come. Returns the
    * frame the clock now shows.
    */
