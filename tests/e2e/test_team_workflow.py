@@ -114,7 +114,8 @@ def test_assign_label_undo_complete_review_and_snapshot(
     page.keyboard.press("Home")
     first_end = take(0.6, 1.5)
     good = labels_of(ann_api, did, ann["name"])
-    assert all(c is not None for c in good[: first_end + 1])
+    unlabeled = [f for f, c in enumerate(good[: first_end + 1]) if c is None]
+    assert good and not unlabeled, f"frames 0-{first_end} played, unlabeled: {unlabeled} of {len(good)}"
     # A second take over the same frames, then "Undo last take" (U): the first take is back.
     page.keyboard.press("Home")
     take(-0.4, 1.0)

@@ -322,3 +322,45 @@ describe("SampleSender", () => {
     sender.stop();
   });
 });
+
+describe("SampleSender's count of the buffer", () => {
+  // Found by tests/e2e/test_team_workflow.py on a loaded machine: the samples of a pause came
+  // while the last flush was reading the buffer's count, the stale count (0) won, and the page
+  // said "All corrections saved" with the last frames still waiting for the next send.
+  it("never says saved with samples added while it counted the buffer", async () => {
+    const store = await newStore();
+    let release: (() => void) | null = null;
+    let gate = true; // the count after the flush's last batch is answered late
+    const count = store.count.bind(store);
+    store.count = async () => {
+      const n = await count(); // read now, answered later: as a slow IndexedDB does
+      if (gate && posted.length > 0) await new Promise<void>((r) => (release = r));
+      return n;
+    };
+    const posted: number[][] = [];
+    const sender = new SampleSender({
+      store,
+      timers: fakeTimers().timers,
+      post: async (b) => {
+        posted.push(b.samples.map((s) => s.frame));
+        return { kind: "ok" };
+      },
+    });
+    await store.add(scope, samples(0, 4));
+    sender.added(5);
+    const flush = sender.flush();
+    for (let i = 0; i < 50 && release === null; i++) await new Promise((r) => setTimeout(r, 0));
+    expect(release).not.toBeNull();
+    sender.added(1); // the pause's last sample, while the count is out
+    await store.add(scope, samples(5, 5));
+    gate = false;
+    release!();
+    await flush;
+    expect(posted).toEqual([[0, 1, 2, 3, 4]]);
+    expect(sender.current.state).not.toBe("saved");
+    expect(sender.current.buffered).toBeGreaterThan(0);
+    await sender.flush();
+    expect(posted).toEqual([[0, 1, 2, 3, 4], [5]]);
+    expect(sender.current).toMatchObject({ state: "saved", buffered: 0 });
+  });
+});

@@ -72,6 +72,8 @@ export class SampleSender {
   // Not "saved" until the first flush has looked in the buffer: after a reload or a new login
   // it may still hold samples of the last session, and the page must not say all is saved.
   private status: SenderStatus = { buffered: 0, state: "saving", reason: null, retryAt: null, failures: 0 };
+  /** Calls of added(): a count of the buffer read before the last one may miss its samples. */
+  private adds = 0;
 
   constructor(opts: SenderOptions) {
     this.o = {
@@ -106,6 +108,7 @@ export class SampleSender {
   /** Counts samples just put in the buffer, so the page never says "saved" while they wait for the next send. */
   added(n: number): void {
     if (n <= 0) return;
+    this.adds++;
     const state = this.status.state === "saved" ? "saving" : this.status.state;
     this.update({ buffered: this.status.buffered + n, state });
   }
@@ -221,7 +224,11 @@ export class SampleSender {
   }
 
   private async refreshCount(): Promise<void> {
-    this.update({ buffered: await this.o.store.count() });
+    const adds = this.adds;
+    const n = await this.o.store.count();
+    // Samples added while the count was read may be missing from it (its transaction came
+    // first): keep the figure added() raised, so the page never says "saved" over them.
+    if (this.adds === adds) this.update({ buffered: n });
   }
 
   private update(patch: Partial<SenderStatus>): void {
