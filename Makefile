@@ -33,6 +33,10 @@ run: install frontend
 	@$(VENV)/bin/backseat setup
 	@$(VENV)/bin/backseat serve --host $(HOST) --port $(PORT) $(if $(VERBOSE),--verbose,)
 
+# Two pytest workers: most tests wait on a database, a worker process or a browser, so two
+# overlap well on 2 cores (see tests/conftest.py for the tests kept one at a time).
+PYTEST_ARGS ?= -n 2 --dist loadgroup
+
 test: install-test frontend chromium lint typecheck
 	cd frontend && npm test --silent
 	$(VENV)/bin/pytest $(PYTEST_ARGS)

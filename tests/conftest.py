@@ -24,6 +24,17 @@ CHROMIUM = "/usr/bin/chromium"
 IN_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
 
 os.environ.setdefault("BACKSEAT_ENV", "test")
+# Under pytest-xdist (make test runs 2 workers) each worker process is gw0, gw1, ...
+WORKER_INDEX = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw"))
+# Tests that drive real browsers and kill real processes against wall-clock deadlines run
+# one after another on one worker, so two of them never compete for the cores at once.
+WALL_CLOCK_DIRS = ("e2e", "reliability")
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:
+        if Path(item.path).relative_to(ROOT / "tests").parts[0] in WALL_CLOCK_DIRS:
+            item.add_marker(pytest.mark.xdist_group("wall-clock"))
 
 
 def need(available: bool, reason: str) -> None:
@@ -81,11 +92,11 @@ def postgres_url(postgres_admin_url: str) -> Iterator[str]:
 
 @pytest.fixture
 def redis_url() -> Iterator[str]:
-    """A Redis db number of this test's own (flushed before and after)."""
+    """A Redis db number of this test's own (flushed before and after): one per pytest worker."""
     need(_port_open(REDIS_HOST, REDIS_PORT), "Redis is not running on 127.0.0.1:6379")
     import redis
 
-    db = 13
+    db = 13 - WORKER_INDEX
     client = redis.Redis(host=REDIS_HOST, port=REDIS_PORT, db=db)
     client.flushdb()
     yield f"redis://{REDIS_HOST}:{REDIS_PORT}/{db}"

@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import io
 import json
+import os
 import tarfile
+import tempfile
 import zipfile
 from pathlib import Path
 
@@ -24,7 +26,8 @@ from backseat.formats import FORMATS
 BUDGET = settings(
     max_examples=8, deadline=None, derandomize=True, database=None, suppress_health_check=list(HealthCheck)
 )
-SECRET = Path("/tmp/backseat-property-secret/secret.jpg")
+# A file outside every upload that hostile names point at; one per pytest worker process.
+SECRET = Path(tempfile.gettempdir()) / f"backseat-property-secret-{os.getpid()}" / "secret.jpg"
 JPEG = cv2.imencode(".jpg", np.full((24, 32, 3), 128, np.uint8))[1].tobytes()
 SECRET_BYTES = cv2.imencode(".jpg", np.full((24, 32, 3), 7, np.uint8))[1].tobytes()
 IMAGE = st.sampled_from([JPEG, JPEG[: len(JPEG) // 2], b"", b"\xff\xd8\xff", b"\x89PNG\r\n\x1a\n", b"GIF89a"])
@@ -151,7 +154,7 @@ def core(draw) -> tuple[str, dict[str, bytes]]:
 
 
 def tiny_video(n: int) -> bytes:
-    path = Path("/tmp/backseat-property-secret/v.avi")
+    path = SECRET.parent / "v.avi"
     w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 20.0, (32, 24))
     for i in range(n):
         w.write(np.full((24, 32, 3), i * 20, np.uint8))
