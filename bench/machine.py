@@ -20,10 +20,14 @@ def machine() -> dict[str, Any]:
         "load_average": [round(x, 2) for x in os.getloadavg()],
     }
     try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                info["cpu"] = line.split(":", 1)[1].strip()
-                break
+        cpuinfo = Path("/proc/cpuinfo").read_text().splitlines()
+        info["cpu"] = next(ln for ln in cpuinfo if ln.startswith("model name")).split(":", 1)[1].strip()
+        flags = set(next(ln for ln in cpuinfo if ln.startswith("flags")).split(":", 1)[1].split())
+        # oneDNN picks its kernels by these: the same code and seed give other last bits on an
+        # AVX2 and an AVX-512 CPU (docs/benchmarks.md, "Reproducibility").
+        info["cpu_simd"] = "AVX-512" if "avx512f" in flags else "AVX2" if "avx2" in flags else "older"
+        if os.environ.get("ONEDNN_MAX_CPU_ISA"):
+            info["onednn_max_cpu_isa"] = os.environ["ONEDNN_MAX_CPU_ISA"]
         mem = next(ln for ln in Path("/proc/meminfo").read_text().splitlines() if ln.startswith("MemTotal"))
         info["memory_gib"] = round(int(mem.split()[1]) / 2**20, 1)
     except (OSError, StopIteration):
@@ -46,3 +50,10 @@ def machine() -> dict[str, Any]:
     except OSError:
         pass
     return info
+
+
+def cpu_text(info: dict[str, Any]) -> str:
+    """The CPU as reports name it: its model and, where recorded, its vector extension."""
+    cpu = str(info.get("cpu", "?"))
+    simd = info.get("onednn_max_cpu_isa") or info.get("cpu_simd")
+    return f"{cpu} ({simd})" if simd else cpu

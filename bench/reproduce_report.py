@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from bench.charts import bar_chart
+from bench.machine import cpu_text
 from bench.reproduce_protocol import TEST_PRESET, VARIANTS
 from bench.stats import paired
 
@@ -80,7 +81,7 @@ def write_report(out: Path, doc: dict[str, Any]) -> None:
     status = "complete" if doc.get("complete") else "**PARTIAL (run still going or interrupted)**"
     lines += [
         f"Status: {status}; elapsed {doc.get('elapsed_s', 0) / 60:.1f} min; started {doc['started']}.",
-        f"Machine: {doc['machine'].get('cpu', '?')}, {doc['machine'].get('cpu_count')} cores, "
+        f"Machine: {cpu_text(doc['machine'])}, {doc['machine'].get('cpu_count')} cores, "
         f"torch {doc['machine']['torch']} ({doc['machine']['torch_threads']} threads), "
         f"CUDA: {doc['machine'].get('gpu', 'none')}.",
         "",

@@ -79,6 +79,7 @@ from backseat.sim.labeler import Annotator  # noqa: E402
 from backseat.sim.record import record  # noqa: E402
 from backseat.train import TrainConfig, Trainer  # noqa: E402
 from bench.charts import PALETTE, _bgr, _text, nice_ticks  # noqa: E402
+from bench.machine import cpu_text  # noqa: E402
 from bench.reproduce import (  # noqa: E402
     MODES as REPRODUCE_MODES,
 )
@@ -644,7 +645,7 @@ def write_report(out: Path, doc: dict[str, Any]) -> None:
         "",
         f"Started {doc['started']}; {doc.get('elapsed_s', 0) / 60:.1f} min so far"
         + ("" if doc.get("complete") else " (**incomplete**: the run is still going or was interrupted)")
-        + f". Machine: {doc['machine'].get('cpu', '?')}, {doc['machine'].get('cpu_count')} cores "
+        + f". Machine: {cpu_text(doc['machine'])}, {doc['machine'].get('cpu_count')} cores "
         f"(shared), torch {doc['machine'].get('torch')} on {doc['machine'].get('torch_threads')} thread(s).",
         "",
         "Commands (in order): " + "; ".join(f"`{c}`" for c in doc.get("commands", [])) + ".",

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -13,6 +16,7 @@ from typer.testing import CliRunner
 from backseat.datasets import FeedbackDataset
 from backseat.drive import Drive
 from backseat.train import COLLAPSE_STD, TrainConfig, Trainer
+from tests.conftest import ROOT
 
 torch.set_num_threads(1)
 
@@ -93,6 +97,38 @@ def test_resume_matches_an_uninterrupted_run(tmp_path):
     assert resumed.fit().step == 6
     assert torch.allclose(params(resumed.net), params(full.net), atol=1e-6)
     assert not torch.allclose(params(first.net), params(full.net), atol=1e-6)
+
+
+# Trains in a fresh interpreter and prints a hash of the weights and the validation loss.
+TRAIN_AND_HASH = """
+import hashlib, numpy as np
+from tests.core.test_train import bar_dataset, params
+from backseat.train import TrainConfig, Trainer
+ds = bar_dataset(48, seed=2)
+cfg = TrainConfig(lr=1e-3, batch_size=16, epochs=2, seed=3, threads=2)
+t = Trainer(cfg, ds, ds.subset(np.arange(48)))
+r = t.fit()
+print(hashlib.sha256(params(t.net).numpy().tobytes()).hexdigest(), repr(r.history[-1]["val_loss"]))
+"""
+
+
+def test_the_same_seed_trains_the_same_weights_in_another_process():
+    """A benchmark run twice on one machine gives the same models: nothing depends on the
+    process (hash seeds, set order, timing). The last bits do depend on the CPU's vector
+    extension (AVX2 or AVX-512: oneDNN's kernels) and on the thread count (2 here)."""
+    runs = [
+        subprocess.run(
+            [sys.executable, "-c", TRAIN_AND_HASH],
+            cwd=ROOT,
+            env={**os.environ, "PYTHONHASHSEED": str(hash_seed)},
+            capture_output=True,
+            text=True,
+            timeout=300,
+            check=True,
+        ).stdout.split()
+        for hash_seed in (1, 2)
+    ]
+    assert runs[0] == runs[1] and len(runs[0]) == 2
 
 
 def test_fnet_trains_and_bad_config_is_refused():
