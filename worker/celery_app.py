@@ -12,6 +12,7 @@ from celery import Celery
 from kombu import Queue
 
 from backend.core.config import Settings, get_settings
+from worker.broker_fs import TRANSPORT
 
 
 def broker_options(settings: Settings) -> dict[str, object]:
@@ -56,6 +57,8 @@ def make_celery(settings: Settings | None = None) -> Celery:
         result_serializer="json",
         accept_content=["json"],
         broker_transport_options=broker_options(settings),
+        # the filesystem broker through worker.broker_fs: kombu's own can hand out half-written messages
+        broker_transport=TRANSPORT if settings.broker_url.startswith("filesystem") else None,
         broker_connection_retry_on_startup=True,
         task_queues=[Queue("train"), Queue("eval"), Queue("celery")],
         task_default_queue="celery",
