@@ -22,6 +22,7 @@ from typing import Any
 import pytest
 from playwright.sync_api import expect
 
+from tests.conftest import wait_until
 from tests.e2e.test_labeling import FAKE_GAMEPAD, INPUT, Api, current_frame, mapped_deg, simulated_drive_zip
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
@@ -32,17 +33,6 @@ BEFORE, DURING, AFTER = 0.6, -0.4, 0.25
 # (it imports torch: 6 s on an idle 2-core machine, 25 s under load), and labeling goes on
 # through it, at 1x, so that drive is longer: 2 s at 2x, then up to 43 s of outage at 1x.
 KILL_SECONDS, SHORT_SECONDS = 45.0, 15.0
-
-
-def wait_until(check: Callable[[], Any], timeout: float, what: str, every: float = 0.1) -> Any:
-    deadline = time.monotonic() + timeout
-    while True:
-        value = check()
-        if value:
-            return value
-        if time.monotonic() > deadline:
-            raise AssertionError(f"not within {timeout:.0f} s: {what}")
-        time.sleep(every)
 
 
 def status(page: Any) -> Any:

@@ -18,7 +18,7 @@ import pytest
 from backend.db import make_engine, write_session
 from backend.migrate import upgrade
 from backend.services import users
-from tests.conftest import need
+from tests.conftest import need, wait_until
 from tests.reliability.services import ApiProcess, PrivatePostgres, private_postgres_available
 
 pytestmark = [pytest.mark.postgres, pytest.mark.slow]
@@ -79,25 +79,32 @@ def test_requests_fail_cleanly_during_a_postgres_crash_then_recover(tmp_path):
         threads = [threading.Thread(target=client, args=(i % 2 == 0,)) for i in range(4)]
         for t in threads:
             t.start()
-        time.sleep(2)
-        phase["name"] = "down"
-        pg.stop("immediate")
-        time.sleep(4)
-        pg.start()
-        time.sleep(0.5)
-        phase["name"] = "after"
-        time.sleep(3)
-        stop.set()
-        for t in threads:
-            t.join(30)
-        api.kill()
 
-        assert set(seen["before"]) <= {200, 201} and seen["before"].total() > 10
+        def ok(phase_name: str) -> int:
+            return seen[phase_name][200] + seen[phase_name][201]
+
+        # Each phase lasts until its outcome is seen (a loaded machine serves fewer requests
+        # a second): the API serves, the database goes down until requests fail with 503,
+        # and it comes back until the API serves again.
+        try:
+            wait_until(lambda: ok("before") > 10, 60, "the API serving before the crash")
+            phase["name"] = "down"
+            pg.stop("immediate")
+            wait_until(lambda: seen["down"][503] > 0, 60, "a 503 while the database is down")
+            time.sleep(2)  # requests go on failing while it stays down
+            pg.start()
+            phase["name"] = "after"
+            wait_until(lambda: ok("after") > 10, 90, "the API serving again after the restart")
+        finally:
+            stop.set()
+            for t in threads:
+                t.join(30)
+            api.kill()
+
+        assert set(seen["before"]) <= {200, 201}, f"failures before the crash: {seen['before']}"
         down = seen["down"]
         assert down[503] > 0, f"no 503 while the database was down: {down}"
         assert set(down) <= {200, 201, 503}, f"unclean failures while the database was down: {down}"
         assert not retry_after_missing
-        after = seen["after"]
-        assert after[200] + after[201] > 10, f"did not recover: {after}"
     finally:
         pg.destroy()

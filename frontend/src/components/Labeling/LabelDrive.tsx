@@ -68,9 +68,8 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
     text: null,
     bad: false,
   });
-  /** The frames recorded in the last take (one stretch of playback while recording). */
-  const take = useRef<{ start: number; end: number } | null>(null);
-  const wasPlaying = useRef(false);
+  /** The frames recorded in the last take (one press of play while recording), and its number. */
+  const take = useRef<{ number: number; start: number; end: number } | null>(null);
 
   const canvas = useRef<HTMLCanvasElement>(null);
   const wheel = useRef<WheelHandle | null>(null);
@@ -85,12 +84,15 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
   });
 
   const onSamples = useCallback(
-    (samples: Sample[]) => {
+    (samples: Sample[], takeNumber: number) => {
       const s = session;
       if (!s || samples.length === 0) return;
       const inDeg = samples.map((x) => ({ ...x, c: clamp(x.c) * s.rangeDeg }));
       for (const x of inDeg) s.correctionDeg[x.frame] = x.c;
-      const t = take.current ?? { start: Number.POSITIVE_INFINITY, end: -1 };
+      const t =
+        take.current?.number === takeNumber
+          ? take.current
+          : { number: takeNumber, start: Number.POSITIVE_INFINITY, end: -1 };
       for (const x of inDeg) {
         t.start = Math.min(t.start, x.frame);
         t.end = Math.max(t.end, x.frame);
@@ -101,6 +103,10 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
     },
     [session],
   );
+  // Each session (drive) gets a new engine, whose takes count from 1 again.
+  useEffect(() => {
+    take.current = null;
+  }, [session]);
 
   const { engine, frameCache, ready, view } = usePlayer({
     session,
@@ -109,8 +115,6 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
     reviewOf,
     onError: setError,
     onFrame: (v, s) => {
-      if (v.playing && !wasPlaying.current && v.recording) take.current = null; // a new take
-      wasPlaying.current = v.playing;
       wheel.current?.update((s.drive.theta[v.frame] ?? 0) * s.drive.thetaMaxDeg, v.input.value * s.rangeDeg);
       timeline.current?.setFrame(v.frame);
     },

@@ -51,9 +51,9 @@ function drawNoImage(drive: DriveInfo) {
 interface Options {
   session: Session | null;
   canvas: { current: HTMLCanvasElement | null };
-  onSamples: (samples: Sample[]) => void;
+  onSamples: (samples: Sample[], take: number) => void;
   reviewOf: string | null;
-  /** Every animation frame (wheel, timeline cursor, takes). */
+  /** Every animation frame (wheel, timeline cursor). */
   onFrame: (v: EngineView, s: Session) => void;
   onError: (message: string) => void;
 }

@@ -11,6 +11,9 @@ function setup() {
   const state = { failing: false, requests: 0 };
   const drawn: number[] = [];
   const samples: Sample[] = [];
+  /** The take of each sample, and how many views had shown playback when it came. */
+  const takes: { take: number; playingViews: number }[] = [];
+  let playingViews = 0;
   const frames = new FrameCache({
     nFrames: N,
     chunkSize: 10,
@@ -31,9 +34,15 @@ function setup() {
     drive: { nFrames: N, times, theta: new Float32Array(N), thetaMaxDeg: 30, fps: FPS },
     frames,
     canvas,
-    onSamples: (s) => samples.push(...s),
+    onSamples: (s, take) => {
+      samples.push(...s);
+      takes.push(...s.map(() => ({ take, playingViews })));
+    },
+    onFrame: (v) => {
+      if (v.playing) playingViews++;
+    },
   });
-  return { state, drawn, samples, frames, engine };
+  return { state, drawn, samples, takes, frames, engine };
 }
 
 const settle = (ms = 5) => new Promise((r) => setTimeout(r, ms));
@@ -124,5 +133,33 @@ describe("LabelingEngine while frames are missing", () => {
     expect(got.length).toBeGreaterThanOrEqual(20); // 1 s at 1x from frame 0
     const shown = new Set(drawn);
     expect(samples.every((s) => shown.has(s.frame))).toBe(true);
+  });
+
+  it("numbers each take, also for samples that come before any view shows it playing", async () => {
+    const { samples, takes, engine } = setup();
+    let now = 1000;
+    engine.tick(now);
+    await settle(20);
+    engine.tick(now);
+    engine.play();
+    await playFor(engine, now, 30);
+    now += 1000;
+    const firstTake = samples.length;
+    expect(firstTake).toBeGreaterThan(5);
+    expect(takes.every((t) => t.take === 1)).toBe(true);
+
+    // Again from frame 0, and the first animation frame after play comes late: frame 0's
+    // sample is final within it, before that frame's view says "playing".
+    engine.seek(0);
+    engine.tick(now);
+    engine.play();
+    const viewsBefore = takes[takes.length - 1]?.playingViews ?? 0;
+    now += 200;
+    engine.tick(now);
+    await playFor(engine, now, 30);
+    const second = takes.slice(firstTake);
+    expect(samples[firstTake]?.frame).toBe(0);
+    expect(second[0]).toEqual({ take: 2, playingViews: viewsBefore });
+    expect(second.every((t) => t.take === 2)).toBe(true);
   });
 });

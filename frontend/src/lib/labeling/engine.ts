@@ -58,8 +58,13 @@ export interface EngineOptions {
   drive: DriveTrack;
   frames: FrameCache | null;
   canvas: HTMLCanvasElement;
-  /** Samples as the sampler finalizes them (to the buffer). */
-  onSamples: (samples: Sample[]) => void;
+  /**
+   * Samples as the sampler finalizes them (to the buffer), with the take that recorded
+   * them: 1 for the first press of play, 2 for the next, ... A take's first samples can
+   * come in the same animation frame as the first view that shows it playing, so a take
+   * is told by this number, never by watching the view.
+   */
+  onSamples: (samples: Sample[], take: number) => void;
   onFrame?: (view: EngineView) => void;
   /** Drawn when the drive has no images (telemetry-only drives). */
   drawPlaceholder?: (ctx: CanvasRenderingContext2D, frame: number) => void;
@@ -93,10 +98,11 @@ export class LabelingEngine {
   private view: EngineView;
   private lastTick = 0;
   private resumeFrame = -1;
+  private take = 0;
 
   constructor(private readonly o: EngineOptions) {
     this.clock = new PlaybackClock(o.drive.times);
-    this.sampler = new FrameSampler(o.onSamples);
+    this.sampler = new FrameSampler((samples) => o.onSamples(samples, this.take));
     this.ctx = o.canvas.getContext("2d");
     this.view = {
       frame: 0,
@@ -157,6 +163,7 @@ export class LabelingEngine {
     const r = this.activeRange();
     // At (or past) the end of the range, play it again from its start.
     if (this.view.frame >= r.end || this.view.frame < r.start) this.seek(r.start);
+    this.take++; // after the seek, whose end() closes nothing of this take
     if (this.o.frames && this.onScreen !== this.view.frame) {
       // The frame to start from is not on the canvas yet (the page just opened, or a seek):
       // wait for it as in a stall, so playback starts on it. Starting the clock now would
