@@ -17,6 +17,25 @@ from playwright.sync_api import expect
 
 from tests.e2e.test_labeling import FAKE_GAMEPAD, INPUT, Api, current_frame, log_in, simulated_drive_zip
 
+# A loaded machine's late animation frame, on demand: with `window.__lateFrameMs` set, every
+# callback of the next animation frame runs that much later, and is given the time it runs at.
+LATE_ANIMATION_FRAME = """
+(() => {
+  const raf = window.requestAnimationFrame.bind(window);
+  let lateUntil = 0;
+  window.__lateFrameMs = 0;
+  window.requestAnimationFrame = (cb) => raf((ts) => {
+    if (window.__lateFrameMs) {
+      lateUntil = performance.now() + window.__lateFrameMs;
+      window.__lateFrameMs = 0;
+    }
+    const wait = lateUntil - performance.now();
+    if (wait <= 0) return cb(ts);
+    setTimeout(() => cb(performance.now()), wait);
+  });
+})();
+"""
+
 pytestmark = pytest.mark.browser
 
 
@@ -77,6 +96,7 @@ def test_assign_label_undo_complete_review_and_snapshot(
     ctx = browser.new_context(viewport={"width": 1100, "height": 900})
     page = ctx.new_page()
     page.add_init_script(FAKE_GAMEPAD)
+    page.add_init_script(LATE_ANIMATION_FRAME)
     page.goto(base + "/login")
     page.get_by_label("Username").fill(ann["name"])
     page.get_by_label("Password").fill(ann["password"])
@@ -99,9 +119,17 @@ def test_assign_label_undo_complete_review_and_snapshot(
     drive_name = heading.inner_text()
     did = int(page.url.rstrip("/").split("/")[-1])
 
-    def take(level: float, seconds: float) -> int:
+    def take(level: float, seconds: float, late_first_frame: bool = False) -> int:
         page.evaluate("v => { window.__fakePad.axes[1] = v; }", level)
-        page.keyboard.press("Space")
+        if late_first_frame:  # the next animation frame comes 300 ms late (LATE_ANIMATION_FRAME)
+            page.evaluate(
+                """() => {
+                    window.__lateFrameMs = 300;
+                    window.dispatchEvent(new KeyboardEvent("keydown", { key: " " }));
+                }"""
+            )
+        else:
+            page.keyboard.press("Space")
         expect(page.get_by_role("button", name="Pause")).to_be_visible()
         time.sleep(seconds)
         page.keyboard.press("Space")
@@ -116,9 +144,10 @@ def test_assign_label_undo_complete_review_and_snapshot(
     good = labels_of(ann_api, did, ann["name"])
     unlabeled = [f for f, c in enumerate(good[: first_end + 1]) if c is None]
     assert good and not unlabeled, f"frames 0-{first_end} played, unlabeled: {unlabeled} of {len(good)}"
-    # A second take over the same frames, then "Undo last take" (U): the first take is back.
+    # A second take over the same frames, then "Undo last take" (U): the first take is back,
+    # on every frame, also when the take's first frame was sampled in a late animation frame.
     page.keyboard.press("Home")
-    take(-0.4, 1.0)
+    take(-0.4, 1.0, late_first_frame=True)
     assert labels_of(ann_api, did, ann["name"]) != good
     page.keyboard.press("u")
     result = page.get_by_role("status", name="Edit result")

@@ -7,7 +7,6 @@ import os
 import signal
 import sys
 import threading
-import time
 
 from backend.cli.supervisor import Child, Supervisor
 from tests.conftest import free_port
@@ -79,13 +78,15 @@ def test_the_api_failing_to_start_stops_the_rest(tmp_path):
 
 
 def test_verbose_children_write_to_the_console(tmp_path, capfd):
-    sup = Supervisor(
-        [Child("worker", [sys.executable, "-c", "print('hello from the worker')"])], log_dir=None
-    )
+    child = Child("worker", [sys.executable, "-c", "print('hello from the worker')"])
+    sup = Supervisor([child], log_dir=None)
     sup.echo = lambda line, error: None
     thread = threading.Thread(target=sup.run, kwargs={"install_signals": False})
     thread.start()
-    time.sleep(1.0)
+    # Once the child has exited, what it printed is out (however slow the machine starts it).
+    wait_for(
+        lambda: child.restarts > 0 or (child.proc is not None and child.proc.poll() is not None), timeout=60
+    )
     sup.request_stop()
     thread.join(30)
     assert "hello from the worker" in capfd.readouterr().out
