@@ -48,7 +48,9 @@ def need(available: bool, reason: str) -> None:
     pytest.skip(reason)
 
 
-def wait_until(check: Callable[[], Any], timeout: float, what: str, every: float = 0.1) -> Any:
+def wait_until(
+    check: Callable[[], Any], timeout: float = 30.0, what: str = "the condition", every: float = 0.1
+) -> Any:
     """`check()` once it is truthy; fails naming `what` after `timeout` seconds. Tests wait for
     an outcome this way, never for a fixed time, so a slow machine only makes them slower."""
     deadline = time.monotonic() + timeout

@@ -18,9 +18,9 @@ from backend.main import create_app
 from backend.migrate import upgrade
 from backend.models import Job, JobMetric, Role, TrainedModel
 from backend.services import users
-from tests.conftest import need
+from tests.conftest import need, wait_until
 from tests.reliability.services import PrivateRedis
-from tests.worker.conftest import make_snapshot, start_worker, wait_for  # noqa: F401 (fixture)
+from tests.worker.conftest import make_snapshot, start_worker  # noqa: F401 (fixture)
 
 pytestmark = [pytest.mark.redis, pytest.mark.slow]
 
@@ -73,7 +73,7 @@ def test_jobs_survive_a_broker_restart_and_none_runs_twice(tmp_path, start_worke
                 r = api.post("/api/jobs", json={"config": {**config, "seed": seed}})
                 assert r.status_code == 201, r.text
                 ids.append(r.json()["id"])
-            wait_for(lambda: api.get(f"/api/jobs/{ids[0]}").json()["status"] == "running", timeout=90)
+            wait_until(lambda: api.get(f"/api/jobs/{ids[0]}").json()["status"] == "running", timeout=90)
 
             redis.kill()
             redis.start()
@@ -81,7 +81,7 @@ def test_jobs_survive_a_broker_restart_and_none_runs_twice(tmp_path, start_worke
             def all_done() -> bool:
                 return all(api.get(f"/api/jobs/{i}").json()["status"] in ("succeeded", "failed") for i in ids)
 
-            wait_for(all_done, timeout=240, interval=1)
+            wait_until(all_done, timeout=240, every=1)
             jobs = [api.get(f"/api/jobs/{i}").json() for i in ids]
         assert [j["status"] for j in jobs] == ["succeeded"] * 3, [(j["status"], j["error"]) for j in jobs]
         with read_session(engine) as db:

@@ -17,7 +17,8 @@ from backend.main import create_app
 from backend.migrate import upgrade
 from backend.models import EvalTrial, Role
 from backend.services import users
-from tests.worker.conftest import make_snapshot, start_worker, wait_for  # noqa: F401 (fixture)
+from tests.conftest import wait_until
+from tests.worker.conftest import make_snapshot, start_worker  # noqa: F401 (fixture)
 
 pytestmark = pytest.mark.slow
 
@@ -47,7 +48,7 @@ def test_killed_eval_worker_evaluation_completes_without_double_counting(tmp_pat
         api.headers["X-CSRF-Token"] = api.cookies["backseat_csrf"]
         trainer = start_worker(settings, env=FAST, queues="train,celery", name="trainer")
         job = api.post("/api/jobs", json={"preset": "smoke", "config": {"snapshot_id": snapshot_id}}).json()
-        done = wait_for(
+        done = wait_until(
             lambda: (j := api.get(f"/api/jobs/{job['id']}").json())["status"] == "succeeded" and j,
             timeout=180,
         )
@@ -62,13 +63,13 @@ def test_killed_eval_worker_evaluation_completes_without_double_counting(tmp_pat
         assert r.status_code == 201, r.text
         evaluation = r.json()
         eval_job = evaluation["job_id"]
-        wait_for(lambda: api.get(f"/api/jobs/{eval_job}").json()["status"] == "running", timeout=120)
+        wait_until(lambda: api.get(f"/api/jobs/{eval_job}").json()["status"] == "running", timeout=120)
         time.sleep(1.5)  # mid-way through the trials
         assert api.get(f"/api/jobs/{eval_job}").json()["status"] == "running", "finished before the kill"
         os.killpg(first.pid, signal.SIGKILL)
 
         start_worker(settings, env=FAST, queues="eval", name="eval2")
-        final = wait_for(
+        final = wait_until(
             lambda: (j := api.get(f"/api/jobs/{eval_job}").json())["status"] in ("succeeded", "failed") and j,
             timeout=300,
         )

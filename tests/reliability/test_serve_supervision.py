@@ -22,8 +22,8 @@ import httpx
 import pytest
 from sqlalchemy import create_engine
 
-from tests.conftest import ROOT, free_port
-from tests.worker.conftest import make_snapshot, wait_for
+from tests.conftest import ROOT, free_port, wait_until
+from tests.worker.conftest import make_snapshot
 
 pytestmark = pytest.mark.slow
 
@@ -52,7 +52,7 @@ class Console:
         def find() -> re.Match[str] | None:
             return next((m for line in list(self.lines) if (m := re.search(pattern, line))), None)
 
-        return wait_for(find, timeout=timeout, interval=0.1)  # type: ignore[return-value]
+        return wait_until(find, timeout=timeout, every=0.1)  # type: ignore[return-value]
 
 
 def test_a_killed_train_worker_is_restarted_and_its_job_finishes_while_the_api_answers(
@@ -106,7 +106,7 @@ def test_a_killed_train_worker_is_restarted_and_its_job_finishes_while_the_api_a
         assert (data / "log" / "worker-train.log").is_file()
 
         api = httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=10)
-        wait_for(lambda: api.get("/api/health").json()["status"] == "ok", timeout=120, interval=0.5)
+        wait_until(lambda: api.get("/api/health").json()["status"] == "ok", timeout=120, every=0.5)
 
         def poll() -> None:
             while not polling.is_set():
@@ -128,10 +128,10 @@ def test_a_killed_train_worker_is_restarted_and_its_job_finishes_while_the_api_a
         )
         assert r.status_code == 201, r.text
         job_id = r.json()["id"]
-        running = wait_for(
+        running = wait_until(
             lambda: (j := api.get(f"/api/jobs/{job_id}").json())["checkpoint_step"] and j,
             timeout=120,
-            interval=0.05,
+            every=0.05,
         )
         assert running["status"] == "running", running  # type: ignore[index]
 
@@ -140,15 +140,15 @@ def test_a_killed_train_worker_is_restarted_and_its_job_finishes_while_the_api_a
         console.wait_line(r"worker-train killed by SIGKILL after \d+ s; restarting in 1 s", timeout=10)
         console.wait_line(r"worker-train restarted \(pid \d+", timeout=10)
 
-        done = wait_for(
+        done = wait_until(
             lambda: (j := api.get(f"/api/jobs/{job_id}").json())["status"] in ("succeeded", "failed") and j,
             timeout=240,
-            interval=0.5,
+            every=0.5,
         )
         assert done["status"] == "succeeded", done  # type: ignore[index]
         assert done["attempts"] == 2  # type: ignore[index]
         assert done["resumed_from_step"] == running["checkpoint_step"] > 0  # type: ignore[index]
-        wait_for(lambda: isinstance(h := health[-1][1], dict) and h["status"] == "ok", timeout=60)
+        wait_until(lambda: isinstance(h := health[-1][1], dict) and h["status"] == "ok", timeout=60)
         polling.set()
         poller.join(10)
         failed = [h for _, h in health if not isinstance(h, dict)]

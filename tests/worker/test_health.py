@@ -9,7 +9,7 @@ from backend.db import write_session
 from backend.main import create_app
 from backend.migrate import upgrade
 from backend.services import users
-from tests.worker.conftest import wait_for
+from tests.conftest import wait_until
 
 
 def _token(app) -> dict[str, str]:
@@ -37,7 +37,7 @@ def test_health_is_ok_with_a_worker_and_degraded_without(tmp_path, start_worker)
         assert "no worker" in body["components"]["workers"]["detail"]
 
         start_worker(settings)
-        body = wait_for(
+        body = wait_until(
             lambda: (b := client.get("/api/health", headers=auth).json())["status"] == "ok" and b, timeout=30
         )
         assert all(c["ok"] for c in body["components"].values())

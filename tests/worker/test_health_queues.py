@@ -11,7 +11,7 @@ from fastapi.testclient import TestClient
 from backend.core.config import Settings
 from backend.main import create_app
 from backend.migrate import upgrade
-from tests.worker.conftest import wait_for
+from tests.conftest import wait_until
 from tests.worker.test_health import _token
 
 
@@ -28,15 +28,15 @@ def test_health_is_degraded_while_a_queue_has_no_worker(tmp_path, start_worker):
         def workers() -> dict[str, object]:
             return client.get("/api/health", headers=auth).json()["components"]["workers"]
 
-        body = wait_for(lambda: "evaluator@" in (w := workers())["detail"] and w, timeout=60)
+        body = wait_until(lambda: "evaluator@" in (w := workers())["detail"] and w, timeout=60)
         assert body == {"ok": False, "detail": body["detail"]}  # type: ignore[index]
         assert body["detail"].startswith("RuntimeError: no worker on queue train, celery (up: evaluator@")  # type: ignore[index]
         assert client.get("/api/health").json()["status"] == "degraded"
 
         start_worker(settings, queues="train,celery", name="trainer")
-        body = wait_for(lambda: (w := workers())["ok"] and w, timeout=60)
+        body = wait_until(lambda: (w := workers())["ok"] and w, timeout=60)
         assert "evaluator@" in body["detail"] and "trainer@" in body["detail"]  # type: ignore[index]
         os.killpg(eval_only.pid, signal.SIGKILL)
-        body = wait_for(lambda: not (w := workers())["ok"] and w, timeout=30)
+        body = wait_until(lambda: not (w := workers())["ok"] and w, timeout=30)
         assert body["detail"].startswith("RuntimeError: no worker on queue eval (up: trainer@")  # type: ignore[index]
     app.state.engine.dispose()

@@ -23,7 +23,8 @@ from backend.main import create_app
 from backend.migrate import upgrade
 from backend.models import Job, Role
 from backend.services import users
-from tests.worker.conftest import make_snapshot, wait_for
+from tests.conftest import wait_until
+from tests.worker.conftest import make_snapshot
 
 # Short heartbeat / sweep timings so the sweep finds a dead worker's job in seconds (the
 # defaults are 5 s / 60 s / 30 s); one thread each, the machine is shared.
@@ -81,7 +82,7 @@ def job(api: TestClient, job_id: int) -> dict[str, Any]:
 def wait_status(
     api: TestClient, job_id: int, statuses: tuple[str, ...] = TERMINAL, timeout: float = 120
 ) -> dict[str, Any]:
-    return wait_for(lambda: (j := job(api, job_id))["status"] in statuses and j, timeout=timeout)  # type: ignore[return-value]
+    return wait_until(lambda: (j := job(api, job_id))["status"] in statuses and j, timeout=timeout)  # type: ignore[return-value]
 
 
 def stop(proc: subprocess.Popen[bytes]) -> None:
@@ -124,7 +125,7 @@ def test_smoke_job_trains_registers_and_evaluates(api, settings, start_worker):
     names = zipfile.ZipFile(io.BytesIO(art.content)).namelist()
     assert sorted(names) == [f"model-{model['id']}/config.json", f"model-{model['id']}/model.pt"]
 
-    evals = wait_for(
+    evals = wait_until(
         lambda: (
             (items := api.get(f"/api/models/{model['id']}/evaluations").json()["items"])
             and len(items) == 2
@@ -161,7 +162,7 @@ def test_cancel_stops_a_running_job(api, settings, start_worker):
         json={"config": {"snapshot_id": snapshot_id, "epochs": 200, "batch_size": 16, "max_frames": 200}},
     )
     job_id = r.json()["id"]
-    wait_for(lambda: job(api, job_id)["step"] >= 2, timeout=90)
+    wait_until(lambda: job(api, job_id)["step"] >= 2, timeout=90)
     r = api.post(f"/api/jobs/{job_id}/cancel")
     assert r.status_code == 200 and r.json()["cancel_requested"]
     done = wait_status(api, job_id, timeout=30)
@@ -176,7 +177,7 @@ def test_killed_worker_job_resumes_from_checkpoint_via_sweep(api, settings, star
     first = start_worker(settings, name="w1", env=FAST)
     r = api.post("/api/jobs", json={"config": {"snapshot_id": snapshot_id, "epochs": 3, "batch_size": 16}})
     job_id = r.json()["id"]
-    running = wait_for(lambda: (j := job(api, job_id))["checkpoint_step"] and j, timeout=90, interval=0.05)
+    running = wait_until(lambda: (j := job(api, job_id))["checkpoint_step"] and j, timeout=90, every=0.05)
     assert running["status"] == "running", running
     os.killpg(first.pid, signal.SIGKILL)
     first.wait(10)

@@ -24,9 +24,9 @@ def _round_trip(settings: Settings, start_worker) -> None:
     reply = result.get(timeout=60)
     assert reply["pong"] == "hello"
     # The worker also answers control pings (what /api/health uses).
-    from tests.worker.conftest import wait_for
+    from tests.conftest import wait_until
 
-    replies = wait_for(lambda: app.control.ping(timeout=1.0), timeout=20)
+    replies = wait_until(lambda: app.control.ping(timeout=1.0), timeout=20)
     assert any(name.startswith("w1@") for r in replies for name in r)
 
 

@@ -4,7 +4,8 @@ evaluated by the worker, then its trial saved as a drive of the project by the w
 
 from __future__ import annotations
 
-from tests.worker.conftest import make_snapshot, wait_for
+from tests.conftest import wait_until
+from tests.worker.conftest import make_snapshot
 from tests.worker.test_jobs_worker import FAST, api, broker, settings, stop, wait_status  # noqa: F401
 
 
@@ -19,7 +20,7 @@ def test_an_evaluated_trial_becomes_a_drive_of_the_project(api, settings, start_
     done = wait_status(api, r.json()["id"], timeout=180)
     assert done["status"] == "succeeded", done
     model_id = done["model_id"]
-    ev = wait_for(
+    ev = wait_until(
         lambda: (
             (items := api.get(f"/api/models/{model_id}/evaluations").json()["items"])
             and items[0]["status"] == "succeeded"
@@ -31,7 +32,7 @@ def test_an_evaluated_trial_becomes_a_drive_of_the_project(api, settings, start_
     before = {d["id"] for d in api.get(f"/api/projects/{pid}/drives").json()["items"]}
     r = api.post(f"/api/evaluations/{ev['id']}/rollouts", json={"trials": 1, "max_minutes": 1, "round": 1})
     assert r.status_code == 202, r.text
-    new = wait_for(
+    new = wait_until(
         lambda: [d for d in api.get(f"/api/projects/{pid}/drives").json()["items"] if d["id"] not in before],
         timeout=120,
     )

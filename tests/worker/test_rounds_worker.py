@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.worker.conftest import wait_for
+from tests.conftest import wait_until
 from tests.worker.test_jobs_worker import FAST, api, settings, stop  # noqa: F401
 
 
@@ -35,7 +35,7 @@ def test_start_next_round_runs_the_chain_to_a_leaderboard_row(api, settings, sta
     body = {"preset": "smoke", "trials": 2, "max_minutes": 0.5, "labeler": "synthetic", "compare_bc": False}
     rd = api.post(f"/api/projects/{pid}/rounds", json=body)
     assert rd.status_code == 201, rd.text
-    done = wait_for(
+    done = wait_until(
         lambda: (x := api.get(f"/api/rounds/{rd.json()['id']}").json())["status"] != "running" and x,
         timeout=300,
     )

@@ -9,8 +9,7 @@ import sys
 import threading
 
 from backend.cli.supervisor import Child, Supervisor
-from tests.conftest import free_port
-from tests.worker.conftest import wait_for
+from tests.conftest import free_port, wait_until
 
 SLEEPER = [sys.executable, "-c", "import time; time.sleep(120)"]
 
@@ -40,7 +39,7 @@ def test_a_killed_worker_is_restarted_with_backoff_and_the_api_stays(tmp_path):
         for n in (1, 2, 3):
             before = worker.pids[-1]
             os.kill(before, signal.SIGKILL)
-            wait_for(
+            wait_until(
                 lambda before=before: worker.pids[-1] != before and worker.proc.poll() is None, timeout=10
             )
             assert worker.restarts == n
@@ -84,7 +83,7 @@ def test_verbose_children_write_to_the_console(tmp_path, capfd):
     thread = threading.Thread(target=sup.run, kwargs={"install_signals": False})
     thread.start()
     # Once the child has exited, what it printed is out (however slow the machine starts it).
-    wait_for(
+    wait_until(
         lambda: child.restarts > 0 or (child.proc is not None and child.proc.poll() is not None), timeout=60
     )
     sup.request_stop()
