@@ -1,5 +1,7 @@
 """Streaming export of (drive, frame, timestamp, θ, c per annotator, aggregated c, f,
-split) as CSV, JSONL, Parquet or WebDataset tar shards with the images.
+split) as CSV, JSONL, Parquet or WebDataset tar shards with the images; or, with
+``rows="annotators"``, one row per annotator's label of a frame with its labeling pass and
+that pass's review status, next to the frame's aggregated c and f.
 
 Live labels go through :func:`backend.services.feedback.stream`: a first pass freezes the
 normalizers, the second computes and sends one drive at a time, as column blocks of at most
@@ -20,14 +22,34 @@ import numpy as np
 from sqlalchemy import Engine, select
 from sqlalchemy.orm import Session
 
-from backend.db import session_factory
-from backend.models import Correction, DatasetSnapshot, Drive, User
+from backend.db import fetch_tuples, session_factory
+from backend.models import Correction, DatasetSnapshot, Drive, LabelingPass, User
 from backend.services import feedback as feedback_service
-from backend.services.labels import as_dict
+from backend.services.labels import LabelFilter, _filter_clauses, as_dict
 from backend.storage import Storage
 from backseat.datasets import split_indices
 
 ExportFormat = Literal["csv", "jsonl", "parquet", "webdataset"]
+RowsKind = Literal["aggregated", "annotators"]
+"""``aggregated``: a row per frame with a c column per annotator; ``annotators``: a row per
+annotator's label of a frame, with its pass id and review status."""
+
+ANNOTATOR_COLUMNS = [
+    "drive_id",
+    "drive",
+    "frame",
+    "t",
+    "theta",
+    "annotator",
+    "pass_id",
+    "review_status",
+    "c",
+    "c_agg",
+    "f",
+    "split",
+    "flipped",
+]
+"""The columns of per-annotator rows: review_status is empty (null) for a pass not reviewed."""
 
 
 BLOCK_ROWS = 20_000
@@ -132,6 +154,87 @@ def _drive_blocks(
         )
 
 
+@dataclass
+class DriveLabels:
+    """One drive's current labels, one per (annotator, frame), sorted by frame."""
+
+    frame: np.ndarray
+    annotator: np.ndarray
+    pass_id: np.ndarray
+    review_status: np.ndarray
+    c: np.ndarray
+
+
+def drive_labels(db: Session, drive_id: int, labels: LabelFilter | None = None) -> DriveLabels:
+    """The drive's current labels (``labels``: only those passes), with each label's pass and
+    its review status; where an annotator has current labels of one frame in two passes the
+    newest counts, as in the aggregation."""
+    rows = fetch_tuples(
+        db,
+        select(Correction.frame_index, Correction.user_id, Correction.pass_id, Correction.c_deg)
+        .where(Correction.drive_id == drive_id, Correction.current.is_(True), *_filter_clauses(labels))
+        .order_by(Correction.id),
+    )
+    latest: dict[tuple[int, int], tuple[int, float]] = {}
+    for frame, user_id, pass_id, c in rows:
+        latest[(int(frame), int(user_id))] = (int(pass_id), float(c))
+    pass_ids = sorted({p for p, _c in latest.values()})
+    status = as_dict(
+        db.execute(
+            select(LabelingPass.id, LabelingPass.review_status).where(LabelingPass.id.in_(pass_ids or [-1]))
+        ).all()
+    )
+    user_ids = sorted({u for _f, u in latest})
+    names = as_dict(db.execute(select(User.id, User.username).where(User.id.in_(user_ids or [-1]))).all())
+    keys = sorted(latest, key=lambda k: (k[0], names.get(k[1], ""), k[1]))
+    return DriveLabels(
+        frame=np.array([f for f, _u in keys], dtype=np.int64),
+        annotator=np.array([names.get(u, str(u)) for _f, u in keys], dtype=object),
+        pass_id=np.array([latest[k][0] for k in keys], dtype=np.int64),
+        review_status=np.array([status.get(latest[k][0]) for k in keys], dtype=object),
+        c=np.array([latest[k][1] for k in keys], dtype=np.float64),
+    )
+
+
+def annotator_columns(block: Block, labels: DriveLabels) -> dict[str, np.ndarray]:
+    """The block's frames as per-annotator rows: each row of the block repeated once per
+    annotator who labeled its frame (a flipped row's c negated), in ANNOTATOR_COLUMNS."""
+    starts = np.searchsorted(labels.frame, block.frame, side="left")
+    counts = np.searchsorted(labels.frame, block.frame, side="right") - starts
+    row = np.repeat(np.arange(len(block)), counts)
+    offset = np.arange(len(row)) - np.repeat(np.cumsum(counts) - counts, counts)
+    entry = starts[row] + offset
+    agg = block.columns([])
+    sign = np.where(block.flipped[row] == 1, -1.0, 1.0)
+    return {
+        "drive_id": agg["drive_id"][row],
+        "drive": agg["drive"][row],
+        "frame": agg["frame"][row],
+        "t": agg["t"][row],
+        "theta": agg["theta"][row],
+        "annotator": labels.annotator[entry],
+        "pass_id": labels.pass_id[entry],
+        "review_status": labels.review_status[entry],
+        "c": np.round(sign * labels.c[entry], 4),
+        "c_agg": agg["c_agg"][row],
+        "f": agg["f"][row],
+        "split": agg["split"][row],
+        "flipped": agg["flipped"][row],
+    }
+
+
+def _annotator_tables(
+    engine: Engine, blocks: Iterator[Block], labels: LabelFilter | None
+) -> Iterator[dict[str, np.ndarray]]:
+    """Per-annotator rows of each block, reading each drive's labels once (own session)."""
+    with session_factory(engine, write=False)() as s:
+        current: tuple[int, DriveLabels] | None = None
+        for block in blocks:
+            if current is None or current[0] != block.drive_id:
+                current = (block.drive_id, drive_labels(s, block.drive_id, labels))
+            yield annotator_columns(block, current[1])
+
+
 def _blocks(
     db: Session,
     storage: Storage,
@@ -223,45 +326,55 @@ def columns(annotators: list[str]) -> list[str]:
     ]
 
 
-def _arrow(block: Block, annotators: list[str]) -> Any:
-    """The block as a pyarrow table (NaN corrections become nulls: empty in CSV)."""
+_TYPES = {
+    "drive_id": "int64",
+    "frame": "int64",
+    "pass_id": "int64",
+    "flipped": "int8",
+    "drive": "string",
+    "split": "string",
+    "annotator": "string",
+    "review_status": "string",
+}
+"""Column types (every other column is a float64)."""
+
+
+def _arrow(table: dict[str, np.ndarray], names: list[str]) -> Any:
+    """The columns as a pyarrow table (NaN and None become nulls: empty in CSV)."""
     import pyarrow as pa
 
-    cols = block.columns(annotators)
-    return pa.table({name: pa.array(cols[name], from_pandas=True) for name in columns(annotators)})
+    return pa.table({name: pa.array(table[name], from_pandas=True) for name in names})
 
 
-def _records(block: Block, annotators: list[str]) -> Iterator[dict[str, Any]]:
-    """The block's rows as dicts of plain Python values (None where unlabeled)."""
-    cols = block.columns(annotators)
-    names = columns(annotators)
+def _records(table: dict[str, np.ndarray], names: list[str]) -> Iterator[dict[str, Any]]:
+    """The rows as dicts of plain Python values (None where unlabeled or not reviewed)."""
     lists = []
     for name in names:
-        values = cols[name].tolist()
-        if name.startswith("c_") and name != "c_agg":
+        values = table[name].tolist()
+        if name not in _TYPES:
             values = [None if v != v else v for v in values]  # NaN -> None
         lists.append(values)
     for row in zip(*lists, strict=True):
         yield dict(zip(names, row, strict=True))
 
 
-def stream_csv(annotators: list[str], blocks: Iterator[Block]) -> Iterator[bytes]:
+def stream_csv(names: list[str], tables: Iterator[dict[str, np.ndarray]]) -> Iterator[bytes]:
     """CSV formatted by pyarrow's writer a block at a time (the csv module did ~12k rows/s)."""
     import pyarrow.csv as pacsv
 
     head = io.StringIO()
-    csv.writer(head, lineterminator="\n").writerow(columns(annotators))
+    csv.writer(head, lineterminator="\n").writerow(names)
     yield head.getvalue().encode()
     opts = pacsv.WriteOptions(include_header=False, quoting_style="needed")
-    for block in blocks:
+    for table in tables:
         out = io.BytesIO()
-        pacsv.write_csv(_arrow(block, annotators), out, opts)
+        pacsv.write_csv(_arrow(table, names), out, opts)
         yield out.getvalue()
 
 
-def stream_jsonl(annotators: list[str], blocks: Iterator[Block]) -> Iterator[bytes]:
-    for block in blocks:
-        yield "".join(json.dumps(r) + "\n" for r in _records(block, annotators)).encode()
+def stream_jsonl(names: list[str], tables: Iterator[dict[str, np.ndarray]]) -> Iterator[bytes]:
+    for table in tables:
+        yield "".join(json.dumps(r) + "\n" for r in _records(table, names)).encode()
 
 
 class _Sink:
@@ -292,24 +405,16 @@ class _Sink:
         return out
 
 
-def stream_parquet(annotators: list[str], blocks: Iterator[Block]) -> Iterator[bytes]:
+def stream_parquet(names: list[str], tables: Iterator[dict[str, np.ndarray]]) -> Iterator[bytes]:
     """Parquet, one row group per block, each sent as soon as it is written."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    cols = columns(annotators)
-    types = {
-        "drive_id": pa.int64(),
-        "drive": pa.string(),
-        "frame": pa.int64(),
-        "split": pa.string(),
-        "flipped": pa.int8(),
-    }
-    schema = pa.schema([(c, types.get(c, pa.float64())) for c in cols])
+    schema = pa.schema([(c, pa.type_for_alias(_TYPES.get(c, "float64"))) for c in names])
     sink = _Sink()
     writer = pq.ParquetWriter(sink, schema)
-    for block in blocks:
-        writer.write_table(_arrow(block, annotators).cast(schema))
+    for table in tables:
+        writer.write_table(_arrow(table, names).cast(schema))
         yield sink.drain()
     writer.close()
     yield sink.drain()
@@ -325,7 +430,7 @@ def stream_webdataset(
         d = drives[block.drive_id]
         if not d.has_images:
             continue
-        for r in _records(block, annotators):
+        for r in _records(block.columns(annotators), columns(annotators)):
             _add_example(tf, storage, d, r)
             yield sink.drain()
     tf.close()
@@ -359,14 +464,28 @@ def export(
     snapshot: DatasetSnapshot | None,
     split: str | None,
     flip: bool,
+    rows: RowsKind = "aggregated",
 ) -> Iterator[bytes]:
-    annotators, rows = _blocks(
+    """The export's bytes. ``rows="annotators"`` (not for webdataset): a snapshot's rows take
+    the current labels of the passes the snapshot chose, at its frames."""
+    annotators, blocks = _blocks(
         db, storage, drives=drives, params=params, snapshot=snapshot, split_filter=split, flip=flip
     )
+    if fmt == "webdataset":
+        if rows != "aggregated":
+            raise ValueError("webdataset shards hold one example per frame: aggregated rows only")
+        return stream_webdataset(storage, {d.id: d for d in drives}, annotators, blocks)
+    if rows == "annotators":
+        names = ANNOTATOR_COLUMNS
+        chosen = LabelFilter(**(snapshot.params.get("labels") or {})) if snapshot is not None else None
+        bind = db.get_bind()
+        assert isinstance(bind, Engine)
+        tables = _annotator_tables(bind.execution_options(sqlite_immediate=False), blocks, chosen)
+    else:
+        names = columns(annotators)
+        tables = (b.columns(annotators) for b in blocks)
     if fmt == "csv":
-        return stream_csv(annotators, rows)
+        return stream_csv(names, tables)
     if fmt == "jsonl":
-        return stream_jsonl(annotators, rows)
-    if fmt == "parquet":
-        return stream_parquet(annotators, rows)
-    return stream_webdataset(storage, {d.id: d for d in drives}, annotators, rows)
+        return stream_jsonl(names, tables)
+    return stream_parquet(names, tables)

@@ -127,3 +127,21 @@ def test_export_csv_jsonl_webdataset(labeled):
         csv.DictReader(io.StringIO(admin.get(f"/api/projects/{pid}/export?dataset_id={snap['id']}").text))
     )
     assert len(rows) == 6 and "c_root" not in rows[0]
+
+
+def test_snapshot_export_per_annotator_rows(labeled):
+    """The snapshot page's "per-annotator rows": each label with its pass and review status;
+    a webdataset shard cannot hold them and says so."""
+    admin, pid, did, _theta = labeled
+    snap = admin.post(f"/api/projects/{pid}/datasets", json={"name": "frozen"}).json()
+    r = admin.get(f"/api/projects/{pid}/export?dataset_id={snap['id']}&rows=annotators")
+    assert r.status_code == 200
+    assert r.headers["content-disposition"].endswith(f'dataset-{snap["id"]}-annotators.csv"')
+    rows = list(csv.DictReader(io.StringIO(r.text)))
+    lp = admin.get(f"/api/drives/{did}/passes").json()["items"][0]["id"]
+    assert [(int(x["frame"]), x["annotator"], int(x["pass_id"]), x["review_status"]) for x in rows] == [
+        (i, "root", lp, "") for i in range(6)
+    ]
+    assert [float(x["c"]) for x in rows] == C
+    bad = admin.get(f"/api/projects/{pid}/export?format=webdataset&rows=annotators")
+    assert bad.status_code == 422 and bad.json()["error"]["details"][0]["field"] == "query.rows"

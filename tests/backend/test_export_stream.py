@@ -100,3 +100,95 @@ def test_export_in_blocks_matches_the_per_frame_feedback(db, project, monkeypatc
     )
     mirrored = [r for r in rows if int(r["drive_id"]) == drives[0].id and r["flipped"] == "1"]
     assert [float(r["theta"]) for r in mirrored] == [-float(r["theta"]) for r in first]
+
+
+@pytest.mark.parametrize("fmt", ["csv", "jsonl", "parquet"])
+def test_per_annotator_rows_carry_pass_and_review_status(db, project, monkeypatch, fmt):
+    """rows="annotators": one row per annotator's label of a frame, with the pass it came from
+    and that pass's review status, beside the frame's aggregated c and f."""
+    import json
+
+    import pyarrow.parquet as pq
+
+    from backend.models import LabelingPass, User
+
+    storage, drives = project
+    monkeypatch.setattr(export_service, "BLOCK_ROWS", 7)
+    passes = {(lp.drive_id, db.get(User, lp.user_id).username): lp for lp in db.query(LabelingPass)}
+    passes[(drives[0].id, "a")].review_status = "approved"
+    passes[(drives[1].id, "b")].review_status = "rejected"
+    db.commit()
+    params = feedback_service.get_setting(db, db.get(Project, drives[0].project_id)).params
+    body = b"".join(
+        export_service.export(
+            db,
+            storage,
+            fmt=fmt,
+            drives=drives,
+            params=params,
+            snapshot=None,
+            split=None,
+            flip=False,
+            rows="annotators",
+        )
+    )
+    if fmt == "csv":
+        rows = list(csv.DictReader(io.StringIO(body.decode())))
+        assert list(rows[0]) == export_service.ANNOTATOR_COLUMNS
+    elif fmt == "jsonl":
+        rows = [json.loads(line) for line in body.decode().splitlines()]
+    else:
+        rows = pq.read_table(io.BytesIO(body)).to_pylist()
+    # a labeled 30 frames of drive 0 and b 20; both all 25 of drive 1; nobody drive 2
+    assert len(rows) == 30 + 20 + 25 + 25
+    whole = feedback_service.compute(db, drives, params)
+    for r in rows:
+        d, who = int(r["drive_id"]), r["annotator"]
+        lp = passes[(d, who)]
+        assert int(r["pass_id"]) == lp.id
+        assert (r["review_status"] or None) == lp.review_status  # empty cell / null: not reviewed
+        k = int(np.flatnonzero(whole.drives[d].frames == int(r["frame"]))[0])
+        assert float(r["c_agg"]) == pytest.approx(whole.drives[d].correction_deg[k], abs=1e-3)
+    d0 = [r for r in rows if int(r["drive_id"]) == drives[0].id]
+    assert [(int(r["frame"]), r["annotator"]) for r in d0[19:23]] == [
+        (19, "a"),
+        (20, "a"),
+        (20, "b"),
+        (21, "a"),
+    ]
+    assert {r["review_status"] or None for r in d0 if r["annotator"] == "a"} == {"approved"}
+    with pytest.raises(ValueError, match="aggregated rows only"):
+        export_service.export(
+            db,
+            storage,
+            fmt="webdataset",
+            drives=drives,
+            params=params,
+            snapshot=None,
+            split=None,
+            flip=False,
+            rows="annotators",
+        )
+
+
+def test_per_annotator_rows_flip_negates_each_annotators_c(db, project):
+    storage, drives = project
+    params = feedback_service.get_setting(db, db.get(Project, drives[0].project_id)).params
+    body = b"".join(
+        export_service.export(
+            db,
+            storage,
+            fmt="csv",
+            drives=drives[:1],
+            params=params,
+            snapshot=None,
+            split=None,
+            flip=True,
+            rows="annotators",
+        )
+    )
+    rows = list(csv.DictReader(io.StringIO(body.decode())))
+    assert len(rows) == 2 * (30 + 20)
+    plain = {(r["frame"], r["annotator"]): float(r["c"]) for r in rows if r["flipped"] == "0"}
+    mirrored = {(r["frame"], r["annotator"]): float(r["c"]) for r in rows if r["flipped"] == "1"}
+    assert mirrored == {k: -v for k, v in plain.items()}

@@ -52,9 +52,24 @@ def export_project(
     ),
     setting: str = "default",
     version: int | None = None,
+    rows: Literal["aggregated", "annotators"] = Query(
+        "aggregated",
+        description="aggregated: a row per frame, a c_<annotator> column each; annotators: a row per "
+        "annotator's label of a frame with its pass_id and review_status (csv, jsonl, parquet)",
+    ),
 ) -> StreamingResponse:
     """Rows of (drive_id, drive, frame, t, theta, c_<annotator>..., c_agg, f, split, flipped)
-    over labeled frames; ``webdataset``: a tar shard of ``<drive>_<frame>.jpg`` + ``.json``."""
+    over labeled frames; ``rows=annotators``: (drive_id, drive, frame, t, theta, annotator,
+    pass_id, review_status, c, c_agg, f, split, flipped), one per annotator and frame;
+    ``webdataset``: a tar shard of ``<drive>_<frame>.jpg`` + ``.json``."""
+    if rows == "annotators" and format == "webdataset":
+        msg = (
+            "per-annotator rows come as csv, jsonl or parquet "
+            "(a webdataset shard holds one example per frame)"
+        )
+        raise ApiError(
+            422, "validation_error", f"query.rows: {msg}", details=[{"field": "query.rows", "message": msg}]
+        )
     project = access.require_project(db, user, project_id)
     q = select(Drive).where(Drive.project_id == project.id, Drive.deleted_at.is_(None)).order_by(Drive.id)
     if drive_id:
@@ -77,8 +92,13 @@ def export_project(
         snapshot=snapshot,
         split=split,
         flip=flip,
+        rows=rows,
     )
-    name = f"project-{project.id}" + (f"-dataset-{dataset_id}" if dataset_id else "")
+    name = (
+        f"project-{project.id}"
+        + (f"-dataset-{dataset_id}" if dataset_id else "")
+        + ("-annotators" if rows == "annotators" else "")
+    )
     return StreamingResponse(
         body,
         media_type=MEDIA[format],

@@ -951,6 +951,50 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/passes/{pass_id}/history": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Pass History
+         * @description Who did what to a pass, oldest first: approvals, rejections and reopens, the labels its
+         *     annotator sent on the drive and their clears and undos; ``after_approval`` marks what was
+         *     changed after it was first approved. Project admins, or the pass's own annotator.
+         */
+        get: operations["labels-pass_history"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/passes/{pass_id}/reopen": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Reopen Pass
+         * @description Unlock an approved pass (approved work is locked: its labels cannot be changed) so that
+         *     it can be edited; it goes back to review. Project admins, or the pass's own annotator.
+         *     409 when the pass is not approved.
+         */
+        post: operations["labels-reopen_pass"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/passes/{pass_id}/review": {
         parameters: {
             query?: never;
@@ -1080,7 +1124,9 @@ export interface paths {
         /**
          * Export Project
          * @description Rows of (drive_id, drive, frame, t, theta, c_<annotator>..., c_agg, f, split, flipped)
-         *     over labeled frames; ``webdataset``: a tar shard of ``<drive>_<frame>.jpg`` + ``.json``.
+         *     over labeled frames; ``rows=annotators``: (drive_id, drive, frame, t, theta, annotator,
+         *     pass_id, review_status, c, c_agg, f, split, flipped), one per annotator and frame;
+         *     ``webdataset``: a tar shard of ``<drive>_<frame>.jpg`` + ``.json``.
          */
         get: operations["export-export_project"];
         put?: never;
@@ -1184,7 +1230,7 @@ export interface paths {
         /**
          * List Reviews
          * @description The review queue: completed passes of the project's drives (``pending``: not reviewed
-         *     yet), oldest first. Project admins only.
+         *     yet), oldest first; the synthetic driver's passes only when asked for. Project admins only.
          */
         get: operations["labels-list_reviews"];
         put?: never;
@@ -2234,10 +2280,16 @@ export interface components {
             trials: number;
             /**
              * Video
-             * @description record a VP8 .webm per trial
+             * @description record VP8 .webm videos (of the first video_trials trials)
              * @default true
              */
             video: boolean;
+            /**
+             * Video Trials
+             * @description how many trials get a video, from the first: encoding is most of an evaluation's time (8 videos made it 3-6x slower on 2 cores)
+             * @default 1
+             */
+            video_trials: number;
         };
         /** EvalTrialPublic */
         EvalTrialPublic: {
@@ -2303,10 +2355,16 @@ export interface components {
             trials: number;
             /**
              * Video
-             * @description record a VP8 .webm per trial
+             * @description record VP8 .webm videos (of the first video_trials trials)
              * @default true
              */
             video: boolean;
+            /**
+             * Video Trials
+             * @description how many trials get a video, from the first: encoding is most of an evaluation's time (8 videos made it 3-6x slower on 2 cores)
+             * @default 1
+             */
+            video_trials: number;
         };
         /** EvaluationPublic */
         EvaluationPublic: {
@@ -3056,6 +3114,87 @@ export interface components {
         PassCreate: {
             device?: components["schemas"]["InputSettings"];
         };
+        /** PassHistoryEvent */
+        PassHistoryEvent: {
+            /**
+             * After Approval
+             * @description done after the pass was first approved
+             */
+            after_approval: boolean;
+            /**
+             * At
+             * Format: date-time
+             */
+            at: string;
+            /**
+             * Batches
+             * @description labels: batches sent
+             */
+            batches?: number | null;
+            /**
+             * Comment
+             * @default
+             */
+            comment: string;
+            /**
+             * End
+             * @description revert / clear / undo: last frame
+             */
+            end?: number | null;
+            /**
+             * Frames
+             * @description revert / clear / undo: frames changed
+             */
+            frames?: number | null;
+            /**
+             * Kind
+             * @description a review action, a run of label batches, or a revert / clear / undo of a frame range
+             * @enum {string}
+             */
+            kind: "approved" | "rejected" | "reopened" | "labels" | "revert" | "clear" | "undo";
+            /** Pass Id */
+            pass_id?: number | null;
+            /** Pass Number */
+            pass_number?: number | null;
+            /**
+             * Samples
+             * @description labels: samples sent
+             */
+            samples?: number | null;
+            /**
+             * Start
+             * @description revert / clear / undo: first frame
+             */
+            start?: number | null;
+            /**
+             * Until
+             * @description labels: when the last batch of the run arrived
+             */
+            until?: string | null;
+            /** User Id */
+            user_id: number | null;
+            /**
+             * Username
+             * @description who did it
+             */
+            username: string;
+        };
+        /** PassHistoryPublic */
+        PassHistoryPublic: {
+            /** Drive Id */
+            drive_id: number;
+            /**
+             * Events
+             * @description oldest first
+             */
+            events: components["schemas"]["PassHistoryEvent"][];
+            /** Pass Id */
+            pass_id: number;
+            /** Review Status */
+            review_status: ("approved" | "rejected") | null;
+            /** User Id */
+            user_id: number;
+        };
         /** PassPublic */
         PassPublic: {
             /** Completed At */
@@ -3164,6 +3303,15 @@ export interface components {
             /** Items */
             items: components["schemas"]["QueueItem"][];
         };
+        /** ReopenCreate */
+        ReopenCreate: {
+            /**
+             * Comment
+             * @description why it is reopened (kept in the pass's history)
+             * @default
+             */
+            comment: string;
+        };
         /** ReviewCreate */
         ReviewCreate: {
             /**
@@ -3200,12 +3348,24 @@ export interface components {
             pass_id: number;
             /** Pass Number */
             pass_number: number;
+            /**
+             * Reopened
+             * @description approved once, then reopened for editing
+             * @default false
+             */
+            reopened: boolean;
             /** Review Comment */
             review_comment: string;
             /** Review Status */
             review_status: ("approved" | "rejected") | null;
             /** Reviewed At */
             reviewed_at: string | null;
+            /**
+             * Synthetic
+             * @description a pass of the synthetic backseat driver, not a person
+             * @default false
+             */
+            synthetic: boolean;
             /** User Id */
             user_id: number;
             /** Username */
@@ -7867,6 +8027,171 @@ export interface operations {
             };
         };
     };
+    "labels-pass_history": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                pass_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["PassHistoryPublic"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
+    "labels-reopen_pass": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                pass_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["ReopenCreate"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["PassPublic"];
+                };
+            };
+            /** @description the body cannot be parsed (e.g. malformed multipart data) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the body is over this route's size limit (BACKSEAT_MAX_BODY_BYTES, or BACKSEAT_MAX_UPLOAD_BYTES for routes that take files); checked before it is read */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
     "labels-review_pass": {
         parameters: {
             query?: never;
@@ -8601,6 +8926,8 @@ export interface operations {
                 flip?: boolean;
                 setting?: string;
                 version?: number | null;
+                /** @description aggregated: a row per frame, a c_<annotator> column each; annotators: a row per annotator's label of a frame with its pass_id and review_status (csv, jsonl, parquet) */
+                rows?: "aggregated" | "annotators";
             };
             header?: never;
             path: {
@@ -9154,6 +9481,8 @@ export interface operations {
         parameters: {
             query?: {
                 status?: string;
+                /** @description also the synthetic backseat driver's passes (left out by default) */
+                synthetic?: boolean;
             };
             header?: never;
             path: {
