@@ -19,7 +19,7 @@ PORT ?= 8000
 # make run VERBOSE=1 shows every process's log on the console (default: var/log/<name>.log)
 VERBOSE ?=
 
-.PHONY: run test bench lint lint-python lint-frontend format typecheck pytest frontend install install-test chromium clean help
+.PHONY: run test smoke-runtime bench lint lint-python lint-frontend format typecheck pytest frontend install install-test chromium clean help
 
 help:
 	@echo "make run   - install, migrate, seed the demo and start the service on http://$(HOST):$(PORT)"
@@ -40,6 +40,11 @@ PYTEST_ARGS ?= -n 2 --dist loadgroup
 test: install-test frontend chromium lint typecheck
 	cd frontend && npm test --silent
 	$(VENV)/bin/pytest $(PYTEST_ARGS)
+
+# The production path with exactly `make install`'s packages (a fresh venv, no test extras):
+# `backseat serve` on PostgreSQL + Redis and one smoke job to the leaderboard (.ci/run's second step).
+smoke-runtime:
+	$(PYTHON) .ci/runtime-smoke.py
 
 # Throughput benchmarks (simulator, training, ingest, ...) into bench/results/. The paper's
 # comparison has its own modes: .venv/bin/python bench/reproduce.py --standard (see docs/benchmarks.md).
