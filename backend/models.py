@@ -317,6 +317,23 @@ class LabelEdit(Base):
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
 
 
+class ReviewEvent(Base):
+    """One review action on a labeling pass: approved, rejected or reopened (an approved pass
+    sent back to review so that it can be edited). Kept as a log, so the pass's history says
+    who approved it and who reopened it, after the pass's own fields moved on."""
+
+    __tablename__ = "review_events"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    pass_id: Mapped[int] = mapped_column(ForeignKey("labeling_passes.id", ondelete="CASCADE"), index=True)
+    user_id: Mapped[int | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"), default=None)
+    """Who did it (None once that account is deleted)."""
+    action: Mapped[str] = mapped_column(String(16))
+    """"approved", "rejected" or "reopened"."""
+    comment: Mapped[str] = mapped_column(Text, default="")
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
 class FeedbackSetting(Base):
     """Named, versioned feedback parameters of a project (a new version on every change)."""
 

@@ -147,10 +147,43 @@ class ReviewItem(BaseModel):
     review_status: Literal["approved", "rejected"] | None
     review_comment: str
     reviewed_at: datetime | None
+    synthetic: bool = Field(False, description="a pass of the synthetic backseat driver, not a person")
+    reopened: bool = Field(False, description="approved once, then reopened for editing")
 
 
 class ReviewsPublic(BaseModel):
     items: list[ReviewItem]
+
+
+class ReopenCreate(BaseModel):
+    comment: str = Field("", max_length=2000, description="why it is reopened (kept in the pass's history)")
+
+
+class PassHistoryEvent(BaseModel):
+    at: datetime
+    until: datetime | None = Field(None, description="labels: when the last batch of the run arrived")
+    kind: Literal["approved", "rejected", "reopened", "labels", "revert", "clear", "undo"] = Field(
+        description="a review action, a run of label batches, or a revert / clear / undo of a frame range"
+    )
+    user_id: int | None
+    username: str = Field(description="who did it")
+    pass_id: int | None = None
+    pass_number: int | None = None
+    comment: str = ""
+    samples: int | None = Field(None, description="labels: samples sent")
+    batches: int | None = Field(None, description="labels: batches sent")
+    start: int | None = Field(None, description="revert / clear / undo: first frame")
+    end: int | None = Field(None, description="revert / clear / undo: last frame")
+    frames: int | None = Field(None, description="revert / clear / undo: frames changed")
+    after_approval: bool = Field(description="done after the pass was first approved")
+
+
+class PassHistoryPublic(BaseModel):
+    pass_id: int
+    drive_id: int
+    user_id: int
+    review_status: Literal["approved", "rejected"] | None
+    events: list[PassHistoryEvent] = Field(description="oldest first")
 
 
 class LabelEditCreate(BaseModel):

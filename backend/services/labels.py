@@ -24,7 +24,16 @@ from sqlalchemy.orm import Session
 
 from backend.db import fetch_tuples
 from backend.errors import ApiError
-from backend.models import Correction, Drive, LabelBatch, LabelEdit, LabelingPass, User, utcnow
+from backend.models import (
+    Correction,
+    Drive,
+    LabelBatch,
+    LabelEdit,
+    LabelingPass,
+    ReviewEvent,
+    User,
+    utcnow,
+)
 
 MAX_BATCH_SAMPLES = 2000
 _SEQ_BITS, _POS_BITS = 24, 16
@@ -37,6 +46,29 @@ def as_dict(rows: Any) -> dict[Any, Any]:
 
 def order_key(pass_number: int, seq: int, pos: int) -> int:
     return (pass_number << (_SEQ_BITS + _POS_BITS)) | (seq << _POS_BITS) | pos
+
+
+def refuse_if_approved(db: Session, pass_ids: Sequence[int] | set[int], *, what: str) -> None:
+    """409 when any of these passes is approved: approved work is locked until someone reopens
+    it (:func:`reopen_pass`), which sends it back to review."""
+    ids = sorted(set(pass_ids))
+    if not ids:
+        return
+    row = db.execute(
+        select(LabelingPass.id, LabelingPass.number, LabelingPass.drive_id)
+        .where(LabelingPass.id.in_(ids), LabelingPass.review_status == "approved")
+        .order_by(LabelingPass.id)
+        .limit(1)
+    ).first()
+    if row is None:
+        return
+    pid, number, drive_id = row
+    msg = (
+        f"labeling pass {pid} (pass {number} of drive {drive_id}) is approved and locked: "
+        f"{what} would change its labels. Reopen it first (Review > Reopen, or "
+        f"POST /api/passes/{pid}/reopen); that sends it back to review"
+    )
+    raise ApiError(409, "pass_approved", msg, details=[{"field": "pass_id", "message": msg}])
 
 
 @dataclass
@@ -166,6 +198,7 @@ def add_batch(
                 "send new samples under a new batch id",
             )
         return batch_result(db, lp, existing, duplicate=True)
+    refuse_if_approved(db, [lp.id], what=f"a batch of {len(samples)} samples")
     if validate:
         validate_samples(lp, drive, samples)
     batch = LabelBatch(
@@ -234,6 +267,10 @@ def _store(
             if old[2] != lp.id:
                 gained += 1
                 lost[old[2]] = lost.get(old[2], 0) + 1
+    # A newer pass supersedes an older one frame by frame: not an approved one's frames.
+    refuse_if_approved(
+        db, set(lost), what=f"a batch of pass {lp.id} relabeling {sum(lost.values())} of its frames"
+    )
     if to_clear:
         db.execute(update(Correction).where(Correction.id.in_(to_clear)).values(current=False))
     if samples:
@@ -382,7 +419,100 @@ def review_pass(db: Session, *, lp: LabelingPass, reviewer: User, status: str, c
     lp.review_comment = comment
     lp.reviewed_by = reviewer.id
     lp.reviewed_at = utcnow()
+    db.add(ReviewEvent(pass_id=lp.id, user_id=reviewer.id, action=status, comment=comment))
     return lp
+
+
+def reopen_pass(db: Session, *, lp: LabelingPass, user: User, comment: str = "") -> LabelingPass:
+    """Unlock an approved pass for editing: it goes back to review (pending), and the reopen
+    is logged with who did it, so the pass's history shows every change made after it."""
+    if lp.review_status != "approved":
+        state = lp.review_status or ("pending review" if lp.completed_at else "not completed")
+        raise ApiError(
+            409, "not_approved", f"labeling pass {lp.id} is {state}, not approved: nothing to reopen"
+        )
+    lp.review_status = None
+    lp.review_comment = comment.strip()
+    lp.reviewed_by = user.id
+    lp.reviewed_at = utcnow()
+    db.add(ReviewEvent(pass_id=lp.id, user_id=user.id, action="reopened", comment=comment.strip()))
+    db.flush()
+    return lp
+
+
+def pass_history(db: Session, *, lp: LabelingPass) -> list[dict[str, Any]]:
+    """What happened to a pass, oldest first: its review actions (who approved, rejected or
+    reopened it), the label batches its annotator sent on the drive (consecutive batches of
+    one pass as one entry) and their clears, reverts and undos. ``after_approval``: the
+    change came after the pass was first approved."""
+    events: list[dict[str, Any]] = []
+    for e in db.scalars(select(ReviewEvent).where(ReviewEvent.pass_id == lp.id).order_by(ReviewEvent.id)):
+        events.append(
+            {
+                "at": e.created_at,
+                "user_id": e.user_id,
+                "kind": e.action,
+                "pass_id": lp.id,
+                "comment": e.comment,
+            }
+        )
+    passes = as_dict(
+        db.execute(
+            select(LabelingPass.id, LabelingPass.number).where(
+                LabelingPass.drive_id == lp.drive_id, LabelingPass.user_id == lp.user_id
+            )
+        ).all()
+    )
+    for b in db.scalars(
+        select(LabelBatch)
+        .where(LabelBatch.pass_id.in_(list(passes) or [-1]))
+        .order_by(LabelBatch.received_at, LabelBatch.id)
+    ):
+        events.append(
+            {
+                "at": b.received_at,
+                "until": b.received_at,
+                "user_id": lp.user_id,
+                "kind": "labels",
+                "pass_id": b.pass_id,
+                "samples": b.n_samples,
+                "batches": 1,
+            }
+        )
+    for e in db.scalars(
+        select(LabelEdit)
+        .where(LabelEdit.drive_id == lp.drive_id, LabelEdit.user_id == lp.user_id)
+        .order_by(LabelEdit.id)
+    ):
+        events.append(
+            {
+                "at": e.created_at,
+                "user_id": e.user_id,
+                "kind": e.kind,
+                "start": e.start,
+                "end": e.end,
+                "frames": int(e.changes.get("frames", 0)),
+            }
+        )
+    events.sort(key=lambda e: e["at"])  # stable: same-time events keep the order above
+    merged: list[dict[str, Any]] = []
+    for e in events:  # a run of one pass's batches with nothing else between is one entry
+        prev = merged[-1] if merged else None
+        if prev and e["kind"] == prev["kind"] == "labels" and e["pass_id"] == prev["pass_id"]:
+            prev["samples"] += e["samples"]
+            prev["batches"] += 1
+            prev["until"] = e["until"]
+        else:
+            merged.append(e)
+    events = merged
+    approved_at = next((e["at"] for e in events if e["kind"] == "approved"), None)
+    who = {e["user_id"] for e in events if e["user_id"] is not None}
+    names = as_dict(db.execute(select(User.id, User.username).where(User.id.in_(who or {-1}))).all())
+    for e in events:
+        e["username"] = names.get(e["user_id"], "?") if e["user_id"] is not None else "(deleted)"
+        e["pass_number"] = passes.get(e.get("pass_id"))
+        e["after_approval"] = approved_at is not None and e["at"] > approved_at
+    return events
 
 
 @dataclass
@@ -482,6 +612,10 @@ def edit_labels(db: Session, *, drive: Drive, user: User, kind: str, start: int,
             prev[frame] = cid
     # (A sample newer than the current one, made history by an earlier revert, comes after it
     # in this order, so it is never taken for the previous one.)
+    what = f"{'clearing' if kind == 'clear' else 'reverting'} frames {start}-{end}"
+    refuse_if_approved(
+        db, set(db.scalars(select(Correction.pass_id).where(Correction.id.in_(on + off or [-1])))), what=what
+    )
     edit = LabelEdit(
         drive_id=drive.id,
         user_id=user.id,
@@ -519,6 +653,8 @@ def undo_edit(db: Session, *, drive: Drive, user: User) -> LabelEdit:
             select(Correction.id).where(Correction.id.in_(made_on or [-1]), Correction.current.is_(True))
         )
     )
+    touched = set(db.scalars(select(Correction.pass_id).where(Correction.id.in_(made_on + made_off or [-1]))))
+    refuse_if_approved(db, touched, what=f"undoing the {last.kind} of frames {last.start}-{last.end}")
     _flip(db, [], still_on)
     busy = set(
         db.scalars(

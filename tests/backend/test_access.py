@@ -112,6 +112,15 @@ def drive_cases(
         # review: project admins, of a completed pass (the annotator completed it just above)
         ("POST", f"/api/passes/{ann_pass}/review", {"json": {"status": "approved"}}, admin_only),
         ("GET", f"/api/projects/{pid}/reviews", None, admin_only),
+        # reopen an approved pass: its annotator (first: it was approved just above) or an admin
+        # (then 409: already reopened); its history: the same people
+        (
+            "POST",
+            f"/api/passes/{ann_pass}/reopen",
+            {"json": {}},
+            own_pass | {"admin": 409, "viewer": 403},
+        ),
+        ("GET", f"/api/passes/{ann_pass}/history", None, own_pass | {"admin": OK}),
         # undo and clear of one's own labels: whoever may label the drive
         (
             "POST",

@@ -15,6 +15,7 @@ from backend.models import (
     LabelBatch,
     LabelEdit,
     LabelingPass,
+    ReviewEvent,
     Role,
     User,
     utcnow,
@@ -33,9 +34,12 @@ from backend.schemas.labels import (
     LabelsPublic,
     PassCreate,
     PassesPublic,
+    PassHistoryEvent,
+    PassHistoryPublic,
     PassPublic,
     QueueItem,
     QueuePublic,
+    ReopenCreate,
     ReviewCreate,
     ReviewItem,
     ReviewsPublic,
@@ -243,15 +247,48 @@ def review_pass(pass_id: int, body: ReviewCreate, db: SessionDep, user: CurrentU
     return PassPublic.model_validate(lp)
 
 
+@router.post("/passes/{pass_id}/reopen", response_model=PassPublic)
+def reopen_pass(pass_id: int, body: ReopenCreate, db: SessionDep, user: CurrentUser) -> PassPublic:
+    """Unlock an approved pass (approved work is locked: its labels cannot be changed) so that
+    it can be edited; it goes back to review. Project admins, or the pass's own annotator.
+    409 when the pass is not approved."""
+    lp, drive = access.require_pass(db, user, pass_id, own=False)
+    if lp.user_id != user.id:
+        access.require_project(db, user, drive.project_id, Role.admin)
+    label_service.reopen_pass(db, lp=lp, user=user, comment=body.comment)
+    db.commit()
+    return PassPublic.model_validate(lp)
+
+
+@router.get("/passes/{pass_id}/history", response_model=PassHistoryPublic)
+def pass_history(pass_id: int, db: SessionDep, user: CurrentUser) -> PassHistoryPublic:
+    """Who did what to a pass, oldest first: approvals, rejections and reopens, the labels its
+    annotator sent on the drive and their clears and undos; ``after_approval`` marks what was
+    changed after it was first approved. Project admins, or the pass's own annotator."""
+    lp, drive = access.require_pass(db, user, pass_id, own=False)
+    if lp.user_id != user.id:
+        access.require_project(db, user, drive.project_id, Role.admin)
+    return PassHistoryPublic(
+        pass_id=lp.id,
+        drive_id=lp.drive_id,
+        user_id=lp.user_id,
+        review_status=lp.review_status,
+        events=[PassHistoryEvent(**e) for e in label_service.pass_history(db, lp=lp)],
+    )
+
+
 @router.get("/projects/{project_id}/reviews", response_model=ReviewsPublic)
 def list_reviews(
     project_id: int,
     db: SessionDep,
     user: CurrentUser,
     status: str = Query("pending", pattern="^(pending|approved|rejected|all)$"),
+    synthetic: bool = Query(
+        False, description="also the synthetic backseat driver's passes (left out by default)"
+    ),
 ) -> ReviewsPublic:
     """The review queue: completed passes of the project's drives (``pending``: not reviewed
-    yet), oldest first. Project admins only."""
+    yet), oldest first; the synthetic driver's passes only when asked for. Project admins only."""
     access.require_project(db, user, project_id, Role.admin)
     q = (
         select(LabelingPass, Drive.name, Drive.n_frames, User.username)
@@ -268,6 +305,16 @@ def list_reviews(
         q = q.where(LabelingPass.review_status.is_(None))
     elif status != "all":
         q = q.where(LabelingPass.review_status == status)
+    if not synthetic:
+        q = q.where(LabelingPass.source != SYNTHETIC)
+    rows = db.execute(q).all()
+    reopened = set(
+        db.scalars(
+            select(ReviewEvent.pass_id).where(
+                ReviewEvent.action == "reopened", ReviewEvent.pass_id.in_([r[0].id for r in rows] or [-1])
+            )
+        )
+    )
     return ReviewsPublic(
         items=[
             ReviewItem(
@@ -283,8 +330,10 @@ def list_reviews(
                 review_status=lp.review_status,
                 review_comment=lp.review_comment,
                 reviewed_at=lp.reviewed_at,
+                synthetic=lp.source == SYNTHETIC,
+                reopened=lp.id in reopened,
             )
-            for lp, name, n, u in db.execute(q).all()
+            for lp, name, n, u in rows
         ]
     )
 

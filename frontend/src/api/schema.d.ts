@@ -909,6 +909,29 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/models/{model_id}/export": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Export Model
+         * @description The model for a car's computer. The file takes raw camera frames, uint8 (N, H, W, 3) RGB
+         *     at the frame size the model was trained on, with the crop, resize and normalization inside,
+         *     and returns steering in degrees (positive = right); the sidecar JSON names the input size,
+         *     theta_max, the sign convention, the preprocessing and the training snapshot.
+         */
+        get: operations["models-export_model"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/passes/{pass_id}/batches": {
         parameters: {
             query?: never;
@@ -7826,6 +7849,86 @@ export interface operations {
             };
             /** @description the body is over this route's size limit (BACKSEAT_MAX_BODY_BYTES, or BACKSEAT_MAX_UPLOAD_BYTES for routes that take files); checked before it is read */
             413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
+    "models-export_model": {
+        parameters: {
+            query?: {
+                /** @description onnx (opset 17, dynamic batch), torchscript, or donkeycar-part (the pilot part that runs the ONNX on a Donkeycar) */
+                format?: "onnx" | "torchscript" | "donkeycar-part";
+            };
+            header?: never;
+            path: {
+                model_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description onnx / torchscript: a zip of the file and its sidecar JSON; donkeycar-part: the Python file */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/zip": unknown;
+                    "text/x-python": unknown;
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the model cannot be exported (no artifact, unreadable weights, a preprocessing that does not fit its camera's frames); the message says why */
+            409: {
                 headers: {
                     [name: string]: unknown;
                 };
