@@ -98,8 +98,7 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
         t.end = Math.max(t.end, x.frame);
       }
       take.current = t;
-      s.sender.added(inDeg.length);
-      void s.store.add(s.scope, inDeg);
+      s.sender.add(s.scope, inDeg); // counted at once, written to IndexedDB in grouped transactions
     },
     [session],
   );

@@ -4,7 +4,7 @@ import { describe, expect, it } from "vitest";
 import { backoffDelay } from "./backoff";
 import type { Sample } from "./sampler";
 import { type PostResult, SampleSender, type SenderStatus, type Timers } from "./sender";
-import { type Batch, IdbSampleStore } from "./store";
+import { type Batch, IdbSampleStore, type SampleStore } from "./store";
 
 const scope = { driveId: 3, passId: 7 };
 
@@ -13,7 +13,11 @@ function samples(from: number, to: number, c = 0.1): Sample[] {
 }
 
 /** Timers under the test's control: run() fires everything due. */
-function fakeTimers() {
+function fakeTimers(
+  settle = async () => {
+    for (let i = 0; i < 20; i++) await new Promise((r) => setTimeout(r, 0));
+  },
+) {
   let now = 0;
   let next = 1;
   const due = new Map<number, { at: number; fn: () => void }>();
@@ -29,13 +33,18 @@ function fakeTimers() {
   async function advance(ms: number) {
     const end = now + ms;
     for (;;) {
-      const first = [...due.entries()].sort((a, b) => a[1].at - b[1].at)[0];
+      let first = [...due.entries()].sort((a, b) => a[1].at - b[1].at)[0];
+      // Nothing due: work still settling may yet set a timer.
+      for (let i = 0; i < 5 && !first; i++) {
+        await settle();
+        first = [...due.entries()].sort((a, b) => a[1].at - b[1].at)[0];
+      }
       if (!first || first[1].at > end) break;
       due.delete(first[0]);
       now = first[1].at;
       first[1].fn();
       // let the async flush settle (IndexedDB callbacks are macrotasks in fake-indexeddb)
-      for (let i = 0; i < 20; i++) await new Promise((r) => setTimeout(r, 0));
+      await settle();
     }
     now = end;
   }
@@ -363,4 +372,100 @@ describe("SampleSender's count of the buffer", () => {
     expect(posted).toEqual([[0, 1, 2, 3, 4], [5]]);
     expect(sender.current).toMatchObject({ state: "saved", buffered: 0 });
   });
+});
+
+// Issue #23 item 8: while playing on a loaded machine the badge climbed to 500-900 unsent
+// samples, sends 3-18 s apart although each POST took 56-252 ms. The page wrote each animation
+// frame's samples in a transaction of its own; when a transaction costs more than an animation
+// frame lasts, IndexedDB's queue of them grows without end and the sender's cut and ack wait
+// behind it. This buffer commits one transaction at a time, each costing `txMs` of the fake
+// clock, in order (as IndexedDB runs transactions on the same store).
+describe("SampleSender while playing on a slow machine", () => {
+  // node's setImmediate (vitest runs in node; the app's types have no node globals)
+  const immediate = (globalThis as unknown as { setImmediate: (fn: (v?: unknown) => void) => void })
+    .setImmediate;
+  function slowStore(inner: IdbSampleStore, clock: ReturnType<typeof fakeTimers>, txMs: number) {
+    let queue: Promise<unknown> = Promise.resolve();
+    const serial =
+      <A extends unknown[], R>(fn: (...a: A) => Promise<R>) =>
+      (...a: A): Promise<R> => {
+        const run = queue.then(() =>
+          new Promise<void>((r) => clock.timers.setTimeout(r, txMs)).then(() => fn(...a)),
+        );
+        queue = run.catch(() => {});
+        return run;
+      };
+    const store: SampleStore = {
+      add: serial(inner.add.bind(inner)),
+      cutBatch: serial(inner.cutBatch.bind(inner)),
+      batches: serial(inner.batches.bind(inner)),
+      ack: serial(inner.ack.bind(inner)),
+      count: serial(inner.count.bind(inner)),
+      nextSeq: serial(inner.nextSeq.bind(inner)),
+      raiseSeq: serial(inner.raiseSeq.bind(inner)),
+      renumber: serial(inner.renumber.bind(inner)),
+    };
+    return store;
+  }
+
+  /**
+   * 20 s of playback: animation frames at 12.5 Hz (a slow display), two drive frames each
+   * (20 fps at 1.25×), every transaction 100 ms, every POST 250 ms. Returns how long each
+   * sample waited from being handed over to being acknowledged, and when POSTs started.
+   */
+  async function play(hand: (sender: SampleSender, store: SampleStore, xs: Sample[]) => void) {
+    // Settling with setImmediate (fake-indexeddb's own macrotasks) keeps 20 s of fake time fast.
+    const clock = fakeTimers(async () => {
+      for (let i = 0; i < 8; i++) await new Promise((r) => immediate(r));
+    });
+    const store = slowStore(await newStore(), clock, 100);
+    const handed = new Map<number, number>();
+    const acked = new Map<number, number>();
+    const posts: number[] = [];
+    const sender = new SampleSender({
+      store,
+      timers: clock.timers,
+      post: (b) => {
+        posts.push(clock.timers.now());
+        return new Promise((resolve) =>
+          clock.timers.setTimeout(() => {
+            for (const x of b.samples) acked.set(x.frame, clock.timers.now());
+            resolve({ kind: "ok" });
+          }, 250),
+        );
+      },
+    });
+    sender.start();
+    let frame = 0;
+    const animationFrame = () => {
+      if (clock.timers.now() >= 20_000) return;
+      const xs = [frame, frame + 1].map((f) => ({ frame: f, c: 0.1, t: clock.timers.now() }));
+      for (const x of xs) handed.set(x.frame, clock.timers.now());
+      frame += 2;
+      hand(sender, store, xs);
+      clock.timers.setTimeout(animationFrame, 80);
+    };
+    animationFrame();
+    await clock.advance(40_000); // playback, then time to send the rest
+    sender.stop();
+    const waits = [...handed].map(([f, at]) => (acked.get(f) ?? Number.POSITIVE_INFINITY) - at);
+    const gaps = posts.slice(1).map((t, i) => t - (posts[i] as number));
+    return { waits, gaps, status: sender.current, frames: frame };
+  }
+
+  it("sends at least every second and leaves at most ~2 s of labels unsent", async () => {
+    const { waits, gaps, status, frames } = await play((sender, _store, xs) => sender.add(scope, xs));
+    expect(waits).toHaveLength(frames);
+    expect(Math.max(...waits)).toBeLessThanOrEqual(2000);
+    expect(Math.max(...gaps)).toBeLessThanOrEqual(1000);
+    expect(status).toMatchObject({ state: "saved", buffered: 0 });
+  }, 60_000);
+
+  it("(the page's old way: one transaction per animation frame falls further behind)", async () => {
+    const { waits } = await play((sender, store, xs) => {
+      sender.added(xs.length);
+      void store.add(scope, xs);
+    });
+    expect(Math.max(...waits)).toBeGreaterThan(5000);
+  }, 60_000);
 });

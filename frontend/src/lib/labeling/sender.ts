@@ -1,6 +1,15 @@
 // Sends the buffered samples to the server, at least every second, through the
 // idempotent batch API; on failure keeps them and retries with backoff.
 //
+// The page hands samples to `add()`, which writes them to the buffer in as few IndexedDB
+// transactions as it can: at most one write is in flight, and whatever comes meanwhile goes
+// in the next one. (One transaction per animation frame, as before, queued faster than a
+// loaded machine commits them: the sender's own transactions waited behind that queue, sends
+// came 3-18 s apart and the badge climbed to 900 unsent samples.) A tick starts every
+// `intervalMs` counted from the start of the last one, and each round of a flush costs
+// three transactions (wait for the write in flight, cut, ack) beside the POST, so while
+// playing a sample waits at most about two intervals for its send.
+//
 // Outcomes of one POST, as `post` reports them:
 // - "ok": stored (or already stored: a retried batch id is idempotent), drop it;
 // - "retry": offline, timeout, 401 (logged out), 429 or 5xx: keep it, back off;
@@ -12,7 +21,9 @@
 
 import { readableError } from "../../api/errors";
 import { backoffDelay, type BackoffOptions, DEFAULT_BACKOFF } from "./backoff";
-import type { Batch, SampleStore } from "./store";
+import type { Sample } from "./sampler";
+import type { Batch, SampleStore, Scope } from "./store";
+import { scopeKey } from "./store";
 
 export type PostResult =
   | { kind: "ok" }
@@ -74,6 +85,16 @@ export class SampleSender {
   private status: SenderStatus = { buffered: 0, state: "saving", reason: null, retryAt: null, failures: 0 };
   /** Calls of added(): a count of the buffer read before the last one may miss its samples. */
   private adds = 0;
+  /** Samples given to add() not yet written to the buffer, per scope and frame (the newest wins). */
+  private queued = new Map<string, { scope: Scope; samples: Map<number, Sample> }>();
+  /** The buffer write in flight (add()), if any, and why the last one failed. */
+  private writing: Promise<void> | null = null;
+  private writeError: string | null = null;
+  /** add() calls so far, and how many of them the buffer holds (for written()). */
+  private queuedGen = 0;
+  private writtenGen = 0;
+  /** Whether a flush has read the buffer's count once (what an earlier page left there). */
+  private counted = false;
 
   constructor(opts: SenderOptions) {
     this.o = {
@@ -113,6 +134,72 @@ export class SampleSender {
     this.update({ buffered: this.status.buffered + n, state });
   }
 
+  /**
+   * Puts samples in the buffer (IndexedDB) and counts them. Writes are grouped: one
+   * transaction at a time, holding everything that came while the last one ran.
+   */
+  add(scope: Scope, samples: Sample[]): void {
+    if (samples.length === 0) return;
+    const key = scopeKey(scope);
+    let q = this.queued.get(key);
+    if (!q) {
+      q = { scope, samples: new Map() };
+      this.queued.set(key, q);
+    }
+    for (const x of samples) q.samples.set(x.frame, x);
+    this.queuedGen++;
+    this.added(samples.length);
+    if (!this.writing && this.writeError === null) this.startWrite();
+  }
+
+  /**
+   * Writes what add() has queued so far (waiting for the write in flight first); resolves
+   * true once it is all in the buffer, false when a write failed (kept for the next try).
+   */
+  async written(): Promise<boolean> {
+    const want = this.queuedGen;
+    while (this.writtenGen < want) {
+      await (this.writing ?? this.startWrite()); // (also retries a failed write)
+      if (this.writeError !== null) return false;
+    }
+    return true;
+  }
+
+  /** Starts a write of everything queued; when it is done, the next one if more came meanwhile. */
+  private startWrite(): Promise<void> {
+    const p: Promise<void> = this.writeOnce().then(() => {
+      if (this.writing !== p) return;
+      this.writing = this.queued.size > 0 && this.writeError === null ? this.startWrite() : null;
+    });
+    this.writing = p;
+    return p;
+  }
+
+  /** One transaction per scope with everything queued. */
+  private async writeOnce(): Promise<void> {
+    const gen = this.queuedGen;
+    const groups = [...this.queued.values()];
+    this.queued.clear();
+    this.writeError = null;
+    for (const [i, g] of groups.entries()) {
+      try {
+        await this.o.store.add(g.scope, [...g.samples.values()]);
+      } catch (e) {
+        // Keep what could not be written, under anything newer that came meanwhile.
+        for (const rest of groups.slice(i)) {
+          const key = scopeKey(rest.scope);
+          const now = this.queued.get(key);
+          if (!now) this.queued.set(key, rest);
+          else for (const [f, x] of rest.samples) if (!now.samples.has(f)) now.samples.set(f, x);
+        }
+        this.writeError = `could not write the local buffer: ${readableError(e)}`;
+        this.update({ state: "unsaved", reason: this.writeError });
+        return;
+      }
+    }
+    this.writtenGen = gen;
+  }
+
   /** Try now (coming back online, leaving the page), ignoring the backoff. */
   nudge(): void {
     if (!this.running || this.status.state === "rejected") return;
@@ -139,9 +226,13 @@ export class SampleSender {
   }
 
   private async tick(): Promise<void> {
+    const started = this.o.timers.now();
     let delay = this.o.intervalMs;
     try {
       await this.flush();
+      // The next tick an interval after this one started, not after it ended: a slow flush
+      // (a POST of 250 ms, a loaded IndexedDB) must not stretch the time between sends.
+      delay = Math.max(0, this.o.intervalMs - (this.o.timers.now() - started));
       if (this.status.state === "unsaved" && this.status.retryAt !== null) {
         delay = Math.max(0, this.status.retryAt - this.o.timers.now());
       }
@@ -154,10 +245,21 @@ export class SampleSender {
   private async sendAll(): Promise<void> {
     const { store } = this.o;
     let renumbers = 0;
+    // Samples handed to add() so far go in this flush (a failed write: the status says so,
+    // the next tick tries again).
+    if (!(await this.written())) return;
     // Show what waits in the buffer (also what a previous page left) before the first answer.
-    await this.refreshCount();
+    if (!this.counted) {
+      await this.refreshCount();
+      this.counted = true;
+    }
+    // Unacknowledged batches are read once per flush (and after a renumber); after that only
+    // this flush cuts batches, so the next round goes straight to cutting what is in the
+    // buffer (samples still being written go in the round after, or the next tick).
+    let readBatches = true;
     outer: for (;;) {
-      let batches = await store.batches();
+      let batches = readBatches ? await store.batches() : [];
+      readBatches = false;
       if (batches.length === 0) {
         const cut = await store.cutBatch(this.o.maxBatch, this.o.newId);
         if (!cut) break;
@@ -173,6 +275,7 @@ export class SampleSender {
         }
         if (result.kind === "renumber" && renumbers++ < 5) {
           await store.renumber(batch.clientBatchId, result.seq);
+          readBatches = true;
           continue outer;
         }
         if (result.kind === "renumber" || result.kind === "rejected") {
