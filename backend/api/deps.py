@@ -6,6 +6,7 @@ import asyncio
 from collections.abc import AsyncIterator, Callable, Iterator
 from typing import Annotated, Any
 
+import anyio.from_thread
 from fastapi import Depends, Request
 from sqlalchemy.orm import Session
 
@@ -50,8 +51,30 @@ async def sqlite_writer_turn(request: Request) -> AsyncIterator[None]:
     lock = locks.get(loop)
     if lock is None:
         lock = locks[loop] = asyncio.Lock()
-    async with lock:
+    await lock.acquire()
+    held = [True]
+
+    def release() -> None:  # on the event loop
+        if held[0]:
+            held[0] = False
+            lock.release()
+
+    request.state.release_writer_turn = release
+    try:
         yield
+    finally:
+        release()
+
+
+def end_write_turn(request: Request, db: Session) -> None:
+    """For long work (an import, a snapshot) that commits in short transactions of its own:
+    commit the request's transaction and let the process's next writing request go ahead
+    (:func:`sqlite_writer_turn`), so neither is held for the work's whole duration. Called
+    from a route running in the threadpool."""
+    db.commit()
+    release = getattr(request.state, "release_writer_turn", None)
+    if release is not None:
+        anyio.from_thread.run_sync(release)
 
 
 def get_db(request: Request, _turn: Annotated[None, Depends(sqlite_writer_turn)]) -> Iterator[Session]:

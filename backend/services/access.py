@@ -57,8 +57,8 @@ def require_drive(
     drive = db.get(Drive, drive_id)
     if drive is None or project_role(db, user, drive.project_id) is None:
         raise not_found(f"drive {drive_id}")
-    if drive.deleted_at is not None and not include_deleted:
-        raise not_found(f"drive {drive_id}")
+    if drive.deleted_at is not None and (not include_deleted or drive.meta.get("importing")):
+        raise not_found(f"drive {drive_id}")  # an importing drive is hidden like a deleted one
     require_project(db, user, drive.project_id, minimum)
     return drive
 
@@ -94,7 +94,8 @@ def require_pass(db: Session, user: User, pass_id: int, *, own: bool = True) -> 
 
 def require_snapshot(db: Session, user: User, snapshot_id: int) -> DatasetSnapshot:
     snap = db.get(DatasetSnapshot, snapshot_id)
-    if snap is None or project_role(db, user, snap.project_id) is None:
+    # one being built is not there yet (datasets.create_snapshot_in_steps)
+    if snap is None or project_role(db, user, snap.project_id) is None or snap.status == "building":
         raise not_found(f"dataset {snapshot_id}")
     return snap
 

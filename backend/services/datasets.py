@@ -1,17 +1,24 @@
 """Dataset snapshots: freeze which drives, which label version and the feedback (with its
-normalizer in degrees) into ``snapshots/<id>/`` (see :mod:`backseat.snapshot`)."""
+normalizer in degrees) into ``snapshots/<id>/`` (see :mod:`backseat.snapshot`).
+
+:func:`create_snapshot_in_steps` (the API's) never holds the database's write lock for
+long: the labels are read in a read transaction, the row goes in as ``building`` (hidden
+from readers) in a short one, the files are written outside any, and a last short one
+makes it ``ready``; a failure removes the row and the files."""
 
 from __future__ import annotations
 
 import tempfile
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from sqlalchemy import select
+from sqlalchemy import Engine, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
+from backend.db import session_factory
 from backend.errors import ApiError
 from backend.models import DatasetSnapshot, Drive, Project, User
 from backend.services import feedback as feedback_service
@@ -25,9 +32,17 @@ def snapshot_prefix(snapshot_id: int) -> str:
     return f"snapshots/{snapshot_id}"
 
 
-def create_snapshot(
+@dataclass
+class _Plan:
+    snap: DatasetSnapshot
+    """unsaved, ``building``"""
+    drives: list[SnapshotDrive]
+    write: dict[str, Any]
+    """write_snapshot's keyword arguments but snapshot_id"""
+
+
+def _plan(
     db: Session,
-    storage: Storage,
     *,
     project: Project,
     user: User,
@@ -38,9 +53,10 @@ def create_snapshot(
     params: dict[str, Any] | None,
     fps: float | None,
     split: dict[str, Any],
-    labels: LabelFilter | None = None,
-    rounds: Sequence[int] | None = None,
-) -> DatasetSnapshot:
+    labels: LabelFilter | None,
+    rounds: Sequence[int] | None,
+) -> _Plan:
+    """Everything the snapshot holds, read from the database (reads only)."""
     q = select(Drive).where(Drive.project_id == project.id, Drive.deleted_at.is_(None)).order_by(Drive.id)
     if drive_ids is not None:
         q = q.where(Drive.id.in_(drive_ids))
@@ -88,13 +104,6 @@ def create_snapshot(
         status="building",
         created_by=user.id,
     )
-    try:
-        with db.begin_nested():
-            db.add(snap)
-            db.flush()
-    except IntegrityError:
-        raise ApiError(409, "conflict", f"a dataset named {name!r} already exists in this project") from None
-    snap.storage_prefix = snapshot_prefix(snap.id)
     sds = [
         SnapshotDrive(
             path=d.storage_prefix,
@@ -110,23 +119,128 @@ def create_snapshot(
         )
         for d in labeled
     ]
+    write = {
+        "feedback_params": {**result.params, "normalizer_deg": result.normalizers},
+        "normalizer_deg": result.normalizer_deg,
+        "name": name,
+        "fps": fps,
+        "split": split,
+        "meta": {"project_id": project.id, "label_version": result.label_version, "setting": setting_info},
+    }
+    return _Plan(snap=snap, drives=sds, write=write)
+
+
+def _insert(db: Session, snap: DatasetSnapshot) -> None:
+    try:
+        with db.begin_nested():
+            db.add(snap)
+            db.flush()
+    except IntegrityError:
+        raise ApiError(
+            409, "conflict", f"a dataset named {snap.name!r} already exists in this project"
+        ) from None
+    snap.storage_prefix = snapshot_prefix(snap.id)
+
+
+def _write_files(storage: Storage, plan: _Plan) -> None:
+    snap = plan.snap
     with tempfile.TemporaryDirectory(prefix="backseat-snapshot-") as tmp:
-        out = write_snapshot(
-            Path(tmp),
-            sds,
-            feedback_params={**result.params, "normalizer_deg": result.normalizers},
-            normalizer_deg=result.normalizer_deg,
-            name=name,
-            fps=fps,
-            split=split,
-            meta={"project_id": project.id, "label_version": result.label_version, "setting": setting_info},
-            snapshot_id=snap.id,
-        )
+        out = write_snapshot(Path(tmp), plan.drives, **plan.write, snapshot_id=snap.id)
         try:
             storage.put_dir(out, snap.storage_prefix)
         except BaseException:
             if storage.exists(snap.storage_prefix):
                 storage.delete(snap.storage_prefix)
             raise
-    snap.status = "ready"
-    return snap
+
+
+def create_snapshot(
+    db: Session,
+    storage: Storage,
+    *,
+    project: Project,
+    user: User,
+    name: str,
+    drive_ids: Sequence[int] | None,
+    setting_name: str,
+    setting_version: int | None,
+    params: dict[str, Any] | None,
+    fps: float | None,
+    split: dict[str, Any],
+    labels: LabelFilter | None = None,
+    rounds: Sequence[int] | None = None,
+) -> DatasetSnapshot:
+    """The snapshot in the caller's transaction (which the caller commits)."""
+    plan = _plan(
+        db,
+        project=project,
+        user=user,
+        name=name,
+        drive_ids=drive_ids,
+        setting_name=setting_name,
+        setting_version=setting_version,
+        params=params,
+        fps=fps,
+        split=split,
+        labels=labels,
+        rounds=rounds,
+    )
+    _insert(db, plan.snap)
+    _write_files(storage, plan)
+    plan.snap.status = "ready"
+    return plan.snap
+
+
+def create_snapshot_in_steps(
+    engine: Engine,
+    storage: Storage,
+    *,
+    project_id: int,
+    user_id: int,
+    name: str,
+    drive_ids: Sequence[int] | None,
+    setting_name: str,
+    setting_version: int | None,
+    params: dict[str, Any] | None,
+    fps: float | None,
+    split: dict[str, Any],
+    labels: LabelFilter | None = None,
+    rounds: Sequence[int] | None = None,
+) -> int:
+    """:func:`create_snapshot` in short transactions of its own (see the module's
+    docstring): the caller holds no transaction. Returns the snapshot's id."""
+    with session_factory(engine, write=False)() as db:
+        project = db.get(Project, project_id)
+        user = db.get(User, user_id)
+        assert project is not None and user is not None
+        plan = _plan(
+            db,
+            project=project,
+            user=user,
+            name=name,
+            drive_ids=drive_ids,
+            setting_name=setting_name,
+            setting_version=setting_version,
+            params=params,
+            fps=fps,
+            split=split,
+            labels=labels,
+            rounds=rounds,
+        )
+    snap = plan.snap
+    factory = session_factory(engine, write=True)
+    with factory() as db, db.begin():
+        _insert(db, snap)
+    try:
+        _write_files(storage, plan)
+        with factory() as db, db.begin():
+            row = db.get(DatasetSnapshot, snap.id)
+            assert row is not None
+            row.status = "ready"
+    except BaseException:
+        with factory() as db, db.begin():
+            row = db.get(DatasetSnapshot, snap.id)
+            if row is not None:
+                db.delete(row)
+        raise
+    return snap.id

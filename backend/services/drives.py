@@ -10,6 +10,15 @@ Ingest is all-or-nothing: the import is validated completely in a scratch folder
 uploaded, then the rows are inserted; any failure removes what was uploaded and rolls the
 transaction back.
 
+:func:`ingest_in_steps` (the API's import) never holds the database's write lock for long
+(SQLite has one for the whole database): everything is read, checked, packed and uploaded
+outside any transaction, and the rows go in as short transactions of ``ROW_BATCH`` frames
+or ``MAX_BATCH_SAMPLES`` label samples, under a drive that is hidden while it imports
+(``deleted_at`` set, so every reader skips it, and ``meta["importing"]``, so the deleted
+drives' listing and restore skip it too). The last transaction shows the drive; a failure
+removes its rows (in short transactions too), the accounts made for its annotators and its
+files. :func:`discard_abandoned_imports` removes what a killed process left.
+
 Progress stages, in order (each reported at its start, every few percent or ~0.25 s, and at
 its end; :class:`backend.importers.Ticker`): ``unpack`` (archive members), ``telemetry``
 (rows read), ``frames`` (images checked and copied), ``chunks`` (frames packed for replay),
@@ -23,14 +32,16 @@ import hashlib
 import json
 import shutil
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from datetime import timedelta
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from sqlalchemy import func, insert, select
+from sqlalchemy import Engine, delete, func, insert, select
 from sqlalchemy.orm import Session
 
+from backend.db import session_factory
 from backend.errors import ApiError
 from backend.importers import (
     Imported,
@@ -45,7 +56,7 @@ from backend.importers import (
     read_drive,
     safe_extract,
 )
-from backend.models import Correction, Drive, Frame, Project, Role, User, utcnow
+from backend.models import Correction, Drive, Frame, LabelingPass, Project, Role, User, utcnow
 from backend.services import labels as label_service
 from backend.storage import Storage
 
@@ -188,6 +199,13 @@ def ingest(
     ``name``: the upload's name, for a drive named after nothing better (default: the
     source's). Raises ApiError (4xx naming file/row/field) and leaves nothing behind."""
     report = progress or (lambda stage, done, total: None)
+    with _read_import(source, options, report, name) as imp:
+        return _commit_import(db, storage, project=project, imp=imp, report=report)
+
+
+@contextlib.contextmanager
+def _read_import(source: Path, options: ImportOptions, report: Progress, name: str) -> Iterator[Imported]:
+    """The import read and checked in a scratch folder (removed on exit); no database."""
     with tempfile.TemporaryDirectory(prefix="backseat-import-") as tmp:
         work = Path(tmp)
         try:
@@ -204,12 +222,11 @@ def ingest(
             imp = read_drive(src, work / "drive", options, report)
         except ImportFailed as e:
             raise import_failed_to_api(e) from None
-        return _commit_import(db, storage, project=project, imp=imp, report=report)
+        yield imp
 
 
-def _commit_import(
-    db: Session, storage: Storage, *, project: Project, imp: Imported, report: Progress
-) -> Drive:
+def _new_drive(project_id: int, imp: Imported, report: Progress) -> Drive:
+    """Packs the frames for replay (chunks, thumbnails) and returns the drive's row, unsaved."""
     d = imp.drive
     has_images = any((imp.path / "frames").glob("*.jpg"))
     index = build_chunks(imp.path, len(d), report) if has_images else None
@@ -217,8 +234,8 @@ def _commit_import(
     if index is not None:
         meta["thumbnails"] = index["thumbnails"]
         meta["n_chunks"] = len(index["chunks"])
-    drive = Drive(
-        project_id=project.id,
+    return Drive(
+        project_id=project_id,
         name=str(meta.get("name") or "drive")[:200],
         theta_max_deg=d.theta_max_deg,
         fps=d.fps,
@@ -228,15 +245,13 @@ def _commit_import(
         source_format=imp.source_format,
         meta=meta,
     )
-    db.add(drive)
-    db.flush()
-    prefix = drive_prefix(drive.id)
-    drive.storage_prefix = prefix
-    uploaded = False
-    try:
-        put_dir(storage, imp.path, prefix, report)
-        uploaded = True
-        rows = [
+
+
+def _frame_rows(imp: Imported, drive: Drive) -> Iterator[list[dict[str, Any]]]:
+    """The drive's frame rows, ``ROW_BATCH`` at a time."""
+    d = imp.drive
+    for start in range(0, len(d), ROW_BATCH):
+        yield [
             {
                 "drive_id": drive.id,
                 "index": i,
@@ -246,14 +261,29 @@ def _commit_import(
                 "x": float(d.pose[i, 0]),
                 "y": float(d.pose[i, 1]),
                 "yaw": float(d.pose[i, 2]),
-                "image_key": f"{prefix}/frames/{i:06d}.jpg" if has_images else None,
+                "image_key": f"{drive.storage_prefix}/frames/{i:06d}.jpg" if drive.has_images else None,
             }
-            for i in range(len(d))
+            for i in range(start, min(start + ROW_BATCH, len(d)))
         ]
-        tick = Ticker(report, "rows", len(rows))
-        for start in range(0, len(rows), ROW_BATCH):
-            db.execute(insert(Frame), rows[start : start + ROW_BATCH])
-            tick(min(start + ROW_BATCH, len(rows)))
+
+
+def _commit_import(
+    db: Session, storage: Storage, *, project: Project, imp: Imported, report: Progress
+) -> Drive:
+    """The import's rows in the caller's transaction (which the caller commits)."""
+    drive = _new_drive(project.id, imp, report)
+    db.add(drive)
+    db.flush()
+    prefix = drive_prefix(drive.id)
+    drive.storage_prefix = prefix
+    uploaded = False
+    try:
+        put_dir(storage, imp.path, prefix, report)
+        uploaded = True
+        tick = Ticker(report, "rows", len(imp.drive))
+        for rows in _frame_rows(imp, drive):
+            db.execute(insert(Frame), rows)
+            tick(rows[-1]["index"] + 1)
         tick.finish()
         if imp.labels:
             tick = Ticker(report, "labels", len(imp.labels))
@@ -269,6 +299,152 @@ def _commit_import(
                 storage.delete(prefix)
         raise
     return drive
+
+
+after_step: list[Callable[[str, int], None]] = []
+"""Called by :func:`ingest_in_steps` after each committed step, with no transaction open:
+(``"drive"``, id) once the hidden drive exists, (``"rows"``, frames stored so far),
+(``"labels"``, samples of the annotator being stored so far), (``"ready"``, id). Tests
+pause or fail an import here."""
+
+
+def _stepped(step: str, n: int) -> None:
+    for hook in list(after_step):
+        hook(step, n)
+
+
+def ingest_in_steps(
+    engine: Engine,
+    storage: Storage,
+    *,
+    project_id: int,
+    source: Path,
+    options: ImportOptions,
+    progress: Progress | None = None,
+    name: str = "",
+) -> int:
+    """:func:`ingest` in short transactions of its own (see the module's docstring): the
+    caller holds no transaction. Returns the new drive's id; raises like :func:`ingest`
+    and leaves nothing behind."""
+    report = progress or (lambda stage, done, total: None)
+    with _read_import(source, options, report, name) as imp:
+        drive = _new_drive(project_id, imp, report)
+        drive.deleted_at = utcnow()
+        drive.meta = {**drive.meta, "importing": True}
+        made_users: list[int] = []
+        with session_factory(engine, write=True)() as db:
+            db.add(drive)
+            db.flush()
+            drive.storage_prefix = drive_prefix(drive.id)
+            db.commit()
+            try:
+                _stepped("drive", drive.id)
+                put_dir(storage, imp.path, drive.storage_prefix, report)
+                tick = Ticker(report, "rows", len(imp.drive))
+                for rows in _frame_rows(imp, drive):
+                    db.execute(insert(Frame), rows)
+                    db.commit()
+                    tick(rows[-1]["index"] + 1)
+                    _stepped("rows", rows[-1]["index"] + 1)
+                tick.finish()
+                if imp.labels:
+                    tick = Ticker(report, "labels", len(imp.labels))
+                    for k, (who, corr) in enumerate(imp.labels.items(), 1):
+                        user = db.scalar(select(User).where(User.username == who[:64]))
+                        if user is None:
+                            user = annotator_user(db, who)
+                            made_users.append(user.id)
+                        _import_labels_in_steps(db, drive, user, corr)
+                        db.commit()
+                        tick(k)
+                drive.deleted_at = None
+                drive.meta = {k: v for k, v in drive.meta.items() if k != "importing"}
+                db.commit()
+            except BaseException:
+                db.rollback()
+                discard_import(engine, storage, drive.id, made_users)
+                raise
+        _stepped("ready", drive.id)
+        return drive.id
+
+
+def _import_labels_in_steps(db: Session, drive: Drive, user: User, corrections_deg: np.ndarray) -> None:
+    """``labels.import_labels``, committing after each batch of samples."""
+    lp = label_service.create_pass(
+        db, drive=drive, user=user, device={"device": "import"}, range_deg=None, source="import"
+    )
+    idx = np.flatnonzero(~np.isnan(corrections_deg))
+    samples = [label_service.Sample(int(i), float(corrections_deg[i]), 0.0) for i in idx]
+    for seq, start in enumerate(range(0, max(len(samples), 1), label_service.MAX_BATCH_SAMPLES)):
+        part = samples[start : start + label_service.MAX_BATCH_SAMPLES]
+        label_service.add_batch(
+            db, lp=lp, drive=drive, client_batch_id=f"import-{seq}", seq=seq, samples=part, validate=False
+        )
+        db.commit()
+        _stepped("labels", start + len(part))
+    lp.completed_at = utcnow()
+
+
+DISCARD_BATCH = 5000
+"""Rows per DELETE when an import is discarded."""
+
+
+def discard_import(
+    engine: Engine, storage: Storage, drive_id: int, user_ids: list[int] | None = None
+) -> None:
+    """Remove a hidden, importing drive: its rows in short transactions, then the drive,
+    the accounts made for its annotators (``user_ids``) that label nothing else, its files."""
+    factory = session_factory(engine, write=True)
+    for model in (Correction, Frame):
+        while True:
+            with factory() as db, db.begin():
+                ids = select(model.id).where(model.drive_id == drive_id).limit(DISCARD_BATCH)
+                n = db.execute(delete(model).where(model.id.in_(ids.scalar_subquery()))).rowcount
+            if not n:
+                break
+    with factory() as db, db.begin():
+        drive = db.get(Drive, drive_id)
+        if drive is None or not drive.meta.get("importing"):
+            return  # not ours to remove
+        prefix = drive.storage_prefix
+        db.delete(drive)
+        db.flush()
+        for uid in user_ids or []:
+            if (
+                db.scalar(select(func.count()).select_from(LabelingPass).where(LabelingPass.user_id == uid))
+                == 0
+            ):
+                user = db.get(User, uid)
+                if user is not None and user.settings.get("imported"):
+                    db.delete(user)
+    if prefix and storage.exists(prefix):
+        with contextlib.suppress(FileNotFoundError):
+            storage.delete(prefix)
+
+
+ABANDONED_AFTER = timedelta(hours=6)
+
+
+def discard_abandoned_imports(
+    engine: Engine, storage: Storage, older_than: timedelta = ABANDONED_AFTER
+) -> int:
+    """Remove the hidden drives of imports started more than ``older_than`` ago (a process
+    killed mid-import leaves one). Returns how many."""
+    with session_factory(engine, write=False)() as db:
+        cutoff = utcnow() - older_than
+        ids = [
+            d.id
+            for d in db.scalars(select(Drive).where(Drive.deleted_at.is_not(None), Drive.created_at < cutoff))
+            if d.meta.get("importing")
+        ]
+    for drive_id in ids:
+        discard_import(engine, storage, drive_id)
+    return len(ids)
+
+
+def is_importing(drive: Drive) -> bool:
+    """A drive being imported: hidden from every reader, deleted drives' listing included."""
+    return bool(drive.meta.get("importing"))
 
 
 def has_labels(db: Session, drive: Drive) -> bool:

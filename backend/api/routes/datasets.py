@@ -6,7 +6,7 @@ from __future__ import annotations
 from fastapi import APIRouter, Request
 from sqlalchemy import select
 
-from backend.api.deps import CurrentUser, SessionDep
+from backend.api.deps import CurrentUser, SessionDep, end_write_turn
 from backend.api.routes.drives import storage_of
 from backend.models import DatasetSnapshot, Role
 from backend.schemas.datasets import DatasetCreate, DatasetPublic, DatasetsPublic
@@ -21,7 +21,9 @@ router = APIRouter(tags=["datasets"])
 def list_datasets(project_id: int, db: SessionDep, user: CurrentUser) -> DatasetsPublic:
     access.require_project(db, user, project_id)
     rows = db.scalars(
-        select(DatasetSnapshot).where(DatasetSnapshot.project_id == project_id).order_by(DatasetSnapshot.id)
+        select(DatasetSnapshot)
+        .where(DatasetSnapshot.project_id == project_id, DatasetSnapshot.status != "building")
+        .order_by(DatasetSnapshot.id)
     )
     return DatasetsPublic(items=[DatasetPublic.model_validate(r) for r in rows])
 
@@ -31,12 +33,14 @@ def create_dataset(
     project_id: int, body: DatasetCreate, request: Request, db: SessionDep, user: CurrentUser
 ) -> DatasetPublic:
     """Admins: freeze a snapshot of the chosen drives' current labels and feedback."""
-    project = access.require_project(db, user, project_id, Role.admin)
-    snap = dataset_service.create_snapshot(
-        db,
+    access.require_project(db, user, project_id, Role.admin)
+    # the snapshot commits in short transactions of its own: other writers go ahead meanwhile
+    end_write_turn(request, db)
+    snap_id = dataset_service.create_snapshot_in_steps(
+        request.app.state.engine,
         storage_of(request),
-        project=project,
-        user=user,
+        project_id=project_id,
+        user_id=user.id,
         name=body.name,
         drive_ids=body.drive_ids,
         setting_name=body.feedback_setting,
@@ -47,8 +51,7 @@ def create_dataset(
         labels=LabelFilter(annotator_ids=body.labels.annotator_ids, review=body.labels.review),
         rounds=body.rounds,
     )
-    db.commit()
-    return DatasetPublic.model_validate(snap)
+    return DatasetPublic.model_validate(db.get(DatasetSnapshot, snap_id))
 
 
 @router.get("/datasets/{dataset_id}", response_model=DatasetPublic)

@@ -14,13 +14,13 @@ from fastapi import APIRouter, File, Form, Query, Request, UploadFile
 from fastapi.responses import StreamingResponse
 from sqlalchemy import select
 
-from backend.api.deps import CurrentUser, SessionDep
+from backend.api.deps import CurrentUser, SessionDep, end_write_turn
 from backend.db import session_factory
 from backend.errors import ApiError, disk_full, not_found
 from backend.importers import ImportFailed, ImportOptions, OptionRefused, authors_labels_for, check_options
 from backend.importers.options import DriveImportForm, to_core
 from backend.importers.registry import DriveFormatsPublic, served
-from backend.models import Drive, DriveAssignment, Project, Role, User
+from backend.models import Drive, DriveAssignment, Role, User
 from backend.schemas.assignments import AssignmentCreate, AssignmentPublic, AssignmentsPublic
 from backend.schemas.drives import DeleteResult, DriveImportProgress, DrivePublic, DrivesPublic
 from backend.schemas.errors import ErrorResponse
@@ -82,7 +82,8 @@ def list_drives(
     q = select(Drive).where(Drive.project_id == project_id).order_by(Drive.id)
     if not include_deleted:
         q = q.where(Drive.deleted_at.is_(None))
-    return DrivesPublic(items=[public(d) for d in db.scalars(q)])
+    # a drive being imported is hidden like a deleted one, and is not among the deleted ones
+    return DrivesPublic(items=[public(d) for d in db.scalars(q) if not drive_service.is_importing(d)])
 
 
 @router.get("/drive-formats", response_model=DriveFormatsPublic)
@@ -178,6 +179,8 @@ def upload_drive(
     except ImportFailed as e:
         raise drive_service.import_failed_to_api(e) from None
     storage = storage_of(request)
+    # The import commits in short transactions of its own: other writers go ahead meanwhile.
+    end_write_turn(request, db)
     tmp = Path(tempfile.mkdtemp(prefix="backseat-upload-"))
     try:
         paths: list[Path] = []
@@ -193,14 +196,19 @@ def upload_drive(
         raise
     if not stream:
         try:
-            drive = drive_service.ingest(
-                db, storage, project=project, source=src, options=opts, name=upload_name
+            drive_id = drive_service.ingest_in_steps(
+                request.app.state.engine,
+                storage,
+                project_id=project.id,
+                source=src,
+                options=opts,
+                name=upload_name,
             )
-            db.commit()
-            return public(drive)
         finally:
             drive_service.remove_tree(tmp)
-    db.commit()  # end this request's transaction: the import thread takes its own write lock
+        drive = db.get(Drive, drive_id)
+        assert drive is not None
+        return public(drive)
     return StreamingResponse(
         _stream_import(request, project.id, src, tmp, opts, storage, upload_name),
         media_type="application/x-ndjson",
@@ -222,21 +230,21 @@ def _stream_import(
         events.put(DriveImportProgress(stage=stage, done=done, total=total))
 
     def work() -> None:
+        engine = request.app.state.engine
         try:
-            with session_factory(request.app.state.engine, write=True)() as db:
-                project = db.get(Project, project_id)
-                assert project is not None
+            with session_factory(engine, write=False)() as db:
                 try:
-                    drive = drive_service.ingest(
-                        db,
+                    drive_id = drive_service.ingest_in_steps(
+                        engine,
                         storage,
-                        project=project,
+                        project_id=project_id,
                         source=src,
                         options=opts,
                         progress=progress,
                         name=upload_name,
                     )
-                    db.commit()
+                    drive = db.get(Drive, drive_id)
+                    assert drive is not None
                     events.put(DriveImportProgress(stage="done", done=1, total=1, drive=public(drive)))
                 except ApiError as e:
                     db.rollback()
