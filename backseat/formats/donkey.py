@@ -1,7 +1,20 @@
 """``donkey``: a Donkeycar tub v2 (``manifest.json`` + ``catalog_*.catalog`` JSON lines +
 ``images/``), skipping ``deleted_indexes``; ``user/angle`` in [-1, 1]. Each record's
 ``cam/image_array`` names a file in the tub's ``images/`` folder, confined to the upload;
-every one must be there unless ``telemetry_only``."""
+every one must be there unless ``telemetry_only``.
+
+Times: ``_timestamp_ms`` of each record (Donkeycar's ``Tub.write_record`` stamps it with
+the wall clock in whole milliseconds). A loop that runs fast writes several records in
+one millisecond; such a record (one whose stamp is not after the previous record's time)
+is *re-timed*: it gets the previous record's time plus one interval at the tub's median
+rate (the median of its positive intervals; Donkeycar's default 20 Hz loop when it has
+none), or at ``fps`` when given. ``meta["retimed"]`` says how many were, and
+``meta["retime_fps"]`` at which rate. A stamp *before* the previous one (a clock set back,
+catalogs out of order) is refused. A tub without stamps is timed from the record index at
+``fps`` (default 20).
+
+Bounds: a catalog line is at most :data:`MAX_CATALOG_LINE` bytes (a record is a few
+hundred) and a manifest line at most :data:`MAX_MANIFEST_LINE`, read one line at a time."""
 
 from __future__ import annotations
 
@@ -16,16 +29,22 @@ from backseat.formats.errors import ImportFailed
 from backseat.formats.images import FrameWriter
 from backseat.formats.options import ImportOptions
 from backseat.formats.progress import Progress, Ticker
-from backseat.formats.telemetry import is_int, number, refuse_if, steering_to_normalized, write_drive
-from backseat.formats.text import read_text
+from backseat.formats.telemetry import is_int, number, steering_to_normalized, write_drive
+from backseat.formats.text import read_lines
 from backseat.formats.udacity import missing_images
 
 IMAGE = "cam/image_array"
+DEFAULT_FPS = 20.0
+"""Donkeycar's default vehicle loop rate (``DRIVE_LOOP_HZ``)."""
+MAX_CATALOG_LINE = 1024**2
+"""Bytes in one catalog line (one record: a few hundred bytes)."""
+MAX_MANIFEST_LINE = 16 * 1024**2
+"""Bytes in one manifest line (its catalog line lists deleted_indexes: ~5 MB for 500,000)."""
 
 
-def _json_lines(text: str, *, file: str) -> list[tuple[int, Any]]:
+def _json_lines(path: Path, *, file: str, max_line: int, what: str) -> list[tuple[int, Any]]:
     out = []
-    for lineno, ln in enumerate(text.splitlines(), start=1):
+    for lineno, ln in read_lines(path, file=file, max_line=max_line, what=what):
         if not ln.strip():
             continue
         try:
@@ -35,13 +54,33 @@ def _json_lines(text: str, *, file: str) -> list[tuple[int, Any]]:
     return out
 
 
+def retime(ms: np.ndarray, fps: float = 0.0) -> tuple[np.ndarray, int, float]:
+    """Seconds from the first record, from stamps in milliseconds that never go back:
+    each record whose stamp is not after the previous record's time gets that time plus
+    one interval at ``fps``, or at the median rate of the stamps' positive intervals
+    (:data:`DEFAULT_FPS` when there are none). Returns (seconds, how many re-timed, rate)."""
+    d = np.diff(ms)
+    pos = d[d > 0]
+    rate = float(fps) if fps else (1000.0 / float(np.median(pos)) if len(pos) else DEFAULT_FPS)
+    step = 1000.0 / rate
+    out = ms.astype(np.float64)
+    n = 0
+    for k in range(1, len(out)):
+        if not out[k] > out[k - 1]:
+            out[k] = out[k - 1] + step
+            n += 1
+    return (out - out[0]) / 1000.0, n, rate
+
+
 def read(src: Source, out: Path, opts: ImportOptions, progress: Progress) -> Imported:
     manifest = src.find("manifest.json")
     if manifest is None:
         raise ImportFailed("manifest.json not found (a Donkeycar tub v2)", file="manifest.json")
     tub = manifest.parent
     mname = src.rel(manifest)
-    docs = [d for _, d in _json_lines(read_text(manifest, file=mname), file=mname)]
+    docs = [
+        d for _, d in _json_lines(manifest, file=mname, max_line=MAX_MANIFEST_LINE, what="a tub manifest")
+    ]
     info = next((d for d in docs if isinstance(d, dict) and "paths" in d), None)
     if info is None:
         raise ImportFailed("no line with 'paths' (catalog list)", file=mname, field="paths")
@@ -59,7 +98,9 @@ def read(src: Source, out: Path, opts: ImportOptions, progress: Progress) -> Imp
                 f"catalog {cat!r} listed in manifest.json is missing", file=mname, field=f"paths[{k}]"
             )
         cname = src.rel(cpath)
-        for lineno, rec in _json_lines(read_text(cpath, file=cname), file=cname):
+        for lineno, rec in _json_lines(
+            cpath, file=cname, max_line=MAX_CATALOG_LINE, what="one Donkeycar record"
+        ):
             if not isinstance(rec, dict):
                 raise ImportFailed("a record must be a JSON object", file=cname, row=lineno)
             index = rec.get("_index", -1)
@@ -84,27 +125,31 @@ def read(src: Source, out: Path, opts: ImportOptions, progress: Progress) -> Imp
                 raise ImportFailed("must be an image file name", file=cat, row=lineno, field=IMAGE)
             names.append(rec[IMAGE])
         ts = rec.get("_timestamp_ms")
-        t.append(None if ts is None else number(ts, file=cat, row=lineno, name="_timestamp_ms") / 1000.0)
+        t.append(None if ts is None else number(ts, file=cat, row=lineno, name="_timestamp_ms"))
         sp = rec.get("car/speed")
         speed.append(0.0 if sp is None else number(sp, file=cat, row=lineno, name="car/speed"))
         linenos.append(lineno)
     tick.finish()
     theta = steering_to_normalized(np.asarray(steer), opts, file=recs[0][0], rows=linenos)
+    retimed: dict[str, Any] = {}
     if all(v is not None for v in t):
-        refuse_if(opts, fps="every record carries its _timestamp_ms; leave it empty")
-        tarr = np.asarray(t, dtype=np.float64)
-        for k in range(1, len(tarr)):
-            if not tarr[k] > tarr[k - 1]:
-                cat, lineno, _ = recs[k]
-                raise ImportFailed(
-                    "timestamp is not after the previous record's",
-                    file=cat,
-                    row=lineno,
-                    field="_timestamp_ms",
-                )
-        tarr -= tarr[0]
+        ms = np.asarray(t, dtype=np.float64)
+        back = np.flatnonzero(np.diff(ms) < 0)
+        if len(back):
+            cat, lineno, _ = recs[int(back[0]) + 1]
+            raise ImportFailed(
+                f"timestamp {ms[back[0] + 1]:.0f} ms is before the previous record's "
+                f"({ms[back[0]]:.0f} ms): the clock went back or the catalogs are out of order",
+                file=cat,
+                row=lineno,
+                field="_timestamp_ms",
+            )
+        tarr, n_retimed, rate = retime(ms, opts.fps)
+        retimed = {"retimed": n_retimed}
+        if n_retimed:
+            retimed["retime_fps"] = round(rate, 3)
     else:
-        tarr = np.arange(len(recs)) / (opts.fps or 20.0)
+        tarr = np.arange(len(recs)) / (opts.fps or DEFAULT_FPS)
     writer = FrameWriter(out / "frames")
     if not opts.telemetry_only:
         images = tub / "images"
@@ -117,6 +162,7 @@ def read(src: Source, out: Path, opts: ImportOptions, progress: Progress) -> Imp
         "name": opts.name or src.default_name(tub, "donkey"),
         "source": "donkey",
         "skipped": len(deleted),
+        **retimed,
     }
     if writer.resized:
         meta["resized_frames"] = writer.resized
@@ -166,5 +212,8 @@ FORMAT = DriveFormat(
     read=read,
     folder_only=True,
     refuses={"annotator": "a Donkeycar tub carries no labels; leave it empty"},
-    notes={"fps": "Only for records without _timestamp_ms."},
+    notes={
+        "fps": "The rate of records without _timestamp_ms (default 20), and of records that share "
+        "a millisecond with the previous one (default: the tub's median rate)."
+    },
 )

@@ -43,6 +43,38 @@ def read_text(path: Path, *, file: str) -> str:
         ) from None
 
 
+def read_lines(path: Path, *, file: str, max_line: int, what: str) -> Iterator[tuple[int, str]]:
+    """(line number, text) of each line of a JSON-lines file, read one line at a time so a
+    line is never held whole beyond ``max_line`` bytes: a longer one is a :class:`TooLarge`
+    naming the line and the limit. The same checks as :func:`read_text` otherwise (size,
+    NUL bytes, UTF-8, a byte-order mark dropped)."""
+    if path.stat().st_size > MAX_TEXT_BYTES:
+        raise TooLarge(
+            f"larger than {MAX_TEXT_BYTES} bytes; a text file of a drive is far smaller", file=file
+        )
+    with open(path, "rb") as fh:
+        lineno, offset = 0, 0
+        while raw := fh.readline(max_line + 1):
+            lineno += 1
+            if len(raw) > max_line and not raw.endswith(b"\n"):
+                raise TooLarge(
+                    f"a line longer than {max_line} bytes (the limit for {what})", file=file, row=lineno
+                )
+            if b"\0" in raw:
+                raise ImportFailed("not a text file (it contains NUL bytes)", file=file, row=lineno)
+            try:
+                text = raw.decode("utf-8-sig" if lineno == 1 else "utf-8")
+            except UnicodeDecodeError as e:
+                at = offset + e.start
+                raise ImportFailed(
+                    f"not UTF-8 text (byte 0x{raw[e.start]:02x} at offset {at}); save it as UTF-8",
+                    file=file,
+                    row=lineno,
+                ) from None
+            offset += len(raw)
+            yield lineno, text.rstrip("\r\n")
+
+
 def csv_rows(text: str, *, file: str) -> Iterator[tuple[int, list[str]]]:
     """(line number, cells) of each CSV record; a malformed record (a field longer than
     csv's limit, a bad quote) is an ImportFailed naming its line."""

@@ -128,7 +128,6 @@ def test_core_format_honours_the_name_and_neutral_values(admin, tmp_path):
         ("udacity", "annotator", "jake", "a 7-column driving_log.csv carries no labels"),
         ("udacity", "fps", "10", "every image name carries its timestamp"),
         ("donkey", "annotator", "jake", "a Donkeycar tub carries no labels"),
-        ("donkey", "fps", "10", "every record carries its _timestamp_ms"),
     ],
 )
 def test_formats_refuse_what_they_cannot_use(admin, db, settings, fmt, field, value, why):
