@@ -21,6 +21,7 @@ app = typer.Typer(
 _SUBAPPS = [
     ("train", None),
     ("evaluate", None),
+    ("export", None),
     ("sim", "sim"),
 ]
 

@@ -1,0 +1,360 @@
+"""Export a trained model for a car: one file a Raspberry Pi or a Jetson runs without Backseat.
+
+The exported graph takes what a camera gives, a batch of raw frames ``(N, H, W, 3)`` uint8 RGB
+at the frame size the model was trained on, and returns ``(N,)`` float32 steering θ in
+degrees (positive = steer right). Everything between is inside the graph: the policy's crop
+and resize (its :class:`backseat.datasets.Preprocess`, read from the model, never copied), the
+network's normalization, the clamp to ±θ_max and, for an FNet, the argmax over its candidate
+angles. A sidecar JSON (:func:`sidecar`) names the input size, θ_max, the sign convention,
+the preprocessing and the training snapshot.
+
+The resize is ``cv2.resize(..., INTER_AREA)`` as training runs it, rebuilt from fixed
+indices and weights for the one input size:
+
+- when either side is enlarged, OpenCV's fixed-point bilinear pass with its area-mode
+  coefficients (11-bit weights, the vectorized rounding), integer arithmetic: bit-exact;
+- when both sides shrink, the area average as two weight matrices and a rounding;
+- the same size: the crop only.
+
+:func:`build` checks the graph's preprocessing against ``Preprocess.__call__`` on frames and
+records how many pixels differ (0 on the sizes the tests cover) in the sidecar.
+
+Formats: ``onnx`` (opset :data:`OPSET`, dynamic batch; needs ``backseat[export]``) and
+``torchscript`` (``torch.jit.load``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from backseat.datasets import Preprocess
+from backseat.policy import Policy
+
+EXPORT_FORMAT = "backseat-export/1"
+FORMATS = ("onnx", "torchscript")
+"""The export formats, as ``backseat export --format`` and the API name them."""
+SUFFIX = {"onnx": ".onnx", "torchscript": ".ts"}
+OPSET = 17
+INPUT_NAME = "frames"
+OUTPUT_NAME = "theta_deg"
+METADATA_KEY = "backseat"
+"""The sidecar is also inside the file: ONNX metadata ``backseat``, TorchScript extra file
+``backseat.json``."""
+SIGN_CONVENTION = (
+    "positive theta = steer right (the car turns clockwise seen from above), as backseat's "
+    "simulator and drive format; Donkeycar's pilot/angle has the same sign: "
+    "angle = theta_deg / theta_max_deg"
+)
+
+_COEF_BITS = 11  # OpenCV's INTER_RESIZE_COEF_BITS
+_COEF_SCALE = 1 << _COEF_BITS
+
+
+class ExportError(ValueError):
+    """The model cannot be exported as asked; the message says why and what would work."""
+
+
+def default_frame_hw() -> tuple[int, int]:
+    """The built-in simulator's camera frame (height, width)."""
+    from backseat.sim.camera import CameraParams
+
+    cam = CameraParams()
+    return cam.height, cam.width
+
+
+def crop_rows(pre: Preprocess, height: int) -> tuple[int, int]:
+    """The rows [top, bottom) that ``pre`` keeps of a frame ``height`` rows tall (its rule)."""
+    top = int(round(pre.crop_top * height))
+    bottom = height - int(round(pre.crop_bottom * height))
+    if bottom - top < 1:
+        raise ExportError(
+            f"crop_top={pre.crop_top}, crop_bottom={pre.crop_bottom} leave no rows of a {height}-row frame"
+        )
+    return top, bottom
+
+
+# --- OpenCV's INTER_AREA, rebuilt --------------------------------------------------------------
+
+
+def _linear_taps(src: int, dst: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """OpenCV's area-mode bilinear taps (``resize``'s coefficient loop with ``area_mode``):
+    per output index the two source indices and their 11-bit fixed-point weights."""
+    inv_scale = dst / src
+    scale = 1.0 / inv_scale  # as OpenCV: the double reciprocal, not src / dst
+    i0 = np.empty(dst, np.int64)
+    w = np.empty((dst, 2), np.int64)
+    for d in range(dst):
+        s = math.floor(d * scale)
+        f = np.float32((d + 1) - (s + 1) * inv_scale)
+        f = np.float32(0.0) if f <= 0 else np.float32(f - np.float32(math.floor(f)))
+        if s >= src - 1:
+            s, f = src - 1, np.float32(0.0)
+        i0[d] = s
+        w[d, 0] = int(np.clip(np.rint((np.float32(1.0) - f) * _COEF_SCALE), -32768, 32767))
+        w[d, 1] = int(np.clip(np.rint(f * _COEF_SCALE), -32768, 32767))
+    return i0, np.minimum(i0 + 1, src - 1), w
+
+
+def _area_matrix(src: int, dst: int) -> np.ndarray:
+    """OpenCV's area decimation table (``computeResizeAreaTab``) as a (dst, src) matrix."""
+    scale = 1.0 / (dst / src)
+    m = np.zeros((dst, src), np.float32)
+    for d in range(dst):
+        f1 = d * scale
+        f2 = f1 + scale
+        cell = min(scale, src - f1)
+        s2 = min(math.floor(f2), src - 1)
+        s1 = min(math.ceil(f1), s2)
+        if s1 - f1 > 1e-3:
+            m[d, s1 - 1] = np.float32((s1 - f1) / cell)
+        for s in range(s1, s2):
+            m[d, s] = np.float32(1.0 / cell)
+        if f2 - s2 > 1e-3:
+            m[d, s2] = np.float32(min(min(f2 - s2, 1.0), cell) / cell)
+    return m
+
+
+class FramePipeline(nn.Module):
+    """Raw frames (N, H, W, 3) uint8 RGB -> (N, 3, height, width) float32 holding the uint8
+    values ``Preprocess`` gives (the networks normalize them themselves), for one H x W."""
+
+    def __init__(self, pre: Preprocess, frame_hw: tuple[int, int]) -> None:
+        super().__init__()
+        h, w = int(frame_hw[0]), int(frame_hw[1])
+        if h < 1 or w < 1:
+            raise ExportError(f"frame size {h}x{w}: both sides must be at least 1 pixel")
+        self.frame_hw = (h, w)
+        self.top, self.bottom = crop_rows(pre, h)
+        src_h, out_h, out_w = self.bottom - self.top, pre.height, pre.width
+        if (src_h, w) == (out_h, out_w):
+            self.mode = "crop"
+        elif out_w / w >= 1 or out_h / src_h >= 1:
+            self.mode = "linear"  # OpenCV takes the area path only when both sides shrink
+        else:
+            self.mode = "area"
+        x0, x1, xw = _linear_taps(w, out_w)
+        y0, y1, yw = _linear_taps(src_h, out_h)
+        self.register_buffer("x0", torch.from_numpy(x0))
+        self.register_buffer("x1", torch.from_numpy(x1))
+        self.register_buffer("xw", torch.from_numpy(xw.T.copy()).to(torch.int32).reshape(2, 1, 1, 1, out_w))
+        self.register_buffer("y0", torch.from_numpy(y0))
+        self.register_buffer("y1", torch.from_numpy(y1))
+        self.register_buffer("yw", torch.from_numpy(yw.T.copy()).to(torch.int32).reshape(2, 1, 1, out_h, 1))
+        self.register_buffer("ry", torch.from_numpy(_area_matrix(src_h, out_h)))
+        self.register_buffer("rx", torch.from_numpy(_area_matrix(w, out_w).T.copy()))
+
+    def forward(self, frames: torch.Tensor) -> torch.Tensor:
+        x = frames[:, self.top : self.bottom].permute(0, 3, 1, 2)
+        if self.mode == "crop":
+            return x.to(torch.float32)
+        if self.mode == "area":
+            y = torch.matmul(torch.matmul(self.ry, x.to(torch.float32)), self.rx)
+            return torch.round(y).clamp(0, 255)
+        s = x.to(torch.int32)
+        # horizontal pass: exact integers (pixel * 11-bit weight, two taps)
+        hr = s.index_select(3, self.x0) * self.xw[0] + s.index_select(3, self.x1) * self.xw[1]
+        # vertical pass as OpenCV's vectorized 32s->8u step: (r >> 4) * w >> 16 per tap, then
+        # a rounding shift by 2; every value is >= 0, so // is the shift
+        r0 = hr.index_select(2, self.y0) // 16 * self.yw[0] // 65536
+        r1 = hr.index_select(2, self.y1) // 16 * self.yw[1] // 65536
+        return ((r0 + r1 + 2) // 4).clamp(0, 255).to(torch.float32)
+
+
+class ExportedPolicy(nn.Module):
+    """Raw frames -> θ in degrees: the pipeline, the network and the policy's output rule."""
+
+    def __init__(self, policy: Policy, frame_hw: tuple[int, int]) -> None:
+        super().__init__()
+        self.pipeline = FramePipeline(policy.preprocess, frame_hw)
+        self.net = policy.net.cpu().eval()
+        self.is_fnet = policy.is_fnet
+        self.theta_max_deg = float(policy.config.theta_max_deg)
+        self.register_buffer("angles", policy.angles.detach().cpu().clone())
+
+    def forward(self, frames: torch.Tensor) -> torch.Tensor:
+        x = self.pipeline(frames)
+        if not self.is_fnet:
+            steer = self.net(x).clamp(-1, 1)
+        else:
+            # Policy._scores: the trunk once per frame, the head once per candidate angle,
+            # frame-major; expand/reshape instead of repeat_interleave keeps the batch dynamic
+            net: Any = self.net
+            feats = net.features(x).flatten(1)
+            k = self.angles.shape[0]
+            rows = feats.unsqueeze(1).expand(-1, k, -1).reshape(-1, feats.shape[1])
+            angles = self.angles.unsqueeze(0).expand(feats.shape[0], -1).reshape(-1)
+            scores = net.head(rows, angles).reshape(-1, k)
+            steer = self.angles[scores.argmax(dim=1)].clamp(-1, 1)
+        return steer * self.theta_max_deg
+
+
+# --- building, checking, writing ---------------------------------------------------------------
+
+
+@dataclass
+class ExportInfo:
+    """What :func:`export` wrote, and the sidecar's content."""
+
+    path: Path
+    sidecar_path: Path
+    sidecar: dict[str, Any] = field(default_factory=dict)
+
+
+def check_pipeline(pipeline: FramePipeline, pre: Preprocess, frames: np.ndarray) -> dict[str, Any]:
+    """Compare the graph's preprocessing with ``Preprocess.__call__`` on ``frames``."""
+    with torch.no_grad():
+        ours = pipeline(torch.from_numpy(np.ascontiguousarray(frames))).numpy()
+    ref = pre(frames).astype(np.float32)
+    diff = np.abs(ours - ref)
+    return {
+        "frames": int(len(frames)),
+        "pixels_differing": int((diff > 0).sum()),
+        "max_abs_diff": float(diff.max()) if diff.size else 0.0,
+    }
+
+
+def check_frames(frame_hw: tuple[int, int], n: int = 4, seed: int = 0) -> np.ndarray:
+    """Random frames plus smooth ones (a gradient), for :func:`check_pipeline`."""
+    h, w = frame_hw
+    rng = np.random.default_rng(seed)
+    noise = rng.integers(0, 256, (n, h, w, 3), dtype=np.uint8)
+    ramp = np.linspace(0, 255, w, dtype=np.float32)[None, :, None] * np.ones((h, 1, 3), np.float32)
+    return np.concatenate([noise, ramp.astype(np.uint8)[None]])
+
+
+def build(policy: Policy, frame_hw: tuple[int, int]) -> tuple[ExportedPolicy, dict[str, Any]]:
+    """The exportable module for frames of ``frame_hw`` and its preprocessing check."""
+    module = ExportedPolicy(policy, frame_hw).eval()
+    module.requires_grad_(False)
+    check = check_pipeline(module.pipeline, policy.preprocess, check_frames(module.pipeline.frame_hw))
+    return module, check
+
+
+def sidecar(
+    module: ExportedPolicy,
+    policy: Policy,
+    *,
+    fmt: str,
+    filename: str,
+    check: dict[str, Any],
+    snapshot: dict[str, Any] | None = None,
+    model: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The sidecar JSON: how to feed the file and read its output."""
+    h, w = module.pipeline.frame_hw
+    pre = policy.preprocess
+    cfg = policy.config
+    return {
+        "format": EXPORT_FORMAT,
+        "file": filename,
+        "file_format": fmt,
+        "opset": OPSET if fmt == "onnx" else None,
+        "model": model or {},
+        "input": {
+            "name": INPUT_NAME,
+            "dtype": "uint8",
+            "shape": ["N", h, w, 3],
+            "layout": "NHWC, RGB, the raw camera frame",
+            "frame_height": h,
+            "frame_width": w,
+        },
+        "output": {"name": OUTPUT_NAME, "dtype": "float32", "shape": ["N"], "unit": "degrees"},
+        "theta_max_deg": module.theta_max_deg,
+        "sign_convention": SIGN_CONVENTION,
+        "preprocessing": {
+            **asdict(pre),
+            "rows": [module.pipeline.top, module.pipeline.bottom],
+            "resize": f"cv2.INTER_AREA to {pre.height}x{pre.width} ({module.pipeline.mode} path)",
+            "normalize": "(x - 128) / 128 inside the network",
+            "inside_graph": True,
+            "check_against_training": check,
+        },
+        "policy": {
+            "net": cfg.net,
+            "loss": cfg.loss,
+            "fnet": policy.is_fnet,
+            "fnet_angles_deg": list(cfg.fnet_angles_deg) if policy.is_fnet else None,
+            "output_rule": (
+                "argmax of the FNet's feedback over fnet_angles_deg" if policy.is_fnet else "tanh, clamped"
+            )
+            + ", times theta_max_deg",
+        },
+        "training_snapshot": snapshot,
+    }
+
+
+def export(
+    policy: Policy,
+    out: str | Path,
+    *,
+    fmt: str = "onnx",
+    frame_hw: tuple[int, int] | None = None,
+    snapshot: dict[str, Any] | None = None,
+    model: dict[str, Any] | None = None,
+) -> ExportInfo:
+    """Write ``policy`` as ``out`` (a file path; its suffix is set by the format) plus the
+    sidecar ``<out>.json``. ``frame_hw``: the camera frame (height, width) the model was
+    trained on; default the built-in simulator's."""
+    if fmt not in FORMATS:
+        raise ExportError(f"format {fmt!r}: expected one of {', '.join(FORMATS)}")
+    hw = tuple(frame_hw) if frame_hw is not None else default_frame_hw()
+    module, check = build(policy, (int(hw[0]), int(hw[1])))
+    path = Path(out).with_suffix(SUFFIX[fmt])
+    path.parent.mkdir(parents=True, exist_ok=True)
+    example = torch.from_numpy(check_frames(module.pipeline.frame_hw, n=1))
+    doc = sidecar(module, policy, fmt=fmt, filename=path.name, check=check, snapshot=snapshot, model=model)
+    text = json.dumps(doc, indent=2)
+    with torch.no_grad():
+        if fmt == "onnx":
+            _write_onnx(module, example, path, text)
+        else:
+            traced = torch.jit.trace(module, (example,), check_trace=False)
+            torch.jit.save(traced, str(path), _extra_files={METADATA_KEY + ".json": text})
+    side = path.with_name(path.name + ".json")
+    side.write_text(text)
+    return ExportInfo(path=path, sidecar_path=side, sidecar=doc)
+
+
+def _write_onnx(module: ExportedPolicy, example: torch.Tensor, path: Path, sidecar_text: str) -> None:
+    try:
+        import onnx  # torch's exporter serializes through it
+    except ModuleNotFoundError as e:
+        raise ExportError("ONNX export needs the onnx package: pip install 'backseat[export]'") from e
+    import warnings
+
+    with warnings.catch_warnings():
+        # the TorchScript-based exporter: no onnxscript needed, and it handles this graph fully
+        warnings.simplefilter("ignore")
+        torch.onnx.export(
+            module,
+            (example,),
+            str(path),
+            dynamo=False,
+            opset_version=OPSET,
+            input_names=[INPUT_NAME],
+            output_names=[OUTPUT_NAME],
+            dynamic_axes={INPUT_NAME: {0: "batch"}, OUTPUT_NAME: {0: "batch"}},
+        )
+    # the sidecar inside the file too, so a file separated from its JSON still says what it is
+    proto = onnx.load(str(path))
+    entry = proto.metadata_props.add()
+    entry.key, entry.value = METADATA_KEY, sidecar_text
+    onnx.save(proto, str(path))
+
+
+def donkeycar_part_path() -> Path:
+    """``deploy/donkeycar/backseat_pilot.py``, the Donkeycar part (a checkout, or the server's
+    working directory as the Docker image lays it out)."""
+    name = Path("deploy") / "donkeycar" / "backseat_pilot.py"
+    for root in (Path(__file__).resolve().parents[1], Path.cwd()):
+        if (root / name).is_file():
+            return root / name
+    raise ExportError(f"{name}: not found beside the backseat package nor in {Path.cwd()}")
