@@ -3,6 +3,7 @@ import { api, type UserPublic } from "../../api/client";
 import type { QueueItem } from "../../lib/labeling/api";
 import { labelingApi } from "../../lib/labeling/client";
 import { Link } from "../Link/Link";
+import { assignStep, quoted } from "./steps";
 
 interface Step {
   done: boolean;
@@ -19,7 +20,7 @@ function useAdminSteps(): Step[] | null {
     (async () => {
       const projects = (await api.GET("/api/projects")).data?.items ?? [];
       const p = projects[0];
-      const [members, drives, datasets, reviews, models, rounds] = p
+      const [members, drives, datasets, reviews, models, rounds, team] = p
         ? await Promise.all([
             api.GET("/api/projects/{project_id}/members", { params: { path: { project_id: p.id } } }),
             api.GET("/api/projects/{project_id}/drives", { params: { path: { project_id: p.id } } }),
@@ -27,14 +28,16 @@ function useAdminSteps(): Step[] | null {
             api.GET("/api/projects/{project_id}/reviews", { params: { path: { project_id: p.id } } }),
             api.GET("/api/models", { params: { query: { project_id: p.id } } }),
             api.GET("/api/projects/{project_id}/rounds", { params: { path: { project_id: p.id } } }),
+            api.GET("/api/projects/{project_id}/team", { params: { path: { project_id: p.id } } }),
           ])
-        : [null, null, null, null, null, null];
+        : [null, null, null, null, null, null, null];
       const annotators = (members?.data?.items ?? []).filter((m) => m.role === "annotator").length;
       const nDrives = drives?.data?.items.length ?? 0;
       const pending = reviews?.data?.items.length ?? 0;
       const ready = (datasets?.data?.items ?? []).filter((d) => d.status === "ready").length;
       const nModels = models?.data?.items.length ?? 0;
       const nRounds = rounds?.data?.items.filter((r) => r.status === "succeeded").length ?? 0;
+      const assign = assignStep(team?.data?.drives ?? []);
       if (stale) return;
       setSteps([
         {
@@ -58,8 +61,7 @@ function useAdminSteps(): Step[] | null {
           action: "Drives",
         },
         {
-          done: false,
-          text: "Assign drives to annotators (k per drive to measure agreement).",
+          ...assign,
           href: "/drives",
           action: "Assign",
         },
@@ -142,8 +144,8 @@ function AnnotatorSteps() {
       )}
       {back.length > 0 && (
         <p class="error">
-          {back.length} drive{back.length === 1 ? "" : "s"} sent back by a reviewer: “{back[0]?.reviewComment}
-          ”.
+          {back.length} drive{back.length === 1 ? "" : "s"} sent back by a reviewer:{" "}
+          {quoted(back[0]?.reviewComment ?? "")}
         </p>
       )}
       {queue.length > 0 && (
