@@ -409,6 +409,17 @@ class Trainer:
         cancelled = False
         stopped_early = self._patience_ran_out()
         running: list[float] = []
+
+        def steps_per_s() -> float:
+            el = time.perf_counter() - t0
+            return (self.step - step0) / el if el > 0 else 0.0
+
+        def eta_s() -> float:
+            """The time left at this run's rate so far (its evaluations included): the one
+            ETA every progress report carries, so no report says 0 s while steps remain."""
+            rate = steps_per_s()
+            return (total - self.step) / rate if rate > 0 else math.inf
+
         while self.step < total and not stopped_early:
             epoch, start = divmod(self.step, spe)
             for batch in self.train_ds.batches(
@@ -424,16 +435,14 @@ class Trainer:
                 m = self.train_step(batch)
                 running.append(m["train_loss"])
                 if progress is not None:
-                    done = self.step - step0
-                    el = time.perf_counter() - t0
-                    rate = done / el if el > 0 else 0.0
+                    rate = steps_per_s()
                     progress(
                         Progress(
                             step=self.step,
                             total_steps=total,
                             epoch=epoch,
                             metrics=m,
-                            eta_s=(total - self.step) / rate if rate > 0 else math.inf,
+                            eta_s=eta_s(),
                             samples_per_s=rate * self.config.batch_size,
                         )
                     )
@@ -481,7 +490,7 @@ class Trainer:
                             total_steps=total,
                             epoch=epoch,
                             metrics=row,
-                            eta_s=0.0,
+                            eta_s=0.0 if self.step >= total or stopped_early else eta_s(),
                             samples_per_s=0.0,
                             kind="epoch",
                         )

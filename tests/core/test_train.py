@@ -76,6 +76,18 @@ def test_a_collapsed_network_starts_over_at_half_the_lr():
     assert after["pred_std"] > 100 * COLLAPSE_STD and after["val_loss"] < 0.5 * before
 
 
+def test_every_progress_report_says_the_time_left_until_the_last_step():
+    """An epoch's report carried eta_s=0.0 and the job row kept it until the next step's
+    throttled write: "Recent jobs" said ETA 0 s while the job had minutes to go."""
+    ds = bar_dataset(16)
+    trainer, seen = Trainer(TrainConfig(batch_size=8, epochs=3, seed=0, threads=1), ds, ds), []
+    trainer.fit(progress=seen.append)
+    epochs = [p for p in seen if p.kind == "epoch"]
+    assert [p.step for p in epochs] == [4, 8, 12]
+    assert all(0 < p.eta_s < float("inf") for p in epochs[:-1]) and epochs[-1].eta_s == 0.0
+    assert all(p.eta_s > 0 for p in seen if p.step < p.total_steps)
+
+
 def test_resume_matches_an_uninterrupted_run(tmp_path):
     ds = bar_dataset(24, seed=1)
     cfg = TrainConfig(lr=1e-3, batch_size=16, epochs=2, seed=7, threads=1)  # 3 steps/epoch

@@ -2,11 +2,14 @@ import { api } from "../api/client";
 import { ProjectPicker, Status } from "../components/Dashboard/project";
 import { useProject } from "../hooks/useProject";
 import { useLoad } from "../hooks/useLoad";
+import { useProjectRole } from "../hooks/useProjectRole";
 import "../components/Dashboard/dashboard.css";
 import { JobDetail, StatusBadge } from "../components/Jobs/JobDetail";
 import { JobForm } from "../components/Jobs/JobForm";
 import { Link } from "../components/Link/Link";
 import { duration, pct } from "../lib/charts";
+import { etaSeconds } from "../lib/jobs";
+import { deniedReason } from "../lib/roles";
 import { navigate, useLocation } from "../router";
 
 /** Training and evaluation jobs: queue one (or a grid), watch it, cancel it, read its curves. */
@@ -24,6 +27,7 @@ export function Jobs() {
   const jobs = useLoad(() => api.GET("/api/jobs", { params: { query: { limit: 50 } } }), [], 2000);
   const initialSnapshot = Number(query.get("snapshot")) || null;
   const reloadJobs = jobs.reload;
+  const role = useProjectRole(project?.id);
 
   return (
     <section class="page" aria-labelledby="page-title">
@@ -48,6 +52,7 @@ export function Jobs() {
             key={initialSnapshot ?? 0}
             datasets={datasets.data.items}
             initialSnapshot={initialSnapshot}
+            denied={role === undefined ? null : deniedReason(role, "queueJob")}
             onQueued={(ids) => {
               void jobs.reload();
               navigate(`/jobs/${ids[0]}`);
@@ -93,7 +98,7 @@ export function Jobs() {
                     <StatusBadge status={j.status} />
                   </td>
                   <td class="num">{pct(j.progress)}</td>
-                  <td class="num">{j.status === "running" ? duration(j.eta_s) : "–"}</td>
+                  <td class="num">{duration(etaSeconds(j))}</td>
                 </tr>
               ))}
               {jobs.data && !jobs.data.items.length && (

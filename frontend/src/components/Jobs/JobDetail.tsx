@@ -3,6 +3,7 @@ import { api } from "../../api/client";
 import { errorMessage } from "../../api/errors";
 import type { components } from "../../api/schema";
 import { curveSeries, duration, num, pct } from "../../lib/charts";
+import { etaSeconds } from "../../lib/jobs";
 import { ChartCard, LineChart } from "../Charts/charts";
 import { Status } from "../Dashboard/project";
 import { useLoad } from "../../hooks/useLoad";
@@ -171,7 +172,7 @@ export function JobDetail({ jobId, onStatus }: { jobId: number; onStatus?: (stat
 }
 
 export function JobProgress({ job }: { job: Job }) {
-  const running = job.status === "running";
+  const eta = etaSeconds(job);
   return (
     <div>
       <div
@@ -187,7 +188,7 @@ export function JobProgress({ job }: { job: Job }) {
       <p class="muted" style={{ margin: "0.35rem 0 0", fontSize: "0.85rem" }} aria-live="polite">
         {pct(job.progress)} · {job.message || job.status}
         {job.total_steps ? ` · step ${job.step} of ${job.total_steps}` : ""}
-        {running && job.eta_s !== null ? ` · about ${duration(job.eta_s)} left` : ""}
+        {eta !== null ? ` · about ${duration(eta)} left` : ""}
         {job.attempts > 1 ? ` · attempt ${job.attempts}` : ""}
         {job.worker ? ` · ${job.worker}` : ""}
       </p>
