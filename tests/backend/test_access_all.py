@@ -161,6 +161,16 @@ def all_cases(
         ("GET", f"/api/models/{o['model']}", None, READ_O),
         ("GET", f"/api/models/{p['model']}/artifact", None, READ_P),
         ("GET", f"/api/models/{o['model']}/artifact", None, READ_O),
+        # the part is the same file for every model, but only for those who may see the model;
+        # the placeholder artifact ({} as config.json) is a 409 for whoever may see it
+        ("GET", f"/api/models/{p['model']}/export?format=donkeycar-part", None, READ_P),
+        ("GET", f"/api/models/{o['model']}/export?format=donkeycar-part", None, READ_O),
+        (
+            "GET",
+            f"/api/models/{p['model']}/export?format=onnx",
+            None,
+            {**READ_P, "admin": 409, "annotator": 409, "viewer": 409},
+        ),
         ("GET", f"/api/models/{p['model']}/evaluations", None, READ_P),
         ("GET", f"/api/models/{o['model']}/evaluations", None, READ_O),
         ("POST", f"/api/models/{p['model']}/evaluations", evaluate, WRITE_P),
@@ -325,3 +335,34 @@ def test_every_api_route_is_in_an_access_matrix(app):
     missing = sorted(routes - covered)
     assert not missing, f"endpoints in no access matrix (tests/backend/test_access*.py): {missing}"
     assert not covered - routes, sorted(covered - routes)  # the matrices name real routes
+
+
+def test_the_uis_role_table_agrees_with_the_server(login, db):
+    """frontend/src/lib/roles.ts disables controls by the least role each action needs; the
+    server decides the same for each role: annotators queue training on the project's
+    snapshots, only project admins make snapshots (and drive: tests/backend/test_drive_sim.py
+    test_who_may_drive), viewers read."""
+    import re
+
+    from tests.conftest import ROOT
+
+    text = (ROOT / "frontend/src/lib/roles.ts").read_text()
+    table = dict(re.findall(r'^\s+(\w+): "(admin|annotator|viewer)",$', text, re.M))
+    assert table == {"snapshot": "admin", "drive": "admin", "queueJob": "annotator"}
+    rank = {"viewer": 0, "annotator": 1, "admin": 2}
+    admin = login("root", Role.admin)
+    pid = admin.post("/api/projects", json={"name": "P"}).json()["id"]
+    snap = DatasetSnapshot(project_id=pid, name="s", status="ready", n_frames=10)
+    db.add(snap)
+    db.commit()
+    clients = {"admin": admin}
+    for role in ("annotator", "viewer"):
+        c = login(f"u-{role}", Role.annotator)
+        uid = c.get("/api/auth/me").json()["id"]
+        admin.put(f"/api/projects/{pid}/members", json={"user_id": uid, "role": role})
+        clients[role] = c
+    for role, c in clients.items():
+        job = c.post("/api/jobs", json={"config": {"snapshot_id": snap.id}, "preset": "smoke"})
+        made = c.post(f"/api/projects/{pid}/datasets", json={"name": f"by-{role}"})
+        allowed = {"queueJob": job.status_code != 403, "snapshot": made.status_code != 403}
+        assert allowed == {a: rank[role] >= rank[table[a]] for a in allowed}, (role, job.text, made.text)

@@ -2,7 +2,10 @@ import { api } from "../api/client";
 import { ProjectPicker, Status } from "../components/Dashboard/project";
 import { useProject } from "../hooks/useProject";
 import { useLoad } from "../hooks/useLoad";
+import { useProjectRole } from "../hooks/useProjectRole";
+import { deniedReason } from "../lib/roles";
 import "../components/Dashboard/dashboard.css";
+import { ExportLinks } from "../components/Datasets/ExportLinks";
 import { FeedbackSummary } from "../components/Datasets/FeedbackSummary";
 import { labelsText, SnapshotForm } from "../components/Datasets/SnapshotForm";
 import { Link } from "../components/Link/Link";
@@ -13,6 +16,8 @@ import { navigate, useLocation } from "../router";
 export function Datasets() {
   const { projects, project, error: pErr, loading: pLoading } = useProject();
   const { query } = useLocation();
+  const role = useProjectRole(project?.id);
+  const cannotSnapshot = role === undefined ? null : deniedReason(role, "snapshot");
   const list = useLoad(
     async () =>
       project
@@ -49,7 +54,15 @@ export function Datasets() {
         </p>
       </header>
       <Status loading={pLoading} error={pErr} />
-      {project && (
+      {project && cannotSnapshot && (
+        <section class="card" aria-labelledby="new-snapshot-title">
+          <h2 id="new-snapshot-title">New snapshot</h2>
+          <p class="muted" role="note">
+            {cannotSnapshot}
+          </p>
+        </section>
+      )}
+      {project && role !== undefined && !cannotSnapshot && (
         <SnapshotForm
           projectId={project.id}
           onCreated={(d) => {
@@ -123,6 +136,9 @@ export function Datasets() {
               </table>
             </div>
             <div>
+              {project && current?.status === "ready" && (
+                <ExportLinks projectId={project.id} datasetId={current.id} name={current.name} />
+              )}
               {hist.data && current && (
                 <FeedbackSummary hist={hist.data} title={`Feedback in “${current.name}”`} />
               )}

@@ -3,6 +3,8 @@ import { api } from "../api/client";
 import { ProjectPicker, Status } from "../components/Dashboard/project";
 import { useLoad } from "../hooks/useLoad";
 import { useProject } from "../hooks/useProject";
+import { useProjectRole } from "../hooks/useProjectRole";
+import { deniedReason } from "../lib/roles";
 import "../components/Dashboard/dashboard.css";
 import { DriveSim } from "../components/Driving/DriveSim";
 import "../components/Driving/driving.css";
@@ -20,6 +22,8 @@ export function Drive() {
   const [kind, setKind] = useState("optimal");
   const [driving, setDriving] = useState(false);
   const opts = options.data;
+  const role = useProjectRole(project?.id);
+  const denied = role === undefined ? null : deniedReason(role, "drive");
   return (
     <section class="page" aria-labelledby="page-title">
       <header class="page-header">
@@ -38,7 +42,7 @@ export function Drive() {
           aria-label="Choose a track"
           onSubmit={(e) => {
             e.preventDefault();
-            setDriving(true);
+            if (!denied) setDriving(true);
           }}
         >
           <label class="field">
@@ -73,9 +77,19 @@ export function Drive() {
               ))}
             </select>
           </label>
-          <button type="submit" class="button">
+          <button
+            type="submit"
+            class="button"
+            disabled={role === undefined || !!denied}
+            aria-describedby={denied ? "drive-denied" : undefined}
+          >
             Drive
           </button>
+          {denied && (
+            <p id="drive-denied" class="muted" role="note">
+              {denied}
+            </p>
+          )}
         </form>
       )}
       {project && opts && driving && (

@@ -63,10 +63,13 @@ export function JobForm({
   datasets,
   initialSnapshot,
   onQueued,
+  denied = null,
 }: {
   datasets: Dataset[];
   initialSnapshot: number | null;
   onQueued: (jobIds: number[]) => void;
+  /** Why the user may not queue jobs here (lib/roles.ts), shown beside the disabled button. */
+  denied?: string | null;
 }) {
   const ready = datasets.filter((d) => d.status === "ready");
   const [options, setOptions] = useState<Options | null>(null);
@@ -189,7 +192,7 @@ export function JobForm({
 
   const submit = async (e: Event) => {
     e.preventDefault();
-    if (!snap) return;
+    if (!snap || denied) return;
     setBusy(true);
     setFailure(null);
     const config = {
@@ -409,9 +412,19 @@ export function JobForm({
         )}
       </fieldset>
       <div class="form-actions">
-        <button type="submit" class="button" disabled={busy || !snap}>
+        <button
+          type="submit"
+          class="button"
+          disabled={busy || !snap || !!denied}
+          aria-describedby={denied ? "queue-denied" : undefined}
+        >
           {busy ? "Queueing…" : grid.on ? `Queue grid (${nJobs} jobs)` : "Queue job"}
         </button>
+        {denied && (
+          <p id="queue-denied" class="muted" role="note">
+            {denied}
+          </p>
+        )}
         {failure && (
           <p role="alert" class="error">
             {failure}
