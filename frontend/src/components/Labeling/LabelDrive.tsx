@@ -9,6 +9,7 @@ import {
   labelingApi,
   thumbnailStrip,
 } from "../../lib/labeling/client";
+import { droppedFrames, type SampleCounts } from "../../lib/labeling/engine";
 import type { FrameCache, FrameHealth } from "../../lib/labeling/frames";
 import { setInputSettings } from "../../lib/labeling/input";
 import { clamp, type InputSettings } from "../../lib/labeling/mapping";
@@ -45,6 +46,8 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
     stalledMs: 0,
     seekMs: null as number | null,
     maxSeekMs: 0,
+    samples: { recorded: 0, interpolated: 0 } as SampleCounts,
+    lastTake: { recorded: 0, interpolated: 0 } as SampleCounts,
   });
   const [frameHealth, setFrameHealth] = useState<FrameHealth>({ failures: 0, reason: null, retryAt: null });
   const [now, setNow] = useState(Date.now());
@@ -190,6 +193,8 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
           stalledMs: st.stalledMs,
           seekMs: st.lastSeekMs,
           maxSeekMs: st.maxSeekMs,
+          samples: { ...st.samples },
+          lastTake: { ...st.lastTake },
         });
       const h = frameCache.current?.health;
       if (h)
@@ -309,6 +314,10 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
   for (let i = 0; i < correctionNorm.length; i++)
     correctionNorm[i] = (session.correctionDeg[i] as number) / session.rangeDeg;
   const labeled = session.correctionDeg.reduce((n, v) => (Number.isNaN(v) ? n : n + 1), 0);
+  const pct = (x: number) => `${Math.round(x * 100)} %`;
+  const sessionDropped = droppedFrames(stats.samples);
+  const takeDropped = droppedFrames(stats.lastTake);
+  const slower = view.speed > 0.5 ? 0.5 : 0.25;
 
   return (
     <section class="page label" aria-labelledby="page-title">
@@ -365,6 +374,16 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
         reviewOf={reviewOf}
       />
 
+      {takeDropped.warn && !reviewOf && (
+        <p role="alert" aria-label="Dropped frames" class="review-note">
+          Your display drops frames: play at {slower}×. {pct(takeDropped.share)} of the frames of the last
+          take were never drawn and got corrections interpolated from their neighbours.{" "}
+          <button type="button" class="button button--quiet" onClick={() => eng?.setSpeed(slower)}>
+            Switch to {slower}×
+          </button>
+        </p>
+      )}
+
       <Timeline
         nFrames={drive.nFrames}
         fps={drive.fps}
@@ -414,6 +433,12 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
         <span class="muted">
           Labeled {labeled} of {drive.nFrames} frames
         </span>
+        {stats.samples.recorded > 0 && (
+          <span class="muted" aria-label="Interpolated on this page">
+            {pct(sessionDropped.share)} interpolated (never drawn) of the {stats.samples.recorded} samples
+            recorded on this page
+          </span>
+        )}
       </fieldset>
 
       {!reviewOf && (
@@ -504,6 +529,10 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
           <dd data-testid="seek-ms">{stats.seekMs === null ? "–" : `${stats.seekMs.toFixed(0)} ms`}</dd>
           <dt>Slowest seek</dt>
           <dd data-testid="max-seek-ms">{`${stats.maxSeekMs.toFixed(0)} ms`}</dd>
+          <dt>Interpolated frames (never drawn)</dt>
+          <dd data-testid="interpolated">
+            {`${pct(sessionDropped.share)} (${stats.samples.interpolated} of ${stats.samples.recorded}); last take ${pct(takeDropped.share)}`}
+          </dd>
         </dl>
       </details>
 

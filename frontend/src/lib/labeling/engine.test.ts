@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { LabelingEngine } from "./engine";
+import { droppedFrames, LabelingEngine } from "./engine";
 import { FrameCache } from "./frames";
 import type { Sample } from "./sampler";
 
@@ -161,5 +161,51 @@ describe("LabelingEngine while frames are missing", () => {
     expect(samples[firstTake]?.frame).toBe(0);
     expect(second[0]).toEqual({ take: 2, playingViews: viewsBefore });
     expect(second.every((t) => t.take === 2)).toBe(true);
+  });
+});
+
+// Issue #23 item 9: with animation frames at 12-13 Hz, 45 % of frames got interpolated samples
+// without ever being drawn, and nothing said so.
+describe("LabelingEngine on a display that drops frames", () => {
+  async function playAt(speed: number, frameMs: number) {
+    const { drawn, samples, engine } = setup();
+    let now = 1000;
+    engine.tick(now);
+    await settle(20);
+    engine.tick(now);
+    engine.setSpeed(speed);
+    engine.play();
+    for (let i = 0; i < 40; i++) {
+      now += frameMs;
+      engine.tick(now);
+      await settle(1);
+    }
+    engine.pause();
+    engine.tick(now);
+    return { drawn: new Set(drawn), samples, engine };
+  }
+
+  it("marks the frames never drawn, counts their share and warns above 10 %", async () => {
+    const { drawn, samples, engine } = await playAt(1, 80); // 12.5 Hz, 20 fps at 1x
+    const skipped = samples.filter((s) => !drawn.has(s.frame)).map((s) => s.frame);
+    expect(skipped.length).toBeGreaterThan(0);
+    expect(samples.filter((s) => s.drawn === false).map((s) => s.frame)).toEqual(skipped);
+    expect(samples.filter((s) => s.drawn === true).every((s) => drawn.has(s.frame))).toBe(true);
+    expect([...engine.frameSource.slice(0, samples.length)].map((v) => v === 2)).toEqual(
+      samples.map((s) => !drawn.has(s.frame)),
+    );
+    expect(engine.stats.samples).toEqual({ recorded: samples.length, interpolated: skipped.length });
+    const { share, warn } = droppedFrames(engine.stats.lastTake);
+    expect(share).toBeCloseTo(skipped.length / samples.length);
+    expect(share).toBeGreaterThan(0.3);
+    expect(warn).toBe(true);
+  });
+
+  it("draws every frame at 0.5x on the same display: nothing interpolated, no warning", async () => {
+    const { drawn, samples, engine } = await playAt(0.5, 80);
+    expect(samples.length).toBeGreaterThan(20);
+    expect(samples.every((s) => s.drawn === true && drawn.has(s.frame))).toBe(true);
+    expect(engine.stats.lastTake.interpolated).toBe(0);
+    expect(droppedFrames(engine.stats.lastTake).warn).toBe(false);
   });
 });

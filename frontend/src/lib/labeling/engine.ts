@@ -52,6 +52,28 @@ export interface PlaybackStats {
   /** Milliseconds from the last seek to its frame being on the canvas. */
   lastSeekMs: number | null;
   maxSeekMs: number;
+  /** Samples recorded on this page, and how many of them went to frames never drawn (interpolated). */
+  samples: SampleCounts;
+  /** The same for the last take (one press of play while recording). */
+  lastTake: SampleCounts;
+}
+
+export interface SampleCounts {
+  recorded: number;
+  interpolated: number;
+}
+
+/** Above this share of interpolated samples in a take the page warns that the display drops frames. */
+export const DROPPED_FRAMES_WARN = 0.1;
+
+/**
+ * The share of interpolated (never drawn) frames in `counts`, and whether it is worth a
+ * warning: above DROPPED_FRAMES_WARN over at least `minSamples` samples (a take's first
+ * frames alone say little).
+ */
+export function droppedFrames(counts: SampleCounts, minSamples = 20): { share: number; warn: boolean } {
+  const share = counts.recorded > 0 ? counts.interpolated / counts.recorded : 0;
+  return { share, warn: counts.recorded >= minSamples && share > DROPPED_FRAMES_WARN };
 }
 
 export interface EngineOptions {
@@ -79,7 +101,15 @@ export class LabelingEngine {
     stalledMs: 0,
     lastSeekMs: null,
     maxSeekMs: 0,
+    samples: { recorded: 0, interpolated: 0 },
+    lastTake: { recorded: 0, interpolated: 0 },
   };
+  /**
+   * Per frame, how its newest sample on this page was taken: 0 none, 1 drawn (the mean of its
+   * polls), 2 interpolated (the frame was never drawn: skipped by fast playback or a display
+   * that drops animation frames).
+   */
+  readonly frameSource: Uint8Array;
   /** Record corrections while playing. */
   recording = true;
   /** The frames to label; null = the whole drive. */
@@ -102,7 +132,11 @@ export class LabelingEngine {
 
   constructor(private readonly o: EngineOptions) {
     this.clock = new PlaybackClock(o.drive.times);
-    this.sampler = new FrameSampler((samples) => o.onSamples(samples, this.take));
+    this.frameSource = new Uint8Array(o.drive.nFrames);
+    this.sampler = new FrameSampler((samples) => {
+      this.count(samples);
+      o.onSamples(samples, this.take);
+    });
     this.ctx = o.canvas.getContext("2d");
     this.view = {
       frame: 0,
@@ -164,6 +198,7 @@ export class LabelingEngine {
     // At (or past) the end of the range, play it again from its start.
     if (this.view.frame >= r.end || this.view.frame < r.start) this.seek(r.start);
     this.take++; // after the seek, whose end() closes nothing of this take
+    if (this.recording) this.stats.lastTake = { recorded: 0, interpolated: 0 };
     if (this.o.frames && this.onScreen !== this.view.frame) {
       // The frame to start from is not on the canvas yet (the page just opened, or a seek):
       // wait for it as in a stall, so playback starts on it. Starting the clock now would
@@ -217,6 +252,20 @@ export class LabelingEngine {
   setRecording(on: boolean): void {
     if (!on) this.sampler.end();
     this.recording = on;
+  }
+
+  private count(samples: Sample[]): void {
+    const { stats } = this;
+    for (const x of samples) {
+      const interpolated = x.drawn === false;
+      if (x.frame >= 0 && x.frame < this.frameSource.length) this.frameSource[x.frame] = interpolated ? 2 : 1;
+      stats.samples.recorded++;
+      stats.lastTake.recorded++;
+      if (interpolated) {
+        stats.samples.interpolated++;
+        stats.lastTake.interpolated++;
+      }
+    }
   }
 
   private activeRange(): Range {

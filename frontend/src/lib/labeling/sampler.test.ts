@@ -32,8 +32,8 @@ describe("FrameSampler", () => {
     sampler.poll(6, 0.5, 1033);
     sampler.end();
     expect(out).toEqual([
-      { frame: 5, c: expect.closeTo(0.2), t: 1000 },
-      { frame: 6, c: 0.5, t: 1033 },
+      { frame: 5, c: expect.closeTo(0.2), t: 1000, drawn: true },
+      { frame: 6, c: 0.5, t: 1033, drawn: true },
     ]);
   });
 
@@ -46,6 +46,7 @@ describe("FrameSampler", () => {
     expect(out[1]?.c).toBeCloseTo(0.2);
     expect(out[2]?.c).toBeCloseTo(0.4);
     expect(out[1]?.t).toBe(100);
+    expect(out.map((s) => s.drawn)).toEqual([true, false, false, true]); // which frames were on screen
   });
 
   it("never interpolates across segments (pause, seek)", () => {

@@ -30,6 +30,8 @@
 //
 // The client time of a sample is the wall-clock time (ms since the epoch) at
 // which its frame first came on screen; interpolated frames interpolate it.
+// Each sample says whether its frame was drawn (`drawn: false`: interpolated, rule 3),
+// so the page can show how many frames a slow display skipped.
 
 export interface Sample {
   frame: number;
@@ -37,6 +39,8 @@ export interface Sample {
   c: number;
   /** Wall-clock ms since the epoch. */
   t: number;
+  /** Whether the frame was on screen (its polls' mean); false: interpolated (rule 3). Unset: not known. */
+  drawn?: boolean;
 }
 
 export class FrameSampler {
@@ -96,7 +100,7 @@ export class FrameSampler {
       this.cur = -1;
       return;
     }
-    const sample: Sample = { frame: this.cur, c: this.sum / this.n, t: this.firstT };
+    const sample: Sample = { frame: this.cur, c: this.sum / this.n, t: this.firstT, drawn: true };
     const out = this.prev ? interpolateGap(this.prev, sample) : [];
     out.push(sample);
     this.prev = sample;
@@ -112,7 +116,7 @@ export function interpolateGap(a: Sample, b: Sample): Sample[] {
   const span = b.frame - a.frame;
   for (let f = a.frame + 1; f < b.frame; f++) {
     const w = (f - a.frame) / span;
-    out.push({ frame: f, c: a.c + (b.c - a.c) * w, t: Math.round(a.t + (b.t - a.t) * w) });
+    out.push({ frame: f, c: a.c + (b.c - a.c) * w, t: Math.round(a.t + (b.t - a.t) * w), drawn: false });
   }
   return out;
 }
