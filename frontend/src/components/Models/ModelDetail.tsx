@@ -6,6 +6,7 @@ import { useLoad } from "../../hooks/useLoad";
 import { Link } from "../Link/Link";
 import { configLabel, meanStd } from "./labels";
 import { SendToLabeling } from "./SendToLabeling";
+import { CarExport } from "./CarExport";
 import "../Driving/driving.css";
 
 /** One model: its config, its evaluations per track, every trial and the trials' videos. */
@@ -37,6 +38,7 @@ export function ModelDetail({ modelId }: { modelId: number }) {
               Download
             </a>
           </div>
+          <CarExport modelId={m.id} />
           {(evals.data?.items ?? []).map((ev) => (
             <div key={ev.id} style={{ marginTop: "0.8rem" }}>
               <h3 style={{ fontSize: "0.95rem", margin: "0 0 0.4rem" }}>
