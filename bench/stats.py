@@ -21,3 +21,23 @@ def paired(a: Sequence[float], b: Sequence[float], n_boot: int = 4000) -> dict[s
         "losses": int((x < 0).sum()),
         "ties": int((x == 0).sum()),
     }
+
+
+def _ranks(x: Sequence[float]) -> np.ndarray:
+    """Ranks from 1, ties given their mean rank."""
+    a = np.asarray(x, dtype=np.float64)
+    order = np.argsort(a, kind="stable")
+    ranks = np.empty(len(a))
+    ranks[order] = np.arange(1, len(a) + 1)
+    for v in np.unique(a):
+        tied = a == v
+        ranks[tied] = ranks[tied].mean()
+    return ranks
+
+
+def spearman(a: Sequence[float], b: Sequence[float]) -> float:
+    """Spearman's rank correlation (Pearson's on the ranks, ties at their mean rank)."""
+    ra, rb = _ranks(a), _ranks(b)
+    if ra.std() == 0 or rb.std() == 0:
+        return float("nan")
+    return float(np.corrcoef(ra, rb)[0, 1])
