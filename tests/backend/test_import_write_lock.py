@@ -177,3 +177,83 @@ def test_an_import_failing_midway_leaves_no_drive_rows_frames_or_accounts(server
     assert stored, "the import never made its hidden drive"
     assert _counts(app) == before  # no drive, frame rows, passes, labels or annotator accounts
     assert not (tmp_path / "st" / "drives" / str(stored[0])).exists()  # no frames in storage
+
+
+def _labeled_project(c: httpx.Client, tmp_path: Path) -> tuple[int, int]:
+    """A project with one drive labeled on a few frames; returns (project id, pass id)."""
+    pid = c.post("/api/projects", json={"name": "P"}).json()["id"]
+    files = [("file", ("small.zip", core_zip(tmp_path, n=20)))]
+    did = c.post(f"/api/projects/{pid}/drives", data={"format": "backseat"}, files=files).json()["id"]
+    pass_id = c.post(f"/api/drives/{did}/passes", json={}).json()["id"]
+    body = {"batch_id": "b0", "seq": 0, "samples": [{"frame": k, "c_deg": 3.0} for k in range(10)]}
+    assert c.post(f"/api/passes/{pass_id}/batches", json=body).status_code == 200
+    return pid, pass_id
+
+
+def test_label_batch_completes_while_a_snapshot_is_built_and_the_snapshot_is_hidden_till_ready(
+    server, tmp_path, monkeypatch
+):
+    from backend.services import datasets as dataset_service
+
+    base, app = server
+    with _client(base, app) as c:
+        pid, pass_id = _labeled_project(c, tmp_path)
+    writing, resume = threading.Event(), threading.Event()
+    write_files = dataset_service._write_files
+
+    def held(storage, plan):  # type: ignore[no-untyped-def]
+        writing.set()
+        assert resume.wait(WAIT_S)
+        write_files(storage, plan)
+
+    monkeypatch.setattr(dataset_service, "_write_files", held)
+    result: dict[str, httpx.Response] = {}
+
+    def snapshot() -> None:
+        with _client(base, app) as c:
+            result["r"] = c.post(f"/api/projects/{pid}/datasets", json={"name": "s1"})
+
+    builder = threading.Thread(target=snapshot)
+    builder.start()
+    try:
+        assert writing.wait(WAIT_S), "the snapshot never got to its files"
+        with _client(base, app) as c:
+            body = {"batch_id": "b1", "seq": 1, "samples": [{"frame": 12, "c_deg": 1.0}]}
+            assert c.post(f"/api/passes/{pass_id}/batches", json=body).status_code == 200
+            assert c.get(f"/api/projects/{pid}/datasets").json()["items"] == []  # not there while building
+        assert builder.is_alive()
+    finally:
+        resume.set()
+        builder.join(WAIT_S)
+    r = result["r"]
+    assert r.status_code == 201 and r.json()["status"] == "ready", r.text
+    with _client(base, app) as c:
+        assert [s["name"] for s in c.get(f"/api/projects/{pid}/datasets").json()["items"]] == ["s1"]
+
+
+def test_a_snapshot_failing_while_writing_its_files_leaves_no_row_and_the_name_free(
+    server, tmp_path, monkeypatch
+):
+    import errno
+
+    from backend.models import DatasetSnapshot
+    from backend.services import datasets as dataset_service
+
+    base, app = server
+    with _client(base, app) as c:
+        pid, _ = _labeled_project(c, tmp_path)
+    write_files = dataset_service._write_files
+
+    def full(storage, plan):  # type: ignore[no-untyped-def]
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(dataset_service, "_write_files", full)
+    with _client(base, app) as c:
+        r = c.post(f"/api/projects/{pid}/datasets", json={"name": "s1"})
+        assert r.status_code == 507, r.text
+        assert c.get(f"/api/projects/{pid}/datasets").json()["items"] == []
+    with write_session(app.state.engine) as db:
+        assert db.scalar(select(func.count()).select_from(DatasetSnapshot)) == 0
+    monkeypatch.setattr(dataset_service, "_write_files", write_files)
+    with _client(base, app) as c:
+        assert c.post(f"/api/projects/{pid}/datasets", json={"name": "s1"}).status_code == 201
