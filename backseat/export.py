@@ -126,6 +126,15 @@ class FramePipeline(nn.Module):
     """Raw frames (N, H, W, 3) uint8 RGB -> (N, 3, height, width) float32 holding the uint8
     values ``Preprocess`` gives (the networks normalize them themselves), for one H x W."""
 
+    x0: torch.Tensor
+    x1: torch.Tensor
+    xw: torch.Tensor
+    y0: torch.Tensor
+    y1: torch.Tensor
+    yw: torch.Tensor
+    ry: torch.Tensor
+    rx: torch.Tensor
+
     def __init__(self, pre: Preprocess, frame_hw: tuple[int, int]) -> None:
         super().__init__()
         h, w = int(frame_hw[0]), int(frame_hw[1])
@@ -171,6 +180,9 @@ class FramePipeline(nn.Module):
 class ExportedPolicy(nn.Module):
     """Raw frames -> θ in degrees: the pipeline, the network and the policy's output rule."""
 
+    angles: torch.Tensor
+    net: nn.Module
+
     def __init__(self, policy: Policy, frame_hw: tuple[int, int]) -> None:
         super().__init__()
         self.pipeline = FramePipeline(policy.preprocess, frame_hw)
@@ -181,6 +193,7 @@ class ExportedPolicy(nn.Module):
 
     def forward(self, frames: torch.Tensor) -> torch.Tensor:
         x = self.pipeline(frames)
+        steer: torch.Tensor
         if not self.is_fnet:
             steer = self.net(x).clamp(-1, 1)
         else:
@@ -316,7 +329,7 @@ def export(
         if fmt == "onnx":
             _write_onnx(module, example, path, text)
         else:
-            traced = torch.jit.trace(module, (example,), check_trace=False)
+            traced = torch.jit.trace(module, (example,), check_trace=False)  # type: ignore[no-untyped-call]
             torch.jit.save(traced, str(path), _extra_files={METADATA_KEY + ".json": text})
     side = path.with_name(path.name + ".json")
     side.write_text(text)
