@@ -78,12 +78,12 @@ def import_drive(**given: Any) -> None:
     from tqdm import tqdm
 
     from backend.core.config import get_settings
-    from backend.db import write_session
+    from backend.db import get_engine, read_session, write_session
     from backend.errors import ApiError
     from backend.importers import ImportFailed, OptionRefused, check_options
     from backend.importers.options import InvalidOptions, to_core, validate
-    from backend.models import Project
-    from backend.services.drives import ingest
+    from backend.models import Drive, Project
+    from backend.services.drives import ingest_in_steps
     from backend.storage import Storage
 
     path: Path = given.pop("path")
@@ -117,11 +117,25 @@ def import_drive(**given: Any) -> None:
     try:
         with write_session() as db:
             proj = db.scalar(select(Project).where(Project.name == project))
+            made = proj is None
             if proj is None:
                 proj = Project(name=project)
                 db.add(proj)
                 db.flush()
-            drive = ingest(db, storage, project=proj, source=path, options=opts, progress=progress)
+            project_id = proj.id
+        try:
+            # short transactions of its own: a running server's writes go ahead meanwhile
+            drive_id = ingest_in_steps(
+                get_engine(), storage, project_id=project_id, source=path, options=opts, progress=progress
+            )
+        except BaseException:
+            if made:  # nothing of a failed import stays, the project it made included
+                with write_session() as db:
+                    db.delete(db.get(Project, project_id))
+            raise
+        with read_session() as db:
+            drive = db.get(Drive, drive_id)
+            assert drive is not None
             summary = f"drive {drive.id} {drive.name!r}: {drive.n_frames} frames, {drive.duration_s:.1f} s"
     except ApiError as e:
         for bar in bars.values():
