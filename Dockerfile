@@ -13,6 +13,8 @@ COPY pyproject.toml README.md ./
 COPY backseat backseat
 COPY backend backend
 COPY worker worker
+# the Donkeycar pilot part that GET /api/models/{id}/export?format=donkeycar-part serves
+COPY deploy/donkeycar deploy/donkeycar
 COPY migrations migrations
 COPY alembic.ini ./
 RUN pip install --no-cache-dir ".[s3]"
