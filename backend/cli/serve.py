@@ -87,6 +87,24 @@ def worker(
     os.execv(sys.executable, _worker_cmd(queue, concurrency))
 
 
+def _discard_abandoned_imports() -> None:
+    """Remove the hidden drives that imports killed mid-way left (services.drives)."""
+    import logging
+
+    from backend.core.config import get_settings
+    from backend.db import get_engine
+    from backend.services.drives import ABANDONED_AFTER, discard_abandoned_imports
+    from backend.storage import Storage
+
+    try:
+        n = discard_abandoned_imports(get_engine(), Storage.from_settings(get_settings()))
+    except Exception:  # noqa: BLE001 - not migrated yet, database down: the API reports it
+        logging.getLogger(__name__).warning("could not look for abandoned imports", exc_info=True)
+        return
+    if n:
+        typer.secho(f"removed {n} drive import(s) abandoned over {ABANDONED_AFTER} ago", fg="yellow")
+
+
 def serve(
     host: str = "127.0.0.1",
     port: int = 8000,
@@ -98,6 +116,7 @@ def serve(
     from backend.cli.supervisor import Child, Supervisor
     from backend.core.config import get_settings
 
+    _discard_abandoned_imports()
     log_dir = None if verbose else get_settings().data_dir / "log"
     children = [
         Child(

@@ -257,3 +257,43 @@ def test_a_snapshot_failing_while_writing_its_files_leaves_no_row_and_the_name_f
     monkeypatch.setattr(dataset_service, "_write_files", write_files)
     with _client(base, app) as c:
         assert c.post(f"/api/projects/{pid}/datasets", json={"name": "s1"}).status_code == 201
+
+
+def test_serve_removes_imports_a_killed_process_left_but_not_running_ones(tmp_path):
+    from datetime import timedelta
+
+    from sqlalchemy import insert
+
+    from backend.core.config import Settings
+    from backend.db import make_engine
+    from backend.models import Project, utcnow
+    from backend.storage import Storage
+
+    url = f"sqlite:///{tmp_path / 'db.sqlite'}"
+    upgrade(url)
+    engine = make_engine(url)
+    storage = Storage.from_settings(
+        Settings(env="test", data_dir=tmp_path / "var", database_url=url, storage_url=str(tmp_path / "st"))
+    )
+    ids = {}
+    with write_session(engine) as db:
+        p = Project(name="P")
+        db.add(p)
+        db.flush()
+        for which, age in (("abandoned", timedelta(hours=7)), ("running", timedelta(minutes=5))):
+            d = Drive(project_id=p.id, name=which, theta_max_deg=25.0, meta={"importing": True})
+            d.deleted_at = d.created_at = utcnow() - age
+            db.add(d)
+            db.flush()
+            d.storage_prefix = f"drives/{d.id}"
+            db.execute(
+                insert(Frame), [{"drive_id": d.id, "index": i, "t": i / 20, "theta": 0.0} for i in range(3)]
+            )
+            storage.write_bytes(f"drives/{d.id}/drive.json", b"{}")
+            ids[which] = d.id
+    assert drive_service.discard_abandoned_imports(engine, storage) == 1
+    with write_session(engine) as db:
+        assert [d.name for d in db.scalars(select(Drive))] == ["running"]
+        assert db.scalar(select(func.count()).select_from(Frame)) == 3
+    assert not storage.exists(f"drives/{ids['abandoned']}") and storage.exists(f"drives/{ids['running']}")
+    engine.dispose()
