@@ -48,8 +48,12 @@ class DriveProgress(BaseModel):
     name: str
     n_frames: int
     duration_s: float
-    covered_frames: int = Field(description="frames labeled by at least one annotator")
-    coverage: float
+    covered_frames: int = Field(
+        description="frames labeled by at least one person (the synthetic driver's are apart)"
+    )
+    coverage: float = Field(description="covered_frames / n_frames")
+    synthetic_covered_frames: int = Field(0, description="frames the synthetic backseat driver labeled")
+    synthetic_coverage: float = Field(0.0, description="synthetic_covered_frames / n_frames")
     n_annotators: int
     n_assigned: int
     annotators: list[DriveAnnotator]

@@ -23,6 +23,12 @@ class LabelSelection(BaseModel):
     review: Literal["all", "approved", "not_rejected"] = Field(
         "all", description="all passes, only approved ones, or all but rejected ones"
     )
+    include_synthetic: bool = Field(
+        False,
+        description="also the synthetic backseat driver's labels (left out by default, so that "
+        "a snapshot never mixes them with people's unasked); a synthetic account named in "
+        "annotator_ids is taken either way",
+    )
 
 
 class DatasetCreate(BaseModel):

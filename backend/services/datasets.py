@@ -83,8 +83,7 @@ def _plan(
     result = feedback_service.compute(db, drives, p, labels)
     labeled = [d for d in drives if len(result.drives[d.id].frames)]
     if not labeled:
-        which = "" if labels.is_all() else " from the chosen annotators' passes"
-        raise ApiError(422, "empty_dataset", f"none of the chosen drives has labels{which} yet")
+        raise ApiError(422, "empty_dataset", f"none of the chosen drives has labels{labels.which()} yet")
     snap = DatasetSnapshot(
         project_id=project.id,
         name=name,

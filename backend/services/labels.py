@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from sqlalchemy import case, func, insert, select, update
+from sqlalchemy import case, func, insert, or_, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -36,6 +36,8 @@ from backend.models import (
 )
 
 MAX_BATCH_SAMPLES = 2000
+SYNTHETIC = "synthetic"
+"""``LabelingPass.source`` of the synthetic backseat driver's passes (backend.services.synthetic)."""
 _SEQ_BITS, _POS_BITS = 24, 16
 
 
@@ -519,24 +521,48 @@ def pass_history(db: Session, *, lp: LabelingPass) -> list[dict[str, Any]]:
 class LabelFilter:
     """Which annotators' passes a snapshot (or its preview) takes labels from.
 
+    ``annotator_ids``: None = every person; a list = those accounts (a synthetic one listed is
+    taken). ``include_synthetic``: also the synthetic backseat driver's passes, which are left
+    out by default so that a snapshot never mixes them in with people's labels unasked.
     ``review``: "all", "approved" (only approved passes) or "not_rejected"."""
 
     annotator_ids: list[int] | None = None
     review: str = "all"
+    include_synthetic: bool = False
 
     def is_all(self) -> bool:
-        return self.annotator_ids is None and self.review == "all"
+        return self.annotator_ids is None and self.review == "all" and self.include_synthetic
 
     def as_params(self) -> dict[str, Any]:
-        return {"annotator_ids": self.annotator_ids, "review": self.review}
+        return {
+            "annotator_ids": self.annotator_ids,
+            "review": self.review,
+            "include_synthetic": self.include_synthetic,
+        }
+
+    def which(self) -> str:
+        """What an empty selection left out, for the error that says so."""
+        parts = []
+        if self.annotator_ids is not None or self.review != "all":
+            parts.append(" from the chosen annotators' passes")
+        if not self.include_synthetic:
+            parts.append(
+                " from people (the synthetic backseat driver's labels are left out unless asked "
+                "for: labels.include_synthetic, or tick the synthetic driver among the annotators)"
+            )
+        return "".join(parts)
 
 
 def _filter_clauses(labels: LabelFilter | None) -> list[Any]:
     if labels is None or labels.is_all():
         return []
     out: list[Any] = []
+    synthetic = select(LabelingPass.id).where(LabelingPass.source == SYNTHETIC)
     if labels.annotator_ids is not None:
-        out.append(Correction.user_id.in_(labels.annotator_ids or [-1]))
+        people = Correction.user_id.in_(labels.annotator_ids or [-1])
+    else:
+        people = Correction.pass_id.not_in(synthetic)
+    out.append(or_(people, Correction.pass_id.in_(synthetic)) if labels.include_synthetic else people)
     if labels.review != "all":
         passes = select(LabelingPass.id)
         if labels.review == "approved":

@@ -61,19 +61,18 @@ def team_progress(db: Session, *, project: Project, session_gap_s: float = SESSI
             .order_by(LabelingPass.drive_id, LabelingPass.user_id)
         ).all()
     ]
-    n_labelers = Counter(d for d, _, _ in per_user_drive)
-    # one annotator: each of their current samples is another frame
-    covered: dict[int, int] = {d: n for d, _, n in per_user_drive if n_labelers[d] == 1}
-    shared = sorted(d for d, k in n_labelers.items() if k > 1)
-    if shared:
-        covered.update(
-            (int(d), int(c))
-            for d, c in db.execute(
-                select(Correction.drive_id, func.count(func.distinct(Correction.frame_index)))
-                .where(Correction.drive_id.in_(shared), Correction.current.is_(True))
-                .group_by(Correction.drive_id)
-            ).all()
+    synthetic: set[int] = {  # the synthetic backseat driver's accounts: their coverage is apart
+        int(u)
+        for u in db.scalars(
+            select(LabelingPass.user_id)
+            .where(LabelingPass.drive_id.in_(ids), LabelingPass.source == SYNTHETIC)
+            .distinct()
         )
+    }
+    covered = _covered(db, [(d, u, n) for d, u, n in per_user_drive if u not in synthetic], people=True)
+    covered_synthetic = _covered(
+        db, [(d, u, n) for d, u, n in per_user_drive if u in synthetic], people=False
+    )
     completed = {
         (d, u)
         for d, u in db.execute(
@@ -102,7 +101,6 @@ def team_progress(db: Session, *, project: Project, session_gap_s: float = SESSI
         | set(passes_of)
     )
     names: dict[int, str] = {}
-    synthetic: set[int] = set()  # the synthetic backseat driver's accounts (User.synthetic)
     for uid, name, settings in db.execute(
         select(User.id, User.username, User.settings).where(User.id.in_(user_ids or {-1}))
     ):
@@ -137,6 +135,8 @@ def team_progress(db: Session, *, project: Project, session_gap_s: float = SESSI
             duration_s=d.duration_s,
             covered_frames=int(covered.get(d.id, 0)),
             coverage=(covered.get(d.id, 0) / d.n_frames) if d.n_frames else 0.0,
+            synthetic_covered_frames=int(covered_synthetic.get(d.id, 0)),
+            synthetic_coverage=(covered_synthetic.get(d.id, 0) / d.n_frames) if d.n_frames else 0.0,
             n_annotators=0,
             n_assigned=len(assigned.get(d.id, ())),
             annotators=[],
@@ -185,6 +185,27 @@ def team_progress(db: Session, *, project: Project, session_gap_s: float = SESSI
         drives=list(drive_rows.values()),
         sessions=sessions,
     )
+
+
+def _covered(db: Session, per_user_drive: list[tuple[int, int, int]], *, people: bool) -> dict[int, int]:
+    """drive id -> frames labeled by at least one of these (drive, annotator, frames) rows'
+    annotators: people's, or the synthetic driver's (``people=False``)."""
+    n_labelers = Counter(d for d, _, _ in per_user_drive)
+    # one annotator: each of their current samples is another frame
+    covered: dict[int, int] = {d: n for d, _, n in per_user_drive if n_labelers[d] == 1}
+    shared = sorted(d for d, k in n_labelers.items() if k > 1)
+    if shared:
+        synthetic = select(LabelingPass.id).where(LabelingPass.source == SYNTHETIC)
+        of = Correction.pass_id.not_in(synthetic) if people else Correction.pass_id.in_(synthetic)
+        covered.update(
+            (int(d), int(c))
+            for d, c in db.execute(
+                select(Correction.drive_id, func.count(func.distinct(Correction.frame_index)))
+                .where(Correction.drive_id.in_(shared), Correction.current.is_(True), of)
+                .group_by(Correction.drive_id)
+            ).all()
+        )
+    return covered
 
 
 def _received_us(db: Session) -> tuple[Any, Any]:

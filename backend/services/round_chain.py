@@ -101,7 +101,12 @@ def start_round(
         params=None,
         fps=spec.fps,
         split=SplitParams().model_dump(),
-        labels=LabelFilter(annotator_ids=spec.labels.annotator_ids, review=spec.labels.review),
+        # the synthetic labeler's rollouts (and demos) are what a synthetic round trains on
+        labels=LabelFilter(
+            annotator_ids=spec.labels.annotator_ids,
+            review=spec.labels.review,
+            include_synthetic=spec.labels.include_synthetic or spec.labeler == "synthetic",
+        ),
         rounds=rounds,
     )
     db.flush()

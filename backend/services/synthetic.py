@@ -24,7 +24,7 @@ from backend.services import labels as label_service
 from backseat.drive import Drive as CoreDrive
 from backseat.sim.labeler import Annotator, track_for_drive
 
-SOURCE = "synthetic"
+SOURCE = label_service.SYNTHETIC
 """``LabelingPass.source`` of the synthetic driver's passes."""
 
 

@@ -132,6 +132,8 @@ def test_the_worker_steps_drive_on_training_tracks_and_label(project, login, db,
     uid = next(u["id"] for u in project.get("/api/users").json()["items"] if u["username"] == "ann")
     project.put(f"/api/projects/{pid}/members", json={"user_id": uid, "role": "annotator"})
     body = {"preset": "smoke", "trials": 2, "max_minutes": 0.2, "labeler": labeler, "annotator_ids": [uid]}
+    if labeler == "annotators":  # round 0 has the synthetic driver's labels only: asked for
+        body["labels"] = {"include_synthetic": True}
     rd = project.post(f"/api/projects/{pid}/rounds", json=body).json()
     from backend.storage import Storage
 

@@ -110,7 +110,11 @@ def test_snapshot_of_approved_passes_leaves_the_rejected_one_out(team):
     )
     assert r.status_code == 201, r.text
     snap = r.json()
-    assert snap["params"]["labels"] == {"annotator_ids": None, "review": "approved"}
+    assert snap["params"]["labels"] == {
+        "annotator_ids": None,
+        "review": "approved",
+        "include_synthetic": False,
+    }
     frozen = admin.get(f"/api/datasets/{snap['id']}/histogram?bins=40").json()
     assert frozen["counts"] == approved["counts"]
     # Only rejected labels chosen: a clear 422, no snapshot.

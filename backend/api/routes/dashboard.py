@@ -59,12 +59,15 @@ def feedback_histogram_preview(
     bins: Bins = 40,
     annotator_ids: Annotated[list[int] | None, Query(description="default: every annotator")] = None,
     review: Annotated[str, Query(pattern="^(all|approved|not_rejected)$")] = "all",
+    include_synthetic: Annotated[
+        bool, Query(description="also the synthetic backseat driver's labels, as in a snapshot")
+    ] = False,
 ) -> FeedbackHistogramPublic:
     """The feedback distribution a snapshot of these drives (and labels) would have, before
     making it."""
     project = access.require_project(db, user, project_id)
     s = feedback_service.get_setting(db, project, setting, version)
-    labels = LabelFilter(annotator_ids=annotator_ids, review=review)
+    labels = LabelFilter(annotator_ids=annotator_ids, review=review, include_synthetic=include_synthetic)
     return histograms.preview_histogram(
         db, project=project, drive_ids=drive_ids, params=s.params, bins=bins, labels=labels
     )

@@ -48,7 +48,11 @@ def create_dataset(
         params=None,
         fps=body.fps,
         split=body.split.model_dump(),
-        labels=LabelFilter(annotator_ids=body.labels.annotator_ids, review=body.labels.review),
+        labels=LabelFilter(
+            annotator_ids=body.labels.annotator_ids,
+            review=body.labels.review,
+            include_synthetic=body.labels.include_synthetic,
+        ),
         rounds=body.rounds,
     )
     return DatasetPublic.model_validate(db.get(DatasetSnapshot, snap_id))

@@ -405,6 +405,28 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/drives/{drive_id}/labels/takes": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Label Takes
+         * @description Your takes on the drive (one press of play while recording, as the labeling app sent
+         *     them), the last received first: the frames each labeled and how many still hold its label.
+         *     The labeling page undoes the last take that still does after a reload.
+         */
+        get: operations["labels-label_takes"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/drives/{drive_id}/labels/undo": {
         parameters: {
             query?: never;
@@ -1841,6 +1863,11 @@ export interface components {
              * @description 0, 1, 2, ... per pass in sending order; newer seq wins per frame
              */
             seq: number;
+            /**
+             * Take
+             * @description the client's id of the take (one press of play while recording) these samples belong to; the batches of one take share it (GET /drives/{id}/labels/takes lists them)
+             */
+            take?: number | null;
         };
         /** CorrectionHistoryItem */
         CorrectionHistoryItem: {
@@ -2147,11 +2174,14 @@ export interface components {
         DriveProgress: {
             /** Annotators */
             annotators: components["schemas"]["DriveAnnotator"][];
-            /** Coverage */
+            /**
+             * Coverage
+             * @description covered_frames / n_frames
+             */
             coverage: number;
             /**
              * Covered Frames
-             * @description frames labeled by at least one annotator
+             * @description frames labeled by at least one person (the synthetic driver's are apart)
              */
             covered_frames: number;
             /** Drive Id */
@@ -2166,6 +2196,18 @@ export interface components {
             n_frames: number;
             /** Name */
             name: string;
+            /**
+             * Synthetic Coverage
+             * @description synthetic_covered_frames / n_frames
+             * @default 0
+             */
+            synthetic_coverage: number;
+            /**
+             * Synthetic Covered Frames
+             * @description frames the synthetic backseat driver labeled
+             * @default 0
+             */
+            synthetic_covered_frames: number;
         };
         /** DrivePublic */
         DrivePublic: {
@@ -2396,6 +2438,11 @@ export interface components {
              * Format: date-time
              */
             created_at: string;
+            /**
+             * Eta S
+             * @description seconds left while it runs (its job's estimate)
+             */
+            eta_s?: number | null;
             /** Finished At */
             finished_at: string | null;
             /** Id */
@@ -2404,8 +2451,19 @@ export interface components {
             job_id: number | null;
             /** Max Seconds */
             max_seconds: number | null;
+            /**
+             * Message
+             * @default
+             */
+            message: string;
             /** Model Id */
             model_id: number;
+            /**
+             * Progress
+             * @description share of the evaluation driven, 0-1 (its job's)
+             * @default 1
+             */
+            progress: number;
             /** Project Id */
             project_id: number;
             /** Seed */
@@ -2427,6 +2485,12 @@ export interface components {
             trial_rows?: components["schemas"]["EvalTrialPublic"][];
             /** Trials */
             trials: number;
+            /**
+             * Trials Done
+             * @description trials finished so far
+             * @default 0
+             */
+            trials_done: number;
         };
         /** EvaluationsPublic */
         EvaluationsPublic: {
@@ -2936,6 +3000,12 @@ export interface components {
              */
             annotator_ids?: number[] | null;
             /**
+             * Include Synthetic
+             * @description also the synthetic backseat driver's labels (left out by default, so that a snapshot never mixes them with people's unasked); a synthetic account named in annotator_ids is taken either way
+             * @default false
+             */
+            include_synthetic: boolean;
+            /**
              * Review
              * @description all passes, only approved ones, or all but rejected ones
              * @default all
@@ -2977,6 +3047,52 @@ export interface components {
             /** Username */
             username: string;
         };
+        /** LabelTake */
+        LabelTake: {
+            /**
+             * Current Frames
+             * @description of them, frames whose current label is still the take's
+             */
+            current_frames: number;
+            /**
+             * End
+             * @description last frame the take labeled
+             */
+            end: number;
+            /**
+             * Frames
+             * @description frames the take labeled
+             */
+            frames: number;
+            /** Pass Id */
+            pass_id: number;
+            /**
+             * Received At
+             * Format: date-time
+             * @description when the take's last batch arrived
+             */
+            received_at: string;
+            /**
+             * Start
+             * @description first frame the take labeled
+             */
+            start: number;
+            /**
+             * Take
+             * @description the client's id of the take (the labeling app: its start time in ms)
+             */
+            take: number;
+        };
+        /** LabelTakesPublic */
+        LabelTakesPublic: {
+            /** Drive Id */
+            drive_id: number;
+            /**
+             * Items
+             * @description the caller's takes on the drive, the last received first
+             */
+            items: components["schemas"]["LabelTake"][];
+        };
         /** LabelsPublic */
         LabelsPublic: {
             /**
@@ -3004,8 +3120,52 @@ export interface components {
             /** Track */
             track: string;
         };
+        /**
+         * LeaderboardPending
+         * @description A model whose evaluation is queued or running: not ranked yet.
+         */
+        LeaderboardPending: {
+            /**
+             * Eta S
+             * @description seconds left, as the worker estimates them
+             */
+            eta_s: number | null;
+            /** Evaluation Id */
+            evaluation_id: number;
+            /** Job Id */
+            job_id: number;
+            /** Message */
+            message: string;
+            /** Model Id */
+            model_id: number;
+            /** Model Name */
+            model_name: string;
+            /**
+             * Progress
+             * @description share of the evaluation driven, 0-1
+             */
+            progress: number;
+            /** Simulator */
+            simulator: string;
+            /**
+             * Status
+             * @description the evaluation job's: queued or running
+             */
+            status: string;
+            /** Track */
+            track: string;
+            /** Trials */
+            trials: number;
+            /** Trials Done */
+            trials_done: number;
+        };
         /** LeaderboardPublic */
         LeaderboardPublic: {
+            /**
+             * Evaluating
+             * @description models being evaluated (queued or running), oldest first
+             */
+            evaluating?: components["schemas"]["LeaderboardPending"][];
             /** Groups */
             groups: components["schemas"]["LeaderboardGroup"][];
             /**
@@ -5566,6 +5726,75 @@ export interface operations {
             };
             /** @description the body is over this route's size limit (BACKSEAT_MAX_BODY_BYTES, or BACKSEAT_MAX_UPLOAD_BYTES for routes that take files); checked before it is read */
             413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
+    "labels-label_takes": {
+        parameters: {
+            query?: {
+                limit?: number;
+            };
+            header?: never;
+            path: {
+                drive_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["LabelTakesPublic"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -9110,6 +9339,8 @@ export interface operations {
                 /** @description default: every annotator */
                 annotator_ids?: number[] | null;
                 review?: string;
+                /** @description also the synthetic backseat driver's labels, as in a snapshot */
+                include_synthetic?: boolean;
             };
             header?: never;
             path: {

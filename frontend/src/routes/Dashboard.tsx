@@ -185,7 +185,9 @@ export function Dashboard() {
                     <th scope="col" class="num">
                       Length
                     </th>
-                    <th scope="col">Coverage</th>
+                    <th scope="col" title="Frames people labeled; the synthetic driver's are counted apart">
+                      Coverage
+                    </th>
                     <th scope="col" class="num">
                       Annotators
                     </th>
@@ -203,6 +205,9 @@ export function Dashboard() {
                           <span style={{ width: `${Math.round(d.coverage * 100)}%` }} />
                         </span>
                         {pct(d.coverage)}
+                        {d.synthetic_covered_frames > 0 && (
+                          <span class="muted"> (synthetic driver: {pct(d.synthetic_coverage)})</span>
+                        )}
                       </td>
                       <td class="num">{d.n_annotators}</td>
                       <td class="muted">

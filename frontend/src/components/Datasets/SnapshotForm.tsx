@@ -11,16 +11,22 @@ type Review = "all" | "approved" | "not_rejected";
 
 /** How a snapshot chose its labels (params.labels), in words. */
 export function labelsText(params: Record<string, unknown>): string {
-  const l = (params.labels ?? {}) as { review?: string; annotator_ids?: number[] | null };
+  const l = (params.labels ?? {}) as {
+    review?: string;
+    annotator_ids?: number[] | null;
+    include_synthetic?: boolean;
+  };
   const passes =
     l.review === "approved"
       ? "approved passes"
       : l.review === "not_rejected"
         ? "all but rejected passes"
         : "every pass";
-  return l.annotator_ids
+  const who = l.annotator_ids
     ? `${passes}, ${l.annotator_ids.length} annotator${l.annotator_ids.length === 1 ? "" : "s"}`
     : passes;
+  // Snapshots made before the option took every pass, the synthetic driver's included.
+  return l.include_synthetic !== false && !l.annotator_ids ? `${who}, synthetic driver included` : who;
 }
 
 /** Pick drives and a feedback setting, see the feedback they give, then freeze the snapshot. */
@@ -54,6 +60,17 @@ export function SnapshotForm({
     [projectId],
   );
   const people = (members.data?.items ?? []).filter((m) => m.role !== "viewer");
+  // The synthetic backseat driver is an annotator of its own, left out unless ticked.
+  const team = useLoad(
+    () => api.GET("/api/projects/{project_id}/team", { params: { path: { project_id: projectId } } }),
+    [projectId],
+  );
+  const synthetic = (team.data?.annotators ?? []).filter((a) => a.synthetic);
+  const [synth, setSynth] = useState<number[]>([]);
+  const allSynth = synthetic.length > 0 && synthetic.every((a) => synth.includes(a.user_id));
+  const labelIds =
+    allSynth || !synth.length ? annotators : [...(annotators ?? people.map((m) => m.user_id)), ...synth];
+  const includeSynthetic = allSynth && !annotators;
   const [busy, setBusy] = useState(false);
   const [failure, setFailure] = useState<string | null>(null);
 
@@ -73,12 +90,13 @@ export function SnapshotForm({
                 version,
                 bins: 40,
                 review,
-                ...(annotators ? { annotator_ids: annotators } : {}),
+                include_synthetic: includeSynthetic,
+                ...(labelIds ? { annotator_ids: labelIds } : {}),
               },
             },
           })
         : { data: undefined, error: { error: { message: "Choose at least one drive." } } },
-    [projectId, chosen.join(","), setting, review, annotators?.join(",") ?? "all"],
+    [projectId, chosen.join(","), setting, review, labelIds?.join(",") ?? "all", includeSynthetic],
   );
   const chosenPeople = annotators ?? people.map((m) => m.user_id);
   const togglePerson = (id: number) =>
@@ -109,7 +127,7 @@ export function SnapshotForm({
         feedback_version: version ?? null,
         fps: fps === "" ? null : Number(fps),
         split: { val_frac: Number(valFrac), how: "blocks", seed: 0 },
-        labels: { review, annotator_ids: annotators },
+        labels: { review, annotator_ids: labelIds, include_synthetic: includeSynthetic },
       },
     });
     setBusy(false);
@@ -224,7 +242,26 @@ export function SnapshotForm({
                 {m.username}
               </label>
             ))}
+            {synthetic.map((a) => (
+              <label key={a.user_id} class="field field--check">
+                <input
+                  type="checkbox"
+                  checked={synth.includes(a.user_id)}
+                  onChange={() =>
+                    setSynth(
+                      synth.includes(a.user_id)
+                        ? synth.filter((x) => x !== a.user_id)
+                        : [...synth, a.user_id],
+                    )
+                  }
+                />
+                {a.username} <span class="badge">synthetic driver</span>
+              </label>
+            ))}
           </div>
+          {synthetic.length > 0 && !synth.length && (
+            <p class="muted">The synthetic driver's labels are left out unless ticked.</p>
+          )}
         </fieldset>
         <div class="form-actions">
           <button type="submit" class="button" disabled={busy || !name || !chosen.length}>

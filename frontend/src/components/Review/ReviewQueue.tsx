@@ -7,6 +7,7 @@ import { useLoad } from "../../hooks/useLoad";
 import { Link } from "../Link/Link";
 
 type Item = components["schemas"]["ReviewItem"];
+type Event = components["schemas"]["PassHistoryEvent"];
 const FILTERS = [
   ["pending", "To review"],
   ["rejected", "Sent back"],
@@ -17,12 +18,14 @@ const FILTERS = [
 /** Completed passes of a project: open one on the replay view, approve, or reject with a comment. */
 export function ReviewQueue({ projectId }: { projectId: number }) {
   const [filter, setFilter] = useState<(typeof FILTERS)[number][0]>("pending");
+  // The synthetic backseat driver's passes are not people's work: left out unless asked for.
+  const [synthetic, setSynthetic] = useState(false);
   const list = useLoad(
     () =>
       api.GET("/api/projects/{project_id}/reviews", {
-        params: { path: { project_id: projectId }, query: { status: filter } },
+        params: { path: { project_id: projectId }, query: { status: filter, synthetic } },
       }),
-    [projectId, filter],
+    [projectId, filter, synthetic],
   );
   const items = list.data?.items ?? [];
   return (
@@ -40,6 +43,14 @@ export function ReviewQueue({ projectId }: { projectId: number }) {
             {text}
           </button>
         ))}
+        <label class="field field--check">
+          <input
+            type="checkbox"
+            checked={synthetic}
+            onChange={(e) => setSynthetic((e.currentTarget as HTMLInputElement).checked)}
+          />
+          Include the synthetic driver's passes
+        </label>
       </div>
       <Status loading={list.loading && !list.data} error={list.error} />
       {list.data && items.length === 0 && (
@@ -88,7 +99,19 @@ function ReviewRow({ item, onDone }: { item: Item; onDone: () => void }) {
     if (r.error) setError(errorMessage(r.error, "Could not save the review."));
     else onDone();
   };
+  const reopen = async () => {
+    setBusy(true);
+    setError(null);
+    const r = await api.POST("/api/passes/{pass_id}/reopen", {
+      params: { path: { pass_id: item.pass_id } },
+      body: { comment: "" },
+    });
+    setBusy(false);
+    if (r.error) setError(errorMessage(r.error, "Could not reopen the pass."));
+    else onDone();
+  };
   const who = `${item.username}'s pass ${item.pass_number} of ${item.drive_name}`;
+  const approved = item.review_status === "approved";
   return (
     <tr>
       <th scope="row">
@@ -96,18 +119,34 @@ function ReviewRow({ item, onDone }: { item: Item; onDone: () => void }) {
           {item.drive_name}
         </Link>
       </th>
-      <td>{item.username}</td>
+      <td>
+        {item.username}
+        {item.synthetic && <span class="badge"> synthetic</span>}
+      </td>
       <td>
         {pct} % ({item.labeled_frames} of {item.n_frames})
       </td>
       <td>{new Date(item.completed_at).toLocaleString()}</td>
       <td>
         {item.review_status && (
-          <p class={item.review_status === "approved" ? "badge badge--ok" : "error"}>
-            {item.review_status === "approved" ? "Approved" : `Rejected: “${item.review_comment}”`}
+          <p class={approved ? "badge badge--ok" : "error"}>
+            {approved ? "Approved: locked" : `Rejected: “${item.review_comment}”`}
           </p>
         )}
+        {!item.review_status && item.reopened && <p class="badge">Reopened after approval</p>}
         <div class="review-actions">
+          {approved && (
+            <button
+              type="button"
+              class="button button--quiet"
+              disabled={busy}
+              aria-label={`Reopen ${who}`}
+              title="Unlocks the pass for editing and sends it back to review"
+              onClick={() => void reopen()}
+            >
+              Reopen
+            </button>
+          )}
           <button
             type="button"
             class="button"
@@ -156,7 +195,52 @@ function ReviewRow({ item, onDone }: { item: Item; onDone: () => void }) {
             {error}
           </p>
         )}
+        <History passId={item.pass_id} who={who} />
       </td>
     </tr>
   );
+}
+
+/** Who did what to the pass, loaded when opened; changes after its first approval marked. */
+function History({ passId, who }: { passId: number; who: string }) {
+  const [open, setOpen] = useState(false);
+  const history = useLoad(
+    async () =>
+      open
+        ? api.GET("/api/passes/{pass_id}/history", { params: { path: { pass_id: passId } } })
+        : { data: undefined, error: undefined },
+    [passId, open],
+  );
+  return (
+    <details class="review-history" onToggle={(e) => setOpen((e.currentTarget as HTMLDetailsElement).open)}>
+      <summary aria-label={`History of ${who}`}>History</summary>
+      <Status loading={history.loading && !history.data} error={history.error} />
+      {history.data && (
+        <ol aria-label={`Changes to ${who}`}>
+          {history.data.events.map((e, k) => (
+            <li key={k} class={e.after_approval ? "review-history__late" : undefined}>
+              {new Date(e.at).toLocaleString()}: {e.username} {describe(e)}
+              {e.after_approval ? " (after approval)" : ""}
+            </li>
+          ))}
+        </ol>
+      )}
+    </details>
+  );
+}
+
+function describe(e: Event): string {
+  const note = e.comment ? `: “${e.comment}”` : "";
+  switch (e.kind) {
+    case "labels":
+      return `sent ${e.samples} samples in ${e.batches} batch${e.batches === 1 ? "" : "es"} (pass ${e.pass_number})`;
+    case "clear":
+    case "revert":
+    case "undo": {
+      const what = e.kind === "clear" ? "cleared" : e.kind === "revert" ? "reverted" : "undid an edit of";
+      return `${what} frames ${e.start}–${e.end} (${e.frames} changed)`;
+    }
+    default:
+      return `${e.kind} the pass${note}`;
+  }
 }

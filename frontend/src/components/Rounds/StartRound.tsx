@@ -25,6 +25,8 @@ export function StartRound({
   const [trials, setTrials] = useState(4);
   const [minutes, setMinutes] = useState(2);
   const [compareBc, setCompareBc] = useState(true);
+  // People's rounds leave the synthetic driver's labels out of the training data unless ticked.
+  const [withSynthetic, setWithSynthetic] = useState(false);
   const [failure, setFailure] = useState<string | null>(null);
   const [busy, setBusy] = useState(false);
   const { data: options } = useLoad(() => api.GET("/api/training-options"), []);
@@ -46,6 +48,7 @@ export function StartRound({
         rounds: chosen,
         labeler,
         annotator_ids: labeler === "annotators" ? people : [],
+        labels: { review: "all", annotator_ids: null, include_synthetic: withSynthetic },
         trials,
         max_minutes: minutes,
         compare_bc: compareBc,
@@ -135,6 +138,16 @@ export function StartRound({
                 {m.username}
               </label>
             ))}
+        {labeler === "annotators" && (
+          <label class="field--inline">
+            <input
+              type="checkbox"
+              checked={withSynthetic}
+              onChange={() => setWithSynthetic(!withSynthetic)}
+            />{" "}
+            Also train on the synthetic driver's labels
+          </label>
+        )}
       </fieldset>
       <label class="field--inline">
         <input type="checkbox" checked={compareBc} onChange={() => setCompareBc(!compareBc)} /> Also train
