@@ -7,7 +7,14 @@ and maps the core's errors to the API's 4xx answers."""
 
 from __future__ import annotations
 
-from backend.importers.archive import MAX_ARCHIVE_MEMBERS, MAX_UNCOMPRESSED_BYTES, is_archive, safe_extract
+from backend.importers.archive import (
+    MAX_ARCHIVE_MEMBERS,
+    MAX_UNCOMPRESSED_BYTES,
+    ArchiveSource,
+    is_archive,
+    open_archive,
+    safe_extract,
+)
 from backseat.formats import (
     FORMATS,
     Imported,
@@ -28,6 +35,8 @@ import_source = read_drive
 
 __all__ = [
     "FORMATS",
+    "ArchiveSource",
+    "open_archive",
     "MAX_ARCHIVE_MEMBERS",
     "MAX_UNCOMPRESSED_BYTES",
     "ImportFailed",

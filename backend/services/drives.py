@@ -53,8 +53,8 @@ from backend.importers import (
     TooLarge,
     UnsafeUpload,
     is_archive,
+    open_archive,
     read_drive,
-    safe_extract,
 )
 from backend.models import Correction, Drive, Frame, LabelingPass, Project, Role, User, utcnow
 from backend.services import labels as label_service
@@ -214,9 +214,9 @@ def _read_import(source: Path, options: ImportOptions, report: Progress, name: s
                     "not a zip or tar archive (truncated, or not what its name says)", file=source.name
                 )
             if source.is_file() and source.suffix.lower() != ".csv" and is_archive(source):
-                top = safe_extract(source, work / "src", progress=report)
-                # the archive's whole tree is the upload; a flat one is named after the archive
-                src = Source(path=top, root=(work / "src").resolve(), name=name or source.stem)
+                # the archive's whole tree is the upload, each member unpacked when the reader
+                # asks for it; a flat one is named after the archive
+                src = open_archive(source, work / "src", name=name or source.stem, progress=report)
             else:
                 src = Source.of(source, name=name)
             imp = read_drive(src, work / "drive", options, report)

@@ -78,6 +78,13 @@ def read_drive(
     """Read ``src`` (a folder, or a single file for the CSV formats) into ``out`` in core
     format. Every path it names must resolve inside ``src`` (a folder) or ``src``'s folder."""
     source = src if isinstance(src, Source) else Source.of(src)
+    try:
+        return _read(source, out, opts, progress)
+    finally:
+        source.close()
+
+
+def _read(source: Source, out: Path, opts: ImportOptions, progress: Progress | None) -> Imported:
     check_options(opts)
     fmt = FORMATS[opts.format]
     if opts.theta_max_deg is not None and not (0 < opts.theta_max_deg <= 90):
@@ -93,4 +100,5 @@ def read_drive(
     imp = fmt.read(source, out, opts, progress or no_progress)
     if len(imp.drive) == 0:
         raise ImportFailed("the drive has no frames", file=source.path.name)
+    source.finish()
     return imp

@@ -30,7 +30,7 @@ def read(src: Source, out: Path, opts: ImportOptions, progress: Progress) -> Imp
     if src.path.is_file():
         path = src.check(src.path)
     else:
-        csvs = [p for p in src.files() if p.suffix.lower() == ".csv"]
+        csvs = src.files((".csv",))
         if not csvs:
             raise ImportFailed("no .csv file in the upload", file="*.csv")
         path = csvs[0]

@@ -33,7 +33,9 @@ class Imported:
 class Source:
     """What was uploaded: ``path`` (a folder, or a single file) inside ``root``, the
     upload's own tree. Every file a reader opens comes through :meth:`file`,
-    :meth:`files` or :meth:`find`, so it resolves inside ``root``."""
+    :meth:`files`, :meth:`find` or :meth:`glob`, so it resolves inside ``root`` (and an
+    archive's source, :class:`backend.importers.archive.ArchiveSource`, unpacks only the
+    members a reader asks for)."""
 
     path: Path
     root: Path
@@ -70,11 +72,29 @@ class Source:
         """``p`` (found by listing the upload) resolved inside it, links followed."""
         return paths.inside(self.root, p, name=self.rel(p), file=self.rel(p))
 
-    def files(self) -> list[Path]:
-        """Every regular file of the upload (the single file when ``path`` is one)."""
+    def files(self, suffixes: tuple[str, ...] = ()) -> list[Path]:
+        """Every regular file of the upload (the single file when ``path`` is one); only
+        those whose name ends in one of ``suffixes`` (lower case) when given."""
         if self.path.is_file():
-            return [self.check(self.path)]
-        return [self.check(p) for p in sorted(self.path.rglob("*")) if p.is_file()]
+            found = [self.path]
+        else:
+            found = [p for p in sorted(self.path.rglob("*")) if p.is_file()]
+        return [self.check(p) for p in found if not suffixes or p.suffix.lower() in suffixes]
+
+    def glob(self, folder: Path, pattern: str) -> list[Path]:
+        """The files directly in ``folder`` (of the upload) matching ``pattern``, sorted;
+        not opened yet: pass each to :meth:`check` or :meth:`file` before reading it."""
+        return [p for p in sorted(folder.glob(pattern)) if p.is_file() or p.is_symlink()]
+
+    def is_dir(self, p: Path) -> bool:
+        return p.is_dir()
+
+    def finish(self) -> None:
+        """Called once the reader is done, before the drive is accepted (an archive
+        refuses one whose members are mostly unused)."""
+
+    def close(self) -> None:
+        """Called when the import is over, read or failed."""
 
     def find(self, name: str) -> Path | None:
         """The upload's file called ``name``: at the top, else the first found below."""

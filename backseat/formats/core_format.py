@@ -45,7 +45,7 @@ def read(src: Source, out: Path, opts: ImportOptions, progress: Progress) -> Imp
     if has_frames:
         n = len(drive)
         frames_dir = src.file(root, "frames", file=f"{prefix}frames/")
-        present = sorted(frames_dir.glob("*.jpg")) if frames_dir.is_dir() else []
+        present = src.glob(frames_dir, "*.jpg") if src.is_dir(frames_dir) else []
         if len(present) != n:
             raise ImportFailed(
                 f"{len(present)} images in frames/ but telemetry.csv has {n} rows",
@@ -69,8 +69,8 @@ def read(src: Source, out: Path, opts: ImportOptions, progress: Progress) -> Imp
     (out / "drive.json").write_text(json.dumps(doc, indent=2))
     labels: dict[str, np.ndarray] = {}
     lab_dir = root / "labels"
-    if lab_dir.is_dir():
-        for p in sorted(lab_dir.glob("*.csv")):
+    if src.is_dir(lab_dir):
+        for p in src.glob(lab_dir, "*.csv"):
             where = f"{prefix}labels/{p.name}"
             labels[p.stem] = _frame_labels(src.check(p), len(drive), file=where)
     return Imported(out, drive, "backseat", labels, meta)

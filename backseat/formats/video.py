@@ -22,9 +22,8 @@ VIDEO_SUFFIXES = (".mp4", ".webm", ".avi", ".mkv", ".mov", ".m4v")
 def read(src: Source, out: Path, opts: ImportOptions, progress: Progress) -> Imported:
     import cv2
 
-    files = src.files()
-    csvs = [p for p in files if p.suffix.lower() == ".csv"]
-    vids = [p for p in files if p.suffix.lower() in VIDEO_SUFFIXES]
+    csvs = src.files((".csv",))
+    vids = src.files(VIDEO_SUFFIXES)
     if len(csvs) != 1 or len(vids) != 1:
         raise ImportFailed(
             f"expected one video and one telemetry .csv, got {len(vids)} videos and {len(csvs)} csv files",
