@@ -47,7 +47,10 @@ def main(argv: list[str] | None = None) -> int:
         stages["seed_demo_s"] = round(svc.seed_s, 1)
         print(f"demo seeded in {stages['seed_demo_s']} s", flush=True)
         t2 = time.perf_counter()
-        snap = c.post(f"/api/projects/{pid}/datasets", json={"name": "demo defaults"})
+        # the Demo is labeled by the synthetic driver, which a snapshot takes only when asked
+        # (as the form does, ticking it where nobody else has labeled)
+        body = {"name": "demo defaults", "labels": {"include_synthetic": True}}
+        snap = c.post(f"/api/projects/{pid}/datasets", json=body)
         snap.raise_for_status()
         stages["snapshot_s"] = round(time.perf_counter() - t2, 1)
         doc["snapshot"] = {k: snap.json()[k] for k in ("id", "n_frames", "normalizer_deg")}

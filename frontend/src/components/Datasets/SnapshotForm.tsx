@@ -66,7 +66,11 @@ export function SnapshotForm({
     [projectId],
   );
   const synthetic = (team.data?.annotators ?? []).filter((a) => a.synthetic);
-  const [synth, setSynth] = useState<number[]>([]);
+  // Ticked from the start only where nobody else has labeled anything (the Demo), and says so.
+  const onlySynthetic =
+    synthetic.length > 0 && !(team.data?.annotators ?? []).some((a) => !a.synthetic && a.labeled_frames > 0);
+  const [picks, setSynth] = useState<number[] | null>(null);
+  const synth = picks ?? (onlySynthetic ? synthetic.map((a) => a.user_id) : []);
   const allSynth = synthetic.length > 0 && synthetic.every((a) => synth.includes(a.user_id));
   const labelIds =
     allSynth || !synth.length ? annotators : [...(annotators ?? people.map((m) => m.user_id)), ...synth];
@@ -261,6 +265,9 @@ export function SnapshotForm({
           </div>
           {synthetic.length > 0 && !synth.length && (
             <p class="muted">The synthetic driver's labels are left out unless ticked.</p>
+          )}
+          {picks === null && onlySynthetic && (
+            <p class="muted">The synthetic driver is ticked: only it has labeled this project's drives.</p>
           )}
         </fieldset>
         <div class="form-actions">
