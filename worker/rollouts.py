@@ -27,10 +27,10 @@ import numpy as np
 from sqlalchemy import Engine, select
 
 from backend.core.config import get_settings
-from backend.db import write_session
+from backend.db import get_engine, read_session, write_session
 from backend.importers import ImportOptions
 from backend.models import Drive, EvalTrial, Evaluation, Job, Project, TrainedModel
-from backend.services.drives import ingest
+from backend.services.drives import ingest_in_steps
 from backend.services.rounds import ROUND_KEY
 from backend.storage import Storage
 from backseat.drive import Drive as CoreDrive
@@ -96,12 +96,17 @@ def ingest_rollout(
     drive.meta.update({ROUND_KEY: round_}, provenance=provenance, rollout_key=key, name=name)
     with tempfile.TemporaryDirectory(prefix="backseat-rollout-") as tmp:
         folder = drive.save(Path(tmp) / "drive")
-        with write_session(engine) as db:
-            project = db.get(Project, project_id)
-            if project is None:
+        with read_session(engine) as db:
+            if db.get(Project, project_id) is None:
                 raise ValueError(f"project {project_id} no longer exists")
-            options = ImportOptions(format="backseat")
-            return ingest(db, storage, project=project, source=folder, options=options).id
+        # short transactions of its own: the API's writes go ahead meanwhile (SQLite)
+        return ingest_in_steps(
+            engine or get_engine(),
+            storage,
+            project_id=project_id,
+            source=folder,
+            options=ImportOptions(format="backseat"),
+        )
 
 
 def saved_rollouts(db: Any, project_id: int) -> dict[str, int]:
