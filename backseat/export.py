@@ -9,15 +9,16 @@ angles. A sidecar JSON (:func:`sidecar`) names the input size, θ_max, the sign 
 the preprocessing and the training snapshot.
 
 The resize is ``cv2.resize(..., INTER_AREA)`` as training runs it, rebuilt from fixed
-indices and weights for the one input size:
+indices and weights for the one input size, bit for bit on each of OpenCV's paths:
 
-- when either side is enlarged, OpenCV's fixed-point bilinear pass with its area-mode
-  coefficients (11-bit weights, the vectorized rounding), integer arithmetic: bit-exact;
-- when both sides shrink, the area average as two weight matrices and a rounding;
+- a side is enlarged (the simulator's and a Donkeycar's 120x160 to PilotNet's 66x200):
+  OpenCV's fixed-point bilinear pass with area-mode coefficients, in integers;
+- both sides shrink by integers: block sums, rounded as OpenCV rounds them;
+- both sides shrink otherwise (Udacity's 320x160): OpenCV's float32 area sums, in its order;
 - the same size: the crop only.
 
 :func:`build` checks the graph's preprocessing against ``Preprocess.__call__`` on frames and
-records how many pixels differ (0 on the sizes the tests cover) in the sidecar.
+records how many pixels differ (0 wherever the tests look) in the sidecar.
 
 Formats: ``onnx`` (opset :data:`OPSET`, dynamic batch; needs ``backseat[export]``) and
 ``torchscript`` (``torch.jit.load``).
@@ -103,37 +104,48 @@ def _linear_taps(src: int, dst: int) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return i0, np.minimum(i0 + 1, src - 1), w
 
 
-def _area_matrix(src: int, dst: int) -> np.ndarray:
-    """OpenCV's area decimation table (``computeResizeAreaTab``) as a (dst, src) matrix."""
+def _area_taps(src: int, dst: int) -> tuple[np.ndarray, np.ndarray]:
+    """OpenCV's area decimation table (``computeResizeAreaTab``) as (K, dst) source indices
+    and float32 weights, tap k of every output in OpenCV's order (unused taps: weight 0)."""
     scale = 1.0 / (dst / src)
-    m = np.zeros((dst, src), np.float32)
+    taps: list[list[tuple[int, np.float32]]] = []
     for d in range(dst):
         f1 = d * scale
         f2 = f1 + scale
         cell = min(scale, src - f1)
         s2 = min(math.floor(f2), src - 1)
         s1 = min(math.ceil(f1), s2)
+        t = []
         if s1 - f1 > 1e-3:
-            m[d, s1 - 1] = np.float32((s1 - f1) / cell)
-        for s in range(s1, s2):
-            m[d, s] = np.float32(1.0 / cell)
+            t.append((s1 - 1, np.float32((s1 - f1) / cell)))
+        t.extend((s, np.float32(1.0 / cell)) for s in range(s1, s2))
         if f2 - s2 > 1e-3:
-            m[d, s2] = np.float32(min(min(f2 - s2, 1.0), cell) / cell)
-    return m
+            t.append((s2, np.float32(min(min(f2 - s2, 1.0), cell) / cell)))
+        taps.append(t)
+    k = max(len(t) for t in taps)
+    idx = np.zeros((k, dst), np.int64)
+    w = np.zeros((k, dst), np.float32)
+    for d, t in enumerate(taps):
+        for j, (si, a) in enumerate(t):
+            idx[j, d], w[j, d] = si, a
+    return idx, w
+
+
+def _integer_scale(src: int, dst: int) -> int | None:
+    """The integer shrink factor when OpenCV takes its fast area path (``is_area_fast``)."""
+    scale = 1.0 / (dst / src)
+    i = int(round(scale))
+    return i if abs(scale - i) < np.finfo(np.float64).eps else None
 
 
 class FramePipeline(nn.Module):
     """Raw frames (N, H, W, 3) uint8 RGB -> (N, 3, height, width) float32 holding the uint8
-    values ``Preprocess`` gives (the networks normalize them themselves), for one H x W."""
+    values ``Preprocess`` gives (the networks normalize them themselves), for one H x W.
 
-    x0: torch.Tensor
-    x1: torch.Tensor
-    xw: torch.Tensor
-    y0: torch.Tensor
-    y1: torch.Tensor
-    yw: torch.Tensor
-    ry: torch.Tensor
-    rx: torch.Tensor
+    Modes, as ``cv2.resize(INTER_AREA)`` chooses: ``crop`` (same size), ``linear`` (a side is
+    enlarged: fixed-point bilinear with area coefficients), ``area-int`` (both sides shrink by
+    integers: block sums, rounded as OpenCV), ``area`` (both shrink: float32 weighted sums in
+    OpenCV's order, rounded half to even)."""
 
     def __init__(self, pre: Preprocess, frame_hw: tuple[int, int]) -> None:
         super().__init__()
@@ -143,37 +155,80 @@ class FramePipeline(nn.Module):
         self.frame_hw = (h, w)
         self.top, self.bottom = crop_rows(pre, h)
         src_h, out_h, out_w = self.bottom - self.top, pre.height, pre.width
+        self.out_hw = (out_h, out_w)
+        iy, ix = _integer_scale(src_h, out_h), _integer_scale(w, out_w)
         if (src_h, w) == (out_h, out_w):
             self.mode = "crop"
         elif out_w / w >= 1 or out_h / src_h >= 1:
             self.mode = "linear"  # OpenCV takes the area path only when both sides shrink
+        elif iy is not None and ix is not None:
+            self.mode = "area-int"
         else:
             self.mode = "area"
-        x0, x1, xw = _linear_taps(w, out_w)
-        y0, y1, yw = _linear_taps(src_h, out_h)
-        self.register_buffer("x0", torch.from_numpy(x0))
-        self.register_buffer("x1", torch.from_numpy(x1))
-        self.register_buffer("xw", torch.from_numpy(xw.T.copy()).to(torch.int32).reshape(2, 1, 1, 1, out_w))
-        self.register_buffer("y0", torch.from_numpy(y0))
-        self.register_buffer("y1", torch.from_numpy(y1))
-        self.register_buffer("yw", torch.from_numpy(yw.T.copy()).to(torch.int32).reshape(2, 1, 1, out_h, 1))
-        self.register_buffer("ry", torch.from_numpy(_area_matrix(src_h, out_h)))
-        self.register_buffer("rx", torch.from_numpy(_area_matrix(w, out_w).T.copy()))
+        self.block = (iy or 1, ix or 1)
+        self.taps: list[tuple[str, int]] = []
+        """(axis, tensor dim) per tap; its index and weight are the buffers <axis><n>_idx/_w."""
+        if self.mode == "linear":
+            x0, x1, xw = _linear_taps(w, out_w)
+            y0, y1, yw = _linear_taps(src_h, out_h)
+            for k, (xi, yi) in enumerate(((x0, y0), (x1, y1))):
+                self._add_tap("x", 3, xi, xw[:, k].astype(np.int32), (1, 1, 1, out_w))
+                self._add_tap("y", 2, yi, yw[:, k].astype(np.int32), (1, 1, out_h, 1))
+        elif self.mode == "area":
+            for axis, dim, (idx, wt), shape in (
+                ("x", 3, _area_taps(w, out_w), (1, 1, 1, out_w)),
+                ("y", 2, _area_taps(src_h, out_h), (1, 1, out_h, 1)),
+            ):
+                for k in range(len(idx)):
+                    self._add_tap(axis, dim, idx[k], wt[k], shape)
+
+    def _add_tap(
+        self, axis: str, dim: int, idx: np.ndarray, weight: np.ndarray, shape: tuple[int, ...]
+    ) -> None:
+        n = sum(1 for a, _d in self.taps if a == axis)
+        i_name, w_name = f"{axis}{n}_idx", f"{axis}{n}_w"
+        self.register_buffer(i_name, torch.from_numpy(np.ascontiguousarray(idx, np.int64)))
+        self.register_buffer(w_name, torch.from_numpy(np.ascontiguousarray(weight)).reshape(shape))
+        self.taps.append((axis, dim))
+
+    def _tap_list(self, axis: str) -> list[tuple[int, torch.Tensor, torch.Tensor]]:
+        # the buffers by name, so .to() and tracing see the module's own tensors
+        dims = [d for a, d in self.taps if a == axis]
+        return [
+            (d, getattr(self, f"{axis}{n}_idx"), getattr(self, f"{axis}{n}_w")) for n, d in enumerate(dims)
+        ]
 
     def forward(self, frames: torch.Tensor) -> torch.Tensor:
         x = frames[:, self.top : self.bottom].permute(0, 3, 1, 2)
         if self.mode == "crop":
             return x.to(torch.float32)
+        if self.mode == "area-int":
+            (by, bx), (oh, ow) = self.block, self.out_hw
+            s = x[:, :, : oh * by, : ow * bx].to(torch.int32).reshape(-1, 3, oh, by, ow, bx).sum(dim=(3, 5))
+            if self.block == (2, 2):
+                return ((s + 2) // 4).to(torch.float32)  # OpenCV's vectorized 2x2 average
+            area = np.float32(1.0 / (by * bx))
+            return torch.round(s.to(torch.float32) * float(area)).clamp(0, 255)
         if self.mode == "area":
-            y = torch.matmul(torch.matmul(self.ry, x.to(torch.float32)), self.rx)
-            return torch.round(y).clamp(0, 255)
+            f = x.to(torch.float32)
+            buf = torch.zeros(())
+            for k, (dim, idx, wt) in enumerate(self._tap_list("x")):
+                term = f.index_select(dim, idx) * wt
+                buf = term if k == 0 else buf + term
+            acc = torch.zeros(())
+            for k, (dim, idx, wt) in enumerate(self._tap_list("y")):
+                term = wt * buf.index_select(dim, idx)
+                acc = term if k == 0 else acc + term
+            return torch.round(acc).clamp(0, 255)
         s = x.to(torch.int32)
+        (_d, x0, xw0), (_d, x1, xw1) = self._tap_list("x")
+        (_d, y0, yw0), (_d, y1, yw1) = self._tap_list("y")
         # horizontal pass: exact integers (pixel * 11-bit weight, two taps)
-        hr = s.index_select(3, self.x0) * self.xw[0] + s.index_select(3, self.x1) * self.xw[1]
+        hr = s.index_select(3, x0) * xw0 + s.index_select(3, x1) * xw1
         # vertical pass as OpenCV's vectorized 32s->8u step: (r >> 4) * w >> 16 per tap, then
         # a rounding shift by 2; every value is >= 0, so // is the shift
-        r0 = hr.index_select(2, self.y0) // 16 * self.yw[0] // 65536
-        r1 = hr.index_select(2, self.y1) // 16 * self.yw[1] // 65536
+        r0 = hr.index_select(2, y0) // 16 * yw0 // 65536
+        r1 = hr.index_select(2, y1) // 16 * yw1 // 65536
         return ((r0 + r1 + 2) // 4).clamp(0, 255).to(torch.float32)
 
 

@@ -32,6 +32,8 @@ PART = ROOT / "deploy" / "donkeycar" / "backseat_pilot.py"
 TOL_DEG = 1e-4
 # a Donkeycar's camera: 160x120, wide angle, low and pitched down (the simulator renders it)
 DONKEY_CAMERA = CameraParams(width=160, height=120, hfov_deg=120.0, height_m=0.25, pitch_deg=20.0)
+# Udacity's simulator logs 320x160: both sides shrink, OpenCV's other (float area) path
+UDACITY_CAMERA = CameraParams(width=320, height=160)
 
 
 def sim_frames(n: int = 100, camera: CameraParams | None = None, seed: int = 0) -> np.ndarray:
@@ -73,14 +75,19 @@ def policy_deg(policy, frames: np.ndarray) -> np.ndarray:
     return policy.steer_batch(frames) * np.float32(policy.config.theta_max_deg)
 
 
-@pytest.mark.parametrize("camera", [None, DONKEY_CAMERA], ids=["simulator-120x160", "donkeycar-160x120-wide"])
+@pytest.mark.parametrize(
+    "camera",
+    [None, DONKEY_CAMERA, UDACITY_CAMERA],
+    ids=["simulator-120x160", "donkeycar-160x120-wide", "udacity-320x160"],
+)
 def test_onnx_gives_the_policys_steering_in_degrees_on_raw_frames(model_dir, tmp_path, camera):
     policy = load_policy(model_dir)
     frames = sim_frames(100, camera=camera, seed=3)
     info = export(policy, tmp_path / "model", fmt="onnx", frame_hw=frames.shape[1:3])
     session = ort.InferenceSession(str(info.path), providers=["CPUExecutionProvider"])
     (inp,) = session.get_inputs()
-    assert inp.name == "frames" and inp.type == "tensor(uint8)" and inp.shape[1:] == [120, 160, 3]
+    assert inp.name == "frames" and inp.type == "tensor(uint8)"
+    assert inp.shape[1:] == [*frames.shape[1:3], 3]
     got = session.run(None, {"frames": frames})[0]
     want = policy_deg(policy, frames)
     assert got.shape == (100,) and got.dtype == np.float32
@@ -95,17 +102,27 @@ def test_onnx_gives_the_policys_steering_in_degrees_on_raw_frames(model_dir, tmp
     assert max(o.version for o in proto.opset_import if o.domain in ("", "ai.onnx")) >= 17
 
 
-def test_the_graphs_crop_and_resize_are_trainings_bit_for_bit(model_dir):
-    """The pipeline inside the graph equals Preprocess.__call__ (cv2.INTER_AREA) on the sizes
-    the simulator and a Donkeycar give, for both networks' preprocessing."""
-    for pre in (Preprocess(66, 200, crop_top=0.25), Preprocess(299, 299), Preprocess(66, 200, 0.3, 0.1)):
-        for hw in ((120, 160), (90, 160)):
-            pipe = FramePipeline(pre, hw)
-            assert pipe.mode == "linear"
-            check = check_pipeline(
-                pipe, pre, np.concatenate([check_frames(hw, n=3), sim_frames(4)[:, : hw[0]]])
-            )
-            assert check["pixels_differing"] == 0, (pre, hw, check)
+@pytest.mark.parametrize(
+    ("pre", "hw", "mode"),
+    [
+        (Preprocess(66, 200, crop_top=0.25), (120, 160), "linear"),  # the simulator, a Donkeycar
+        (Preprocess(299, 299), (120, 160), "linear"),  # the paper's Inception input
+        (Preprocess(66, 200, 0.3, 0.1), (90, 160), "linear"),
+        (Preprocess(66, 200, crop_top=0.25), (160, 320), "area"),  # Udacity
+        (Preprocess(66, 200, crop_top=0.25), (480, 640), "area"),
+        (Preprocess(60, 80), (120, 160), "area-int"),  # OpenCV's 2x2 fast path
+        (Preprocess(40, 80), (120, 240), "area-int"),
+        (Preprocess(66, 200, crop_top=0.25), (88, 200), "crop"),
+    ],
+)
+def test_the_graphs_crop_and_resize_are_trainings_bit_for_bit(pre, hw, mode):
+    """The pipeline inside the graph equals Preprocess.__call__ (cv2.INTER_AREA) exactly, on
+    each of the paths OpenCV takes."""
+    pipe = FramePipeline(pre, hw)
+    assert pipe.mode == mode
+    frames = np.concatenate([check_frames(hw, n=3), sim_frames(4, CameraParams(width=hw[1], height=hw[0]))])
+    check = check_pipeline(pipe, pre, frames)
+    assert check == {"frames": 8, "pixels_differing": 0, "max_abs_diff": 0.0}
 
 
 def test_sidecar_names_input_theta_max_sign_preprocessing_and_snapshot(model_dir, tmp_path):
