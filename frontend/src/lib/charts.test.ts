@@ -1,7 +1,22 @@
 import { describe, expect, it } from "vitest";
-import { curveSeries, dayRange, duration, histogramSeries, minutesPerDay, pct, whisker } from "./charts";
+import {
+  curveSeries,
+  dayRange,
+  duration,
+  histogramSeries,
+  minutesPerDay,
+  pct,
+  share,
+  whisker,
+} from "./charts";
 
 describe("charts helpers", () => {
+  it("rounds a share of frames one way everywhere (13 of 200 frames: 7%, as the Dashboard's 0.065)", () => {
+    expect(share(13, 200)).toBe("7%");
+    expect(share(13, 200)).toBe(pct(13 / 200));
+    expect(share(0, 0)).toBe("0%");
+  });
+
   it("splits a histogram at zero", () => {
     const h = histogramSeries([-1, -0.5, 0, 0.5, 1], [1, 2, 3, 4]);
     expect(h.centers).toEqual([-0.75, -0.25, 0.25, 0.75]);

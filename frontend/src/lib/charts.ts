@@ -84,6 +84,12 @@ export function pct(x: number | null | undefined, digits = 0): string {
   return x === null || x === undefined || Number.isNaN(x) ? "–" : `${(x * 100).toFixed(digits)}%`;
 }
 
+/** ``part`` of ``whole`` as a percentage, by pct's one rounding rule: the labeling queue and
+ * the Dashboard show the same pass alike ("7%" in both, not "6 %" in one). */
+export function share(part: number, whole: number): string {
+  return pct(part / Math.max(1, whole));
+}
+
 export function num(x: number | null | undefined, digits = 2): string {
   return x === null || x === undefined || Number.isNaN(x) ? "–" : x.toFixed(digits);
 }

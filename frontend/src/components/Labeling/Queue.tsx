@@ -1,5 +1,6 @@
 import { useEffect, useState } from "preact/hooks";
 import { errorMessage } from "../../api/errors";
+import { share } from "../../lib/charts";
 import type { QueueItem } from "../../lib/labeling/api";
 import { labelingApi } from "../../lib/labeling/client";
 import { Link } from "../Link/Link";
@@ -58,7 +59,7 @@ export function Queue() {
                     value={item.labeledFrames}
                     aria-label={`${item.name} labeled`}
                   />{" "}
-                  {Math.floor((item.labeledFrames / Math.max(1, item.nFrames)) * 100)} % of frames
+                  {share(item.labeledFrames, item.nFrames)} of frames
                   {item.syntheticLabels && (
                     <>
                       {" "}
