@@ -269,6 +269,9 @@ class LabelBatch(Base):
     n_samples: Mapped[int] = mapped_column(Integer)
     digest: Mapped[str] = mapped_column(String(64))
     received_at: Mapped[datetime] = mapped_column(default=utcnow)
+    # The client's id of the take these samples belong to (one press of play while recording;
+    # the labeling app sends its start time in ms), so "Undo last take" survives a reload.
+    take: Mapped[int | None] = mapped_column(BigInteger, nullable=True, default=None)
 
 
 class Correction(Base):

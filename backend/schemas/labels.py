@@ -59,6 +59,13 @@ class CorrectionBatch(BaseModel):
     )
     seq: int = Field(ge=0, description="0, 1, 2, ... per pass in sending order; newer seq wins per frame")
     samples: list[CorrectionSample] = Field(max_length=2000)
+    take: int | None = Field(
+        None,
+        ge=0,
+        le=2**53 - 1,
+        description="the client's id of the take (one press of play while recording) these samples "
+        "belong to; the batches of one take share it (GET /drives/{id}/labels/takes lists them)",
+    )
 
 
 class BatchResult(BaseModel):
@@ -122,6 +129,21 @@ class CorrectionHistoryItem(BaseModel):
     seq: int
     current: bool
     username: str
+
+
+class LabelTake(BaseModel):
+    take: int = Field(description="the client's id of the take (the labeling app: its start time in ms)")
+    pass_id: int
+    start: int = Field(description="first frame the take labeled")
+    end: int = Field(description="last frame the take labeled")
+    frames: int = Field(description="frames the take labeled")
+    current_frames: int = Field(description="of them, frames whose current label is still the take's")
+    received_at: datetime = Field(description="when the take's last batch arrived")
+
+
+class LabelTakesPublic(BaseModel):
+    drive_id: int
+    items: list[LabelTake] = Field(description="the caller's takes on the drive, the last received first")
 
 
 class LabelHistoryPublic(BaseModel):

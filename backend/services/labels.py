@@ -169,8 +169,10 @@ def add_batch(
     seq: int,
     samples: Sequence[Sample],
     validate: bool = True,
+    take: int | None = None,
 ) -> dict[str, Any]:
-    """Store one batch idempotently; returns the batch result (see module doc)."""
+    """Store one batch idempotently; returns the batch result (see module doc). ``take``: the
+    client's id of the take (one press of play while recording) the batch belongs to."""
     if len(samples) > MAX_BATCH_SAMPLES:
         raise ApiError(
             413, "too_large", f"a batch holds at most {MAX_BATCH_SAMPLES} samples, got {len(samples)}"
@@ -204,7 +206,12 @@ def add_batch(
     if validate:
         validate_samples(lp, drive, samples)
     batch = LabelBatch(
-        pass_id=lp.id, client_batch_id=client_batch_id, seq=seq, n_samples=len(samples), digest=digest
+        pass_id=lp.id,
+        client_batch_id=client_batch_id,
+        seq=seq,
+        n_samples=len(samples),
+        digest=digest,
+        take=take,
     )
     try:
         with db.begin_nested():

@@ -131,6 +131,7 @@ def drive_cases(
         ("POST", f"/api/drives/{did}/labels/undo", None, labelers),
         ("GET", f"/api/drives/{did}/labels", None, members_read),
         ("GET", f"/api/drives/{did}/labels/history", None, members_read),
+        ("GET", f"/api/drives/{did}/labels/takes", None, members_read),
         ("GET", f"/api/drives/{did}/coverage", None, members_read),
         ("GET", "/api/me/queue", None, anyone),
         ("GET", "/api/me/input-settings", None, anyone),

@@ -292,6 +292,31 @@ def test_settings_calibration_help_and_range(
     # invert + gain 1.5 from INPUT; calibrated full right = 1.0 before them
     assert labels[10:26] == pytest.approx([-22.0] * 16)
 
+    # "Undo last take" survives a reload (issue #23 item 10): the page asks the server for the
+    # last take that still holds labels (the range just labeled) and reverts it.
+    page.reload()
+    expect(page.get_by_text("Labeled 16 of 200 frames")).to_be_visible(timeout=10_000)
+    page.get_by_role("button", name="Undo last take").click()
+    expect(page.get_by_role("status", name="Edit result")).to_have_text(
+        "Undid the last take: frames 10–25 (16 changed)."
+    )
+    expect(page.get_by_text("Labeled 0 of 200 frames")).to_be_visible()
+    labels = api.call("GET", f"/api/drives/{drive['id']}/labels")["annotators"].get(drive["username"], [])
+    assert all(c is None for c in labels)  # (an annotator with no label left is not listed)
+
+    # Shortcuts win over a focused control (item 7): Space on the focused "Record corrections"
+    # checkbox plays and pauses, and the checkbox stays as it was.
+    checkbox = page.get_by_label("Record corrections")
+    checkbox.focus()
+    expect(checkbox).to_be_focused()
+    page.keyboard.press("Space")
+    expect(page.get_by_role("button", name="Pause")).to_be_visible()
+    expect(checkbox).to_be_checked()
+    page.keyboard.press("Space")
+    expect(page.get_by_role("button", name="Play")).to_be_visible()
+    expect(checkbox).to_be_checked()
+    expect(checkbox).to_be_focused()
+
 
 @pytest.mark.skipif(not os.environ.get("BACKSEAT_BENCH"), reason="a measurement: BACKSEAT_BENCH=1 to run")
 def test_measure_playback(page: Any, live_server: Any, tmp_path: Path) -> None:

@@ -4,7 +4,7 @@ the annotator's queue and input settings."""
 from __future__ import annotations
 
 from fastapi import APIRouter, Query
-from sqlalchemy import func, select
+from sqlalchemy import case, func, select
 
 from backend.api.deps import CurrentUser, SessionDep
 from backend.errors import ApiError
@@ -32,6 +32,8 @@ from backend.schemas.labels import (
     LabelEditPublic,
     LabelHistoryPublic,
     LabelsPublic,
+    LabelTake,
+    LabelTakesPublic,
     PassCreate,
     PassesPublic,
     PassHistoryEvent,
@@ -82,7 +84,13 @@ def post_batch(pass_id: int, body: CorrectionBatch, db: SessionDep, user: Curren
         raise ApiError(403, "forbidden", f"drive {drive.id} is no longer assigned to you")
     samples = [label_service.Sample(s.frame, s.c_deg, s.client_t) for s in body.samples]
     result = label_service.add_batch(
-        db, lp=lp, drive=drive, client_batch_id=body.batch_id, seq=body.seq, samples=samples
+        db,
+        lp=lp,
+        drive=drive,
+        client_batch_id=body.batch_id,
+        seq=body.seq,
+        samples=samples,
+        take=body.take,
     )
     db.commit()
     return BatchResult(**result)
@@ -148,6 +156,43 @@ def label_history(
                 username=u,
             )
             for c, n, s, u in rows
+        ],
+    )
+
+
+@router.get("/drives/{drive_id}/labels/takes", response_model=LabelTakesPublic)
+def label_takes(
+    drive_id: int, db: SessionDep, user: CurrentUser, limit: int = Query(20, ge=1, le=200)
+) -> LabelTakesPublic:
+    """Your takes on the drive (one press of play while recording, as the labeling app sent
+    them), the last received first: the frames each labeled and how many still hold its label.
+    The labeling page undoes the last take that still does after a reload."""
+    access.require_drive(db, user, drive_id)
+    rows = db.execute(
+        select(
+            LabelBatch.take,
+            LabelBatch.pass_id,
+            func.min(Correction.frame_index),
+            func.max(Correction.frame_index),
+            func.count(func.distinct(Correction.frame_index)),
+            func.count(func.distinct(case((Correction.current.is_(True), Correction.frame_index)))),
+            func.max(LabelBatch.received_at),
+        )
+        .join(LabelBatch, LabelBatch.id == Correction.batch_id)
+        .where(
+            Correction.drive_id == drive_id,
+            Correction.user_id == user.id,
+            LabelBatch.take.is_not(None),
+        )
+        .group_by(LabelBatch.pass_id, LabelBatch.take)
+        .order_by(func.max(LabelBatch.id).desc())
+        .limit(limit)
+    ).all()
+    return LabelTakesPublic(
+        drive_id=drive_id,
+        items=[
+            LabelTake(take=t, pass_id=p, start=a, end=b, frames=n, current_frames=cur, received_at=at)
+            for t, p, a, b, n, cur, at in rows
         ],
     )
 

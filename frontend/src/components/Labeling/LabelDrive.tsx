@@ -71,8 +71,14 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
     text: null,
     bad: false,
   });
-  /** The frames recorded in the last take (one press of play while recording), and its number. */
-  const take = useRef<{ number: number; start: number; end: number } | null>(null);
+  /**
+   * The frames recorded in the last take (one press of play while recording), its number
+   * (the engine's) and its id (its start time in ms, sent with its batches). Null after an
+   * undo or clear and when the page opens: "Undo last take" then asks the server for the
+   * last take that still holds labels (GET .../labels/takes), so it survives a reload.
+   */
+  const take = useRef<{ number: number; id: number; start: number; end: number } | null>(null);
+  const lastTakeId = useRef(0);
 
   const canvas = useRef<HTMLCanvasElement>(null);
   const wheel = useRef<WheelHandle | null>(null);
@@ -90,12 +96,15 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
     (samples: Sample[], takeNumber: number) => {
       const s = session;
       if (!s || samples.length === 0) return;
-      const inDeg = samples.map((x) => ({ ...x, c: clamp(x.c) * s.rangeDeg }));
+      let t = take.current;
+      if (t?.number !== takeNumber) {
+        const id = Math.max(Date.now(), lastTakeId.current + 1);
+        lastTakeId.current = id;
+        t = { number: takeNumber, id, start: Number.POSITIVE_INFINITY, end: -1 };
+      }
+      const takeId = t.id;
+      const inDeg = samples.map((x) => ({ ...x, c: clamp(x.c) * s.rangeDeg, take: takeId }));
       for (const x of inDeg) s.correctionDeg[x.frame] = x.c;
-      const t =
-        take.current?.number === takeNumber
-          ? take.current
-          : { number: takeNumber, start: Number.POSITIVE_INFINITY, end: -1 };
       for (const x of inDeg) {
         t.start = Math.min(t.start, x.frame);
         t.end = Math.max(t.end, x.frame);
@@ -208,7 +217,7 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
   // Undo and clear go to the server (which keeps the history); the timeline then shows its labels.
   const runEdit = async (
     what: string,
-    call: (s: Session) => Promise<{ changedFrames: number; start: number; end: number }>,
+    call: (s: Session) => Promise<{ changedFrames: number; start: number; end: number } | string>,
   ) => {
     const s = session;
     if (!s || edit.busy || reviewOf) return;
@@ -219,6 +228,10 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
       if (s.sender.current.buffered > 0)
         throw new Error("corrections are still being saved; try again once they are");
       const r = await call(s);
+      if (typeof r === "string") {
+        setEdit({ busy: false, text: r, bad: true }); // nothing to do, and why
+        return;
+      }
       s.correctionDeg.set(await labelingApi.corrections(s.drive.id, s.drive.nFrames, user.username));
       take.current = null;
       setVersion((v) => v + 1);
@@ -237,11 +250,17 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
   };
   const undoTake = () => {
     const t = take.current;
-    if (!t || t.end < 0) {
-      setEdit({ busy: false, text: "Nothing recorded on this page yet to undo.", bad: true });
+    if (t && t.end >= 0) {
+      void runEdit("Undid the last take", (s) => labelEdits.edit(s.drive.id, "revert", t.start, t.end));
       return;
     }
-    void runEdit("Undid the last take", (s) => labelEdits.edit(s.drive.id, "revert", t.start, t.end));
+    // Nothing recorded on this page since it opened (a reload) or since the last edit: the
+    // server's last take that still holds labels (after the buffer is sent: runEdit flushes).
+    void runEdit("Undid the last take", async (s) => {
+      const last = await labelEdits.lastTake(s.drive.id);
+      if (!last) return "No take of yours on this drive is left to undo.";
+      return labelEdits.edit(s.drive.id, "revert", last.start, last.end);
+    });
   };
   const clearRange = () => {
     const r = engine.current?.range;

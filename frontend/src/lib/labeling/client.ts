@@ -181,6 +181,7 @@ export const labelingApi: LabelingApi & {
       body: {
         batch_id: batch.clientBatchId,
         seq: batch.seq,
+        take: batch.take ?? null,
         samples: batch.samples.map((x) => ({ frame: x.frame, c_deg: x.c, client_t: x.t / 1000 })),
       },
     });
@@ -259,6 +260,19 @@ export const labelEdits = {
       kind === "clear" ? "clear the range" : "undo",
     );
     return { kind: r.kind, start: r.start, end: r.end, changedFrames: r.changed_frames };
+  },
+
+  /**
+   * The frames of the caller's last take on the drive that still holds labels (the server's
+   * record of the batches each take sent), or null: rebuilds "Undo last take" after a reload.
+   */
+  async lastTake(driveId: number): Promise<{ take: number; start: number; end: number } | null> {
+    const r = must(
+      await api.GET("/api/drives/{drive_id}/labels/takes", { params: { path: { drive_id: driveId } } }),
+      "your takes",
+    );
+    const t = r.items.find((x) => x.current_frames > 0);
+    return t ? { take: t.take, start: t.start, end: t.end } : null;
   },
 
   /** Undo the caller's last revert or clear on the drive. */

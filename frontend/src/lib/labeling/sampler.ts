@@ -41,6 +41,8 @@ export interface Sample {
   t: number;
   /** Whether the frame was on screen (its polls' mean); false: interpolated (rule 3). Unset: not known. */
   drawn?: boolean;
+  /** The page's id of the take that recorded it (its start time in ms), sent with its batch. */
+  take?: number;
 }
 
 export class FrameSampler {

@@ -95,6 +95,20 @@ describe("IdbSampleStore", () => {
     expect(c).toMatchObject({ driveId: 4, passId: 8, seq: 0 });
   });
 
+  // Issue #23 item 10: the server rebuilds "Undo last take" from the take each batch names.
+  it("never mixes takes in a batch, and the batch names its take", async () => {
+    const store = await newStore();
+    const tagged = (from: number, to: number, take: number) => samples(from, to).map((x) => ({ ...x, take }));
+    await store.add(scope, tagged(0, 4, 111));
+    await store.add(scope, tagged(5, 7, 222));
+    const a = await store.cutBatch(100, () => "a");
+    const b = await store.cutBatch(100, () => "b");
+    expect([a?.take, a?.samples.map((x) => x.frame)]).toEqual([111, [0, 1, 2, 3, 4]]);
+    expect([b?.take, b?.samples.map((x) => x.frame)]).toEqual([222, [5, 6, 7]]);
+    await store.add(scope, samples(8, 8)); // a sample of no known take
+    expect((await store.cutBatch(100, () => "c"))?.take).toBeNull();
+  });
+
   it("survives closing and reopening (a reload)", async () => {
     const factory = new IDBFactory();
     const first = await IdbSampleStore.open(1, factory);

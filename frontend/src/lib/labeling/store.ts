@@ -23,6 +23,8 @@ export interface Batch extends Scope {
   seq: number;
   samples: Sample[];
   createdAt: number;
+  /** The take all its samples belong to (a batch never mixes takes); null: not known. */
+  take?: number | null;
 }
 
 export interface PendingSample extends Sample {
@@ -113,11 +115,12 @@ export class IdbSampleStore implements SampleStore {
       await done(tx);
       return null;
     }
-    // One scope per batch: the one holding the oldest sample.
+    // One scope and one take per batch: those of the oldest sample.
     let oldest = all[0] as PendingSample;
     for (const s of all) if (s.t < oldest.t) oldest = s;
+    const take = oldest.take ?? null;
     const rows = all
-      .filter((s) => s.scope === oldest.scope)
+      .filter((s) => s.scope === oldest.scope && (s.take ?? null) === take)
       .sort((a, b) => a.frame - b.frame)
       .slice(0, max);
     const meta = tx.objectStore("meta");
@@ -131,6 +134,7 @@ export class IdbSampleStore implements SampleStore {
       seq,
       samples: rows.map(({ frame, c, t }) => ({ frame, c, t })),
       createdAt: Date.now(),
+      take,
     };
     tx.objectStore("batches").put(batch);
     for (const s of rows) pending.delete([s.scope, s.frame]);
