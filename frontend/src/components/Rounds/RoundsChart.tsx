@@ -1,7 +1,7 @@
 import { useMemo } from "preact/hooks";
 import { ChartCard, LineChart } from "../Charts/charts";
 import { PALETTE } from "../../lib/charts";
-import { type Round, roundSeries } from "./roundsChart";
+import { type Round, roundSeries, timeRange } from "./roundsChart";
 
 /** Time lasted per round against the labeled minutes it trained on, next to BC on the same data. */
 export function RoundsChart({ rounds }: { rounds: Round[] }) {
@@ -25,6 +25,7 @@ export function RoundsChart({ rounds }: { rounds: Round[] }) {
         lines={lines}
         xLabel="labeled minutes"
         yLabel="time lasted (s)"
+        yRange={timeRange(s)}
         height={220}
         label="Time lasted per round against labeled minutes"
       />

@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { type Round, roundSeries } from "./roundsChart";
+import { type Round, roundSeries, timeRange } from "./roundsChart";
 
 const lasted = (mean: number) => ({ mean, std: 0, min: mean, max: mean });
 function round(number: number, minutes: number | null, model?: number, bc?: number): Round {
@@ -41,5 +41,13 @@ describe("roundSeries", () => {
   });
   it("leaves BC out where the round trained none", () => {
     expect(roundSeries([round(1, 10, 30)]).bc).toEqual([null]);
+  });
+});
+
+describe("rounds chart axis", () => {
+  it("starts the time lasted at 0 s", () => {
+    const s = roundSeries([round(1, 2, 3.1, 3.4), round(2, 5, 4.0, 3.2)]);
+    expect(timeRange(s)[0]).toBe(0);
+    expect(timeRange(s)[1]).toBeCloseTo(4.4);
   });
 });

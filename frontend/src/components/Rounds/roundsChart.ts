@@ -24,3 +24,10 @@ export function roundSeries(rounds: Round[]): RoundSeries {
     numbers: rows.map((r) => r.number),
   };
 }
+
+/** The y axis from 0 s (a time lasted near 3.1 s looked like no time at all on an axis that
+ * started there) to a little above the longest. */
+export function timeRange(s: RoundSeries): [number, number] {
+  const values = [...s.model, ...s.bc].filter((v): v is number => v !== null && Number.isFinite(v));
+  return [0, Math.max(1, ...values) * 1.1];
+}
