@@ -210,6 +210,12 @@ class _Trial:
             return
         self._write_frame()
 
+    def fraction(self) -> float:
+        """How far this trial is: simulated time out of its limit (0 without a limit)."""
+        if self.done:
+            return 1.0
+        return min(self.t / self.limit, 1.0) if math.isfinite(self.limit) and self.limit > 0 else 0.0
+
     def _finish(self) -> None:
         self.done = True
         if self.writer is not None:
@@ -260,7 +266,9 @@ def evaluate(
     max_seconds: float | None = None,
     interventions: bool = False,
     video_dir: str | Path | None = None,
+    video_trials: int | None = None,
     progress: Callable[[int, int], None] | None = None,
+    on_step: Callable[[float], None] | None = None,
     parallel: int | None = None,
     **env_kwargs: Any,
 ) -> EvaluationResult:
@@ -270,7 +278,13 @@ def evaluate(
     **env_kwargs)``); ``max_seconds`` shortens trials below the environment's time limit;
     ``interventions=True`` puts the car back on the road after each failure and drives on to
     the time limit (for interventions per km) instead of ending the trial; ``video_dir``
-    writes ``trial-XX.webm`` (VP8) per trial; ``progress(done, trials)`` after each trial.
+    writes ``trial-XX.webm`` (VP8) for the first ``video_trials`` trials (default: every
+    trial). Encoding is most of a trial's cost: measured on 2 cores, 8 trials with a video each
+    drove 71-171 steps/s against 446-664 without (the encoder's threads also slow the network's
+    forward pass), so the service records one. ``progress(done, trials)`` after each trial;
+    ``on_step(fraction)`` after every step of the trials driven side by side, with the share of
+    the evaluation done (finished trials, and each running trial's simulated time out of its
+    limit), since side-by-side trials all finish near the end.
 
     ``parallel`` trials are driven side by side, each in its own environment, with one
     batched forward pass of the policy per step (default: all trials at once for a
@@ -299,8 +313,14 @@ def evaluate(
             return
         k, trial_seed = pending.pop()
         env = envs[slot]
+        record = video_dir is not None and (video_trials is None or k < video_trials)
         trial = _Trial(
-            k, trial_seed, env, max_seconds=max_seconds, interventions=interventions, video_dir=video_dir
+            k,
+            trial_seed,
+            env,
+            max_seconds=max_seconds,
+            interventions=interventions,
+            video_dir=video_dir if record else None,
         )
         if hasattr(policy, "bind"):
             policy.bind(env)
@@ -329,6 +349,9 @@ def evaluate(
                     if progress is not None:
                         progress(len(done), trials)
                     start(i)
+            if on_step is not None:
+                running = sum(tr.fraction() for tr in slots if tr is not None and not tr.done)
+                on_step(min(1.0, (len(done) + running) / trials))
     finally:
         for left in slots:
             if left is not None and left.writer is not None:

@@ -1,7 +1,7 @@
 """The evaluate task's body: a registered model driven in a simulator for N trials.
 
-Per-trial results and videos go to the ``eval_trials`` rows and storage
-(``evaluations/<id>/trial-XX.webm``), the summary (mean, std, min, max per metric) to the
+Per-trial results go to the ``eval_trials`` rows, videos of the first ``video_trials`` trials
+to storage (``evaluations/<id>/trial-XX.webm``), the summary (mean, std, min, max per metric) to the
 ``evaluations`` row. A redelivered evaluation runs again from its first trial and replaces
 the rows (trials are seconds long; only training checkpoints)."""
 
@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 import shutil
 import tempfile
+import time
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -63,14 +64,23 @@ def run_evaluate(claim: Claim) -> dict[str, Any]:
     )
     work = Path(tempfile.mkdtemp(prefix=f"backseat-eval-{claim.job_id}-"))
     try:
+        started = time.monotonic()
+        trials_done = 0
 
         def on_trial(done: int, total: int) -> None:
+            nonlocal trials_done
+            trials_done = done
+            claim.report(force=True, step=done, total_steps=total, message=f"trial {done}/{total} done")
+
+        def on_step(fraction: float) -> None:
+            # side-by-side trials all end near the end: progress is the simulated time driven
+            # (throttled to one write per job_metrics_interval_s), the ETA its wall-clock rate
+            elapsed = time.monotonic() - started
+            eta = elapsed * (1.0 - fraction) / fraction if fraction >= 0.01 else None
             claim.report(
-                force=True,
-                step=done,
-                total_steps=total,
-                progress=done / total,
-                message=f"trial {done}/{total}",
+                progress=round(fraction, 4),
+                eta_s=eta,
+                message=f"evaluating: {trials_done}/{cfg['trials']} trials done, {fraction:.0%} driven",
             )
 
         result = evaluate(
@@ -80,7 +90,10 @@ def run_evaluate(claim: Claim) -> dict[str, Any]:
             seed=cfg.get("seed", 0),
             max_seconds=cfg.get("max_seconds"),
             video_dir=work if cfg.get("video", True) else None,
+            # jobs queued before video_trials existed recorded every trial
+            video_trials=cfg.get("video_trials", cfg["trials"]),
             progress=on_trial,
+            on_step=on_step,
         )
         ev_id = cfg["evaluation_id"]
         keys: dict[int, str] = {}

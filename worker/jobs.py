@@ -120,6 +120,9 @@ class Claim:
         now = time.monotonic()
         if not force and now - self._last_report < get_settings().job_metrics_interval_s:
             return False
+        from worker.threads import set_threads
+
+        set_threads(force=False)  # follow the machine's load (one thread while others use the cores)
         self._last_report = now
         with write_session() as db:
             job = self.locked_job(db)

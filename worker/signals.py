@@ -15,7 +15,6 @@ from typing import Any
 
 from celery import signals
 
-from backend.core.config import get_settings
 from worker.jobs import Claim, JobCancelled, LeaseLost, claim, dispose_engine, fail
 
 log = logging.getLogger(__name__)
@@ -27,13 +26,9 @@ _sweeper: Any = None
 
 
 def set_threads() -> None:
-    n = get_settings().threads
-    import cv2
-    import torch
+    from worker.threads import set_threads as choose_and_set
 
-    torch.set_num_threads(n)
-    cv2.setNumThreads(n)
-    log.info("torch and OpenCV use %d threads", n)
+    choose_and_set(force=True)
 
 
 @signals.worker_init.connect

@@ -161,7 +161,27 @@ class LeaderboardGroup(BaseModel):
     time_lasted_s_over_runs: Spread = Field(description="spread of the runs' (seeds') mean time lasted")
 
 
+class LeaderboardPending(BaseModel):
+    """A model whose evaluation is queued or running: not ranked yet."""
+
+    model_id: int
+    model_name: str
+    evaluation_id: int
+    job_id: int
+    status: str = Field(description="the evaluation job's: queued or running")
+    simulator: str
+    track: str
+    trials: int
+    trials_done: int
+    progress: float = Field(description="share of the evaluation driven, 0-1")
+    eta_s: FiniteOrNull = Field(description="seconds left, as the worker estimates them")
+    message: str
+
+
 class LeaderboardPublic(BaseModel):
     rows: list[LeaderboardRow] = Field(description="best mean time lasted first")
     groups: list[LeaderboardGroup]
     tracks: list[str]
+    evaluating: list[LeaderboardPending] = Field(
+        default_factory=list, description="models being evaluated (queued or running), oldest first"
+    )

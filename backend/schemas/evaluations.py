@@ -32,6 +32,10 @@ class EvaluationPublic(Public):
     model_id: int
     job_id: int | None
     status: str = "queued"
+    progress: float = Field(1.0, description="share of the evaluation driven, 0-1 (its job's)")
+    eta_s: float | None = Field(None, description="seconds left while it runs (its job's estimate)")
+    trials_done: int = Field(0, description="trials finished so far")
+    message: str = ""
     simulator: str
     track: str
     trials: int

@@ -36,7 +36,16 @@ class EvalSpec(BaseModel):
     trials: int = Field(8, ge=1, le=100, description="independent trials (the paper: 8)")
     seed: int = Field(0, ge=0, description="spawns the per-trial seeds")
     max_seconds: float | None = Field(None, gt=0, le=3600, description="cap on each trial (s)")
-    video: bool = Field(True, description="record a VP8 .webm per trial")
+    video: bool = Field(True, description="record VP8 .webm videos (of the first video_trials trials)")
+    video_trials: int = Field(
+        1,
+        ge=0,
+        le=100,
+        description=(
+            "how many trials get a video, from the first: encoding is most of an evaluation's "
+            "time (8 videos made it 3-6x slower on 2 cores)"
+        ),
+    )
 
     @field_validator("track")
     @classmethod

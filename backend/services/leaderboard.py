@@ -1,5 +1,5 @@
-"""The evaluation leaderboard: finished evaluations per model and track, and per training
-configuration over its runs (seeds)."""
+"""The evaluation leaderboard: finished evaluations per model and track, per training
+configuration over its runs (seeds), and the models whose evaluation is still under way."""
 
 from __future__ import annotations
 
@@ -11,7 +11,13 @@ from sqlalchemy import ColumnElement, select
 from sqlalchemy.orm import Session
 
 from backend.models import EvalTrial, Evaluation, Job, JobStatus, TrainedModel
-from backend.schemas.dashboard import LeaderboardGroup, LeaderboardPublic, LeaderboardRow, Spread
+from backend.schemas.dashboard import (
+    LeaderboardGroup,
+    LeaderboardPending,
+    LeaderboardPublic,
+    LeaderboardRow,
+    Spread,
+)
 
 CONFIG_KEYS = ("loss", "alpha", "threshold", "lr", "net", "epochs")
 """What makes two models the same configuration (runs of it differ in seed only)."""
@@ -107,4 +113,49 @@ def leaderboard(
     ]
     group_rows.sort(key=lambda g: -g.time_lasted_s_over_runs.mean)
     tracks = sorted({f"{r.simulator}/{r.track}" for r in rows})
-    return LeaderboardPublic(rows=rows, groups=group_rows, tracks=tracks)
+    return LeaderboardPublic(
+        rows=rows,
+        groups=group_rows,
+        tracks=tracks,
+        evaluating=evaluating(db, simulator=simulator, track=track, scope=scope),
+    )
+
+
+def evaluating(
+    db: Session,
+    *,
+    simulator: str | None = None,
+    track: str | None = None,
+    scope: Sequence[ColumnElement[bool]] = (),
+) -> list[LeaderboardPending]:
+    """Models whose evaluation is queued or running, with the job's progress and ETA, so a new
+    model shows on the leaderboard from the moment its evaluation is queued."""
+    q = (
+        select(Evaluation, TrainedModel, Job)
+        .join(TrainedModel, TrainedModel.id == Evaluation.model_id)
+        .join(Job, Job.id == Evaluation.job_id)
+        .where(Job.status.in_((JobStatus.queued, JobStatus.running)))
+        .where(*scope)
+        .order_by(Evaluation.id)
+    )
+    if simulator:
+        q = q.where(Evaluation.simulator == simulator)
+    if track:
+        q = q.where(Evaluation.track == track)
+    return [
+        LeaderboardPending(
+            model_id=model.id,
+            model_name=model.name,
+            evaluation_id=ev.id,
+            job_id=job.id,
+            status=job.status.value,
+            simulator=ev.simulator,
+            track=ev.track,
+            trials=ev.trials,
+            trials_done=min(job.step or 0, ev.trials),
+            progress=job.progress or 0.0,
+            eta_s=job.eta_s if job.status == JobStatus.running else None,
+            message=job.message or "",
+        )
+        for ev, model, job in db.execute(q).all()
+    ]

@@ -11,7 +11,7 @@ from sqlalchemy.orm import Session
 
 from backend.api.deps import CurrentUser, SessionDep
 from backend.errors import not_found
-from backend.models import EvalTrial, Evaluation, Job
+from backend.models import EvalTrial, Evaluation, Job, JobStatus
 from backend.schemas.evaluations import EvalTrialPublic, EvaluationPublic
 from backend.services import access
 from backend.storage import Storage
@@ -23,6 +23,12 @@ def evaluation_public(db: Session, ev: Evaluation, *, trials: bool = True) -> Ev
     out = EvaluationPublic.model_validate(ev, from_attributes=True)
     job = db.get(Job, ev.job_id) if ev.job_id else None
     out.status = job.status.value if job is not None else "succeeded"
+    out.trials_done = len(ev.trial_rows)
+    if job is not None:
+        out.progress, out.message = job.progress or 0.0, job.message or ""
+        out.eta_s = job.eta_s if job.status == JobStatus.running else None
+        if job.status != JobStatus.succeeded:
+            out.trials_done = min(job.step or 0, ev.trials)
     out.trial_rows = []
     if trials:
         for t in ev.trial_rows:
