@@ -144,15 +144,13 @@ class RequestGuard:
     def _policy_for(self, app: Any, scope: Scope) -> RoutePolicy:
         if self._policies is None:  # routes are fixed once the app serves
             self._policies = route_policies(app)
-        partial: RoutePolicy | None = None
         for route, policy in self._policies:
             match, _ = route.matches(scope)
             if match is Match.FULL:
                 return policy
-            if match is Match.PARTIAL and partial is None:
-                partial = policy
-        # PARTIAL: the path matches but not the method; the router answers 405 unread.
-        return partial or PUBLIC
+        # No route takes this method at this path: the router answers 404 or 405 without
+        # reading the body, so there is nothing to guard (and a 405 must not become a 401).
+        return PUBLIC
 
     async def _call_counting(self, scope: Scope, receive: Receive, send: Send, limit: int) -> None:
         seen = 0
