@@ -56,7 +56,12 @@ export function Dashboard() {
     return stacked.reverse();
   }, [perDay, colorOf]);
   const dayX = useMemo(() => perDay.days.map((_, i) => i), [perDay]);
-  const totalMinutes = (team?.annotators ?? []).reduce((s, a) => s + a.labeled_minutes, 0);
+  // People's work in the totals; the synthetic backseat driver's apart.
+  const humans = (team?.annotators ?? []).filter((a) => !a.synthetic);
+  const totalMinutes = humans.reduce((s, a) => s + a.labeled_minutes, 0);
+  const syntheticMinutes = (team?.annotators ?? [])
+    .filter((a) => a.synthetic)
+    .reduce((s, a) => s + a.labeled_minutes, 0);
   const covered = (team?.drives ?? []).filter((d) => d.coverage >= 0.999).length;
 
   const pick = (driveId: number) => {
@@ -79,9 +84,12 @@ export function Dashboard() {
       {team && (
         <>
           <div class="tiles" role="group" aria-label="Totals">
-            <Tile value={String(team.annotators.length)} label="annotators" />
+            <Tile value={String(humans.length)} label="annotators" />
             <Tile value={num(totalMinutes, 1)} label="minutes labeled" />
-            <Tile value={`${covered} / ${team.drives.length}`} label="drives fully covered" />
+            <Tile value={`${covered} / ${team.drives.length}`} label="drives fully covered by people" />
+            {syntheticMinutes > 0 && (
+              <Tile value={num(syntheticMinutes, 1)} label="minutes by the synthetic driver" />
+            )}
             <Tile value={String(shared.length)} label="drives with 2+ annotators" />
           </div>
 
