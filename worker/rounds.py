@@ -211,7 +211,8 @@ def save_round_rollouts(
                 key=key,
                 round_=number,
                 provenance=provenance,
-                name=f"round {number} rollout {trial}: {todo['model_name']}",
+                # short: the model (named after the round's training job) is in the provenance
+                name=f"round {number} rollout {trial + 1}/{trials} (model {todo['model_id']})",
                 storage=storage,
                 engine=engine,
             )

@@ -118,7 +118,7 @@ def start_round(
             db, config=config, evaluate=evaluate, name=name, user_id=user.id, max_attempts=max_attempts
         )
 
-    train = queue(base, f"round {number}: {spec.preset} ({base.loss}) on rounds {_span(rounds)}")
+    train = queue(base, f"round {number}: {spec.preset} ({base.loss}) on {_span(rounds)}")
     bc = None
     if spec.compare_bc:
         bc_config = TrainJobConfig.model_validate({**base.model_dump(), **BEHAVIORAL_CLONING})
@@ -142,7 +142,13 @@ def start_round(
 
 
 def _span(rounds: Sequence[int]) -> str:
-    return ", ".join(str(r) for r in rounds)
+    """What a round's job trains on, in its name: "round 0", "rounds 0-2" or "rounds 0, 2"."""
+    rs = sorted(set(rounds))
+    if len(rs) == 1:
+        return f"round {rs[0]}"
+    if rs == list(range(rs[0], rs[-1] + 1)):
+        return f"rounds {rs[0]}-{rs[-1]}"
+    return "rounds " + ", ".join(str(r) for r in rs)
 
 
 def cancel_round(db: Session, row: Round) -> Round:

@@ -52,6 +52,7 @@ def test_start_round_queues_the_preset_and_bc_on_a_snapshot_of_round_0(project, 
     assert {k: bc["config"][k] for k in BEHAVIORAL_CLONING} == BEHAVIORAL_CLONING
     assert train["config"]["epochs"] == bc["config"]["epochs"] == 1  # the preset's budget for both
     assert train["name"].startswith("round 1:") and train["status"] == "queued"
+    assert train["name"].endswith(" on round 0")  # not "on rounds 0"
     # both evaluated alike: the request's cap, the preset's number of trials
     assert train["config"]["evaluate"] == bc["config"]["evaluate"]
     assert (train["config"]["evaluate"][0]["max_seconds"], train["config"]["evaluate"][0]["trials"]) == (
@@ -147,6 +148,8 @@ def test_the_worker_steps_drive_on_training_tracks_and_label(project, login, db,
     row = db.get(Round, rd["id"])
     assert row.status == JobStatus.succeeded and len(row.drive_ids) == 2, row.message
     drives = [db.get(Drive, i) for i in row.drive_ids]
+    model_id = drives[0].meta["provenance"]["model_id"]
+    assert [d.name for d in drives] == [f"round 1 rollout {k}/2 (model {model_id})" for k in (1, 2)]
     for trial, d in enumerate(drives):
         p = d.meta["provenance"]
         assert (p["round"], p["round_id"], p["trial"], p["split"]) == (1, row.id, trial, "train")

@@ -76,6 +76,13 @@ export function DriveList({
             <tr>
               <th scope="col">Name</th>
               <th scope="col">Format</th>
+              <th
+                scope="col"
+                class="num"
+                title="0: demonstrations and imports; k: rollouts of round k's model"
+              >
+                Round
+              </th>
               <th scope="col" class="num">
                 Frames
               </th>
@@ -96,6 +103,7 @@ export function DriveList({
               <tr key={d.id} class={d.deleted_at ? "drive--deleted" : undefined}>
                 <th scope="row">{d.deleted_at ? d.name : <Link href={`/label/${d.id}`}>{d.name}</Link>}</th>
                 <td>{d.source_format}</td>
+                <td class="num">{d.round}</td>
                 <td class="num">{d.n_frames.toLocaleString()}</td>
                 <td class="num">{duration(d.duration_s)}</td>
                 <td class="num">{d.theta_max_deg}°</td>
@@ -147,7 +155,7 @@ export function DriveList({
             ))}
             {!items.length && !list.loading && (
               <tr>
-                <td colSpan={9} class="empty">
+                <td colSpan={10} class="empty">
                   No drives in this project yet.
                 </td>
               </tr>
