@@ -5,6 +5,7 @@ import { Status } from "../components/Dashboard/project";
 import { useLoad } from "../hooks/useLoad";
 import "../components/Dashboard/dashboard.css";
 import { Compare } from "../components/Models/Compare";
+import { Evaluating } from "../components/Models/Evaluating";
 import { configLabel, meanStd } from "../components/Models/labels";
 import { ModelDetail } from "../components/Models/ModelDetail";
 import { num } from "../lib/charts";
@@ -82,8 +83,13 @@ export function Models() {
       </header>
       <Status loading={board.loading && !board.data} error={board.error} />
       {board.data && !rows.length && (
-        <p class="empty">No evaluated models yet: queue a training job under Jobs.</p>
+        <p class="empty">
+          {(board.data.evaluating ?? []).length
+            ? "No evaluated models yet: the first results come when the evaluations below finish."
+            : "No evaluated models yet: queue a training job under Jobs."}
+        </p>
       )}
+      <Evaluating items={board.data?.evaluating ?? []} />
       {rows.length > 0 && (
         <>
           <div class="grid-2">

@@ -8,6 +8,7 @@ import { ChartCard, LineChart } from "../Charts/charts";
 import { Status } from "../Dashboard/project";
 import { useLoad } from "../../hooks/useLoad";
 import { Link } from "../Link/Link";
+import { evaluatingText } from "../Models/evaluating";
 import { meanStd } from "../Models/labels";
 
 type Job = components["schemas"]["JobPublic"];
@@ -130,10 +131,13 @@ export function JobDetail({ jobId, onStatus }: { jobId: number; onStatus?: (stat
             </pre>
           )}
           {j.kind === "train" && (j.model_id ?? null) !== null && (
-            <p class="notice">
-              Model {j.model_id} registered.{" "}
-              <Link href={`/models?model=${j.model_id}`}>See it on the leaderboard</Link>
-            </p>
+            <>
+              <p class="notice">
+                Model {j.model_id} registered.{" "}
+                <Link href={`/models?model=${j.model_id}`}>See it on the leaderboard</Link>
+              </p>
+              <ModelEvaluations modelId={j.model_id!} />
+            </>
           )}
           {j.kind === "evaluate" && j.model_id && (
             <p class="muted">
@@ -225,6 +229,68 @@ function EvaluationResult({ jobId, modelId, done }: { jobId: number; modelId: nu
       ) : (
         <p class="muted">No trials yet.</p>
       )}
+    </section>
+  );
+}
+
+/** A training job's evaluations (queued when it succeeded): progress and ETA until each is done. */
+function ModelEvaluations({ modelId }: { modelId: number }) {
+  const [live, setLive] = useState(true);
+  const evals = useLoad(
+    () => api.GET("/api/models/{model_id}/evaluations", { params: { path: { model_id: modelId } } }),
+    [modelId],
+    live ? 2000 : null,
+  );
+  const items = evals.data?.items ?? [];
+  const running = items.some((e) => !TERMINAL.includes(e.status));
+  useEffect(() => {
+    if (evals.data && !running) setLive(false);
+  }, [evals.data, running]);
+  if (!items.length) return <Status loading={evals.loading} error={evals.error} />;
+  return (
+    <section aria-label="Evaluations of this model" style={{ marginTop: "0.8rem" }}>
+      <h3 style={{ fontSize: "0.95rem", margin: "0 0 0.4rem" }}>Evaluation</h3>
+      {items.map((e) => (
+        <div key={e.id} style={{ marginBottom: "0.6rem" }}>
+          <p style={{ margin: "0 0 0.3rem" }}>
+            {e.simulator}/{e.track} · <span class={`badge badge--${e.status}`}>{e.status}</span>
+            {e.job_id ? (
+              <>
+                {" "}
+                · <Link href={`/jobs/${e.job_id}`}>job {e.job_id}</Link>
+              </>
+            ) : null}
+          </p>
+          {TERMINAL.includes(e.status) ? (
+            <p class="muted" style={{ margin: 0 }}>
+              {e.status === "succeeded"
+                ? `Time lasted ${meanStd(e.summary.time_lasted_s as never)} s over ${e.trials} trials.`
+                : e.message || e.status}
+            </p>
+          ) : (
+            <>
+              <div
+                class="progress"
+                role="progressbar"
+                aria-label={`Progress of evaluation ${e.id}`}
+                aria-valuemin={0}
+                aria-valuemax={100}
+                aria-valuenow={Math.round(e.progress * 100)}
+              >
+                <span style={{ width: `${Math.round(e.progress * 100)}%` }} />
+              </div>
+              <p class="muted" style={{ margin: "0.35rem 0 0", fontSize: "0.85rem" }} aria-live="polite">
+                {evaluatingText({
+                  ...e,
+                  eta_s: e.eta_s ?? null,
+                  trials_done: e.trials_done ?? 0,
+                  progress: e.progress ?? 0,
+                })}
+              </p>
+            </>
+          )}
+        </div>
+      ))}
     </section>
   );
 }

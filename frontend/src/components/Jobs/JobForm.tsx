@@ -207,6 +207,7 @@ export function JobForm({
         trials: Number(trials),
         max_seconds: maxSeconds ? Number(maxSeconds) : null,
         video: true,
+        video_trials: 1, // one video: encoding every trial made evaluations 3-6x slower
         seed: 0,
       },
     ];
