@@ -49,9 +49,13 @@ class Settings(BaseSettings):
     login_lock_seconds: int = Field(60, ge=1)
     login_max_lock_seconds: int = Field(3600, ge=1)
     """The longest wait the doubling reaches."""
-    login_address_max_failures: int = Field(100, ge=1)
+    login_address_max_failures: int = Field(100, ge=0)
     """Failed logins from one client address (an IPv6 /64), over every username, before that
-    address is locked out the same way: a ceiling for guessing many accounts."""
+    address is locked out the same way: a ceiling for guessing many accounts. The lock-out
+    covers every user of the address, the right password included (or it would tell a guesser
+    which guess was right): raise it where many users share one address (an office NAT, a
+    proxy that does not pass the client's address), or 0 to turn the ceiling off and rely on
+    the per-(username, address) lock-out alone. See SECURITY.md."""
     login_forget_after_s: int = Field(24 * 3600, ge=1)
     """A failure count is forgotten this long after its last failure (keep it well above
     login_max_lock_seconds, or the doubling restarts)."""

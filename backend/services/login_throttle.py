@@ -11,7 +11,8 @@ restart sees the same counts:
 - the client address alone, over every username: ``login_address_max_failures`` failures
   lock the address out the same way, so one address cannot guess many accounts slowly each.
   A success does not clear it (or an attacker would log in to their own account between
-  guesses).
+  guesses). The lock-out refuses every user of the address, the right password too, so it is
+  configurable and 0 turns it off (see the setting's note).
 
 The username is taken as typed and never looked up here: a username nobody has is counted,
 locked and answered exactly like a real one. A locked-out attempt is refused before its
@@ -88,7 +89,8 @@ class Attempt:
     def failed(self) -> None:
         s = self.settings
         self._count(self.pair, s.login_max_failures)
-        self._count(self.address, s.login_address_max_failures)
+        if s.login_address_max_failures:  # 0: no per-address ceiling
+            self._count(self.address, s.login_address_max_failures)
         # Housekeeping: forget keys whose last failure is long past.
         old = self.now - timedelta(seconds=s.login_forget_after_s)
         self.db.execute(

@@ -60,13 +60,27 @@ def test_api_token_works_without_cookies_and_stops_after_revocation(login, clien
     assert created["token"].startswith("bst_")
     bearer = {"Authorization": f"Bearer {created['token']}"}
     assert client.get("/api/auth/me", headers=bearer).json()["username"] == "ann"
-    # A bearer token needs no CSRF header: it is not sent automatically by browsers.
-    assert client.post("/api/tokens", json={"name": "second"}, headers=bearer).status_code == 201
+    # A bearer token needs no CSRF header (browsers never send it by themselves)...
+    assert client.put("/api/me/settings", json={"settings": {"ci": 1}}, headers=bearer).status_code == 200
     listed = c.get("/api/tokens").json()["items"]
     assert all("token" not in item for item in listed)
     assert c.delete(f"/api/tokens/{created['id']}").status_code == 200
     r = client.get("/api/auth/me", headers=bearer)
     assert r.status_code == 401 and "revoked" in r.json()["error"]["message"]
+
+
+def test_a_token_cannot_create_tokens_so_a_leaked_one_cannot_renew_itself(login, client):
+    c = login("ann")
+    created = c.post("/api/tokens", json={"name": "ci", "expires_in_days": 1}).json()
+    bearer = {"Authorization": f"Bearer {created['token']}"}
+    r = client.post("/api/tokens", json={"name": "successor"}, headers=bearer)
+    assert r.status_code == 403 and "cannot create tokens" in r.json()["error"]["message"]
+    assert [t["name"] for t in c.get("/api/tokens").json()["items"]] == ["ci"]  # nothing was made
+    # the token still revokes itself (e.g. a script cleaning up after a leak)
+    assert client.delete(f"/api/tokens/{created['id']}", headers=bearer).status_code == 200
+    assert client.get("/api/auth/me", headers=bearer).status_code == 401
+    # a logged-in session still creates them
+    assert c.post("/api/tokens", json={"name": "new"}).status_code == 201
 
 
 def test_expired_api_token_is_refused(login, client, db):

@@ -116,6 +116,37 @@ def test_one_address_guessing_many_usernames_hits_the_address_ceiling(client_at,
     assert login(owner, "ann", "correct horse")[0] == 200
 
 
+def test_the_address_ceiling_locks_out_everyone_at_the_address_and_is_configurable(
+    app, client_at, make_user, settings
+):
+    # The trade-off SECURITY.md states: at the ceiling, everyone sharing the address (an office
+    # NAT, 127.0.0.1 while a fuzzer ran) is refused, the right password too.
+    make_user("ann")
+    make_user("admin")
+    fuzzer, colleague = client_at(ATTACKER), client_at(ATTACKER)
+    for k in range(settings.login_address_max_failures):
+        assert login(fuzzer, f"user{k}", "guess")[0] == 401
+    assert login(colleague, "admin", "correct horse")[0] == 429
+    # Raised, the same failures leave the address open; 0 turns the ceiling off.
+    for ceiling, address in (
+        (settings.login_address_max_failures * 3, ("192.0.2.1", 1)),
+        (0, ("192.0.2.2", 1)),
+    ):
+        app.state.settings = settings.model_copy(update={"login_address_max_failures": ceiling})
+        fuzzer, colleague = client_at(address), client_at(address)
+        for k in range(settings.login_address_max_failures * 2):
+            assert login(fuzzer, f"user{k}", "guess")[0] == 401
+        assert login(colleague, "admin", "correct horse")[0] == 200, ceiling
+
+
+def test_the_address_ceiling_is_read_from_the_environment(monkeypatch):
+    monkeypatch.setenv("BACKSEAT_LOGIN_ADDRESS_MAX_FAILURES", "0")
+    assert Settings().login_address_max_failures == 0
+    monkeypatch.setenv("BACKSEAT_LOGIN_ADDRESS_MAX_FAILURES", "-1")
+    with pytest.raises(ValueError, match="login_address_max_failures"):
+        Settings()
+
+
 def test_unknown_usernames_get_the_same_answers_as_known_ones(client_at, make_user, settings):
     make_user("ann")
     known, unknown = client_at(ATTACKER), client_at(OWNER)

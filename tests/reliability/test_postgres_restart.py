@@ -27,9 +27,8 @@ pytestmark = [pytest.mark.postgres, pytest.mark.slow]
 def _request(base: str, token: str, write: bool) -> tuple[int, dict[str, str]]:
     headers = {"Authorization": f"Bearer {token}", "Content-Type": "application/json"}
     if write:
-        req = urllib.request.Request(
-            base + "/api/tokens", data=json.dumps({"name": "load"}).encode(), headers=headers, method="POST"
-        )
+        body = json.dumps({"settings": {"load": 1}}).encode()  # a token may not create tokens
+        req = urllib.request.Request(base + "/api/me/settings", data=body, headers=headers, method="PUT")
     else:
         req = urllib.request.Request(base + "/api/auth/me", headers=headers)
     try:

@@ -1,10 +1,11 @@
 from __future__ import annotations
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 from sqlalchemy import select
 
 from backend.api.deps import CurrentUser, SessionDep, SettingsDep
 from backend.core.config import Settings
+from backend.errors import ApiError
 from backend.models import ApiToken
 from backend.schemas.tokens import ApiTokenCreate, ApiTokenCreated, ApiTokenPublic, ApiTokensPublic
 from backend.services import users
@@ -25,11 +26,19 @@ def _public(row: ApiToken, settings: Settings) -> ApiTokenPublic:
 
 @router.post("", response_model=ApiTokenCreated, status_code=201)
 def create_token(
-    body: ApiTokenCreate, db: SessionDep, user: CurrentUser, settings: SettingsDep
+    body: ApiTokenCreate, request: Request, db: SessionDep, user: CurrentUser, settings: SettingsDep
 ) -> ApiTokenCreated:
     """Create a bearer token for scripts (``Authorization: Bearer bst_...``). Shown once.
     Every token expires: at most ``BACKSEAT_API_TOKEN_MAX_DAYS`` (90 by default) from now,
-    which is also the default; a longer lifetime is refused (422)."""
+    which is also the default; a longer lifetime is refused (422). Only a logged-in browser
+    session creates tokens: a request with a bearer token gets 403, so a leaked token cannot
+    mint its own successor and stops working when it expires or is revoked."""
+    if getattr(request.state, "browser_session", None) is None:
+        raise ApiError(
+            403,
+            "forbidden",
+            "an API token cannot create tokens; log in (the Admin page's API tokens) to create one",
+        )
     token, row = users.create_api_token(
         db, user=user, name=body.name, expires_in_days=body.expires_in_days, settings=settings
     )
