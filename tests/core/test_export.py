@@ -158,8 +158,9 @@ def test_torchscript_loads_with_torch_jit_and_agrees(model_dir, tmp_path):
     np.testing.assert_allclose(got, policy_deg(policy, frames), rtol=0, atol=TOL_DEG)
 
 
-def load_part():
-    spec = importlib.util.spec_from_file_location("backseat_pilot", PART)
+def load_part(path: Path = PART):
+    """The Donkeycar part, imported from its file as manage.py does (not as a package)."""
+    spec = importlib.util.spec_from_file_location("backseat_pilot", path)
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
