@@ -98,6 +98,21 @@ def subsample_indices(t: np.ndarray, fps: float | None = 2.0) -> np.ndarray:
     return np.asarray(keep, dtype=np.int64)
 
 
+def dataset_rows(t: np.ndarray, fps: float | None, mask: np.ndarray | None = None) -> np.ndarray:
+    """The frames of one drive that become dataset rows: those ``fps`` sampling keeps, and of
+    them the ones ``mask`` marks (e.g. the labeled ones)."""
+    idx = subsample_indices(t, fps)
+    return idx if mask is None else idx[np.asarray(mask, dtype=bool)[idx]]
+
+
+def capped_rows(n: int, max_frames: int | None) -> np.ndarray | None:
+    """Rows kept of ``n`` when a job caps its data at ``max_frames`` (evenly spread), or None
+    for all of them."""
+    if not max_frames or n <= max_frames:
+        return None
+    return np.linspace(0, n - 1, max_frames).round().astype(np.int64)
+
+
 def split_indices(
     drive_ids: np.ndarray,
     *,
@@ -333,12 +348,12 @@ class FeedbackDataset:
             fk = np.asarray(feedback[k], dtype=np.float32)
             if fk.shape != (len(d),):
                 raise DatasetError(f"{name}: feedback has shape {fk.shape}, drive has {len(d)} frames")
-            idx = subsample_indices(d.t, fps)
+            m = None
             if masks is not None:
                 m = np.asarray(masks[k], dtype=bool)
                 if m.shape != (len(d),):
                     raise DatasetError(f"{name}: mask has shape {m.shape}, drive has {len(d)} frames")
-                idx = idx[m[idx]]
+            idx = dataset_rows(d.t, fps, m)
             jobs.append((d, idx))
             thetas.append(d.theta[idx])
             fs.append(fk[idx])

@@ -23,6 +23,11 @@ from backseat.sim.dynamics import VehicleParams
 from backseat.snapshot import Snapshot
 
 KINDS = ("offline", "replay")
+SPLITS = ("validation", "all")
+"""validation: the frames a model trained on the snapshot held out (replay: the stretches of
+driving they span); all: every labeled frame (a snapshot of held-out drives)."""
+MIN_SPAN_S = 2.0
+"""Validation stretches shorter than this are not replayed."""
 BATCH = 64
 PLOT_POINTS = 2000
 """Per-frame series kept per drive for the model page's plot (evenly thinned beyond)."""
@@ -68,15 +73,32 @@ def camera_of(meta: dict[str, Any]) -> CameraParams | None:
         return None
 
 
-def offline(steer_batch: Callable[[np.ndarray], np.ndarray], snap: Snapshot) -> RecordedEvalResult:
-    """The offline metrics over every labeled frame of the snapshot."""
+def _selected(snap: Snapshot, drives: list[Any], split: str, max_frames: int | None) -> list[np.ndarray]:
+    """Per drive, positions in its snapshot frames to evaluate on."""
+    if split == "all":
+        return [np.arange(len(sd)) for sd in snap.drives]
+    if split != "validation":
+        raise RecordedEvalError(f"split {split!r} is not one of {', '.join(SPLITS)}")
+    val = snap.validation_frames([d.t for d in drives], max_frames)
+    return [np.searchsorted(sd.frames, v) for sd, v in zip(snap.drives, val, strict=True)]
+
+
+def offline(
+    steer_batch: Callable[[np.ndarray], np.ndarray],
+    snap: Snapshot,
+    *,
+    split: str = "all",
+    max_frames: int | None = None,
+) -> RecordedEvalResult:
+    """The offline metrics over the snapshot's labeled frames of ``split``."""
     drives = snap.load_drives(frames="lazy")
     preds, labeled, rows = [], [], []
-    for sd, drive in zip(snap.drives, drives, strict=True):
-        if not len(sd) or drive.frames is None:
+    for sd, drive, pos in zip(snap.drives, drives, _selected(snap, drives, split, max_frames), strict=True):
+        if not len(pos) or drive.frames is None:
             continue
-        p = _predict(steer_batch, drive.frames, sd.frames)
-        ld = LabeledDrive(sd.theta, sd.correction_deg, sd.f, drive.t[sd.frames], sd.theta_max_deg)
+        idx = sd.frames[pos]
+        p = _predict(steer_batch, drive.frames, idx)
+        ld = LabeledDrive(sd.theta[pos], sd.correction_deg[pos], sd.f[pos], drive.t[idx], sd.theta_max_deg)
         preds.append(p)
         labeled.append(ld)
         rows.append(
@@ -89,50 +111,95 @@ def offline(steer_batch: Callable[[np.ndarray], np.ndarray], snap: Snapshot) -> 
             }
         )
     if not labeled:
-        raise RecordedEvalError(f"snapshot {snap.name!r} has no labeled frames with images")
+        raise RecordedEvalError(
+            f"snapshot {snap.name!r} has no labeled frames with images in split {split!r}"
+        )
     return RecordedEvalResult("offline", metrics(preds, labeled), rows)
 
 
+def _spans(t: np.ndarray, frames: np.ndarray, fps: float | None) -> list[tuple[int, int]]:
+    """Stretches [first, last] of consecutive held-out frames (gaps under two sampling steps)."""
+    if not len(frames):
+        return []
+    step = 1.0 / fps if fps else float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+    cuts = np.flatnonzero(np.diff(t[frames]) > 2.0 * step + 1e-6)
+    starts, ends = np.r_[0, cuts + 1], np.r_[cuts, len(frames) - 1]
+    return [
+        (int(frames[a]), int(frames[b]))
+        for a, b in zip(starts, ends, strict=True)
+        if t[frames[b]] - t[frames[a]] >= MIN_SPAN_S
+    ]
+
+
 def replay_snapshot(
-    steer_batch: Callable[[np.ndarray], np.ndarray], snap: Snapshot, *, bound_m: float | None = None
+    steer_batch: Callable[[np.ndarray], np.ndarray],
+    snap: Snapshot,
+    *,
+    split: str = "all",
+    max_frames: int | None = None,
+    bound_m: float | None = None,
 ) -> RecordedEvalResult:
-    """Replay every drive of the snapshot whose camera is known, at its recorded rate."""
+    """Replay, at the recorded rate, each drive whose camera is known: whole (``all``) or the
+    stretches its validation frames span (``validation``)."""
     drives = snap.load_drives(frames="lazy")
-    by_camera: dict[CameraParams, list[tuple[Any, Any]]] = {}
+    by_camera: dict[CameraParams, list[tuple[Any, Any, tuple[int, int]]]] = {}
     skipped = []
-    for sd, drive in zip(snap.drives, drives, strict=True):
+    picked = _selected(snap, drives, split, max_frames)
+    for sd, drive, pos in zip(snap.drives, drives, picked, strict=True):
         cam = camera_of(drive.meta)
         if cam is None or drive.frames is None or len(drive) < 2:
-            skipped.append(
-                f"{sd.name or sd.path}: {'no frames' if drive.frames is None else 'camera unknown'}"
-            )
+            why = "no frames" if drive.frames is None else "camera unknown"
+            skipped.append(f"{sd.name or sd.path}: {why}")
             continue
-        by_camera.setdefault(cam, []).append((sd, drive))
-    if not by_camera:
+        spans = [(0, len(drive) - 1)] if split == "all" else _spans(drive.t, sd.frames[pos], snap.fps)
+        for span in spans:
+            by_camera.setdefault(cam, []).append((sd, drive, span))
+    if not by_camera and not any(camera_of(d.meta) for d in drives):
         raise RecordedEvalError(
             f"no drive of snapshot {snap.name!r} has a known camera (height, pitch, field of view), "
             "which replay needs to synthesize views"
         )
+    if not by_camera:
+        raise RecordedEvalError(
+            f"snapshot {snap.name!r} has no stretch of {MIN_SPAN_S:g} s or more to replay in split {split!r}"
+        )
     results, rows = [], []
     extra = {} if bound_m is None else {"bound_m": bound_m}
     for cam, group in by_camera.items():
-        recs = [RecordedDrive(np.asarray(d.frames[:]), d.theta, d.speed, d.t) for _, d in group]
+        recs = [
+            RecordedDrive(
+                np.asarray(d.frames[a : b + 1]), d.theta[a : b + 1], d.speed[a : b + 1], d.t[a : b + 1]
+            )
+            for _, d, (a, b) in group
+        ]
         vehicle = VehicleParams(theta_max_deg=group[0][1].theta_max_deg)
-        for (sd, _), res in zip(
-            group, replay(steer_batch, recs, camera=cam, vehicle=vehicle, **extra), strict=True
-        ):
+        outcome = replay(steer_batch, recs, camera=cam, vehicle=vehicle, **extra)
+        for (sd, d, (a, _b)), res in zip(group, outcome, strict=True):
             results.append(res)
             rows.append(
-                {"drive_id": sd.id, "name": sd.name, "duration_s": res.elapsed_s, "metrics": res.summary()}
+                {
+                    "drive_id": sd.id,
+                    "name": sd.name,
+                    "from_s": float(d.t[a] - d.t[0]),
+                    "duration_s": res.elapsed_s,
+                    "metrics": res.summary(),
+                }
             )
     return RecordedEvalResult("replay", pool(results), rows, skipped)
 
 
 def evaluate_recorded(
-    kind: str, steer_batch: Callable[[np.ndarray], np.ndarray], snap: Snapshot
+    kind: str,
+    steer_batch: Callable[[np.ndarray], np.ndarray],
+    snap: Snapshot,
+    *,
+    split: str = "all",
+    max_frames: int | None = None,
 ) -> RecordedEvalResult:
+    """``kind`` offline or replay on the snapshot's ``split`` (see SPLITS); ``max_frames``: the
+    training job's cap, so the validation frames are the ones that job held out."""
     if kind == "offline":
-        return offline(steer_batch, snap)
+        return offline(steer_batch, snap, split=split, max_frames=max_frames)
     if kind == "replay":
-        return replay_snapshot(steer_batch, snap)
+        return replay_snapshot(steer_batch, snap, split=split, max_frames=max_frames)
     raise RecordedEvalError(f"kind {kind!r} is not one of {', '.join(KINDS)}")

@@ -138,6 +138,23 @@ class Snapshot:
     def n_frames(self) -> int:
         return sum(len(d) for d in self.drives)
 
+    def validation_frames(self, t: Sequence[np.ndarray], max_frames: int | None = None) -> list[np.ndarray]:
+        """Per drive, the frame indices a model trained on this snapshot held out for
+        validation (``t``: each drive's timestamps). The same sampling, cap and split as
+        :meth:`dataset` then ``FeedbackDataset.split(**split_params)`` give the trainer."""
+        from backseat.datasets import capped_rows, dataset_rows, split_indices
+
+        rows = [
+            dataset_rows(np.asarray(tk), self.fps, d.mask()) for d, tk in zip(self.drives, t, strict=True)
+        ]
+        frame = np.concatenate(rows) if rows else np.zeros(0, np.int64)
+        drive = np.concatenate([np.full(len(r), k) for k, r in enumerate(rows)]) if rows else frame
+        keep = capped_rows(len(frame), max_frames)
+        if keep is not None:
+            frame, drive = frame[keep], drive[keep]
+        _, val = split_indices(drive, **self.split_params)
+        return [np.sort(frame[val][drive[val] == k]) for k in range(len(self.drives))]
+
     def drive_dir(self, d: SnapshotDrive) -> Path:
         if self.drive_root is None:
             raise SnapshotError("no drive_root given: pass it to load_snapshot")

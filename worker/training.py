@@ -39,7 +39,7 @@ def cache_dir() -> Path:
 
 
 def load_dataset(storage: Storage, snapshot_prefix: str, config: dict[str, Any]) -> Any:
-    from backseat.datasets import preprocess_for
+    from backseat.datasets import capped_rows, preprocess_for
     from backseat.snapshot import load_snapshot
 
     cache = cache_dir()
@@ -58,11 +58,9 @@ def load_dataset(storage: Storage, snapshot_prefix: str, config: dict[str, Any])
     digest = hashlib.sha256(json.dumps(snap.doc, sort_keys=True, default=str).encode()).hexdigest()[:16]
     key = f"{digest}-{pre.height}x{pre.width}-{snap.fps or 'all'}fps"
     ds = snap.dataset(preprocess=pre, workers=1, cache=cache / "datasets" / f"snapshot-{key}.npy")
-    max_frames = config.get("max_frames")
-    if max_frames and ds.n_frames > max_frames:
-        import numpy as np
-
-        ds = ds.subset(np.linspace(0, ds.n_frames - 1, max_frames).round().astype(np.int64))
+    keep = capped_rows(ds.n_frames, config.get("max_frames"))
+    if keep is not None:
+        ds = ds.subset(keep)
     train_ds, val_ds = ds.split(**snap.split_params)
     theta_max = snap.drives[0].theta_max_deg if snap.drives else 50.0
     return train_ds, val_ds, theta_max

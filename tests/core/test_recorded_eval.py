@@ -84,3 +84,24 @@ def test_replay_needs_a_known_camera(tmp_path):
     assert evaluate_recorded("offline", lambda x: np.zeros(len(x), np.float32), snap).summary[
         "frames"
     ] == len(d)
+
+
+def test_validation_frames_are_the_ones_the_trainer_holds_out(snapshot):
+    ds = snapshot.dataset(flip=False, workers=1)
+    _, va = ds.split(**snapshot.split_params)
+    drives = snapshot.load_drives(frames=False)
+    val = snapshot.validation_frames([d.t for d in drives])
+    expected = np.concatenate([d.theta[v] for d, v in zip(drives, val, strict=True)])
+    assert 0 < len(expected) < ds.n_frames
+    assert np.allclose(np.sort(va.theta.numpy()), np.sort(expected))
+
+
+def test_validation_split_evaluates_only_held_out_frames(snapshot):
+    steer = lambda x: np.zeros(len(x), np.float32)  # noqa: E731
+    everything = evaluate_recorded("offline", steer, snapshot)
+    held_out = evaluate_recorded("offline", steer, snapshot, split="validation")
+    drives = snapshot.load_drives(frames=False)
+    n_val = sum(len(v) for v in snapshot.validation_frames([d.t for d in drives]))
+    assert held_out.summary["frames"] == n_val < everything.summary["frames"]
+    with pytest.raises(RecordedEvalError, match="split 'test' is not one of validation, all"):
+        evaluate_recorded("offline", steer, snapshot, split="test")
