@@ -2,7 +2,7 @@ import { describe, expect, it } from "vitest";
 import { FrameCache } from "./frames";
 
 /** A loader that records requests, with blobs whose text is the frame number. */
-function setup(nFrames = 100, chunkSize = 10) {
+function setup(nFrames = 100, chunkSize = 10, keepBytes = 0) {
   const requested: number[] = [];
   const decoded: string[] = [];
   const cache = new FrameCache({
@@ -10,6 +10,7 @@ function setup(nFrames = 100, chunkSize = 10) {
     chunkSize,
     concurrency: 1,
     keepBehind: 10,
+    keepBytes,
     load: async (chunk) => {
       requested.push(chunk);
       const n = Math.min(chunkSize, nFrames - chunk * chunkSize);
@@ -38,6 +39,38 @@ describe("FrameCache", () => {
     expect(requested).toEqual([0, 1, 2, 5]);
     expect(cache.get(5)).toBeNull(); // released: more than keepBehind frames back
     expect(cache.readyChunks().sort()).toEqual([5]);
+  });
+
+  it("serves a seek back to a chunk seen before from the cache: no second fetch or decode", async () => {
+    const { cache, requested, decoded } = setup(100, 10, 1024);
+    cache.prefetch(3, 5);
+    await cache.ensure(3);
+    cache.prefetch(52, 5); // far away: chunk 0 leaves the playback window
+    await cache.ensure(52);
+    expect(requested).toEqual([0, 5]);
+    const decodes = decoded.length;
+    await cache.ensure(3); // the seek back
+    cache.prefetch(3, 5);
+    await settle();
+    expect((cache.get(3) as unknown as { text: string }).text).toBe("3");
+    expect(requested).toEqual([0, 5]);
+    expect(decoded.length).toBe(decodes);
+    expect(cache.loads).toBe(2);
+  });
+
+  it("drops the least recently used chunks outside the window past keepBytes", async () => {
+    // a test frame is 1×1 pixels (4 bytes): 40 bytes a chunk, so two spare chunks fit in 80
+    const { cache, requested } = setup(100, 10, 80);
+    for (const frame of [0, 20, 40, 60]) {
+      cache.prefetch(frame, 5);
+      await cache.ensure(frame);
+    }
+    cache.prefetch(60, 5); // spare now: chunks 4 and 2 (the most recent), chunk 0 dropped
+    expect(cache.get(0)).toBeNull();
+    expect(cache.get(25)).not.toBeNull();
+    expect(cache.get(45)).not.toBeNull();
+    await cache.ensure(5);
+    expect(requested).toEqual([0, 2, 4, 6, 0]);
   });
 
   it("loads a seek target first and decodes its frame before the rest of the chunk", async () => {

@@ -1,7 +1,11 @@
 // Decoded frames for the canvas, fetched in chunks of consecutive frames and
 // kept in a window around the playhead: the chunks ahead are fetched and
-// decoded before they are due (so 1× never waits on the network), those far
-// behind are released. A seek fetches the chunk under the playhead first.
+// decoded before they are due (so 1× never waits on the network). Decoded
+// chunks that fall out of that window are kept, least recently used first out,
+// within `keepBytes` of decoded pixels, so a seek back to a place seen before
+// (the usual "go back and redo") is drawn at once: no fetch, no decode. Before,
+// every chunk out of the window was closed, and a warm seek cost a cold one's
+// fetch and decode. A seek fetches the chunk under the playhead first.
 // A failed fetch is retried with exponential backoff and jitter, for the whole
 // cache (not per chunk, not per animation frame): while chunks fail, at most
 // `concurrency` requests go out per backoff delay.
@@ -20,6 +24,8 @@ export interface FrameCacheOptions {
   concurrency?: number;
   /** Keep decoded chunks this many frames behind the playhead (a step back is instant). */
   keepBehind?: number;
+  /** Decoded pixels (width × height × 4 bytes per frame) kept of chunks outside the window. */
+  keepBytes?: number;
   /** Retry delays after failed fetches. */
   backoff?: BackoffOptions;
   /** A fetch with no answer after this long is cancelled and counts as failed. */
@@ -42,6 +48,13 @@ interface Entry {
   frames: (ImageBitmap | null)[];
   abort: AbortController;
   promise: Promise<void>;
+  /** When it was last wanted (a tick of the cache), for least-recently-used eviction. */
+  used: number;
+}
+
+/** Decoded pixels of a chunk's frames. */
+function entryBytes(e: Entry): number {
+  return e.frames.reduce((n, f) => n + (f ? f.width * f.height * 4 : 0), 0);
 }
 
 export class FrameCache {
@@ -58,12 +71,16 @@ export class FrameCache {
   private reason: string | null = null;
   private retryAt = 0;
   private retryTimer: ReturnType<typeof setTimeout> | null = null;
+  private tick = 0;
+  /** Chunks fetched and decoded so far (a seek served from the cache adds none). */
+  loads = 0;
 
   constructor(opts: FrameCacheOptions) {
     this.o = {
       decode: (blob) => createImageBitmap(blob),
       concurrency: 2,
       keepBehind: 200,
+      keepBytes: 64 * 1024 * 1024,
       backoff: CHUNK_BACKOFF,
       timeoutMs: 15_000,
       ...opts,
@@ -82,6 +99,7 @@ export class FrameCache {
   get(frame: number): ImageBitmap | null {
     const entry = this.chunks.get(this.chunkOf(frame));
     if (!entry || entry.state === "failed") return null;
+    entry.used = ++this.tick;
     return entry.frames[frame % this.o.chunkSize] ?? null;
   }
 
@@ -90,6 +108,7 @@ export class FrameCache {
     const chunk = this.chunkOf(frame);
     this.priority.set(chunk, frame % this.o.chunkSize);
     const entry = this.chunks.get(chunk);
+    if (entry) entry.used = ++this.tick;
     if (entry && entry.state !== "loading") return Promise.resolve();
     if (!entry) this.request(chunk, true);
     return new Promise((resolve) => {
@@ -99,13 +118,27 @@ export class FrameCache {
     });
   }
 
-  /** Loads the chunks covering [frame, frame + ahead] in order; releases those outside the window. */
+  /**
+   * Loads the chunks covering [frame, frame + ahead] in order. Of those outside the window,
+   * fetches in flight are cancelled and decoded chunks kept within `keepBytes`, the most
+   * recently used first.
+   */
   prefetch(frame: number, ahead: number): void {
     const first = this.chunkOf(Math.max(0, frame));
     const last = this.chunkOf(Math.min(this.o.nFrames - 1, frame + Math.max(0, ahead)));
     const lowest = this.chunkOf(Math.max(0, frame - this.o.keepBehind));
+    const now = ++this.tick;
+    const spare: [number, Entry][] = [];
     for (const [chunk, entry] of this.chunks) {
-      if (chunk < lowest || chunk > last + 1) this.release(chunk, entry);
+      if (chunk >= lowest && chunk <= last + 1) entry.used = now;
+      else if (entry.state === "ready") spare.push([chunk, entry]);
+      else this.release(chunk, entry);
+    }
+    let kept = 0;
+    spare.sort((a, b) => b[1].used - a[1].used);
+    for (const [chunk, entry] of spare) {
+      kept += entryBytes(entry);
+      if (kept > this.o.keepBytes) this.release(chunk, entry);
     }
     // Queued chunks that fell out of the window are dropped; the wanted ones go first, in order.
     const wanted: number[] = [];
@@ -167,9 +200,16 @@ export class FrameCache {
 
   private start(chunk: number): void {
     const abort = new AbortController();
-    const entry: Entry = { state: "loading", frames: [], abort, promise: Promise.resolve() };
+    const entry: Entry = {
+      state: "loading",
+      frames: [],
+      abort,
+      promise: Promise.resolve(),
+      used: ++this.tick,
+    };
     this.chunks.set(chunk, entry);
     this.inFlight++;
+    this.loads++;
     entry.promise = (async () => {
       const timer = setTimeout(() => abort.abort(new Error("no answer")), this.o.timeoutMs);
       try {
