@@ -26,6 +26,7 @@ Formats: ``onnx`` (opset :data:`OPSET`, dynamic batch; needs ``backseat[export]`
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 from dataclasses import asdict, dataclass, field
@@ -241,7 +242,7 @@ class ExportedPolicy(nn.Module):
     def __init__(self, policy: Policy, frame_hw: tuple[int, int]) -> None:
         super().__init__()
         self.pipeline = FramePipeline(policy.preprocess, frame_hw)
-        self.net = policy.net.cpu().eval()
+        self.net = copy.deepcopy(policy.net).cpu().eval()  # the policy keeps its own, on its device
         self.is_fnet = policy.is_fnet
         self.theta_max_deg = float(policy.config.theta_max_deg)
         self.register_buffer("angles", policy.angles.detach().cpu().clone())
