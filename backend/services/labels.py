@@ -36,6 +36,8 @@ from backend.models import (
 )
 
 MAX_BATCH_SAMPLES = 2000
+TUPLES_PER_CONVERSION = 20_000
+"""Fetched rows turned into an array per np.array call (each holds the GIL)."""
 SYNTHETIC = "synthetic"
 """``LabelingPass.source`` of the synthetic backseat driver's passes (backend.services.synthetic)."""
 _SEQ_BITS, _POS_BITS = 24, 16
@@ -354,7 +356,14 @@ def current_corrections(
     )
     if not rows:
         return out
-    data = np.array(rows, dtype=np.float64).reshape(-1, 4)
+    # converted a slice at a time: one np.array over a million tuples held the GIL ~2.5 s on a
+    # loaded machine, and stalled every request of the API process meanwhile
+    data = np.concatenate(
+        [
+            np.array(rows[k : k + TUPLES_PER_CONVERSION], dtype=np.float64).reshape(-1, 4)
+            for k in range(0, len(rows), TUPLES_PER_CONVERSION)
+        ]
+    )
     keys = data[:, 0].astype(np.int64) * (1 << 32) + data[:, 1].astype(np.int64)
     uniq, inverse = np.unique(keys, return_inverse=True)
     for k, key in enumerate(uniq):
