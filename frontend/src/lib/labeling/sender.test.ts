@@ -475,6 +475,37 @@ describe("SampleSender while playing on a slow machine", () => {
     expect(status).toMatchObject({ state: "saved", buffered: 0 });
   }, 60_000);
 
+  it("keeps samples whose buffer write failed and writes and sends them on the next tick", async () => {
+    const clock = fakeTimers();
+    const store = await newStore();
+    const add = store.add.bind(store);
+    let failing = true;
+    store.add = async (sc, xs) => {
+      if (failing) throw new Error("QuotaExceededError");
+      return add(sc, xs);
+    };
+    const sent: number[][] = [];
+    const sender = new SampleSender({
+      store,
+      timers: clock.timers,
+      post: async (b) => {
+        sent.push(b.samples.map((x) => x.frame));
+        return { kind: "ok" };
+      },
+    });
+    sender.start();
+    sender.add(scope, samples(0, 2));
+    await clock.advance(0);
+    expect(sender.current).toMatchObject({ state: "unsaved", buffered: 3 });
+    expect(sender.current.reason).toContain("QuotaExceededError");
+    sender.add(scope, samples(2, 3, 0.7)); // frame 2 again: the newer sample wins
+    failing = false;
+    await clock.advance(1000);
+    expect(sent).toEqual([[0, 1, 2, 3]]);
+    expect(sender.current.state).toBe("saved");
+    sender.stop();
+  });
+
   it("(the page's old way: one transaction per animation frame falls further behind)", async () => {
     const { waits } = await play((sender, store, xs) => {
       sender.added(xs.length);
