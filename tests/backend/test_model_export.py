@@ -45,9 +45,11 @@ def trained(tmp_path_factory) -> Path:
     return trainer.export(tmp_path_factory.mktemp("model"))
 
 
-def _model(db, storage: Path, project_id: int, key: str, artifact: Path | None) -> TrainedModel:
+def _model(
+    db, storage: Path, project_id: int, key: str, artifact: Path | None, camera: dict | None = None
+) -> TrainedModel:
     """A model row whose snapshot holds one drive with FRAME_HW frames; ``artifact`` copied to
-    storage under ``key`` (None: nothing there)."""
+    storage under ``key`` (None: nothing there); ``camera``: the drive's recorded camera."""
     drive = Drive(
         project_id=project_id,
         name="tub-1",
@@ -55,6 +57,7 @@ def _model(db, storage: Path, project_id: int, key: str, artifact: Path | None) 
         n_frames=1,
         has_images=True,
         storage_prefix=f"drives/{key}",
+        meta={"camera": camera} if camera else {},
     )
     db.add(drive)
     db.flush()
@@ -153,3 +156,14 @@ def test_export_errors_name_what_is_wrong(admin, db, settings, tmp_path):
     assert r.json()["error"]["message"] == (
         f"model {gone.id} cannot be exported: its artifact 'models/gone' is not in storage"
     )
+
+
+def test_the_camera_recorded_at_import_sets_the_input_size(admin, db, settings, trained):
+    """A drive imported with a camera (``meta["camera"]``) gives the frame size without
+    reading a frame."""
+    cam = {"width": 160, "height": 120, "hfov_deg": 120.0}
+    model = _model(db, Path(settings.storage_url), admin.project_id, "cam", trained, camera=cam)
+    (Path(settings.storage_url) / "drives" / "cam" / "frames" / "000000.jpg").unlink()
+    files = _zip(admin.get(f"/api/models/{model.id}/export?format=onnx"))
+    side = json.loads(files[f"model-{model.id}.onnx.json"])
+    assert side["input"]["shape"] == ["N", 120, 160, 3]

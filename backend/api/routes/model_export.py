@@ -49,14 +49,22 @@ def _snapshot_info(db: Session, model: TrainedModel) -> dict[str, Any] | None:
 
 
 def _frame_hw(db: Session, storage: Storage, snapshot: dict[str, Any] | None) -> tuple[int, int] | None:
-    """The camera frame size the model was trained on: its snapshot's first drive with frames
-    (None: no such drive, the simulator's default applies)."""
+    """The camera frame size the model was trained on: its snapshot's first drive with frames,
+    from the camera its import recorded (``meta["camera"]``) or else its first frame (None: no
+    such drive, the simulator's default applies)."""
     import cv2
 
     for drive_id in (snapshot or {}).get("drive_ids", []):
         drive = db.get(Drive, drive_id)
         if drive is None or not drive.has_images or not drive.n_frames:
             continue
+        camera = (drive.meta or {}).get("camera")
+        if (
+            isinstance(camera, dict)
+            and isinstance(camera.get("height"), int)
+            and isinstance(camera.get("width"), int)
+        ):
+            return camera["height"], camera["width"]
         key = f"{drive.storage_prefix}/frames/000000.jpg"
         try:
             img = cv2.imdecode(np.frombuffer(storage.read_bytes(key), np.uint8), cv2.IMREAD_COLOR)
