@@ -197,7 +197,7 @@ def seed_snapshot_data(db_url: str, project_id: int, rows: int) -> None:
 class Clients:
     """Label clients (one pass each, a 30-sample batch every 0.5 s) and a login client."""
 
-    def __init__(self, base: str, token: str, passes: list[int], login_user: str) -> None:
+    def __init__(self, base: str, token: str, passes: list[int], login_user: str | None) -> None:
         self.base, self.token, self.passes, self.login_user = base, token, passes, login_user
         self.stop = threading.Event()
         self.samples: list[tuple[float, float, str, int]] = []  # (start, ms, kind, status)
@@ -245,7 +245,8 @@ class Clients:
         self.stop.clear()
         self.samples = []
         self.threads = [threading.Thread(target=self._label, args=(p,), daemon=True) for p in self.passes]
-        self.threads.append(threading.Thread(target=self._login, daemon=True))
+        if self.login_user:
+            self.threads.append(threading.Thread(target=self._login, daemon=True))
         for t in self.threads:
             t.start()
 
@@ -273,6 +274,14 @@ def run_phase(name: str, clients: Clients, work, idle_s: float = 0.0) -> dict[st
         result = work()
     t1 = time.perf_counter()
     figures = clients.finish(t0, t1)
+    stages = result.pop("_stages", None)
+    if stages:  # label batches by the import stage (progress lines) they started in
+        ends = [t for t, _ in stages[1:]] + [t1]
+        by_stage: dict[str, Any] = {}
+        for (start, stage), end in zip(stages, ends, strict=True):
+            ms = [x[1] for x in clients.samples if x[2] == "label_batch" and start <= x[0] < end]
+            by_stage[stage] = {"s": round(end - start, 1), **stats(ms)}
+        figures["label_batch_by_stage"] = by_stage
     out = {
         "phase_s": round(t1 - t0, 1),
         **figures,
@@ -360,24 +369,37 @@ def run_db(kind: str, args: argparse.Namespace, tar: Path) -> dict[str, Any]:
             f"[wl] {kind}: {args.snapshot_rows} labeled frames inserted in {time.time() - t:.0f} s",
             flush=True,
         )
-        clients = Clients(base, token, passes, login_user)
+        clients = Clients(base, token, passes, login_user if args.login else None)
         phases: dict[str, Any] = {}
         phases["idle"] = run_phase(f"{kind} idle", clients, None, args.idle_s)
 
         def upload(stream: bool):  # type: ignore[no-untyped-def]
             def go() -> dict[str, Any]:
-                with httpx.Client(base_url=base, headers=auth, timeout=1800) as c, open(tar, "rb") as fh:
-                    r = c.post(
+                stages: list[tuple[float, str]] = [(time.perf_counter(), "upload_request")]
+                lines: list[str] = []
+                with (
+                    httpx.Client(base_url=base, headers=auth, timeout=1800) as c,
+                    open(tar, "rb") as fh,
+                    c.stream(
+                        "POST",
                         f"/api/projects/{pid}/drives",
                         params={"stream": "true"} if stream else None,
                         data={"format": "backseat"},
                         files=[("file", ("big.tar", fh))],
-                    )
-                last = json.loads(r.text.strip().splitlines()[-1]) if stream else r.json()
+                    ) as r,
+                ):
+                    for line in r.iter_lines():
+                        if line.strip():
+                            lines.append(line)
+                            if stream:
+                                stage = json.loads(line).get("stage", "?")
+                                if stage != stages[-1][1]:
+                                    stages.append((time.perf_counter(), stage))
+                last = json.loads(lines[-1]) if lines else {}
                 ok = r.status_code == (200 if stream else 201) and (not stream or last.get("stage") == "done")
                 if not ok:
-                    print(f"[wl] import failed: {r.status_code} {r.text[-500:]}", flush=True)
-                return {"status": r.status_code, "ok": ok}
+                    print(f"[wl] import failed: {r.status_code} {lines[-1:]}", flush=True)
+                return {"status": r.status_code, "ok": ok, "_stages": stages if stream else None}
 
             return go
 
@@ -422,6 +444,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap.add_argument("--clients", type=int, default=4, help="label clients")
     ap.add_argument("--idle-s", type=float, default=10.0)
     ap.add_argument("--no-stream", dest="stream", action="store_false", help="skip the ?stream=true import")
+    ap.add_argument("--no-login", dest="login", action="store_false", help="no login client")
     ap.add_argument("--code", type=Path, default=None, help="run the server from this checkout")
     ap.add_argument("--label", default="current", help="results key (e.g. before / after)")
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "write_latency.json")
@@ -436,15 +459,17 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         results = {kind: run_db(kind, args, tar) for kind in dbs}
     doc = json.loads(args.out.read_text()) if args.out.exists() else {}
     doc.setdefault("target_p99_ms", TARGET_P99_MS)
-    doc[args.label] = {
+    run = {
         "when": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
         "command": "bench/write_latency.py " + " ".join(argv if argv is not None else sys.argv[1:]),
         "members": args.members,
         "snapshot_rows": args.snapshot_rows,
         "label_clients": args.clients,
+        "logins": args.login,
         "machine": machine(),
-        **results,
     }
+    for kind, r in results.items():  # one entry per label and database; other databases' stay
+        doc.setdefault(args.label, {})[kind] = {**run, **r}
     args.out.write_text(json.dumps(doc, indent=2) + "\n")
     print(f"[wl] wrote {args.out}", flush=True)
     return doc
