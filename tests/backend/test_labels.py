@@ -152,3 +152,20 @@ def test_pass_counters_survive_the_migration_that_adds_them(setup, database_url)
     upgrade(database_url, "head")
     after = answers()
     assert after == before
+
+
+def test_opening_a_drive_again_reuses_the_empty_pass(setup):
+    """A new browser (no pass of its own) asks for a pass each visit: an open pass with no
+    batch yet is handed back, so the drive's passes are not padded with empty ones."""
+    admin, ann, pid, did, ann_id = setup
+    admin.post(f"/api/drives/{did}/assignments", json={"user_id": ann_id})
+    first = ann.post(f"/api/drives/{did}/passes", json={"device": {"range_deg": 20}}).json()
+    again = ann.post(f"/api/drives/{did}/passes", json={"device": {"range_deg": 20, "device": "wheel"}}).json()
+    assert (again["id"], again["number"], again["device"]["device"]) == (first["id"], 1, "wheel")
+    other_range = ann.post(f"/api/drives/{did}/passes", json={"device": {"range_deg": 30}}).json()
+    assert other_range["id"] != first["id"]  # its corrections are checked against another range
+    assert ann.post(f"/api/passes/{first['id']}/batches", json=batch("b0", 0, range(3))).status_code == 200
+    after = ann.post(f"/api/drives/{did}/passes", json={"device": {"range_deg": 20}}).json()
+    assert after["id"] not in (first["id"], other_range["id"]) and after["number"] == 3
+    listed = ann.get(f"/api/drives/{did}/passes?mine=true").json()["items"]
+    assert [p["id"] for p in listed] == [first["id"], other_range["id"], after["id"]]

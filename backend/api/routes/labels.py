@@ -57,11 +57,31 @@ router = APIRouter(tags=["labels"])
 @router.post("/drives/{drive_id}/passes", response_model=PassPublic, status_code=201)
 def create_pass(drive_id: int, body: PassCreate, db: SessionDep, user: CurrentUser) -> PassPublic:
     """Start a labeling pass over an assigned drive with the input device it declares;
-    corrections are then checked against ``device.range_deg``."""
+    corrections are then checked against ``device.range_deg``. Your newest open pass of the
+    drive that holds no batch yet (same range) is handed back instead of a new one: opening
+    the drive in another browser made an empty pass on every visit. Two browsers sharing it
+    is safe: a clash of batch numbers is a 409 ``seq_conflict`` the client renumbers."""
     drive = access.require_labeler(db, user, drive_id)
-    lp = label_service.create_pass(
-        db, drive=drive, user=user, device=body.device.model_dump(), range_deg=body.device.range_deg
-    )
+    empty = db.scalars(
+        select(LabelingPass)
+        .where(
+            LabelingPass.drive_id == drive.id,
+            LabelingPass.user_id == user.id,
+            LabelingPass.source == "app",
+            LabelingPass.completed_at.is_(None),
+            LabelingPass.n_batches == 0,
+            LabelingPass.range_deg == body.device.range_deg,
+        )
+        .order_by(LabelingPass.id.desc())
+        .limit(1)
+    ).first()
+    if empty is not None:
+        empty.device = body.device.model_dump()  # the browser that labels next
+        lp = empty
+    else:
+        lp = label_service.create_pass(
+            db, drive=drive, user=user, device=body.device.model_dump(), range_deg=body.device.range_deg
+        )
     db.commit()
     return PassPublic.model_validate(lp)
 
