@@ -146,6 +146,9 @@ class Project(Base):
     name: Mapped[str] = mapped_column(String(100), unique=True)
     description: Mapped[str] = mapped_column(Text, default="")
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    camera: Mapped[dict[str, Any] | None] = mapped_column(default=None)
+    """The project's camera (:class:`backseat.cameras.ProjectCamera`, flat form); None: each
+    import format's default."""
 
     members: Mapped[list[ProjectMember]] = relationship(
         back_populates="project", cascade="all, delete-orphan"

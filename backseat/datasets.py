@@ -74,11 +74,18 @@ PREPROCESS = {
 }
 
 
-def preprocess_for(net: str) -> Preprocess:
+def preprocess_for(net: str, *, camera: Any = None) -> Preprocess:
+    """The network's preprocessing; ``camera`` (a :class:`backseat.cameras.ProjectCamera`, the
+    project's camera setting) replaces its crop where the camera sets one."""
     try:
-        return PREPROCESS[net]
+        pre = PREPROCESS[net]
     except KeyError:
         raise DatasetError(f"no preprocessing for net {net!r}; known: {sorted(PREPROCESS)}") from None
+    if camera is None:
+        return pre
+    top = pre.crop_top if camera.crop_top is None else camera.crop_top
+    bottom = pre.crop_bottom if camera.crop_bottom is None else camera.crop_bottom
+    return Preprocess(pre.height, pre.width, top, bottom)
 
 
 def subsample_indices(t: np.ndarray, fps: float | None = 2.0) -> np.ndarray:

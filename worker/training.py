@@ -16,9 +16,10 @@ from typing import Any
 
 from backend.core.config import get_settings
 from backend.db import write_session
-from backend.models import DatasetSnapshot, JobStatus, TrainedModel, utcnow
+from backend.models import DatasetSnapshot, JobStatus, Project, TrainedModel, utcnow
 from backend.schemas.jobs import EvalSpec
 from backend.services.jobs import create_eval_job, dispatch
+from backend.services.project_camera import project_camera
 from backend.storage import Storage
 from worker.jobs import Claim, JobCancelled
 from worker.version import code_version
@@ -38,7 +39,11 @@ def cache_dir() -> Path:
     return get_settings().data_dir.resolve() / "cache"
 
 
-def load_dataset(storage: Storage, snapshot_prefix: str, config: dict[str, Any]) -> Any:
+def load_dataset(
+    storage: Storage, snapshot_prefix: str, config: dict[str, Any], *, camera: Any = None
+) -> Any:
+    """The snapshot's train and validation sets; ``camera``: the project's camera
+    (:class:`backseat.cameras.ProjectCamera`), whose crop replaces the network's where it sets one."""
     from backseat.datasets import capped_rows, preprocess_for
     from backseat.snapshot import load_snapshot
 
@@ -51,12 +56,12 @@ def load_dataset(storage: Storage, snapshot_prefix: str, config: dict[str, Any])
         snap = load_snapshot(snap_dir, cache)
         for d in snap.drives:
             storage.local_dir(d.path, cache)
-    pre = preprocess_for(config["net"])
+    pre = preprocess_for(config["net"], camera=camera)
     # Snapshots never change: their preprocessed frames are cached once per (snapshot, network
     # input, sampling rate) and memory-mapped by every later job, with no JPEG decoding.
     # (named by a hash of the snapshot's manifest, not its id: a database may reuse a deleted id)
     digest = hashlib.sha256(json.dumps(snap.doc, sort_keys=True, default=str).encode()).hexdigest()[:16]
-    key = f"{digest}-{pre.height}x{pre.width}-{snap.fps or 'all'}fps"
+    key = f"{digest}-{pre.height}x{pre.width}-crop{pre.crop_top:g},{pre.crop_bottom:g}-{snap.fps or 'all'}fps"
     ds = snap.dataset(preprocess=pre, workers=1, cache=cache / "datasets" / f"snapshot-{key}.npy")
     keep = capped_rows(ds.n_frames, config.get("max_frames"))
     if keep is not None:
@@ -85,8 +90,9 @@ def run_train(claim: Claim, sender: Any) -> dict[str, Any]:
                 f"job {claim.job_id}: dataset snapshot {cfg.get('snapshot_id')} no longer exists"
             )
         prefix = snap_row.storage_prefix or f"snapshots/{snap_row.id}/"
+        camera = project_camera(db.get(Project, snap_row.project_id))
         job.message = "loading the dataset"
-    train_ds, val_ds, theta_max = load_dataset(storage, prefix, cfg)
+    train_ds, val_ds, theta_max = load_dataset(storage, prefix, cfg, camera=camera)
     claim.check()
     tc = TrainConfig(**{k: cfg[k] for k in JOB_FIELDS if k in cfg}, theta_max_deg=theta_max)
     trainer = Trainer(tc, train_ds, val_ds)

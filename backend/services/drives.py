@@ -58,7 +58,9 @@ from backend.importers import (
 )
 from backend.models import Correction, Drive, Frame, LabelingPass, Project, Role, User, utcnow
 from backend.services import labels as label_service
+from backend.services.project_camera import project_camera
 from backend.storage import Storage
+from backseat.cameras import ProjectCamera, fit_frames
 
 CHUNK_FRAMES = 32
 """Frames per chunk: 1.6 s at 20 fps, so a few chunks in flight keep 1x replay fed."""
@@ -199,13 +201,17 @@ def ingest(
     ``name``: the upload's name, for a drive named after nothing better (default: the
     source's). Raises ApiError (4xx naming file/row/field) and leaves nothing behind."""
     report = progress or (lambda stage, done, total: None)
-    with _read_import(source, options, report, name) as imp:
+    with _read_import(source, options, report, name, camera=project_camera(project)) as imp:
         return _commit_import(db, storage, project=project, imp=imp, report=report)
 
 
 @contextlib.contextmanager
-def _read_import(source: Path, options: ImportOptions, report: Progress, name: str) -> Iterator[Imported]:
-    """The import read and checked in a scratch folder (removed on exit); no database."""
+def _read_import(
+    source: Path, options: ImportOptions, report: Progress, name: str, *, camera: ProjectCamera | None
+) -> Iterator[Imported]:
+    """The import read and checked in a scratch folder (removed on exit); no database. Its
+    frames are checked against the project's ``camera`` (or the format's default), which
+    goes into its metadata (:func:`backseat.cameras.fit_frames`)."""
     with tempfile.TemporaryDirectory(prefix="backseat-import-") as tmp:
         work = Path(tmp)
         try:
@@ -220,6 +226,14 @@ def _read_import(source: Path, options: ImportOptions, report: Progress, name: s
             else:
                 src = Source.of(source, name=name)
             imp = read_drive(src, work / "drive", options, report)
+            imp.meta = fit_frames(
+                imp.path,
+                imp.meta,
+                project=camera,
+                source_format=imp.source_format,
+                resize=options.resize_frames,
+                file=source.name if source.is_file() else (name or source.name),
+            )
         except ImportFailed as e:
             raise import_failed_to_api(e) from None
         yield imp
@@ -327,7 +341,9 @@ def ingest_in_steps(
     caller holds no transaction. Returns the new drive's id; raises like :func:`ingest`
     and leaves nothing behind."""
     report = progress or (lambda stage, done, total: None)
-    with _read_import(source, options, report, name) as imp:
+    with session_factory(engine, write=False)() as db:
+        camera = project_camera(db.get(Project, project_id))
+    with _read_import(source, options, report, name, camera=camera) as imp:
         drive = _new_drive(project_id, imp, report)
         drive.deleted_at = utcnow()
         drive.meta = {**drive.meta, "importing": True}

@@ -72,6 +72,13 @@ class ImportOptions:
         "must be in the upload",
         kind="flag",
     )
+    resize_frames: bool = _option(
+        False,
+        label="Resize frames to the project's camera",
+        help="resize every frame to the project's camera size (otherwise a frame of another size "
+        "is refused; see backseat.cameras)",
+        kind="flag",
+    )
     default_theta_max_deg: float = DEFAULT_THETA_MAX_DEG
     """theta_max_deg when it is not given (the server's setting); not an option."""
 

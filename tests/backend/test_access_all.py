@@ -195,6 +195,11 @@ def all_cases(
         ("GET", f"/api/rounds/{o['round']}", None, READ_O),
         ("POST", f"/api/rounds/{p['round']}/cancel", None, PROJECT_ADMIN),
         ("POST", f"/api/projects/{pid}/rounds", {"json": {"preset": "smoke"}}, PROJECT_ADMIN),
+        # project settings (the camera)
+        ("GET", f"/api/projects/{pid}/settings", None, PROJECT_ADMIN),
+        ("GET", f"/api/projects/{opid}/settings", None, READ_O | {"outsider": 403}),
+        ("PATCH", f"/api/projects/{pid}/settings", {"json": {"camera": {"hfov_deg": 90}}}, PROJECT_ADMIN),
+        ("PATCH", f"/api/projects/{opid}/settings", {"json": {"camera": None}}, READ_O | {"outsider": 403}),
         # dashboard
         ("GET", "/api/leaderboard", None, ANYONE),
         ("GET", f"/api/leaderboard?project_id={pid}", None, READ_P),
