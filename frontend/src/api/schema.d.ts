@@ -460,7 +460,10 @@ export interface paths {
         /**
          * Create Pass
          * @description Start a labeling pass over an assigned drive with the input device it declares;
-         *     corrections are then checked against ``device.range_deg``.
+         *     corrections are then checked against ``device.range_deg``. Your newest open pass of the
+         *     drive that holds no batch yet (same range) is handed back instead of a new one: opening
+         *     the drive in another browser made an empty pass on every visit. Two browsers sharing it
+         *     is safe: a clash of batch numbers is a 409 ``seq_conflict`` the client renumbers.
          */
         post: operations["labels-create_pass"];
         delete?: never;
@@ -921,8 +924,10 @@ export interface paths {
         put?: never;
         /**
          * Evaluate Model
-         * @description Queue an evaluation of the model on a simulator and track (N trials, default 8).
-         *     Needs the annotator role in the model's project.
+         * @description Queue an evaluation of the model on a simulator and track (N trials, default 8), or on a
+         *     snapshot's recorded drives (``offline``, ``replay``). ``auto`` queues every evaluation that
+         *     fits the model's training data and answers with the first. Needs the annotator role in the
+         *     model's project.
          */
         post: operations["models-evaluate_model"];
         delete?: never;
@@ -1313,6 +1318,33 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/projects/{project_id}/settings": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Project Settings
+         * @description Admins: the project's settings: its camera (frame size, geometry, crop) that imports
+         *     are checked against and training crops by, and each format's default camera.
+         */
+        get: operations["projects-get_project_settings"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        /**
+         * Update Project Settings
+         * @description Admins: change the project's camera (the fields given; the others kept), or clear it
+         *     with ``{"camera": null}``. Allowed when the project has drives: those keep the camera
+         *     recorded in their metadata at import; later imports are checked against the new one.
+         */
+        patch: operations["projects-update_project_settings"];
+        trace?: never;
+    };
     "/api/projects/{project_id}/team": {
         parameters: {
             query?: never;
@@ -1404,7 +1436,9 @@ export interface paths {
          * Create Token
          * @description Create a bearer token for scripts (``Authorization: Bearer bst_...``). Shown once.
          *     Every token expires: at most ``BACKSEAT_API_TOKEN_MAX_DAYS`` (90 by default) from now,
-         *     which is also the default; a longer lifetime is refused (422).
+         *     which is also the default; a longer lifetime is refused (422). Only a logged-in browser
+         *     session creates tokens: a request with a bearer token gets 403, so a leaked token cannot
+         *     mint its own successor and stops working when it expires or is revoked.
          */
         post: operations["tokens-create_token"];
         delete?: never;
@@ -2141,6 +2175,12 @@ export interface components {
              */
             name: string;
             /**
+             * Resize Frames
+             * @description resize every frame to the project's camera size (otherwise a frame of another size is refused; see backseat.cameras)
+             * @default false
+             */
+            resize_frames: boolean;
+            /**
              * Steering Sign
              * @description 1, or -1 when the source's positive steering means left
              * @default 1
@@ -2321,17 +2361,30 @@ export interface components {
             seed: number;
             /**
              * Simulator
-             * @description built-in LaneFollow-v0, or CarRacing-v3 (Box2D)
-             * @default lanefollow
+             * @description auto: what fits the training data (the built-in simulator for drives recorded in it; offline and replay for any other drives; all three for a mix); lanefollow: the built-in LaneFollow-v0; carracing: CarRacing-v3 (Box2D); offline: the model's steering against the labels of a snapshot's recorded drives; replay: DAVE-2's closed loop on those drives (needs drives whose camera is known)
+             * @default auto
              * @enum {string}
              */
-            simulator: "lanefollow" | "carracing";
+            simulator: "auto" | "lanefollow" | "carracing" | "offline" | "replay";
+            /**
+             * Snapshot Id
+             * @description offline / replay: the snapshot whose recorded drives to use; empty: the model's own
+             */
+            snapshot_id?: number | null;
+            /**
+             * Split
+             * @description offline / replay: the frames the model held out when it trained on the snapshot (validation), or every labeled frame (all: for a snapshot of held-out drives)
+             * @default validation
+             * @enum {string}
+             */
+            split: "validation" | "all";
             /**
              * Track
              * @description built-in simulator: one of easy, paper-like, hard, reneg-unity; CarRacing: 'carracing'
              * @default paper-like
+             * @enum {string}
              */
-            track: string;
+            track: "easy" | "paper-like" | "hard" | "reneg-unity" | "carracing";
             /**
              * Track Seed
              * @description a fixed track; null: a new eval-split track per trial
@@ -2396,17 +2449,30 @@ export interface components {
             seed: number;
             /**
              * Simulator
-             * @description built-in LaneFollow-v0, or CarRacing-v3 (Box2D)
-             * @default lanefollow
+             * @description auto: what fits the training data (the built-in simulator for drives recorded in it; offline and replay for any other drives; all three for a mix); lanefollow: the built-in LaneFollow-v0; carracing: CarRacing-v3 (Box2D); offline: the model's steering against the labels of a snapshot's recorded drives; replay: DAVE-2's closed loop on those drives (needs drives whose camera is known)
+             * @default auto
              * @enum {string}
              */
-            simulator: "lanefollow" | "carracing";
+            simulator: "auto" | "lanefollow" | "carracing" | "offline" | "replay";
+            /**
+             * Snapshot Id
+             * @description offline / replay: the snapshot whose recorded drives to use; empty: the model's own
+             */
+            snapshot_id?: number | null;
+            /**
+             * Split
+             * @description offline / replay: the frames the model held out when it trained on the snapshot (validation), or every labeled frame (all: for a snapshot of held-out drives)
+             * @default validation
+             * @enum {string}
+             */
+            split: "validation" | "all";
             /**
              * Track
              * @description built-in simulator: one of easy, paper-like, hard, reneg-unity; CarRacing: 'carracing'
              * @default paper-like
+             * @enum {string}
              */
-            track: string;
+            track: "easy" | "paper-like" | "hard" | "reneg-unity" | "carracing";
             /**
              * Track Seed
              * @description a fixed track; null: a new eval-split track per trial
@@ -3208,6 +3274,13 @@ export interface components {
             model_name: string;
             /** N Trials */
             n_trials: number;
+            /**
+             * Recorded
+             * @description offline and replay evaluations (simulator 'offline' / 'replay'): their metrics over the snapshot's recorded drives (backseat.offline_eval, backseat.replay); null for a simulator
+             */
+            recorded?: {
+                [key: string]: number;
+            } | null;
             /** Simulator */
             simulator: string;
             /** Snapshot Id */
@@ -3418,6 +3491,98 @@ export interface components {
             /** Items */
             items: components["schemas"]["PassPublic"][];
         };
+        /**
+         * ProjectCameraPublic
+         * @description A camera: frame size, geometry (backseat.sim.camera.CameraParams) and training's crop.
+         */
+        ProjectCameraPublic: {
+            /**
+             * Crop Bottom
+             * @description fraction of the frame's height training drops from the bottom (empty: the network's own)
+             */
+            crop_bottom?: number | null;
+            /**
+             * Crop Top
+             * @description fraction of the frame's height training drops from the top (empty: the network's own)
+             */
+            crop_top?: number | null;
+            /**
+             * Forward M
+             * @description camera position ahead of the rear axle in metres
+             */
+            forward_m: number;
+            /**
+             * Height
+             * @description frame height in pixels
+             */
+            height: number;
+            /**
+             * Height M
+             * @description camera height above the road in metres
+             */
+            height_m: number;
+            /**
+             * Hfov Deg
+             * @description horizontal field of view in degrees (a pinhole model)
+             */
+            hfov_deg: number;
+            /**
+             * Pitch Deg
+             * @description downward tilt of the optical axis in degrees
+             */
+            pitch_deg: number;
+            /**
+             * Width
+             * @description frame width in pixels
+             */
+            width: number;
+        };
+        /**
+         * ProjectCameraUpdate
+         * @description The fields to change (bounds from backseat.cameras.BOUNDS); the others keep the project's current value (or the built-in simulator's, for a project without a camera). An unknown field is a 422 naming it.
+         */
+        ProjectCameraUpdate: {
+            /**
+             * Crop Bottom
+             * @description fraction of the frame's height training drops from the bottom (empty: the network's own)
+             */
+            crop_bottom?: number | null;
+            /**
+             * Crop Top
+             * @description fraction of the frame's height training drops from the top (empty: the network's own)
+             */
+            crop_top?: number | null;
+            /**
+             * Forward M
+             * @description camera position ahead of the rear axle in metres
+             */
+            forward_m?: number | null;
+            /**
+             * Height
+             * @description frame height in pixels
+             */
+            height?: number | null;
+            /**
+             * Height M
+             * @description camera height above the road in metres
+             */
+            height_m?: number | null;
+            /**
+             * Hfov Deg
+             * @description horizontal field of view in degrees (a pinhole model)
+             */
+            hfov_deg?: number | null;
+            /**
+             * Pitch Deg
+             * @description downward tilt of the optical axis in degrees
+             */
+            pitch_deg?: number | null;
+            /**
+             * Width
+             * @description frame width in pixels
+             */
+            width?: number | null;
+        };
         /** ProjectCreate */
         ProjectCreate: {
             /**
@@ -3441,6 +3606,30 @@ export interface components {
             id: number;
             /** Name */
             name: string;
+        };
+        /** ProjectSettingsPublic */
+        ProjectSettingsPublic: {
+            /** @description the project's camera; null: each import format's default (camera_defaults) */
+            camera: components["schemas"]["ProjectCameraPublic"] | null;
+            /**
+             * Camera Defaults
+             * @description import format -> the camera a drive of it gets when the project has none
+             */
+            camera_defaults: {
+                [key: string]: components["schemas"]["ProjectCameraPublic"];
+            };
+            /**
+             * Drives
+             * @description live drives of the project: they keep the camera recorded at their import when the project's camera changes
+             */
+            drives: number;
+            /** Project Id */
+            project_id: number;
+        };
+        /** ProjectSettingsUpdate */
+        ProjectSettingsUpdate: {
+            /** @description fields to change; null clears the project's camera (back to each format's default) */
+            camera: components["schemas"]["ProjectCameraUpdate"] | null;
         };
         /** ProjectsPublic */
         ProjectsPublic: {
@@ -10028,6 +10217,171 @@ export interface operations {
                 };
             };
             /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
+    "projects-get_project_settings": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                project_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ProjectSettingsPublic"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
+    "projects-update_project_settings": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                project_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["ProjectSettingsUpdate"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ProjectSettingsPublic"];
+                };
+            };
+            /** @description the body cannot be parsed (e.g. malformed multipart data) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description conflicts with the current state (e.g. a name already taken, a finished job) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the body is over this route's size limit (BACKSEAT_MAX_BODY_BYTES, or BACKSEAT_MAX_UPLOAD_BYTES for routes that take files); checked before it is read */
+            413: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description an unknown camera field or a value out of range */
             422: {
                 headers: {
                     [name: string]: unknown;
