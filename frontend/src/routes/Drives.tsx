@@ -6,6 +6,7 @@ import "../components/Dashboard/dashboard.css";
 import { listDrives } from "../components/Drives/api";
 import { DriveList } from "../components/Drives/DriveList";
 import { UploadForm } from "../components/Drives/UploadForm";
+import { CameraForm } from "../components/Drives/CameraForm";
 import "../components/Drives/drives.css";
 import { useSession } from "../hooks/session";
 
@@ -28,6 +29,7 @@ export function Drives() {
       <Status loading={loading} error={error} />
       {!loading && !project && <p class="empty">Create a project on the Admin page first.</p>}
       {/* Only admins may upload or assign (the API refuses the others): not offered to them either. */}
+      {project && admin && <CameraForm key={`camera-${project.id}`} projectId={project.id} />}
       {project && admin && (
         <UploadForm key={project.id} projectId={project.id} onUploaded={() => void list.reload()} />
       )}
