@@ -236,6 +236,7 @@ def _resize_all(frames: list[Path], size: tuple[int, int]) -> None:
 
     for p in frames:
         img = cv2.imdecode(np.frombuffer(p.read_bytes(), np.uint8), cv2.IMREAD_COLOR)
+        assert img is not None  # the reader decoded and stored every frame
         img = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
         ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, 92])
         p.write_bytes(buf.tobytes())
