@@ -1,6 +1,7 @@
 """A snapshot's export in the browser (download buttons per format, per-annotator rows), the
-Jobs form at a 1440 px wide window, and a viewer's page: the controls a viewer cannot use are
-disabled or replaced with the reason, before anything is submitted."""
+Drives table's round column, the Jobs form at a 1440 px wide window, and a viewer's page:
+the controls a viewer cannot use are disabled or replaced with the reason, before anything is
+submitted."""
 
 from __future__ import annotations
 
@@ -64,6 +65,14 @@ def test_export_buttons_jobs_layout_and_a_viewers_controls(browser: Any, page: A
     per = list(csv.DictReader(io.StringIO(text)))
     assert len({r["annotator"] for r in per}) == 2 and all(r["pass_id"] for r in per)
     assert len(per) > len(rows)
+
+    # Drives: a round column (0: demonstrations and imports)
+    page.goto(f"{live_server.url}/drives?project={pid}")
+    table = page.get_by_role("table", name="Drives")
+    expect(table.get_by_role("columnheader", name="Round")).to_be_visible()
+    expect(
+        table.get_by_role("row", name=re.compile("swerve-left")).get_by_role("cell", name="0", exact=True)
+    ).to_be_visible()
 
     # Jobs at 1440 px: nothing in the form or the jobs table reaches past its card.
     page.goto(f"{live_server.url}/jobs?project={pid}")
