@@ -13,6 +13,7 @@ const typed = {
   fps: "10",
   annotator: " amy ",
   telemetry_only: true,
+  resize_frames: true,
 };
 const fmt = (name: string) => {
   const f = registry.items.find((x) => x.name === name);
@@ -32,9 +33,9 @@ describe("import options from the served registry", () => {
     }
   });
 
-  it("sends nothing but the name for the core format (drive.json records the rest)", () => {
+  it("sends nothing but the name and resize_frames for the core format (drive.json records the rest; the project's camera is not in it)", () => {
     const form = uploadForm(uploadOptions(fmt("backseat"), registry.options, "n", typed, []));
-    expect([...form.keys()].sort()).toEqual(["format", "name"]);
+    expect([...form.keys()].sort()).toEqual(["format", "name", "resize_frames"]);
   });
 
   it("sends the values as the server's form fields", () => {
