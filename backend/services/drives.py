@@ -35,10 +35,10 @@ import tempfile
 from collections.abc import Callable, Iterator
 from datetime import timedelta
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
-from sqlalchemy import Engine, delete, func, insert, select
+from sqlalchemy import CursorResult, Engine, delete, func, insert, select
 from sqlalchemy.orm import Session
 
 from backend.db import session_factory
@@ -415,7 +415,8 @@ def discard_import(
         while True:
             with factory() as db, db.begin():
                 ids = select(model.id).where(model.drive_id == drive_id).limit(DISCARD_BATCH)
-                n = db.execute(delete(model).where(model.id.in_(ids.scalar_subquery()))).rowcount
+                done = db.execute(delete(model).where(model.id.in_(ids.scalar_subquery())))
+                n = cast("CursorResult[Any]", done).rowcount
             if not n:
                 break
     with factory() as db, db.begin():
