@@ -95,6 +95,7 @@ FORMAT = DriveFormat(
         "steering_units": "the authors' CSV records its own units (steering normalized to [-1, 1], "
         "corrections in degrees); leave it empty",
         "fps": "the authors' CSV times every row by its image name's timestamp; leave it empty",
+        "resize_frames": "the authors' CSV has no images to resize; leave it off",
     },
     notes={"telemetry_only": "Always: the authors' images were never published."},
 )

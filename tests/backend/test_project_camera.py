@@ -20,7 +20,7 @@ from backseat.cameras import FORMAT_DEFAULTS, CameraError, ProjectCamera
 from backseat.datasets import preprocess_for
 from backseat.recorded_eval import camera_of
 from backseat.sim.camera import CameraParams
-from tests.backend.drive_helpers import core_drive, donkey_zip, udacity_zip, zip_dir
+from tests.backend.drive_helpers import authors_csv, core_drive, donkey_zip, udacity_zip, zip_dir
 
 DONKEY_LIKE = {"width": 160, "height": 120, "hfov_deg": 110.0, "height_m": 0.18, "pitch_deg": 18.0}
 
@@ -214,3 +214,13 @@ def test_core_validation_names_the_field():
     with pytest.raises(CameraError) as e:
         ProjectCamera.from_dict({"pitch_deg": 95})
     assert e.value.field == "pitch_deg"
+
+
+def test_resize_frames_on_a_format_without_images_is_refused(admin):
+    r = admin.post(
+        f"/api/projects/{admin.project_id}/drives",
+        files=[("file", ("log.csv", authors_csv()))],
+        data={"format": "authors", "resize_frames": "true"},
+    )
+    assert r.status_code == 422, r.text
+    assert "body.resize_frames" in r.json()["error"]["message"]

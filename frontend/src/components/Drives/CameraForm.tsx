@@ -41,7 +41,7 @@ export function CameraForm({ projectId }: { projectId: number }) {
 
   const show = (s: Settings) => {
     setSettings(s);
-    setValues(texts(s.camera ?? s.camera_defaults["backseat"]));
+    setValues(texts(s.camera));
   };
 
   useEffect(() => {
@@ -108,7 +108,7 @@ export function CameraForm({ projectId }: { projectId: number }) {
                 type="number"
                 step={f.step}
                 value={values[f.name]}
-                placeholder={f.name.startsWith("crop_") ? "the network's own" : ""}
+                placeholder={f.name.startsWith("crop_") ? "the network's own" : "the simulator's"}
                 onInput={(e) =>
                   setValues({ ...values, [f.name]: (e.currentTarget as HTMLInputElement).value })
                 }
