@@ -50,10 +50,16 @@ def train(self: Any, job_id: int) -> dict[str, Any]:
 
 @app.task(name="backseat.evaluate", bind=True, acks_late=True, reject_on_worker_lost=True)
 def evaluate(self: Any, job_id: int) -> dict[str, Any]:
-    """Evaluate the job's model on its simulator and track."""
+    """Evaluate the job's model on its simulator and track, or on a snapshot's recorded drives
+    (offline, replay)."""
     from worker.evaluation import run_evaluate
+    from worker.recorded_evaluation import RECORDED_KINDS, run_recorded
     from worker.rounds import notify_for_evaluation
 
-    result = _run(self.request.id, job_id, run_evaluate)
+    def body(claim: Any) -> dict[str, Any]:
+        recorded = claim.config.get("simulator") in RECORDED_KINDS
+        return run_recorded(claim) if recorded else run_evaluate(claim)
+
+    result = _run(self.request.id, job_id, body)
     notify_for_evaluation(app, job_id)  # a round waiting on this evaluation moves on now
     return result

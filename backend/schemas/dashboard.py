@@ -151,6 +151,13 @@ class LeaderboardRow(BaseModel):
     evaluation_ids: list[int]
     n_trials: int
     metrics: dict[str, Spread | None] = Field(description="per trial metric, over all trials")
+    recorded: dict[str, float] | None = Field(
+        None,
+        description=(
+            "offline and replay evaluations (simulator 'offline' / 'replay'): their metrics over the "
+            "snapshot's recorded drives (backseat.offline_eval, backseat.replay); null for a simulator"
+        ),
+    )
 
 
 class LeaderboardGroup(BaseModel):

@@ -31,7 +31,8 @@ from backend.models import (
     utcnow,
 )
 from backend.schemas.grids import GridCreate
-from backend.schemas.jobs import EvalSpec, TrainJobConfig
+from backend.schemas.jobs import RECORDED_SIMULATORS, EvalSpec, TrainJobConfig
+from backend.services import recorded_evaluations
 from backseat.nets import NET_DEFAULTS
 from backseat.presets import PRESETS
 
@@ -93,6 +94,17 @@ def create_train_job(
     snap = check_snapshot(db, config.snapshot_id)
     if grid is not None and grid.project_id != snap.project_id:  # cannot happen: one base snapshot
         raise ValueError(f"grid {grid.id} and snapshot {snap.id} are in different projects")
+    evaluate = recorded_evaluations.expand(db, list(evaluate), snap)
+    for k, spec in enumerate(evaluate):  # refused now, not when the model is done
+        if spec.simulator in RECORDED_SIMULATORS:
+            recorded_evaluations.resolve(
+                db,
+                spec=spec,
+                project_id=snap.project_id,
+                own_snapshot_id=snap.id,
+                max_frames=config.max_frames,
+                field=f"body.evaluate.{k}",
+            )
     doc = config.model_dump()
     doc["lr"] = config_lr(config)  # stored as the rate the job will use, not as "the default"
     doc["evaluate"] = [s.model_dump() for s in evaluate]
@@ -135,11 +147,20 @@ def create_eval_job(
     grid_id: int | None = None,
     max_attempts: int = DEFAULT_MAX_ATTEMPTS,
 ) -> tuple[Job, Evaluation]:
+    if spec.simulator == "auto":  # callers expand it; a lone one falls back to the data's first fit
+        snap = db.get(DatasetSnapshot, model.snapshot_id) if model.snapshot_id is not None else None
+        fits = recorded_evaluations.expand(db, [spec], snap) if snap is not None else []
+        spec = fits[0] if fits else spec.model_copy(update={"simulator": "lanefollow"})
+    config: dict[str, Any] = {"model_id": model.id, **spec.model_dump()}
+    track: str = spec.track
+    if spec.simulator in RECORDED_SIMULATORS:
+        config.update(recorded_evaluations.resolve_for_model(db, model=model, spec=spec))
+        track = config["track"]
     job = Job(
         kind=JobKind.evaluate,
         status=JobStatus.queued,
-        name=f"evaluate model {model.id} on {spec.simulator}/{spec.track}",
-        config={"model_id": model.id, **spec.model_dump()},
+        name=f"evaluate model {model.id} on {spec.simulator}/{track}",
+        config=config,
         project_id=model.project_id,
         snapshot_id=None,
         grid_id=grid_id,
@@ -157,7 +178,7 @@ def create_eval_job(
         model_id=model.id,
         job_id=job.id,
         simulator=spec.simulator,
-        track=spec.track,
+        track=track,
         trials=spec.trials,
         seed=spec.seed,
         max_seconds=spec.max_seconds,

@@ -29,13 +29,38 @@ def _spread(values: Sequence[float]) -> Spread:
     return Spread(mean=float(v.mean()), std=float(v.std()), min=float(v.min()), max=float(v.max()), n=len(v))
 
 
+RECORDED_RANK = {"offline": ("mae_target_deg", 1.0), "replay": ("autonomy_pct", -1.0)}
+"""How rows of evaluations on recorded drives rank: by error against θ + c (lower first), by
+replay autonomy (higher first). Simulator rows rank by time lasted."""
+
+
 def _mean_time(row: LeaderboardRow) -> float:
     s = row.metrics["time_lasted_s"]
     return s.mean if s else 0.0
 
 
-def _row(model: TrainedModel, ev: Evaluation, ev_ids: list[int], trials: list[EvalTrial]) -> LeaderboardRow:
-    """One model on one track, over the trials of its evaluations ``ev_ids`` (``ev``: the first)."""
+def _rank(row: LeaderboardRow) -> tuple[float, int]:
+    """Sort key within a leaderboard: best first."""
+    if row.recorded is not None and row.simulator in RECORDED_RANK:
+        metric, sign = RECORDED_RANK[row.simulator]
+        value = row.recorded.get(metric)
+        return (sign * value if value is not None and np.isfinite(value) else float("inf"), row.model_id)
+    return (-_mean_time(row), row.model_id)
+
+
+def _recorded(evs: list[Evaluation]) -> dict[str, float] | None:
+    """The newest finished recorded evaluation's pooled metrics (they pool over drives, not trials)."""
+    if evs[0].simulator not in RECORDED_RANK:
+        return None
+    summary = evs[-1].summary or {}
+    return {k: float(v["mean"]) for k, v in summary.items() if isinstance(v, dict) and "mean" in v}
+
+
+def _row(
+    model: TrainedModel, evs: list[Evaluation], ev_ids: list[int], trials: list[EvalTrial]
+) -> LeaderboardRow:
+    """One model on one track, over the trials of its evaluations ``ev_ids`` (``evs``)."""
+    ev = evs[0]
     cfg = model.config or {}
     final = (model.metrics or {}).get("final") or {}
     return LeaderboardRow(
@@ -53,6 +78,7 @@ def _row(model: TrainedModel, ev: Evaluation, ev_ids: list[int], trials: list[Ev
         evaluation_ids=ev_ids,
         n_trials=len(trials),
         metrics={m: _spread([getattr(t, m) for t in trials]) for m in TRIAL_METRICS},
+        recorded=_recorded(evs),
     )
 
 
@@ -86,17 +112,20 @@ def leaderboard(
         select(EvalTrial).where(EvalTrial.evaluation_id.in_(ev_ids)).order_by(EvalTrial.trial)
     ):
         trials.setdefault(tr.evaluation_id, []).append(tr)
-    cells: dict[tuple[int, str, str], tuple[TrainedModel, Evaluation, list[int], list[EvalTrial]]] = {}
+    cells: dict[tuple[int, str, str], tuple[TrainedModel, list[Evaluation], list[int], list[EvalTrial]]] = {}
     for ev, model in pairs:
-        _, _, cell_evals, cell_trials = cells.setdefault(
-            (model.id, ev.simulator, ev.track), (model, ev, [], [])
+        _, cell_evs, cell_ids, cell_trials = cells.setdefault(
+            (model.id, ev.simulator, ev.track), (model, [], [], [])
         )
-        cell_evals.append(ev.id)
+        cell_evs.append(ev)
+        cell_ids.append(ev.id)
         cell_trials.extend(trials.get(ev.id, []))
-    rows = [_row(model, ev, ids, ts) for model, ev, ids, ts in cells.values() if ts]
-    rows.sort(key=lambda r: (-_mean_time(r), r.model_id))
+    rows = [_row(model, evs, ids, ts) for model, evs, ids, ts in cells.values() if ts]
+    rows.sort(key=_rank)
     groups: dict[tuple[Any, ...], tuple[LeaderboardRow, list[int], list[float]]] = {}
     for r in rows:
+        if r.recorded is not None:
+            continue  # seeds' spread of time lasted: a simulator's figure
         gkey = (r.simulator, r.track, *(str(r.config.get(k)) for k in CONFIG_KEYS))
         _, model_ids, means = groups.setdefault(gkey, (r, [], []))
         model_ids.append(r.model_id)

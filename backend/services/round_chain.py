@@ -77,7 +77,7 @@ def start_round(
     rounds = sorted(set(spec.rounds)) if spec.rounds is not None else list(range(number))
     if not rounds or rounds[-1] >= number or rounds[0] < 0:
         raise _bad("body.rounds", f"round {number} trains on earlier rounds only (0 to {number - 1})")
-    if spec.evaluate is not None and spec.evaluate.simulator != "lanefollow":
+    if spec.evaluate is not None and spec.evaluate.simulator not in ("lanefollow", "auto"):
         raise _bad(
             "body.evaluate.simulator",
             "a round drives its model in the built-in simulator (lanefollow): its rollouts become drives",
@@ -111,7 +111,9 @@ def start_round(
     )
     db.flush()
     base = job_service.apply_preset(TrainJobConfig.model_validate({"snapshot_id": snap.id}), spec.preset)
-    evaluate = [job_service.apply_eval_preset(spec.evaluate or EvalSpec(), spec.preset)]
+    # a round's evaluation drives the simulator, whatever else its data would fit
+    round_eval = (spec.evaluate or EvalSpec()).model_copy(update={"simulator": "lanefollow"})
+    evaluate = [job_service.apply_eval_preset(round_eval, spec.preset)]
 
     def queue(config: TrainJobConfig, name: str) -> Job:
         return job_service.create_train_job(
