@@ -224,3 +224,26 @@ def test_resize_frames_on_a_format_without_images_is_refused(admin):
     )
     assert r.status_code == 422, r.text
     assert "body.resize_frames" in r.json()["error"]["message"]
+
+
+def test_the_training_job_crops_by_the_project_camera(app, settings, db, tmp_path, monkeypatch):
+    """The worker's dataset (what the trained model's preprocessing records, and so its
+    export) takes the crop of the snapshot's project camera; without one, the network's."""
+    from backend.models import DatasetSnapshot
+    from backend.services.project_camera import project_camera
+    from backend.storage import Storage
+    from tests.worker.conftest import make_snapshot
+    from worker import training
+
+    sid = make_snapshot(app.state.engine, settings.storage_url, n_frames=40)
+    snap = db.get(DatasetSnapshot, sid)
+    project = db.get(Project, snap.project_id)
+    project.camera = ProjectCamera.from_dict({"crop_top": 0.4, "crop_bottom": 0.05}).to_dict()
+    db.commit()
+    monkeypatch.setattr(training, "cache_dir", lambda: tmp_path / "cache")
+    storage = Storage.from_settings(settings)
+    cfg = {"net": "pilotnet"}
+    cropped, _, _ = training.load_dataset(storage, snap.storage_prefix, cfg, camera=project_camera(project))
+    assert (cropped.meta["preprocess"]["crop_top"], cropped.meta["preprocess"]["crop_bottom"]) == (0.4, 0.05)
+    plain, _, _ = training.load_dataset(storage, snap.storage_prefix, cfg)
+    assert plain.meta["preprocess"]["crop_top"] == preprocess_for("pilotnet").crop_top
