@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 import weakref
 from pathlib import Path
+from typing import Any
 
 from fastapi import FastAPI, Request
 from fastapi.responses import FileResponse, JSONResponse
@@ -106,7 +107,48 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(RequestGuard)
     app.include_router(api_router)
     _mount_frontend(app, settings.frontend_dir)
+    _finish_openapi(app, settings)
     return app
+
+
+def _finish_openapi(app: FastAPI, settings: Settings) -> None:
+    """The OpenAPI says what the server enforces: bounds that are server settings are this
+    server's (the committed file has the defaults), and integer bounds are exact integers."""
+    generate = app.openapi
+
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema is None:
+            schema = generate()
+            _exact_integer_bounds(schema)
+            token = schema["components"]["schemas"]["ApiTokenCreate"]["properties"]["expires_in_days"]
+            token["maximum"] = settings.api_token_max_days
+        return app.openapi_schema  # type: ignore[return-value]
+
+    app.openapi = openapi  # type: ignore[method-assign]
+
+
+_BOUNDS = ("minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum")
+
+
+def _exact_integer_bounds(node: Any) -> None:
+    # FastAPI's OpenAPI models keep a body field's bounds as floats, and 2**63 - 1 as a float
+    # is 2**63, one past what the database holds: put back the integers pydantic declared.
+    from backend.schemas.base import INT64_MAX, INT64_MIN
+
+    if isinstance(node, dict):
+        if node.get("type") == "integer":
+            for key in _BOUNDS:
+                value = node.get(key)
+                if isinstance(value, float) and value.is_integer():
+                    if abs(value) < 2**53:
+                        node[key] = int(value)
+                    else:
+                        node[key] = INT64_MAX if value > 0 else INT64_MIN
+        for child in node.values():
+            _exact_integer_bounds(child)
+    elif isinstance(node, list):
+        for child in node:
+            _exact_integer_bounds(child)
 
 
 def _mount_frontend(app: FastAPI, dist: Path) -> None:

@@ -2,11 +2,10 @@
 
     .venv/bin/python bench/fuzz_api.py [--examples 100] [--out bench/results/fuzz_api.json]
 
-Runs tests/security/test_fuzz_api.py (one case per OpenAPI operation, the same checks:
-no 5xx, documented status codes, response schema, content type and headers, negative data
-refused, credentials required) with ``--examples`` generated requests per operation instead
-of the suite's 5, and records how many operations passed, which failed and how long it took.
-A failure prints schemathesis' reproduction (a curl command) in the pytest output."""
+Runs tests/security/test_fuzz_api.py (every schemathesis check in every phase over every
+OpenAPI operation, as `schemathesis run --checks all`) with ``--examples`` generated requests
+per operation and phase instead of the suite's 3, and records whether it passed and how long
+it took. A failure prints schemathesis' reproduction (a curl command) in the pytest output."""
 
 from __future__ import annotations
 

@@ -6,9 +6,11 @@ from datetime import datetime
 
 from pydantic import BaseModel, Field
 
+from backend.schemas.base import Id, Input
 
-class AssignmentCreate(BaseModel):
-    user_id: int
+
+class AssignmentCreate(Input):
+    user_id: Id
 
 
 class AssignmentPublic(BaseModel):
@@ -22,10 +24,10 @@ class AssignmentsPublic(BaseModel):
     items: list[AssignmentPublic]
 
 
-class BulkAssign(BaseModel):
-    drive_ids: list[int] = Field(min_length=1, max_length=10000)
-    user_ids: list[int] = Field(min_length=1, max_length=1000)
-    k: int = Field(1, ge=1, description="annotators per drive (overlap, for agreement)")
+class BulkAssign(Input):
+    drive_ids: list[Id] = Field(min_length=1, max_length=10000)
+    user_ids: list[Id] = Field(min_length=1, max_length=1000)
+    k: Id = Field(1, description="annotators per drive (overlap, for agreement)")
 
 
 class BulkAssignPublic(BaseModel):

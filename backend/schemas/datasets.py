@@ -7,19 +7,19 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, Field
 
-from backend.schemas.base import Public
+from backend.schemas.base import Id, Index, Input, Int64, Public
 
 
-class SplitParams(BaseModel):
+class SplitParams(Input):
     val_frac: float = Field(0.15, ge=0, lt=1)
     how: Literal["blocks", "random"] = "blocks"
-    seed: int = 0
+    seed: Int64 = 0
 
 
-class LabelSelection(BaseModel):
+class LabelSelection(Input):
     """Which labels a snapshot takes: some annotators only, and/or only reviewed passes."""
 
-    annotator_ids: list[int] | None = Field(None, description="default: every annotator")
+    annotator_ids: list[Id] | None = Field(None, description="default: every annotator")
     review: Literal["all", "approved", "not_rejected"] = Field(
         "all", description="all passes, only approved ones, or all but rejected ones"
     )
@@ -31,15 +31,15 @@ class LabelSelection(BaseModel):
     )
 
 
-class DatasetCreate(BaseModel):
+class DatasetCreate(Input):
     name: str = Field(min_length=1, max_length=100)
-    drive_ids: list[int] | None = Field(None, description="default: every labeled drive of the project")
-    rounds: list[int] | None = Field(
+    drive_ids: list[Id] | None = Field(None, description="default: every labeled drive of the project")
+    rounds: list[Index] | None = Field(
         None,
         description="only drives of these rounds (0: demonstrations and imports; k: rollouts); default: all",
     )
     feedback_setting: str = "default"
-    feedback_version: int | None = Field(None, description="default: the latest version")
+    feedback_version: Index | None = Field(None, description="default: the latest version")
     fps: float | None = Field(2.0, description="training sampling rate; null keeps every labeled frame")
     split: SplitParams = Field(default_factory=SplitParams)
     labels: LabelSelection = Field(

@@ -7,10 +7,10 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from backend.schemas.base import Public
+from backend.schemas.base import Input, Public
 
 
-class FeedbackParams(BaseModel):
+class FeedbackParams(Input):
     """How feedback is computed from corrections: the one model the API, the feedback service
     and snapshots validate with."""
 
@@ -24,7 +24,7 @@ class FeedbackParams(BaseModel):
     aggregate: Literal["mean", "median"] = "mean"
 
 
-class FeedbackSettingCreate(BaseModel):
+class FeedbackSettingCreate(Input):
     name: str = Field("default", min_length=1, max_length=100, pattern=r"^[A-Za-z0-9_.-]+$")
     params: FeedbackParams
 

@@ -6,21 +6,21 @@ from datetime import datetime
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from backend.schemas.base import Public
+from backend.schemas.base import Input, Int64, Public
 from backend.schemas.jobs import EvalSpec, JobPublic, PresetName, TrainJobConfig, TrainLoss
 
 
-class GridAxes(BaseModel):
+class GridAxes(Input):
     model_config = ConfigDict(extra="forbid")
 
     loss: list[TrainLoss] = Field(default_factory=list, max_length=10)  # type: ignore[valid-type]
     alpha: list[float] = Field(default_factory=list, max_length=20)
     lr: list[float] = Field(default_factory=list, max_length=20)
     threshold: list[bool] = Field(default_factory=list, max_length=2)
-    seed: list[int] = Field(default_factory=list, max_length=20)
+    seed: list[Int64] = Field(default_factory=list, max_length=20)
 
 
-class GridCreate(BaseModel):
+class GridCreate(Input):
     """One request, many jobs: every combination of the axes over ``base``, each evaluated on
     ``evaluate`` when it succeeds. The paper's comparison is ``loss: [scalar], alpha: [0, 1],
     lr: [1e-6, 1e-5], seed: [0, 1, 2]`` with 8 trials each."""

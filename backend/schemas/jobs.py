@@ -4,11 +4,12 @@ the model it makes, and the job rows."""
 from __future__ import annotations
 
 from datetime import datetime
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
+from annotated_types import Ge, Le
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, create_model, field_validator
 
-from backend.schemas.base import Public
+from backend.schemas.base import INT64_MAX, INT64_MIN, Id, Index, Input, Public
 from backseat import losses as _losses
 from backseat import nets as _nets
 from backseat import presets as _presets
@@ -17,24 +18,25 @@ from backseat.sim import tracks as _tracks
 Simulator = Literal["lanefollow", "carracing"]
 TRACKS = _tracks.track_names()
 """Tracks of the built-in simulator (backseat.sim.env.make_track)."""
+TrackName = Literal[tuple([*TRACKS, "carracing"])]  # type: ignore[valid-type]
 
 
-class EvalSpec(BaseModel):
+class EvalSpec(Input):
     """Where and how long to evaluate a model."""
 
     model_config = ConfigDict(extra="forbid")
 
     simulator: Simulator = Field("lanefollow", description="built-in LaneFollow-v0, or CarRacing-v3 (Box2D)")
-    track: str = Field(
+    track: TrackName = Field(  # type: ignore[valid-type]
         "paper-like",
         validate_default=True,
         description=f"built-in simulator: one of {', '.join(TRACKS)}; CarRacing: 'carracing'",
     )
-    track_seed: int | None = Field(
-        None, ge=0, description="a fixed track; null: a new eval-split track per trial"
+    track_seed: Index | None = Field(
+        None, description="a fixed track; null: a new eval-split track per trial"
     )
     trials: int = Field(8, ge=1, le=100, description="independent trials (the paper: 8)")
-    seed: int = Field(0, ge=0, description="spawns the per-trial seeds")
+    seed: Index = Field(0, description="spawns the per-trial seeds")
     max_seconds: float | None = Field(None, gt=0, le=3600, description="cap on each trial (s)")
     video: bool = Field(True, description="record VP8 .webm videos (of the first video_trials trials)")
     video_trials: int = Field(
@@ -77,11 +79,17 @@ def _train_job_fields() -> dict[str, Any]:
         kw["description"] = meta["doc"]
         if f.name == "device":
             kw["pattern"] = r"^(auto|cpu|mps|cuda(:\d+)?)$"
+        typ = types.get(f.name, hints[f.name])
+        if typ in (int, int | None):  # bounded to int64 in the OpenAPI, as in the database
+            gt = kw.pop("gt", None)
+            lo = kw.pop("ge", INT64_MIN if gt is None else int(gt) + 1)
+            bounded = Annotated[int, Ge(int(lo)), Le(int(kw.pop("le", INT64_MAX)))]
+            typ = bounded if typ is int else bounded | None
         if f.default_factory is not dataclasses.MISSING:
             kw["default_factory"] = f.default_factory
         else:
             kw["default"] = f.default
-        out[f.name] = (types.get(f.name, hints[f.name]), Field(**kw))
+        out[f.name] = (typ, Field(**kw))
     return out
 
 
@@ -99,17 +107,24 @@ if TYPE_CHECKING:  # built at run time from TrainConfig; mypy sees its job-level
         def __getattr__(self, name: str) -> Any: ...
 
 else:
+
+    class _TrainJobBase(Input):
+        model_config = ConfigDict(extra="forbid")
+
     TrainJobConfig = create_model(
         "TrainJobConfig",
-        __config__=ConfigDict(extra="forbid"),
+        __base__=_TrainJobBase,
         __doc__="A training job's config: backseat.train.TrainConfig's job fields plus the data it reads.",
-        snapshot_id=(int, Field(ge=1, description="the dataset snapshot to train on (must be ready)")),
-        max_frames=(int | None, Field(None, ge=10, description="use at most this many snapshot frames")),
+        snapshot_id=(Id, Field(description="the dataset snapshot to train on (must be ready)")),
+        max_frames=(
+            Annotated[int, Ge(10), Le(INT64_MAX)] | None,
+            Field(None, description="use at most this many snapshot frames"),
+        ),
         **_train_job_fields(),
     )
 
 
-class JobCreate(BaseModel):
+class JobCreate(Input):
     """Queue a training job; ``evaluate`` lists the evaluations to queue when it succeeds."""
 
     model_config = ConfigDict(extra="forbid")

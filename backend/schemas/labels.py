@@ -7,11 +7,11 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, Field
 
-from backend.schemas.base import Public
+from backend.schemas.base import Index, Input, Public
 from backend.schemas.drives import DrivePublic
 
 
-class InputSettings(BaseModel):
+class InputSettings(Input):
     """The labeling app's per-annotator input calibration."""
 
     device: Literal["gamepad", "wheel", "keyboard", "mouse"] = "gamepad"
@@ -22,7 +22,7 @@ class InputSettings(BaseModel):
     range_deg: float = Field(22.0, gt=0, le=90, description="degrees of correction at full deflection")
 
 
-class PassCreate(BaseModel):
+class PassCreate(Input):
     device: InputSettings = Field(default_factory=InputSettings)
 
 
@@ -45,19 +45,22 @@ class PassesPublic(BaseModel):
     items: list[PassPublic]
 
 
-class CorrectionSample(BaseModel):
-    frame: int = Field(ge=0, description="frame index in the drive")
+class CorrectionSample(Input):
+    frame: Index = Field(description="frame index in the drive")
     c_deg: float = Field(
         description="correction in degrees, |c_deg| <= the pass's range_deg; + = steer more right"
     )
     client_t: float = Field(0.0, description="client clock (seconds) when sampled; stored, not interpreted")
 
 
-class CorrectionBatch(BaseModel):
+class CorrectionBatch(Input):
     batch_id: str = Field(
         min_length=1, max_length=64, description="client-chosen unique id (a UUID); the retry key"
     )
-    seq: int = Field(ge=0, description="0, 1, 2, ... per pass in sending order; newer seq wins per frame")
+    # le: the label order key keeps 24 bits of it (backend.services.labels._SEQ_BITS)
+    seq: Index = Field(
+        le=2**24 - 1, description="0, 1, 2, ... per pass in sending order; newer seq wins per frame"
+    )
     samples: list[CorrectionSample] = Field(max_length=2000)
     take: int | None = Field(
         None,
@@ -151,7 +154,7 @@ class LabelHistoryPublic(BaseModel):
     items: list[CorrectionHistoryItem]
 
 
-class ReviewCreate(BaseModel):
+class ReviewCreate(Input):
     status: Literal["approved", "rejected"]
     comment: str = Field("", max_length=2000, description="required when rejecting: what to fix")
 
@@ -177,7 +180,7 @@ class ReviewsPublic(BaseModel):
     items: list[ReviewItem]
 
 
-class ReopenCreate(BaseModel):
+class ReopenCreate(Input):
     comment: str = Field("", max_length=2000, description="why it is reopened (kept in the pass's history)")
 
 
@@ -208,12 +211,12 @@ class PassHistoryPublic(BaseModel):
     events: list[PassHistoryEvent] = Field(description="oldest first")
 
 
-class LabelEditCreate(BaseModel):
+class LabelEditCreate(Input):
     kind: Literal["revert", "clear"] = Field(
         description="revert: each frame back to its previous label; clear: unlabeled"
     )
-    start: int = Field(ge=0)
-    end: int = Field(ge=0, description="inclusive")
+    start: Index
+    end: Index = Field(description="inclusive")
 
 
 class LabelEditPublic(Public):

@@ -5,10 +5,11 @@ from __future__ import annotations
 from pydantic import BaseModel
 
 from backend.models import Role
+from backend.schemas.base import Id, Input
 
 
-class MemberUpsert(BaseModel):
-    user_id: int
+class MemberUpsert(Input):
+    user_id: Id
     role: Role = Role.annotator
 
 

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any
 
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
-from backend.schemas.base import Public
+from backend.schemas.base import Input, Public
 from backseat.cameras import BOUNDS, CROP_FIELDS, GEOMETRY_FIELDS, UNITS
 
 
@@ -22,7 +22,7 @@ class ProjectsPublic(BaseModel):
     items: list[ProjectPublic]
 
 
-class ProjectCreate(BaseModel):
+class ProjectCreate(Input):
     name: str = Field(min_length=1, max_length=100)
     description: str = ""
 

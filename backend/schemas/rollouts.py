@@ -4,11 +4,13 @@ from __future__ import annotations
 
 from pydantic import BaseModel, Field
 
+from backend.schemas.base import Index, Input
 
-class RolloutsCreate(BaseModel):
+
+class RolloutsCreate(Input):
     trials: int = Field(2, ge=1, le=64, description="the evaluation's first this many trials")
     max_minutes: float = Field(5.0, gt=0, le=120, description="drive time of all of them together, at most")
-    round: int = Field(1, ge=0, description="the round these rollouts belong to (round 0: demonstrations)")
+    round: Index = Field(1, description="the round these rollouts belong to (round 0: demonstrations)")
 
 
 class RolloutsQueued(BaseModel):

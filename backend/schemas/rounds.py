@@ -7,16 +7,17 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, Field, field_validator
 
+from backend.schemas.base import Id, Index, Input
 from backend.schemas.datasets import LabelSelection
 from backend.schemas.jobs import EvalSpec
 from backseat.presets import DEFAULT_PRESET, PRESETS
 
 
-class RoundCreate(BaseModel):
+class RoundCreate(Input):
     """Start the project's next round."""
 
     preset: str = Field(DEFAULT_PRESET, description=f"training preset: one of {', '.join(PRESETS)}")
-    rounds: list[int] | None = Field(
+    rounds: list[Index] | None = Field(
         None, description="the earlier rounds the model trains on (0: demonstrations); default: all"
     )
     labels: LabelSelection = Field(
@@ -26,7 +27,7 @@ class RoundCreate(BaseModel):
     labeler: Literal["synthetic", "annotators"] = Field(
         "synthetic", description="who labels the rollouts: the synthetic backseat driver, or people"
     )
-    annotator_ids: list[int] = Field(
+    annotator_ids: list[Id] = Field(
         default_factory=list, description="labeler 'annotators': the rollouts are shared among them"
     )
     trials: int = Field(4, ge=1, le=32, description="rollouts: drives of the new model, each to its failure")

@@ -6,10 +6,10 @@ from datetime import datetime
 
 from pydantic import BaseModel, Field
 
-from backend.schemas.base import Public
+from backend.schemas.base import Input, Public
 
 
-class ApiTokenCreate(BaseModel):
+class ApiTokenCreate(Input):
     name: str = Field(min_length=1, max_length=100)
     # Not nullable: a token that never expires is refused. The maximum is a server setting,
     # so the service checks it (backend.services.users.create_api_token).

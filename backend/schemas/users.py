@@ -5,7 +5,7 @@ from __future__ import annotations
 from pydantic import BaseModel, Field
 
 from backend.models import Role
-from backend.schemas.base import Public
+from backend.schemas.base import Input, Public
 
 
 class UserPublic(Public):
@@ -24,13 +24,13 @@ class UsersPublic(BaseModel):
     items: list[UserPublic]
 
 
-class UserCreate(BaseModel):
+class UserCreate(Input):
     username: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.@-]+$")
     password: str = Field(min_length=8, max_length=256)
     role: Role = Role.annotator
 
 
-class UserUpdate(BaseModel):
+class UserUpdate(Input):
     role: Role | None = None
     is_active: bool | None = None
     password: str | None = Field(None, min_length=8, max_length=256)

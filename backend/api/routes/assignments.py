@@ -9,6 +9,7 @@ from fastapi import APIRouter
 from backend.api.deps import CurrentUser, SessionDep
 from backend.models import Role
 from backend.schemas.assignments import AssignmentPublic, BulkAssign, BulkAssignPublic
+from backend.schemas.base import Id
 from backend.services import access
 from backend.services import assignments as assignment_service
 
@@ -16,7 +17,7 @@ router = APIRouter(tags=["assignments"])
 
 
 @router.post("/projects/{project_id}/assignments", response_model=BulkAssignPublic, status_code=201)
-def bulk_assign(project_id: int, body: BulkAssign, db: SessionDep, user: CurrentUser) -> BulkAssignPublic:
+def bulk_assign(project_id: Id, body: BulkAssign, db: SessionDep, user: CurrentUser) -> BulkAssignPublic:
     """Admins: assign each of ``drive_ids`` to ``k`` of ``user_ids`` (members of the project),
     choosing for each drive, longest first, the annotators with the fewest minutes left in
     their queues. Drives that already have some of these annotators keep them (they count

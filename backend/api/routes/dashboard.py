@@ -11,6 +11,7 @@ from backend.api.deps import CurrentUser, SessionDep
 from backend.api.routes.drives import storage_of
 from backend.errors import ApiError
 from backend.models import Evaluation
+from backend.schemas.base import Id, Index
 from backend.schemas.dashboard import AgreementPublic, FeedbackHistogramPublic, LeaderboardPublic, TeamPublic
 from backend.services import access, histograms, progress
 from backend.services import agreement as agreement_service
@@ -25,7 +26,7 @@ Bins = Annotated[int, Query(ge=2, le=200)]
 
 
 @router.get("/projects/{project_id}/team", response_model=TeamPublic)
-def team(project_id: int, db: SessionDep, user: CurrentUser) -> TeamPublic:
+def team(project_id: Id, db: SessionDep, user: CurrentUser) -> TeamPublic:
     """Per annotator: labeled minutes, drives done, sessions; per drive: coverage and annotators."""
     project = access.require_project(db, user, project_id)
     return progress.team_progress(db, project=project)
@@ -33,11 +34,11 @@ def team(project_id: int, db: SessionDep, user: CurrentUser) -> TeamPublic:
 
 @router.get("/drives/{drive_id}/agreement", response_model=AgreementPublic)
 def agreement(
-    drive_id: int,
+    drive_id: Id,
     db: SessionDep,
     user: CurrentUser,
     setting: str = "default",
-    version: int | None = None,
+    version: Index | None = None,
     max_points: Annotated[int, Query(ge=10, le=5000)] = 600,
 ) -> AgreementPublic:
     """Agreement of every pair of the drive's annotators and the per-frame disagreement on
@@ -50,14 +51,14 @@ def agreement(
 
 @router.get("/projects/{project_id}/feedback-histogram", response_model=FeedbackHistogramPublic)
 def feedback_histogram_preview(
-    project_id: int,
+    project_id: Id,
     db: SessionDep,
     user: CurrentUser,
-    drive_ids: Annotated[list[int] | None, Query(description="default: every drive")] = None,
+    drive_ids: Annotated[list[Id] | None, Query(description="default: every drive")] = None,
     setting: str = "default",
-    version: int | None = None,
+    version: Index | None = None,
     bins: Bins = 40,
-    annotator_ids: Annotated[list[int] | None, Query(description="default: every annotator")] = None,
+    annotator_ids: Annotated[list[Id] | None, Query(description="default: every annotator")] = None,
     review: Annotated[str, Query(pattern="^(all|approved|not_rejected)$")] = "all",
     include_synthetic: Annotated[
         bool, Query(description="also the synthetic backseat driver's labels, as in a snapshot")
@@ -75,7 +76,7 @@ def feedback_histogram_preview(
 
 @router.get("/datasets/{dataset_id}/histogram", response_model=FeedbackHistogramPublic)
 def dataset_histogram(
-    dataset_id: int, request: Request, db: SessionDep, user: CurrentUser, bins: Bins = 40
+    dataset_id: Id, request: Request, db: SessionDep, user: CurrentUser, bins: Bins = 40
 ) -> FeedbackHistogramPublic:
     """The distribution of the feedback frozen in the snapshot, overall and per drive."""
     snap = access.require_snapshot(db, user, dataset_id)
@@ -90,7 +91,7 @@ def leaderboard(
     user: CurrentUser,
     simulator: str | None = None,
     track: str | None = None,
-    project_id: int | None = None,
+    project_id: Id | None = None,
 ) -> LeaderboardPublic:
     """Finished evaluations per model and track (trials pooled), and per configuration over
     its training runs (the paper's error bars): of the projects you are a member of, or of

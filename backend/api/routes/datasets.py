@@ -9,6 +9,7 @@ from sqlalchemy import select
 from backend.api.deps import CurrentUser, SessionDep, end_write_turn
 from backend.api.routes.drives import storage_of
 from backend.models import DatasetSnapshot, Role
+from backend.schemas.base import Id
 from backend.schemas.datasets import DatasetCreate, DatasetPublic, DatasetsPublic
 from backend.services import access
 from backend.services import datasets as dataset_service
@@ -18,7 +19,7 @@ router = APIRouter(tags=["datasets"])
 
 
 @router.get("/projects/{project_id}/datasets", response_model=DatasetsPublic)
-def list_datasets(project_id: int, db: SessionDep, user: CurrentUser) -> DatasetsPublic:
+def list_datasets(project_id: Id, db: SessionDep, user: CurrentUser) -> DatasetsPublic:
     access.require_project(db, user, project_id)
     rows = db.scalars(
         select(DatasetSnapshot)
@@ -30,7 +31,7 @@ def list_datasets(project_id: int, db: SessionDep, user: CurrentUser) -> Dataset
 
 @router.post("/projects/{project_id}/datasets", response_model=DatasetPublic, status_code=201)
 def create_dataset(
-    project_id: int, body: DatasetCreate, request: Request, db: SessionDep, user: CurrentUser
+    project_id: Id, body: DatasetCreate, request: Request, db: SessionDep, user: CurrentUser
 ) -> DatasetPublic:
     """Admins: freeze a snapshot of the chosen drives' current labels and feedback."""
     access.require_project(db, user, project_id, Role.admin)
@@ -59,5 +60,5 @@ def create_dataset(
 
 
 @router.get("/datasets/{dataset_id}", response_model=DatasetPublic)
-def get_dataset(dataset_id: int, db: SessionDep, user: CurrentUser) -> DatasetPublic:
+def get_dataset(dataset_id: Id, db: SessionDep, user: CurrentUser) -> DatasetPublic:
     return DatasetPublic.model_validate(access.require_snapshot(db, user, dataset_id))

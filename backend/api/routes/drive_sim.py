@@ -47,6 +47,7 @@ from backend.api.routes.drives import public, storage_of
 from backend.db import session_factory
 from backend.errors import ApiError
 from backend.models import Role, User
+from backend.schemas.base import Id
 from backend.services import access, users
 from backend.services import sim_drives as service
 from backend.services.sim_drives import COUNTDOWN_S, MAX_DRIVE_S, DriveSession
@@ -119,7 +120,7 @@ def _int_param(ws: WebSocket, name: str, default: int) -> int:
         raise service.validation_error(f"query.{name}", f"{raw!r} is not an integer") from None
 
 
-def _open(ws: WebSocket, project_id: int) -> tuple[int, str, DriveSession]:
+def _open(ws: WebSocket, project_id: Id) -> tuple[int, str, DriveSession]:
     """Checks who may drive here and builds the session (track generation takes a while)."""
     with session_factory(ws.app.state.engine, write=False)() as db:
         user = _socket_user(ws, db)
@@ -136,7 +137,7 @@ def _error(e: ApiError) -> dict[str, Any]:
 
 
 @router.websocket("/projects/{project_id}/sim-drive")
-async def drive_socket(ws: WebSocket, project_id: int) -> None:
+async def drive_socket(ws: WebSocket, project_id: Id) -> None:
     await ws.accept()
     try:
         user_id, username, session = await run_in_threadpool(_open, ws, project_id)
@@ -155,7 +156,7 @@ async def drive_socket(ws: WebSocket, project_id: int) -> None:
 class _Driver:
     """One connection: reads the browser's messages and steps the session on the clock."""
 
-    def __init__(self, ws: WebSocket, session: DriveSession, *, project_id: int, user_id: int, username: str):
+    def __init__(self, ws: WebSocket, session: DriveSession, *, project_id: Id, user_id: Id, username: str):
         self.ws, self.session = ws, session
         self.project_id, self.user_id, self.username = project_id, user_id, username
         self.state = "ready"

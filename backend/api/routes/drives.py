@@ -22,6 +22,7 @@ from backend.importers.options import DriveImportForm, to_core
 from backend.importers.registry import DriveFormatsPublic, served
 from backend.models import Drive, DriveAssignment, Role, User
 from backend.schemas.assignments import AssignmentCreate, AssignmentPublic, AssignmentsPublic
+from backend.schemas.base import Id
 from backend.schemas.drives import DeleteResult, DriveImportProgress, DrivePublic, DrivesPublic
 from backend.schemas.errors import ErrorResponse
 from backend.schemas.labels import PassPublic
@@ -75,7 +76,7 @@ def public(drive: Drive) -> DrivePublic:
 
 @router.get("/projects/{project_id}/drives", response_model=DrivesPublic)
 def list_drives(
-    project_id: int, db: SessionDep, user: CurrentUser, include_deleted: bool = False
+    project_id: Id, db: SessionDep, user: CurrentUser, include_deleted: bool = False
 ) -> DrivesPublic:
     """Drives of a project. ``include_deleted`` (admins): soft-deleted drives too."""
     access.require_project(db, user, project_id, Role.admin if include_deleted else Role.viewer)
@@ -148,7 +149,7 @@ def _upload_path(tmp: Path, filename: str | None, k: int, seen: set[str]) -> Pat
     },
 )
 def upload_drive(
-    project_id: int,
+    project_id: Id,
     request: Request,
     db: SessionDep,
     user: CurrentUser,
@@ -217,7 +218,7 @@ def upload_drive(
 
 def _stream_import(
     request: Request,
-    project_id: int,
+    project_id: Id,
     src: Path,
     tmp: Path,
     opts: ImportOptions,
@@ -282,12 +283,12 @@ def _stream_import(
 
 
 @router.get("/drives/{drive_id}", response_model=DrivePublic)
-def get_drive(drive_id: int, db: SessionDep, user: CurrentUser) -> DrivePublic:
+def get_drive(drive_id: Id, db: SessionDep, user: CurrentUser) -> DrivePublic:
     return public(access.require_drive(db, user, drive_id))
 
 
 @router.delete("/drives/{drive_id}", response_model=DeleteResult)
-def delete_drive(drive_id: int, request: Request, db: SessionDep, user: CurrentUser) -> DeleteResult:
+def delete_drive(drive_id: Id, request: Request, db: SessionDep, user: CurrentUser) -> DeleteResult:
     """Admins. A drive with labels is soft-deleted (restorable); one without is removed."""
     drive = access.require_drive(db, user, drive_id, Role.admin)
     how = drive_service.delete_drive(db, storage_of(request), drive)
@@ -296,7 +297,7 @@ def delete_drive(drive_id: int, request: Request, db: SessionDep, user: CurrentU
 
 
 @router.post("/drives/{drive_id}/restore", response_model=DrivePublic)
-def restore_drive(drive_id: int, db: SessionDep, user: CurrentUser) -> DrivePublic:
+def restore_drive(drive_id: Id, db: SessionDep, user: CurrentUser) -> DrivePublic:
     """Admins: bring back a soft-deleted drive with its labels."""
     drive = access.require_drive(db, user, drive_id, Role.admin, include_deleted=True)
     drive_service.restore_drive(drive)
@@ -306,7 +307,7 @@ def restore_drive(drive_id: int, db: SessionDep, user: CurrentUser) -> DrivePubl
 
 @router.post("/drives/{drive_id}/labels/import", response_model=PassPublic, status_code=201)
 def import_drive_labels(
-    drive_id: int,
+    drive_id: Id,
     db: SessionDep,
     user: CurrentUser,
     file: Annotated[UploadFile, File(description="an authors' 15-column CSV of this drive")],
@@ -340,7 +341,7 @@ def import_drive_labels(
 
 
 @router.get("/drives/{drive_id}/assignments", response_model=AssignmentsPublic)
-def list_assignments(drive_id: int, db: SessionDep, user: CurrentUser) -> AssignmentsPublic:
+def list_assignments(drive_id: Id, db: SessionDep, user: CurrentUser) -> AssignmentsPublic:
     access.require_drive(db, user, drive_id)
     rows = db.execute(
         select(DriveAssignment, User.username)
@@ -356,9 +357,7 @@ def list_assignments(drive_id: int, db: SessionDep, user: CurrentUser) -> Assign
 
 
 @router.post("/drives/{drive_id}/assignments", response_model=AssignmentPublic, status_code=201)
-def assign_drive(
-    drive_id: int, body: AssignmentCreate, db: SessionDep, user: CurrentUser
-) -> AssignmentPublic:
+def assign_drive(drive_id: Id, body: AssignmentCreate, db: SessionDep, user: CurrentUser) -> AssignmentPublic:
     """Admins: put the drive in an annotator's queue (they must be a project member)."""
     drive = access.require_drive(db, user, drive_id, Role.admin)
     target = db.get(User, body.user_id)
@@ -381,7 +380,7 @@ def assign_drive(
 
 
 @router.delete("/drives/{drive_id}/assignments/{user_id}", status_code=204)
-def unassign_drive(drive_id: int, user_id: int, db: SessionDep, user: CurrentUser) -> None:
+def unassign_drive(drive_id: Id, user_id: Id, db: SessionDep, user: CurrentUser) -> None:
     access.require_drive(db, user, drive_id, Role.admin)
     a = db.get(DriveAssignment, (drive_id, user_id))
     if a is None:

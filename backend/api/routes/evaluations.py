@@ -12,6 +12,7 @@ from sqlalchemy.orm import Session
 from backend.api.deps import CurrentUser, SessionDep
 from backend.errors import not_found
 from backend.models import EvalTrial, Evaluation, Job, JobStatus
+from backend.schemas.base import Id, Index
 from backend.schemas.evaluations import EvalTrialPublic, EvaluationPublic
 from backend.services import access
 from backend.storage import Storage
@@ -40,13 +41,13 @@ def evaluation_public(db: Session, ev: Evaluation, *, trials: bool = True) -> Ev
 
 
 @router.get("/{evaluation_id}", response_model=EvaluationPublic)
-def read_evaluation(evaluation_id: int, db: SessionDep, user: CurrentUser) -> EvaluationPublic:
+def read_evaluation(evaluation_id: Id, db: SessionDep, user: CurrentUser) -> EvaluationPublic:
     return evaluation_public(db, access.require_evaluation(db, user, evaluation_id))
 
 
 @router.get("/{evaluation_id}/trials/{trial}/video", response_class=Response)
 def trial_video(
-    evaluation_id: int, trial: int, request: Request, db: SessionDep, user: CurrentUser
+    evaluation_id: Id, trial: Index, request: Request, db: SessionDep, user: CurrentUser
 ) -> Response:
     """The trial's VP8 WebM (seekable: local storage answers Range requests)."""
     access.require_evaluation(db, user, evaluation_id)

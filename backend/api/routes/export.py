@@ -16,6 +16,7 @@ from backend.api.deps import CurrentUser, SessionDep
 from backend.api.routes.drives import storage_of
 from backend.errors import ApiError
 from backend.models import Drive
+from backend.schemas.base import Id, Index
 from backend.services import access
 from backend.services import export as export_service
 from backend.services import feedback as feedback_service
@@ -37,21 +38,21 @@ EXT = {"csv": "csv", "jsonl": "jsonl", "parquet": "parquet", "webdataset": "tar"
     responses={200: {"content": {m: {} for m in MEDIA.values()}}},
 )
 def export_project(
-    project_id: int,
+    project_id: Id,
     request: Request,
     db: SessionDep,
     user: CurrentUser,
     format: Literal["csv", "jsonl", "parquet", "webdataset"] = "csv",
-    dataset_id: int | None = Query(
+    dataset_id: Id | None = Query(
         None, description="export a snapshot's frozen feedback instead of live labels"
     ),
-    drive_id: list[int] | None = Query(None, description="only these drives (repeatable)"),
+    drive_id: list[Id] | None = Query(None, description="only these drives (repeatable)"),
     split: Literal["train", "val"] | None = None,
     flip: bool = Query(
         False, description="add a left-right flipped copy of every row (θ, c negated, f kept)"
     ),
     setting: str = "default",
-    version: int | None = None,
+    version: Index | None = None,
     rows: Literal["aggregated", "annotators"] = Query(
         "aggregated",
         description="aggregated: a row per frame, a c_<annotator> column each; annotators: a row per "

@@ -8,6 +8,7 @@ from sqlalchemy import select
 
 from backend.api.deps import CurrentUser, SessionDep
 from backend.models import FeedbackSetting, Role
+from backend.schemas.base import Id, Index
 from backend.schemas.feedback import (
     DriveFeedbackPublic,
     FeedbackSettingCreate,
@@ -33,7 +34,7 @@ def _public(s: FeedbackSetting) -> FeedbackSettingPublic:
 
 
 @router.get("/projects/{project_id}/feedback-settings", response_model=FeedbackSettingsPublic)
-def list_feedback_settings(project_id: int, db: SessionDep, user: CurrentUser) -> FeedbackSettingsPublic:
+def list_feedback_settings(project_id: Id, db: SessionDep, user: CurrentUser) -> FeedbackSettingsPublic:
     """Every version of every setting; ``default`` version 0 (the built-in) if none saved."""
     project = access.require_project(db, user, project_id)
     rows = list(
@@ -52,7 +53,7 @@ def list_feedback_settings(project_id: int, db: SessionDep, user: CurrentUser) -
     "/projects/{project_id}/feedback-settings", response_model=FeedbackSettingPublic, status_code=201
 )
 def create_feedback_setting(
-    project_id: int, body: FeedbackSettingCreate, db: SessionDep, user: CurrentUser
+    project_id: Id, body: FeedbackSettingCreate, db: SessionDep, user: CurrentUser
 ) -> FeedbackSettingPublic:
     """Admins: save a new version of a named setting (versions are never edited)."""
     project = access.require_project(db, user, project_id, Role.admin)
@@ -63,11 +64,11 @@ def create_feedback_setting(
 
 @router.get("/drives/{drive_id}/feedback", response_model=DriveFeedbackPublic)
 def drive_feedback(
-    drive_id: int,
+    drive_id: Id,
     db: SessionDep,
     user: CurrentUser,
     setting: str = "default",
-    version: int | None = Query(None, description="default: the latest"),
+    version: Index | None = Query(None, description="default: the latest"),
 ) -> DriveFeedbackPublic:
     """Per-frame feedback of the labeled frames, with the parameters and the normalizer used.
     With scope ``dataset`` the normalizer spans all live drives of the project."""

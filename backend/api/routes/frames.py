@@ -14,6 +14,7 @@ from backend.api.deps import CurrentUser, SessionDep
 from backend.api.routes.drives import storage_of
 from backend.errors import ApiError
 from backend.models import Frame
+from backend.schemas.base import INT32_MAX, Id, Index
 from backend.schemas.frames import ChunkIndexPublic, ChunkPublic, FramePublic, FramesPublic, ThumbnailsPublic
 from backend.services import access
 from backend.services import drives as drive_service
@@ -69,10 +70,10 @@ def serve_blob(request: Request, storage: Storage, key: str, etag: str, media_ty
 
 @router.get("/drives/{drive_id}/frames", response_model=FramesPublic)
 def list_frames(
-    drive_id: int,
+    drive_id: Id,
     db: SessionDep,
     user: CurrentUser,
-    start: int = Query(0, ge=0),
+    start: int = Query(0, ge=0, le=INT32_MAX),
     count: int = Query(1000, ge=1, le=20000),
 ) -> FramesPublic:
     """Per-frame telemetry (t, θ normalized, speed, pose) of frames [start, start+count)."""
@@ -93,7 +94,7 @@ def list_frames(
 
 
 @router.get("/drives/{drive_id}/chunks", response_model=ChunkIndexPublic)
-def chunk_index(drive_id: int, request: Request, db: SessionDep, user: CurrentUser) -> ChunkIndexPublic:
+def chunk_index(drive_id: Id, request: Request, db: SessionDep, user: CurrentUser) -> ChunkIndexPublic:
     """The chunk index: which frames each chunk holds and every frame's byte offsets."""
     drive = access.require_drive(db, user, drive_id)
     idx = drive_service.chunk_index(storage_of(request), drive)
@@ -111,7 +112,7 @@ def chunk_index(drive_id: int, request: Request, db: SessionDep, user: CurrentUs
 
 
 @router.get("/drives/{drive_id}/chunks/{chunk}", response_class=Response, responses=BINARY)
-def get_chunk(drive_id: int, chunk: int, request: Request, db: SessionDep, user: CurrentUser) -> Response:
+def get_chunk(drive_id: Id, chunk: Index, request: Request, db: SessionDep, user: CurrentUser) -> Response:
     """Consecutive frames' JPEG bytes back to back (split them with the index's offsets)."""
     drive = access.require_drive(db, user, drive_id)
     storage = storage_of(request)
@@ -129,7 +130,7 @@ def get_chunk(drive_id: int, chunk: int, request: Request, db: SessionDep, user:
 
 @router.get("/drives/{drive_id}/frames/{index}/image", response_class=Response, responses=BINARY)
 def get_frame_image(
-    drive_id: int, index: int, request: Request, db: SessionDep, user: CurrentUser
+    drive_id: Id, index: Index, request: Request, db: SessionDep, user: CurrentUser
 ) -> Response:
     """One frame as JPEG."""
     drive = access.require_drive(db, user, drive_id)
@@ -147,7 +148,7 @@ def get_frame_image(
 
 
 @router.get("/drives/{drive_id}/thumbnails", response_class=Response, responses=BINARY)
-def get_thumbnails(drive_id: int, request: Request, db: SessionDep, user: CurrentUser) -> Response:
+def get_thumbnails(drive_id: Id, request: Request, db: SessionDep, user: CurrentUser) -> Response:
     """The timeline's thumbnail strip: one JPEG, thumbnails side by side (see the chunk index)."""
     drive = access.require_drive(db, user, drive_id)
     thumbs = drive.meta.get("thumbnails")

@@ -9,6 +9,7 @@ from sqlalchemy import select
 from backend.api.deps import AnnotatorUser, CurrentUser, SessionDep
 from backend.api.routes.jobs import job_public, queue_committed
 from backend.models import TERMINAL_JOB_STATUSES, Grid, Job, Role
+from backend.schemas.base import Id
 from backend.schemas.grids import GridCreate, GridGroup, GridPublic, GridsPublic
 from backend.services import access
 from backend.services import jobs as service
@@ -39,7 +40,7 @@ def create_grid(body: GridCreate, request: Request, db: SessionDep, user: Annota
 
 
 @router.get("", response_model=GridsPublic)
-def list_grids(db: SessionDep, user: CurrentUser, project_id: int | None = None) -> GridsPublic:
+def list_grids(db: SessionDep, user: CurrentUser, project_id: Id | None = None) -> GridsPublic:
     """The grids of the projects you are a member of (or of ``project_id``), newest first."""
     scope = access.project_scope(db, user, Grid.project_id, project_id)
     grids = db.scalars(select(Grid).where(*scope).order_by(Grid.id.desc())).all()
@@ -47,7 +48,7 @@ def list_grids(db: SessionDep, user: CurrentUser, project_id: int | None = None)
 
 
 @router.get("/{grid_id}", response_model=GridPublic)
-def read_grid(grid_id: int, db: SessionDep, user: CurrentUser) -> GridPublic:
+def read_grid(grid_id: Id, db: SessionDep, user: CurrentUser) -> GridPublic:
     """Jobs and results grouped by the varying axes (seeds pooled): per track, the spread of
     the models' mean time lasted and of all trials."""
     grid = access.require_grid(db, user, grid_id)
@@ -55,7 +56,7 @@ def read_grid(grid_id: int, db: SessionDep, user: CurrentUser) -> GridPublic:
 
 
 @router.post("/{grid_id}/cancel", response_model=GridPublic)
-def cancel_grid(grid_id: int, request: Request, db: SessionDep, user: AnnotatorUser) -> GridPublic:
+def cancel_grid(grid_id: Id, request: Request, db: SessionDep, user: AnnotatorUser) -> GridPublic:
     """Cancel every unfinished job of the grid (its evaluations included). Needs the
     annotator role in the grid's project."""
     grid = access.require_grid(db, user, grid_id, Role.annotator)

@@ -11,6 +11,7 @@ from sqlalchemy.orm import Session
 from backend.api.deps import AnnotatorUser, CurrentUser, SessionDep
 from backend.errors import ApiError
 from backend.models import Job, JobKind, JobMetric, JobStatus, Role
+from backend.schemas.base import INT64_MAX, Id
 from backend.schemas.jobs import JobCreate, JobMetricPublic, JobMetricsPublic, JobPublic, JobsPublic
 from backend.services import access
 from backend.services import jobs as service
@@ -71,10 +72,10 @@ def list_jobs(
     user: CurrentUser,
     status: JobStatus | None = None,
     kind: JobKind | None = None,
-    grid_id: int | None = None,
-    project_id: int | None = None,
+    grid_id: Id | None = None,
+    project_id: Id | None = None,
     limit: Annotated[int, Query(ge=1, le=500)] = 100,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: Annotated[int, Query(ge=0, le=INT64_MAX)] = 0,
 ) -> JobsPublic:
     """Newest first; the jobs of the projects you are a member of (or of ``project_id``)."""
     filters = access.project_scope(db, user, Job.project_id, project_id)
@@ -89,17 +90,19 @@ def list_jobs(
 
 
 @router.get("/{job_id}", response_model=JobPublic)
-def read_job(job_id: int, db: SessionDep, user: CurrentUser) -> JobPublic:
+def read_job(job_id: Id, db: SessionDep, user: CurrentUser) -> JobPublic:
     return job_public(access.require_job(db, user, job_id))
 
 
 @router.get("/{job_id}/metrics", response_model=JobMetricsPublic)
 def read_job_metrics(
-    job_id: int,
+    job_id: Id,
     db: SessionDep,
     user: CurrentUser,
     kind: Literal["step", "epoch"] | None = None,
-    after_id: Annotated[int, Query(ge=0, description="only rows after this id (for polling)")] = 0,
+    after_id: Annotated[
+        int, Query(ge=0, le=INT64_MAX, description="only rows after this id (for polling)")
+    ] = 0,
     limit: Annotated[int, Query(ge=1, le=10000)] = 5000,
 ) -> JobMetricsPublic:
     """The job's metric history: throttled step rows and one row per epoch end."""
@@ -112,7 +115,7 @@ def read_job_metrics(
 
 
 @router.post("/{job_id}/cancel", response_model=JobPublic)
-def cancel_job(job_id: int, request: Request, db: SessionDep, user: AnnotatorUser) -> JobPublic:
+def cancel_job(job_id: Id, request: Request, db: SessionDep, user: AnnotatorUser) -> JobPublic:
     """A queued job is cancelled at once; a running one stops at its next step check
     (within a heartbeat) and ends as cancelled. 409 if it has already finished.
     Needs the annotator role in the job's project."""

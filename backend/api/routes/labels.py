@@ -20,6 +20,7 @@ from backend.models import (
     User,
     utcnow,
 )
+from backend.schemas.base import INT32_MAX, Id
 from backend.schemas.drives import DrivePublic
 from backend.schemas.labels import (
     BatchResult,
@@ -55,7 +56,7 @@ router = APIRouter(tags=["labels"])
 
 
 @router.post("/drives/{drive_id}/passes", response_model=PassPublic, status_code=201)
-def create_pass(drive_id: int, body: PassCreate, db: SessionDep, user: CurrentUser) -> PassPublic:
+def create_pass(drive_id: Id, body: PassCreate, db: SessionDep, user: CurrentUser) -> PassPublic:
     """Start a labeling pass over an assigned drive with the input device it declares;
     corrections are then checked against ``device.range_deg``. Your newest open pass of the
     drive that holds no batch yet (same range) is handed back instead of a new one: opening
@@ -87,7 +88,7 @@ def create_pass(drive_id: int, body: PassCreate, db: SessionDep, user: CurrentUs
 
 
 @router.get("/drives/{drive_id}/passes", response_model=PassesPublic)
-def list_passes(drive_id: int, db: SessionDep, user: CurrentUser, mine: bool = False) -> PassesPublic:
+def list_passes(drive_id: Id, db: SessionDep, user: CurrentUser, mine: bool = False) -> PassesPublic:
     access.require_drive(db, user, drive_id)
     q = select(LabelingPass).where(LabelingPass.drive_id == drive_id).order_by(LabelingPass.id)
     if mine:
@@ -96,7 +97,7 @@ def list_passes(drive_id: int, db: SessionDep, user: CurrentUser, mine: bool = F
 
 
 @router.post("/passes/{pass_id}/batches", response_model=BatchResult)
-def post_batch(pass_id: int, body: CorrectionBatch, db: SessionDep, user: CurrentUser) -> BatchResult:
+def post_batch(pass_id: Id, body: CorrectionBatch, db: SessionDep, user: CurrentUser) -> BatchResult:
     """Store a batch of corrections of the caller's own pass. Idempotent by ``batch_id``:
     a retry returns the original result with ``duplicate: true`` and stores nothing."""
     lp, drive = access.require_pass(db, user, pass_id)
@@ -117,7 +118,7 @@ def post_batch(pass_id: int, body: CorrectionBatch, db: SessionDep, user: Curren
 
 
 @router.post("/passes/{pass_id}/complete", response_model=PassPublic)
-def complete_pass(pass_id: int, db: SessionDep, user: CurrentUser) -> PassPublic:
+def complete_pass(pass_id: Id, db: SessionDep, user: CurrentUser) -> PassPublic:
     """Mark the caller's pass complete (the drive counts as labeled by them). A pass a
     reviewer rejected is submitted for review again."""
     lp, _drive = access.require_pass(db, user, pass_id)
@@ -130,7 +131,7 @@ def complete_pass(pass_id: int, db: SessionDep, user: CurrentUser) -> PassPublic
 
 
 @router.get("/drives/{drive_id}/labels", response_model=LabelsPublic)
-def get_labels(drive_id: int, db: SessionDep, user: CurrentUser) -> LabelsPublic:
+def get_labels(drive_id: Id, db: SessionDep, user: CurrentUser) -> LabelsPublic:
     """Each annotator's current correction per frame, in degrees (null: unlabeled)."""
     drive = access.require_drive(db, user, drive_id)
     per = label_service.current_corrections(db, [drive.id]).get(drive.id, {})
@@ -143,10 +144,10 @@ def get_labels(drive_id: int, db: SessionDep, user: CurrentUser) -> LabelsPublic
 
 @router.get("/drives/{drive_id}/labels/history", response_model=LabelHistoryPublic)
 def label_history(
-    drive_id: int,
+    drive_id: Id,
     db: SessionDep,
     user: CurrentUser,
-    start: int = Query(0, ge=0),
+    start: int = Query(0, ge=0, le=INT32_MAX),
     count: int = Query(100, ge=1, le=5000),
 ) -> LabelHistoryPublic:
     """Every sample ever received for frames [start, start+count), superseded ones too."""
@@ -182,7 +183,7 @@ def label_history(
 
 @router.get("/drives/{drive_id}/labels/takes", response_model=LabelTakesPublic)
 def label_takes(
-    drive_id: int, db: SessionDep, user: CurrentUser, limit: int = Query(20, ge=1, le=200)
+    drive_id: Id, db: SessionDep, user: CurrentUser, limit: int = Query(20, ge=1, le=200)
 ) -> LabelTakesPublic:
     """Your takes on the drive (one press of play while recording, as the labeling app sent
     them), the last received first: the frames each labeled and how many still hold its label.
@@ -218,7 +219,7 @@ def label_takes(
 
 
 @router.get("/drives/{drive_id}/coverage", response_model=DriveCoveragePublic)
-def drive_coverage(drive_id: int, db: SessionDep, user: CurrentUser) -> DriveCoveragePublic:
+def drive_coverage(drive_id: Id, db: SessionDep, user: CurrentUser) -> DriveCoveragePublic:
     """Frames labeled and completion per annotator."""
     drive = access.require_drive(db, user, drive_id)
     return DriveCoveragePublic(
@@ -302,7 +303,7 @@ def put_input_settings(body: InputSettings, db: SessionDep, user: CurrentUser) -
 
 
 @router.post("/passes/{pass_id}/review", response_model=PassPublic)
-def review_pass(pass_id: int, body: ReviewCreate, db: SessionDep, user: CurrentUser) -> PassPublic:
+def review_pass(pass_id: Id, body: ReviewCreate, db: SessionDep, user: CurrentUser) -> PassPublic:
     """Project admins (the reviewers): approve a completed pass, or reject it with a comment,
     which puts the drive back in the annotator's queue with that comment."""
     lp, drive = access.require_pass(db, user, pass_id, own=False)
@@ -313,7 +314,7 @@ def review_pass(pass_id: int, body: ReviewCreate, db: SessionDep, user: CurrentU
 
 
 @router.post("/passes/{pass_id}/reopen", response_model=PassPublic)
-def reopen_pass(pass_id: int, body: ReopenCreate, db: SessionDep, user: CurrentUser) -> PassPublic:
+def reopen_pass(pass_id: Id, body: ReopenCreate, db: SessionDep, user: CurrentUser) -> PassPublic:
     """Unlock an approved pass (approved work is locked: its labels cannot be changed) so that
     it can be edited; it goes back to review. Project admins, or the pass's own annotator.
     409 when the pass is not approved."""
@@ -326,7 +327,7 @@ def reopen_pass(pass_id: int, body: ReopenCreate, db: SessionDep, user: CurrentU
 
 
 @router.get("/passes/{pass_id}/history", response_model=PassHistoryPublic)
-def pass_history(pass_id: int, db: SessionDep, user: CurrentUser) -> PassHistoryPublic:
+def pass_history(pass_id: Id, db: SessionDep, user: CurrentUser) -> PassHistoryPublic:
     """Who did what to a pass, oldest first: approvals, rejections and reopens, the labels its
     annotator sent on the drive and their clears and undos; ``after_approval`` marks what was
     changed after it was first approved. Project admins, or the pass's own annotator."""
@@ -344,7 +345,7 @@ def pass_history(pass_id: int, db: SessionDep, user: CurrentUser) -> PassHistory
 
 @router.get("/projects/{project_id}/reviews", response_model=ReviewsPublic)
 def list_reviews(
-    project_id: int,
+    project_id: Id,
     db: SessionDep,
     user: CurrentUser,
     status: str = Query("pending", pattern="^(pending|approved|rejected|all)$"),
@@ -417,7 +418,7 @@ def _edit_public(e: LabelEdit) -> LabelEditPublic:
 
 
 @router.post("/drives/{drive_id}/labels/edits", response_model=LabelEditPublic, status_code=201)
-def edit_labels(drive_id: int, body: LabelEditCreate, db: SessionDep, user: CurrentUser) -> LabelEditPublic:
+def edit_labels(drive_id: Id, body: LabelEditCreate, db: SessionDep, user: CurrentUser) -> LabelEditPublic:
     """Revert (each frame back to its previous kept label) or clear your own labels on the
     frames [start, end]. Nothing is deleted: the history keeps every sample, and
     ``POST .../labels/undo`` undoes the edit."""
@@ -428,7 +429,7 @@ def edit_labels(drive_id: int, body: LabelEditCreate, db: SessionDep, user: Curr
 
 
 @router.post("/drives/{drive_id}/labels/undo", response_model=LabelEditPublic, status_code=201)
-def undo_label_edit(drive_id: int, db: SessionDep, user: CurrentUser) -> LabelEditPublic:
+def undo_label_edit(drive_id: Id, db: SessionDep, user: CurrentUser) -> LabelEditPublic:
     """Undo your last revert or clear on this drive (409 when there is none)."""
     drive = access.require_labeler(db, user, drive_id)
     e = label_service.undo_edit(db, drive=drive, user=user)

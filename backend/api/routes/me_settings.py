@@ -9,10 +9,11 @@ import json
 from typing import Any
 
 from fastapi import APIRouter
-from pydantic import BaseModel, Field
+from pydantic import Field
 
 from backend.api.deps import CurrentUser, SessionDep
 from backend.errors import ApiError
+from backend.schemas.base import Input
 
 router = APIRouter(prefix="/me", tags=["me"])
 
@@ -20,7 +21,7 @@ MAX_BYTES = 16_384
 RESERVED = {"input", "imported"}
 
 
-class MeSettings(BaseModel):
+class MeSettings(Input):
     settings: dict[str, Any] = Field(
         default_factory=dict, description="top-level keys merge into the stored settings; null removes a key"
     )

@@ -9,6 +9,7 @@ from sqlalchemy.exc import IntegrityError
 from backend.api.deps import AdminUser, CurrentUser, SessionDep
 from backend.errors import ApiError, not_found
 from backend.models import Project, ProjectMember, Role, User
+from backend.schemas.base import Id
 from backend.schemas.members import MemberPublic, MembersPublic, MemberUpsert
 from backend.schemas.projects import ProjectCreate, ProjectPublic
 from backend.services import access
@@ -31,7 +32,7 @@ def create_project(body: ProjectCreate, db: SessionDep, user: AdminUser) -> Proj
 
 
 @router.get("/projects/{project_id}/members", response_model=MembersPublic)
-def list_members(project_id: int, db: SessionDep, user: CurrentUser) -> MembersPublic:
+def list_members(project_id: Id, db: SessionDep, user: CurrentUser) -> MembersPublic:
     access.require_project(db, user, project_id)
     rows = db.execute(
         select(ProjectMember, User.username)
@@ -43,7 +44,7 @@ def list_members(project_id: int, db: SessionDep, user: CurrentUser) -> MembersP
 
 
 @router.put("/projects/{project_id}/members", response_model=MemberPublic)
-def upsert_member(project_id: int, body: MemberUpsert, db: SessionDep, user: CurrentUser) -> MemberPublic:
+def upsert_member(project_id: Id, body: MemberUpsert, db: SessionDep, user: CurrentUser) -> MemberPublic:
     """Project admins: add a user or change their role in the project."""
     access.require_project(db, user, project_id, Role.admin)
     target = db.get(User, body.user_id)
@@ -60,7 +61,7 @@ def upsert_member(project_id: int, body: MemberUpsert, db: SessionDep, user: Cur
 
 
 @router.delete("/projects/{project_id}/members/{user_id}", status_code=204)
-def remove_member(project_id: int, user_id: int, db: SessionDep, user: CurrentUser) -> None:
+def remove_member(project_id: Id, user_id: Id, db: SessionDep, user: CurrentUser) -> None:
     access.require_project(db, user, project_id, Role.admin)
     m = db.get(ProjectMember, (project_id, user_id))
     if m is None:

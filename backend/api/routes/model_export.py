@@ -22,6 +22,7 @@ from sqlalchemy.orm import Session
 from backend.api.deps import CurrentUser, SessionDep
 from backend.errors import ApiError, not_found
 from backend.models import DatasetSnapshot, Drive, TrainedModel
+from backend.schemas.base import Id
 from backend.schemas.errors import ErrorResponse
 from backend.services import access
 from backend.storage import Storage
@@ -31,7 +32,7 @@ router = APIRouter(prefix="/models", tags=["models"])
 ExportFormat = Literal["onnx", "torchscript", "donkeycar-part"]
 
 
-def _cannot_export(model_id: int, why: str) -> ApiError:
+def _cannot_export(model_id: Id, why: str) -> ApiError:
     return ApiError(409, "cannot_export", f"model {model_id} cannot be exported: {why}")
 
 
@@ -92,7 +93,7 @@ def _frame_hw(db: Session, storage: Storage, snapshot: dict[str, Any] | None) ->
     },
 )
 def export_model(
-    model_id: int,
+    model_id: Id,
     request: Request,
     db: SessionDep,
     user: CurrentUser,

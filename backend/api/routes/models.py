@@ -15,6 +15,7 @@ from backend.api.routes.evaluations import evaluation_public
 from backend.api.routes.jobs import queue_committed
 from backend.errors import not_found
 from backend.models import Evaluation, Role, TrainedModel
+from backend.schemas.base import Id
 from backend.schemas.evaluations import EvaluationCreate, EvaluationPublic, EvaluationsPublic
 from backend.schemas.jobs import EvalSpec
 from backend.schemas.models import ModelPublic, ModelsPublic
@@ -27,7 +28,7 @@ router = APIRouter(prefix="/models", tags=["models"])
 
 @router.get("", response_model=ModelsPublic)
 def list_models(
-    db: SessionDep, user: CurrentUser, grid_id: int | None = None, project_id: int | None = None
+    db: SessionDep, user: CurrentUser, grid_id: Id | None = None, project_id: Id | None = None
 ) -> ModelsPublic:
     """The models of the projects you are a member of (or of ``project_id``), newest first."""
     scope = access.project_scope(db, user, TrainedModel.project_id, project_id)
@@ -38,7 +39,7 @@ def list_models(
 
 
 @router.get("/{model_id}", response_model=ModelPublic)
-def read_model(model_id: int, db: SessionDep, user: CurrentUser) -> ModelPublic:
+def read_model(model_id: Id, db: SessionDep, user: CurrentUser) -> ModelPublic:
     """The model with its config, metrics history and every evaluation (per track)."""
     model = access.require_model(db, user, model_id)
     out = ModelPublic.model_validate(model)
@@ -48,7 +49,7 @@ def read_model(model_id: int, db: SessionDep, user: CurrentUser) -> ModelPublic:
 
 
 @router.get("/{model_id}/artifact", response_class=Response)
-def download_model(model_id: int, request: Request, db: SessionDep, user: CurrentUser) -> Response:
+def download_model(model_id: Id, request: Request, db: SessionDep, user: CurrentUser) -> Response:
     """A zip of the exported model (model.pt + config.json) for ``backseat.policy.load_policy``."""
     model = access.require_model(db, user, model_id)
     storage = Storage.from_settings(request.app.state.settings)
@@ -69,7 +70,7 @@ def download_model(model_id: int, request: Request, db: SessionDep, user: Curren
 
 
 @router.get("/{model_id}/evaluations", response_model=EvaluationsPublic)
-def list_model_evaluations(model_id: int, db: SessionDep, user: CurrentUser) -> EvaluationsPublic:
+def list_model_evaluations(model_id: Id, db: SessionDep, user: CurrentUser) -> EvaluationsPublic:
     access.require_model(db, user, model_id)
     evs = db.scalars(select(Evaluation).where(Evaluation.model_id == model_id).order_by(Evaluation.id)).all()
     return EvaluationsPublic(items=[evaluation_public(db, e) for e in evs])
@@ -77,7 +78,7 @@ def list_model_evaluations(model_id: int, db: SessionDep, user: CurrentUser) -> 
 
 @router.post("/{model_id}/evaluations", response_model=EvaluationPublic, status_code=201)
 def evaluate_model(
-    model_id: int, body: EvaluationCreate, request: Request, db: SessionDep, user: AnnotatorUser
+    model_id: Id, body: EvaluationCreate, request: Request, db: SessionDep, user: AnnotatorUser
 ) -> EvaluationPublic:
     """Queue an evaluation of the model on a simulator and track (N trials, default 8).
     Needs the annotator role in the model's project."""

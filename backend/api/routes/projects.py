@@ -6,6 +6,7 @@ from sqlalchemy import func, select
 from backend.api.deps import CurrentUser, SessionDep
 from backend.errors import ApiError
 from backend.models import Drive, Project, ProjectMember, Role
+from backend.schemas.base import Id
 from backend.schemas.errors import ErrorResponse
 from backend.schemas.projects import (
     ProjectCameraPublic,
@@ -50,7 +51,7 @@ def _settings(db: SessionDep, project: Project) -> ProjectSettingsPublic:
 
 
 @router.get("/{project_id}/settings", response_model=ProjectSettingsPublic)
-def get_project_settings(project_id: int, db: SessionDep, user: CurrentUser) -> ProjectSettingsPublic:
+def get_project_settings(project_id: Id, db: SessionDep, user: CurrentUser) -> ProjectSettingsPublic:
     """Admins: the project's settings: its camera (frame size, geometry, crop) that imports
     are checked against and training crops by, and each format's default camera."""
     project = access.require_project(db, user, project_id, Role.admin)
@@ -65,7 +66,7 @@ def get_project_settings(project_id: int, db: SessionDep, user: CurrentUser) -> 
     },
 )
 def update_project_settings(
-    project_id: int, body: ProjectSettingsUpdate, db: SessionDep, user: CurrentUser
+    project_id: Id, body: ProjectSettingsUpdate, db: SessionDep, user: CurrentUser
 ) -> ProjectSettingsPublic:
     """Admins: change the project's camera (the fields given; the others kept), or clear it
     with ``{"camera": null}``. Allowed when the project has drives: those keep the camera

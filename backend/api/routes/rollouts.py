@@ -8,6 +8,7 @@ from sqlalchemy import func, select
 from backend.api.deps import CurrentUser, SessionDep
 from backend.errors import ApiError
 from backend.models import EvalTrial, Role
+from backend.schemas.base import Id
 from backend.schemas.rollouts import RolloutsCreate, RolloutsQueued
 from backend.services import access
 
@@ -18,7 +19,7 @@ ROLLOUTS_TASK = "backseat.rollouts"
 
 @router.post("/evaluations/{evaluation_id}/rollouts", response_model=RolloutsQueued, status_code=202)
 def send_to_labeling(
-    evaluation_id: int, body: RolloutsCreate, request: Request, db: SessionDep, user: CurrentUser
+    evaluation_id: Id, body: RolloutsCreate, request: Request, db: SessionDep, user: CurrentUser
 ) -> RolloutsQueued:
     """Project admins: an eval worker drives the evaluation's first ``trials`` trials again and
     saves them as drives of the project (frames from the simulator's camera, θ the policy's

@@ -12,6 +12,7 @@ from backend.api.routes.drives import storage_of
 from backend.api.routes.jobs import queue_committed
 from backend.errors import not_found
 from backend.models import Role, Round
+from backend.schemas.base import Id
 from backend.schemas.rounds import RoundCreate, RoundModel, RoundPublic, RoundsPublic
 from backend.services import access
 from backend.services import round_chain as service
@@ -20,7 +21,7 @@ router = APIRouter(tags=["rounds"])
 
 
 def round_public(db: Any, row: Round) -> RoundPublic:
-    def model(job_id: int | None) -> RoundModel | None:
+    def model(job_id: Id | None) -> RoundModel | None:
         r = service.model_result(db, job_id)
         return RoundModel.model_validate(r, from_attributes=True) if r is not None else None
 
@@ -43,7 +44,7 @@ def round_public(db: Any, row: Round) -> RoundPublic:
 
 
 @router.get("/projects/{project_id}/rounds", response_model=RoundsPublic)
-def list_rounds(project_id: int, db: SessionDep, user: CurrentUser) -> RoundsPublic:
+def list_rounds(project_id: Id, db: SessionDep, user: CurrentUser) -> RoundsPublic:
     """Every round of the project, first to last, with its model's and BC's time lasted."""
     project = access.require_project(db, user, project_id)
     return RoundsPublic(items=[round_public(db, r) for r in service.project_rounds(db, project)])
@@ -51,7 +52,7 @@ def list_rounds(project_id: int, db: SessionDep, user: CurrentUser) -> RoundsPub
 
 @router.post("/projects/{project_id}/rounds", response_model=RoundPublic, status_code=201)
 def start_round(
-    project_id: int, body: RoundCreate, request: Request, db: SessionDep, user: CurrentUser
+    project_id: Id, body: RoundCreate, request: Request, db: SessionDep, user: CurrentUser
 ) -> RoundPublic:
     """Project admins: start the next round — snapshot of the chosen earlier rounds, train with
     the preset (and BC on the same snapshot), evaluate, drive the model on training tracks and
@@ -70,7 +71,7 @@ def start_round(
     return round_public(db, row)
 
 
-def _round(db: Any, user: Any, round_id: int, minimum: Role = Role.viewer) -> Round:
+def _round(db: Any, user: Any, round_id: Id, minimum: Role = Role.viewer) -> Round:
     row = db.get(Round, round_id)
     if row is None or access.project_role(db, user, row.project_id) is None:
         raise not_found(f"round {round_id}")
@@ -79,12 +80,12 @@ def _round(db: Any, user: Any, round_id: int, minimum: Role = Role.viewer) -> Ro
 
 
 @router.get("/rounds/{round_id}", response_model=RoundPublic)
-def get_round(round_id: int, db: SessionDep, user: CurrentUser) -> RoundPublic:
+def get_round(round_id: Id, db: SessionDep, user: CurrentUser) -> RoundPublic:
     return round_public(db, _round(db, user, round_id))
 
 
 @router.post("/rounds/{round_id}/cancel", response_model=RoundPublic)
-def cancel_round(round_id: int, db: SessionDep, user: CurrentUser) -> RoundPublic:
+def cancel_round(round_id: Id, db: SessionDep, user: CurrentUser) -> RoundPublic:
     """Project admins: cancel its unfinished jobs and stop the chain (409 if it has ended)."""
     row = service.cancel_round(db, _round(db, user, round_id, Role.admin))
     db.commit()

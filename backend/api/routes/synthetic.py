@@ -6,6 +6,7 @@ from fastapi import APIRouter
 
 from backend.api.deps import CurrentUser, SessionDep
 from backend.models import Role
+from backend.schemas.base import Id
 from backend.schemas.labels import PassPublic
 from backend.services import access
 from backend.services import synthetic as service
@@ -14,7 +15,7 @@ router = APIRouter(tags=["synthetic"])
 
 
 @router.post("/drives/{drive_id}/synthetic-labels", response_model=PassPublic, status_code=201)
-def label_with_synthetic_driver(drive_id: int, db: SessionDep, user: CurrentUser) -> PassPublic:
+def label_with_synthetic_driver(drive_id: Id, db: SessionDep, user: CurrentUser) -> PassPublic:
     """Admins: have the synthetic backseat driver label every frame of a drive recorded in
     the built-in simulator (422 for any other drive: it needs the track); stored as a pass
     of its own account, marked synthetic. 409 if it has labeled the drive already."""

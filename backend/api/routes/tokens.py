@@ -7,6 +7,7 @@ from backend.api.deps import CurrentUser, SessionDep, SettingsDep
 from backend.core.config import Settings
 from backend.errors import ApiError
 from backend.models import ApiToken
+from backend.schemas.base import Id
 from backend.schemas.tokens import ApiTokenCreate, ApiTokenCreated, ApiTokenPublic, ApiTokensPublic
 from backend.services import users
 
@@ -47,7 +48,7 @@ def create_token(
 
 
 @router.delete("/{token_id}", response_model=ApiTokenPublic)
-def revoke_token(token_id: int, db: SessionDep, user: CurrentUser, settings: SettingsDep) -> ApiTokenPublic:
+def revoke_token(token_id: Id, db: SessionDep, user: CurrentUser, settings: SettingsDep) -> ApiTokenPublic:
     row = users.revoke_api_token(db, user=user, token_id=token_id)
     db.commit()
     return _public(row, settings)

@@ -6,6 +6,7 @@ from sqlalchemy import select
 from backend.api.deps import AdminUser, SessionDep
 from backend.errors import ApiError, not_found
 from backend.models import User
+from backend.schemas.base import Id
 from backend.schemas.users import UserCreate, UserPublic, UsersPublic, UserUpdate
 from backend.services import users
 
@@ -26,7 +27,7 @@ def create_user(body: UserCreate, db: SessionDep, _admin: AdminUser) -> UserPubl
 
 
 @router.patch("/{user_id}", response_model=UserPublic)
-def update_user(user_id: int, body: UserUpdate, db: SessionDep, _admin: AdminUser) -> UserPublic:
+def update_user(user_id: Id, body: UserUpdate, db: SessionDep, _admin: AdminUser) -> UserPublic:
     """Change a role, (de)activate, or set a new password. Deactivating and a new password
     both end the user's browser sessions and revoke every API token of theirs."""
     user = db.get(User, user_id)
