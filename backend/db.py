@@ -72,6 +72,12 @@ def read_session(engine: Engine | None = None) -> Iterator[Session]:
         yield session
 
 
+FETCH_ROWS = 20_000
+"""Rows turned into tuples per driver call in :func:`fetch_tuples`: psycopg's fetchall
+converted a million rows in one call holding the GIL (~1 s on a loaded machine), which
+stalled every request of the API process while a snapshot read its labels."""
+
+
 def fetch_tuples(db: Session, stmt: Select[Any]) -> list[tuple[Any, ...]]:
     """A bulk read of plain values straight from the driver's cursor, in the session's
     transaction: no Row objects, which cost ~3/4 of reading a drive's frames or labels.
@@ -81,6 +87,9 @@ def fetch_tuples(db: Session, stmt: Select[Any]) -> list[tuple[Any, ...]]:
     cur = conn.connection.dbapi_connection.cursor()  # type: ignore[union-attr]
     try:
         cur.execute(sql)
-        return list(cur.fetchall())
+        rows: list[tuple[Any, ...]] = []
+        while part := cur.fetchmany(FETCH_ROWS):  # the GIL is free between parts
+            rows.extend(part)
+        return rows
     finally:
         cur.close()
