@@ -8,6 +8,8 @@ import { Compare } from "../components/Models/Compare";
 import { Evaluating } from "../components/Models/Evaluating";
 import { configLabel, meanStd } from "../components/Models/labels";
 import { ModelDetail } from "../components/Models/ModelDetail";
+import { RecordedLeaderboard } from "../components/Models/RecordedLeaderboard";
+import { isRecorded } from "../components/Models/recorded";
 import { num } from "../lib/charts";
 import { navigate, useLocation } from "../router";
 
@@ -25,6 +27,7 @@ export function Models() {
     () => (board.data?.groups ?? []).filter((g) => `${g.simulator}/${g.track}` === track),
     [board.data, track],
   );
+  const kind = track.split("/")[0] ?? "";
   const [compare, setCompare] = useState<number[]>([]);
   const selected = Number(query.get("model")) || null;
 
@@ -78,7 +81,9 @@ export function Models() {
           </label>
         )}
         <p class="lede">
-          How long each policy stays on the road in the simulator (time lasted), over its evaluation trials.
+          How long each policy stays on the road in the simulator (time lasted), over its evaluation trials;
+          for models trained on a car&apos;s drives, how they steer on held-out recorded drives (offline) and
+          how far they would have got along them (replay). Pick one with Track.
         </p>
       </header>
       <Status loading={board.loading && !board.data} error={board.error} />
@@ -90,7 +95,20 @@ export function Models() {
         </p>
       )}
       <Evaluating items={board.data?.evaluating ?? []} />
-      {rows.length > 0 && (
+      {rows.length > 0 && isRecorded(kind) && (
+        <section class="section" aria-labelledby="lb-title">
+          <div class="section-head">
+            <h2 id="lb-title">Leaderboard: {kind}</h2>
+          </div>
+          <RecordedLeaderboard
+            rows={rows}
+            kind={kind}
+            selected={selected}
+            onOpen={(id) => go("model", String(id))}
+          />
+        </section>
+      )}
+      {rows.length > 0 && !isRecorded(kind) && (
         <>
           <div class="grid-2">
             <ChartCard

@@ -7,6 +7,7 @@ type TrainConfig = components["schemas"]["TrainJobConfig"];
 type Dataset = components["schemas"]["DatasetPublic"];
 type Options = components["schemas"]["TrainingOptionsPublic"];
 type FieldSpec = components["schemas"]["TrainingFieldPublic"];
+type Track = components["schemas"]["EvalSpec"]["track"];
 
 /** Config fields with their own place in the form; the rest are the loss's hyperparameters or
  * "More settings", all built from what GET /api/training-options serves. */
@@ -202,8 +203,11 @@ export function JobForm({
     } as TrainConfig;
     const evaluate = [
       {
-        simulator: "lanefollow" as const,
-        track,
+        // what fits the snapshot's drives: the simulator for its own drives, offline and
+        // replay on the held-out frames for drives from a car (the track applies to the first)
+        simulator: "auto" as const,
+        split: "validation" as const,
+        track: track as Track, // one of options.tracks, which the server lists
         trials: Number(trials),
         max_seconds: maxSeconds ? Number(maxSeconds) : null,
         video: true,
