@@ -2,10 +2,13 @@
 training job with the default preset and its default evaluation, through the real API and a
 real Celery worker (train and eval queues) on the embedded set-up (SQLite, filesystem broker,
 local files). Targets: >= 120 s mean time lasted over the 8 trials; <= 5 minutes from
-queueing to the leaderboard on 2 CPU cores.
+queueing to the leaderboard on 2 quiet CPU cores, <= 6 minutes at load average ~6 (issue #23).
 
-    .venv/bin/python bench/demo_quality.py [--preset backseat] [--threads 2]
+    .venv/bin/python bench/demo_quality.py [--preset backseat] [--threads 0]
 
+The worker's threads default to what `make run` gives (0: chosen by the load, see
+worker/threads.py). The machine's 1-minute load average is sampled every 5 s through the run
+(``load_avg_1min``: mean, min, max), since other processes share the cores.
 Writes bench/results/demo_quality-<preset>.json; prints each stage as it ends.
 """
 
@@ -15,6 +18,7 @@ import argparse
 import json
 import os
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -30,7 +34,7 @@ TERMINAL = ("succeeded", "failed", "cancelled")
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--preset", default=None, help="training preset (default: the API's default)")
-    ap.add_argument("--threads", type=int, default=2, help="torch threads of the worker")
+    ap.add_argument("--threads", type=int, default=0, help="torch threads of the worker (0: by load)")
     ap.add_argument("--timeout-min", type=float, default=30.0)
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
@@ -41,6 +45,14 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out or ROOT / "bench" / "results" / f"demo_quality-{preset}.json"
     doc: dict = {"when": time.strftime("%Y-%m-%d %H:%M:%S"), "machine": machine(), "preset": preset}
     stages: dict[str, float] = {}
+    loads: list[float] = [os.getloadavg()[0]]
+    stop = threading.Event()
+
+    def sample_load() -> None:
+        while not stop.wait(5.0):
+            loads.append(os.getloadavg()[0])
+
+    threading.Thread(target=sample_load, daemon=True).start()
     t0 = time.perf_counter()
     with demo_service(threads=args.threads) as svc:
         c, pid = svc.client, svc.project_id
@@ -80,6 +92,7 @@ def main(argv: list[str] | None = None) -> int:
         if ev["status"] != "succeeded":
             raise SystemExit(f"evaluation did not succeed: {ev}")
         stages["queue_to_leaderboard_s"] = round(time.perf_counter() - q, 1)
+        stages["evaluation_s"] = round(stages["queue_to_leaderboard_s"] - stages["queue_to_model_s"], 1)
         times = [t["time_lasted_s"] for t in ev["trial_rows"]]
         doc["evaluation"] = {
             "track": ev["track"],
@@ -92,10 +105,20 @@ def main(argv: list[str] | None = None) -> int:
     stages["total_s"] = round(time.perf_counter() - t0, 1)
     doc["stages"] = stages
     doc["load_avg_1min_end"] = round(os.getloadavg()[0], 2)
+    stop.set()
+    doc["load_avg_1min"] = {
+        "mean": round(sum(loads) / len(loads), 2),
+        "min": round(min(loads), 2),
+        "max": round(max(loads), 2),
+        "samples": len(loads),
+    }
     tl = doc["evaluation"]["time_lasted_s"]
     print(
         f"time lasted {tl['mean']:.1f} ± {tl['std']:.1f} s over {doc['evaluation']['trials']} trials "
-        f"({doc['evaluation']['reasons']}); queue to leaderboard {stages['queue_to_leaderboard_s']} s",
+        f"({doc['evaluation']['reasons']}); queue to leaderboard {stages['queue_to_leaderboard_s']} s "
+        f"(training {stages['queue_to_model_s']} s, evaluation {stages['evaluation_s']} s) at load "
+        f"{doc['load_avg_1min']['mean']} (1-min average, {doc['load_avg_1min']['min']}-"
+        f"{doc['load_avg_1min']['max']})",
         flush=True,
     )
     out.parent.mkdir(parents=True, exist_ok=True)
