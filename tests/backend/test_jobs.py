@@ -95,7 +95,7 @@ def test_unknown_snapshot_and_bad_track_are_named(member, snapshot_id):
         "/api/jobs", json={"config": {"snapshot_id": snapshot_id}, "evaluate": [{"track": "monza"}]}
     )
     assert _fields(r) == ["body.evaluate.0.track"]
-    assert "'monza' is not one of" in r.json()["error"]["details"][0]["message"]
+    assert "should be 'easy', 'paper-like'" in r.json()["error"]["details"][0]["message"]  # track is an enum
 
 
 def test_create_read_list_cancel(member, snapshot_id, project_id):
