@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -61,6 +62,44 @@ def _thin(table: dict[str, list[float]]) -> dict[str, list[float]]:
     return {k: [v[i] for i in keep] for k, v in table.items()}
 
 
+VIDEO_SCALE = 3
+"""Frames are drawn this many times larger in the overlay video, so the gauge reads."""
+
+
+def overlay_video(
+    path: Path, frames: np.ndarray, table: dict[str, list[float]], theta_max_deg: float
+) -> Path:
+    """A VP8 WebM of ``frames`` with the steering drawn on each: the model's (blue), the
+    recorded θ (grey) and the asked-for θ + c (green) as ticks on a gauge of ±θ_max, and
+    their values in degrees (``table``: :func:`frame_table` of those frames)."""
+    import cv2
+
+    from backseat.evaluate import _open_video
+
+    h, w = frames.shape[1] * VIDEO_SCALE, frames.shape[2] * VIDEO_SCALE
+    t = table["t"]
+    fps = (len(t) - 1) / (t[-1] - t[0]) if len(t) > 1 and t[-1] > t[0] else 2.0
+    writer = _open_video(path, min(max(fps, 1.0), 30.0), (w, h))
+    y0, half = h - 22, w // 2 - 12
+    marks = (("predicted_deg", (209, 95, 29), "model"), ("recorded_deg", (160, 160, 160), "recorded"))
+    try:
+        for i, frame in enumerate(frames):
+            img = cv2.resize(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR), (w, h), interpolation=cv2.INTER_NEAREST)
+            cv2.line(img, (12, y0), (w - 12, y0), (255, 255, 255), 1, cv2.LINE_AA)
+            cv2.line(img, (w // 2, y0 - 8), (w // 2, y0 + 8), (255, 255, 255), 1)
+            for key, colour, _ in (("target_deg", (72, 161, 36), "asked"), *marks):
+                x = int(round(w / 2 + half * max(-1.0, min(1.0, table[key][i] / theta_max_deg))))
+                cv2.line(img, (x, y0 - 12), (x, y0 + 12), colour, 3, cv2.LINE_AA)
+            label = "  ".join(
+                f"{name} {table[key][i]:+.1f}" for key, _, name in (*marks, ("target_deg", None, "asked"))
+            )
+            cv2.putText(img, label, (8, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
+            writer.write(img)
+    finally:
+        writer.release()
+    return path
+
+
 def camera_of(meta: dict[str, Any]) -> CameraParams | None:
     """The drive's camera geometry, when its metadata has one."""
     doc = meta.get("camera")
@@ -89,10 +128,15 @@ def offline(
     *,
     split: str = "all",
     max_frames: int | None = None,
+    video_dir: Path | None = None,
 ) -> RecordedEvalResult:
-    """The offline metrics over the snapshot's labeled frames of ``split``."""
+    """The offline metrics over the snapshot's labeled frames of ``split``; with ``video_dir``,
+    the first drive's frames with the steering drawn on them (``drive-00.webm``), its path in
+    that drive's row as ``video``."""
     drives = snap.load_drives(frames="lazy")
-    preds, labeled, rows = [], [], []
+    preds: list[np.ndarray] = []
+    labeled: list[LabeledDrive] = []
+    rows: list[dict[str, Any]] = []
     for sd, drive, pos in zip(snap.drives, drives, _selected(snap, drives, split, max_frames), strict=True):
         if not len(pos) or drive.frames is None:
             continue
@@ -101,15 +145,20 @@ def offline(
         ld = LabeledDrive(sd.theta[pos], sd.correction_deg[pos], sd.f[pos], drive.t[idx], sd.theta_max_deg)
         preds.append(p)
         labeled.append(ld)
-        rows.append(
-            {
-                "drive_id": sd.id,
-                "name": sd.name,
-                "duration_s": float(drive.t[-1] - drive.t[0]) if len(drive) > 1 else 0.0,
-                "metrics": metrics([p], [ld]),
-                "series": _thin(frame_table(p, ld)),
-            }
-        )
+        table = frame_table(p, ld)
+        row: dict[str, Any] = {
+            "drive_id": sd.id,
+            "name": sd.name,
+            "duration_s": float(drive.t[-1] - drive.t[0]) if len(drive) > 1 else 0.0,
+            "metrics": metrics([p], [ld]),
+            "series": _thin(table),
+        }
+        if video_dir is not None and not rows:
+            video = overlay_video(
+                Path(video_dir) / "drive-00.webm", np.asarray(drive.frames[idx]), table, ld.theta_max_deg
+            )
+            row["video"] = str(video)
+        rows.append(row)
     if not labeled:
         raise RecordedEvalError(
             f"snapshot {snap.name!r} has no labeled frames with images in split {split!r}"
@@ -195,11 +244,13 @@ def evaluate_recorded(
     *,
     split: str = "all",
     max_frames: int | None = None,
+    video_dir: Path | None = None,
 ) -> RecordedEvalResult:
     """``kind`` offline or replay on the snapshot's ``split`` (see SPLITS); ``max_frames``: the
-    training job's cap, so the validation frames are the ones that job held out."""
+    training job's cap, so the validation frames are the ones that job held out; ``video_dir``:
+    offline, where to write the first drive's overlay video."""
     if kind == "offline":
-        return offline(steer_batch, snap, split=split, max_frames=max_frames)
+        return offline(steer_batch, snap, split=split, max_frames=max_frames, video_dir=video_dir)
     if kind == "replay":
         return replay_snapshot(steer_batch, snap, split=split, max_frames=max_frames)
     raise RecordedEvalError(f"kind {kind!r} is not one of {', '.join(KINDS)}")

@@ -9,6 +9,8 @@ both alike. A redelivered evaluation runs again and replaces the rows."""
 
 from __future__ import annotations
 
+import shutil
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -81,11 +83,25 @@ def run_recorded(claim: Claim) -> dict[str, Any]:
         )
         return out
 
-    result = evaluate_recorded(
-        kind, steer_batch, snap, split=cfg.get("split", "all"), max_frames=cfg.get("max_frames")
-    )
+    work = Path(tempfile.mkdtemp(prefix=f"backseat-eval-{claim.job_id}-"))
+    try:
+        result = evaluate_recorded(
+            kind,
+            steer_batch,
+            snap,
+            split=cfg.get("split", "all"),
+            max_frames=cfg.get("max_frames"),
+            video_dir=work if cfg.get("video", True) else None,
+        )
+        ev_id = cfg["evaluation_id"]
+        keys: dict[int, str] = {}
+        for k, row in enumerate(result.drives):
+            if row.get("video"):
+                keys[k] = f"evaluations/{ev_id}/drive-{k:02d}.webm"
+                storage.write_bytes(keys[k], Path(row.pop("video")).read_bytes())
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
     summary = {k: {"mean": float(v)} for k, v in result.summary.items()}
-    ev_id = cfg["evaluation_id"]
     with write_session() as db:
         job = claim.locked_job(db)
         ev = db.get(Evaluation, ev_id)
@@ -105,6 +121,7 @@ def run_recorded(claim: Claim) -> dict[str, Any]:
                     interventions_per_km=float(m.get("interventions_per_km", 0.0)),
                     reason=kind,
                     result=row,
+                    video_key=keys.get(k),
                 )
             )
         ev.trials = len(result.drives)

@@ -105,3 +105,17 @@ def test_validation_split_evaluates_only_held_out_frames(snapshot):
     assert held_out.summary["frames"] == n_val < everything.summary["frames"]
     with pytest.raises(RecordedEvalError, match="split 'test' is not one of validation, all"):
         evaluate_recorded("offline", steer, snapshot, split="test")
+
+
+def test_offline_draws_the_steering_on_the_first_drive_as_a_video(snapshot, tmp_path):
+    import cv2
+
+    res = evaluate_recorded(
+        "offline", lambda x: np.full(len(x), 0.1, np.float32), snapshot, video_dir=tmp_path
+    )
+    assert "video" in res.drives[0] and "video" not in res.drives[1]
+    cap = cv2.VideoCapture(res.drives[0]["video"])
+    ok, frame = cap.read()
+    n = 1 + sum(1 for _ in iter(lambda: cap.read()[0], False))
+    assert ok and frame.shape[:2] == (360, 480)  # drawn 3x the camera's 160x120
+    assert n == len(snapshot.drives[0])

@@ -53,6 +53,10 @@ def test_offline_and_replay_evaluations_reach_the_leaderboard(api, settings, sta
     series = drive["result"]["series"]
     # the plot's data: one point per held-out frame, predicted beside recorded and target steering
     assert 0 < len(series["t"]) < 200 and len(series["predicted_deg"]) == len(series["t"])
+    # and a video of those frames with the model's and the people's steering drawn on them
+    video = api.get(drive["video_url"])
+    assert video.status_code == 200 and video.headers["content-type"] == "video/webm"
+    assert video.content[:4] == b"\x1aE\xdf\xa3"  # an EBML (WebM) header
     assert replay["status"] == "succeeded", replay
     assert replay["track"] == f"snapshot-{snapshot_id}-all"
     assert 0.0 <= replay["summary"]["autonomy_pct"]["mean"] <= 100.0

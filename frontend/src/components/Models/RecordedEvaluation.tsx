@@ -17,6 +17,7 @@ type DriveRow = {
  * model's steering against the recorded and the asked-for steering over each drive. */
 export function RecordedEvaluation({ ev, kind }: { ev: Evaluation; kind: RecordedKind }) {
   const drives = (ev.trial_rows ?? []).map((t) => t.result as unknown as DriveRow);
+  const videos = (ev.trial_rows ?? []).map((t) => t.video_url ?? null);
   const [pick, setPick] = useState(0);
   const cols = COLUMNS[kind];
   const series = drives[pick]?.series;
@@ -80,6 +81,21 @@ export function RecordedEvaluation({ ev, kind }: { ev: Evaluation; kind: Recorde
           </tbody>
         </table>
       </div>
+      {videos[pick] && (
+        <figure style={{ margin: "0.6rem 0 0" }}>
+          <video
+            class="trial-video"
+            src={videos[pick]!}
+            controls
+            muted
+            aria-label={`${drives[pick]?.name || "the drive"} with the model's and the recorded steering drawn on it`}
+          />
+          <figcaption class="muted">
+            The evaluated frames with the steering drawn on them: model (blue), recorded θ (grey), θ + c asked
+            for (green).
+          </figcaption>
+        </figure>
+      )}
       {series && (
         <LineChart
           x={series.t}
