@@ -15,7 +15,9 @@ from backseat import nets as _nets
 from backseat import presets as _presets
 from backseat.sim import tracks as _tracks
 
-Simulator = Literal["lanefollow", "carracing"]
+Simulator = Literal["auto", "lanefollow", "carracing", "offline", "replay"]
+RECORDED_SIMULATORS = ("offline", "replay")
+"""Evaluations on a snapshot's recorded drives instead of a simulator (backseat.recorded_eval)."""
 TRACKS = _tracks.track_names()
 """Tracks of the built-in simulator (backseat.sim.env.make_track)."""
 TrackName = Literal[tuple([*TRACKS, "carracing"])]  # type: ignore[valid-type]
@@ -26,7 +28,16 @@ class EvalSpec(Input):
 
     model_config = ConfigDict(extra="forbid")
 
-    simulator: Simulator = Field("lanefollow", description="built-in LaneFollow-v0, or CarRacing-v3 (Box2D)")
+    simulator: Simulator = Field(
+        "auto",
+        description=(
+            "auto: what fits the training data (the built-in simulator for drives recorded in it; "
+            "offline and replay for any other drives; all three for a mix); lanefollow: the "
+            "built-in LaneFollow-v0; carracing: CarRacing-v3 (Box2D); offline: the model's "
+            "steering against the labels of a snapshot's recorded drives; replay: DAVE-2's "
+            "closed loop on those drives (needs drives whose camera is known)"
+        ),
+    )
     track: TrackName = Field(  # type: ignore[valid-type]
         "paper-like",
         validate_default=True,
@@ -38,6 +49,17 @@ class EvalSpec(Input):
     trials: int = Field(8, ge=1, le=100, description="independent trials (the paper: 8)")
     seed: Index = Field(0, description="spawns the per-trial seeds")
     max_seconds: float | None = Field(None, gt=0, le=3600, description="cap on each trial (s)")
+    snapshot_id: Id | None = Field(
+        None,
+        description="offline / replay: the snapshot whose recorded drives to use; empty: the model's own",
+    )
+    split: Literal["validation", "all"] = Field(
+        "validation",
+        description=(
+            "offline / replay: the frames the model held out when it trained on the snapshot "
+            "(validation), or every labeled frame (all: for a snapshot of held-out drives)"
+        ),
+    )
     video: bool = Field(True, description="record VP8 .webm videos (of the first video_trials trials)")
     video_trials: int = Field(
         1,

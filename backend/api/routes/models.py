@@ -14,12 +14,12 @@ from backend.api.deps import AnnotatorUser, CurrentUser, SessionDep
 from backend.api.routes.evaluations import evaluation_public
 from backend.api.routes.jobs import queue_committed
 from backend.errors import not_found
-from backend.models import Evaluation, Role, TrainedModel
+from backend.models import DatasetSnapshot, Evaluation, Role, TrainedModel
 from backend.schemas.base import Id
 from backend.schemas.evaluations import EvaluationCreate, EvaluationPublic, EvaluationsPublic
 from backend.schemas.jobs import EvalSpec
 from backend.schemas.models import ModelPublic, ModelsPublic
-from backend.services import access
+from backend.services import access, recorded_evaluations
 from backend.services import jobs as service
 from backend.storage import Storage
 
@@ -80,14 +80,21 @@ def list_model_evaluations(model_id: Id, db: SessionDep, user: CurrentUser) -> E
 def evaluate_model(
     model_id: Id, body: EvaluationCreate, request: Request, db: SessionDep, user: AnnotatorUser
 ) -> EvaluationPublic:
-    """Queue an evaluation of the model on a simulator and track (N trials, default 8).
-    Needs the annotator role in the model's project."""
+    """Queue an evaluation of the model on a simulator and track (N trials, default 8), or on a
+    snapshot's recorded drives (``offline``, ``replay``). ``auto`` queues every evaluation that
+    fits the model's training data and answers with the first. Needs the annotator role in the
+    model's project."""
     model = access.require_model(db, user, model_id, Role.annotator)
     spec = service.apply_eval_preset(
         EvalSpec.model_validate(body.model_dump(exclude={"preset"})), body.preset
     )
-    job, ev = service.create_eval_job(
-        db, model=model, spec=spec, user_id=user.id, max_attempts=request.app.state.settings.job_max_attempts
-    )
-    queue_committed(request, db, [job])
-    return evaluation_public(db, ev)
+    snap = db.get(DatasetSnapshot, model.snapshot_id) if model.snapshot_id is not None else None
+    specs = recorded_evaluations.expand(db, [spec], snap) if snap is not None else [spec]
+    created = [
+        service.create_eval_job(
+            db, model=model, spec=s, user_id=user.id, max_attempts=request.app.state.settings.job_max_attempts
+        )
+        for s in specs or [spec]
+    ]
+    queue_committed(request, db, [job for job, _ in created])
+    return evaluation_public(db, created[0][1])
