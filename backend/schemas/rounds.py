@@ -67,7 +67,16 @@ class RoundPublic(BaseModel):
     labeled_minutes: float | None = Field(description="minutes of labeled driving it trained on")
     model: RoundModel | None = Field(description="the model trained with the round's preset")
     bc: RoundModel | None = Field(description="behavioral cloning on the same snapshot")
-    drive_ids: list[int] = Field(description="its rollouts, saved as drives of round `number`")
+    drive_ids: list[int] = Field(
+        description="its drives: rollouts saved as drives of round `number`, and drives the car "
+        "recorded with its model (imported with model_id / round)"
+    )
+    interventions: int = Field(
+        0, description="takeovers by a person over its drives the car's pilot drove (0: none recorded)"
+    )
+    engaged_share: float | None = Field(
+        None, description="share of those drives' frames the pilot drove; null when none says"
+    )
     created_at: datetime
     finished_at: datetime | None
 

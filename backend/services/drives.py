@@ -57,6 +57,7 @@ from backend.importers import (
     read_drive,
 )
 from backend.models import Correction, Drive, Frame, LabelingPass, Project, Role, User, utcnow
+from backend.services import car_rounds
 from backend.services import labels as label_service
 from backend.services.project_camera import project_camera
 from backend.storage import Storage
@@ -201,8 +202,12 @@ def ingest(
     ``name``: the upload's name, for a drive named after nothing better (default: the
     source's). Raises ApiError (4xx naming file/row/field) and leaves nothing behind."""
     report = progress or (lambda stage, done, total: None)
+    tag = car_rounds.driven_by(db, project, options)
     with _read_import(source, options, report, name, camera=project_camera(project)) as imp:
-        return _commit_import(db, storage, project=project, imp=imp, report=report)
+        imp.meta = car_rounds.tag_meta(imp.meta, tag)
+        drive = _commit_import(db, storage, project=project, imp=imp, report=report)
+        car_rounds.join_round(db, drive)
+        return drive
 
 
 @contextlib.contextmanager
@@ -342,8 +347,11 @@ def ingest_in_steps(
     and leaves nothing behind."""
     report = progress or (lambda stage, done, total: None)
     with session_factory(engine, write=False)() as db:
-        camera = project_camera(db.get(Project, project_id))
+        project = db.get(Project, project_id)
+        camera = project_camera(project)
+        tag = car_rounds.driven_by(db, project, options) if project is not None else None
     with _read_import(source, options, report, name, camera=camera) as imp:
+        imp.meta = car_rounds.tag_meta(imp.meta, tag)
         drive = _new_drive(project_id, imp, report)
         drive.deleted_at = utcnow()
         drive.meta = {**drive.meta, "importing": True}
@@ -375,6 +383,8 @@ def ingest_in_steps(
                         tick(k)
                 drive.deleted_at = None
                 drive.meta = {k: v for k, v in drive.meta.items() if k != "importing"}
+                db.flush()
+                car_rounds.join_round(db, drive)
                 db.commit()
             except BaseException:
                 db.rollback()

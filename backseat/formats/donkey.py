@@ -1,5 +1,10 @@
 """``donkey``: a Donkeycar tub v2 (``manifest.json`` + ``catalog_*.catalog`` JSON lines +
-``images/``), skipping ``deleted_indexes``; ``user/angle`` in [-1, 1]. Each record's
+``images/``), skipping ``deleted_indexes``; ``user/angle`` in [-1, 1].
+
+A tub recorded with a pilot: a record whose ``user/mode`` is ``local_angle`` or ``local``
+was steered by the model, its θ is ``pilot/angle``; a ``user`` record of such a tub is an
+intervention (the person took over), kept in ``meta["interventions"]``
+(:mod:`backseat.interventions`). A record with pilot fields must have the user fields too. Each record's
 ``cam/image_array`` names a file in the tub's ``images/`` folder, confined to the upload;
 every one must be there unless ``telemetry_only``.
 
@@ -24,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from backseat import interventions
 from backseat.formats.base import DriveFormat, Imported, Source
 from backseat.formats.errors import ImportFailed
 from backseat.formats.images import FrameWriter
@@ -36,6 +42,11 @@ from backseat.formats.udacity import missing_images
 IMAGE = "cam/image_array"
 DEFAULT_FPS = 20.0
 """Donkeycar's default vehicle loop rate (``DRIVE_LOOP_HZ``)."""
+PILOT_MODES = ("local_angle", "local", "pilot")
+"""``user/mode`` values of a record the pilot steered (Donkeycar's ``local_angle``: the
+model steers, the person throttles; ``local``: the model does both)."""
+MODES = ("user", *PILOT_MODES)
+PILOT_FIELDS = ("pilot/angle", "pilot/throttle")
 MAX_CATALOG_LINE = 1024**2
 """Bytes in one catalog line (one record: a few hundred bytes)."""
 MAX_MANIFEST_LINE = 16 * 1024**2
@@ -52,6 +63,44 @@ def _json_lines(path: Path, *, file: str, max_line: int, what: str) -> list[tupl
         except (ValueError, RecursionError):  # also an integer of more than 4300 digits
             raise ImportFailed("not a JSON line", file=file, row=lineno) from None
     return out
+
+
+def _steering(rec: dict[str, Any], engaged: list[bool], *, file: str, row: int) -> float:
+    """The record's steering as the car steered (``pilot/angle`` when ``user/mode`` says the
+    pilot did); appends to ``engaged`` whether the pilot drove it."""
+    pilot = [k for k in PILOT_FIELDS if k in rec]
+    if "user/angle" not in rec:
+        why = (
+            f"missing: the record has {pilot[0]} but no user fields (Donkeycar writes both)"
+            if pilot
+            else "missing"
+        )
+        raise ImportFailed(why, file=file, row=row, field="user/angle")
+    user = number(rec["user/angle"], file=file, row=row, name="user/angle")
+    mode = rec.get("user/mode")
+    if mode is None:
+        if pilot:
+            raise ImportFailed(
+                f"missing: the record has {pilot[0]}, so it must say who drove (user, local_angle or local)",
+                file=file,
+                row=row,
+                field="user/mode",
+            )
+        engaged.append(False)
+        return user
+    if not isinstance(mode, str) or mode not in MODES:
+        raise ImportFailed(
+            f"{mode!r:.40} is not one of {', '.join(MODES)}", file=file, row=row, field="user/mode"
+        )
+    if mode == "user":
+        engaged.append(False)
+        return user
+    if "pilot/angle" not in rec:
+        raise ImportFailed(
+            f"missing: user/mode is {mode!r} (the pilot steered)", file=file, row=row, field="pilot/angle"
+        )
+    engaged.append(True)
+    return number(rec["pilot/angle"], file=file, row=row, name="pilot/angle")
 
 
 def retime(ms: np.ndarray, fps: float = 0.0) -> tuple[np.ndarray, int, float]:
@@ -112,12 +161,11 @@ def read(src: Source, out: Path, opts: ImportOptions, progress: Progress) -> Imp
     if not recs:
         raise ImportFailed("no records left after deleted_indexes", file=mname)
     steer, t, speed, linenos, names = [], [], [], [], []
+    engaged: list[bool] = []
     tick = Ticker(progress, "telemetry", len(recs))
     for k, (cat, lineno, rec) in enumerate(recs):
         tick(k)
-        if "user/angle" not in rec:
-            raise ImportFailed("missing", file=cat, row=lineno, field="user/angle")
-        steer.append(number(rec["user/angle"], file=cat, row=lineno, name="user/angle"))
+        steer.append(_steering(rec, engaged, file=cat, row=lineno))
         if not opts.telemetry_only:
             if IMAGE not in rec:
                 raise ImportFailed("missing", file=cat, row=lineno, field=IMAGE)
@@ -166,6 +214,9 @@ def read(src: Source, out: Path, opts: ImportOptions, progress: Progress) -> Imp
     }
     if writer.resized:
         meta["resized_frames"] = writer.resized
+    took_over = interventions.from_engaged(np.asarray(engaged))
+    if took_over is not None:
+        meta[interventions.KEY] = took_over
     drive = write_drive(
         out,
         theta=theta,

@@ -79,6 +79,24 @@ class ImportOptions:
         "is refused; see backseat.cameras)",
         kind="flag",
     )
+    model_id: int | None = _option(
+        None,
+        label="Driven by model (id)",
+        help="the trained model that drove this drive on the car (empty: a person drove); with "
+        "round, the drive joins that round's drives and labeling queue like a simulator rollout",
+        kind="number",
+        minimum=1,
+        maximum=2**63 - 1,
+    )
+    round: int | None = _option(
+        None,
+        label="Round",
+        help="the round this drive belongs to (an existing round of the project; empty: the "
+        "round that trained model_id, or round 0 when no model is named)",
+        kind="number",
+        minimum=1,
+        maximum=2**31 - 1,
+    )
     default_theta_max_deg: float = DEFAULT_THETA_MAX_DEG
     """theta_max_deg when it is not given (the server's setting); not an option."""
 

@@ -14,7 +14,7 @@ from backend.errors import not_found
 from backend.models import Role, Round
 from backend.schemas.base import Id
 from backend.schemas.rounds import RoundCreate, RoundModel, RoundPublic, RoundsPublic
-from backend.services import access
+from backend.services import access, car_rounds
 from backend.services import round_chain as service
 
 router = APIRouter(tags=["rounds"])
@@ -38,6 +38,7 @@ def round_public(db: Any, row: Round) -> RoundPublic:
         model=model(row.train_job_id),
         bc=model(row.bc_job_id),
         drive_ids=list(row.drive_ids or []),
+        **car_rounds.round_interventions(db, row),
         created_at=row.created_at,
         finished_at=row.finished_at,
     )
