@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
+from annotated_types import Ge, Le
 from pydantic import BaseModel, Field
 
 from backend.schemas.base import Index, Input, Public
@@ -57,9 +58,9 @@ class CorrectionBatch(Input):
     batch_id: str = Field(
         min_length=1, max_length=64, description="client-chosen unique id (a UUID); the retry key"
     )
-    # le: the label order key keeps 24 bits of it (backend.services.labels._SEQ_BITS)
-    seq: Index = Field(
-        le=2**24 - 1, description="0, 1, 2, ... per pass in sending order; newer seq wins per frame"
+    # at most 2**24 - 1: the label order key keeps 24 bits of it (backend.services.labels._SEQ_BITS)
+    seq: Annotated[int, Ge(0), Le(2**24 - 1)] = Field(
+        description="0, 1, 2, ... per pass in sending order; newer seq wins per frame"
     )
     samples: list[CorrectionSample] = Field(max_length=2000)
     take: int | None = Field(

@@ -37,11 +37,11 @@ def _build_camera_update() -> type[BaseModel]:
         name: _camera_field(name, int | None if name in ("width", "height") else float | None)
         for name in (*GEOMETRY_FIELDS, *CROP_FIELDS)
     }
-    model = create_model(
-        "ProjectCameraUpdate",
-        __config__=ConfigDict(extra="forbid"),
-        **fields,
-    )
+
+    class _CameraUpdateBase(Input):  # a request body: JSON types as the OpenAPI states them
+        model_config = ConfigDict(extra="forbid")
+
+    model = create_model("ProjectCameraUpdate", __base__=_CameraUpdateBase, **fields)
     model.__doc__ = (
         "The fields to change (bounds from backseat.cameras.BOUNDS); the others keep the project's "
         "current value (or the built-in simulator's, for a project without a camera). An unknown "

@@ -2169,6 +2169,11 @@ export interface components {
              */
             fps: number;
             /**
+             * Model Id
+             * @description the trained model that drove this drive on the car (empty: a person drove); with round, the drive joins that round's drives and labeling queue like a simulator rollout
+             */
+            model_id?: number | null;
+            /**
              * Name
              * @description the drive's name (empty: from the source)
              * @default
@@ -2180,6 +2185,11 @@ export interface components {
              * @default false
              */
             resize_frames: boolean;
+            /**
+             * Round
+             * @description the round this drive belongs to (an existing round of the project; empty: the round that trained model_id, or round 0 when no model is named)
+             */
+            round?: number | null;
             /**
              * Steering Sign
              * @description 1, or -1 when the source's positive steering means left
@@ -3874,13 +3884,24 @@ export interface components {
             created_at: string;
             /**
              * Drive Ids
-             * @description its rollouts, saved as drives of round `number`
+             * @description its drives: rollouts saved as drives of round `number`, and drives the car recorded with its model (imported with model_id / round)
              */
             drive_ids: number[];
+            /**
+             * Engaged Share
+             * @description share of those drives' frames the pilot drove; null when none says
+             */
+            engaged_share?: number | null;
             /** Finished At */
             finished_at: string | null;
             /** Id */
             id: number;
+            /**
+             * Interventions
+             * @description takeovers by a person over its drives the car's pilot drove (0: none recorded)
+             * @default 0
+             */
+            interventions: number;
             /**
              * Labeled Minutes
              * @description minutes of labeled driving it trained on
