@@ -36,6 +36,7 @@ from backend.migrate import upgrade
 from backend.models import Role
 from backend.services import users
 from backend.services.setup import seed_demo
+from backend.storage import Storage
 from tests.conftest import ROOT
 
 OPENAPI = json.loads((ROOT / "frontend" / "src" / "api" / "openapi.json").read_text())
@@ -75,7 +76,8 @@ def fuzz_app(tmp_path_factory):
         admin = users.create_user(db, username="fuzzer", password="long password", role=Role.admin)
         users.create_user(db, username="ann", password="long password", role=Role.annotator)
         token, row = users.create_api_token(db, user=admin, name="fuzz", expires_in_days=1)
-        seed_demo(db, seconds=3.0)  # short drives: the same rows and routes, a fraction of the set-up
+        # short drives: the same rows and routes, a fraction of the set-up; in this app's storage
+        seed_demo(db, seconds=3.0, storage=Storage.from_settings(s))
         own = {"user_id": admin.id, "token_id": row.id}
     yield app, token, own
     app.state.engine.dispose()

@@ -17,7 +17,7 @@ from backend.schemas.projects import (
 )
 from backend.services import access
 from backend.services.project_camera import project_camera
-from backseat.cameras import FORMAT_DEFAULTS, CameraError, ProjectCamera
+from backseat.cameras import CROP_FIELDS, FORMAT_DEFAULTS, CameraError, ProjectCamera
 from backseat.sim.camera import CameraParams
 
 router = APIRouter(prefix="/projects", tags=["projects"])
@@ -78,7 +78,10 @@ def update_project_settings(
         else:
             current = project_camera(project)
             base = current.to_dict() if current else ProjectCamera(CameraParams()).to_dict()
-            doc = {**base, **body.camera.model_dump(exclude_unset=True)}
+            given = body.camera.model_dump(exclude_unset=True)
+            # A geometry field cannot be empty: null keeps it (as the OpenAPI's nullable says);
+            # a crop field's null is a value (no crop on that side).
+            doc = {**base, **{k: v for k, v in given.items() if v is not None or k in CROP_FIELDS}}
             try:
                 project.camera = ProjectCamera.from_dict(doc).to_dict()
             except CameraError as e:
