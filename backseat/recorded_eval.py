@@ -166,11 +166,27 @@ def offline(
     return RecordedEvalResult("offline", metrics(preds, labeled), rows)
 
 
-def _spans(t: np.ndarray, frames: np.ndarray, fps: float | None) -> list[tuple[int, int]]:
-    """Stretches [first, last] of consecutive held-out frames (gaps under two sampling steps)."""
+def _cap_stride(snap: Snapshot, drives: list[Any], max_frames: int | None) -> float:
+    """How many of the snapshot's rows a training job's cap (``max_frames``) spreads each
+    kept row over (:func:`backseat.datasets.capped_rows`): 1 when it keeps them all."""
+    from backseat.datasets import dataset_rows
+
+    n = sum(
+        len(dataset_rows(np.asarray(d.t), snap.fps, sd.mask()))
+        for sd, d in zip(snap.drives, drives, strict=True)
+    )
+    return n / max_frames if max_frames and n > max_frames else 1.0
+
+
+def _spans(
+    t: np.ndarray, frames: np.ndarray, fps: float | None, stride: float = 1.0
+) -> list[tuple[int, int]]:
+    """Stretches [first, last] of consecutive held-out frames (gaps under two sampling steps;
+    a step is the snapshot's rate, or the drive's, times the cap's ``stride``)."""
     if not len(frames):
         return []
     step = 1.0 / fps if fps else float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+    step *= max(stride, 1.0)
     cuts = np.flatnonzero(np.diff(t[frames]) > 2.0 * step + 1e-6)
     starts, ends = np.r_[0, cuts + 1], np.r_[cuts, len(frames) - 1]
     return [
@@ -194,13 +210,14 @@ def replay_snapshot(
     by_camera: dict[CameraParams, list[tuple[Any, Any, tuple[int, int]]]] = {}
     skipped = []
     picked = _selected(snap, drives, split, max_frames)
+    stride = _cap_stride(snap, drives, max_frames) if split != "all" else 1.0
     for sd, drive, pos in zip(snap.drives, drives, picked, strict=True):
         cam = camera_of(drive.meta)
         if cam is None or drive.frames is None or len(drive) < 2:
             why = "no frames" if drive.frames is None else "camera unknown"
             skipped.append(f"{sd.name or sd.path}: {why}")
             continue
-        spans = [(0, len(drive) - 1)] if split == "all" else _spans(drive.t, sd.frames[pos], snap.fps)
+        spans = [(0, len(drive) - 1)] if split == "all" else _spans(drive.t, sd.frames[pos], snap.fps, stride)
         for span in spans:
             by_camera.setdefault(cam, []).append((sd, drive, span))
     if not by_camera and not any(camera_of(d.meta) for d in drives):

@@ -119,3 +119,34 @@ def test_offline_draws_the_steering_on_the_first_drive_as_a_video(snapshot, tmp_
     n = 1 + sum(1 for _ in iter(lambda: cap.read()[0], False))
     assert ok and frame.shape[:2] == (360, 480)  # drawn 3x the camera's 160x120
     assert n == len(snapshot.drives[0])
+
+
+def test_replay_on_the_validation_frames_of_a_capped_job(tmp_path):
+    """Every frame labeled at 20 Hz, a job capped at 100 of its 320 rows (as the smoke preset's
+    max_frames): the held-out frames are ~3 recorded frames apart, and replay still finds the
+    stretch they span (before: every gap read as a cut, "no stretch of 2 s or more")."""
+    entries = []
+    for k in range(2):
+        d = record(OptimalDriver(), seconds=8.0, seed=k, track="paper-like", track_seed=1_500_000 + k)
+        d.save(tmp_path / "drives" / str(k))
+        n = len(d)
+        entries.append(
+            SnapshotDrive(
+                path=f"drives/{k}",
+                frames=np.arange(n),
+                theta=d.theta,
+                correction_deg=np.zeros(n, np.float32),
+                f=np.ones(n, np.float32),
+                n_frames=n,
+                id=k,
+                name=f"drive {k}",
+            )
+        )
+    write_snapshot(tmp_path / "snap", entries, feedback_params={}, normalizer_deg=None, name="car", fps=None)
+    snap = load_snapshot(tmp_path / "snap", tmp_path)
+    steer = lambda x: np.zeros(len(x), np.float32)  # noqa: E731
+    res = evaluate_recorded("replay", steer, snap, split="validation", max_frames=100)
+    assert res.summary["drives"] >= 1 and all(r["duration_s"] >= 2.0 for r in res.drives)
+    val = snap.validation_frames([d.t for d in snap.load_drives(frames=False)], 100)
+    held = [v for v in val if len(v)]
+    assert held and max(np.diff(v).max() for v in held if len(v) > 1) > 2  # thinned by the cap
