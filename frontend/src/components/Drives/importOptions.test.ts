@@ -14,6 +14,8 @@ const typed = {
   annotator: " amy ",
   telemetry_only: true,
   resize_frames: true,
+  model_id: "7",
+  round: "1",
 };
 const fmt = (name: string) => {
   const f = registry.items.find((x) => x.name === name);
@@ -33,9 +35,9 @@ describe("import options from the served registry", () => {
     }
   });
 
-  it("sends nothing but the name and resize_frames for the core format (drive.json records the rest; the project's camera is not in it)", () => {
+  it("sends nothing but the name, resize_frames and the round tag for the core format (drive.json records the rest; the project's camera and the model that drove it are not in it)", () => {
     const form = uploadForm(uploadOptions(fmt("backseat"), registry.options, "n", typed, []));
-    expect([...form.keys()].sort()).toEqual(["format", "name", "resize_frames"]);
+    expect([...form.keys()].sort()).toEqual(["format", "model_id", "name", "resize_frames", "round"]);
   });
 
   it("sends the values as the server's form fields", () => {
