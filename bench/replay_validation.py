@@ -3,7 +3,7 @@ in the built-in simulator with a camera *other than* the training default, with 
 pitch jitter that the replay does not know about (so a good score cannot come from the replay
 and the recorder sharing one renderer).
 
-    .venv/bin/python bench/replay_validation.py            # ~30-60 min on 2 loaded cores
+    .venv/bin/python bench/replay_validation.py            # ~1 h on 2 loaded cores
     .venv/bin/python bench/replay_validation.py --resume   # keeps the models already measured
     .venv/bin/python bench/replay_validation.py --quick    # a minute: every step on tiny budgets
 
@@ -81,20 +81,20 @@ class ModelSpec:
 
 
 MODELS = [
-    ModelSpec("corrected-800", "corrected", 800),
-    ModelSpec("corrected-800-s1", "corrected", 800, 1),
-    ModelSpec("corrected-200", "corrected", 200),
+    ModelSpec("corrected-300", "corrected", 300),
+    ModelSpec("corrected-300-s1", "corrected", 300, 1),
+    ModelSpec("corrected-120", "corrected", 120),
     ModelSpec("corrected-60", "corrected", 60),
     ModelSpec("corrected-20", "corrected", 20),
     ModelSpec("corrected-5", "corrected", 5),
-    ModelSpec("bc-800", "bc", 800),
-    ModelSpec("bc-200", "bc", 200),
+    ModelSpec("bc-300", "bc", 300),
+    ModelSpec("bc-120", "bc", 120),
     ModelSpec("bc-60", "bc", 60),
-    ModelSpec("bc_optimal-800", "bc_optimal", 800),
-    ModelSpec("scalar-800", "scalar", 800),
-    ModelSpec("scalar_alpha0-800", "scalar_alpha0", 800),
-    ModelSpec("regression_all-800", "regression_all", 800),
-    ModelSpec("weighted-800", "weighted", 800),
+    ModelSpec("bc_optimal-300", "bc_optimal", 300),
+    ModelSpec("scalar-300", "scalar", 300),
+    ModelSpec("scalar_alpha0-300", "scalar_alpha0", 300),
+    ModelSpec("regression_all-300", "regression_all", 300),
+    ModelSpec("weighted-300", "weighted", 300),
 ]
 
 
@@ -464,6 +464,7 @@ def main(argv: list[str] | None = None) -> int:
         if old.get("mode") == mode.name:
             doc["models"] = old.get("models", {})
             doc["views"] = old.get("views")
+            doc["findings"] = old.get("findings")  # written by hand after reading the results
     t0 = time.perf_counter()
 
     def save() -> None:
