@@ -417,6 +417,7 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
         thumbnails={thumbs}
         thetaMaxDeg={drive.thetaMaxDeg}
         rangeDeg={session.rangeDeg}
+        interventions={drive.interventions}
       />
 
       <fieldset class="range" aria-label="Range" disabled={!ready}>

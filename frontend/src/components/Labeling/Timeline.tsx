@@ -1,6 +1,7 @@
 import { useEffect, useRef, useState } from "preact/hooks";
 import type { Range } from "../../lib/labeling/engine";
 import { type ThumbStrip, thumbTiles } from "../../lib/labeling/thumbnails";
+import { markersInView, type Span } from "./interventions";
 import { follow, frameAt as frameInView, pan, type View, whole, xOf, zoomAt } from "./timelineView";
 
 export interface TimelineHandle {
@@ -31,6 +32,8 @@ interface Props {
   /** For the hover readout in degrees: θ's full scale and the correction's device range. */
   thetaMaxDeg: number;
   rangeDeg: number;
+  /** Frames where the person took over from the car's pilot: a marker strip above the traces. */
+  interventions?: Span[];
 }
 
 const HEIGHT = 120;
@@ -316,6 +319,21 @@ export function Timeline(props: Props) {
         onPointerLeave={() => setHover(null)}
       >
         <div ref={wrap} class="timeline__canvas">
+          {props.interventions && props.interventions.length > 0 && (
+            <div
+              class="timeline__interventions"
+              role="img"
+              aria-label={`Interventions: ${props.interventions.length} takeovers from the pilot`}
+            >
+              {markersInView(props.interventions, view).map((m) => (
+                <span
+                  key={m.left}
+                  class="timeline__intervention"
+                  style={{ left: `${m.left * 100}%`, width: `${m.width * 100}%` }}
+                />
+              ))}
+            </div>
+          )}
           <canvas ref={canvas} aria-hidden="true" />
           {thumbnails && (
             <canvas ref={strip} class="timeline__thumbs" role="img" aria-label="Thumbnail strip" />
@@ -360,6 +378,9 @@ export function Timeline(props: Props) {
         <li style={{ color: COLORS.theta }}>θ (recorded steering)</li>
         <li style={{ color: COLORS.correction }}>correction</li>
         <li style={{ color: COLORS.feedback }}>feedback</li>
+        {props.interventions && props.interventions.length > 0 && (
+          <li class="timeline__legend-intervention">person took over from the pilot</li>
+        )}
         {range && (
           <li>
             selected: frames {range.start}–{range.end}

@@ -24,7 +24,10 @@ export function RoundsTable({ rounds, onCancel }: { rounds: Round[]; onCancel?: 
             <th scope="col">Model</th>
             <th scope="col">BC, same data</th>
             <th scope="col" class="num">
-              Rollouts
+              Drives
+            </th>
+            <th scope="col" class="num" title="takeovers by a person on the drives the car's pilot drove">
+              Interventions
             </th>
             <th scope="col" class="actions" />
           </tr>
@@ -56,6 +59,11 @@ export function RoundsTable({ rounds, onCancel }: { rounds: Round[]; onCancel?: 
                 )}
               </td>
               <td class="num">{r.drive_ids.length}</td>
+              <td class="num">
+                {r.engaged_share == null
+                  ? "–"
+                  : `${r.interventions} (pilot ${Math.round(r.engaged_share * 100)}%)`}
+              </td>
               <td class="actions">
                 {onCancel && r.status === "running" && (
                   <button
@@ -71,7 +79,7 @@ export function RoundsTable({ rounds, onCancel }: { rounds: Round[]; onCancel?: 
           ))}
           {!rounds.length && (
             <tr>
-              <td colSpan={8} class="empty">
+              <td colSpan={9} class="empty">
                 No round yet. Round 0 is the project's demonstrations and imports; start round 1 to train on
                 them and send the model's own drives to labeling.
               </td>

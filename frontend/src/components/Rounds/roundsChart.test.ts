@@ -26,6 +26,8 @@ function round(number: number, minutes: number | null, model?: number, bc?: numb
     model: m(model),
     bc: m(bc),
     drive_ids: [],
+    interventions: 0,
+    engaged_share: null,
     created_at: "2026-12-18T00:00:00Z",
     finished_at: null,
   };

@@ -31,6 +31,8 @@ export interface DriveInfo {
   hasImages: boolean;
   times: Float64Array;
   theta: Float32Array;
+  /** Frames where the person took over from the car's pilot, [start, end) (none: not a pilot's drive). */
+  interventions?: [number, number][];
 }
 
 export interface ChunkIndex {

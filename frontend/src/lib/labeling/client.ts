@@ -1,6 +1,7 @@
 // The labeling app's server calls over the typed client (src/api/client.ts):
 // the only module of the feature that knows URLs and response shapes.
 
+import { interventionSpans } from "../../components/Labeling/interventions";
 import { api } from "../../api/client";
 import { errorCode, errorMessage } from "../../api/errors";
 import type { ChunkIndex, DriveInfo, LabelingApi, PassInfo, QueueItem } from "./api";
@@ -104,6 +105,7 @@ export const labelingApi: LabelingApi & {
       hasImages: d.has_images,
       times,
       theta,
+      interventions: interventionSpans(d.meta, d.n_frames),
     };
   },
 
