@@ -58,6 +58,7 @@ SCHEMA_CANNOT_SAY = {
     "POST /api/jobs": "the snapshot must be ready",
     "POST /api/grids": "the snapshot must be ready",
     "POST /api/models/{model_id}/evaluations": "a track belongs to one simulator",
+    "PATCH /api/projects/{project_id}/settings": "crop_top + crop_bottom must leave 5 % of the rows",
 }
 
 
