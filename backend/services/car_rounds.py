@@ -17,7 +17,7 @@ from sqlalchemy import or_, select
 from sqlalchemy.orm import Session
 
 from backend.errors import ApiError
-from backend.models import Drive, Project, Round, TrainedModel
+from backend.models import Drive, Project, Round, TrainedModel, User
 from backend.services.rounds import ROUND_KEY
 from backseat import interventions
 from backseat.formats import ImportOptions
@@ -98,12 +98,20 @@ def join_round(db: Session, drive: Drive) -> Round | None:
     if drive.id not in (row.drive_ids or []):
         row.drive_ids = [*(row.drive_ids or []), drive.id]
     spec = row.spec or {}
-    if spec.get("labeler") == "annotators" and spec.get("annotator_ids"):
+    if spec.get("labeler") == "annotators":
+        from backend.services import access
         from backend.services.assignments import bulk_assign
 
+        # its annotators still in the project (one who left since the round began is skipped)
+        people = [
+            uid
+            for uid in spec.get("annotator_ids") or []
+            if (u := db.get(User, uid)) is not None
+            and access.project_role(db, u, drive.project_id) is not None
+        ]
         project = db.get(Project, drive.project_id)
-        assert project is not None
-        bulk_assign(db, project=project, drive_ids=[drive.id], user_ids=spec["annotator_ids"], k=1)
+        if people and project is not None:
+            bulk_assign(db, project=project, drive_ids=[drive.id], user_ids=people, k=1)
     return row
 
 

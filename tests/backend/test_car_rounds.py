@@ -178,6 +178,7 @@ def test_bad_tags_and_pilot_fields_without_user_fields_are_422s(admin, tmp_path,
     db.commit()
     refused("untied", "body.round", model_id=other.id)  # not a round's model, and no round named
     refused("mismatch", "body.round", model_id=model_id, round=2)
+    refused("bad-mode", "user/mode", modes=["user", "autopilot"])
     err = refused("pilot-only", "user/angle", user_fields=False)
     assert "catalog_0.catalog" in err["message"] and "pilot/angle" in err["message"]
     assert len(admin.get(f"/api/projects/{pid}/drives").json()["items"]) == before  # nothing half-made
