@@ -183,3 +183,28 @@ def test_bad_tags_and_pilot_fields_without_user_fields_are_422s(admin, tmp_path,
     assert "catalog_0.catalog" in err["message"] and "pilot/angle" in err["message"]
     assert len(admin.get(f"/api/projects/{pid}/drives").json()["items"]) == before  # nothing half-made
     assert admin.get(f"/api/rounds/{rd['id']}").json()["drive_ids"] == []
+
+
+def test_the_cli_names_its_option_for_a_bad_tag(settings, monkeypatch, tmp_path):
+    """``backseat drives import --model-id``: the same check, naming the CLI's option."""
+    from typer.testing import CliRunner
+
+    from backend.cli.drives import app
+    from backend.core.config import get_settings
+    from backend.db import get_engine
+
+    for k, v in (("DATABASE_URL", settings.database_url), ("STORAGE_URL", settings.storage_url)):
+        monkeypatch.setenv(f"BACKSEAT_{k}", v)
+    monkeypatch.setenv("BACKSEAT_DATA_DIR", str(settings.data_dir))
+    get_settings.cache_clear()
+    get_engine.cache_clear()
+    try:
+        tub = write_tub(tmp_path / "tub", MODES)
+        r = CliRunner().invoke(app, ["import", str(tub), "--format", "donkey", "--model-id", "4242"])
+        assert r.exit_code == 1 and "--model-id" in r.output and "model 4242" in r.output, r.output
+        r = CliRunner().invoke(app, ["import", str(tub), "--format", "donkey"])
+        assert r.exit_code == 0 and "20 frames" in r.output, r.output
+    finally:
+        get_engine().dispose()
+        get_settings.cache_clear()
+        get_engine.cache_clear()
