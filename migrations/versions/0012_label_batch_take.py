@@ -17,10 +17,9 @@ depends_on: str | Sequence[str] | None = None
 
 
 def upgrade() -> None:
-    with op.batch_alter_table("label_batches") as batch:
-        batch.add_column(sa.Column("take", sa.BigInteger(), nullable=True))
+    op.add_column("label_batches", sa.Column("take", sa.BigInteger(), nullable=True))
 
 
 def downgrade() -> None:
-    with op.batch_alter_table("label_batches") as batch:
-        batch.drop_column("take")
+    # in place (SQLite >= 3.35): a batch rebuild of the table would cascade into its children
+    op.drop_column("label_batches", "take")

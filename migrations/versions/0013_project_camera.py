@@ -17,10 +17,9 @@ depends_on: str | Sequence[str] | None = None
 
 
 def upgrade() -> None:
-    with op.batch_alter_table("projects") as batch:
-        batch.add_column(sa.Column("camera", sa.JSON(), nullable=True))
+    op.add_column("projects", sa.Column("camera", sa.JSON(), nullable=True))
 
 
 def downgrade() -> None:
-    with op.batch_alter_table("projects") as batch:
-        batch.drop_column("camera")
+    # in place (SQLite >= 3.35): a batch rebuild of the table would cascade into its children
+    op.drop_column("projects", "camera")

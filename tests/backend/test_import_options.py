@@ -245,6 +245,7 @@ def test_check_options_matches_the_table():
         "fps": 5.0,
         "annotator": "x",
         "telemetry_only": True,
+        "resize_frames": True,
     }
     for fmt in FORMATS.values():
         for field in fmt.refuses:
