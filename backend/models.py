@@ -598,3 +598,34 @@ class Round(Base):
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     updated_at: Mapped[datetime] = mapped_column(default=utcnow)
     finished_at: Mapped[datetime | None] = mapped_column(default=None)
+
+
+class DriveAlongTask(Base):
+    """Work a live round queues (see :mod:`backend.services.drive_along_tasks`): drive along
+    with the round's model on ``track`` / ``seed`` for ``minutes`` — by the annotator
+    ``user_id``, or by the synthetic intervener preset ``intervener`` (the worker drives
+    those). Saved drive-alongs that name the task add their drive time to ``driven_s``; the
+    task is complete once that reaches its minutes."""
+
+    __tablename__ = "drive_along_tasks"
+    __table_args__ = (UniqueConstraint("round_id", "position", name="uq_drive_along_tasks_round_position"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    round_id: Mapped[int] = mapped_column(ForeignKey("rounds.id", ondelete="CASCADE"), index=True)
+    project_id: Mapped[int] = mapped_column(ForeignKey("projects.id", ondelete="CASCADE"), index=True)
+    position: Mapped[int] = mapped_column(Integer)
+    """0, 1, ... within the round (makes creating a round's tasks idempotent)."""
+    user_id: Mapped[int | None] = mapped_column(
+        ForeignKey("users.id", ondelete="CASCADE"), default=None, index=True
+    )
+    intervener: Mapped[str | None] = mapped_column(String(32), default=None)
+    """The synthetic intervener's preset driving it instead of a person (None: a person's)."""
+    model_id: Mapped[int | None] = mapped_column(ForeignKey("models.id", ondelete="SET NULL"), default=None)
+    track: Mapped[str] = mapped_column(String(32))
+    seed: Mapped[int] = mapped_column(Integer)
+    """The track's seed (from the training split: never a track models are evaluated on)."""
+    minutes: Mapped[float] = mapped_column(Float)
+    driven_s: Mapped[float] = mapped_column(Float, default=0.0)
+    drive_ids: Mapped[list[int]] = mapped_column(default=list)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    completed_at: Mapped[datetime | None] = mapped_column(default=None)
