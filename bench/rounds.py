@@ -7,6 +7,8 @@ demonstrations and against DAgger with the privileged expert's steering.
                                                     # 2 min of demonstrations, 3 rounds of 1 min
     .venv/bin/python bench/rounds.py --weak-start-labelers --out bench/results/rounds-labelers
                                                     # the same, rollouts labeled three ways
+    .venv/bin/python bench/rounds.py --weak-start-live --out bench/results/rounds-live
+                                                    # the same sizes, rounds of live interventions
 
 Protocol (fixed before any run; the sizes are the mode's, written into the report):
 
@@ -33,6 +35,21 @@ Protocol (fixed before any run; the sizes are the mode's, written into the repor
   labelings of the same rollouts (``Arm.rollouts``): the driver without its reaction delay and
   smoothing (``feedback-prompt``), and the calibrated driver's labels moved back by its delay
   (``feedback-aligned``): is the driver's late answer why its rounds trail DAgger's?
+- ``--weak-start-live`` (fixed 2026-12-22 before any run of it) runs ``--weak-start``'s sizes,
+  demonstrations, training seeds, test tracks and model 0 (the feedback arm's, retrained: its
+  test trials must equal the committed run's for the arms to pair with the committed ones) with
+  rounds of **live interventions**, one arm per synthetic intervener preset
+  (``backseat.sim.intervener.INTERVENER_PRESETS``: ``live-human-like``, ``live-prompt``). Round
+  k's data are drive-alongs of model k-1 (``backseat.sim.drive_along.DriveAlong`` with the default
+  ``TakeoverSettings``, driven by the intervener's stick and button, exactly the product's state
+  machine): the same training-split tracks (``ROLLOUT_TRACKS + 1000 k + segment``, a ``LiveDrive``
+  started from its track seed), the same ``rollout_minutes`` per round. The model steers until
+  the intervener takes over; a drive's θ is the model's steering, its labels
+  ``DriveAlong.labels()`` (takeover frames: the person's steering minus the model's; approved
+  frames: 0), corrected loss. Every frame is kept and counted: the minutes are the whole
+  drive-along (every engaged minute), not only the takeovers. If the car leaves the road despite
+  the intervener, the segment's remaining time is a new drive-along on a fresh track (seed
+  ``+ RESTART_TRACKS · j``) and the failure is counted as an intervention.
 - Feedback f is computed as in ``bench/reproduce.py`` (5 degree tolerance, normalized by the
   largest correction over the arm's labeled drives, optimal drives f = 1; 2 fps, flip-augmented,
   85:15 block split). The corrected loss does not read f; BC keeps the frames with f > 0.
@@ -74,8 +91,11 @@ import torch  # noqa: E402
 from backseat.drive import Drive  # noqa: E402
 from backseat.nets import NET_DEFAULTS  # noqa: E402
 from backseat.sim.demonstrators import OptimalDriver, make_driver, optimal_theta  # noqa: E402
+from backseat.sim.drive_along import TakeoverSettings  # noqa: E402
 from backseat.sim.env import LaneFollowEnv  # noqa: E402
+from backseat.sim.intervener import INTERVENER_PRESETS  # noqa: E402
 from backseat.sim.labeler import Annotator  # noqa: E402
+from backseat.sim.live import LiveDrive  # noqa: E402
 from backseat.sim.record import record  # noqa: E402
 from backseat.train import TrainConfig, Trainer  # noqa: E402
 from bench.charts import PALETTE, _bgr, _text, nice_ticks  # noqa: E402
@@ -116,7 +136,9 @@ class Arm:
     ``expert`` the privileged expert's steering; ``prompt`` the same driver without its reaction
     delay and smoothing (``PROMPT``); ``aligned`` the calibrated driver's labels, each moved back
     by its reaction delay to the frame it answers (``align_to_reaction``), what a product could do
-    with people's labels. None: the arm adds scripted demonstrations instead of rollouts."""
+    with people's labels; ``live:<preset>`` drive-alongs with that synthetic intervener (the model
+    drives, the intervener takes over; labeled by the drive-along itself). None: the arm adds
+    scripted demonstrations instead of rollouts."""
 
 
 ARMS = {
@@ -159,6 +181,21 @@ ARMS = {
         "dropped from training but counted in the minutes (corrected loss)",
         "aligned",
     ),
+    "live-human-like": Arm(
+        "Live rounds + human-like intervener (corrected)",
+        "corrected",
+        "drive-alongs of model k−1 with the human-like synthetic intervener (takes over past 1 m or "
+        "10° after a 0.5–0.8 s reaction, steers like the expert, hands back when recovered), labeled "
+        "by the drive-along: takeover frames the person's steering, approved frames 0 (corrected loss); "
+        "minutes are the whole drive-along",
+        "live:human-like",
+    ),
+    "live-prompt": Arm(
+        "Live rounds + prompt intervener (corrected)",
+        "corrected",
+        "the live-human-like arm with the intervener reacting at once (no reaction delay)",
+        "live:prompt",
+    ),
 }
 """Every arm a mode can run. ``demos`` was added to ``--standard`` after its first (seed 0) run.
 The last two are the rollouts of arm (a) labeled another way."""
@@ -193,7 +230,8 @@ class Mode:
     trials: int = 8
     cap_s: float = 120.0
     arms: tuple[str, ...] = DEFAULT_ARMS
-    """The arms this mode runs (keys of ``ARMS``); ``feedback`` always trains model 0."""
+    """The arms this mode runs (keys of ``ARMS``). Model 0 is always trained, as
+    ``feedback-r0`` (the feedback arm's round 0), whether or not the feedback arm runs."""
 
 
 MODES = {
@@ -243,6 +281,20 @@ MODES = {
         rollout_segment_s=30.0,
         arms=("feedback", "feedback-prompt", "feedback-aligned"),
     ),
+    # Fixed 2026-12-22 before any run of this mode: --weak-start's sizes, seeds and model 0 with
+    # rounds of live interventions by each synthetic intervener preset (issue: live rounds with
+    # the human-like intervener at >= 90% of trials at the cap with <= 5 engaged minutes, and
+    # ahead of more demonstrations with an interval excluding 0; compared per seed with the
+    # committed --weak-start runs by bench/rounds_summary.py --with).
+    "weak-start-live": Mode(
+        "weak-start-live",
+        demo_minutes=2.0,
+        demo_segment_s=20.0,
+        rounds=3,
+        rollout_minutes=1.0,
+        rollout_segment_s=30.0,
+        arms=("live-human-like", "live-prompt"),
+    ),
 }
 
 DEMO_TRACKS = 1000
@@ -251,6 +303,9 @@ EXTRA_DEMO_TRACKS = 300_000
 """Track seeds of BC's extra demonstrations: 300000 + 1000 * round + 100 * kind + segment."""
 ROLLOUT_TRACKS = 200_000
 """Track seeds of the rollouts: 200000 + 1000 * round + segment (the same for arms a and c)."""
+RESTART_TRACKS = 500
+"""A drive-along the car left the road in goes on, for the segment's remaining time, on track
+seed ``ROLLOUT_TRACKS + 1000 * round + segment + RESTART_TRACKS * j`` (j-th restart)."""
 
 
 # ---- data -------------------------------------------------------------------------------------
@@ -358,6 +413,8 @@ def record_rollouts(
 ) -> tuple[list[Raw], dict[str, Any]]:
     """``mode.rollout_minutes`` of ``policy`` on new training tracks, labeled as
     ``Arm.rollouts`` says for ``labels``."""
+    if labels.startswith("live:"):
+        return record_drive_alongs(policy, mode, round_k, labels.removeprefix("live:"), log)
     total = mode.rollout_minutes * 60.0
     n_seg = max(1, int(round(total / mode.rollout_segment_s)))
     raw: list[Raw] = []
@@ -392,6 +449,57 @@ def record_rollouts(
         "interventions_per_min": round(failures / max(minutes, 1e-9), 2),
     }
     log(f"  rollouts round {round_k} ({labels}): {minutes:.2f} min, {failures} interventions")
+    return raw, stats
+
+
+def record_drive_alongs(
+    policy: Any, mode: Mode, round_k: int, preset: str, log: Callable[[str], None]
+) -> tuple[list[Raw], dict[str, Any]]:
+    """``mode.rollout_minutes`` of drive-alongs of ``policy`` with the synthetic intervener
+    ``preset`` on the rollouts' training tracks, each labeled by its drive-along."""
+    total = mode.rollout_minutes * 60.0
+    n_seg = max(1, int(round(total / mode.rollout_segment_s)))
+    settings = TakeoverSettings()
+    raw: list[Raw] = []
+    failures = frames = takeovers = takeover_frames = approved = 0
+    for s in range(n_seg):
+        left = int(round(total / n_seg * 20.0))  # steps (20 Hz) still to drive on this segment
+        j = 0
+        while left >= 2:
+            track_seed = ROLLOUT_TRACKS + 1000 * round_k + s + RESTART_TRACKS * j
+            live = LiveDrive(track=TEST_PRESET, seed=track_seed, time_limit_s=left / 20.0)
+            iv = replace(INTERVENER_PRESETS[preset], seed=10_000 * round_k + 100 * s + j)
+            da = iv.drive_along(policy, live, settings)
+            d = da.to_drive(None, meta={"name": f"drive-along-{track_seed}", "intervener": iv.describe()})
+            n = len(d)
+            left -= n
+            frames += n
+            failures += live.reason != "time_limit"
+            summary = d.meta["drive_along"]
+            takeovers += summary["takeovers"]
+            takeover_frames += summary["takeover_frames"]
+            approved += summary["approved_frames"]
+            if n >= 2:
+                raw.append(("rollout", d, da.labels(), functools.partial(_render, live.env)))
+            j += 1
+    minutes = frames / 20.0 / 60.0
+    stats = {
+        "minutes": round(minutes, 3),
+        "unanswered_minutes_dropped": 0.0,
+        "segments": n_seg,
+        "interventions": failures,
+        "interventions_per_min": round(failures / max(minutes, 1e-9), 2),
+        "takeovers": takeovers,
+        "takeovers_per_min": round(takeovers / max(minutes, 1e-9), 2),
+        "takeover_share": round(takeover_frames / max(frames, 1), 4),
+        "approved_share": round(approved / max(frames, 1), 4),
+        "intervener": INTERVENER_PRESETS[preset].describe(),
+        "takeover_settings": settings.to_dict(),
+    }
+    log(
+        f"  drive-alongs round {round_k} ({preset}): {minutes:.2f} min, {takeovers} takeovers "
+        f"({stats['takeover_share']:.0%} of frames), {failures} left the road"
+    )
     return raw, stats
 
 
@@ -514,6 +622,7 @@ def run(mode: Mode, state: State, device: str, log: Callable[[str], None]) -> No
         policies[arm] = p0
     # every arm with model 0's loss has model 0 as its round 0 (same data, same loss)
     same_as_0 = [a for a in mode.arms if a != "feedback" and ARMS[a].variant == ARMS["feedback"].variant]
+    # (feedback-r0 is model 0 even when the feedback arm does not run: reports skip its row)
     for arm in same_as_0:
         if f"{arm}-r0" not in state.doc["models"]:
             state.doc["models"][f"{arm}-r0"] = {
@@ -549,7 +658,8 @@ def series(doc: dict[str, Any]) -> dict[str, list[dict[str, Any]]]:
     arms = doc["mode_config"].get("arms", DEFAULT_ARMS)
     out: dict[str, list[dict[str, Any]]] = {arm: [] for arm in arms}
     for m in doc["models"].values():
-        out[m["arm"]].append(m)
+        if m["arm"] in out:  # feedback-r0 is every mode's model 0, also where feedback does not run
+            out[m["arm"]].append(m)
     for arm in out:
         out[arm].sort(key=lambda m: m["round"])
     return out
@@ -697,14 +807,16 @@ def write_report(out: Path, doc: dict[str, Any]) -> None:
                 f"{m['time_std']:.1f} | {m['share_at_cap']:.0%} | "
                 f"{m['test']['summary']['mean_abs_lateral_m']['mean']:.2f} | "
                 f"{m['test']['summary']['smoothness']['mean']:.4f} | "
-                f"{'–' if not ro else ro['interventions_per_min']} | "
+                f"{_rollout_cell(ro)} | "
                 f"{m['train_wall_s']:.0f} + {m['eval_wall_s']:.0f} |"
             )
     lines += [
         "",
         "Time lasted: mean ± std over the test trials (one training seed per model). Smoothness: "
         "mean |Δθ̂| per step. Rollout interventions / min: how often model k−1 left the road "
-        "while its round-k data was recorded.",
+        "while its round-k data was recorded; for live rounds also the intervener's takeovers per "
+        "minute and the share of frames it steered (minutes of driving: every engaged minute, the "
+        "whole drive-along).",
         "",
         "Time lasted per test trial (s):",
         "",
@@ -739,6 +851,17 @@ def write_report(out: Path, doc: dict[str, Any]) -> None:
     (out / "report.md").write_text("\n".join(lines) + "\n")
 
 
+def _rollout_cell(ro: dict[str, Any] | None) -> str:
+    if not ro:
+        return "–"
+    if "takeovers_per_min" not in ro:
+        return str(ro["interventions_per_min"])
+    return (
+        f"{ro['interventions_per_min']} (takeovers {ro['takeovers_per_min']}/min, "
+        f"{ro['takeover_share']:.0%} of frames steered by the intervener)"
+    )
+
+
 def _fmt(v: Any, nd: int = 1) -> str:
     return "–" if v is None or not math.isfinite(float(v)) else f"{float(v):.{nd}f}"
 
@@ -766,10 +889,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.arms is not None:
         arms = tuple(a.strip() for a in args.arms.split(",") if a.strip())
         unknown = sorted(set(arms) - set(ARMS))
-        if unknown or "feedback" not in arms:
-            ap.error(
-                f"--arms: unknown {unknown}" if unknown else "--arms: needs feedback (it trains model 0)"
-            )
+        if unknown or not arms:
+            ap.error(f"--arms: unknown {unknown}" if unknown else "--arms: name at least one arm")
         mode = replace(mode, arms=arms)
     out = args.out or ROOT / "bench" / "results" / "rounds"
     if args.report:
