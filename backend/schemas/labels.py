@@ -10,6 +10,9 @@ from pydantic import BaseModel, Field
 
 from backend.schemas.base import Index, Input, Public
 from backend.schemas.drives import DrivePublic
+from backseat.sim.drive_along import TakeoverSettings
+
+_TAKEOVER = TakeoverSettings()
 
 
 class InputSettings(Input):
@@ -21,6 +24,27 @@ class InputSettings(Input):
     dead_zone: float = Field(0.05, ge=0, lt=1)
     gain: float = Field(1.0, gt=0, le=10)
     range_deg: float = Field(22.0, gt=0, le=90, description="degrees of correction at full deflection")
+    takeover_threshold: float = Field(
+        _TAKEOVER.threshold,
+        gt=0,
+        lt=1,
+        description="drive-along: the stick deflection (fraction of full) past which the person takes "
+        "the wheel from the model; smaller deflections are nudges, recorded but not applied",
+    )
+    takeover_hold_s: float = Field(
+        _TAKEOVER.hold_s,
+        ge=0,
+        le=5,
+        description="drive-along: seconds the stick must rest within the threshold (and the button be "
+        "released) before the model steers again",
+    )
+    takeover_button: int = Field(
+        5,
+        ge=0,
+        le=31,
+        description="drive-along: the gamepad button (standard mapping index; 5 is the right bumper) "
+        "held to take the wheel; on the keyboard it is Shift",
+    )
 
 
 class PassCreate(Input):

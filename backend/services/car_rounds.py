@@ -32,7 +32,8 @@ def _bad(field: str, message: str) -> ApiError:
     )
 
 
-def _round_of_model(db: Session, model: TrainedModel) -> Round | None:
+def round_of_model(db: Session, model: TrainedModel) -> Round | None:
+    """The round whose training (or BC) job trained ``model``, if a round did."""
     if model.job_id is None:
         return None
     return db.scalar(
@@ -55,7 +56,7 @@ def driven_by(db: Session, project: Project, opts: ImportOptions) -> dict[str, A
         model = db.get(TrainedModel, opts.model_id)
         if model is None or model.project_id != project.id:
             raise _bad("body.model_id", f"model {opts.model_id} is not a model of project {project.name!r}")
-    from_model = _round_of_model(db, model) if model is not None else None
+    from_model = round_of_model(db, model) if model is not None else None
     if opts.round is None:
         if from_model is None:
             raise _bad(

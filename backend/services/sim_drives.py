@@ -27,6 +27,7 @@ from backend.importers import ImportOptions
 from backend.models import Drive, Project
 from backend.services.drives import ingest
 from backend.storage import Storage
+from backseat.drive import Drive as CoreDrive
 from backseat.drive import LazyFrames
 from backseat.sim.live import DRIVE_KINDS, TRACKS, LiveDrive
 
@@ -137,8 +138,7 @@ class DriveSession:
     ) -> Drive:
         """Ingest the recording as a drive of ``project`` tagged ``kind``; 422 naming the field
         for an unknown kind, a too-long name, a recording too short or already saved."""
-        if kind not in DRIVE_KINDS:
-            raise validation_error("kind", f"{kind!r} is not one of {', '.join(DRIVE_KINDS)}")
+        kind = self.check_kind(kind)
         name = name.strip()
         if len(name) > 200:
             raise validation_error("name", "at most 200 characters")
@@ -150,21 +150,30 @@ class DriveSession:
                 "recording", f"{n} frames recorded; drive at least {MIN_FRAMES} frames first"
             )
         assert self._spool is not None
-        drive = self.live.to_drive(
+        drive = self.core_drive(
             LazyFrames(self._spool, n),
-            meta={
-                "kind": kind,
-                "recorded_by": recorded_by,
-                "name": name or default_name(kind, self.track, self.seed),
-            },
+            meta={"kind": kind, "recorded_by": recorded_by, "name": name or self.default_name(kind)},
         )
         with tempfile.TemporaryDirectory(prefix="backseat-drive-save-") as tmp:
             folder = drive.save(Path(tmp) / "drive", jpeg_quality=JPEG_QUALITY)
-            row = ingest(
-                db, storage, project=project, source=folder, options=ImportOptions(format="backseat")
-            )
+            row = ingest(db, storage, project=project, source=folder, options=self.import_options())
         self.saved_drive_id = row.id
         return row
+
+    # What a drive-along (backend.services.drive_along) saves differently.
+    def check_kind(self, kind: str) -> str:
+        if kind not in DRIVE_KINDS:
+            raise validation_error("kind", f"{kind!r} is not one of {', '.join(DRIVE_KINDS)}")
+        return kind
+
+    def default_name(self, kind: str) -> str:
+        return default_name(kind, self.track, self.seed)
+
+    def core_drive(self, frames: LazyFrames, meta: dict[str, Any]) -> CoreDrive:
+        return self.live.to_drive(frames, meta=meta)
+
+    def import_options(self) -> ImportOptions:
+        return ImportOptions(format="backseat")
 
     def close(self) -> None:
         if self._spool is not None:

@@ -120,6 +120,7 @@ def test_input_settings_round_trip(setup):
     _admin, ann, *_ = setup
     assert ann.get("/api/me/input-settings").json()["range_deg"] == 22.0
     body = {"device": "wheel", "axis": 2, "invert": True, "dead_zone": 0.1, "gain": 1.5, "range_deg": 30}
+    body |= {"takeover_threshold": 0.4, "takeover_hold_s": 1.0, "takeover_button": 4}  # drive-along
     assert ann.put("/api/me/input-settings", json=body).json() == body
     assert ann.get("/api/me/input-settings").json() == body
     assert ann.put("/api/me/input-settings", json={**body, "dead_zone": 2}).status_code == 422

@@ -12,18 +12,32 @@ Because the server's clock drives the simulation, a frame the browser shows late
 recorded at its own step: the saved drive has every step, t = k / fps.
 
 Protocol on ``/api/projects/{project_id}/sim-drive?track=easy&seed=3`` (project admins;
-the same right as uploading a drive):
+the same right as uploading a drive). With ``&model_id=N`` (and optionally ``&round=R``) it
+is a drive-along (:mod:`backend.services.drive_along`): model N of the project steers and the
+person takes the wheel with the stick or the takeover button; the model is loaded once when
+the socket opens (an unknown model, another project's, or one that cannot be loaded is an
+error naming ``query.model_id``), and its forward for the frame shown runs on its own thread
+as soon as that frame exists, so a step waits only for the clock and uses the input as it is
+then: a takeover is applied from the first step after it arrives.
 
-- server → browser, text: ``{"type": "hello", ...}`` once; ``{"type": "state", "state":
+- server → browser, text: ``{"type": "hello", ..., "model", "takeover"}`` once (``model``
+  ``{"id", "name", "round"}`` and ``takeover`` the person's takeover settings in a
+  drive-along, else null); ``{"type": "state", "state":
   ready|countdown|running|paused|ended|saving|saved, ...}`` on every change (``count``
   during the countdown, ``reason`` once ended, ``drive`` once saved); ``{"type": "error",
   "code", "message", "details"}`` (the socket closes after an error at connect, code
   4000 + HTTP status).
 - server → browser, binary: one frame = 4-byte big-endian header length, the JSON header
   ``{"k", "t", "theta", "lateral", "heading_error", "wheels_off", "ack"}`` (``ack``: the seq of the last
-  steer message the step used), then the JPEG.
-- browser → server, text JSON: ``{"type": "steer", "value": [-1, 1], "seq": n}``;
-  ``start``, ``pause``, ``resume``, ``restart``; ``{"type": "save", "kind", "name"}``.
+  steer message the step used), then the JPEG. A drive-along's header adds, for the step that
+  made the frame (null on a frame no step made): ``who`` (``model`` | ``person``: the browser
+  shows who has the wheel from this, never from its own stick), ``model_theta``,
+  ``applied_theta``, ``correction_deg`` (the label that step stores) and ``model_ms`` (the
+  model's forward for it).
+- browser → server, text JSON: ``{"type": "steer", "value": [-1, 1], "seq": n, "button": bool}``
+  (``button``: the takeover button is held; drive-along only, default false);
+  ``start``, ``pause``, ``resume``, ``restart``; ``{"type": "save", "kind", "name"}`` (a
+  drive-along needs no kind: it is saved as ``drive-along``, with the person's labels).
 """
 
 from __future__ import annotations
@@ -34,6 +48,7 @@ import json
 import logging
 import math
 import struct
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 from urllib.parse import urlsplit
 
@@ -48,9 +63,10 @@ from backend.db import session_factory
 from backend.errors import ApiError
 from backend.models import Role, User
 from backend.schemas.base import Id
-from backend.services import access, users
+from backend.services import access, drive_along, users
 from backend.services import sim_drives as service
 from backend.services.sim_drives import COUNTDOWN_S, MAX_DRIVE_S, DriveSession
+from backseat.sim.drive_along import StepRecord
 from backseat.sim.dynamics import VehicleParams
 from backseat.sim.env import FPS
 from backseat.sim.live import DRIVE_KINDS, TRACKS
@@ -110,26 +126,45 @@ def _socket_user(ws: WebSocket, db: Session) -> User:
     return user
 
 
-def _int_param(ws: WebSocket, name: str, default: int) -> int:
+def _int_param(ws: WebSocket, name: str, default: int | None) -> int | None:
     raw = ws.query_params.get(name)
     if raw is None or raw == "":
         return default
     try:
-        return int(raw)
+        value = int(raw)
     except ValueError:
         raise service.validation_error(f"query.{name}", f"{raw!r} is not an integer") from None
+    if not 0 <= value <= service.MAX_SEED:
+        raise service.validation_error(f"query.{name}", f"{value} is not in [0, {service.MAX_SEED}]")
+    return value
 
 
 def _open(ws: WebSocket, project_id: Id) -> tuple[int, str, DriveSession]:
-    """Checks who may drive here and builds the session (track generation takes a while)."""
+    """Checks who may drive here (and with which model) and builds the session: track
+    generation and loading the model take a while."""
+    track = ws.query_params.get("track") or "easy"
     with session_factory(ws.app.state.engine, write=False)() as db:
         user = _socket_user(ws, db)
-        access.require_project(db, user, project_id, Role.admin)
+        project = access.require_project(db, user, project_id, Role.admin)
         user_id, username = user.id, user.username
-    track = ws.query_params.get("track") or "easy"
-    seed = _int_param(ws, "seed", 0)
-    service.check_track(track, seed)
-    return user_id, username, DriveSession(track=track, seed=seed)
+        seed = _int_param(ws, "seed", 0) or 0
+        model_id, round_ = _int_param(ws, "model_id", None), _int_param(ws, "round", None)
+        service.check_track(track, seed)
+        if model_id is None:
+            if round_ is not None:
+                raise service.validation_error(
+                    "query.round", "a round needs the model that drives (model_id)"
+                )
+            return user_id, username, DriveSession(track=track, seed=seed)
+        model, tag = drive_along.check_model(db, user, project, model_id, round_)
+        settings = drive_along.takeover_settings(user)
+        db.expunge(model)
+    storage = storage_of(ws)  # type: ignore[arg-type]  # reads only .app
+    pilot = drive_along.load_pilot(storage, ws.app.state.settings.data_dir.resolve() / "cache", model, tag)
+    session = drive_along.DriveAlongSession(
+        track=track, seed=seed, pilot=pilot, person_id=user_id, settings=settings
+    )
+    return user_id, username, session
 
 
 def _error(e: ApiError) -> dict[str, Any]:
@@ -160,9 +195,16 @@ class _Driver:
         self.ws, self.session = ws, session
         self.project_id, self.user_id, self.username = project_id, user_id, username
         self.state = "ready"
-        self.steer, self.seq = 0.0, 0
+        self.steer, self.seq, self.button = 0.0, 0, False
         self._clock: asyncio.Task[None] | None = None
         self._send_lock = asyncio.Lock()
+        self.along = session if isinstance(session, drive_along.DriveAlongSession) else None
+        self._last_step: StepRecord | None = None
+        self._last_ms: float | None = None
+        # The model's forward for the frame shown now, started as soon as that frame exists so
+        # that a step waits only for the person's input (on its own thread: torch off the loop)
+        self._forward: asyncio.Future[float] | None = None
+        self._model_thread = ThreadPoolExecutor(1, thread_name_prefix="drive-along") if self.along else None
 
     # ---- sending ---------------------------------------------------------------------------
     async def _send_text(self, msg: dict[str, Any]) -> None:
@@ -178,19 +220,25 @@ class _Driver:
 
     async def _send_frame(self) -> None:
         f = self.session.frame
-        head = json.dumps(
-            {
-                "k": f.index,
-                "t": f.t,
-                "theta": f.theta,
-                "lateral": f.lateral,
-                "heading_error": f.heading_error,
-                "wheels_off": f.wheels_off,
-                "ack": self.seq,
-            }
-        ).encode()
+        head: dict[str, Any] = {
+            "k": f.index,
+            "t": f.t,
+            "theta": f.theta,
+            "lateral": f.lateral,
+            "heading_error": f.heading_error,
+            "wheels_off": f.wheels_off,
+            "ack": self.seq,
+        }
+        rec = self._last_step
+        if self.along is not None:  # who steered the step that made this frame, and with what
+            head["who"] = rec.who if rec is not None else None
+            head["model_theta"] = rec.model_theta if rec is not None else None
+            head["applied_theta"] = rec.applied_theta if rec is not None else None
+            head["correction_deg"] = rec.correction_deg if rec is not None else None
+            head["model_ms"] = self._last_ms if rec is not None else None
+        data = json.dumps(head).encode()
         async with self._send_lock:
-            await self.ws.send_bytes(struct.pack(">I", len(head)) + head + f.jpeg)
+            await self.ws.send_bytes(struct.pack(">I", len(data)) + data + f.jpeg)
 
     # ---- the clock -------------------------------------------------------------------------
     async def _drive(self) -> None:
@@ -209,7 +257,14 @@ class _Driver:
                 await asyncio.sleep(-late)
             elif late > CATCH_UP_S:
                 base = loop.time() - k * dt
-            self.session.step(self.steer)  # synchronous: a pause cannot cut a step in half
+            if self.along is None:
+                self.session.step(self.steer)  # synchronous: a pause cannot cut a step in half
+            else:
+                model_steer = await self._model_steer()
+                # the person's input as it is now: a takeover counts from this very step
+                self._last_step, _ = self.along.step_along(model_steer, self.steer, self.button)
+                self._last_ms = self.along.model_ms[-1]
+                self._start_forward()
             await self._send_frame()
             if self.session.ended:
                 await self._set_state("ended", reason=self.session.live.reason)
@@ -228,7 +283,25 @@ class _Driver:
                 )
 
     def _start_clock(self) -> None:
+        self._start_forward()
         self._clock = asyncio.create_task(self._drive_or_report())
+
+    def _start_forward(self) -> None:
+        """The model's steering for the frame now shown, computed off the event loop."""
+        if self.along is None or self.session.ended or self._forward is not None:
+            return
+        loop = asyncio.get_running_loop()
+        self._forward = loop.run_in_executor(self._model_thread, self.along.model_steer)
+
+    async def _model_steer(self) -> float:
+        self._start_forward()
+        assert self._forward is not None
+        try:
+            # shielded: a pause cancels the clock, not the forward (a thread cannot stop halfway)
+            return await asyncio.shield(self._forward)
+        finally:
+            if self._forward.done():
+                self._forward = None
 
     async def _stop_clock(self) -> None:
         if self._clock is not None:
@@ -248,6 +321,7 @@ class _Driver:
                 "fps": s.live.fps,
                 "countdown_s": COUNTDOWN_S,
                 "max_seconds": s.max_s,
+                **self._pilot_hello(),
             }
         )
         await self._send_frame()
@@ -269,13 +343,25 @@ class _Driver:
             except ApiError as e:
                 await self._send_text(_error(e))
 
+    def _pilot_hello(self) -> dict[str, Any]:
+        """The hello's model and takeover rule (None for a person's own drive)."""
+        if self.along is None:
+            return {"model": None, "takeover": None}
+        pilot = self.along.pilot
+        # the tag's model_id is the same model; its round says which round the drive joins
+        model = {"id": pilot.model_id, "name": pilot.name, "round": (pilot.tag or {}).get("round")}
+        return {"model": model, "takeover": self.along.settings.to_dict()}
+
     async def _handle(self, msg: dict[str, Any]) -> None:
         kind = msg.get("type")
         if kind == "steer":
             value, seq = msg.get("value"), msg.get("seq")
             if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
                 raise service.validation_error("value", f"{value!r} is not a number in [-1, 1]")
-            self.steer = max(-1.0, min(1.0, float(value)))
+            button = msg.get("button", False)
+            if not isinstance(button, bool):
+                raise service.validation_error("button", f"{button!r} is not true or false")
+            self.steer, self.button = max(-1.0, min(1.0, float(value))), button
             if isinstance(seq, int) and not isinstance(seq, bool):
                 self.seq = seq
         elif kind == "start" and self.state == "ready":
@@ -287,8 +373,9 @@ class _Driver:
             self._start_clock()
         elif kind == "restart" and self.state not in ("saving",):
             await self._stop_clock()
+            await self._settle_forward()
             await run_in_threadpool(self.session.restart)
-            self.steer = 0.0
+            self.steer, self.button, self._last_step = 0.0, False, None
             await self._send_frame()
             self._start_clock()
         elif kind == "save" and self.state in ("paused", "ended"):
@@ -329,5 +416,15 @@ class _Driver:
                 raise
             return public(drive).model_dump(mode="json")
 
+    async def _settle_forward(self) -> None:
+        """Waits out a forward in flight (it reads the attempt's frame) and drops its answer."""
+        if self._forward is not None:
+            with contextlib.suppress(Exception):
+                await self._forward
+            self._forward = None
+
     async def stop(self) -> None:
         await self._stop_clock()
+        await self._settle_forward()
+        if self._model_thread is not None:
+            self._model_thread.shutdown(wait=True)

@@ -2888,6 +2888,24 @@ export interface components {
              * @default 22
              */
             range_deg: number;
+            /**
+             * Takeover Button
+             * @description drive-along: the gamepad button (standard mapping index; 5 is the right bumper) held to take the wheel; on the keyboard it is Shift
+             * @default 5
+             */
+            takeover_button: number;
+            /**
+             * Takeover Hold S
+             * @description drive-along: seconds the stick must rest within the threshold (and the button be released) before the model steers again
+             * @default 0.5
+             */
+            takeover_hold_s: number;
+            /**
+             * Takeover Threshold
+             * @description drive-along: the stick deflection (fraction of full) past which the person takes the wheel from the model; smaller deflections are nudges, recorded but not applied
+             * @default 0.3
+             */
+            takeover_threshold: number;
         };
         /**
          * JobCreate

@@ -13,10 +13,19 @@ function randomSeed(): number {
   return Math.floor(Math.random() * 1_000_000);
 }
 
-/** /drive: drive the built-in simulator with the gamepad (or arrow keys) and save the drive to a project. */
+/** /drive: drive the built-in simulator with the gamepad (or arrow keys) and save the drive to a
+ * project; or drive along with a trained model of the project, taking the wheel when it goes wrong. */
 export function Drive() {
   const { projects, project, error, loading } = useProject();
   const options = useLoad(() => api.GET("/api/sim-drive/options"), []);
+  const models = useLoad(
+    () =>
+      project
+        ? api.GET("/api/models", { params: { query: { project_id: project.id } } })
+        : Promise.resolve({ data: { items: [] } }),
+    [project?.id],
+  );
+  const [modelId, setModelId] = useState<number | null>(null);
   const [track, setTrack] = useState("easy");
   const [seed, setSeed] = useState(randomSeed);
   const [kind, setKind] = useState("optimal");
@@ -30,8 +39,9 @@ export function Drive() {
         <h1 id="page-title">Drive</h1>
         <ProjectPicker projects={projects} project={project} />
         <p class="lede">
-          Record a demonstration in the simulator: optimal driving, swerves or lane changes. The drive is
-          saved to the project and can be labeled like any other.
+          Record a demonstration in the simulator: optimal driving, swerves or lane changes. Or drive along
+          with a trained model: it steers, you take the wheel when it goes wrong, and what you did becomes its
+          labels. The drive is saved to the project and can be labeled like any other.
         </p>
       </header>
       <Status loading={loading || options.loading} error={error ?? options.error} />
@@ -45,6 +55,23 @@ export function Drive() {
             if (!denied) setDriving(true);
           }}
         >
+          <label class="field">
+            Driver
+            <select
+              value={modelId === null ? "" : String(modelId)}
+              onChange={(e) => {
+                const v = (e.target as HTMLSelectElement).value;
+                setModelId(v ? Number(v) : null);
+              }}
+            >
+              <option value="">Me (record a demonstration)</option>
+              {(models.data?.items ?? []).map((m) => (
+                <option key={m.id} value={String(m.id)}>
+                  Drive along with {m.name || `model ${m.id}`} (#{m.id})
+                </option>
+              ))}
+            </select>
+          </label>
           <label class="field">
             Track
             <select value={track} onChange={(e) => setTrack((e.target as HTMLSelectElement).value)}>
@@ -67,7 +94,7 @@ export function Drive() {
               }
             />
           </label>
-          <label class="field">
+          <label class="field" hidden={modelId !== null}>
             Kind
             <select value={kind} onChange={(e) => setKind((e.target as HTMLSelectElement).value)}>
               {opts.kinds.map((k) => (
@@ -83,7 +110,7 @@ export function Drive() {
             disabled={role === undefined || !!denied}
             aria-describedby={denied ? "drive-denied" : undefined}
           >
-            Drive
+            {modelId === null ? "Drive" : "Drive along"}
           </button>
           {denied && (
             <p id="drive-denied" class="muted" role="note">
@@ -94,12 +121,13 @@ export function Drive() {
       )}
       {project && opts && driving && (
         <DriveSim
-          key={`${project.id}-${track}-${seed}`}
+          key={`${project.id}-${track}-${seed}-${modelId ?? "me"}`}
           projectId={project.id}
           options={opts}
           track={track}
           seed={seed}
           kind={kind}
+          modelId={modelId}
           onLeave={() => setDriving(false)}
         />
       )}

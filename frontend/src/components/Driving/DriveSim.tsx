@@ -12,6 +12,7 @@ import {
 } from "../../lib/labeling/input";
 import { DEFAULT_SETTINGS, type InputSettings, normalizeSettings } from "../../lib/labeling/mapping";
 import {
+  asksForWheel,
   changed,
   type DriveState,
   DriveStats,
@@ -19,7 +20,10 @@ import {
   endReason,
   type FrameHeader,
   parseFrame,
+  type Pilot,
   type ServerMessage,
+  type Steerer,
+  type TakeoverRule,
 } from "../../lib/driving/protocol";
 import { InputSettingsDialog } from "../Labeling/InputSettingsDialog";
 import { Link } from "../Link/Link";
@@ -33,6 +37,8 @@ interface Props {
   track: string;
   seed: number;
   kind: string;
+  /** Drive along with this model of the project (it steers, you take the wheel); null: drive yourself. */
+  modelId?: number | null;
   onLeave: () => void;
 }
 
@@ -41,6 +47,22 @@ declare global {
     /** The running drive's numbers, for bench/browser_drive_latency.py. */
     __backseatDrive?: DriveStats;
   }
+}
+
+function steererText(who: Steerer | null | undefined): string {
+  return who === "person" ? "You" : who === "model" ? "Model" : "–";
+}
+
+/** Who steered the step that made the frame, drawn onto the frame itself so the two never disagree. */
+function drawSteerer(ctx: CanvasRenderingContext2D, who: Steerer | null | undefined): void {
+  if (!who) return;
+  const text = who === "person" ? "YOU STEER" : "MODEL STEERS";
+  ctx.font = "bold 22px sans-serif";
+  const w = ctx.measureText(text).width + 20;
+  ctx.fillStyle = who === "person" ? "rgba(200, 60, 20, 0.85)" : "rgba(20, 90, 160, 0.85)";
+  ctx.fillRect(10, 10, w, 34);
+  ctx.fillStyle = "#fff";
+  ctx.fillText(text, 20, 35);
 }
 
 function isTyping(target: EventTarget | null): boolean {
@@ -55,7 +77,15 @@ function isTyping(target: EventTarget | null): boolean {
  * One driving session on the simulator socket: the server steps the car and streams frames,
  * this component draws them and sends the stick (the labeling app's input code and settings).
  */
-export function DriveSim({ projectId, options, track, seed, kind: initialKind, onLeave }: Props) {
+export function DriveSim({
+  projectId,
+  options,
+  track,
+  seed,
+  kind: initialKind,
+  modelId = null,
+  onLeave,
+}: Props) {
   const canvas = useRef<HTMLCanvasElement>(null);
   const socket = useRef<WebSocket | null>(null);
   const stats = useRef(new DriveStats(1000 / options.fps));
@@ -65,12 +95,27 @@ export function DriveSim({ projectId, options, track, seed, kind: initialKind, o
   const [reason, setReason] = useState<string | null>(null);
   const [error, setError] = useState<string | null>(null);
   const [saved, setSaved] = useState<{ id: number; name: string; n_frames: number } | null>(null);
-  const [hud, setHud] = useState({ t: 0, k: 0, theta: 0, stick: 0, p95: null as number | null, late: 0 });
+  const [hud, setHud] = useState({
+    t: 0,
+    k: 0,
+    theta: 0,
+    stick: 0,
+    p95: null as number | null,
+    late: 0,
+    takeoverP95: null as number | null,
+    modelTheta: null as number | null,
+  });
   const [kind, setKind] = useState(initialKind);
   const [name, setName] = useState("");
   const [settings, setSettings] = useState<InputSettings>(getInputSettings());
   const [inputOpen, setInputOpen] = useState(false);
   const last = useRef<FrameHeader | null>(null);
+  // A drive-along's model and takeover rule, from the server's hello.
+  const [pilot, setPilot] = useState<Pilot | null>(null);
+  const rule = useRef<TakeoverRule | null>(null);
+  const steererEl = useRef<HTMLElement>(null);
+  const shiftHeld = useRef(false);
+  const along = modelId !== null;
 
   const send = (msg: object) => {
     const ws = socket.current;
@@ -93,7 +138,7 @@ export function DriveSim({ projectId, options, track, seed, kind: initialKind, o
     const st = new DriveStats(1000 / options.fps);
     stats.current = st;
     window.__backseatDrive = st;
-    const ws = new WebSocket(driveUrl(window.location, projectId, track, seed));
+    const ws = new WebSocket(driveUrl(window.location, projectId, track, seed, modelId));
     ws.binaryType = "arraybuffer";
     socket.current = ws;
     let drawn = -1;
@@ -108,6 +153,9 @@ export function DriveSim({ projectId, options, track, seed, kind: initialKind, o
           const ctx = c.getContext("2d");
           ctx?.drawImage(bmp, 0, 0, c.width, c.height);
           bmp.close();
+          if (ctx) drawSteerer(ctx, header.who);
+          // with the frame, not at the HUD's rate: the page never says "you" on a model's frame
+          if (steererEl.current) steererEl.current.textContent = steererText(header.who);
           st.shown(header, performance.now(), running);
           last.current = header;
         });
@@ -118,7 +166,11 @@ export function DriveSim({ projectId, options, track, seed, kind: initialKind, o
         setError(msg.message);
         return;
       }
-      if (msg.type === "hello") return;
+      if (msg.type === "hello") {
+        setPilot(msg.model);
+        rule.current = msg.takeover;
+        return;
+      }
       setError(null);
       stateRef.current = msg.state;
       setState(msg.state);
@@ -142,22 +194,41 @@ export function DriveSim({ projectId, options, track, seed, kind: initialKind, o
       ws.close();
       socket.current = null;
     };
-  }, [projectId, track, seed, options.fps]);
+  }, [projectId, track, seed, options.fps, modelId]);
 
   // Every animation frame: read the stick (gamepad, else arrow keys) and send it when it moved.
   useEffect(() => {
     let raf = 0;
     let seq = 0;
     let lastSent: number | null = null;
+    let lastButton = false;
+    let asked = false;
     let lastHud = 0;
     const loop = (now: number) => {
       raf = requestAnimationFrame(loop);
-      const value = pollInput(now).value;
-      if (changed(value, lastSent) && socket.current?.readyState === WebSocket.OPEN) {
+      const input = pollInput(now);
+      const value = input.value;
+      const button = !!input.buttons[getInputSettings().takeoverButton] || shiftHeld.current;
+      if (
+        (changed(value, lastSent) || button !== lastButton) &&
+        socket.current?.readyState === WebSocket.OPEN
+      ) {
         seq += 1;
-        if (stateRef.current === "running") stats.current.sent(seq, performance.now());
-        send({ type: "steer", value, seq });
+        const at = performance.now();
+        const running = stateRef.current === "running";
+        if (running) stats.current.sent(seq, at);
+        const r = rule.current;
+        if (r) {
+          // times a takeover from the input that asks for the wheel while the model has it
+          const asks = asksForWheel(value, button, r.threshold);
+          if (asks && !asked && running && last.current?.who !== "person")
+            stats.current.takeoverSent(seq, at);
+          if (!asks) stats.current.takeoverWithdrawn();
+          asked = asks;
+        }
+        send({ type: "steer", value, seq, button });
         lastSent = value;
+        lastButton = button;
       }
       if (now - lastHud > 100) {
         lastHud = now;
@@ -169,6 +240,8 @@ export function DriveSim({ projectId, options, track, seed, kind: initialKind, o
           stick: inputState.value,
           p95: stats.current.percentile(95),
           late: stats.current.lateFrames,
+          takeoverP95: stats.current.percentile(95, stats.current.takeoverLatencies),
+          modelTheta: h?.model_theta ?? null,
         });
       }
     };
@@ -186,6 +259,10 @@ export function DriveSim({ projectId, options, track, seed, kind: initialKind, o
     };
     const down = (e: KeyboardEvent) => {
       if (isTyping(e.target) || inputOpen || e.ctrlKey || e.metaKey || e.altKey) return;
+      if (e.key === "Shift") {
+        shiftHeld.current = true; // the keyboard's takeover button
+        return;
+      }
       if (keyDown(e.key)) {
         e.preventDefault();
         return;
@@ -196,10 +273,14 @@ export function DriveSim({ projectId, options, track, seed, kind: initialKind, o
       }
     };
     const up = (e: KeyboardEvent) => {
+      if (e.key === "Shift") shiftHeld.current = false;
       if (keyUp(e.key)) e.preventDefault();
       else if (e.key === " " && !isTyping(e.target)) e.preventDefault();
     };
-    const blur = () => releaseAll();
+    const blur = () => {
+      releaseAll();
+      shiftHeld.current = false;
+    };
     window.addEventListener("keydown", down);
     window.addEventListener("keyup", up);
     window.addEventListener("blur", blur);
@@ -208,6 +289,7 @@ export function DriveSim({ projectId, options, track, seed, kind: initialKind, o
       window.removeEventListener("keyup", up);
       window.removeEventListener("blur", blur);
       releaseAll();
+      shiftHeld.current = false;
     };
   }, [inputOpen]);
 
@@ -259,12 +341,31 @@ export function DriveSim({ projectId, options, track, seed, kind: initialKind, o
           <dd aria-label="Frame">{hud.k}</dd>
           <dt>Stick</dt>
           <dd aria-label="Stick">{hud.stick.toFixed(2)}</dd>
+          {along && (
+            <>
+              <dt>Steering</dt>
+              {/* no children: its text is set with each frame drawn, outside the render */}
+              <dd aria-label="Who steers" ref={steererEl} />
+              <dt>Model asks</dt>
+              <dd>
+                {hud.modelTheta === null ? "–" : `${(hud.modelTheta * options.theta_max_deg).toFixed(1)}°`}
+              </dd>
+            </>
+          )}
           <dt>Wheels</dt>
           <dd>{thetaDeg.toFixed(1)}°</dd>
           <dt>Input → frame p95</dt>
           <dd aria-label="Latency p95">{hud.p95 === null ? "–" : `${hud.p95.toFixed(0)} ms`}</dd>
           <dt>Frames shown late</dt>
           <dd>{hud.late} (recorded at their time all the same)</dd>
+          {along && (
+            <>
+              <dt>Takeover → frame p95</dt>
+              <dd aria-label="Takeover latency p95">
+                {hud.takeoverP95 === null ? "–" : `${hud.takeoverP95.toFixed(0)} ms`}
+              </dd>
+            </>
+          )}
         </dl>
         <div class="drive__buttons">
           {(state === "running" || state === "countdown") && (
@@ -294,25 +395,27 @@ export function DriveSim({ projectId, options, track, seed, kind: initialKind, o
           aria-label="Save the drive"
           onSubmit={(e) => {
             e.preventDefault();
-            send({ type: "save", kind, name });
+            send(along ? { type: "save", name } : { type: "save", kind, name });
           }}
         >
-          <label class="field">
-            Kind
-            <select value={kind} onChange={(e) => setKind((e.target as HTMLSelectElement).value)}>
-              {options.kinds.map((k) => (
-                <option key={k.id} value={k.id}>
-                  {k.label}
-                </option>
-              ))}
-            </select>
-          </label>
+          {!along && (
+            <label class="field">
+              Kind
+              <select value={kind} onChange={(e) => setKind((e.target as HTMLSelectElement).value)}>
+                {options.kinds.map((k) => (
+                  <option key={k.id} value={k.id}>
+                    {k.label}
+                  </option>
+                ))}
+              </select>
+            </label>
+          )}
           <label class="field">
             Name
             <input
               value={name}
               maxLength={200}
-              placeholder="(default: kind, track and seed)"
+              placeholder={along ? "(default: model, track and seed)" : "(default: kind, track and seed)"}
               onInput={(e) => setName((e.target as HTMLInputElement).value)}
             />
           </label>
@@ -323,8 +426,8 @@ export function DriveSim({ projectId, options, track, seed, kind: initialKind, o
         </form>
         {saved && (
           <p role="status" aria-label="Saved drive">
-            Saved as drive #{saved.id} “{saved.name}” ({saved.n_frames} frames).{" "}
-            <Link href={`/label/${saved.id}`}>Label it</Link>
+            Saved as drive #{saved.id} “{saved.name}” ({saved.n_frames} frames
+            {along ? ", with your labels" : ""}). <Link href={`/label/${saved.id}`}>Label it</Link>
           </p>
         )}
         {error && (
@@ -332,16 +435,30 @@ export function DriveSim({ projectId, options, track, seed, kind: initialKind, o
             {error}
           </p>
         )}
-        <p class="muted">
-          Steer with the gamepad (full stick = full lock) or hold ← →. Space: start, pause, resume. Track{" "}
-          {track}, seed {seed}.
-        </p>
+        {along ? (
+          <p class="muted">
+            {pilot
+              ? `${pilot.name} (model #${pilot.id}${pilot.round !== null ? `, round ${pilot.round}` : ""})`
+              : "The model"}{" "}
+            steers. Take the wheel by pushing the stick past{" "}
+            {((rule.current?.threshold ?? settings.takeoverThreshold) * 100).toFixed(0)} % or holding button{" "}
+            {settings.takeoverButton} (Shift on the keyboard); let go and the model steers again after{" "}
+            {rule.current?.hold_s ?? settings.takeoverHoldS} s. Smaller stick moves are recorded as
+            corrections, not applied. Space: start, pause, resume. Track {track}, seed {seed}.
+          </p>
+        ) : (
+          <p class="muted">
+            Steer with the gamepad (full stick = full lock) or hold ← →. Space: start, pause, resume. Track{" "}
+            {track}, seed {seed}.
+          </p>
+        )}
       </div>
       <InputSettingsDialog
         open={inputOpen}
         settings={settings}
         onClose={() => setInputOpen(false)}
         onSave={saveSettings}
+        takeover
       />
     </section>
   );

@@ -8,6 +8,8 @@ interface Props {
   settings: InputSettings;
   onClose: () => void;
   onSave: (settings: InputSettings) => Promise<string | null>;
+  /** Show the drive-along takeover settings (the Drive page). */
+  takeover?: boolean;
 }
 
 type Step = null | "center" | "left" | "right";
@@ -42,7 +44,7 @@ function Meter({ value, label }: { value: number; label: string }) {
 }
 
 /** Choose the device and axis, invert, dead zone, gain and range; calibrate; saved per annotator on the server. */
-export function InputSettingsDialog({ open, settings, onClose, onSave }: Props) {
+export function InputSettingsDialog({ open, settings, onClose, onSave, takeover = false }: Props) {
   const ref = useRef<HTMLDialogElement>(null);
   const [draft, setDraft] = useState(settings);
   const [step, setStep] = useState<Step>(null);
@@ -202,6 +204,46 @@ export function InputSettingsDialog({ open, settings, onClose, onSave }: Props) 
           onChange={(e) => set("keyRampPerS", Number((e.currentTarget as HTMLInputElement).value) || 2)}
         />
       </div>
+
+      {takeover && (
+        <fieldset class="form-grid" aria-label="Drive-along takeover">
+          <legend>Drive-along takeover (from the next drive-along)</legend>
+          <label for="in-threshold">Takeover threshold (% of full stick)</label>
+          <input
+            id="in-threshold"
+            type="number"
+            min="1"
+            max="99"
+            step="1"
+            value={Math.round(draft.takeoverThreshold * 100)}
+            onChange={(e) =>
+              set("takeoverThreshold", Number((e.currentTarget as HTMLInputElement).value) / 100 || 0.3)
+            }
+          />
+          <label for="in-hold">Hand back after (s)</label>
+          <input
+            id="in-hold"
+            type="number"
+            min="0"
+            max="5"
+            step="0.1"
+            value={draft.takeoverHoldS}
+            onChange={(e) => set("takeoverHoldS", Number((e.currentTarget as HTMLInputElement).value))}
+          />
+          <label for="in-button">Takeover button</label>
+          <input
+            id="in-button"
+            type="number"
+            min="0"
+            max="31"
+            step="1"
+            value={draft.takeoverButton}
+            onChange={(e) =>
+              set("takeoverButton", Math.round(Number((e.currentTarget as HTMLInputElement).value)))
+            }
+          />
+        </fieldset>
+      )}
 
       <section class="calibration" aria-labelledby="cal-title">
         <h3 id="cal-title">Calibration</h3>

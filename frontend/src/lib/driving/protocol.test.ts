@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { changed, DriveStats, driveUrl, parseFrame } from "./protocol";
+import { asksForWheel, changed, DriveStats, driveUrl, parseFrame } from "./protocol";
 
 function frame(header: object, jpeg: number[]): ArrayBuffer {
   const head = new TextEncoder().encode(JSON.stringify(header));
@@ -29,6 +29,36 @@ describe("driveUrl", () => {
     expect(driveUrl({ protocol: "http:", host: "h" }, 4, "hard", 0)).toBe(
       "ws://h/api/projects/4/sim-drive?track=hard&seed=0",
     );
+  });
+
+  it("names the model of a drive-along", () => {
+    expect(driveUrl({ protocol: "http:", host: "h" }, 4, "easy", 1, 12)).toBe(
+      "ws://h/api/projects/4/sim-drive?track=easy&seed=1&model_id=12",
+    );
+  });
+});
+
+describe("takeover timing", () => {
+  it("asks for the wheel past the threshold or with the button, as the server decides", () => {
+    expect(asksForWheel(0.3, false, 0.3)).toBe(false);
+    expect(asksForWheel(-0.31, false, 0.3)).toBe(true);
+    expect(asksForWheel(0, true, 0.3)).toBe(true);
+  });
+
+  it("times a takeover to the first frame the server says the person steered", () => {
+    const s = new DriveStats(50);
+    s.takeoverSent(4, 1000);
+    s.takeoverSent(5, 1010); // still asking: the first input is the one timed
+    s.shown({ ack: 3, who: "model" }, 1020, true);
+    s.shown({ ack: 5, who: "model" }, 1040, true); // never counted as the person's
+    expect(s.takeoverLatencies).toEqual([]);
+    s.shown({ ack: 5, who: "person" }, 1090, true);
+    expect(s.takeoverLatencies).toEqual([90]);
+    expect(s.percentile(95, s.takeoverLatencies)).toBe(90);
+    s.takeoverSent(9, 2000);
+    s.takeoverWithdrawn(); // let go before any frame answered: nothing to time
+    s.shown({ ack: 9, who: "person" }, 2050, true);
+    expect(s.takeoverLatencies).toEqual([90]);
   });
 });
 

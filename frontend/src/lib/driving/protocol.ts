@@ -18,6 +18,31 @@ export interface FrameHeader {
   wheels_off: number;
   /** Seq of the last steer message the step that made this frame used. */
   ack: number;
+  // A drive-along's header: the step that made this frame (null on a frame no step made).
+  /** Who steered that step: the only source the page shows who has the wheel from. */
+  who?: Steerer | null;
+  /** The model's steering and the steering applied, fractions of θ max. */
+  model_theta?: number | null;
+  applied_theta?: number | null;
+  /** The label the step stores, degrees (+ = steer more to the right). */
+  correction_deg?: number | null;
+  /** The model's forward for that step, ms. */
+  model_ms?: number | null;
+}
+
+export type Steerer = "model" | "person";
+
+/** The model a drive-along drives with, and the person's takeover rule (hello). */
+export interface Pilot {
+  id: number;
+  name: string;
+  round: number | null;
+}
+
+export interface TakeoverRule {
+  threshold: number;
+  hold_s: number;
+  nudge_range_deg: number;
 }
 
 export interface Hello {
@@ -27,6 +52,8 @@ export interface Hello {
   fps: number;
   countdown_s: number;
   max_seconds: number;
+  model: Pilot | null;
+  takeover: TakeoverRule | null;
 }
 
 export interface StateMessage {
@@ -57,16 +84,25 @@ export function parseFrame(data: ArrayBuffer): { header: FrameHeader; jpeg: Uint
   return { header, jpeg: new Uint8Array(data, 4 + n) };
 }
 
-/** The socket's URL for this page's origin (ws: or wss: as the page). */
+/** The socket's URL for this page's origin (ws: or wss: as the page); with `modelId` a drive-along. */
 export function driveUrl(
   loc: { protocol: string; host: string },
   projectId: number,
   track: string,
   seed: number,
+  modelId: number | null = null,
 ): string {
   const scheme = loc.protocol === "https:" ? "wss" : "ws";
   const q = new URLSearchParams({ track, seed: String(seed) });
+  if (modelId !== null) q.set("model_id", String(modelId));
   return `${scheme}://${loc.host}/api/projects/${projectId}/sim-drive?${q.toString()}`;
+}
+
+/** Whether the person's input asks for the wheel (the server's rule, backseat/sim/drive_along.py:
+ * the stick past the threshold or the button held). Only for timing a takeover: who steers is the
+ * server's to say, in each frame's header. */
+export function asksForWheel(stick: number, button: boolean, threshold: number): boolean {
+  return button || Math.abs(stick) > threshold;
 }
 
 /** Why a drive ended, in words. */
@@ -85,11 +121,15 @@ export function endReason(reason: string | null | undefined): string {
  */
 export class DriveStats {
   readonly latencies: number[] = [];
+  /** Drive-along: from the input that asked for the wheel to the first frame drawn that the
+   * server says the person steered (header.who, ack >= that input's seq). */
+  readonly takeoverLatencies: number[] = [];
   framesShown = 0;
   lateFrames = 0;
   /** The last frame drawn. */
   last: FrameHeader | null = null;
   private pending: { seq: number; at: number }[] = [];
+  private takeover: { seq: number; at: number } | null = null;
   private lastShown: number | null = null;
 
   constructor(private readonly stepMs = 50) {}
@@ -99,10 +139,24 @@ export class DriveStats {
     if (this.pending.length > 256) this.pending.shift();
   }
 
+  /** The input sent with `seq` at `at` asked for the wheel while the model had it. */
+  takeoverSent(seq: number, at: number): void {
+    this.takeover ??= { seq, at };
+  }
+
+  /** The input stopped asking for the wheel before any frame answered it. */
+  takeoverWithdrawn(): void {
+    this.takeover = null;
+  }
+
   /** A frame was drawn at `at`; `running`: the clock was stepping (not a countdown frame). */
   shown(header: Pick<FrameHeader, "ack"> & Partial<FrameHeader>, at: number, running: boolean): void {
     const ack = header.ack;
     this.framesShown++;
+    if (this.takeover && header.who === "person" && ack >= this.takeover.seq) {
+      this.takeoverLatencies.push(at - this.takeover.at);
+      this.takeover = null;
+    }
     if (header.k !== undefined) this.last = header as FrameHeader;
     if (running && this.lastShown !== null && at - this.lastShown > 1.5 * this.stepMs) this.lateFrames++;
     this.lastShown = running ? at : null;
@@ -121,11 +175,12 @@ export class DriveStats {
   stopped(): void {
     this.lastShown = null;
     this.pending.length = 0;
+    this.takeover = null;
   }
 
-  percentile(p: number): number | null {
-    if (!this.latencies.length) return null;
-    const sorted = [...this.latencies].sort((a, b) => a - b);
+  percentile(p: number, of: readonly number[] = this.latencies): number | null {
+    if (!of.length) return null;
+    const sorted = [...of].sort((a, b) => a - b);
     const i = Math.min(sorted.length - 1, Math.max(0, Math.ceil((p / 100) * sorted.length) - 1));
     return sorted[i] ?? null;
   }

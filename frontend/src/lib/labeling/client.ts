@@ -25,6 +25,9 @@ type ServerInput = {
   dead_zone?: number;
   gain?: number;
   range_deg?: number;
+  takeover_threshold?: number;
+  takeover_hold_s?: number;
+  takeover_button?: number;
 };
 
 function toServerInput(s: InputSettings): Required<ServerInput> & { device: "gamepad" } {
@@ -35,6 +38,9 @@ function toServerInput(s: InputSettings): Required<ServerInput> & { device: "gam
     dead_zone: s.deadZone,
     gain: s.gain,
     range_deg: Math.min(90, s.rangeDeg),
+    takeover_threshold: s.takeoverThreshold,
+    takeover_hold_s: s.takeoverHoldS,
+    takeover_button: s.takeoverButton,
   };
 }
 
@@ -223,6 +229,9 @@ export const labelingApi: LabelingApi & {
       deadZone: i.dead_zone,
       gain: i.gain,
       rangeDeg: i.range_deg,
+      takeoverThreshold: i.takeover_threshold,
+      takeoverHoldS: i.takeover_hold_s,
+      takeoverButton: i.takeover_button,
     });
   },
 

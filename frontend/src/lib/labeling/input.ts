@@ -22,6 +22,8 @@ export interface InputState {
   rawAxes: number[];
   /** The raw value of the chosen axis, or null without a gamepad. */
   raw: number | null;
+  /** The chosen gamepad's buttons held at the last poll, or []. */
+  buttons: boolean[];
   gamepads: GamepadInfo[];
 }
 
@@ -32,7 +34,14 @@ let keyValue = 0;
 const keysDown = new Set<string>();
 let pointer: { startX: number; halfWidth: number; x: number } | null = null;
 
-export const inputState: InputState = { value: 0, source: "none", rawAxes: [], raw: null, gamepads: [] };
+export const inputState: InputState = {
+  value: 0,
+  source: "none",
+  rawAxes: [],
+  raw: null,
+  buttons: [],
+  gamepads: [],
+};
 
 export function setInputSettings(next: InputSettings): void {
   settings = next;
@@ -68,6 +77,7 @@ export function pollInput(now: number): InputState {
     .filter((p): p is Gamepad => !!p)
     .map((p) => ({ index: p.index, id: p.id, axes: p.axes.length }));
   inputState.rawAxes = pad ? Array.from(pad.axes) : [];
+  inputState.buttons = pad ? Array.from(pad.buttons ?? [], (b) => !!b?.pressed) : [];
   const raw = pad ? pad.axes[settings.axis] : undefined;
   inputState.raw = typeof raw === "number" ? raw : null;
 

@@ -27,6 +27,12 @@ export interface InputSettings {
   rangeDeg: number;
   /** How fast a held arrow key ramps the correction, in full range per second. */
   keyRampPerS: number;
+  /** Drive-along: stick deflection (fraction of full) past which the person takes the wheel. */
+  takeoverThreshold: number;
+  /** Drive-along: seconds the person keeps the wheel after letting go, before the model steers again. */
+  takeoverHoldS: number;
+  /** Drive-along: the gamepad button (standard mapping index) held to take the wheel; Shift on the keyboard. */
+  takeoverButton: number;
 }
 
 export const DEFAULT_SETTINGS: InputSettings = {
@@ -38,6 +44,10 @@ export const DEFAULT_SETTINGS: InputSettings = {
   calibration: { min: -1, center: 0, max: 1 },
   rangeDeg: 22,
   keyRampPerS: 2,
+  // the server's defaults (backseat.sim.drive_along.TakeoverSettings); the saved values come from it
+  takeoverThreshold: 0.3,
+  takeoverHoldS: 0.5,
+  takeoverButton: 5,
 };
 
 export function clamp(x: number, lo = -1, hi = 1): number {
@@ -126,5 +136,8 @@ export function normalizeSettings(value: unknown): InputSettings {
     calibration,
     rangeDeg: num(v.rangeDeg, DEFAULT_SETTINGS.rangeDeg, 1, 90),
     keyRampPerS: num(v.keyRampPerS, DEFAULT_SETTINGS.keyRampPerS, 0.1, 20),
+    takeoverThreshold: num(v.takeoverThreshold, DEFAULT_SETTINGS.takeoverThreshold, 0.01, 0.99),
+    takeoverHoldS: num(v.takeoverHoldS, DEFAULT_SETTINGS.takeoverHoldS, 0, 5),
+    takeoverButton: Math.round(num(v.takeoverButton, DEFAULT_SETTINGS.takeoverButton, 0, 31)),
   };
 }
