@@ -101,7 +101,10 @@ def merge_runs(runs: list[dict[str, Any]], dirs: list[Path]) -> list[str]:
                         f"{d}: {name} is not the seed-{seed} run's model (test trials {ours} vs {theirs}): "
                         "the runs' arms would not pair"
                     )
-                checked.append(f"{name} (seed {seed})")
+                # bit for bit only on the same CPU extension (docs/benchmarks.md, Reproducibility)
+                va, vb = m["train"]["val_loss"], base["models"][name]["train"]["val_loss"]
+                same = "the same" if va == vb else f"{va:.10g} vs {vb:.10g}"
+                checked.append(f"{name} (seed {seed}, validation loss {same})")
             else:
                 base["models"][name] = m
         arms = base["mode_config"].get("arms", list(DEFAULT_ARMS))

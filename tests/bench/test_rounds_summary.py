@@ -13,13 +13,25 @@ from bench.rounds_summary import load_runs, merge_runs, pool, versus, write
 
 
 def _run(
-    folder: Path, seed: int, times: dict[str, list[float]], *, cap: float = 120.0, **mode: object
+    folder: Path,
+    seed: int,
+    times: dict[str, list[float]],
+    *,
+    cap: float = 120.0,
+    val_loss: float = 0.2,
+    **mode: object,
 ) -> Path:
     models = {}
     for name, ts in times.items():
         arm, _, k = name.rpartition("-r")
         trials = [{"time_lasted_s": t, "reason": "time_limit" if t >= cap else "off_road"} for t in ts]
-        models[name] = {"arm": arm, "round": int(k), "minutes": 2.0 + int(k), "test": {"trials": trials}}
+        models[name] = {
+            "arm": arm,
+            "round": int(k),
+            "minutes": 2.0 + int(k),
+            "test": {"trials": trials},
+            "train": {"val_loss": val_loss},
+        }
     config = {
         "seed": seed,
         "rounds": 1,
@@ -93,7 +105,7 @@ def test_refuses_runs_it_cannot_pool(tmp_path: Path) -> None:
 
 def _live(folder: Path, seed: int, times: dict[str, list[float]], **mode: object) -> Path:
     """A --weak-start-live run (possibly unfinished) beside the runs ``_run`` writes."""
-    path = _run(folder, seed, times, arms=["live-human-like"], **mode)
+    path = _run(folder, seed, times, arms=["live-human-like"], **mode)  # type: ignore[arg-type]
     doc = json.loads((path / "results.json").read_text())
     (path / "results.json").write_text(json.dumps({**doc, "mode": "weak-start-live", "complete": False}))
     return path
@@ -115,10 +127,14 @@ def test_with_adds_another_modes_arms_to_the_runs_of_their_seeds(tmp_path: Path)
         0,
         {"feedback-r0": r0, "live-human-like-r0": r0, "live-human-like-r1": [120.0, 120.0]},
     )
-    lb = _live(tmp_path / "lb", 1, {"feedback-r0": r0, "live-human-like-r0": r0})
+    # seed 1's model 0 retrained on another CPU: the same trials, the last bits of its loss differ
+    lb = _live(tmp_path / "lb", 1, {"feedback-r0": r0, "live-human-like-r0": r0}, val_loss=0.25)
     runs = load_runs([a, b])
     checked = merge_runs(runs, [la, lb])
-    assert checked == ["feedback-r0 (seed 0)", "feedback-r0 (seed 1)"]
+    assert checked == [
+        "feedback-r0 (seed 0, validation loss the same)",
+        "feedback-r0 (seed 1, validation loss 0.25 vs 0.2)",
+    ]
     pooled = pool(runs)
     assert pooled["arms"] == ["feedback", "feedback-prompt", "live-human-like"]
     live1 = pooled["models"]["live-human-like-r1"]
