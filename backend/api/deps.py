@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import asyncio
 from collections.abc import AsyncIterator, Callable, Iterator
-from typing import Annotated, Any
+from typing import Annotated, Any, TypeVar
 
 import anyio.from_thread
 from fastapi import Depends, Request
+from fastapi.concurrency import run_in_threadpool
 from sqlalchemy.orm import Session
 
 from backend.core.config import Settings
@@ -22,6 +23,7 @@ from backend.models import Role, User
 from backend.services import users
 
 SAFE_METHODS = {"GET", "HEAD", "OPTIONS"}
+T = TypeVar("T")
 
 
 def get_settings_dep(request: Request) -> Settings:
@@ -42,15 +44,10 @@ async def sqlite_writer_turn(request: Request) -> AsyncIterator[None]:
     30 s busy timeout (50 annotators on one worker: p50 30 s). SQLite has one writer at a time
     anyway; other processes (more workers, Celery) still wait in the busy handler.
     """
-    locks = getattr(request.app.state, "sqlite_write_locks", None)
-    if locks is None or request.method in SAFE_METHODS:
+    lock = _writer_lock(request)
+    if lock is None or request.method in SAFE_METHODS:
         yield
         return
-    # One lock per event loop (uvicorn runs one per process; a TestClient may run several).
-    loop = asyncio.get_running_loop()
-    lock = locks.get(loop)
-    if lock is None:
-        lock = locks[loop] = asyncio.Lock()
     await lock.acquire()
     held = [True]
 
@@ -64,6 +61,47 @@ async def sqlite_writer_turn(request: Request) -> AsyncIterator[None]:
         yield
     finally:
         release()
+
+
+def _writer_lock(request: Request) -> asyncio.Lock | None:
+    """The process's SQLite writer turn; None on PostgreSQL."""
+    locks = getattr(request.app.state, "sqlite_write_locks", None)
+    if locks is None:
+        return None
+    # One lock per event loop (uvicorn runs one per process; a TestClient may run several).
+    loop = asyncio.get_running_loop()
+    lock = locks.get(loop)
+    if lock is None:
+        lock = locks[loop] = asyncio.Lock()
+    return lock
+
+
+async def write_step(request: Request, work: Callable[[Session], T]) -> T:
+    """``work(db)`` in a short writing transaction of its own, in the process's writer turn,
+    on the threadpool: for an async route whose slow part (a password check) must hold
+    neither the turn nor SQLite's write lock (a route with SessionDep holds both from its
+    first query to its end, so such a route must not call this). An ApiError commits what
+    ``work`` wrote before it propagates (a login's throttle counts are kept); any other error
+    rolls back."""
+
+    def run() -> T:
+        with session_factory(request.app.state.engine, write=True)() as db:
+            try:
+                result = work(db)
+            except ApiError:
+                db.commit()
+                raise
+            except BaseException:
+                db.rollback()
+                raise
+            db.commit()
+            return result
+
+    lock = _writer_lock(request)
+    if lock is None:
+        return await run_in_threadpool(run)
+    async with lock:
+        return await run_in_threadpool(run)
 
 
 def end_write_turn(request: Request, db: Session) -> None:

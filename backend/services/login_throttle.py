@@ -16,7 +16,12 @@ restart sees the same counts:
 
 The username is taken as typed and never looked up here: a username nobody has is counted,
 locked and answered exactly like a real one. A locked-out attempt is refused before its
-password is checked, for both. Counts are forgotten ``login_forget_after_s`` after their
+password is checked, for both. An attempt is counted as failed *before* its password is
+checked, in a short transaction, and the password is checked with no transaction open (an
+argon2 verification inside one held SQLite's write lock for its whole duration, ~1 s on a
+busy machine, and every other write waited): concurrent guesses from one pair still each
+take a try, one after another, and a right password then takes its failure back
+(:func:`forgive`). Counts are forgotten ``login_forget_after_s`` after their
 last failure. Client addresses are what the ASGI server reports (behind the production
 proxy, uvicorn's ``--proxy-headers`` makes that the X-Forwarded-For client); an IPv6
 address counts as its /64, the block one subscriber usually holds.
@@ -26,6 +31,7 @@ from __future__ import annotations
 
 import ipaddress
 import math
+from dataclasses import dataclass
 from datetime import datetime, timedelta
 
 from sqlalchemy import delete, select
@@ -52,10 +58,21 @@ def client_address(host: str | None) -> str:
     return str(ip)
 
 
+@dataclass(frozen=True)
+class Counted:
+    """A login attempt counted as failed while its password is checked: what
+    :func:`forgive` takes back if it was right."""
+
+    pair_key: str
+    address_key: str | None
+    """None when the per-address ceiling was off (nothing was counted there)."""
+    address_threshold: int
+
+
 class Attempt:
-    """One login attempt's throttle rows, locked for the attempt (PostgreSQL: FOR UPDATE, so
-    concurrent guesses from one pair are counted one after another; SQLite: the writer lock
-    the login request already holds)."""
+    """One login attempt's throttle rows, locked while it is refused or counted (PostgreSQL:
+    FOR UPDATE, so concurrent guesses from one pair are counted one after another; SQLite:
+    the transaction's write lock)."""
 
     def __init__(self, db: Session, *, username: str, host: str | None, settings: Settings) -> None:
         address = client_address(host)
@@ -86,7 +103,8 @@ class Attempt:
                 headers={"Retry-After": str(wait)},
             )
 
-    def failed(self) -> None:
+    def count_failure(self) -> Counted:
+        """Count the attempt as failed, before its password is checked."""
         s = self.settings
         self._count(self.pair, s.login_max_failures)
         if s.login_address_max_failures:  # 0: no per-address ceiling
@@ -99,9 +117,11 @@ class Attempt:
                 (LoginThrottle.blocked_until.is_(None)) | (LoginThrottle.blocked_until < self.now),
             )
         )
-
-    def succeeded(self) -> None:
-        self.db.delete(self.pair)
+        return Counted(
+            pair_key=self.pair_key,
+            address_key=self.address_key if s.login_address_max_failures else None,
+            address_threshold=s.login_address_max_failures,
+        )
 
     def _count(self, row: LoginThrottle, threshold: int) -> None:
         s = self.settings
@@ -113,6 +133,22 @@ class Attempt:
             doublings = min(row.failures - threshold, 32)
             wait = min(s.login_lock_seconds * 2**doublings, s.login_max_lock_seconds)
             row.blocked_until = self.now + timedelta(seconds=wait)
+
+
+def forgive(db: Session, counted: Counted) -> None:
+    """The attempt's password was right: its pair's count is cleared, and the address's loses
+    the failure the attempt was counted with (a success never clears the address: see the
+    module's note). A lock-out that failure set is lifted once the count is back under the
+    ceiling; one that other failures set stays."""
+    db.execute(delete(LoginThrottle).where(LoginThrottle.key == counted.pair_key))
+    if counted.address_key is None:
+        return
+    row = db.scalar(select(LoginThrottle).where(LoginThrottle.key == counted.address_key).with_for_update())
+    if row is None:  # forgotten meanwhile
+        return
+    row.failures = max(row.failures - 1, 0)
+    if row.failures < counted.address_threshold:
+        row.blocked_until = None
 
 
 def _insert_missing(db: Session, key: str, now: datetime):

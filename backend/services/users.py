@@ -3,6 +3,7 @@ they raise ApiError and know nothing of HTTP requests."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from datetime import datetime, timedelta
 
 from sqlalchemy import delete, select, update
@@ -53,22 +54,49 @@ def revoke_credentials(db: Session, *, user: User) -> None:
     )
 
 
-def authenticate(
-    db: Session, *, username: str, password: str, client_host: str | None, settings: Settings
-) -> User:
-    """The user for these credentials. Throttled per (username, client address) and per
-    address (backend.services.login_throttle); an unknown username takes the same path, the
-    same time (a dummy hash is verified) and the same answers as a known one."""
+@dataclass(frozen=True)
+class LoginCheck:
+    """A login attempt between its two short transactions (:func:`begin_login`,
+    :func:`finish_login`): counted as failed, with the hash its password is checked against
+    while no transaction is open (:func:`check_password`)."""
+
+    counted: login_throttle.Counted
+    user_id: int | None
+    password_hash: str | None
+
+
+def begin_login(db: Session, *, username: str, client_host: str | None, settings: Settings) -> LoginCheck:
+    """A login's first step: 429 if the throttle has locked the attempt out
+    (backend.services.login_throttle), else it is counted as failed until its password proves
+    right, and the user's hash is read. An unknown username takes the same path."""
     attempt = login_throttle.Attempt(db, username=username, host=client_host, settings=settings)
     attempt.refuse_if_locked()
     user = db.scalar(select(User).where(User.username == username))
-    if not security.verify_password(user.password_hash if user else None, password) or user is None:
-        attempt.failed()
+    return LoginCheck(
+        counted=attempt.count_failure(),
+        user_id=user.id if user else None,
+        password_hash=user.password_hash if user else None,
+    )
+
+
+def check_password(check: LoginCheck, password: str) -> None:
+    """401 unless the password is right. No database: one argon2 verification, for an unknown
+    username too (a dummy hash), so the time does not tell them apart."""
+    if not security.verify_password(check.password_hash, password) or check.user_id is None:
         raise ApiError(401, "unauthorized", "wrong username or password")
-    attempt.succeeded()
+
+
+def finish_login(db: Session, check: LoginCheck, *, settings: Settings) -> tuple[User, str, BrowserSession]:
+    """A login's last step, once its password proved right: the throttle forgives the attempt
+    and a browser session starts. 401 if the password was changed meanwhile, 403 if the
+    account is disabled (the attempt is still forgiven: the password was right)."""
+    user = db.get(User, check.user_id)
+    if user is None or user.password_hash != check.password_hash:
+        raise ApiError(401, "unauthorized", "wrong username or password")
+    login_throttle.forgive(db, check.counted)
     if not user.is_active:
         raise ApiError(403, "forbidden", "this account is disabled")
-    return user
+    return (user, *start_session(db, user=user, settings=settings))
 
 
 def start_session(db: Session, *, user: User, settings: Settings) -> tuple[str, BrowserSession]:

@@ -6,6 +6,7 @@ way the ASGI server reports them (TestClient's ``client``)."""
 from __future__ import annotations
 
 import statistics
+import threading
 import time
 from datetime import timedelta
 from pathlib import Path
@@ -16,7 +17,7 @@ from sqlalchemy import update
 
 from backend.core import security
 from backend.core.config import Settings
-from backend.models import LoginThrottle, utcnow
+from backend.models import LoginThrottle, Role, utcnow
 from backend.services.login_throttle import client_address
 
 ATTACKER = ("203.0.113.9", 4000)
@@ -220,3 +221,61 @@ def test_concurrent_guesses_from_one_client_get_no_more_tries_than_sequential_on
     assert statuses == [401] * settings.login_max_failures + [429] * (
         len(clients) - settings.login_max_failures
     )
+
+
+def test_a_login_checking_its_password_holds_no_write_back(app, make_user, monkeypatch, tmp_path):
+    # argon2 ran inside the login's writing transaction (and the process's SQLite writer
+    # turn): every other write waited for the hash (~1 s on a busy machine). Here the hash
+    # blocks until the test lets it go, and a label batch must be stored meanwhile.
+    from concurrent.futures import ThreadPoolExecutor
+
+    from tests.backend.drive_helpers import core_zip
+
+    make_user("root", Role.admin)
+    make_user("ann")
+    batch = {"batch_id": "b0", "seq": 0, "samples": [{"frame": 0, "c_deg": 1.0, "client_t": 0.0}]}
+    # One client, so every request goes through one event loop: one process's writer turn.
+    with TestClient(app, base_url="https://testserver") as c, ThreadPoolExecutor(2) as pool:
+        assert login(c, "root", "correct horse")[0] == 200
+        c.headers["X-CSRF-Token"] = c.cookies["backseat_csrf"]
+        pid = c.post("/api/projects", json={"name": "P"}).json()["id"]
+        files = [("file", ("d.zip", core_zip(tmp_path, n=20)))]
+        did = c.post(f"/api/projects/{pid}/drives", data={"format": "backseat"}, files=files).json()["id"]
+        pass_id = c.post(f"/api/drives/{did}/passes", json={}).json()["id"]
+
+        checking, let_go = threading.Event(), threading.Event()
+        real = security._hasher
+
+        class BlockingHasher:  # the real argon2, once the test lets it go
+            def verify(self, hash_: str, password: str) -> bool:
+                checking.set()
+                assert let_go.wait(120), "the test never let the hash go"
+                return real.verify(hash_, password)
+
+        monkeypatch.setattr(security, "_hasher", BlockingHasher())
+        other = {"username": "ann", "password": "correct horse"}
+        logging_in = pool.submit(c.post, "/api/auth/login", json=other)
+        assert checking.wait(60), "the login never checked its password"
+        try:
+            stored = pool.submit(c.post, f"/api/passes/{pass_id}/batches", json=batch)
+            try:  # SQLite's busy timeout is 30 s: before, the batch waited it out
+                r = stored.result(timeout=25)
+            except TimeoutError:
+                pytest.fail("the label batch waited for another login's password check")
+            assert r.status_code == 200 and r.json()["accepted"] == 1, r.text
+        finally:
+            let_go.set()
+        assert logging_in.result(timeout=60).status_code == 200
+
+
+def test_a_right_password_takes_back_its_failure_from_the_address_count(client_at, make_user, settings):
+    # The attempt is counted as failed while its password is checked; a right one takes that
+    # back: right passwords, however many, never bring the address to its ceiling.
+    make_user("ann")
+    c = client_at(ATTACKER)
+    for k in range(settings.login_address_max_failures - 1):
+        assert login(c, f"user{k}", "guess")[0] == 401
+    for _ in range(3):  # each is counted up to the ceiling while checked, then forgiven
+        assert login(c, "ann", "correct horse")[0] == 200
+    assert login(c, "nobody", "guess")[0] == 401  # the ceiling's failure
+    assert login(c, "ann", "correct horse")[0] == 429

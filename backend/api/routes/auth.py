@@ -1,8 +1,9 @@
 from __future__ import annotations
 
 from fastapi import APIRouter, Request, Response
+from fastapi.concurrency import run_in_threadpool
 
-from backend.api.deps import CSRF_COOKIE, SESSION_COOKIE, CurrentUser, SessionDep, SettingsDep
+from backend.api.deps import CSRF_COOKIE, SESSION_COOKIE, CurrentUser, SessionDep, SettingsDep, write_step
 from backend.schemas.auth import LoginRequest
 from backend.schemas.errors import ErrorResponse
 from backend.schemas.users import UserPublic
@@ -21,24 +22,25 @@ router = APIRouter(prefix="/auth", tags=["auth"])
         }
     },
 )
-def login(
-    body: LoginRequest, request: Request, response: Response, db: SessionDep, settings: SettingsDep
+async def login(
+    body: LoginRequest, request: Request, response: Response, settings: SettingsDep
 ) -> UserPublic:
     """Log in a browser: sets an http-only session cookie and a readable CSRF cookie whose
     value must come back in the ``X-CSRF-Token`` header of unsafe requests.
 
     Failures are throttled per (username, client address) and per address: 429 with
     Retry-After, the same for a username that does not exist."""
+    # The password is checked between two short transactions, with none open: argon2 takes
+    # ~0.1-1 s, and on SQLite an open writing transaction holds every other write back.
     host = request.client.host if request.client else None
-    try:
-        user = users.authenticate(
-            db, username=body.username, password=body.password, client_host=host, settings=settings
-        )
-    except Exception:
-        db.commit()  # keep the failure count even though the request fails
-        raise
-    token, session = users.start_session(db, user=user, settings=settings)
-    db.commit()
+    check = await write_step(
+        request,
+        lambda db: users.begin_login(db, username=body.username, client_host=host, settings=settings),
+    )
+    await run_in_threadpool(users.check_password, check, body.password)
+    user, token, session = await write_step(
+        request, lambda db: users.finish_login(db, check, settings=settings)
+    )
     max_age = int(settings.session_hours * 3600)
     response.set_cookie(
         SESSION_COOKIE,
