@@ -104,10 +104,12 @@ def load_policy(path: str | Path, *, device: str = "cpu") -> Policy:
                 f"{cfg_path}: field 'format' is {doc.get('format')!r}, expected {MODEL_FORMAT!r}"
             )
         config = TrainConfig.from_dict(doc["config"])
-        state = torch.load(p / "model.pt", map_location="cpu", weights_only=True)
+        weights = p / "model.pt"
+        state = _read_weights(weights)
         pre = _preprocess_from(doc.get("preprocess"), config.net, doc.get("input_hw"))
     else:
-        ckpt = torch.load(p, map_location="cpu", weights_only=True)
+        weights = p
+        ckpt = _read_weights(p)
         if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
             raise ValueError(
                 f"{p}: not a backseat checkpoint (field 'format' should be "
@@ -118,5 +120,23 @@ def load_policy(path: str | Path, *, device: str = "cpu") -> Policy:
         pre_doc = json.loads(ckpt["preprocess"]) if "preprocess" in ckpt else None
         pre = _preprocess_from(pre_doc, config.net, ckpt.get("input_hw"))
     net = build_net(config.net, fnet=config.is_fnet, input_hw=(pre.height, pre.width), **config.net_kwargs)
-    net.load_state_dict(state)
+    try:
+        net.load_state_dict(state)
+    except RuntimeError as e:  # torch's message spans lines: one line, capped
+        detail = " ".join(str(e).split())[:300]
+        raise ValueError(
+            f"{weights}: the weights do not fit the {config.net} network its config names ({detail})"
+        ) from e
     return Policy(net, config, pre, device=device)
+
+
+def _read_weights(path: Path) -> Any:
+    """``torch.load(weights_only=True)``; a file that is gone or not PyTorch weights (corrupt,
+    truncated, another kind of file) is named in a FileNotFoundError or ValueError, not
+    torch's page-long unpickling error."""
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: missing; expected the weights of an export from Trainer.export")
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # torch raises unpickling, zip, EOF and decode errors alike here
+        raise ValueError(f"{path}: not a PyTorch weights file torch can read (corrupt or truncated?)") from e

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import io
 import json
+import shutil
 import zipfile
 from pathlib import Path
 
@@ -156,6 +157,40 @@ def test_export_errors_name_what_is_wrong(admin, db, settings, tmp_path):
     assert r.json()["error"]["message"] == (
         f"model {gone.id} cannot be exported: its artifact 'models/gone' is not in storage"
     )
+
+
+@pytest.mark.parametrize(
+    ("weights", "names"),
+    [
+        (b"not a torch file", "model.pt"),
+        (None, "model.pt"),
+        (b"other network", "size mismatch"),
+    ],
+    ids=["corrupt", "missing", "another-network"],
+)
+def test_a_model_whose_weights_cannot_be_read_is_a_409_naming_why(
+    admin, db, settings, trained, tmp_path, weights, names
+):
+    """A trained model's artifact with its weights corrupt, gone or of another network: 409
+    cannot_export saying why, and no file left behind (the export works in a temporary dir)."""
+    art = tmp_path / "art"
+    shutil.copytree(trained, art)
+    if weights is None:
+        (art / "model.pt").unlink()
+    elif weights == b"other network":
+        state = torch.load(art / "model.pt", weights_only=True)
+        torch.save(
+            {k: torch.zeros(3, *v.shape[1:]) if v.ndim else v for k, v in state.items()}, art / "model.pt"
+        )
+    else:
+        (art / "model.pt").write_bytes(weights)
+    model = _model(db, Path(settings.storage_url), admin.project_id, "broken-weights", art)
+    for fmt in ("onnx", "torchscript"):
+        r = admin.get(f"/api/models/{model.id}/export?format={fmt}")
+        assert r.status_code == 409, r.text
+        err = r.json()["error"]
+        assert err["code"] == "cannot_export" and names in err["message"], err
+        assert err["message"].startswith(f"model {model.id} cannot be exported: model.pt: ")
 
 
 def test_the_camera_recorded_at_import_sets_the_input_size(admin, db, settings, trained):

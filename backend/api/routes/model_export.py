@@ -148,7 +148,8 @@ def export_model(
                 model={"id": model.id, "name": model.name, "code_version": model.code_version},
             )
         except (ExportError, FileNotFoundError, KeyError, ValueError, RuntimeError) as e:
-            raise _cannot_export(model_id, str(e)) from e
+            # files by their name in the artifact, not the server's temporary path
+            raise _cannot_export(model_id, str(e).replace(f"{src}/", "")) from e
         buf = io.BytesIO()
         with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
             zf.write(info.path, info.path.name)
