@@ -13,6 +13,7 @@ from fastapi.testclient import TestClient
 
 from backend.models import (
     DatasetSnapshot,
+    DriveAlongTask,
     EvalTrial,
     Evaluation,
     Grid,
@@ -85,15 +86,53 @@ def _project_data(db: Any, storage: Path, pid: int, tag: str, user_id: int) -> d
             video_key=f"videos/{tag}/0.webm",
         )
     ]
-    db.add(ev)
+    # an offline evaluation on recorded drives: its per-drive results and its video
+    rec = Evaluation(
+        project_id=pid, model_id=model.id, simulator="offline", track=f"snapshot-{snap.id}-all", trials=1
+    )
+    rec.trial_rows = [
+        EvalTrial(
+            trial=0,
+            seed=0,
+            time_lasted_s=0.0,
+            distance_m=0.0,
+            mean_abs_lateral_m=0.0,
+            interventions_per_km=0.0,
+            reason="offline",
+            result={"drive_id": 1, "mae_deg": 1.0},
+            video_key=f"videos/{tag}/0.webm",
+        )
+    ]
+    db.add_all([ev, rec])
     rnd = Round(project_id=pid, number=1, spec={}, train_job_id=done.id)
     db.add(rnd)
+    db.flush()
+    task = DriveAlongTask(
+        round_id=rnd.id,
+        project_id=pid,
+        position=0,
+        user_id=user_id,
+        model_id=model.id,
+        track="easy",
+        seed=1,
+        minutes=1,
+    )
+    db.add(task)
     db.commit()
     (storage / "models" / tag).mkdir(parents=True)
     (storage / "models" / tag / "config.json").write_text("{}")
     (storage / "videos" / tag).mkdir(parents=True)
     (storage / "videos" / tag / "0.webm").write_bytes(b"\x1a\x45\xdf\xa3webm")
-    return {"snap": snap.id, "job": job.id, "grid": grid.id, "model": model.id, "ev": ev.id, "round": rnd.id}
+    return {
+        "snap": snap.id,
+        "job": job.id,
+        "grid": grid.id,
+        "model": model.id,
+        "ev": ev.id,
+        "rec": rec.id,
+        "round": rnd.id,
+        "task": task.id,
+    }
 
 
 def all_cases(
@@ -171,15 +210,39 @@ def all_cases(
             None,
             {**READ_P, "admin": 409, "annotator": 409, "viewer": 409},
         ),
+        (
+            "GET",
+            f"/api/models/{o['model']}/export?format=onnx",
+            None,
+            {**READ_O, "admin": 409, "outsider": 409},
+        ),
+        (
+            "GET",
+            f"/api/models/{p['model']}/export?format=torchscript",
+            None,
+            {**READ_P, "admin": 409, "annotator": 409, "viewer": 409},
+        ),
         ("GET", f"/api/models/{p['model']}/evaluations", None, READ_P),
         ("GET", f"/api/models/{o['model']}/evaluations", None, READ_O),
         ("POST", f"/api/models/{p['model']}/evaluations", evaluate, WRITE_P),
         ("POST", f"/api/models/{o['model']}/evaluations", evaluate, WRITE_O),
-        # evaluations
+        # on the snapshot's recorded drives: the same people
+        ("POST", f"/api/models/{p['model']}/evaluations", {"json": {"simulator": "offline"}}, WRITE_P),
+        (
+            "POST",
+            f"/api/models/{o['model']}/evaluations",
+            {"json": {"simulator": "replay", "split": "all"}},
+            WRITE_O,
+        ),
+        # evaluations (in the simulator, and offline on recorded drives)
         ("GET", f"/api/evaluations/{p['ev']}", None, READ_P),
         ("GET", f"/api/evaluations/{o['ev']}", None, READ_O),
         ("GET", f"/api/evaluations/{p['ev']}/trials/0/video", None, READ_P),
         ("GET", f"/api/evaluations/{o['ev']}/trials/0/video", None, READ_O),
+        ("GET", f"/api/evaluations/{p['rec']}", None, READ_P),
+        ("GET", f"/api/evaluations/{o['rec']}", None, READ_O),
+        ("GET", f"/api/evaluations/{p['rec']}/trials/0/video", None, READ_P),
+        ("GET", f"/api/evaluations/{o['rec']}/trials/0/video", None, READ_O),
         # rollouts sent to labeling: project admins (they add drives)
         (
             "POST",
@@ -195,6 +258,10 @@ def all_cases(
         ("GET", f"/api/rounds/{o['round']}", None, READ_O),
         ("POST", f"/api/rounds/{p['round']}/cancel", None, PROJECT_ADMIN),
         ("POST", f"/api/projects/{pid}/rounds", {"json": {"preset": "smoke"}}, PROJECT_ADMIN),
+        # a live round's drive-along tasks: the caller's own queue; a task, to its project's members
+        ("GET", "/api/me/drive-along-tasks", None, ANYONE),
+        ("GET", f"/api/drive-along-tasks/{p['task']}", None, READ_P),
+        ("GET", f"/api/drive-along-tasks/{o['task']}", None, READ_O),
         # project settings (the camera)
         ("GET", f"/api/projects/{pid}/settings", None, PROJECT_ADMIN),
         ("GET", f"/api/projects/{opid}/settings", None, READ_O | {"outsider": 403}),
@@ -331,7 +398,7 @@ def test_access_matrix_of_every_other_endpoint(app, login, db, settings, tmp_pat
 def test_every_api_route_is_in_an_access_matrix(app):
     """Generated from the app's routes: a new endpoint fails here until it is in a matrix."""
     ids = {"ann": 1, "vic": 2, "out": 3, "ann_token": 4, "spare": 5}
-    data = {"snap": 6, "job": 7, "grid": 8, "model": 9, "ev": 10, "round": 16}
+    data = {"snap": 6, "job": 7, "grid": 8, "model": 9, "ev": 10, "rec": 18, "round": 16, "task": 17}
     cases = all_cases(pid=11, opid=12, p=data, o=data, did=13, ds=14, ids=ids)
     cases += drive_cases(pid=11, did=13, ann_pass=15, ds=14, ids=ids, zipped=b"")
     covered = {(m, _template(path.split("?")[0])) for m, path, _, _ in cases}
