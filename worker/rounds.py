@@ -19,17 +19,31 @@ import logging
 from datetime import timedelta
 from typing import Any
 
+import numpy as np
 from sqlalchemy import Engine, select
 
 from backend.core.config import get_settings
 from backend.db import read_session, write_session
 from backend.errors import ApiError
-from backend.models import TERMINAL_JOB_STATUSES, Drive, Job, JobStatus, Project, Round, TrainedModel, utcnow
+from backend.models import (
+    TERMINAL_JOB_STATUSES,
+    Drive,
+    DriveAlongTask,
+    Job,
+    JobStatus,
+    Project,
+    Round,
+    TrainedModel,
+    utcnow,
+)
+from backend.services import drive_along_tasks
 from backend.services.assignments import bulk_assign
+from backend.services.car_rounds import DRIVEN_BY
 from backend.services.jobs import Sender
 from backend.services.round_chain import finish, model_result
 from backend.services.synthetic import label_drive
 from backend.storage import Storage
+from backseat.drive import Drive as CoreDrive
 from worker.celery_app import app
 from worker.rollouts import Policy, ingest_rollout, record_rollout, saved_rollouts
 
@@ -87,6 +101,10 @@ def _take(round_id: int, engine: Engine | None) -> dict[str, Any] | None:
             return None
         if row.lease_until is not None and row.lease_until > now:
             return None
+        live = (row.spec or {}).get("labeler") == "live"
+        if row.step == drive_along_tasks.STEP and not _open_intervener_tasks(db, row):
+            drive_along_tasks.settle(db, row)  # people's tasks: their saves settle it
+            return None
         if row.step == "train":
             job = db.get(Job, row.train_job_id) if row.train_job_id is not None else None
             result = model_result(db, row.train_job_id)
@@ -102,9 +120,22 @@ def _take(round_id: int, engine: Engine | None) -> dict[str, Any] | None:
             if ev_job.status != JobStatus.succeeded:
                 finish(row, JobStatus.failed, f"evaluation job {ev_job.id} {ev_job.status.value}")
                 return None
-            row.step = "rollouts"
             lasted = (result.time_lasted_s or {}).get("mean")
-            row.message = f"model {result.model_id} lasted {lasted or 0:.1f} s; driving it on training tracks"
+            if live:  # no rollouts of its own: drive-along tasks, in people's queues or the intervener's
+                assert result.model_id is not None
+                track = job.config["evaluate"][0]["track"]
+                row.step = drive_along_tasks.STEP
+                drive_along_tasks.create_tasks(db, row, model_id=result.model_id, track=track)
+                drive_along_tasks.settle(db, row)
+                row.message = f"model {result.model_id} lasted {lasted or 0:.1f} s; {row.message}"
+                if not _open_intervener_tasks(db, row):
+                    row.updated_at = now
+                    return None
+            else:
+                row.step = "rollouts"
+                row.message = (
+                    f"model {result.model_id} lasted {lasted or 0:.1f} s; driving it on training tracks"
+                )
         row.lease_until = now + timedelta(seconds=LEASE_S)
         row.updated_at = now
         model = db.scalar(select(TrainedModel).where(TrainedModel.job_id == row.train_job_id))
@@ -142,6 +173,13 @@ def advance(
             return row.step if row is not None else "gone"
     storage = storage or Storage.from_settings(get_settings())
     try:
+        if todo["step"] == drive_along_tasks.STEP:
+            drive_intervener_tasks(todo, policy=policy, storage=storage, engine=engine)
+            with write_session(engine) as db:
+                row = db.get(Round, round_id)
+                assert row is not None
+                drive_along_tasks.settle(db, row)
+                row.lease_until = None
         if todo["step"] == "rollouts":
             todo["drive_ids"] = save_round_rollouts(todo, policy=policy, storage=storage, engine=engine)
             with write_session(engine) as db:
@@ -163,6 +201,100 @@ def advance(
     with read_session(engine) as db:
         row = db.get(Round, round_id)
         return row.step if row is not None else "gone"
+
+
+def drive_along_with_intervener(
+    policy: Policy, *, preset: str, track: str, seed: int, seconds: float
+) -> tuple[CoreDrive, np.ndarray]:
+    """One drive-along of ``policy`` on ``track`` / ``seed`` for at most ``seconds``, the
+    synthetic intervener's ``preset`` watching and taking over as a person would
+    (:class:`backseat.sim.drive_along.DriveAlong`); returns the drive (θ the model's, meta
+    ``drive_along`` and ``interventions``) and its labels in degrees."""
+    from backseat.sim.intervener import INTERVENER_PRESETS
+    from backseat.sim.live import LiveDrive
+
+    intervener = INTERVENER_PRESETS[preset]
+    frames: list[np.ndarray] = []
+    live = LiveDrive(track=track, seed=seed, time_limit_s=seconds)
+    along = intervener.drive_along(
+        lambda obs: float(np.clip(policy(obs), -1.0, 1.0)), live, on_frame=frames.append
+    )
+    drive = along.to_drive(np.stack(frames), meta={"intervener": intervener.describe()})
+    return drive, along.labels()
+
+
+def _open_intervener_tasks(db: Any, row: Round) -> list[DriveAlongTask]:
+    return [
+        t
+        for t in drive_along_tasks.round_tasks(db, row.id)
+        if t.intervener is not None and t.completed_at is None
+    ]
+
+
+def drive_intervener_tasks(
+    todo: dict[str, Any], *, policy: Policy | None, storage: Storage, engine: Engine | None
+) -> list[int]:
+    """Drive the live round's open tasks of the synthetic intervener, each saved like a
+    person's drive-along: a drive of the round tagged with its model and recorded by the
+    intervener's account, labeled by it (one completed pass), counted toward its task. One
+    attempt per task: the same seed and a deterministic policy would end an attempt that ends
+    early the same way again. Idempotent: a drive saved by an earlier delivery (its key) is
+    not saved again, only labeled if it is not yet. Returns the drives."""
+    with read_session(engine) as db:
+        row = db.get(Round, todo["id"])
+        assert row is not None
+        plan = [
+            (t.id, str(t.intervener), t.track, t.seed, drive_along_tasks.remaining_s(t))
+            for t in _open_intervener_tasks(db, row)
+        ]
+        saved = saved_rollouts(db, todo["project_id"])
+    if plan and policy is None:
+        from backseat.policy import load_policy
+        from worker.training import cache_dir
+
+        policy = load_policy(storage.local_dir(todo["artifact"], cache_dir()))
+    ids: list[int] = []
+    for task_id, preset, track, seed, seconds in plan:
+        assert policy is not None
+        key = f"drive-along task {task_id}"
+        drive, labels = drive_along_with_intervener(
+            policy, preset=preset, track=track, seed=seed, seconds=seconds
+        )
+        if key not in saved:
+            drive.meta.update(
+                recorded_by=drive_along_tasks.intervener_username(preset),
+                **{DRIVEN_BY: {"model_id": todo["model_id"], "round": todo["number"]}},
+            )
+            provenance = {
+                "source": "drive-along",
+                "model_id": todo["model_id"],
+                "model": todo["model_name"],
+                "round_id": todo["id"],
+                "task_id": task_id,
+                "intervener": preset,
+                "trial_seed": seed,
+                "split": "train",
+                "round": todo["number"],
+            }
+            saved[key] = ingest_rollout(
+                drive,
+                project_id=todo["project_id"],
+                key=key,
+                round_=todo["number"],
+                provenance=provenance,
+                name=f"round {todo['number']} drive-along: {preset} intervener (model {todo['model_id']})",
+                storage=storage,
+                engine=engine,
+            )
+        with write_session(engine) as db:
+            task = db.get(DriveAlongTask, task_id, with_for_update=True)
+            d = db.get(Drive, saved[key])
+            if task is None or d is None or task.completed_at is not None:
+                continue
+            drive_along_tasks.label_as_intervener(db, drive=d, preset=preset, corrections_deg=labels)
+            drive_along_tasks.complete_task(db, task, d, last=True)
+        ids.append(saved[key])
+    return ids
 
 
 def save_round_rollouts(

@@ -31,6 +31,11 @@ class AnnotatorProgress(BaseModel):
         description="sittings: label batches less than 30 min apart, over any passes and drives"
     )
     passes: int = Field(0, description="labeling passes with at least one stored batch")
+    drive_alongs: int = Field(0, description="drive-alongs they drove with a model (meta drive_along)")
+    takeovers: int = Field(0, description="times they took the wheel from the model over those drive-alongs")
+    engaged_minutes: float = Field(
+        0.0, description="minutes engaged driving along: the whole drive-alongs, not only the takeovers"
+    )
     last_active: datetime | None
 
 

@@ -94,11 +94,13 @@ def team_progress(db: Session, *, project: Project, session_gap_s: float = SESSI
             .group_by(LabelingPass.user_id)
         ).all()
     }
+    along = drive_along_by_user(db, drives)
     user_ids = (
         {u for _, u, _ in per_user_drive}
         | {u for s in assigned.values() for u in s}
         | {u for _, u in completed}
         | set(passes_of)
+        | set(along)
     )
     names: dict[int, str] = {}
     for uid, name, settings in db.execute(
@@ -170,6 +172,9 @@ def team_progress(db: Session, *, project: Project, session_gap_s: float = SESSI
         ann(u).drives_done += 1
     for u, k in passes_of.items():
         ann(u).passes = k
+    for u, (n_along, takeovers, engaged_s) in along.items():
+        a = ann(u)
+        a.drive_alongs, a.takeovers, a.engaged_minutes = n_along, takeovers, engaged_s / 60.0
 
     sessions = label_sessions(db, drive_ids=list(by_id), drives=by_id, names=names, gap_s=session_gap_s)
     for s in sessions:
@@ -185,6 +190,35 @@ def team_progress(db: Session, *, project: Project, session_gap_s: float = SESSI
         drives=list(drive_rows.values()),
         sessions=sessions,
     )
+
+
+def drive_along_by_user(db: Session, drives: Sequence[Drive]) -> dict[int, tuple[int, int, float]]:
+    """Per user: the drive-alongs they drove (drives whose meta has ``drive_along``, by
+    ``recorded_by``), their takeovers and their engaged seconds (the whole drive-along: a
+    person watching is engaged too)."""
+    per_name: dict[str, list[float]] = {}
+    for d in drives:
+        meta = d.meta or {}
+        entry, name = meta.get("drive_along"), meta.get("recorded_by")
+        if not isinstance(entry, dict) or not isinstance(name, str):
+            continue
+        takeovers = entry.get("takeovers")
+        engaged = entry.get("engaged_s")
+        acc = per_name.setdefault(name, [0, 0, 0.0])
+        acc[0] += 1
+        acc[1] += takeovers if isinstance(takeovers, int) and not isinstance(takeovers, bool) else 0
+        acc[2] += (
+            float(engaged)
+            if isinstance(engaged, int | float) and not isinstance(engaged, bool)
+            else d.duration_s
+        )
+    if not per_name:
+        return {}
+    ids: dict[str, int] = {
+        name: uid
+        for name, uid in db.execute(select(User.username, User.id).where(User.username.in_(list(per_name))))
+    }
+    return {int(ids[n]): (int(a[0]), int(a[1]), float(a[2])) for n, a in per_name.items() if n in ids}
 
 
 def _covered(db: Session, per_user_drive: list[tuple[int, int, int]], *, people: bool) -> dict[int, int]:

@@ -8,7 +8,12 @@ evaluation-split tracks: the leaderboard row of round k) and behavioral cloning 
 budget, to compare on the same labeled minutes. The worker's ``backseat.round`` task
 (:mod:`worker.rounds`) does the rest once the model is evaluated: drives it on training-split
 tracks (never the ones it is evaluated on), saves those drives as round k, and has them
-labeled by the synthetic backseat driver or assigns them to the chosen annotators."""
+labeled by the synthetic backseat driver or assigns them to the chosen annotators.
+
+A live round (labeler ``live``) does not roll out on its own: it queues drive-along tasks to
+the chosen annotators, or one to the synthetic intervener (:mod:`backend.services.
+drive_along_tasks`), and waits for their minutes; their drive-alongs, already labeled, are the
+round's drives."""
 
 from __future__ import annotations
 
@@ -28,6 +33,7 @@ from backend.models import (
     JobKind,
     JobStatus,
     Project,
+    Role,
     Round,
     TrainedModel,
     User,
@@ -42,6 +48,7 @@ from backend.services import jobs as job_service
 from backend.services.labels import LabelFilter
 from backend.storage import Storage
 from backseat.losses import BEHAVIORAL_CLONING
+from backseat.sim.live import TRACKS
 
 
 def _bad(field: str, message: str, status: int = 422) -> ApiError:
@@ -89,6 +96,7 @@ def start_round(
             target = db.get(User, uid)
             if target is None or access.project_role(db, target, project.id) is None:
                 raise _bad("body.annotator_ids", f"user {uid} is not a member of project {project.name!r}")
+    _check_live(db, project, spec)
     snap = dataset_service.create_snapshot(
         db,
         storage,
@@ -101,11 +109,14 @@ def start_round(
         params=None,
         fps=spec.fps,
         split=SplitParams().model_dump(),
-        # the synthetic labeler's rollouts (and demos) are what a synthetic round trains on
+        # the synthetic labeler's rollouts (and demos) are what a synthetic round trains on; the
+        # intervener's drive-alongs what a live round without people trains on
         labels=LabelFilter(
             annotator_ids=spec.labels.annotator_ids,
             review=spec.labels.review,
-            include_synthetic=spec.labels.include_synthetic or spec.labeler == "synthetic",
+            include_synthetic=spec.labels.include_synthetic
+            or spec.labeler == "synthetic"
+            or spec.intervener is not None,
         ),
         rounds=rounds,
     )
@@ -114,6 +125,12 @@ def start_round(
     # a round's evaluation drives the simulator, whatever else its data would fit
     round_eval = (spec.evaluate or EvalSpec()).model_copy(update={"simulator": "lanefollow"})
     evaluate = [job_service.apply_eval_preset(round_eval, spec.preset)]
+    if spec.labeler == "live" and evaluate[0].track not in TRACKS:
+        raise _bad(
+            "body.evaluate.track",
+            f"a live round drives along on the model's track family, and {evaluate[0].track!r} is not "
+            f"one a person can drive ({', '.join(TRACKS)})",
+        )
 
     def queue(config: TrainJobConfig, name: str) -> Job:
         return job_service.create_train_job(
@@ -141,6 +158,38 @@ def start_round(
     db.add(row)
     db.flush()
     return row, jobs
+
+
+def _check_live(db: Session, project: Project, spec: RoundCreate) -> None:
+    """A live round is driven along by people (members who may label) or by the synthetic
+    intervener, never both; the intervener and the minutes belong to live rounds only."""
+    if spec.labeler != "live":
+        if spec.intervener is not None:
+            raise _bad(
+                "body.intervener", "the synthetic intervener drives along in a live round (labeler 'live')"
+            )
+        return
+    if spec.intervener is not None:
+        if spec.annotator_ids:
+            raise _bad(
+                "body.intervener",
+                "a live round is driven along by the chosen annotators or the synthetic intervener, not both",
+            )
+        return
+    if not spec.annotator_ids:
+        raise _bad(
+            "body.annotator_ids",
+            "name at least one annotator to drive along, or choose the synthetic intervener "
+            "(body.intervener)",
+        )
+    for uid in spec.annotator_ids:
+        target = db.get(User, uid)
+        role = access.project_role(db, target, project.id) if target is not None else None
+        if target is None or role is None:
+            raise _bad("body.annotator_ids", f"user {uid} is not a member of project {project.name!r}")
+        if role not in (Role.annotator, Role.admin) or not target.is_active:
+            why = "an inactive account" if not target.is_active else f"a {role.value}"
+            raise _bad("body.annotator_ids", f"user {uid} ({target.username}) is {why}: cannot drive along")
 
 
 def _span(rounds: Sequence[int]) -> str:

@@ -13,3 +13,7 @@ ROUND_KEY = "round"
 def drive_round(meta: dict[str, Any] | None) -> int:
     value = (meta or {}).get(ROUND_KEY, 0)
     return value if isinstance(value, int) and not isinstance(value, bool) and value >= 0 else 0
+
+
+MAX_DRIVE_ALONG_MINUTES = 30.0
+"""A live round's drive-along task asks for at most this many minutes of one annotator."""

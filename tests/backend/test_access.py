@@ -200,6 +200,7 @@ def _template(path: str) -> str:
         "models": "{model_id}",
         "evaluations": "{evaluation_id}",
         "rounds": "{round_id}",
+        "drive-along-tasks": "{task_id}",
         "trials": "{trial}",
     }
     out = []

@@ -1,5 +1,6 @@
 """Rounds of on-policy labeling: start the next one, follow them, compare them with behavioral
-cloning on the same labeled minutes (backend/services/round_chain.py, worker/rounds.py)."""
+cloning on the same labeled minutes (backend/services/round_chain.py, worker/rounds.py); a
+live round's drive-along tasks (backend/services/drive_along_tasks.py)."""
 
 from __future__ import annotations
 
@@ -13,8 +14,15 @@ from backend.api.routes.jobs import queue_committed
 from backend.errors import not_found
 from backend.models import Role, Round
 from backend.schemas.base import Id
-from backend.schemas.rounds import RoundCreate, RoundModel, RoundPublic, RoundsPublic
-from backend.services import access, car_rounds
+from backend.schemas.rounds import (
+    DriveAlongTaskPublic,
+    DriveAlongTasksPublic,
+    RoundCreate,
+    RoundModel,
+    RoundPublic,
+    RoundsPublic,
+)
+from backend.services import access, car_rounds, drive_along_tasks
 from backend.services import round_chain as service
 
 router = APIRouter(tags=["rounds"])
@@ -39,9 +47,14 @@ def round_public(db: Any, row: Round) -> RoundPublic:
         bc=model(row.bc_job_id),
         drive_ids=list(row.drive_ids or []),
         **car_rounds.round_interventions(db, row),
+        tasks=[task_public(db, t) for t in drive_along_tasks.round_tasks(db, row.id)],
         created_at=row.created_at,
         finished_at=row.finished_at,
     )
+
+
+def task_public(db: Any, task: Any) -> DriveAlongTaskPublic:
+    return DriveAlongTaskPublic.model_validate(drive_along_tasks.task_view(db, task))
 
 
 @router.get("/projects/{project_id}/rounds", response_model=RoundsPublic)
@@ -91,3 +104,17 @@ def cancel_round(round_id: Id, db: SessionDep, user: CurrentUser) -> RoundPublic
     row = service.cancel_round(db, _round(db, user, round_id, Role.admin))
     db.commit()
     return round_public(db, row)
+
+
+@router.get("/me/drive-along-tasks", response_model=DriveAlongTasksPublic)
+def my_drive_along_tasks(db: SessionDep, user: CurrentUser) -> DriveAlongTasksPublic:
+    """The caller's drive-along tasks (live rounds), open ones first: each opens the Drive
+    page preset with its model, track and seed (``url``)."""
+    return DriveAlongTasksPublic(items=[task_public(db, t) for t in drive_along_tasks.user_tasks(db, user)])
+
+
+@router.get("/drive-along-tasks/{task_id}", response_model=DriveAlongTaskPublic)
+def get_drive_along_task(task_id: Id, db: SessionDep, user: CurrentUser) -> DriveAlongTaskPublic:
+    """One drive-along task (members of its project): what the Drive page shows while it
+    drives for it, and how long it may still record (``remaining_s``)."""
+    return task_public(db, drive_along_tasks.get_task(db, user, task_id))

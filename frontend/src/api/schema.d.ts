@@ -99,6 +99,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/drive-along-tasks/{task_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Drive Along Task
+         * @description One drive-along task (members of its project): what the Drive page shows while it
+         *     drives for it, and how long it may still record (``remaining_s``).
+         */
+        get: operations["rounds-get_drive_along_task"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/drive-formats": {
         parameters: {
             query?: never;
@@ -779,6 +800,27 @@ export interface paths {
          *     ``project_id``.
          */
         get: operations["dashboard-leaderboard"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/me/drive-along-tasks": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * My Drive Along Tasks
+         * @description The caller's drive-along tasks (live rounds), open ones first: each opens the Drive
+         *     page preset with its model, track and seed (``url``).
+         */
+        get: operations["rounds-my_drive_along_tasks"];
         put?: never;
         post?: never;
         delete?: never;
@@ -1618,6 +1660,12 @@ export interface components {
         };
         /** AnnotatorProgress */
         AnnotatorProgress: {
+            /**
+             * Drive Alongs
+             * @description drive-alongs they drove with a model (meta drive_along)
+             * @default 0
+             */
+            drive_alongs: number;
             /** Drives Assigned */
             drives_assigned: number;
             /**
@@ -1627,6 +1675,12 @@ export interface components {
             drives_done: number;
             /** Drives Labeled */
             drives_labeled: number;
+            /**
+             * Engaged Minutes
+             * @description minutes engaged driving along: the whole drive-alongs, not only the takeovers
+             * @default 0
+             */
+            engaged_minutes: number;
             /** Labeled Frames */
             labeled_frames: number;
             /**
@@ -1653,6 +1707,12 @@ export interface components {
              * @default false
              */
             synthetic: boolean;
+            /**
+             * Takeovers
+             * @description times they took the wheel from the model over those drive-alongs
+             * @default 0
+             */
+            takeovers: number;
             /** User Id */
             user_id: number;
             /** Username */
@@ -2031,6 +2091,87 @@ export interface components {
             deleted: "soft" | "hard";
             /** Drive Id */
             drive_id: number;
+        };
+        /**
+         * DriveAlongTaskPublic
+         * @description A live round's task: drive along with its model (backend/services/drive_along_tasks.py).
+         */
+        DriveAlongTaskPublic: {
+            /** Completed At */
+            completed_at: string | null;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /**
+             * Drive Ids
+             * @description its saved drive-alongs
+             */
+            drive_ids: number[];
+            /**
+             * Driven S
+             * @description seconds driven so far, over its saved drive-alongs
+             */
+            driven_s: number;
+            /** Id */
+            id: number;
+            /**
+             * Intervener
+             * @description the synthetic intervener's preset driving it, if not a person
+             */
+            intervener: string | null;
+            /**
+             * Minutes
+             * @description minutes of drive-along it asks for
+             */
+            minutes: number;
+            /** Model Id */
+            model_id: number | null;
+            /** Model Name */
+            model_name: string | null;
+            /** Project */
+            project: string;
+            /** Project Id */
+            project_id: number;
+            /**
+             * Remaining S
+             * @description seconds still to drive; 0 once complete
+             */
+            remaining_s: number;
+            /** Round */
+            round: number | null;
+            /** Round Id */
+            round_id: number;
+            /**
+             * Round Status
+             * @description the round's status: an open task of an ended round is moot
+             */
+            round_status: string;
+            /**
+             * Seed
+             * @description the track's seed (training split)
+             */
+            seed: number;
+            /** Track */
+            track: string;
+            /**
+             * Url
+             * @description the Drive page preset for it: /drive?project=&model=&track=&seed=&task=
+             */
+            url: string;
+            /**
+             * User Id
+             * @description who drives it; null: the synthetic intervener
+             */
+            user_id: number | null;
+            /** Username */
+            username: string | null;
+        };
+        /** DriveAlongTasksPublic */
+        DriveAlongTasksPublic: {
+            /** Items */
+            items: components["schemas"]["DriveAlongTaskPublic"][];
         };
         /** DriveAnnotator */
         DriveAnnotator: {
@@ -3820,7 +3961,7 @@ export interface components {
         RoundCreate: {
             /**
              * Annotator Ids
-             * @description labeler 'annotators': the rollouts are shared among them
+             * @description labeler 'annotators': the rollouts are shared among them; 'live': each gets a drive-along task
              */
             annotator_ids?: number[];
             /**
@@ -3829,6 +3970,12 @@ export interface components {
              * @default true
              */
             compare_bc: boolean;
+            /**
+             * Drive Along Minutes
+             * @description labeler 'live': minutes each drive-along task drives with the model
+             * @default 2
+             */
+            drive_along_minutes: number;
             /** @description where both models are evaluated (fields left out: the preset's evaluation) */
             evaluate?: components["schemas"]["EvalSpec"] | null;
             /**
@@ -3838,12 +3985,18 @@ export interface components {
              */
             fps: number | null;
             /**
+             * Intervener
+             * @description labeler 'live' without people: the synthetic intervener's preset that drives along (the worker drives its task); one of prompt, human-like
+             * @enum {unknown}
+             */
+            intervener?: "prompt" | "human-like" | null;
+            /**
              * Labeler
-             * @description who labels the rollouts: the synthetic backseat driver, or people
+             * @description who labels the round: the synthetic backseat driver or people label its rollouts afterwards; live: the chosen annotators (or the synthetic intervener) drive along with the model and take over, each in a drive-along task of their queue
              * @default synthetic
              * @enum {string}
              */
-            labeler: "synthetic" | "annotators";
+            labeler: "synthetic" | "annotators" | "live";
             /** @description whose passes the snapshot takes */
             labels?: components["schemas"]["LabelSelection"];
             /**
@@ -3943,9 +4096,14 @@ export interface components {
             status: string;
             /**
              * Step
-             * @description what it waits for: train, rollouts, labeling; done
+             * @description what it waits for: train, rollouts, labeling (offline rounds), drive-along (live rounds: its tasks' minutes); done
              */
             step: string;
+            /**
+             * Tasks
+             * @description live rounds: the drive-along tasks it waits for
+             */
+            tasks?: components["schemas"]["DriveAlongTaskPublic"][];
         };
         /** RoundsPublic */
         RoundsPublic: {
@@ -4639,6 +4797,73 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["FeedbackHistogramPublic"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
+    "rounds-get_drive_along_task": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                task_id: number;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["DriveAlongTaskPublic"];
                 };
             };
             /** @description not logged in */
@@ -7532,6 +7757,71 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["LeaderboardPublic"];
+                };
+            };
+            /** @description not logged in */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description forbidden or CSRF failure */
+            403: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description not found */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description invalid input; details name each field */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+            /** @description the database is unavailable; retry after Retry-After */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorResponse"];
+                };
+            };
+        };
+    };
+    "rounds-my_drive_along_tasks": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["DriveAlongTasksPublic"];
                 };
             };
             /** @description not logged in */
