@@ -151,6 +151,20 @@ export function Dashboard() {
                     >
                       Sessions
                     </th>
+                    <th
+                      scope="col"
+                      class="num"
+                      title="Times they took the wheel from the model, over their drive-alongs"
+                    >
+                      Takeovers
+                    </th>
+                    <th
+                      scope="col"
+                      class="num"
+                      title="Minutes driving along with a model: the whole drive-alongs, not only the takeovers"
+                    >
+                      Engaged minutes
+                    </th>
                     <th scope="col">Last active</th>
                   </tr>
                 </thead>
@@ -168,12 +182,14 @@ export function Dashboard() {
                       <td class="num">{a.drives_labeled}</td>
                       <td class="num">{a.passes ?? 0}</td>
                       <td class="num">{a.sessions}</td>
+                      <td class="num">{a.drive_alongs ? a.takeovers : "–"}</td>
+                      <td class="num">{a.drive_alongs ? num(a.engaged_minutes ?? 0, 1) : "–"}</td>
                       <td>{a.last_active ? new Date(a.last_active).toLocaleString() : "–"}</td>
                     </tr>
                   ))}
                   {!team.annotators.length && (
                     <tr>
-                      <td colSpan={8} class="empty">
+                      <td colSpan={10} class="empty">
                         Nobody has labeled yet.
                       </td>
                     </tr>

@@ -5,8 +5,10 @@ import type { QueueItem } from "../../lib/labeling/api";
 import { labelingApi } from "../../lib/labeling/client";
 import { Link } from "../Link/Link";
 import { SyntheticBadge } from "../Drives/synthetic";
+import { DriveAlongTasks } from "./DriveAlongTasks";
 
-/** The annotator's queue: the drives assigned to them, with how much is labeled. */
+/** The annotator's queue: the drives assigned to them, with how much is labeled, and the
+ * drive-along tasks of live rounds. */
 export function Queue() {
   const [items, setItems] = useState<QueueItem[] | null>(null);
   const [error, setError] = useState<string | null>(null);
@@ -27,6 +29,7 @@ export function Queue() {
           {error}
         </p>
       )}
+      <DriveAlongTasks />
       {!items && !error && <p role="status">Loading your queue…</p>}
       {items && items.length === 0 && (
         <p>No drives are assigned to you yet. An admin assigns drives in a project.</p>

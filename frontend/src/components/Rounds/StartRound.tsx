@@ -1,11 +1,21 @@
 import { useState } from "preact/hooks";
 import { api } from "../../api/client";
+import type { components } from "../../api/schema";
 import { errorMessage } from "../../api/errors";
 import { useLoad } from "../../hooks/useLoad";
 import type { Round } from "./roundsChart";
 
+type Labeler = "synthetic" | "annotators" | "live";
+
+type Intervener = NonNullable<components["schemas"]["RoundCreate"]["intervener"]>;
+/** The synthetic intervener's presets (backseat/sim/intervener.py INTERVENER_PRESETS, an enum in the
+ * OpenAPI: a preset dropped there fails the type check here). */
+const INTERVENERS: Intervener[] = ["human-like", "prompt"];
+
 /** "Start next round": train on the chosen earlier rounds, evaluate, drive the model on training
- * tracks and queue those drives for labeling (backend/services/round_chain.py). */
+ * tracks and queue those drives for labeling (backend/services/round_chain.py) — or, live, queue
+ * drive-along tasks to the chosen annotators (or the synthetic intervener) and wait for them
+ * (backend/services/drive_along_tasks.py). */
 export function StartRound({
   projectId,
   rounds,
@@ -20,8 +30,11 @@ export function StartRound({
   const [include, setInclude] = useState<number[] | null>(null);
   const chosen = include ?? earlier;
   const [preset, setPreset] = useState("");
-  const [labeler, setLabeler] = useState<"synthetic" | "annotators">("synthetic");
+  const [labeler, setLabeler] = useState<Labeler>("synthetic");
   const [people, setPeople] = useState<number[]>([]);
+  // live: people drive along, or (intervener set) the synthetic intervener does, in the worker
+  const [intervener, setIntervener] = useState<Intervener | null>(null);
+  const [alongMinutes, setAlongMinutes] = useState(2);
   const [trials, setTrials] = useState(4);
   const [minutes, setMinutes] = useState(2);
   const [compareBc, setCompareBc] = useState(true);
@@ -47,7 +60,9 @@ export function StartRound({
         preset: presetName,
         rounds: chosen,
         labeler,
-        annotator_ids: labeler === "annotators" ? people : [],
+        annotator_ids: labeler === "annotators" || (labeler === "live" && !intervener) ? people : [],
+        intervener: labeler === "live" ? intervener : null,
+        drive_along_minutes: alongMinutes,
         labels: { review: "all", annotator_ids: null, include_synthetic: withSynthetic },
         trials,
         max_minutes: minutes,
@@ -125,7 +140,41 @@ export function StartRound({
           <input type="radio" checked={labeler === "annotators"} onChange={() => setLabeler("annotators")} />{" "}
           Annotators
         </label>
-        {labeler === "annotators" &&
+        <label class="field--inline">
+          <input type="radio" checked={labeler === "live"} onChange={() => setLabeler("live")} /> Live: drive
+          along with the model and take over
+        </label>
+        {labeler === "live" && (
+          <label class="field--inline">
+            Driven along by{" "}
+            <select
+              aria-label="Driven along by"
+              value={intervener ?? ""}
+              onChange={(e) => setIntervener(((e.target as HTMLSelectElement).value as Intervener) || null)}
+            >
+              <option value="">the chosen annotators</option>
+              {INTERVENERS.map((name) => (
+                <option key={name} value={name}>
+                  the synthetic intervener ({name})
+                </option>
+              ))}
+            </select>
+          </label>
+        )}
+        {labeler === "live" && (
+          <label class="field--inline">
+            Minutes each
+            <input
+              type="number"
+              min={0.1}
+              max={30}
+              step={0.1}
+              value={alongMinutes}
+              onInput={(e) => setAlongMinutes(Number((e.target as HTMLInputElement).value))}
+            />
+          </label>
+        )}
+        {(labeler === "annotators" || (labeler === "live" && !intervener)) &&
           (members?.items ?? [])
             .filter((m) => m.role !== "viewer")
             .map((m) => (
