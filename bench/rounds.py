@@ -50,6 +50,12 @@ Protocol (fixed before any run; the sizes are the mode's, written into the repor
   drive-along (every engaged minute), not only the takeovers. If the car leaves the road despite
   the intervener, the segment's remaining time is a new drive-along on a fresh track (seed
   ``+ RESTART_TRACKS · j``) and the failure is counted as an intervention.
+  ``live-nudging`` (the ``human-like-nudging`` intervener, which also nudges on the frames it
+  lets be, as the calibrated backseat driver labels) was added 2026-12-22 09:20 after seeds 0-1
+  of ``live-human-like`` (round 3: 1/8 and 4/8 at the cap, model 0 6/8 and 5/8) and before any
+  run of it: on the frames the human-like intervener approved, the expert's steering differed
+  from the model's by 4° on average (a third by more than 5°), so approvals taught the model its
+  own errors.
 - Feedback f is computed as in ``bench/reproduce.py`` (5 degree tolerance, normalized by the
   largest correction over the arm's labeled drives, optimal drives f = 1; 2 fps, flip-augmented,
   85:15 block split). The corrected loss does not read f; BC keeps the frames with f > 0.
@@ -190,6 +196,15 @@ ARMS = {
         "minutes are the whole drive-along",
         "live:human-like",
     ),
+    "live-nudging": Arm(
+        "Live rounds + human-like intervener that nudges (corrected)",
+        "corrected",
+        "the live-human-like arm with the intervener also nudging on the frames it lets the model "
+        "drive, as the calibrated synthetic backseat driver would label them (gain 1.3, 0.8 s late, "
+        "0.3 s smoothing, within the takeover threshold; recorded, not applied); added after "
+        "live-human-like's first two seeds, before its own first run",
+        "live:human-like-nudging",
+    ),
     "live-prompt": Arm(
         "Live rounds + prompt intervener (corrected)",
         "corrected",
@@ -293,7 +308,7 @@ MODES = {
         rounds=3,
         rollout_minutes=1.0,
         rollout_segment_s=30.0,
-        arms=("live-human-like", "live-prompt"),
+        arms=("live-human-like", "live-nudging", "live-prompt"),
     ),
 }
 

@@ -19,6 +19,13 @@ behind the frame on screen):
   is at rest again and the model has the wheel. Going wrong again meanwhile takes over again at
   once (the person's eyes are still on it).
 
+It can also **nudge** while it watches (``nudge_gain`` > 0): hold the correction the synthetic
+backseat driver (:class:`backseat.sim.labeler.Annotator`) would, online: gain · (θ_opt − θ) ·
+θ_max answering the error ``nudge_delay_s`` ago (θ_opt pure pursuit with the driver's longer
+look-ahead ``nudge_lookahead_s``), smoothed over ``nudge_smoothing_s``, as a stick within the
+takeover threshold (at most threshold · ``nudge_range_deg``), 0 inside ``nudge_deadzone``: the
+drive-along records it as a correction and does not apply it. No noise (unlike the driver).
+
 It produces the stick and button :meth:`backseat.sim.drive_along.DriveAlong.step` takes, so the
 benchmark and the tests drive the product's own state machine. Its hands are the expert's
 (exact, no noise): the presets differ in when the person acts, not in how well they steer.
@@ -26,6 +33,11 @@ benchmark and the tests drive the product's own state machine. Its hands are the
 Presets (:data:`INTERVENER_PRESETS`, fixed before any benchmark ran with them):
 
 - ``prompt``: no reaction delay (the bound a delay costs).
+- ``human-like-nudging``: ``human-like`` that also nudges with the calibrated backseat driver's
+  gain, delay, smoothing and look-ahead (added 2026-12-22 after the first two seeds of
+  ``bench/rounds.py --weak-start-live``, before any run with it: on the frames ``human-like``
+  lets be, the expert's steering differed from the model's by 4° on average, a third of them by
+  more than 5°, and those approvals were teaching the model its own errors).
 - ``human-like``: a reaction of 0.5–0.8 s, uniform per takeover (mean 0.65 s). Source: Green
   (2000), "How long does it take to stop? Methodological analysis of driver perception-brake
   times", Transportation Human Factors 2(3):195–216: drivers fully aware of when and where the
@@ -57,6 +69,7 @@ import numpy as np
 
 from backseat.sim.demonstrators import LOOKAHEAD_S, pure_pursuit
 from backseat.sim.drive_along import DriveAlong, TakeoverSettings
+from backseat.sim.labeler import Annotator
 from backseat.sim.live import LiveDrive
 
 Phase = Literal["watching", "reacting", "steering", "handing_back"]
@@ -83,6 +96,17 @@ class Intervener:
     """...plus a uniform draw of up to this, new for every takeover."""
     lookahead_s: float = LOOKAHEAD_S
     """The expert's pure-pursuit look-ahead (seconds of travel)."""
+    nudge_gain: float = 0.0
+    """Nudges while watching: correction per degree of steering error (0: no nudges)."""
+    nudge_delay_s: float = 0.0
+    """A nudge answers the error this long ago."""
+    nudge_smoothing_s: float = 0.0
+    """Time constant of the nudging hand's first-order smoothing."""
+    nudge_lookahead_s: float = 1.5
+    """Look-ahead of the steering a nudge compares against (where the car should be heading)."""
+    nudge_deadzone: float = 0.05
+    """Nudges below this share of full stick are the stick at rest (the input settings' dead
+    zone, ``deadZone`` in frontend/src/lib/labeling/mapping.ts)."""
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -137,6 +161,9 @@ class Watch:
         self._rng = np.random.default_rng(np.random.SeedSequence([intervener.seed, 0x1E7]))
         self._act_at = 0
         self._since = 0
+        self._seen: list[tuple[float, float, float, float, int]] = []
+        self._err_deg: list[float] = []
+        self._nudge_deg = 0.0
 
     def _steps(self, seconds: float) -> int:
         return int(round(seconds * self.drive_along.live.fps))
@@ -169,28 +196,67 @@ class Watch:
             if self._since >= self._steps(iv.recovered_s):
                 self.phase, self._act_at = "handing_back", k
         self.phases.append(self.phase)
-        if self.phase in ("watching", "reacting"):
-            return 0.0, False
-        track = live.env.track
-        assert track is not None  # a LiveDrive's env has its track from the start
-        expert = pure_pursuit(
-            track,
-            float(info["x"]),
-            float(info["y"]),
-            float(info["yaw"]),
-            float(info["speed"]),
-            live.env.vehicle,
-            lookahead_s=iv.lookahead_s,
-            hint=live.env.hint,
+        self._seen.append(
+            (float(info["x"]), float(info["y"]), float(info["yaw"]), float(info["speed"]), live.env.hint)
         )
+        if self.phase in ("watching", "reacting"):
+            return (self._nudge() if iv.nudge_gain > 0 else 0.0), False
+        self._nudge_deg = 0.0
+        expert = self._expert(k, iv.lookahead_s)
         if self.phase == "steering":
             return expert, True
         return float(np.clip(expert, -settings.threshold, settings.threshold)), False
 
+    def _expert(self, j: int, lookahead_s: float) -> float:
+        """The expert's steering from the pose of step ``j``."""
+        track = self.drive_along.live.env.track
+        assert track is not None  # a LiveDrive's env has its track from the start
+        x, y, yaw, speed, hint = self._seen[j]
+        return pure_pursuit(
+            track, x, y, yaw, speed, self.drive_along.live.env.vehicle, lookahead_s=lookahead_s, hint=hint
+        )
+
+    def _nudge(self) -> float:
+        """The nudging stick for this step (see the module docstring)."""
+        iv, da = self.intervener, self.drive_along
+        records = da.records
+        theta_max = da.live.env.vehicle.theta_max_deg
+        while len(self._err_deg) < len(records):  # the steps driven since the last call
+            j = len(self._err_deg)
+            self._err_deg.append((self._expert(j, iv.nudge_lookahead_s) - records[j].model_theta) * theta_max)
+        # the newest error known is the last step's: the model's steering of this step is not in
+        answered = len(records) - max(1, self._steps(iv.nudge_delay_s))
+        # nothing to answer before the first step, nor about steps the person steered
+        raw = (
+            iv.nudge_gain * self._err_deg[answered]
+            if answered >= 0 and records[answered].who == "model"
+            else 0.0
+        )
+        dt = 1.0 / da.live.fps
+        a = 1.0 - math.exp(-dt / iv.nudge_smoothing_s) if iv.nudge_smoothing_s > 0 else 1.0
+        self._nudge_deg += a * (raw - self._nudge_deg)
+        stick = float(
+            np.clip(
+                self._nudge_deg / da.settings.nudge_range_deg, -da.settings.threshold, da.settings.threshold
+            )
+        )
+        return 0.0 if abs(stick) < iv.nudge_deadzone else stick
+
+
+_DRIVER = Annotator()
+"""The calibrated synthetic backseat driver, whose hand the nudging preset borrows."""
 
 INTERVENER_PRESETS: dict[str, Intervener] = {
     "prompt": replace(Intervener(), name="prompt", delay_s=0.0, delay_spread_s=0.0),
     "human-like": Intervener(),
+    "human-like-nudging": replace(
+        Intervener(),
+        name="human-like-nudging",
+        nudge_gain=_DRIVER.gain,
+        nudge_delay_s=_DRIVER.delay_s,
+        nudge_smoothing_s=_DRIVER.smoothing_s,
+        nudge_lookahead_s=_DRIVER.lookahead_s,
+    ),
 }
 """Named synthetic interveners, fixed before any benchmark runs with them (see the module
 docstring for the reaction figures' source)."""

@@ -11,9 +11,10 @@ from pathlib import Path
 
 import pytest
 
+from bench.rounds import ARMS
 from tests.bench.test_rounds_quick import _run
 
-LIVE = ("live-human-like", "live-prompt")
+LIVE = ("live-human-like", "live-nudging", "live-prompt")
 
 
 @pytest.mark.slow
@@ -36,7 +37,7 @@ def test_live_rounds_quick(tmp_path: Path) -> None:
         # every engaged minute counts: the whole drive-along, takeovers or not
         assert ro["minutes"] == pytest.approx(doc["mode_config"]["rollout_minutes"], abs=0.01)
         assert m["minutes"] == pytest.approx(demo_minutes + ro["minutes"], abs=0.01)
-        assert ro["intervener"]["name"] == arm.removeprefix("live-")
+        assert f"live:{ro['intervener']['name']}" == ARMS[arm].rollouts
         assert ro["takeovers"] >= 1 and 0 < ro["takeover_share"] <= 1
         assert ro["takeover_share"] + ro["approved_share"] <= 1 + 1e-9
     report = (out / "report.md").read_text()

@@ -110,3 +110,30 @@ def test_bad_parameters_name_the_field():
         Intervener(takeover_lateral_m=math.nan)
     with pytest.raises(ValueError, match="recovered_lateral_m"):
         replace(Intervener(), recovered_lateral_m=2.0)
+
+
+def test_the_nudging_intervener_corrects_a_sluggish_model_without_steering_it():
+    live = LiveDrive(track="paper-like", seed=3, time_limit_s=30)
+    from backseat.sim.demonstrators import make_driver
+
+    expert = make_driver("optimal").bind(live.env)
+    sluggish = lambda obs: 0.6 * expert(obs)  # noqa: E731 - under-steers in every bend
+    da = INTERVENER_PRESETS["human-like-nudging"].drive_along(sluggish, live)
+    kinds, labels = da.kinds(), da.labels()
+    nudges = [i for i, k in enumerate(kinds) if k == "nudge"]
+    assert da.takeovers() == 0 and len(nudges) > 50
+    for i in nudges:
+        r = da.records[i]
+        assert r.applied_theta == r.model_theta  # recorded, never applied
+        assert abs(labels[i]) <= da.settings.threshold * da.settings.nudge_range_deg + 1e-4
+    # more steering into the bend: the nudges have the sign of the model's steering 0.8 s before
+    model = np.asarray([r.model_theta for r in da.records])
+    delay = 16  # 0.8 s at 20 Hz
+    late = [i for i in nudges if i >= delay and abs(model[i - delay]) > 0.05]
+    agree = np.mean([np.sign(labels[i]) == np.sign(model[i - delay]) for i in late])
+    assert agree > 0.8
+    # the same model driven along by the preset that does not nudge: every frame approved
+    live2 = LiveDrive(track="paper-like", seed=3, time_limit_s=30)
+    expert2 = make_driver("optimal").bind(live2.env)
+    plain = INTERVENER_PRESETS["human-like"].drive_along(lambda obs: 0.6 * expert2(obs), live2)
+    assert set(plain.kinds()) == {"approved"}
