@@ -893,7 +893,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--arms", default=None, help=f"override the mode's arms, comma-separated, of {', '.join(ARMS)}"
     )
-    ap.add_argument("--resume", action="store_true", help="skip the models already in results.json")
+    ap.add_argument(
+        "--resume",
+        action="store_true",
+        help="skip the models already in results.json (their arms stay in the report, whatever --arms says)",
+    )
     ap.add_argument("--report", action="store_true", help="only rewrite report.md and rounds.png")
     args = ap.parse_args(argv)
     mode = MODES[args.mode or "quick"]
@@ -922,6 +926,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     state = State(out, mode, {k: str(v) for k, v in vars(args).items()}, old)
     state.doc["mode_config"] = asdict(mode)
+    # resumed with other --arms: the arms already in results.json stay in the report
+    kept = [a for a in (old or {}).get("mode_config", {}).get("arms", []) if a not in mode.arms]
+    state.doc["mode_config"]["arms"] = [*kept, *mode.arms]
     cmd = "python bench/rounds.py " + " ".join(sys.argv[1:] if argv is None else argv)
     state.doc["commands"] = [*(old or {}).get("commands", []), cmd.strip()]
 

@@ -48,3 +48,10 @@ def test_live_rounds_quick(tmp_path: Path) -> None:
     assert again.returncode == 0, again.stdout[-3000:] + again.stderr[-3000:]
     assert again.stdout.count("kept from results.json") == 1 + len(LIVE) * rounds
     assert json.loads((out / "results.json").read_text())["models"] == models
+    # resumed for one arm only: the others stay in results.json and the report
+    once = _run(out, "--arms", "live-prompt", "--resume")
+    assert once.returncode == 0, once.stdout[-3000:] + once.stderr[-3000:]
+    assert once.stdout.count("kept from results.json") == 1 + rounds
+    doc = json.loads((out / "results.json").read_text())
+    assert doc["models"] == models and set(doc["mode_config"]["arms"]) == set(LIVE)
+    assert "Live rounds + human-like intervener that nudges" in (out / "report.md").read_text()
