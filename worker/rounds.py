@@ -16,7 +16,9 @@ assigned once).
 from __future__ import annotations
 
 import logging
+import tempfile
 from datetime import timedelta
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -204,23 +206,67 @@ def advance(
 
 
 def drive_along_with_intervener(
-    policy: Policy, *, preset: str, track: str, seed: int, seconds: float
+    policy: Policy, *, preset: str, track: str, seed: int, seconds: float, spool: Path
 ) -> tuple[CoreDrive, np.ndarray]:
     """One drive-along of ``policy`` on ``track`` / ``seed`` for at most ``seconds``, the
     synthetic intervener's ``preset`` watching and taking over as a person would
     (:class:`backseat.sim.drive_along.DriveAlong`); returns the drive (θ the model's, meta
-    ``drive_along`` and ``interventions``) and its labels in degrees."""
+    ``drive_along`` and ``interventions``) and its labels in degrees. Its frames are spooled
+    to ``spool`` as the JPEGs a person's drive-along streams (30 minutes would be ~2 GB raw)."""
+    from backend.services.sim_drives import encode_jpeg
+    from backseat.drive import LazyFrames
     from backseat.sim.intervener import INTERVENER_PRESETS
     from backseat.sim.live import LiveDrive
 
     intervener = INTERVENER_PRESETS[preset]
-    frames: list[np.ndarray] = []
+    n = 0
+
+    def keep(frame: np.ndarray) -> None:
+        nonlocal n
+        (spool / f"{n:06d}.jpg").write_bytes(encode_jpeg(frame))
+        n += 1
+
     live = LiveDrive(track=track, seed=seed, time_limit_s=seconds)
-    along = intervener.drive_along(
-        lambda obs: float(np.clip(policy(obs), -1.0, 1.0)), live, on_frame=frames.append
-    )
-    drive = along.to_drive(np.stack(frames), meta={"intervener": intervener.describe()})
+    along = intervener.drive_along(lambda obs: float(np.clip(policy(obs), -1.0, 1.0)), live, on_frame=keep)
+    drive = along.to_drive(LazyFrames(spool, n), meta={"intervener": intervener.describe()})
     return drive, along.labels()
+
+
+def _save_drive_along(
+    drive: CoreDrive,
+    todo: dict[str, Any],
+    *,
+    task_id: int,
+    preset: str,
+    key: str,
+    storage: Storage,
+    engine: Engine | None,
+) -> int:
+    """The intervener's drive-along as a drive of the round, tagged as a person's is."""
+    drive.meta.update(
+        recorded_by=drive_along_tasks.intervener_username(preset),
+        **{DRIVEN_BY: {"model_id": todo["model_id"], "round": todo["number"]}},
+    )
+    provenance = {
+        "source": "drive-along",
+        "model_id": todo["model_id"],
+        "model": todo["model_name"],
+        "round_id": todo["id"],
+        "task_id": task_id,
+        "intervener": preset,
+        "split": "train",
+        "round": todo["number"],
+    }
+    return ingest_rollout(
+        drive,
+        project_id=todo["project_id"],
+        key=key,
+        round_=todo["number"],
+        provenance=provenance,
+        name=f"round {todo['number']} drive-along: {preset} intervener (model {todo['model_id']})",
+        storage=storage,
+        engine=engine,
+    )
 
 
 def _open_intervener_tasks(db: Any, row: Round) -> list[DriveAlongTask]:
@@ -257,35 +303,14 @@ def drive_intervener_tasks(
     for task_id, preset, track, seed, seconds in plan:
         assert policy is not None
         key = f"drive-along task {task_id}"
-        drive, labels = drive_along_with_intervener(
-            policy, preset=preset, track=track, seed=seed, seconds=seconds
-        )
-        if key not in saved:
-            drive.meta.update(
-                recorded_by=drive_along_tasks.intervener_username(preset),
-                **{DRIVEN_BY: {"model_id": todo["model_id"], "round": todo["number"]}},
+        with tempfile.TemporaryDirectory(prefix="backseat-drive-along-") as spool:
+            drive, labels = drive_along_with_intervener(
+                policy, preset=preset, track=track, seed=seed, seconds=seconds, spool=Path(spool)
             )
-            provenance = {
-                "source": "drive-along",
-                "model_id": todo["model_id"],
-                "model": todo["model_name"],
-                "round_id": todo["id"],
-                "task_id": task_id,
-                "intervener": preset,
-                "trial_seed": seed,
-                "split": "train",
-                "round": todo["number"],
-            }
-            saved[key] = ingest_rollout(
-                drive,
-                project_id=todo["project_id"],
-                key=key,
-                round_=todo["number"],
-                provenance=provenance,
-                name=f"round {todo['number']} drive-along: {preset} intervener (model {todo['model_id']})",
-                storage=storage,
-                engine=engine,
-            )
+            if key not in saved:
+                saved[key] = _save_drive_along(
+                    drive, todo, task_id=task_id, preset=preset, key=key, storage=storage, engine=engine
+                )
         with write_session(engine) as db:
             task = db.get(DriveAlongTask, task_id, with_for_update=True)
             d = db.get(Drive, saved[key])

@@ -184,12 +184,15 @@ def complete_task(db: Session, task: DriveAlongTask, drive: Drive, *, last: bool
     counted already is not counted twice; 422 ``drive_id`` for a drive of another project."""
     if drive.project_id != task.project_id:
         raise _bad("drive_id", f"drive {drive.id} is not a drive of the task's project")
+    # the round first: two people saving their last drive-alongs at once settle it one after
+    # the other, the second seeing the first's task complete
+    row = db.get(Round, task.round_id, with_for_update=True)
+    db.refresh(task)
     if drive.id not in (task.drive_ids or []):
         task.drive_ids = [*(task.drive_ids or []), drive.id]
         task.driven_s = float(task.driven_s) + float(drive.duration_s)
     if task.completed_at is None and (last or task.minutes * 60.0 - task.driven_s <= SLACK_S):
         task.completed_at = utcnow()
-    row = db.get(Round, task.round_id)
     if row is not None:
         if drive.id not in (row.drive_ids or []):
             row.drive_ids = [*(row.drive_ids or []), drive.id]
@@ -208,6 +211,9 @@ def settle(db: Session, row: Round) -> bool:
     tasks = round_tasks(db, row.id)
     open_ = [t for t in tasks if t.completed_at is None]
     driven = sum(t.driven_s for t in tasks)
+    if not tasks:
+        finish(row, JobStatus.failed, "none of its annotators is still in the project: nobody to drive along")
+        return False
     if open_:
         row.message = (
             f"waiting for {len(open_)} of {len(tasks)} drive-along tasks ({driven / 60:.1f} of "

@@ -278,3 +278,25 @@ def test_a_live_round_with_the_intervener_drives_along_in_the_worker(project, db
     snap = project.get(f"/api/datasets/{nxt.json()['snapshot_id']}").json()
     assert drive_id in snap["params"]["drive_ids"]
     assert db.get(Round, rid).status == JobStatus.succeeded
+
+
+def test_a_live_round_whose_annotators_all_left_fails_saying_so(project, login, db, app):
+    from worker.rounds import advance
+
+    pid = project.project_id
+    _, ann_id = _member(project, login, "ann")
+    body = {
+        "preset": "smoke",
+        "labeler": "live",
+        "annotator_ids": [ann_id],
+        "labels": {"include_synthetic": True},
+    }
+    rid = project.post(f"/api/projects/{pid}/rounds", json=body).json()["id"]
+    assert project.delete(f"/api/projects/{pid}/members/{ann_id}").status_code == 204
+    _as_if_trained_and_evaluated(db, rid)
+    advance(
+        rid, policy=_steer(0.0), storage=Storage.from_settings(app.state.settings), engine=app.state.engine
+    )
+    got = project.get(f"/api/rounds/{rid}").json()
+    assert got["status"] == "failed" and "nobody to drive along" in got["message"], got["message"]
+    assert got["tasks"] == []
