@@ -477,6 +477,7 @@ def record_drive_alongs(
     settings = TakeoverSettings()
     raw: list[Raw] = []
     failures = frames = takeovers = takeover_frames = approved = 0
+    approved_gap: list[float] = []
     for s in range(n_seg):
         left = int(round(total / n_seg * 20.0))  # steps (20 Hz) still to drive on this segment
         j = 0
@@ -494,6 +495,9 @@ def record_drive_alongs(
             takeovers += summary["takeovers"]
             takeover_frames += summary["takeover_frames"]
             approved += summary["approved_frames"]
+            # how right the approvals were: the expert's correction on the frames let be
+            ok = np.asarray(da.kinds()) == "approved"
+            approved_gap += np.abs(expert_corrections(d, live.env)[ok]).tolist()
             if n >= 2:
                 raw.append(("rollout", d, da.labels(), functools.partial(_render, live.env)))
             j += 1
@@ -508,6 +512,10 @@ def record_drive_alongs(
         "takeovers_per_min": round(takeovers / max(minutes, 1e-9), 2),
         "takeover_share": round(takeover_frames / max(frames, 1), 4),
         "approved_share": round(approved / max(frames, 1), 4),
+        "approved_expert_gap_deg": round(float(np.mean(approved_gap)), 2) if approved_gap else None,
+        "approved_expert_gap_over_5deg": round(float(np.mean(np.asarray(approved_gap) > 5.0)), 3)
+        if approved_gap
+        else None,
         "intervener": INTERVENER_PRESETS[preset].describe(),
         "takeover_settings": settings.to_dict(),
     }
