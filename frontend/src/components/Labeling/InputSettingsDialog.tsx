@@ -13,6 +13,13 @@ interface Props {
 }
 
 type Step = null | "center" | "left" | "right";
+
+/** A number field's value as typed, or null while it is empty or not a number (the draft keeps its value). */
+function numberOf(e: Event): number | null {
+  const raw = (e.currentTarget as HTMLInputElement).value;
+  const v = Number(raw);
+  return raw.trim() === "" || !Number.isFinite(v) ? null : v;
+}
 const STEPS: Record<Exclude<Step, null>, string> = {
   center: "Let go of the stick (or wheel) so it rests in the centre, then press Next.",
   left: "Hold it fully to the LEFT, then press Next.",
@@ -216,9 +223,10 @@ export function InputSettingsDialog({ open, settings, onClose, onSave, takeover 
             max="99"
             step="1"
             value={Math.round(draft.takeoverThreshold * 100)}
-            onChange={(e) =>
-              set("takeoverThreshold", Number((e.currentTarget as HTMLInputElement).value) / 100 || 0.3)
-            }
+            onInput={(e) => {
+              const v = numberOf(e);
+              if (v !== null && v > 0) set("takeoverThreshold", v / 100);
+            }}
           />
           <label for="in-hold">Hand back after (s)</label>
           <input
@@ -228,7 +236,10 @@ export function InputSettingsDialog({ open, settings, onClose, onSave, takeover 
             max="5"
             step="0.1"
             value={draft.takeoverHoldS}
-            onChange={(e) => set("takeoverHoldS", Number((e.currentTarget as HTMLInputElement).value))}
+            onInput={(e) => {
+              const v = numberOf(e);
+              if (v !== null) set("takeoverHoldS", v);
+            }}
           />
           <label for="in-button">Takeover button</label>
           <input
@@ -238,9 +249,10 @@ export function InputSettingsDialog({ open, settings, onClose, onSave, takeover 
             max="31"
             step="1"
             value={draft.takeoverButton}
-            onChange={(e) =>
-              set("takeoverButton", Math.round(Number((e.currentTarget as HTMLInputElement).value)))
-            }
+            onInput={(e) => {
+              const v = numberOf(e);
+              if (v !== null) set("takeoverButton", Math.round(v));
+            }}
           />
         </fieldset>
       )}

@@ -124,6 +124,8 @@ export class DriveStats {
   /** Drive-along: from the input that asked for the wheel to the first frame drawn that the
    * server says the person steered (header.who, ack >= that input's seq). */
   readonly takeoverLatencies: number[] = [];
+  /** Drive-along: the model's forward per step drawn (header.model_ms), as the server measured it. */
+  readonly modelMs: number[] = [];
   framesShown = 0;
   lateFrames = 0;
   /** The last frame drawn. */
@@ -153,6 +155,7 @@ export class DriveStats {
   shown(header: Pick<FrameHeader, "ack"> & Partial<FrameHeader>, at: number, running: boolean): void {
     const ack = header.ack;
     this.framesShown++;
+    if (typeof header.model_ms === "number") this.modelMs.push(header.model_ms);
     if (this.takeover && header.who === "person" && ack >= this.takeover.seq) {
       this.takeoverLatencies.push(at - this.takeover.at);
       this.takeover = null;
