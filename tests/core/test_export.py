@@ -3,6 +3,7 @@ frames and gives the policy's steering in degrees; the Donkeycar part runs it.""
 
 from __future__ import annotations
 
+import fcntl
 import importlib.util
 import json
 import os
@@ -207,16 +208,20 @@ def test_cli_exports_both_formats_and_refuses_an_unknown_one(model_dir, tmp_path
 
 def _bare_venv(root: Path) -> Path:
     """A venv with only onnxruntime and numpy (pip, the configured index), built once and
-    kept under var/ so later runs reuse it."""
+    kept under var/ so later runs reuse it. Built under a file lock: both pytest workers may
+    reach it at once (the test is parametrized), and two builds of one folder break each other."""
     env_dir = root / "var" / "test-cache" / "ort-only-venv"
     py = env_dir / "bin" / "python"
     done = env_dir / ".complete"
-    if not done.exists():
-        venv.create(env_dir, with_pip=True, clear=True)
-        subprocess.run(
-            [str(py), "-m", "pip", "install", "--quiet", "onnxruntime", "numpy"], check=True, timeout=600
-        )
-        done.touch()
+    env_dir.parent.mkdir(parents=True, exist_ok=True)
+    with open(env_dir.parent / "ort-only-venv.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not done.exists():
+            venv.create(env_dir, with_pip=True, clear=True)
+            subprocess.run(
+                [str(py), "-m", "pip", "install", "--quiet", "onnxruntime", "numpy"], check=True, timeout=600
+            )
+            done.touch()
     return py
 
 
