@@ -148,6 +148,35 @@ def camera_from_meta(doc: Any) -> CameraParams | None:
         return None
 
 
+def describe(camera: CameraParams) -> str:
+    """A camera in a few words, for messages: ``160x120, 120° wide, 0.2 m up, 20° down``."""
+    return (
+        f"{camera.width}x{camera.height}, {camera.hfov_deg:g}° wide, "
+        f"{camera.height_m:g} m up, {camera.pitch_deg:g}° down"
+    )
+
+
+def _geometry(camera: CameraParams) -> tuple[float, ...]:
+    return tuple(round(float(getattr(camera, f)), 6) for f in GEOMETRY_FIELDS)
+
+
+def camera_mismatch(trained_on: list[Any], recorded_with: Any) -> str | None:
+    """Why a drive recorded with the camera ``recorded_with`` (a ``meta["camera"]``
+    document) says little about a model whose training drives had the cameras
+    ``trained_on``: a sentence naming both, or None when it is one of those cameras or either
+    side is unknown. A model sees frames only through the camera it was trained on: another
+    size, field of view, height or pitch puts the road elsewhere in the frame."""
+    seen = [c for c in (camera_from_meta(d) for d in trained_on) if c is not None]
+    cam = camera_from_meta(recorded_with)
+    if cam is None or not seen or any(_geometry(c) == _geometry(cam) for c in seen):
+        return None
+    trained = "; ".join(dict.fromkeys(describe(c) for c in seen))
+    return (
+        f"recorded with another camera ({describe(cam)}) than the model was trained on ({trained}): "
+        "its figures say how the model does on a camera it never saw"
+    )
+
+
 def camera_for_import(
     project: ProjectCamera | None, source_format: str, source_meta: dict[str, Any]
 ) -> tuple[CameraParams | None, str]:

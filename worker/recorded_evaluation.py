@@ -46,6 +46,18 @@ def _load_snapshot(storage: Storage, prefix: str) -> Any:
     return snap
 
 
+def state_camera_warnings(rows: list[dict[str, Any]], warnings: dict[str, str]) -> list[str]:
+    """Each result row of a drive recorded with a camera the model never saw
+    (``warnings``: drive id -> sentence, from recorded_evaluations.camera_warnings) gets its
+    sentence as ``camera_warning``: it was measured all the same, and the model page says so
+    beside its figures. Returns the sentences of the drives evaluated, once each."""
+    for row in rows:
+        why = warnings.get(str(row.get("drive_id")))
+        if why is not None:
+            row["camera_warning"] = why
+    return list(dict.fromkeys(r["camera_warning"] for r in rows if "camera_warning" in r))
+
+
 def run_recorded(claim: Claim) -> dict[str, Any]:
     from backseat.policy import load_policy
     from backseat.recorded_eval import evaluate_recorded
@@ -101,6 +113,7 @@ def run_recorded(claim: Claim) -> dict[str, Any]:
                 storage.write_bytes(keys[k], Path(row.pop("video")).read_bytes())
     finally:
         shutil.rmtree(work, ignore_errors=True)
+    warned = state_camera_warnings(result.drives, cfg.get("camera_warnings") or {})
     summary = {k: {"mean": float(v)} for k, v in result.summary.items()}
     with write_session() as db:
         job = claim.locked_job(db)
@@ -132,6 +145,13 @@ def run_recorded(claim: Claim) -> dict[str, Any]:
         job.progress = 1.0
         job.eta_s = 0.0
         skipped = f"; left out: {', '.join(result.skipped)}" if result.skipped else ""
-        job.message = f"{kind} on {len(result.drives)} recorded drives{skipped}"
-        job.result = {"evaluation_id": ev_id, "summary": summary, "skipped": result.skipped}
+        more = f" (and {len(warned) - 1} more drives)" if len(warned) > 1 else ""
+        note = f"; warning: {warned[0]}{more}" if warned else ""
+        job.message = f"{kind} on {len(result.drives)} recorded drives{skipped}{note}"
+        job.result = {
+            "evaluation_id": ev_id,
+            "summary": summary,
+            "skipped": result.skipped,
+            "camera_warnings": warned,
+        }
     return {"job_id": claim.job_id, "evaluation_id": ev_id, "summary": summary}

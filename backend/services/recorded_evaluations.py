@@ -97,12 +97,41 @@ def resolve(
             f"replay needs drives whose camera (height, pitch, field of view) is known; "
             f"no drive of snapshot {sid} has one: set the project's camera before importing",
         )
+    own = db.get(DatasetSnapshot, own_snapshot_id) if own_snapshot_id is not None else None
     return {
         "track": f"snapshot-{sid}-{spec.split}",
         "snapshot_id": sid,
         "split": spec.split,
         "max_frames": max_frames if spec.split == "validation" else None,
+        "camera_warnings": camera_warnings(db, trained_on=own, evaluated=snap),
     }
+
+
+def _drives(db: Session, snap: DatasetSnapshot | None) -> list[tuple[int, str, dict[str, Any]]]:
+    ids = [int(i) for i in ((snap.params or {}).get("drive_ids", []) if snap is not None else [])]
+    if not ids:
+        return []
+    rows = db.execute(select(Drive.id, Drive.name, Drive.meta).where(Drive.id.in_(ids)).order_by(Drive.id))
+    return [(i, name, meta or {}) for i, name, meta in rows]
+
+
+def camera_warnings(
+    db: Session, *, trained_on: DatasetSnapshot | None, evaluated: DatasetSnapshot
+) -> dict[str, str]:
+    """Drive id (as a JSON key) -> a warning, for each drive of ``evaluated`` recorded with a
+    camera none of the model's training drives (``trained_on``) had
+    (:func:`backseat.cameras.camera_mismatch`). The evaluation still runs (how a model does
+    on a new camera is worth knowing); its result states the warning beside that drive's
+    figures and in its message. Empty when the cameras agree or are not known."""
+    from backseat.cameras import camera_mismatch
+
+    trained = [meta.get("camera") for _, _, meta in _drives(db, trained_on)]
+    out: dict[str, str] = {}
+    for drive_id, name, meta in _drives(db, evaluated):
+        why = camera_mismatch(trained, meta.get("camera"))
+        if why is not None:
+            out[str(drive_id)] = f"drive {name!r} was {why}"
+    return out
 
 
 def resolve_for_model(db: Session, *, model: TrainedModel, spec: EvalSpec) -> dict[str, Any]:

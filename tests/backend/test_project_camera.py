@@ -94,6 +94,7 @@ def test_patch_sets_merges_and_clears_the_camera(admin, db):
         ({"height_m": -1}, "body.camera.height_m"),
         ({"width": "wide"}, "body.camera.width"),
         ({"crop_top": 0.6, "crop_bottom": 0.6}, "body.camera.crop_bottom"),
+        ("donkeycar", "body.camera"),  # a camera by a name: there are no named cameras
     ],
 )
 def test_bad_camera_is_a_422_naming_the_field_and_changes_nothing(admin, db, camera, field):

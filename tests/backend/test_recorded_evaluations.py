@@ -150,3 +150,50 @@ def test_leaderboard_ranks_offline_by_error_and_replay_by_autonomy(snapshot, cli
     assert row["recorded"] == {"mae_target_deg": 1.5}
     assert not [g for g in board["groups"] if g["simulator"] in ("offline", "replay")]
     assert db.query(Job).count() == 0
+
+
+def test_a_model_of_another_camera_is_evaluated_with_a_stated_warning(snapshot, client, db):
+    """A model trained on one camera's drives, evaluated offline on drives of another: it
+    runs (how a model does on a new camera is worth knowing), and the evaluation states, for
+    each such drive, both cameras; a drive of the model's own camera, or of an unknown one,
+    gets no warning."""
+    trained = snapshot({"camera": CAMERA})
+    c = client(trained)
+    model_id = _model(db, trained, "car-model", "offline", {})
+    other_cam = {**CAMERA, "width": 320, "height": 160, "hfov_deg": 98.0}
+    drives = [
+        Drive(project_id=trained.project_id, name=name, theta_max_deg=50.0, meta=meta)
+        for name, meta in (
+            ("new car", {"camera": other_cam}),
+            ("same car", {"camera": CAMERA}),
+            ("dash cam", {}),
+        )
+    ]
+    db.add_all(drives)
+    db.flush()
+    held_out = DatasetSnapshot(
+        project_id=trained.project_id,
+        name="held out",
+        status="ready",
+        n_frames=30,
+        params={"drive_ids": [d.id for d in drives]},
+    )
+    db.add(held_out)
+    db.commit()
+    new_car, held_out_id = drives[0].id, held_out.id
+    db.rollback()  # the fixture's session writes (SQLite's lock): none open across the requests
+    r = c.post(
+        f"/api/models/{model_id}/evaluations",
+        json={"simulator": "offline", "snapshot_id": held_out_id, "split": "all"},
+    )
+    assert r.status_code == 201, r.text
+    job = db.get(Job, r.json()["job_id"])
+    warnings = job.config["camera_warnings"]
+    db.rollback()
+    assert list(warnings) == [str(new_car)], warnings
+    text = warnings[str(new_car)]
+    assert "'new car'" in text and "320x160, 98° wide" in text and "160x120, 100° wide" in text, text
+    # on the model's own drives: nothing to warn about
+    r = c.post(f"/api/models/{model_id}/evaluations", json={"simulator": "offline"})
+    assert r.status_code == 201, r.text
+    assert db.get(Job, r.json()["job_id"]).config["camera_warnings"] == {}

@@ -11,6 +11,8 @@ type DriveRow = {
   from_s?: number;
   metrics: Record<string, number>;
   series?: Series;
+  /** Set when the drive was recorded with a camera the model was not trained on. */
+  camera_warning?: string;
 };
 
 /** An offline or replay evaluation on the model page: its figures per drive and, offline, the
@@ -37,6 +39,11 @@ export function RecordedEvaluation({ ev, kind }: { ev: Evaluation; kind: Recorde
       <p class="muted" style={{ margin: "0 0 0.4rem" }}>
         {MEANS[kind]}
       </p>
+      {[...new Set(drives.map((d) => d.camera_warning).filter(Boolean))].map((w) => (
+        <p key={w} role="note" aria-label="Another camera" class="error">
+          Warning: {w}.
+        </p>
+      ))}
       <div class="table-wrap">
         <table class="table" aria-label={`${kind} evaluation per drive`}>
           <thead>
