@@ -23,6 +23,9 @@ load average before and after each phase.
 
     .venv/bin/python bench/write_latency.py --members 100000 --snapshot-rows 1000000
     .venv/bin/python bench/write_latency.py --db sqlite --code /tmp/before --label before
+    .venv/bin/python bench/write_latency.py --db sqlite --members 10000 --phases idle,import
+
+``--phases`` runs some of the phases (the snapshot's rows are inserted only for its phase).
 """
 
 from __future__ import annotations
@@ -52,6 +55,7 @@ sys.path.insert(0, str(ROOT))
 PY = sys.executable
 PG_ADMIN = os.environ.get("BACKSEAT_TEST_PG", "postgresql+psycopg://postgres@127.0.0.1:5432/postgres")
 TARGET_P99_MS = 250.0
+PHASES = ("idle", "import", "import_stream", "snapshot")
 DRIVE_FRAMES = 100_000
 """Frames per drive of the snapshot's data."""
 
@@ -363,15 +367,17 @@ def run_db(kind: str, args: argparse.Namespace, tar: Path) -> dict[str, Any]:
                 r = c.post(f"/api/projects/{pid}/drives", data={"format": "backseat"}, files=files)
                 did = r.raise_for_status().json()["id"]
                 passes.append(c.post(f"/api/drives/{did}/passes", json={}).raise_for_status().json()["id"])
-        t = time.time()
-        seed_snapshot_data(db_url, pid, args.snapshot_rows)
-        print(
-            f"[wl] {kind}: {args.snapshot_rows} labeled frames inserted in {time.time() - t:.0f} s",
-            flush=True,
-        )
+        if "snapshot" in args.phases:
+            t = time.time()
+            seed_snapshot_data(db_url, pid, args.snapshot_rows)
+            print(
+                f"[wl] {kind}: {args.snapshot_rows} labeled frames inserted in {time.time() - t:.0f} s",
+                flush=True,
+            )
         clients = Clients(base, token, passes, login_user if args.login else None)
         phases: dict[str, Any] = {}
-        phases["idle"] = run_phase(f"{kind} idle", clients, None, args.idle_s)
+        if "idle" in args.phases:
+            phases["idle"] = run_phase(f"{kind} idle", clients, None, args.idle_s)
 
         def upload(stream: bool):  # type: ignore[no-untyped-def]
             def go() -> dict[str, Any]:
@@ -403,8 +409,9 @@ def run_db(kind: str, args: argparse.Namespace, tar: Path) -> dict[str, Any]:
 
             return go
 
-        phases["import"] = run_phase(f"{kind} import {args.members} members", clients, upload(False))
-        if args.stream:
+        if "import" in args.phases:
+            phases["import"] = run_phase(f"{kind} import {args.members} members", clients, upload(False))
+        if args.stream and "import_stream" in args.phases:
             phases["import_stream"] = run_phase(f"{kind} import ?stream=true", clients, upload(True))
 
         def snapshot() -> dict[str, Any]:
@@ -415,7 +422,8 @@ def run_db(kind: str, args: argparse.Namespace, tar: Path) -> dict[str, Any]:
                 print(f"[wl] snapshot failed: {r.status_code} {r.text[-500:]}", flush=True)
             return {"status": r.status_code, "ok": ok, "n_frames": r.json().get("n_frames") if ok else None}
 
-        phases["snapshot"] = run_phase(f"{kind} snapshot {args.snapshot_rows} rows", clients, snapshot)
+        if "snapshot" in args.phases:
+            phases["snapshot"] = run_phase(f"{kind} snapshot {args.snapshot_rows} rows", clients, snapshot)
         out["phases"] = phases
         out["meets_target"] = all(
             (p["label_batch"].get("p99_ms") or 0) < TARGET_P99_MS and p["label_batch"]["errors"] == 0
@@ -445,10 +453,18 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap.add_argument("--idle-s", type=float, default=10.0)
     ap.add_argument("--no-stream", dest="stream", action="store_false", help="skip the ?stream=true import")
     ap.add_argument("--no-login", dest="login", action="store_false", help="no login client")
+    ap.add_argument(
+        "--phases",
+        type=lambda v: v.split(","),
+        default=list(PHASES),
+        help=f"comma-separated, of {','.join(PHASES)} (default: all)",
+    )
     ap.add_argument("--code", type=Path, default=None, help="run the server from this checkout")
     ap.add_argument("--label", default="current", help="results key (e.g. before / after)")
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "results" / "write_latency.json")
     args = ap.parse_args(argv)
+    if unknown := set(args.phases) - set(PHASES):
+        ap.error(f"--phases: unknown {', '.join(sorted(unknown))} (valid: {', '.join(PHASES)})")
 
     from bench.machine import machine
 
@@ -466,6 +482,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "snapshot_rows": args.snapshot_rows,
         "label_clients": args.clients,
         "logins": args.login,
+        "phases": args.phases,
         "machine": machine(),
     }
     for kind, r in results.items():  # one entry per label and database; other databases' stay
