@@ -73,7 +73,8 @@ def test_jobs_survive_a_broker_restart_and_none_runs_twice(tmp_path, start_worke
                 r = api.post("/api/jobs", json={"config": {**config, "seed": seed}})
                 assert r.status_code == 201, r.text
                 ids.append(r.json()["id"])
-            wait_until(lambda: api.get(f"/api/jobs/{ids[0]}").json()["status"] == "running", timeout=90)
+            # generous: a worker starting on a loaded machine (over 90 s at load ~10 on 2 cores)
+            wait_until(lambda: api.get(f"/api/jobs/{ids[0]}").json()["status"] == "running", timeout=240)
 
             redis.kill()
             redis.start()
