@@ -154,11 +154,19 @@ def test_assign_label_undo_complete_review_and_snapshot(
     expect(result).to_contain_text("Undid the last take")
     assert labels_of(ann_api, did, ann["name"]) == good
     # Clear a range (Range start/end at frames 0 and 9), then undo the clear.
-    page.keyboard.press("Home")
-    page.get_by_role("button", name="Range start here").click()
-    for _ in range(9):
-        page.keyboard.press(".")
-    page.get_by_role("button", name="Range end here").click()
+    def select_frames_0_to_9() -> None:
+        page.keyboard.press("Home")
+        page.get_by_role("button", name="Range start here").click()
+        for _ in range(9):
+            page.keyboard.press(".")
+        page.get_by_role("button", name="Range end here").click()
+
+    # Two buttons, two names: one drops the selection and keeps the labels, one clears them.
+    select_frames_0_to_9()
+    page.get_by_role("button", name="Deselect range").click()
+    expect(page.get_by_role("button", name="Clear labels in range")).to_be_disabled()
+    assert labels_of(ann_api, did, ann["name"]) == good
+    select_frames_0_to_9()
     page.get_by_role("button", name="Clear labels 0–9").click()
     expect(result).to_contain_text("Cleared: frames 0–9")
     screenshot(page, "labeling-undo-clear", full_page=True)
@@ -193,7 +201,7 @@ def test_assign_label_undo_complete_review_and_snapshot(
     assert not [p for p in admin.call("GET", f"/api/drives/{did}/passes")["items"] if p["user_id"] == me]
     admin_page.get_by_role("link", name="Back to the review queue").click()
     admin_page.get_by_role("button", name=f"Reject {ann['name']}'s pass 1 of {drive_name}").click()
-    admin_page.get_by_label("What to fix").fill("frames 0-9 are missing")
+    admin_page.get_by_label("What to fix").fill("frames 0-9 are missing.")
     screenshot(admin_page, "review")
     admin_page.get_by_role("button", name=f"Send back to {ann['name']}").click()
     expect(admin_page.get_by_text("Nothing to review")).to_be_visible()
@@ -201,11 +209,12 @@ def test_assign_label_undo_complete_review_and_snapshot(
     # Back in the annotator's queue, with the comment; on the drive's page too.
     page.goto(base + "/label")
     row = page.get_by_role("row", name=drive_name)
-    expect(row).to_contain_text("Sent back: “frames 0-9 are missing”")
+    expect(row).to_contain_text("Sent back: “frames 0-9 are missing.”")
     screenshot(page, "labeling-queue-sent-back")
     expect(page.get_by_role("link", name=f"Next drive: {drive_name}")).to_be_visible()
     page.get_by_role("link", name=f"Next drive: {drive_name}").click()
-    expect(page.get_by_role("alert", name="Review")).to_contain_text("frames 0-9 are missing")
+    # The comment's own period ends the sentence (no "missing.”.").
+    expect(page.get_by_role("alert", name="Review")).to_contain_text("“frames 0-9 are missing.” Fix it")
 
     # A snapshot of approved passes only: the preview changes, and the list says so.
     admin_page.goto(f"{base}/datasets?project={project['id']}")

@@ -15,6 +15,9 @@ describe("charts helpers", () => {
     expect(share(13, 200)).toBe("7%");
     expect(share(13, 200)).toBe(pct(13 / 200));
     expect(share(0, 0)).toBe("0%");
+    expect(share(1199, 1200)).toBe("99%");
+    expect(pct(0.99999, 1)).toBe("99.9%");
+    expect(share(1200, 1200)).toBe("100%");
   });
 
   it("splits a histogram at zero", () => {

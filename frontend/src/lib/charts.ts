@@ -80,8 +80,13 @@ export function curveSeries(rows: MetricRow[], keys: { key: string; kind: "step"
   return { steps, series };
 }
 
+/** A share as a percentage, rounded to nearest; a share short of whole never reads as whole
+ * (1199 of 1200 frames is "99%", not "100%", beside "Only … labeled, complete anyway?"). */
 export function pct(x: number | null | undefined, digits = 0): string {
-  return x === null || x === undefined || Number.isNaN(x) ? "–" : `${(x * 100).toFixed(digits)}%`;
+  if (x === null || x === undefined || Number.isNaN(x)) return "–";
+  const whole = (100).toFixed(digits);
+  const text = (x * 100).toFixed(digits);
+  return x < 1 && text === whole ? `${(100 - 10 ** -digits).toFixed(digits)}%` : `${text}%`;
 }
 
 /** ``part`` of ``whole`` as a percentage, by pct's one rounding rule: the labeling queue and

@@ -1,6 +1,7 @@
 import { useCallback, useEffect, useRef, useState } from "preact/hooks";
 import type { UserPublic } from "../../api/client";
 import { errorMessage } from "../../api/errors";
+import { share } from "../../lib/charts";
 import type { QueueItem } from "../../lib/labeling/api";
 import {
   completedAt,
@@ -15,6 +16,7 @@ import { setInputSettings } from "../../lib/labeling/input";
 import { clamp, type InputSettings } from "../../lib/labeling/mapping";
 import type { Sample } from "../../lib/labeling/sampler";
 import type { ThumbStrip } from "../../lib/labeling/thumbnails";
+import { quoted } from "../../lib/quote";
 import { Link } from "../Link/Link";
 import { FramesBanner } from "./FramesBanner";
 import { HelpOverlay } from "./HelpOverlay";
@@ -443,7 +445,7 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
           disabled={!view.range}
           onClick={() => eng?.setRange(null)}
         >
-          Clear range
+          Deselect range
         </button>
         {!reviewOf && (
           <button type="button" class="button" aria-keyshortcuts="R" onClick={labelRange}>
@@ -473,7 +475,7 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
             disabled={!view.range}
             onClick={clearRange}
           >
-            {view.range ? `Clear labels ${view.range.start}–${view.range.end}` : "Clear range"}
+            {view.range ? `Clear labels ${view.range.start}–${view.range.end}` : "Clear labels in range"}
           </button>
           <button type="button" class="button button--quiet" aria-keyshortcuts="Shift+U" onClick={undoEdit}>
             Undo last undo/clear
@@ -492,7 +494,7 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
 
       {review.status === "rejected" && (
         <p role="alert" aria-label="Review" class="review-note">
-          A reviewer sent this drive back: “{review.comment}”. Fix it, then mark it complete again.
+          A reviewer sent this drive back: {quoted(review.comment)} Fix it, then mark it complete again.
         </p>
       )}
       {!reviewOf && (
@@ -507,8 +509,8 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
           </button>
           {confirmLow && (
             <span role="alertdialog" aria-label="Complete below full coverage" class="confirm">
-              Only {Math.floor((labeled / Math.max(1, drive.nFrames)) * 100)} % of the frames are labeled (
-              {labeled} of {drive.nFrames}). Complete anyway?{" "}
+              Only {share(labeled, drive.nFrames)} of the frames are labeled ({labeled} of {drive.nFrames}).
+              Complete anyway?{" "}
               <button type="button" class="button" onClick={() => void markComplete(true)}>
                 Complete anyway
               </button>{" "}

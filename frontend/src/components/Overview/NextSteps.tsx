@@ -2,8 +2,9 @@ import { useEffect, useState } from "preact/hooks";
 import { api, type UserPublic } from "../../api/client";
 import type { QueueItem } from "../../lib/labeling/api";
 import { labelingApi } from "../../lib/labeling/client";
+import { quoted } from "../../lib/quote";
 import { Link } from "../Link/Link";
-import { assignStep, quoted } from "./steps";
+import { assignStep } from "./steps";
 
 interface Step {
   done: boolean;

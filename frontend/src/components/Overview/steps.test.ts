@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { assignStep, quoted } from "./steps";
+import { assignStep } from "./steps";
 
 describe("Overview steps", () => {
   it("ticks Assign drives once a drive is assigned, saying how many", () => {
@@ -13,11 +13,5 @@ describe("Overview steps", () => {
       text: "1 of 2 drives assigned to annotators.",
     });
     expect(assignStep([{ n_assigned: 1 }]).text).toBe("1 of 1 drive assigned to annotators.");
-  });
-
-  it("ends a sent-back comment with one period", () => {
-    expect(quoted("Redo frames 10-40.")).toBe("“Redo frames 10-40.”");
-    expect(quoted("redo the curve ")).toBe("“redo the curve”.");
-    expect(quoted("Why?")).toBe("“Why?”");
   });
 });

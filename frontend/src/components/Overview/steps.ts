@@ -8,9 +8,3 @@ export function assignStep(drives: { n_assigned: number }[]): { done: boolean; t
   const n = drives.length;
   return { done: true, text: `${assigned} of ${n} drive${n === 1 ? "" : "s"} assigned to annotators.` };
 }
-
-/** A reviewer's comment quoted in a sentence: its own closing period is the sentence's. */
-export function quoted(comment: string): string {
-  const text = comment.trim();
-  return /[.!?…]$/.test(text) ? `“${text}”` : `“${text}”.`;
-}

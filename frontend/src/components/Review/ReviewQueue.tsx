@@ -4,6 +4,7 @@ import { errorMessage } from "../../api/errors";
 import type { components } from "../../api/schema";
 import { Status } from "../Dashboard/project";
 import { useLoad } from "../../hooks/useLoad";
+import { share } from "../../lib/charts";
 import { Link } from "../Link/Link";
 
 type Item = components["schemas"]["ReviewItem"];
@@ -87,7 +88,6 @@ function ReviewRow({ item, onDone }: { item: Item; onDone: () => void }) {
   const [rejecting, setRejecting] = useState(false);
   const [error, setError] = useState<string | null>(null);
   const [busy, setBusy] = useState(false);
-  const pct = Math.floor((item.labeled_frames / Math.max(1, item.n_frames)) * 100);
   const send = async (status: "approved" | "rejected") => {
     setBusy(true);
     setError(null);
@@ -124,7 +124,7 @@ function ReviewRow({ item, onDone }: { item: Item; onDone: () => void }) {
         {item.synthetic && <span class="badge"> synthetic</span>}
       </td>
       <td>
-        {pct} % ({item.labeled_frames} of {item.n_frames})
+        {share(item.labeled_frames, item.n_frames)} ({item.labeled_frames} of {item.n_frames})
       </td>
       <td>{new Date(item.completed_at).toLocaleString()}</td>
       <td>
