@@ -226,9 +226,8 @@ def settle(db: Session, row: Round) -> bool:
         else f"{len(tasks)} annotators"
     )
     n = len(row.drive_ids or [])
-    finish(
-        row, JobStatus.succeeded, f"{n} drive-alongs ({driven / 60:.1f} min) driven with the model by {who}"
-    )
+    drives = f"{n} drive-along" + ("" if n == 1 else "s")
+    finish(row, JobStatus.succeeded, f"{drives} ({driven / 60:.1f} min) driven with the model by {who}")
     return True
 
 

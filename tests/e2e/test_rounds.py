@@ -127,3 +127,74 @@ def test_start_next_round_from_the_page_to_a_leaderboard_row(
     labels = page.request.get(f"{url}/api/drives/{trials[0]['id']}/labels").json()["annotators"]
     assert len(labels.get(name, [])) > 0
     ctx.close()
+
+
+def test_a_live_round_with_the_synthetic_intervener_from_the_page(
+    page: Any, browser: Any, live_server: Any
+) -> None:
+    """Start next round, live, driven along by the human-like intervener: the worker drives its
+    task, the round succeeds with its drive-along, and the Team page counts the intervener's
+    takeovers and engaged minutes. An annotator's queue lists a people round's task, linking to
+    the Drive page preset with its model, track and seed."""
+    page.set_viewport_size({"width": 1280, "height": 900})
+    page.goto(live_server.url + "/login")
+    log_in(page, live_server.username, live_server.password)
+    expect(page.get_by_role("group", name="Account")).to_contain_text(live_server.username)
+    api = Api(page, live_server.url)
+    project = api.post("/api/projects", data={"name": f"Live {time.time_ns()}"})
+    pid = project["id"]
+    upload(api, pid, "swerve-left.zip", sim_drive_zip(), "backseat", name="swerve-left (sim)")
+
+    page.goto(f"{live_server.url}/rounds?project={pid}")
+    form = page.get_by_role("form", name="Start next round")
+    form.get_by_label("Preset").select_option("smoke")
+    form.get_by_label("Live: drive along with the model and take over").check()
+    expect(form.get_by_label("Rollouts")).to_be_hidden()  # a live round has no rollouts of its own
+    form.get_by_label("Driven along by").select_option("human-like")
+    form.get_by_label("Minutes each").fill("0.2")
+    form.get_by_role("button", name="Start next round").click()
+    row = page.get_by_role("table", name="Rounds").get_by_role("row", name=re.compile(r"^1 "))
+    # (not "succeeded": BC's column says so once BC is trained)
+    expect(row).to_contain_text("1 drive-along (", timeout=240_000)
+    expect(row).to_contain_text("human-like intervener")
+
+    page.goto(f"{live_server.url}/dashboard?project={pid}")
+    team = page.get_by_role("table", name="Annotators")
+    ivr = team.get_by_role("row", name=re.compile("synthetic:intervener-human-like"))
+    expect(ivr).to_be_visible()
+    (rd,) = page.request.get(f"{live_server.url}/api/projects/{pid}/rounds").json()["items"]
+    drive = page.request.get(f"{live_server.url}/api/drives/{rd['drive_ids'][0]}").json()
+    takeovers = drive["meta"]["drive_along"]["takeovers"]
+    assert takeovers >= 1
+    cells = ivr.get_by_role("cell")
+    expect(cells.nth(cells.count() - 3)).to_have_text(
+        str(takeovers)
+    )  # takeovers, engaged minutes, last active
+    expect(cells.nth(cells.count() - 2)).to_have_text("0.2")
+
+    # a people round: the annotator's queue offers the task, linking to the Drive page preset
+    rest = Rest(page, live_server.url)
+    name, password = f"ann-{time.time_ns()}", "annotator password"
+    user = rest.call("POST", "/api/users", {"username": name, "password": password})
+    rest.call("PUT", f"/api/projects/{pid}/members", {"user_id": user["id"]})
+    body = {"preset": "smoke", "labeler": "live", "annotator_ids": [user["id"]], "drive_along_minutes": 1}
+    live = rest.call("POST", f"/api/projects/{pid}/rounds", body)
+    deadline = time.monotonic() + 240
+    while not rest.call("GET", f"/api/rounds/{live['id']}")["tasks"] and time.monotonic() < deadline:
+        time.sleep(1)
+    (task,) = rest.call("GET", f"/api/rounds/{live['id']}")["tasks"]
+    ctx = browser.new_context(viewport={"width": 1100, "height": 900})
+    ann = ctx.new_page()
+    ann.goto(live_server.url + "/login")
+    log_in(ann, name, password)
+    expect(ann.get_by_role("group", name="Account")).to_contain_text(name)
+    ann.goto(live_server.url + "/label")
+    tasks = ann.get_by_role("table", name="Your drive-along tasks")
+    link = tasks.get_by_role("link", name=re.compile(r"Drive along with model \d+"))
+    expect(link).to_contain_text(f"track {task['track']} #{task['seed']}, 1 minutes")
+    expect(link).to_have_attribute(
+        "href",
+        f"/drive?project={pid}&model={task['model_id']}&track={task['track']}&seed={task['seed']}&task={task['id']}",
+    )
+    ctx.close()
+    rest.call("POST", f"/api/rounds/{live['id']}/cancel")

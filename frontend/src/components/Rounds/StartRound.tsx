@@ -110,28 +110,33 @@ export function StartRound({
           ))}
         </select>
       </label>
-      <label class="field field--inline">
-        Rollouts
-        <input
-          type="number"
-          min={1}
-          max={32}
-          value={trials}
-          onInput={(e) => setTrials(Number((e.target as HTMLInputElement).value))}
-        />
-      </label>
-      <label class="field field--inline">
-        At most (minutes in all)
-        <input
-          type="number"
-          min={0.1}
-          step={0.1}
-          value={minutes}
-          onInput={(e) => setMinutes(Number((e.target as HTMLInputElement).value))}
-        />
-      </label>
+      {/* a live round's drives are its drive-alongs: no rollouts of its own */}
+      {labeler !== "live" && (
+        <>
+          <label class="field field--inline">
+            Rollouts
+            <input
+              type="number"
+              min={1}
+              max={32}
+              value={trials}
+              onInput={(e) => setTrials(Number((e.target as HTMLInputElement).value))}
+            />
+          </label>
+          <label class="field field--inline">
+            At most (minutes in all)
+            <input
+              type="number"
+              min={0.1}
+              step={0.1}
+              value={minutes}
+              onInput={(e) => setMinutes(Number((e.target as HTMLInputElement).value))}
+            />
+          </label>
+        </>
+      )}
       <fieldset class="field">
-        <legend>Who labels the rollouts</legend>
+        <legend>Who labels the round</legend>
         <label class="field--inline">
           <input type="radio" checked={labeler === "synthetic"} onChange={() => setLabeler("synthetic")} />{" "}
           The synthetic backseat driver
