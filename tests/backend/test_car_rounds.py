@@ -155,7 +155,7 @@ def test_a_tagged_car_drive_joins_its_round_and_a_later_snapshot(admin, login, t
     assert [x["interventions"] for x in listed] == [4, 0]  # both car drives counted in round 1
 
 
-def test_bad_tags_and_pilot_fields_without_user_fields_are_422s(admin, tmp_path, db):
+def test_bad_tags_and_pilot_fields_without_user_fields_are_422s(admin, tmp_path, db, settings):
     pid = admin.project_id
     _sim_drive(admin, tmp_path, "demo", 1)
     before = len(admin.get(f"/api/projects/{pid}/drives").json()["items"])
@@ -178,10 +178,12 @@ def test_bad_tags_and_pilot_fields_without_user_fields_are_422s(admin, tmp_path,
     db.commit()
     refused("untied", "body.round", model_id=other.id)  # not a round's model, and no round named
     refused("mismatch", "body.round", model_id=model_id, round=2)
+    stored = sorted(p for p in Path(settings.storage_url).rglob("*") if p.is_file())
     refused("bad-mode", "user/mode", modes=["user", "autopilot"])
     err = refused("pilot-only", "user/angle", user_fields=False)
     assert "catalog_0.catalog" in err["message"] and "pilot/angle" in err["message"]
     assert len(admin.get(f"/api/projects/{pid}/drives").json()["items"]) == before  # nothing half-made
+    assert sorted(p for p in Path(settings.storage_url).rglob("*") if p.is_file()) == stored  # no frames kept
     assert admin.get(f"/api/rounds/{rd['id']}").json()["drive_ids"] == []
 
 
