@@ -8,6 +8,13 @@ function lasted(m: Round["model"]): string {
   return t ? `${num(t.mean, 1)} ± ${num(t.std, 1)} s` : m.status;
 }
 
+/** A live round's task: who drives it and how far they are. */
+export function taskLine(t: NonNullable<Round["tasks"]>[number]): string {
+  const who = t.intervener ? `the ${t.intervener} intervener` : (t.username ?? `user ${t.user_id}`);
+  const done = t.completed_at ? "done" : `${num(t.driven_s / 60, 1)} of ${num(t.minutes, 1)} min`;
+  return `${who}: ${done}`;
+}
+
 /** Each round: what it trained on, where its chain is, and how long its model and BC lasted. */
 export function RoundsTable({ rounds, onCancel }: { rounds: Round[]; onCancel?: (r: Round) => void }) {
   return (
@@ -41,6 +48,13 @@ export function RoundsTable({ rounds, onCancel }: { rounds: Round[]; onCancel?: 
               <td>
                 <span class={`badge badge--${r.status}`}>{r.status === "running" ? r.step : r.status}</span>{" "}
                 <span class="muted">{r.message}</span>
+                {(r.tasks ?? []).length > 0 && (
+                  <ul class="muted" aria-label={`Round ${r.number}'s drive-along tasks`}>
+                    {(r.tasks ?? []).map((t) => (
+                      <li key={t.id}>{taskLine(t)}</li>
+                    ))}
+                  </ul>
+                )}
               </td>
               <td>
                 {r.model?.model_id ? (
