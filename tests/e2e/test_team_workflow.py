@@ -153,6 +153,7 @@ def test_assign_label_undo_complete_review_and_snapshot(
     result = page.get_by_role("status", name="Edit result")
     expect(result).to_contain_text("Undid the last take")
     assert labels_of(ann_api, did, ann["name"]) == good
+
     # Clear a range (Range start/end at frames 0 and 9), then undo the clear.
     def select_frames_0_to_9() -> None:
         page.keyboard.press("Home")
