@@ -93,8 +93,15 @@ def check_model(
 
 def load_pilot(storage: Storage, cache: Path, model: TrainedModel, tag: dict[str, Any] | None) -> Pilot:
     """The model's policy, through the loader evaluation uses; 422 when it cannot be loaded."""
+    import torch
+
     from backseat.policy import load_policy
 
+    # One intra-op thread for the API process's forwards: a single frame gains little from
+    # more, and on a busy machine a thread pool waits at every operation for its slowest
+    # thread (worker/threads.py measured a PilotNet forward 9x slower on two threads at load
+    # ~19 on 2 cores); the API process's other work needs the cores too.
+    torch.set_num_threads(1)
     try:
         policy = load_policy(storage.local_dir(model.artifact_key, cache))
     except (FileNotFoundError, KeyError, ValueError, RuntimeError, OSError) as e:

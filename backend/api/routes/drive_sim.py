@@ -264,8 +264,8 @@ class _Driver:
                 # the person's input as it is now: a takeover counts from this very step
                 self._last_step, _ = self.along.step_along(model_steer, self.steer, self.button)
                 self._last_ms = self.along.model_ms[-1]
-                self._start_forward()
             await self._send_frame()
+            self._start_forward()  # after the frame went out: that send is what the person waits for
             if self.session.ended:
                 await self._set_state("ended", reason=self.session.live.reason)
                 return
