@@ -161,7 +161,9 @@ def test_opening_a_drive_again_reuses_the_empty_pass(setup):
     admin, ann, pid, did, ann_id = setup
     admin.post(f"/api/drives/{did}/assignments", json={"user_id": ann_id})
     first = ann.post(f"/api/drives/{did}/passes", json={"device": {"range_deg": 20}}).json()
-    again = ann.post(f"/api/drives/{did}/passes", json={"device": {"range_deg": 20, "device": "wheel"}}).json()
+    again = ann.post(
+        f"/api/drives/{did}/passes", json={"device": {"range_deg": 20, "device": "wheel"}}
+    ).json()
     assert (again["id"], again["number"], again["device"]["device"]) == (first["id"], 1, "wheel")
     other_range = ann.post(f"/api/drives/{did}/passes", json={"device": {"range_deg": 30}}).json()
     assert other_range["id"] != first["id"]  # its corrections are checked against another range
