@@ -303,6 +303,9 @@ def write(
             "minutes they needed, not as a like-for-like comparison with time lasted here. Minutes "
             "here are every engaged minute (demonstrations and whole drive-alongs).",
         ]
+    notes = out / "interpretation.md"
+    if notes.is_file():
+        lines += ["", "## Interpretation", "", notes.read_text().strip()]
     (out / "summary.md").write_text("\n".join(lines) + "\n")
 
 
