@@ -17,8 +17,8 @@ is a drive-along (:mod:`backend.services.drive_along`): model N of the project s
 person takes the wheel with the stick or the takeover button; the model is loaded once when
 the socket opens (an unknown model, another project's, or one that cannot be loaded is an
 error naming ``query.model_id``), and its forward for the frame shown runs on its own thread
-as soon as that frame exists, so a step waits only for the clock and uses the input as it is
-then: a takeover is applied from the first step after it arrives.
+as soon as that frame has been sent, so a step waits only for the clock and uses the input as
+it is then: a takeover is applied from the first step after it arrives.
 
 - server → browser, text: ``{"type": "hello", ..., "model", "takeover"}`` once (``model``
   ``{"id", "name", "round"}`` and ``takeover`` the person's takeover settings in a
@@ -201,8 +201,8 @@ class _Driver:
         self.along = session if isinstance(session, drive_along.DriveAlongSession) else None
         self._last_step: StepRecord | None = None
         self._last_ms: float | None = None
-        # The model's forward for the frame shown now, started as soon as that frame exists so
-        # that a step waits only for the person's input (on its own thread: torch off the loop)
+        # The model's forward for the frame shown now, started as soon as that frame is sent so
+        # that a step waits only for the clock (on its own thread: torch off the event loop)
         self._forward: asyncio.Future[float] | None = None
         self._model_thread = ThreadPoolExecutor(1, thread_name_prefix="drive-along") if self.along else None
 
