@@ -699,8 +699,10 @@ def line_chart(
     xmax = max(xs) * 1.05 if xs else 1.0
     xt = nice_ticks(xmax, 8)
     yt = nice_ticks(cap * 1.05)
+    extra = 18 * max(0, len(ser) - 4)  # room for a longer legend below the axis label
+    height += extra
     img = np.full((height, width, 3), 255, np.uint8)
-    left, right, top, bottom = 80, 30, 60, 130
+    left, right, top, bottom = 80, 30, 60, 130 + extra
     pw, ph = width - left - right, height - top - bottom
 
     def px(x: float, y: float) -> tuple[int, int]:
