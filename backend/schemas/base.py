@@ -87,10 +87,10 @@ def json_type_problem(annotation: Any, value: Any) -> str | None:
             return f"must be one of {', '.join(map(repr, choices))}, not {_describe(value)}"
         return None
     if origin in (list, tuple, set, frozenset) and isinstance(value, list):
-        args = [a for a in typing.get_args(annotation) if a is not Ellipsis]
-        if len(args) == 1:
+        items = [a for a in typing.get_args(annotation) if a is not Ellipsis]
+        if len(items) == 1:
             for k, item in enumerate(value):
-                problem = json_type_problem(args[0], item)
+                problem = json_type_problem(items[0], item)
                 if problem:
                     return f"item {k} {problem}"
         return None

@@ -20,7 +20,10 @@ RECORDED_SIMULATORS = ("offline", "replay")
 """Evaluations on a snapshot's recorded drives instead of a simulator (backseat.recorded_eval)."""
 TRACKS = _tracks.track_names()
 """Tracks of the built-in simulator (backseat.sim.env.make_track)."""
-TrackName = Literal[tuple([*TRACKS, "carracing"])]  # type: ignore[valid-type]
+if TYPE_CHECKING:  # built at run time from the track registry; to mypy a str
+    TrackName = str
+else:
+    TrackName = Literal[tuple([*TRACKS, "carracing"])]
 
 
 class EvalSpec(Input):
@@ -38,7 +41,7 @@ class EvalSpec(Input):
             "closed loop on those drives (needs drives whose camera is known)"
         ),
     )
-    track: TrackName = Field(  # type: ignore[valid-type]
+    track: TrackName = Field(
         "paper-like",
         validate_default=True,
         description=f"built-in simulator: one of {', '.join(TRACKS)}; CarRacing: 'carracing'",

@@ -86,6 +86,6 @@ class ProjectSettingsPublic(BaseModel):
 class ProjectSettingsUpdate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    camera: ProjectCameraUpdate | None = Field(  # type: ignore[valid-type]
+    camera: ProjectCameraUpdate | None = Field(
         description="fields to change; null clears the project's camera (back to each format's default)"
     )

@@ -227,7 +227,7 @@ def _read_import(
             if source.is_file() and source.suffix.lower() != ".csv" and is_archive(source):
                 # the archive's whole tree is the upload, each member unpacked when the reader
                 # asks for it; a flat one is named after the archive
-                src = open_archive(source, work / "src", name=name or source.stem, progress=report)
+                src: Source = open_archive(source, work / "src", name=name or source.stem, progress=report)
             else:
                 src = Source.of(source, name=name)
             imp = read_drive(src, work / "drive", options, report)

@@ -464,14 +464,16 @@ def pass_history(db: Session, *, lp: LabelingPass) -> list[dict[str, Any]]:
     one pass as one entry) and their clears, reverts and undos. ``after_approval``: the
     change came after the pass was first approved."""
     events: list[dict[str, Any]] = []
-    for e in db.scalars(select(ReviewEvent).where(ReviewEvent.pass_id == lp.id).order_by(ReviewEvent.id)):
+    for review in db.scalars(
+        select(ReviewEvent).where(ReviewEvent.pass_id == lp.id).order_by(ReviewEvent.id)
+    ):
         events.append(
             {
-                "at": e.created_at,
-                "user_id": e.user_id,
-                "kind": e.action,
+                "at": review.created_at,
+                "user_id": review.user_id,
+                "kind": review.action,
                 "pass_id": lp.id,
-                "comment": e.comment,
+                "comment": review.comment,
             }
         )
     passes = as_dict(
@@ -497,19 +499,19 @@ def pass_history(db: Session, *, lp: LabelingPass) -> list[dict[str, Any]]:
                 "batches": 1,
             }
         )
-    for e in db.scalars(
+    for edit in db.scalars(
         select(LabelEdit)
         .where(LabelEdit.drive_id == lp.drive_id, LabelEdit.user_id == lp.user_id)
         .order_by(LabelEdit.id)
     ):
         events.append(
             {
-                "at": e.created_at,
-                "user_id": e.user_id,
-                "kind": e.kind,
-                "start": e.start,
-                "end": e.end,
-                "frames": int(e.changes.get("frames", 0)),
+                "at": edit.created_at,
+                "user_id": edit.user_id,
+                "kind": edit.kind,
+                "start": edit.start,
+                "end": edit.end,
+                "frames": int(edit.changes.get("frames", 0)),
             }
         )
     events.sort(key=lambda e: e["at"])  # stable: same-time events keep the order above
