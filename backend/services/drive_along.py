@@ -9,15 +9,17 @@ drive); the person's labels (takeover corrections, nudges, approvals as 0) are s
 same transaction as a completed labeling pass of that person, so the drive trains through
 the feedback path like a labeled replay.
 
-Errors name the socket's query field: ``query.model_id`` (unknown, another project's, or a
-model whose artifact cannot be loaded), ``query.round``.
+Errors name the socket's query field: ``query.model_id`` (unknown, another project's, a
+model whose artifact cannot be loaded, or one trained on another camera's frames than the
+simulator renders), ``query.round``.
 """
 
 from __future__ import annotations
 
 import contextlib
+import math
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -27,14 +29,16 @@ from sqlalchemy.orm import Session
 
 from backend.errors import ApiError
 from backend.importers import ImportOptions
-from backend.models import Drive, LabelingPass, Project, TrainedModel, User
+from backend.models import DatasetSnapshot, Drive, LabelingPass, Project, TrainedModel, User
 from backend.schemas.labels import InputSettings
 from backend.services import access, car_rounds
 from backend.services import labels as label_service
 from backend.services.sim_drives import MAX_DRIVE_S, DriveSession, Frame, validation_error
 from backend.storage import Storage
+from backseat.cameras import GEOMETRY_FIELDS
 from backseat.drive import Drive as CoreDrive
 from backseat.drive import LazyFrames
+from backseat.sim.camera import CameraParams
 from backseat.sim.drive_along import DriveAlong, StepRecord, TakeoverSettings
 
 SOURCE = "drive-along"
@@ -54,6 +58,8 @@ class Pilot:
     tag: dict[str, Any] | None
     """The saved drive's ``driven_by`` tag, ``{"model_id", "round"}``; None for a model no
     round trained (and no round named)."""
+    camera: dict[str, Any] | None = None
+    """The camera of the frames it was trained on (:func:`trained_camera`), if known."""
 
 
 def takeover_settings(user: User) -> TakeoverSettings:
@@ -91,7 +97,47 @@ def check_model(
     return model, tag
 
 
-def load_pilot(storage: Storage, cache: Path, model: TrainedModel, tag: dict[str, Any] | None) -> Pilot:
+def trained_camera(db: Session, model: TrainedModel) -> dict[str, Any] | None:
+    """The camera the model's training frames were taken with: the first drive of its
+    snapshot whose import recorded one (``meta["camera"]``); None when none did."""
+    snap = db.get(DatasetSnapshot, model.snapshot_id) if model.snapshot_id is not None else None
+    for drive_id in (snap.params or {}).get("drive_ids", []) if snap is not None else []:
+        drive = db.get(Drive, drive_id)
+        camera = (drive.meta or {}).get("camera") if drive is not None else None
+        if isinstance(camera, dict):
+            return camera
+    return None
+
+
+def check_camera(pilot: Pilot, simulator: CameraParams) -> None:
+    """422 naming ``query.model_id`` when the model was trained on another camera's frames
+    than the simulator renders (its steering would answer views it never saw)."""
+    if pilot.camera is None:
+        return
+    sim = asdict(simulator)
+    differ = []
+    for name in GEOMETRY_FIELDS:
+        theirs = pilot.camera.get(name)
+        if not isinstance(theirs, int | float) or not math.isclose(
+            float(theirs), float(sim[name]), abs_tol=1e-6
+        ):
+            differ.append(f"{name} {theirs} (the simulator's {sim[name]})")
+    if differ:
+        raise validation_error(
+            "query.model_id",
+            f"model {pilot.model_id} was trained on frames of another camera than the simulator's: "
+            + ", ".join(differ)
+            + "; drive along with a model trained on the simulator's drives",
+        )
+
+
+def load_pilot(
+    storage: Storage,
+    cache: Path,
+    model: TrainedModel,
+    tag: dict[str, Any] | None,
+    camera: dict[str, Any] | None = None,
+) -> Pilot:
     """The model's policy, through the loader evaluation uses; 422 when it cannot be loaded."""
     import torch
 
@@ -106,7 +152,9 @@ def load_pilot(storage: Storage, cache: Path, model: TrainedModel, tag: dict[str
         policy = load_policy(storage.local_dir(model.artifact_key, cache))
     except (FileNotFoundError, KeyError, ValueError, RuntimeError, OSError) as e:
         raise validation_error("query.model_id", f"model {model.id} cannot be loaded ({e})") from None
-    return Pilot(model_id=model.id, name=model.name or f"model {model.id}", policy=policy, tag=tag)
+    return Pilot(
+        model_id=model.id, name=model.name or f"model {model.id}", policy=policy, tag=tag, camera=camera
+    )
 
 
 class DriveAlongSession(DriveSession):
@@ -127,6 +175,11 @@ class DriveAlongSession(DriveSession):
         self.model_ms: list[float] = []
         """Per step, the model's forward on the frame it steered from (ms)."""
         super().__init__(track=track, seed=seed, max_s=max_s)
+        try:
+            check_camera(pilot, self.live.env.camera_params)
+        except ApiError:
+            self.close()
+            raise
 
     def restart(self) -> Frame:
         frame = super().restart()

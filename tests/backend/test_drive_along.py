@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import shutil
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +18,8 @@ import numpy as np
 import pytest
 from sqlalchemy import select
 
-from backend.models import Correction, LabelingPass, Role, Round, TrainedModel
+from backend.models import Correction, DatasetSnapshot, Drive, LabelingPass, Role, Round, TrainedModel
+from backseat.sim.camera import CameraParams
 from tests.backend.test_car_rounds import _round_with_a_model, _sim_drive
 from tests.backend.test_drive_sim import Socket, _close_code, _url
 from tests.backend.test_drive_sim import short_countdown as short_countdown  # noqa: F401 - autouse
@@ -219,6 +221,24 @@ def test_drive_along_errors_name_the_field(admin, login, db, settings, exported)
     broken = TrainedModel(project_id=pid, name="gone", artifact_key="models/missing")
     db.add(broken)
     other_project = admin.post("/api/projects", json={"name": "Q"}).json()["id"]
+    # a model trained on a Donkeycar's frames (its snapshot's drive recorded that camera)
+    car = Drive(
+        project_id=pid,
+        name="tub",
+        theta_max_deg=50.0,
+        n_frames=1,
+        meta={"camera": {**asdict(CameraParams()), "hfov_deg": 120.0}},
+    )
+    db.add(car)
+    db.flush()
+    snap = DatasetSnapshot(
+        project_id=pid, name="car", status="ready", n_frames=1, params={"drive_ids": [car.id]}
+    )
+    db.add(snap)
+    db.flush()
+    _store(settings, "models/car", exported)
+    car_model = TrainedModel(project_id=pid, name="car pilot", snapshot_id=snap.id, artifact_key="models/car")
+    db.add(car_model)
     theirs = TrainedModel(project_id=other_project, name="theirs", artifact_key="models/along")
     db.add(theirs)
     db.commit()
@@ -240,6 +260,9 @@ def test_drive_along_errors_name_the_field(admin, login, db, settings, exported)
         and err["details"][0]["field"] == "query.model_id"
         and "cannot be loaded" in err["message"]
     )
+    code, err = error(model_id=car_model.id)
+    assert code == 4422 and err["details"][0]["field"] == "query.model_id"
+    assert "another camera" in err["message"] and "hfov_deg 120.0 (the simulator's 70.0)" in err["message"]
     code, err = error(model_id="x")
     assert code == 4422 and err["details"][0]["field"] == "query.model_id"
     code, err = error(round=1)

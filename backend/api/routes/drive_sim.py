@@ -15,10 +15,11 @@ Protocol on ``/api/projects/{project_id}/sim-drive?track=easy&seed=3`` (project 
 the same right as uploading a drive). With ``&model_id=N`` (and optionally ``&round=R``) it
 is a drive-along (:mod:`backend.services.drive_along`): model N of the project steers and the
 person takes the wheel with the stick or the takeover button; the model is loaded once when
-the socket opens (an unknown model, another project's, or one that cannot be loaded is an
-error naming ``query.model_id``), and its forward for the frame shown runs on its own thread
-as soon as that frame has been sent, so a step waits only for the clock and uses the input as
-it is then: a takeover is applied from the first step after it arrives.
+the socket opens (an unknown model, another project's, one that cannot be loaded or one
+trained on another camera's frames is an error naming ``query.model_id``), and its forward
+for the frame shown runs on its own thread as soon as that frame has been sent, so a step
+waits only for the clock and uses the input as it is then: a takeover is applied from the
+first step after it arrives.
 
 - server → browser, text: ``{"type": "hello", ..., "model", "takeover"}`` once (``model``
   ``{"id", "name", "round"}`` and ``takeover`` the person's takeover settings in a
@@ -157,10 +158,12 @@ def _open(ws: WebSocket, project_id: Id) -> tuple[int, str, DriveSession]:
                 )
             return user_id, username, DriveSession(track=track, seed=seed)
         model, tag = drive_along.check_model(db, user, project, model_id, round_)
+        camera = drive_along.trained_camera(db, model)
         settings = drive_along.takeover_settings(user)
         db.expunge(model)
     storage = storage_of(ws)  # type: ignore[arg-type]  # reads only .app
-    pilot = drive_along.load_pilot(storage, ws.app.state.settings.data_dir.resolve() / "cache", model, tag)
+    cache = ws.app.state.settings.data_dir.resolve() / "cache"
+    pilot = drive_along.load_pilot(storage, cache, model, tag, camera)
     session = drive_along.DriveAlongSession(
         track=track, seed=seed, pilot=pilot, person_id=user_id, settings=settings
     )
