@@ -55,7 +55,9 @@ Protocol (fixed before any run; the sizes are the mode's, written into the repor
   of ``live-human-like`` (round 3: 1/8 and 4/8 at the cap, model 0 6/8 and 5/8) and before any
   run of it: on the frames the human-like intervener approved, the expert's steering differed
   from the model's by 4° on average (a third by more than 5°), so approvals taught the model its
-  own errors.
+  own errors. ``live-takeovers`` (the same drive-alongs trained on their takeover frames alone,
+  HG-DAgger's data, approvals dropped but counted in the minutes) was added 09:50 after those runs
+  and before any run of it, to test that reading.
 - Feedback f is computed as in ``bench/reproduce.py`` (5 degree tolerance, normalized by the
   largest correction over the arm's labeled drives, optimal drives f = 1; 2 fps, flip-augmented,
   85:15 block split). The corrected loss does not read f; BC keeps the frames with f > 0.
@@ -205,6 +207,15 @@ ARMS = {
         "live-human-like's first two seeds, before its own first run",
         "live:human-like-nudging",
     ),
+    "live-takeovers": Arm(
+        "Live rounds + human-like intervener, takeover frames only (corrected)",
+        "corrected",
+        "drive-alongs as in live-human-like (of this arm's model k−1), trained on their takeover frames "
+        "alone (HG-DAgger): "
+        "the frames the intervener let be are dropped from training but counted in the minutes; "
+        "added after the live-human-like and live-nudging runs, before its own first run",
+        "live-takeovers:human-like",
+    ),
     "live-prompt": Arm(
         "Live rounds + prompt intervener (corrected)",
         "corrected",
@@ -308,7 +319,7 @@ MODES = {
         rounds=3,
         rollout_minutes=1.0,
         rollout_segment_s=30.0,
-        arms=("live-human-like", "live-nudging", "live-prompt"),
+        arms=("live-human-like", "live-nudging", "live-prompt", "live-takeovers"),
     ),
 }
 
@@ -430,6 +441,9 @@ def record_rollouts(
     ``Arm.rollouts`` says for ``labels``."""
     if labels.startswith("live:"):
         return record_drive_alongs(policy, mode, round_k, labels.removeprefix("live:"), log)
+    if labels.startswith("live-takeovers:"):
+        preset = labels.removeprefix("live-takeovers:")
+        return record_drive_alongs(policy, mode, round_k, preset, log, takeovers_only=True)
     total = mode.rollout_minutes * 60.0
     n_seg = max(1, int(round(total / mode.rollout_segment_s)))
     raw: list[Raw] = []
@@ -468,15 +482,22 @@ def record_rollouts(
 
 
 def record_drive_alongs(
-    policy: Any, mode: Mode, round_k: int, preset: str, log: Callable[[str], None]
+    policy: Any,
+    mode: Mode,
+    round_k: int,
+    preset: str,
+    log: Callable[[str], None],
+    takeovers_only: bool = False,
 ) -> tuple[list[Raw], dict[str, Any]]:
     """``mode.rollout_minutes`` of drive-alongs of ``policy`` with the synthetic intervener
-    ``preset`` on the rollouts' training tracks, each labeled by its drive-along."""
+    ``preset`` on the rollouts' training tracks, each labeled by its drive-along.
+    ``takeovers_only``: keep only the takeover spans for training (the rest is counted as
+    dropped minutes)."""
     total = mode.rollout_minutes * 60.0
     n_seg = max(1, int(round(total / mode.rollout_segment_s)))
     settings = TakeoverSettings()
     raw: list[Raw] = []
-    failures = frames = takeovers = takeover_frames = approved = 0
+    failures = frames = takeovers = takeover_frames = approved = dropped = 0
     approved_gap: list[float] = []
     for s in range(n_seg):
         left = int(round(total / n_seg * 20.0))  # steps (20 Hz) still to drive on this segment
@@ -498,13 +519,21 @@ def record_drive_alongs(
             # how right the approvals were: the expert's correction on the frames let be
             ok = np.asarray(da.kinds()) == "approved"
             approved_gap += np.abs(expert_corrections(d, live.env)[ok]).tolist()
-            if n >= 2:
-                raw.append(("rollout", d, da.labels(), functools.partial(_render, live.env)))
+            render = functools.partial(_render, live.env)
+            if takeovers_only:
+                for a, b in (d.meta.get("interventions") or {}).get("spans", []):
+                    if b - a >= 2:
+                        dropped -= b - a
+                        idx = np.arange(a, b)
+                        raw.append(("rollout", _subsample(d, None, idx), da.labels()[idx], render))
+                dropped += n
+            elif n >= 2:
+                raw.append(("rollout", d, da.labels(), render))
             j += 1
     minutes = frames / 20.0 / 60.0
     stats = {
         "minutes": round(minutes, 3),
-        "unanswered_minutes_dropped": 0.0,
+        "unanswered_minutes_dropped": round(dropped / 20.0 / 60.0, 3),
         "segments": n_seg,
         "interventions": failures,
         "interventions_per_min": round(failures / max(minutes, 1e-9), 2),

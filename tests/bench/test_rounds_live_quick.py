@@ -14,7 +14,7 @@ import pytest
 from bench.rounds import ARMS
 from tests.bench.test_rounds_quick import _run
 
-LIVE = ("live-human-like", "live-nudging", "live-prompt")
+LIVE = ("live-human-like", "live-nudging", "live-prompt", "live-takeovers")
 
 
 @pytest.mark.slow
@@ -37,7 +37,11 @@ def test_live_rounds_quick(tmp_path: Path) -> None:
         # every engaged minute counts: the whole drive-along, takeovers or not
         assert ro["minutes"] == pytest.approx(doc["mode_config"]["rollout_minutes"], abs=0.01)
         assert m["minutes"] == pytest.approx(demo_minutes + ro["minutes"], abs=0.01)
-        assert f"live:{ro['intervener']['name']}" == ARMS[arm].rollouts
+        # takeover frames alone are trained on, the rest is dropped but counted
+        takeover_only = arm == "live-takeovers"
+        assert (ro["unanswered_minutes_dropped"] > 0) == takeover_only
+        assert m["data"] is not None
+        assert str(ARMS[arm].rollouts).endswith(f":{ro['intervener']['name']}")
         assert ro["takeovers"] >= 1 and 0 < ro["takeover_share"] <= 1
         assert ro["takeover_share"] + ro["approved_share"] <= 1 + 1e-9
     report = (out / "report.md").read_text()
