@@ -23,6 +23,7 @@ from backseat.sim.camera import CameraParams
 from tests.backend.test_car_rounds import _round_with_a_model, _sim_drive
 from tests.backend.test_drive_sim import Socket, _close_code, _url
 from tests.backend.test_drive_sim import short_countdown as short_countdown  # noqa: F401 - autouse
+from tests.conftest import wait_until
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -288,3 +289,24 @@ def test_takeover_settings_are_validated_naming_the_field(admin):
     assert admin.put("/api/me/input-settings", json=body).status_code == 200
     got = admin.get("/api/me/input-settings").json()
     assert {k: got[k] for k in body} == body
+
+
+def test_a_drive_along_whose_connection_closes_unsaved_is_kept(admin, db, settings, exported):
+    model_id = _model(db, settings, admin.project_id, exported)
+    with admin.websocket_connect(_url(admin.project_id, seed=SEED, model_id=model_id)) as ws:
+        s = Socket(ws)
+        s.until("state", "ready")
+        s.send(type="start")
+        s.until("state", "running")
+        while s.until("frame")["k"] < 3:  # the model drives a little
+            pass
+        s.send(type="steer", value=0.5, seq=1)  # the person takes over, then the tab closes
+        while (m := s.next())["type"] != "state" and not (m["type"] == "frame" and m["k"] >= 8):
+            pass
+    # the browser went away mid-drive: the drive and the person's labels are kept
+    items = wait_until(lambda: admin.get(f"/api/projects/{admin.project_id}/drives").json()["items"])
+    (drive,) = items
+    assert drive["name"].endswith("(kept when the connection closed)") and drive["n_frames"] >= 2
+    assert drive["meta"]["interventions"]["count"] == 1
+    labels = admin.get(f"/api/drives/{drive['id']}/labels").json()["annotators"]["root"]
+    assert len(labels) == drive["n_frames"]

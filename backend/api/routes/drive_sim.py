@@ -38,7 +38,8 @@ first step after it arrives.
 - browser → server, text JSON: ``{"type": "steer", "value": [-1, 1], "seq": n, "button": bool}``
   (``button``: the takeover button is held; drive-along only, default false);
   ``start``, ``pause``, ``resume``, ``restart``; ``{"type": "save", "kind", "name"}`` (a
-  drive-along needs no kind: it is saved as ``drive-along``, with the person's labels).
+  drive-along needs no kind: it is saved as ``drive-along``, with the person's labels; one
+  whose socket closes unsaved is saved as it stands, so a lost connection loses no driving).
 """
 
 from __future__ import annotations
@@ -53,6 +54,7 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 from urllib.parse import urlsplit
 
+import anyio
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from pydantic import BaseModel, Field
 from sqlalchemy.orm import Session
@@ -187,8 +189,11 @@ async def drive_socket(ws: WebSocket, project_id: Id) -> None:
     try:
         await driver.run()
     finally:
-        await driver.stop()
-        session.close()
+        # shielded: a connection's task can be cancelled as it closes (a server shutting down,
+        # a test client), and what was driven must still be kept before the files go
+        with anyio.CancelScope(shield=True):
+            await driver.stop()
+            await run_in_threadpool(driver.finish)
 
 
 class _Driver:
@@ -418,6 +423,19 @@ class _Driver:
                 db.rollback()
                 raise
             return public(drive).model_dump(mode="json")
+
+    def finish(self) -> None:
+        """The connection is over: a drive-along it closed on before it was saved is saved as
+        it stands (the person's labels with it), so what was driven is kept, not lost with the
+        connection; then the session's files go."""
+        s = self.along
+        try:
+            if s is not None and s.saved_drive_id is None and s.n_frames >= service.MIN_FRAMES:
+                self._save_sync("", f"{s.default_name('')} (kept when the connection closed)")
+        except Exception:
+            log.exception("keeping a drive-along whose connection closed failed")
+        finally:
+            self.session.close()
 
     async def _settle_forward(self) -> None:
         """Waits out a forward in flight (it reads the attempt's frame) and drops its answer."""
