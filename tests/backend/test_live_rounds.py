@@ -17,7 +17,17 @@ import pytest
 from sqlalchemy import select
 
 from backend.importers import ImportOptions
-from backend.models import Drive, DriveAlongTask, JobStatus, LabelingPass, Project, Role, Round, User
+from backend.models import (
+    Drive,
+    DriveAlongTask,
+    JobStatus,
+    LabelingPass,
+    Project,
+    Role,
+    Round,
+    TrainedModel,
+    User,
+)
 from backend.services import drive_along_tasks
 from backend.services import labels as label_service
 from backend.services.drives import ingest
@@ -300,3 +310,79 @@ def test_a_live_round_whose_annotators_all_left_fails_saying_so(project, login, 
     got = project.get(f"/api/rounds/{rid}").json()
     assert got["status"] == "failed" and "nobody to drive along" in got["message"], got["message"]
     assert got["tasks"] == []
+
+
+def test_a_persons_drive_along_over_the_drive_pages_socket_completes_their_task(
+    project, login, db, app, settings, tmp_path
+):
+    """The Drive page's save path: an annotator opens the socket for their task (the task's
+    model, track and seed), drives along, takes over, saves; the drive counts toward the task
+    in the same transaction and the round is done. Someone else's task, a mismatched seed and
+    a viewer are refused at connect."""
+    import shutil
+
+    from tests.backend.test_drive_along import constant_model
+    from tests.backend.test_drive_sim import Socket, _close_code, _url
+    from worker.rounds import advance
+
+    pid = project.project_id
+    ann, ann_id = _member(project, login, "ann")
+    bob, bob_id = _member(project, login, "bob")
+    vic, _ = _member(project, login, "vic", "viewer")
+    body = {
+        "preset": "smoke",
+        "labeler": "live",
+        "annotator_ids": [ann_id, bob_id],
+        "drive_along_minutes": 0.015,  # 0.9 s: 18 steps
+        "labels": {"include_synthetic": True},
+    }
+    rid = project.post(f"/api/projects/{pid}/rounds", json=body).json()["id"]
+    _as_if_trained_and_evaluated(db, rid)
+    model = db.scalar(select(TrainedModel).where(TrainedModel.job_id == db.get(Round, rid).train_job_id))
+    model.artifact_key = "models/live"
+    db.commit()
+    shutil.copytree(constant_model(tmp_path / "model"), Path(settings.storage_url) / "models/live")
+    advance(
+        rid, policy=_steer(0.0), storage=Storage.from_settings(app.state.settings), engine=app.state.engine
+    )
+    db.rollback()
+    mine, bobs = (c.get("/api/me/drive-along-tasks").json()["items"][0] for c in (ann, bob))
+    q = {"track": mine["track"], "seed": mine["seed"], "model_id": mine["model_id"], "task": mine["id"]}
+
+    code, err = _close_code(ann, _url(pid, **{**q, "task": bobs["id"]}))
+    assert code == 4403 and "not yours" in err["message"]
+    code, err = _close_code(ann, _url(pid, **{**q, "seed": mine["seed"] + 1}))
+    assert code == 4422 and err["details"][0]["field"] == "query.seed"
+    code, err = _close_code(vic, _url(pid, **{**q, "task": bobs["id"]}))
+    assert code == 4403
+    code, _ = _close_code(ann, _url(pid, track=mine["track"], seed=mine["seed"], model_id=mine["model_id"]))
+    assert code == 4403  # without a task an annotator does not drive here
+
+    def drive(client, task: dict) -> dict:
+        qq = {**q, "seed": task["seed"], "task": task["id"]}
+        with client.websocket_connect(_url(pid, **qq)) as ws:
+            s = Socket(ws)
+            assert s.next()["type"] == "hello"
+            s.send(type="start")
+            s.until("state", "running")
+            while (m := s.next())["type"] != "state" or m["state"] != "ended":
+                if m["type"] == "frame" and m["k"] == 5:
+                    s.send(type="steer", value=0.0, seq=1, button=True)  # take the wheel
+                if m["type"] == "frame" and m["k"] == 10:
+                    s.send(type="steer", value=0.0, seq=2, button=False)
+            assert m["reason"] == "time_limit"  # the task's minutes end the recording
+            s.send(type="save", name="")
+            return s.until("state", "saved")["drive"]
+
+    saved = drive(ann, mine)
+    got = ann.get(f"/api/drive-along-tasks/{mine['id']}").json()
+    assert got["completed_at"] and got["drive_ids"] == [saved["id"]]
+    assert project.get(f"/api/rounds/{rid}").json()["status"] == "running"  # bob's is open
+    drive(bob, bobs)
+    done = project.get(f"/api/rounds/{rid}").json()
+    assert (done["status"], done["step"]) == ("succeeded", "done"), done["message"]
+    assert len(done["drive_ids"]) == 2 and done["interventions"] == 2
+    labels = project.get(f"/api/drives/{saved['id']}/labels").json()["annotators"]
+    assert list(labels) == ["ann"]
+    code, err = _close_code(ann, _url(pid, **q))  # a complete task is not driven again
+    assert code == 4409

@@ -177,7 +177,7 @@ def test_a_live_round_with_the_synthetic_intervener_from_the_page(
     name, password = f"ann-{time.time_ns()}", "annotator password"
     user = rest.call("POST", "/api/users", {"username": name, "password": password})
     rest.call("PUT", f"/api/projects/{pid}/members", {"user_id": user["id"]})
-    body = {"preset": "smoke", "labeler": "live", "annotator_ids": [user["id"]], "drive_along_minutes": 1}
+    body = {"preset": "smoke", "labeler": "live", "annotator_ids": [user["id"]], "drive_along_minutes": 0.05}
     live = rest.call("POST", f"/api/projects/{pid}/rounds", body)
     deadline = time.monotonic() + 240
     while not rest.call("GET", f"/api/rounds/{live['id']}")["tasks"] and time.monotonic() < deadline:
@@ -191,10 +191,29 @@ def test_a_live_round_with_the_synthetic_intervener_from_the_page(
     ann.goto(live_server.url + "/label")
     tasks = ann.get_by_role("table", name="Your drive-along tasks")
     link = tasks.get_by_role("link", name=re.compile(r"Drive along with model \d+"))
-    expect(link).to_contain_text(f"track {task['track']} #{task['seed']}, 1 minutes")
+    expect(link).to_contain_text(f"track {task['track']} #{task['seed']}, 0.05 minutes")
     expect(link).to_have_attribute(
         "href",
         f"/drive?project={pid}&model={task['model_id']}&track={task['track']}&seed={task['seed']}&task={task['id']}",
     )
+    # the link opens the Drive page preset for the task; the annotator drives along and saves
+    link.click()
+    expect(ann.get_by_role("note", name="Drive-along task")).to_contain_text("0.05 minutes")
+    setup = ann.get_by_role("form", name="Choose a track")
+    expect(setup.get_by_label("Seed")).to_have_value(str(task["seed"]))
+    expect(setup.get_by_label("Seed")).to_be_disabled()
+    setup.get_by_role("button", name="Drive along").click()
+    ann.get_by_role("button", name="Start driving").click()
+    # 3 s of the task's minutes end the recording (or the model leaves the road first)
+    expect(ann.get_by_label("Drive state")).to_have_text("ended", timeout=30_000)
+    ann.get_by_role("form", name="Save the drive").get_by_role("button", name="Save drive").click()
+    expect(ann.get_by_label("Saved drive")).to_contain_text("with your labels", timeout=30_000)
+    got = rest.call("GET", f"/api/drive-along-tasks/{task['id']}")
+    assert len(got["drive_ids"]) == 1 and got["driven_s"] > 0, got
+    rd = rest.call("GET", f"/api/rounds/{live['id']}")
+    assert got["drive_ids"][0] in rd["drive_ids"]
+    if got["completed_at"]:  # the whole 3 s driven: the round is done
+        assert rd["status"] == "succeeded", rd["message"]
     ctx.close()
-    rest.call("POST", f"/api/rounds/{live['id']}/cancel")
+    if rd["status"] == "running":
+        rest.call("POST", f"/api/rounds/{live['id']}/cancel")

@@ -19,7 +19,11 @@ the socket opens (an unknown model, another project's, one that cannot be loaded
 trained on another camera's frames is an error naming ``query.model_id``), and its forward
 for the frame shown runs on its own thread as soon as that frame has been sent, so a step
 waits only for the clock and uses the input as it is then: a takeover is applied from the
-first step after it arrives.
+first step after it arrives. With ``&task=ID`` as well it drives for that drive-along task of
+a live round (:mod:`backend.services.drive_along_tasks`, whose docstring has the Drive page's
+URL): the caller's own task, still open, with the query's model, track and seed; an annotator
+may then drive, a recording ends when the task has its minutes, and a saved drive-along
+counts toward the task in the transaction that saves it.
 
 - server → browser, text: ``{"type": "hello", ..., "model", "takeover"}`` once (``model``
   ``{"id", "name", "round"}`` and ``takeover`` the person's takeover settings in a
@@ -64,9 +68,9 @@ from backend.api.deps import SESSION_COOKIE, CurrentUser
 from backend.api.routes.drives import public, storage_of
 from backend.db import session_factory
 from backend.errors import ApiError
-from backend.models import Role, User
+from backend.models import DriveAlongTask, Role, User
 from backend.schemas.base import Id
-from backend.services import access, drive_along, users
+from backend.services import access, drive_along, drive_along_tasks, users
 from backend.services import sim_drives as service
 from backend.services.sim_drives import COUNTDOWN_S, MAX_DRIVE_S, DriveSession
 from backseat.sim.drive_along import StepRecord
@@ -142,23 +146,34 @@ def _int_param(ws: WebSocket, name: str, default: int | None) -> int | None:
     return value
 
 
-def _open(ws: WebSocket, project_id: Id) -> tuple[int, str, DriveSession]:
+def _open(ws: WebSocket, project_id: Id) -> tuple[int, str, DriveSession, int | None]:
     """Checks who may drive here (and with which model) and builds the session: track
-    generation and loading the model take a while."""
+    generation and loading the model take a while. With ``task`` it drives for the caller's
+    drive-along task of a live round (an annotator may: the task is theirs; its model, track
+    and seed must be the query's, and a recording ends when the task has its minutes)."""
     track = ws.query_params.get("track") or "easy"
     with session_factory(ws.app.state.engine, write=False)() as db:
         user = _socket_user(ws, db)
-        project = access.require_project(db, user, project_id, Role.admin)
+        task_id = _int_param(ws, "task", None)
+        project = access.require_project(
+            db, user, project_id, Role.admin if task_id is None else Role.annotator
+        )
         user_id, username = user.id, user.username
         seed = _int_param(ws, "seed", 0) or 0
         model_id, round_ = _int_param(ws, "model_id", None), _int_param(ws, "round", None)
         service.check_track(track, seed)
         if model_id is None:
+            if task_id is not None:
+                raise service.validation_error("query.model_id", "a drive-along task names its model")
             if round_ is not None:
                 raise service.validation_error(
                     "query.round", "a round needs the model that drives (model_id)"
                 )
-            return user_id, username, DriveSession(track=track, seed=seed)
+            return user_id, username, DriveSession(track=track, seed=seed), None
+        max_s = MAX_DRIVE_S
+        if task_id is not None:
+            task = drive_along_tasks.check_task(db, user, task_id, model_id=model_id, track=track, seed=seed)
+            max_s = min(MAX_DRIVE_S, drive_along_tasks.remaining_s(task))
         model, tag = drive_along.check_model(db, user, project, model_id, round_)
         camera = drive_along.trained_camera(db, model)
         settings = drive_along.takeover_settings(user)
@@ -167,9 +182,9 @@ def _open(ws: WebSocket, project_id: Id) -> tuple[int, str, DriveSession]:
     cache = ws.app.state.settings.data_dir.resolve() / "cache"
     pilot = drive_along.load_pilot(storage, cache, model, tag, camera)
     session = drive_along.DriveAlongSession(
-        track=track, seed=seed, pilot=pilot, person_id=user_id, settings=settings
+        track=track, seed=seed, pilot=pilot, person_id=user_id, settings=settings, max_s=max_s
     )
-    return user_id, username, session
+    return user_id, username, session, task_id
 
 
 def _error(e: ApiError) -> dict[str, Any]:
@@ -180,12 +195,12 @@ def _error(e: ApiError) -> dict[str, Any]:
 async def drive_socket(ws: WebSocket, project_id: Id) -> None:
     await ws.accept()
     try:
-        user_id, username, session = await run_in_threadpool(_open, ws, project_id)
+        user_id, username, session, task_id = await run_in_threadpool(_open, ws, project_id)
     except ApiError as e:
         await ws.send_json(_error(e))
         await ws.close(code=4000 + e.status, reason=e.message[:120])
         return
-    driver = _Driver(ws, session, project_id=project_id, user_id=user_id, username=username)
+    driver = _Driver(ws, session, project_id=project_id, user_id=user_id, username=username, task_id=task_id)
     try:
         await driver.run()
     finally:
@@ -199,9 +214,20 @@ async def drive_socket(ws: WebSocket, project_id: Id) -> None:
 class _Driver:
     """One connection: reads the browser's messages and steps the session on the clock."""
 
-    def __init__(self, ws: WebSocket, session: DriveSession, *, project_id: Id, user_id: Id, username: str):
+    def __init__(
+        self,
+        ws: WebSocket,
+        session: DriveSession,
+        *,
+        project_id: Id,
+        user_id: Id,
+        username: str,
+        task_id: Id | None = None,
+    ):
         self.ws, self.session = ws, session
         self.project_id, self.user_id, self.username = project_id, user_id, username
+        self.task_id = task_id
+        """The drive-along task it drives for: a saved drive-along counts toward it."""
         self.state = "ready"
         self.steer, self.seq, self.button = 0.0, 0, False
         self._clock: asyncio.Task[None] | None = None
@@ -413,11 +439,15 @@ class _Driver:
             user = db.get(User, self.user_id)
             if user is None or not user.is_active:
                 raise ApiError(401, "unauthorized", "your account is no longer active")
-            project = access.require_project(db, user, self.project_id, Role.admin)
+            minimum = Role.admin if self.task_id is None else Role.annotator
+            project = access.require_project(db, user, self.project_id, minimum)
             try:
                 drive = self.session.save(
                     db, storage, project=project, kind=kind, name=name, recorded_by=self.username
                 )
+                task = db.get(DriveAlongTask, self.task_id) if self.task_id is not None else None
+                if task is not None:  # in the same transaction: the drive counts toward its task
+                    drive_along_tasks.complete_task(db, task, drive)
                 db.commit()
             except BaseException:
                 db.rollback()

@@ -5,6 +5,7 @@ import { useLoad } from "../hooks/useLoad";
 import { useProject } from "../hooks/useProject";
 import { useProjectRole } from "../hooks/useProjectRole";
 import { deniedReason } from "../lib/roles";
+import { useLocation } from "../router";
 import "../components/Dashboard/dashboard.css";
 import { DriveSim } from "../components/Driving/DriveSim";
 import "../components/Driving/driving.css";
@@ -13,10 +14,28 @@ function randomSeed(): number {
   return Math.floor(Math.random() * 1_000_000);
 }
 
+/** A number from the page's query, or null. */
+function queryNumber(query: URLSearchParams, name: string): number | null {
+  const v = query.get(name);
+  return v !== null && /^\d+$/.test(v) ? Number(v) : null;
+}
+
 /** /drive: drive the built-in simulator with the gamepad (or arrow keys) and save the drive to a
- * project; or drive along with a trained model of the project, taking the wheel when it goes wrong. */
+ * project; or drive along with a trained model of the project, taking the wheel when it goes wrong.
+ * A live round's task opens it as /drive?project=&model=&track=&seed=&task= (the URL contract of
+ * backend/services/drive_along_tasks.py): preset with the task's model, track and seed, which the
+ * server checks against the task; an annotator may drive then. */
 export function Drive() {
   const { projects, project, error, loading } = useProject();
+  const { query } = useLocation();
+  const taskId = queryNumber(query, "task");
+  const task = useLoad(
+    async () =>
+      taskId !== null
+        ? api.GET("/api/drive-along-tasks/{task_id}", { params: { path: { task_id: taskId } } })
+        : { data: undefined, error: undefined },
+    [taskId],
+  );
   const options = useLoad(() => api.GET("/api/sim-drive/options"), []);
   const models = useLoad(
     () =>
@@ -25,14 +44,17 @@ export function Drive() {
         : Promise.resolve({ data: { items: [] } }),
     [project?.id],
   );
-  const [modelId, setModelId] = useState<number | null>(null);
-  const [track, setTrack] = useState("easy");
-  const [seed, setSeed] = useState(randomSeed);
+  const [modelId, setModelId] = useState<number | null>(() => queryNumber(query, "model"));
+  const [track, setTrack] = useState(() => query.get("track") || "easy");
+  const [seed, setSeed] = useState(() => queryNumber(query, "seed") ?? randomSeed());
   const [kind, setKind] = useState("optimal");
   const [driving, setDriving] = useState(false);
   const opts = options.data;
   const role = useProjectRole(project?.id);
-  const denied = role === undefined ? null : deniedReason(role, "drive");
+  // a task's annotator drives for it (the server checks the task is theirs)
+  const denied =
+    role === undefined || (taskId !== null && role !== "viewer") ? null : deniedReason(role, "drive");
+  const forTask = taskId !== null;
   return (
     <section class="page" aria-labelledby="page-title">
       <header class="page-header">
@@ -46,6 +68,15 @@ export function Drive() {
       </header>
       <Status loading={loading || options.loading} error={error ?? options.error} />
       {!loading && !project && <p class="empty">Create a project on the Admin page first.</p>}
+      {forTask && task.data && (
+        <p class="card" role="note" aria-label="Drive-along task">
+          Drive-along task of round {task.data.round}: drive along with model {task.data.model_id} on{" "}
+          {task.data.track} #{task.data.seed} for {task.data.minutes} minutes —{" "}
+          {task.data.completed_at
+            ? "complete."
+            : `${(task.data.remaining_s / 60).toFixed(1)} min still to drive.`}
+        </p>
+      )}
       {project && opts && !driving && (
         <form
           class="card drive__setup"
@@ -58,6 +89,7 @@ export function Drive() {
           <label class="field">
             Driver
             <select
+              disabled={forTask}
               value={modelId === null ? "" : String(modelId)}
               onChange={(e) => {
                 const v = (e.target as HTMLSelectElement).value;
@@ -74,7 +106,11 @@ export function Drive() {
           </label>
           <label class="field">
             Track
-            <select value={track} onChange={(e) => setTrack((e.target as HTMLSelectElement).value)}>
+            <select
+              disabled={forTask}
+              value={track}
+              onChange={(e) => setTrack((e.target as HTMLSelectElement).value)}
+            >
               {opts.tracks.map((t) => (
                 <option key={t} value={t}>
                   {t}
@@ -86,6 +122,7 @@ export function Drive() {
             Seed
             <input
               type="number"
+              disabled={forTask}
               min={0}
               step={1}
               value={seed}
@@ -128,7 +165,11 @@ export function Drive() {
           seed={seed}
           kind={kind}
           modelId={modelId}
-          onLeave={() => setDriving(false)}
+          taskId={taskId}
+          onLeave={() => {
+            setDriving(false);
+            if (forTask) void task.reload();
+          }}
         />
       )}
     </section>

@@ -39,6 +39,8 @@ interface Props {
   kind: string;
   /** Drive along with this model of the project (it steers, you take the wheel); null: drive yourself. */
   modelId?: number | null;
+  /** The live round's drive-along task this drives for (backend/services/drive_along_tasks.py). */
+  taskId?: number | null;
   onLeave: () => void;
 }
 
@@ -84,6 +86,7 @@ export function DriveSim({
   seed,
   kind: initialKind,
   modelId = null,
+  taskId = null,
   onLeave,
 }: Props) {
   const canvas = useRef<HTMLCanvasElement>(null);
@@ -138,7 +141,7 @@ export function DriveSim({
     const st = new DriveStats(1000 / options.fps);
     stats.current = st;
     window.__backseatDrive = st;
-    const ws = new WebSocket(driveUrl(window.location, projectId, track, seed, modelId));
+    const ws = new WebSocket(driveUrl(window.location, projectId, track, seed, modelId, taskId));
     ws.binaryType = "arraybuffer";
     socket.current = ws;
     let drawn = -1;
@@ -194,7 +197,7 @@ export function DriveSim({
       ws.close();
       socket.current = null;
     };
-  }, [projectId, track, seed, options.fps, modelId]);
+  }, [projectId, track, seed, options.fps, modelId, taskId]);
 
   // Every animation frame: read the stick (gamepad, else arrow keys) and send it when it moved.
   useEffect(() => {

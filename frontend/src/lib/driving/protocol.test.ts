@@ -36,6 +36,12 @@ describe("driveUrl", () => {
       "ws://h/api/projects/4/sim-drive?track=easy&seed=1&model_id=12",
     );
   });
+
+  it("names the drive-along task it drives for", () => {
+    expect(driveUrl({ protocol: "http:", host: "h" }, 4, "easy", 1, 12, 7)).toBe(
+      "ws://h/api/projects/4/sim-drive?track=easy&seed=1&model_id=12&task=7",
+    );
+  });
 });
 
 describe("takeover timing", () => {

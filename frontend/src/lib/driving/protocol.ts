@@ -84,17 +84,20 @@ export function parseFrame(data: ArrayBuffer): { header: FrameHeader; jpeg: Uint
   return { header, jpeg: new Uint8Array(data, 4 + n) };
 }
 
-/** The socket's URL for this page's origin (ws: or wss: as the page); with `modelId` a drive-along. */
+/** The socket's URL for this page's origin (ws: or wss: as the page); with `modelId` a drive-along,
+ * and with `taskId` one for that drive-along task of a live round. */
 export function driveUrl(
   loc: { protocol: string; host: string },
   projectId: number,
   track: string,
   seed: number,
   modelId: number | null = null,
+  taskId: number | null = null,
 ): string {
   const scheme = loc.protocol === "https:" ? "wss" : "ws";
   const q = new URLSearchParams({ track, seed: String(seed) });
   if (modelId !== null) q.set("model_id", String(modelId));
+  if (taskId !== null) q.set("task", String(taskId));
   return `${scheme}://${loc.host}/api/projects/${projectId}/sim-drive?${q.toString()}`;
 }
 
