@@ -3986,10 +3986,10 @@ export interface components {
             fps: number | null;
             /**
              * Intervener
-             * @description labeler 'live' without people: the synthetic intervener's preset that drives along (the worker drives its task); one of prompt, human-like
+             * @description labeler 'live' without people: the synthetic intervener's preset that drives along (the worker drives its task); one of prompt, human-like, human-like-nudging
              * @enum {unknown}
              */
-            intervener?: "prompt" | "human-like" | null;
+            intervener?: "prompt" | "human-like" | "human-like-nudging" | null;
             /**
              * Labeler
              * @description who labels the round: the synthetic backseat driver or people label its rollouts afterwards; live: the chosen annotators (or the synthetic intervener) drive along with the model and take over, each in a drive-along task of their queue

@@ -9,8 +9,12 @@ type Labeler = "synthetic" | "annotators" | "live";
 
 type Intervener = NonNullable<components["schemas"]["RoundCreate"]["intervener"]>;
 /** The synthetic intervener's presets (backseat/sim/intervener.py INTERVENER_PRESETS, an enum in the
- * OpenAPI: a preset dropped there fails the type check here). */
-const INTERVENERS: Intervener[] = ["human-like", "prompt"];
+ * OpenAPI): a record over the enum, so a preset added or dropped there fails the type check here. */
+const INTERVENERS: Record<Intervener, true> = {
+  "human-like": true,
+  prompt: true,
+  "human-like-nudging": true,
+};
 
 /** "Start next round": train on the chosen earlier rounds, evaluate, drive the model on training
  * tracks and queue those drives for labeling (backend/services/round_chain.py) — or, live, queue
@@ -158,7 +162,7 @@ export function StartRound({
               onChange={(e) => setIntervener(((e.target as HTMLSelectElement).value as Intervener) || null)}
             >
               <option value="">the chosen annotators</option>
-              {INTERVENERS.map((name) => (
+              {(Object.keys(INTERVENERS) as Intervener[]).map((name) => (
                 <option key={name} value={name}>
                   the synthetic intervener ({name})
                 </option>
