@@ -24,6 +24,8 @@ from sqlalchemy import (
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 from sqlalchemy.types import TypeDecorator
 
+from backseat.feedback import DEFAULT_DEVICE_RANGE_DEG
+
 NAMING = {
     "ix": "ix_%(column_0_label)s",
     "uq": "uq_%(table_name)s_%(column_0_name)s",
@@ -237,7 +239,7 @@ class LabelingPass(Base):
     number: Mapped[int] = mapped_column(Integer, default=1)
     """1, 2, ... per (drive, annotator): a later pass supersedes an earlier one frame by frame."""
     device: Mapped[dict[str, Any]] = mapped_column(default=dict)
-    range_deg: Mapped[float | None] = mapped_column(Float, default=22.0)
+    range_deg: Mapped[float | None] = mapped_column(Float, default=DEFAULT_DEVICE_RANGE_DEG)
     """Corrections beyond +-range_deg are refused; None (imported labels): no range check."""
     source: Mapped[str] = mapped_column(String(32), default="app")
     created_at: Mapped[datetime] = mapped_column(default=utcnow)

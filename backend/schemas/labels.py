@@ -10,6 +10,7 @@ from pydantic import BaseModel, Field
 
 from backend.schemas.base import Index, Input, Public
 from backend.schemas.drives import DrivePublic
+from backseat.feedback import DEFAULT_DEVICE_RANGE_DEG
 from backseat.sim.drive_along import TakeoverSettings
 
 _TAKEOVER = TakeoverSettings()
@@ -23,7 +24,9 @@ class InputSettings(Input):
     invert: bool = False
     dead_zone: float = Field(0.05, ge=0, lt=1)
     gain: float = Field(1.0, gt=0, le=10)
-    range_deg: float = Field(22.0, gt=0, le=90, description="degrees of correction at full deflection")
+    range_deg: float = Field(
+        DEFAULT_DEVICE_RANGE_DEG, gt=0, le=90, description="degrees of correction at full deflection"
+    )
     takeover_threshold: float = Field(
         _TAKEOVER.threshold,
         gt=0,

@@ -34,6 +34,7 @@ from backend.models import (
     User,
     utcnow,
 )
+from backseat.feedback import DEFAULT_DEVICE_RANGE_DEG
 
 MAX_BATCH_SAMPLES = 2000
 TUPLES_PER_CONVERSION = 20_000
@@ -88,7 +89,7 @@ def create_pass(
     drive: Drive,
     user: User,
     device: dict[str, Any] | None = None,
-    range_deg: float | None = 22.0,
+    range_deg: float | None = DEFAULT_DEVICE_RANGE_DEG,
     source: str = "app",
 ) -> LabelingPass:
     last = db.scalar(

@@ -42,9 +42,10 @@ import numpy as np
 
 from backseat import interventions
 from backseat.drive import Drive, LazyFrames
+from backseat.feedback import DEFAULT_DEVICE_RANGE_DEG
 from backseat.sim.live import LiveDrive
 
-NUDGE_RANGE_DEG = 22.0
+NUDGE_RANGE_DEG = DEFAULT_DEVICE_RANGE_DEG
 """Degrees a full-stick correction stands for: the labeling page's device range (the authors'
 wheel). The frontend's copy is ``rangeDeg`` in frontend/src/lib/labeling/mapping.ts."""
 

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from backseat.drive import Drive
+from backseat.feedback import DEFAULT_DEVICE_RANGE_DEG
 from backseat.sim.demonstrators import pure_pursuit
 from backseat.sim.dynamics import VehicleParams
 from backseat.sim.track import Track
@@ -53,7 +54,7 @@ class Annotator:
     """Stationary std of the correction's noise."""
     noise_tau_s: float = 0.5
     """Correlation time of the noise."""
-    saturation_deg: float = 22.0
+    saturation_deg: float = DEFAULT_DEVICE_RANGE_DEG
     """The device's range: corrections are clipped to ±this."""
     deadzone_deg: float = 0.0
     """Corrections with |c| at most this are recorded as 0 (the authors' first pass used 5°)."""
