@@ -167,7 +167,7 @@ def test_car_loop_import_label_train_evaluate_export(
     snap.get_by_role("button", name="Create snapshot").click()
     expect(page.get_by_role("table", name="Snapshots")).to_contain_text("garage tubs")
     page.get_by_role("link", name="Train", exact=True).click()
-    expect(page).to_have_url(re.compile(r"/jobs\?snapshot=\d+"))
+    expect(page).to_have_url(re.compile(r"/jobs\?project=\d+&snapshot=\d+"))
     job_form = page.get_by_role("form", name="Queue training")
     job_form.get_by_role("button", name=re.compile("Smoke test")).click()
     expect(job_form.get_by_role("button", name=re.compile("Smoke test"))).to_have_attribute(

@@ -125,7 +125,7 @@ def test_snapshot_train_and_find_it_on_the_leaderboard(
     )
 
     # Datasets: the feedback of the chosen drives shows before the snapshot exists.
-    page.goto(live_server.url + "/datasets")
+    page.goto(f"{live_server.url}/datasets?project={project['id']}")  # other tests made projects too
     form = page.get_by_role("form", name="New snapshot")
     form.get_by_label("authors swerve_left").uncheck()  # telemetry only: nothing to train on
     preview = page.get_by_role("figure", name="Preview: feedback of the chosen drives")
@@ -142,10 +142,11 @@ def test_snapshot_train_and_find_it_on_the_leaderboard(
     # Jobs: behavioral cloning and the paper's ReNeg preset, both made tiny so they finish in
     # seconds on a shared CPU.
     page.get_by_role("link", name="Train", exact=True).click()
-    expect(page).to_have_url(re.compile(r"/jobs\?snapshot=\d+"))
+    expect(page).to_have_url(re.compile(r"/jobs\?project=\d+&snapshot=\d+"))
     queue_tiny(page, "Behavioral cloning", "bc tiny")
     card = queue_tiny(page, r"ReNeg scalar \(paper\)", "scalar tiny")
-    expect(card.get_by_text("succeeded", exact=True)).to_be_visible(timeout=60_000)
+    # the job's own badge (its evaluations, once they run, have theirs further down the card)
+    expect(card.get_by_text("succeeded", exact=True).first).to_be_visible(timeout=60_000)
     expect(card.get_by_role("img", name="Training curve of the loss")).to_be_visible()
     expect(card.get_by_role("link", name="See it on the leaderboard")).to_be_visible()
     shot(page, screenshot, "dashboard-jobs")
@@ -174,7 +175,7 @@ def test_snapshot_train_and_find_it_on_the_leaderboard(
     shot(page, screenshot, "dashboard-models")
 
     # Team: progress, and the authors' two passes compared on the drive's timeline.
-    page.goto(live_server.url + "/dashboard")
+    page.goto(f"{live_server.url}/dashboard?project={project['id']}")
     drives = page.get_by_role("table", name="Drives")
     expect(drives.get_by_role("row", name=re.compile("authors swerve_left"))).to_contain_text("100%")
     page.get_by_role("button", name="Agreement on authors swerve_left").click()

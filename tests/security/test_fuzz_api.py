@@ -55,6 +55,7 @@ SCHEMA_CANNOT_SAY = {
     "POST /api/projects/{project_id}/rounds": "the chosen annotators and rounds must have labels",
     "POST /api/drives/{drive_id}/assignments": "the user must be a member of the drive's project",
     "POST /api/drives/{drive_id}/labels/edits": "a range must lie within the drive's frames",
+    "POST /api/passes/{pass_id}/review": "a rejection must say what to fix (a comment that is not blank)",
     "POST /api/passes/{pass_id}/batches": "a sample's frame must lie within the drive's frames and "
     "its correction within the annotator's declared device range",
     "POST /api/jobs": "the snapshot must be ready",

@@ -118,7 +118,10 @@ export function Datasets() {
                       </td>
                       <td class="actions">
                         {d.status === "ready" && (
-                          <Link href={`/jobs?snapshot=${d.id}`} class="button button--small">
+                          <Link
+                            href={`/jobs?project=${d.project_id}&snapshot=${d.id}`}
+                            class="button button--small"
+                          >
                             Train
                           </Link>
                         )}

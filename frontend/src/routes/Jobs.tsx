@@ -17,6 +17,8 @@ export function Jobs() {
   const { projects, project } = useProject();
   const { path, query } = useLocation();
   const detail = Number(path.split("/")[2]) || null;
+  // links within the page keep its project: without it the page would show the first project
+  const inProject = project ? `?project=${project.id}` : "";
   const datasets = useLoad(
     async () =>
       project
@@ -24,7 +26,15 @@ export function Jobs() {
         : { data: undefined, error: undefined },
     [project?.id],
   );
-  const jobs = useLoad(() => api.GET("/api/jobs", { params: { query: { limit: 50 } } }), [], 2000);
+  // the page's project's jobs only, like its snapshots (the API lists every project's otherwise)
+  const jobs = useLoad(
+    async () =>
+      project
+        ? api.GET("/api/jobs", { params: { query: { limit: 50, project_id: project.id } } })
+        : { data: undefined, error: undefined },
+    [project?.id],
+    2000,
+  );
   const initialSnapshot = Number(query.get("snapshot")) || null;
   const reloadJobs = jobs.reload;
   const role = useProjectRole(project?.id);
@@ -42,8 +52,8 @@ export function Jobs() {
       {datasets.data && !datasets.data.items.some((d) => d.status === "ready") && (
         <p class="notice" role="note">
           No dataset snapshot is ready in this project yet: training needs one.{" "}
-          <Link href="/datasets">Make a snapshot first</Link> (label some drives first), then come back; the
-          smoke preset trains on it in seconds.
+          <Link href={`/datasets${inProject}`}>Make a snapshot first</Link> (label some drives first), then
+          come back; the smoke preset trains on it in seconds.
         </p>
       )}
       <div class="grid-2 section">
@@ -55,7 +65,7 @@ export function Jobs() {
             denied={role === undefined ? null : deniedReason(role, "queueJob")}
             onQueued={(ids) => {
               void jobs.reload();
-              navigate(`/jobs/${ids[0]}`);
+              navigate(`/jobs/${ids[0]}${inProject}`);
             }}
           />
         ) : (
@@ -84,10 +94,10 @@ export function Jobs() {
                 <tr key={j.id} aria-selected={j.id === detail}>
                   <th scope="row">
                     <a
-                      href={`/jobs/${j.id}`}
+                      href={`/jobs/${j.id}${inProject}`}
                       onClick={(e) => {
                         e.preventDefault();
-                        navigate(`/jobs/${j.id}`);
+                        navigate(`/jobs/${j.id}${inProject}`);
                       }}
                     >
                       #{j.id} {j.kind === "evaluate" ? "eval" : "train"}

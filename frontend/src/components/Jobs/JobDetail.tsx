@@ -134,7 +134,9 @@ export function JobDetail({ jobId, onStatus }: { jobId: number; onStatus?: (stat
             <>
               <p class="notice">
                 Model {j.model_id} registered.{" "}
-                <Link href={`/models?model=${j.model_id}`}>See it on the leaderboard</Link>
+                <Link href={`/models?project=${j.project_id}&model=${j.model_id}`}>
+                  See it on the leaderboard
+                </Link>
               </p>
               <ModelEvaluations modelId={j.model_id!} />
             </>
