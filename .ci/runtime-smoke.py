@@ -162,7 +162,12 @@ def main() -> int:
         step(f"health: {json.dumps(health)[:300]}")
         c.ok("POST", "/api/auth/login", {"username": "admin", "password": found.group(1)})
         project = next(p for p in c.ok("GET", "/api/projects")["items"] if p["name"] == "Demo")
-        snap = c.ok("POST", f"/api/projects/{project['id']}/datasets", {"name": "runtime smoke"})
+        snap = c.ok(
+            "POST",
+            f"/api/projects/{project['id']}/datasets",
+            # the demo's labels are the synthetic driver's, which a snapshot takes only when asked
+            {"name": "runtime smoke", "labels": {"include_synthetic": True}},
+        )
         job = c.ok(
             "POST", "/api/jobs", {"preset": "smoke", "config": {"snapshot_id": snap["id"]}, "evaluate": [{}]}
         )
