@@ -173,6 +173,8 @@ class FeedbackDataset:
     theta, f: (N,) float32; correction: (N,) float32 in normalized theta units
     (degrees / theta_max_deg), used by the 'corrected' loss.
     drive_id: (N,) int, which drive each frame came from (for the split).
+    approved: (N,) bool, frames a person watched a model drive and let be in a drive-along
+    (:func:`backseat.interventions.approved_mask`); ``TrainConfig.approved_weight`` weighs them.
     """
 
     def __init__(
@@ -183,6 +185,7 @@ class FeedbackDataset:
         *,
         correction: Any = None,
         drive_id: Any = None,
+        approved: Any = None,
         flip: bool = True,
         meta: dict[str, Any] | None = None,
         rows: Any = None,
@@ -208,7 +211,12 @@ class FeedbackDataset:
             if drive_id is None
             else torch.as_tensor(np.asarray(drive_id, dtype=np.int64))
         )
-        for name in ("theta", "f", "correction", "drive_id"):
+        self.approved = (
+            torch.zeros(n, dtype=torch.bool)
+            if approved is None
+            else torch.as_tensor(np.asarray(approved, dtype=bool))
+        )
+        for name in ("theta", "f", "correction", "drive_id", "approved"):
             if len(getattr(self, name)) != n:
                 raise DatasetError(f"{name} has {len(getattr(self, name))} rows, images has {n}")
         for name in ("theta", "f", "correction"):
@@ -250,6 +258,7 @@ class FeedbackDataset:
             self.f[i],
             correction=self.correction[i],
             drive_id=self.drive_id[i],
+            approved=self.approved[i],
             flip=self.flip if flip is None else flip,
             meta=self.meta,
             rows=(i if self.rows is None else self.rows[i]) if shared else None,
@@ -282,6 +291,7 @@ class FeedbackDataset:
             "theta": self.theta[base] * sign,
             "f": self.f[base],
             "correction": self.correction[base] * sign,
+            "approved": self.approved[base],
         }
 
     def batches(
@@ -329,12 +339,14 @@ class FeedbackDataset:
         fps: float | None = 2.0,
         flip: bool = True,
         masks: Sequence[Any] | None = None,
+        approved: Sequence[Any] | None = None,
         workers: int = 2,
         cache: str | Path | None = None,
     ) -> FeedbackDataset:
         """Build from drives with frames plus, per drive, a (N,) feedback array
         (and optionally the (N,) corrections in degrees, for the 'corrected' loss,
-        and a (N,) bool mask of frames to use, e.g. the labeled ones).
+        and a (N,) bool mask of frames to use, e.g. the labeled ones; and a (N,) bool array
+        of the drive-along frames the person approved, :func:`backseat.interventions.approved_mask`).
 
         ``cache``: a file path (.npy) for the preprocessed images, memory-mapped, so only the
         batches being trained on are resident and ``batches()`` gathers the next batch in
@@ -347,7 +359,9 @@ class FeedbackDataset:
         if corrections_deg is not None and len(corrections_deg) != len(drives):
             raise DatasetError(f"{len(drives)} drives but {len(corrections_deg)} correction arrays")
         jobs: list[tuple[Drive, np.ndarray]] = []
-        thetas, fs, cs, ids = [], [], [], []
+        if approved is not None and len(approved) != len(drives):
+            raise DatasetError(f"{len(drives)} drives but {len(approved)} approved arrays")
+        thetas, fs, cs, ids, oks = [], [], [], [], []
         for k, d in enumerate(drives):
             name = d.meta.get("name", f"drive {k}")
             if d.frames is None:
@@ -372,6 +386,11 @@ class FeedbackDataset:
                     )
                 cs.append(ck[idx] / np.float32(d.theta_max_deg))
             ids.append(np.full(len(idx), k, dtype=np.int64))
+            if approved is not None:
+                ak = np.asarray(approved[k], dtype=bool)
+                if ak.shape != (len(d),):
+                    raise DatasetError(f"{name}: approved has shape {ak.shape}, drive has {len(d)} frames")
+                oks.append(ak[idx])
 
         def _prep(job: tuple[Drive, np.ndarray]) -> np.ndarray:
             d, idx = job
@@ -407,6 +426,7 @@ class FeedbackDataset:
             np.concatenate(fs) if fs else np.zeros(0),
             correction=np.concatenate(cs) if cs else None,
             drive_id=np.concatenate(ids) if ids else None,
+            approved=np.concatenate(oks) if oks else None,
             flip=flip,
             meta={
                 "preprocess": pre.__dict__.copy(),

@@ -17,6 +17,9 @@ from typing import Any
 import numpy as np
 
 KEY = "interventions"
+DRIVE_ALONG_KEY = "drive_along"
+"""A drive-along's own meta entry (:meth:`backseat.sim.drive_along.DriveAlong.summary`): the
+model drove it with a person watching, so the frames outside the spans were watched."""
 
 
 def from_engaged(engaged: np.ndarray) -> dict[str, Any] | None:
@@ -46,3 +49,20 @@ def of(meta: dict[str, Any] | None) -> dict[str, Any] | None:
 def count(meta: dict[str, Any] | None) -> int:
     entry = of(meta)
     return int(entry["count"]) if entry else 0
+
+
+def approved_mask(meta: dict[str, Any] | None, corrections_deg: np.ndarray) -> np.ndarray:
+    """Per frame: the person watched the model drive and let it be (a drive-along's approved
+    frames, the implicit positive feedback of EIL / PVP). On a drive-along those are the
+    frames the model steered (outside the spans) with no correction: a nudge records a
+    correction, a takeover is a span. All False for any other drive (an offline-labeled car
+    drive's zero corrections were given on a replay, not while driving)."""
+    c = np.asarray(corrections_deg)
+    out = np.zeros(len(c), dtype=bool)
+    if not isinstance((meta or {}).get(DRIVE_ALONG_KEY), dict):
+        return out
+    out[:] = c == 0
+    entry = of(meta)
+    for a, b in entry["spans"] if entry else []:
+        out[int(a) : int(b)] = False
+    return out

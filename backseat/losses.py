@@ -151,20 +151,29 @@ def reneg_loss(
     *,
     threshold: bool = False,
     alpha: float = 1.0,
+    weight: torch.Tensor | None = None,
     **kw: Any,
 ) -> torch.Tensor:
-    """Shaped feedback, then the named loss, averaged over the whole batch."""
+    """Shaped feedback, then the named loss, averaged over the whole batch (weighted by
+    ``weight`` per example when given)."""
     try:
         fn = LOSSES[name]
     except KeyError:
         raise ValueError(f"loss {name!r} is not one of {sorted(LOSSES)} (or 'fnet')") from None
     shaped = shape_feedback(f, threshold=threshold, alpha=alpha)
-    return fn(pred, theta, shaped, **kw).mean()
+    return batch_mean(fn(pred, theta, shaped, **kw), weight)
 
 
-def fnet_loss(pred_f: torch.Tensor, f: torch.Tensor) -> torch.Tensor:
+def fnet_loss(pred_f: torch.Tensor, f: torch.Tensor, weight: torch.Tensor | None = None) -> torch.Tensor:
     """FNet regresses the feedback itself: MSE between predicted and given f."""
-    return ((pred_f - f) ** 2).mean()
+    return batch_mean((pred_f - f) ** 2, weight)
+
+
+def batch_mean(per_example: torch.Tensor, weight: torch.Tensor | None = None) -> torch.Tensor:
+    """The batch's mean loss; with ``weight``, sum(w * loss) / sum(w) (0 when every weight is 0)."""
+    if weight is None:
+        return per_example.mean()
+    return (weight * per_example).sum() / weight.sum().clamp_min(1e-12)
 
 
 def cloning_error_deg(

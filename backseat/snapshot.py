@@ -32,6 +32,8 @@ from typing import Any, Literal
 
 import numpy as np
 
+from backseat.interventions import approved_mask
+
 FORMAT = "backseat-snapshot/1"
 SNAPSHOT_JSON = "snapshot.json"
 FEEDBACK_NPZ = "feedback.npz"
@@ -201,11 +203,13 @@ class Snapshot:
 
         drives = self.load_drives(frames="lazy")
         use_fps = self.fps if fps == "snapshot" else fps
+        corrections = [d.full(d.correction_deg) for d in self.drives]
         ds = FeedbackDataset.from_drives(
             drives,
             [d.full(d.f) for d in self.drives],
-            corrections_deg=[d.full(d.correction_deg) for d in self.drives],
+            corrections_deg=corrections,
             masks=[d.mask() for d in self.drives],
+            approved=[approved_mask(drive.meta, c) for drive, c in zip(drives, corrections, strict=True)],
             preprocess=preprocess,
             fps=use_fps,
             flip=flip,

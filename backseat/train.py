@@ -119,6 +119,17 @@ class TrainConfig:
     corrected_k: float = field(
         default=1.0, metadata=_opt("'corrected' loss gain k on the correction", ge=0, le=10)
     )
+    approved_weight: float = field(
+        default=0.0,
+        metadata=_opt(
+            "weight of the drive-along frames a person watched and let the model drive (c = 0), "
+            "against 1 for every other frame; 0 trains a drive-along on its takeovers and nudges "
+            "alone (the approvals of a model's own steering taught it its errors in bench/rounds.py "
+            "--weak-start-live)",
+            ge=0,
+            le=1,
+        ),
+    )
     fnet_angles_deg: list[float] = field(
         default_factory=default_fnet_angles,
         metadata=_opt("candidate angles (degrees) an FNet policy chooses among"),
@@ -245,6 +256,20 @@ class FitResult:
     """Each collapse the run restarted after: its step, output spread and the new lr."""
 
 
+def _weighted_rows(ds: FeedbackDataset, approved_weight: float, what: str) -> FeedbackDataset:
+    """``ds`` without the rows a zero weight leaves out of the loss (approved drive-along frames
+    at ``approved_weight`` 0), so an epoch is the frames that teach."""
+    if approved_weight > 0 or not bool(ds.approved.any()):
+        return ds
+    keep = np.flatnonzero(~ds.approved.numpy())
+    if what == "training" and len(keep) == 0:
+        raise ValueError(
+            f"approved_weight=0 leaves no {what} frames: every frame is one a person approved in a "
+            "drive-along; raise approved_weight or add labeled drives"
+        )
+    return ds.subset(keep)
+
+
 class Trainer:
     """Trains a policy network (or an FNet) on a :class:`FeedbackDataset`."""
 
@@ -257,8 +282,8 @@ class Trainer:
         self.device = resolve_device(config.device)
         # bf16 autocast and channels_last: ~2x on recent GPUs, no effect on the CPU path
         self.fast_cuda = self.device.type == "cuda" and config.mixed_precision
-        self.train_ds = train_ds
-        self.val_ds = val_ds
+        self.train_ds = _weighted_rows(train_ds, config.approved_weight, "training")
+        self.val_ds = None if val_ds is None else _weighted_rows(val_ds, config.approved_weight, "validation")
         self.restarts: list[dict[str, float]] = []
         self._val_target_std: float | None = None
         self._start(config.seed, config.learning_rate)
@@ -304,16 +329,25 @@ class Trainer:
         total = self.steps_per_epoch * self.epochs
         return min(total, self.config.max_steps) if self.config.max_steps is not None else total
 
+    def example_weights(self, batch: dict[str, torch.Tensor]) -> torch.Tensor | None:
+        """Per-example loss weights (approved drive-along frames weigh ``approved_weight``),
+        or None when every example weighs 1."""
+        approved = batch.get("approved")
+        if approved is None or self.config.approved_weight == 1.0 or not bool(approved.any()):
+            return None
+        return torch.where(approved, self.config.approved_weight, 1.0).to(batch["theta"].dtype)
+
     def _compute_loss(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
         img, theta, f = batch["image"], batch["theta"], batch["f"]
+        weight = self.example_weights(batch)
         if self.config.is_fnet:
             pred = self.net(img, theta)
-            return losses.fnet_loss(pred, f), pred
+            return losses.fnet_loss(pred, f, weight=weight), pred
         pred = self.net(img)
         kw = self.config.loss_kwargs()
         if losses.REGISTRY[self.config.loss].needs_correction:
             kw["correction"] = batch["correction"]
-        return losses.reneg_loss(self.config.loss, pred, theta, f, **kw), pred
+        return losses.reneg_loss(self.config.loss, pred, theta, f, weight=weight, **kw), pred
 
     def compute_loss(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
         """(loss, prediction) for a batch already on the device. For an FNet the
@@ -360,15 +394,17 @@ class Trainer:
         if ds is None or ds.n_frames == 0:
             return {}
         self.net.eval()
-        total, n = 0.0, 0
+        total, n = 0.0, 0.0
         abs_err, n_pos = 0.0, 0
         preds, targets = [], []
         for start in range(0, ds.n_frames, batch_size):
             idx = torch.arange(start, min(start + batch_size, ds.n_frames))
             b = self._to_device(ds.batch(idx))
             loss, pred = self.compute_loss(b)
-            total += float(loss) * len(idx)
-            n += len(idx)
+            w = self.example_weights(b)
+            share = float(w.sum()) if w is not None else float(len(idx))
+            total += float(loss) * share
+            n += share
             preds.append(pred.float().cpu())
             targets.append(b["f" if self.config.is_fnet else "theta"].float().cpu())
             if not self.config.is_fnet:

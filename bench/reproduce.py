@@ -44,6 +44,7 @@ from backseat.datasets import PREPROCESS, FeedbackDataset, subsample_indices  # 
 from backseat.drive import Drive  # noqa: E402
 from backseat.evaluate import EvaluationResult, evaluate  # noqa: E402
 from backseat.feedback import compute_feedback, feedback_summary  # noqa: E402
+from backseat.interventions import approved_mask  # noqa: E402
 from backseat.policy import Policy  # noqa: E402
 from backseat.sim.conditions import CONDITIONS  # noqa: E402
 from backseat.sim.demonstrators import OptimalDriver, make_driver, optimal_theta  # noqa: E402
@@ -109,6 +110,8 @@ class Part:
     f: np.ndarray
     c: np.ndarray
     stats: dict[str, Any] = field(default_factory=dict)
+    approved: np.ndarray | None = None
+    """Frames a drive-along's person let be (:func:`backseat.interventions.approved_mask`)."""
 
 
 def _subsample(drive: Drive, frames: np.ndarray | None, idx: np.ndarray) -> Drive:
@@ -158,7 +161,8 @@ def feedback_parts(
             k += len(d)
         idx = subsample_indices(d.t, fps)
         frames = render(d, idx)
-        parts.append(Part(kind, _subsample(d, frames, idx), f[idx], c[idx].astype(np.float32)))
+        ok = approved_mask(d.meta, c)[idx]  # before subsampling: the meta's spans are frame indices
+        parts.append(Part(kind, _subsample(d, frames, idx), f[idx], c[idx].astype(np.float32), approved=ok))
     return parts
 
 
@@ -263,6 +267,7 @@ def datasets(parts: list[Part], names: set[str]) -> dict[str, tuple[FeedbackData
             [p.drive for p in sel],
             fs,
             corrections_deg=[p.c for p in sel],
+            approved=[np.zeros(len(p.c), bool) if p.approved is None else p.approved for p in sel],
             preprocess=PREPROCESS["pilotnet"],
             fps=None,
         )
@@ -338,6 +343,8 @@ def train_run(
         "train_s": round(wall, 1),
         "samples_per_s": round(res.step * mode.batch_size / max(wall, 1e-9), 1),
         "train_examples": len(tr),
+        # approved drive-along frames the config weighs 0 (TrainConfig.approved_weight)
+        "approved_examples_left_out": len(data[VARIANTS[variant].data][0]) - len(tr),
         "val_frames": va.n_frames,
         "val_loss": best.get("val_loss"),
         "cloning_error_deg": best.get("cloning_error_deg"),

@@ -56,6 +56,12 @@ VARIANTS: dict[str, Variant] = {
     "fnet": Variant("FNet", {"loss": "fnet"}),
     "weighted": Variant("Weighted (AWR-style)", {"loss": "weighted"}),
     "corrected": Variant("Corrected target", {"loss": "corrected"}),
+    "corrected_approvals": Variant(
+        "Corrected target, approvals weighed 1",
+        {"loss": "corrected", "approved_weight": 1.0},
+        note="a drive-along's approved frames (c = 0 on the model's own steering) count as much as "
+        "any frame; the product's default weighs them 0",
+    ),
 }
 
 

@@ -191,7 +191,7 @@ ARMS = {
     ),
     "live-human-like": Arm(
         "Live rounds + human-like intervener (corrected)",
-        "corrected",
+        "corrected_approvals",
         "drive-alongs of model k−1 with the human-like synthetic intervener (takes over past 1 m or "
         "10° after a 0.5–0.8 s reaction, steers like the expert, hands back when recovered), labeled "
         "by the drive-along: takeover frames the person's steering, approved frames 0 (corrected loss); "
@@ -200,7 +200,7 @@ ARMS = {
     ),
     "live-nudging": Arm(
         "Live rounds + human-like intervener that nudges (corrected)",
-        "corrected",
+        "corrected_approvals",
         "the live-human-like arm with the intervener also nudging on the frames it lets the model "
         "drive, as the calibrated synthetic backseat driver would label them (gain 1.3, 0.8 s late, "
         "0.3 s smoothing, within the takeover threshold; recorded, not applied); added after "
@@ -216,9 +216,20 @@ ARMS = {
         "added after the live-human-like and live-nudging runs, before its own first run",
         "live-takeovers:human-like",
     ),
+    "live-default": Arm(
+        "Live rounds + human-like intervener, the product's training (corrected)",
+        "corrected",
+        "drive-alongs as in live-human-like, trained as a Backseat job trains them: the corrected "
+        "loss with TrainConfig.approved_weight at its default 0, so the frames the intervener let "
+        "be weigh nothing (found by backseat.interventions.approved_mask from the saved drive-along) "
+        "and its takeovers and nudges train; minutes are the whole drive-along. Added with that "
+        "default, after the live-takeovers arm pointed to it, and run on six new training seeds "
+        "(6-11) beside demos and dagger in --weak-start-live-default",
+        "live:human-like",
+    ),
     "live-prompt": Arm(
         "Live rounds + prompt intervener (corrected)",
-        "corrected",
+        "corrected_approvals",
         "the live-human-like arm with the intervener reacting at once (no reaction delay)",
         "live:prompt",
     ),
@@ -320,6 +331,19 @@ MODES = {
         rollout_minutes=1.0,
         rollout_segment_s=30.0,
         arms=("live-human-like", "live-nudging", "live-prompt", "live-takeovers"),
+    ),
+    # Fixed 2026-12-22 12:30 before any run of this mode or arm: the product's default training
+    # of drive-alongs (TrainConfig.approved_weight 0), chosen after the exploratory live-takeovers
+    # arm, tested on six new training seeds (6-11; the tracks, intervener seeds and test tracks
+    # are --weak-start's) beside the two arms it is compared with, run in the same processes.
+    "weak-start-live-default": Mode(
+        "weak-start-live-default",
+        demo_minutes=2.0,
+        demo_segment_s=20.0,
+        rounds=3,
+        rollout_minutes=1.0,
+        rollout_segment_s=30.0,
+        arms=("demos", "dagger", "live-default"),
     ),
 }
 
@@ -525,7 +549,10 @@ def record_drive_alongs(
                     if b - a >= 2:
                         dropped -= b - a
                         idx = np.arange(a, b)
-                        raw.append(("rollout", _subsample(d, None, idx), da.labels()[idx], render))
+                        # a span alone: its frames are renumbered, so the drive-along's meta
+                        # (frame indices of the whole drive) stays behind
+                        span = replace(_subsample(d, None, idx), meta={"name": d.meta["name"]})
+                        raw.append(("rollout", span, da.labels()[idx], render))
                 dropped += n
             elif n >= 2:
                 raw.append(("rollout", d, da.labels(), render))
@@ -659,6 +686,13 @@ def train_model(
 
 
 # ---- the experiment ---------------------------------------------------------------------------
+def round0_training(arm: str) -> dict[str, Any]:
+    """The training settings of an arm's round-0 model (demonstrations alone)."""
+    train = dict(VARIANTS[ARMS[arm].variant].train)
+    train.pop("approved_weight", None)
+    return train
+
+
 def run(mode: Mode, state: State, device: str, log: Callable[[str], None]) -> None:
     t0 = time.perf_counter()
     demos = record_demos(mode.demo_minutes, mode.demo_segment_s, DEMO_TRACKS, 0, log)
@@ -673,7 +707,10 @@ def run(mode: Mode, state: State, device: str, log: Callable[[str], None]) -> No
     for arm in rolling:
         policies[arm] = p0
     # every arm with model 0's loss has model 0 as its round 0 (same data, same loss)
-    same_as_0 = [a for a in mode.arms if a != "feedback" and ARMS[a].variant == ARMS["feedback"].variant]
+    # round 0 is demonstrations alone, with no approved frames: the approved weight is moot there
+    same_as_0 = [
+        a for a in mode.arms if a != "feedback" and round0_training(a) == round0_training("feedback")
+    ]
     # (feedback-r0 is model 0 even when the feedback arm does not run: reports skip its row)
     for arm in same_as_0:
         if f"{arm}-r0" not in state.doc["models"]:

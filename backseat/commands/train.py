@@ -45,6 +45,7 @@ def train(
     from backseat.datasets import FeedbackDataset, preprocess_for, read_labels
     from backseat.drive import Drive
     from backseat.feedback import compute_feedback
+    from backseat.interventions import approved_mask
     from backseat.train import Progress, TrainConfig, Trainer
 
     norm: Any = normalize if normalize in ("max", "authors") else float(normalize)
@@ -79,6 +80,7 @@ def train(
         fbs,
         corrections_deg=corrs,
         masks=masks,
+        approved=[approved_mask(dr.meta, c) for dr, c in zip(loaded, corrs, strict=True)],
         preprocess=preprocess_for(net),
         fps=fps or None,
     )

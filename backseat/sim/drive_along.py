@@ -190,7 +190,7 @@ class DriveAlong:
         docstring), with ``frames`` (one per step) and ``meta`` added to its meta."""
         drive = self.live.to_drive(frames, meta={"driver": "drive-along", **(meta or {})})
         engaged = np.asarray([r.who == "model" for r in self.records], bool)
-        drive.meta["drive_along"] = self.summary()
+        drive.meta[interventions.DRIVE_ALONG_KEY] = self.summary()
         entry = interventions.from_engaged(engaged)
         if entry is not None:
             drive.meta[interventions.KEY] = entry

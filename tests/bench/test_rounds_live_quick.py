@@ -14,7 +14,7 @@ import pytest
 from bench.rounds import ARMS
 from tests.bench.test_rounds_quick import _run
 
-LIVE = ("live-human-like", "live-nudging", "live-prompt", "live-takeovers")
+LIVE = ("live-human-like", "live-nudging", "live-prompt", "live-takeovers", "live-default")
 
 
 @pytest.mark.slow
@@ -44,6 +44,9 @@ def test_live_rounds_quick(tmp_path: Path) -> None:
         assert str(ARMS[arm].rollouts).endswith(f":{ro['intervener']['name']}")
         assert ro["takeovers"] >= 1 and 0 < ro["takeover_share"] <= 1
         assert ro["takeover_share"] + ro["approved_share"] <= 1 + 1e-9
+        # the product's default training leaves the approved frames out; weighed 1 they train
+        left_out = m["train"]["approved_examples_left_out"]
+        assert (left_out > 0) == (arm == "live-default"), (arm, left_out)
     report = (out / "report.md").read_text()
     assert "Live rounds + human-like intervener" in report and "takeovers" in report
     assert "Rounds + synthetic backseat driver" not in report  # the feedback arm did not run

@@ -4184,6 +4184,12 @@ export interface components {
              */
             alpha: number;
             /**
+             * Approved Weight
+             * @description weight of the drive-along frames a person watched and let the model drive (c = 0), against 1 for every other frame; 0 trains a drive-along on its takeovers and nudges alone (the approvals of a model's own steering taught it its errors in bench/rounds.py --weak-start-live)
+             * @default 0
+             */
+            approved_weight: number;
+            /**
              * Batch Size
              * @description examples per optimizer step
              * @default 32
