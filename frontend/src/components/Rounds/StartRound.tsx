@@ -3,6 +3,8 @@ import { api } from "../../api/client";
 import type { components } from "../../api/schema";
 import { errorMessage } from "../../api/errors";
 import { useLoad } from "../../hooks/useLoad";
+import { useSession } from "../../hooks/session";
+import { roundPeople } from "./drivers";
 import type { Round } from "./roundsChart";
 
 type Labeler = "synthetic" | "annotators" | "live";
@@ -51,6 +53,8 @@ export function StartRound({
     () => api.GET("/api/projects/{project_id}/members", { params: { path: { project_id: projectId } } }),
     [projectId],
   );
+  const { state: session } = useSession();
+  const choices = roundPeople(members?.items ?? [], session.status === "authenticated" ? session.user : null);
   const presetName = preset || options?.presets.find((p) => p.default)?.name || "backseat";
   const running = rounds.find((r) => r.status === "running");
 
@@ -184,19 +188,18 @@ export function StartRound({
           </label>
         )}
         {(labeler === "annotators" || (labeler === "live" && !intervener)) &&
-          (members?.items ?? [])
-            .filter((m) => m.role !== "viewer")
-            .map((m) => (
-              <label key={m.user_id} class="field--inline">
-                <input
-                  type="checkbox"
-                  checked={people.includes(m.user_id)}
-                  onChange={() => setPeople(toggle(people, m.user_id))}
-                />{" "}
-                {m.username}
-              </label>
-            ))}
-        {labeler === "annotators" && (
+          choices.map((m) => (
+            <label key={m.user_id} class="field--inline">
+              <input
+                type="checkbox"
+                checked={people.includes(m.user_id)}
+                onChange={() => setPeople(toggle(people, m.user_id))}
+              />{" "}
+              {m.username}
+            </label>
+          ))}
+        {/* the seeded Demo's round 0 is labeled by the synthetic driver alone */}
+        {(labeler === "annotators" || (labeler === "live" && !intervener)) && (
           <label class="field--inline">
             <input
               type="checkbox"
