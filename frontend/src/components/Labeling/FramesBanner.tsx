@@ -1,4 +1,8 @@
+import { useSecondsLeft } from "../../hooks/useSecondsLeft";
 import type { FrameHealth } from "../../lib/labeling/frames";
+
+const perfNow = () => performance.now(); // the frame cache's retryAt clock
+const NO_FAILURES: FrameHealth = { failures: 0, reason: null, retryAt: null };
 
 /**
  * Says loudly that playback waits for frames (and that nothing is recorded meanwhile), or
@@ -10,15 +14,16 @@ export function FramesBanner({
   frame,
 }: {
   buffering: boolean;
-  health: FrameHealth;
+  /** Null for a telemetry-only drive (no frames to fetch). */
+  health: FrameHealth | null;
   frame: number;
 }) {
-  const failing = health.failures > 0;
+  const h = health ?? NO_FAILURES;
+  const failing = h.failures > 0;
+  const wait = useSecondsLeft(failing ? h.retryAt : null, perfNow);
   if (!buffering && !failing) return null;
-  const wait =
-    health.retryAt === null ? null : Math.max(0, Math.ceil((health.retryAt - performance.now()) / 1000));
   const why = failing
-    ? `Frames unavailable (${health.reason ?? "unknown error"})${wait === null ? "" : `, retrying in ${wait} s`}.`
+    ? `Frames unavailable (${h.reason ?? "unknown error"})${wait === null ? "" : `, retrying in ${wait} s`}.`
     : "Loading frames…";
   const what = buffering
     ? ` Playback is paused on frame ${frame} and no corrections are recorded until the frames are back; it goes on by itself.`

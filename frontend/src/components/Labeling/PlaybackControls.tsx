@@ -1,10 +1,10 @@
 import { SPEEDS } from "../../lib/labeling/clock";
 import type { LabelingEngine } from "../../lib/labeling/engine";
-import type { ViewState } from "./usePlayer";
+import type { EngineSnapshot } from "../../lib/labeling/snapshot";
 
 interface Props {
   engine: LabelingEngine | null;
-  view: ViewState;
+  view: EngineSnapshot;
   ready: boolean;
   nFrames: number;
   fps: number;

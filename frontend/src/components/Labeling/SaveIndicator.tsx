@@ -1,9 +1,11 @@
+import { useSecondsLeft } from "../../hooks/useSecondsLeft";
 import type { SenderStatus } from "../../lib/labeling/sender";
 
 interface Props {
   status: SenderStatus;
-  now: number;
 }
+
+const wallNow = () => Date.now(); // the sender's retryAt clock
 
 /**
  * What the save indicator says. "All corrections saved" only once the sender has looked in
@@ -32,8 +34,9 @@ export function saveText(status: SenderStatus, now: number): { text: string; bad
 }
 
 /** Whether every correction reached the server; "Unsaved" while the buffer waits for a retry. */
-export function SaveIndicator({ status, now }: Props) {
-  const { text, bad, ok } = saveText(status, now);
+export function SaveIndicator({ status }: Props) {
+  useSecondsLeft(status.state === "unsaved" ? status.retryAt : null, wallNow); // the retry countdown
+  const { text, bad, ok } = saveText(status, Date.now());
   const cls = `badge${bad ? " badge--bad" : ""}${ok ? " badge--ok" : ""}`;
   return (
     <p role="status" aria-label="Save status" class={`save ${cls}`} data-state={status.state}>

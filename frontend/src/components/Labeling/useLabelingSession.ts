@@ -46,6 +46,8 @@ export function useLabelingSession({ driveId, user, reviewOf, onOnline }: Option
   const [error, setError] = useState<string | null>(null);
   const [settings, setSettings] = useState<InputSettings>(DEFAULT_SETTINGS);
   const [status, setStatus] = useState<SenderStatus>(INITIAL_STATUS);
+  /** Bumped when the server's feedback was written into session.feedback (the timeline redraws it). */
+  const [feedbackVersion, setFeedbackVersion] = useState(0);
   const online = useRef(onOnline);
   online.current = onOnline;
 
@@ -118,7 +120,9 @@ export function useLabelingSession({ driveId, user, reviewOf, onOnline }: Option
     const id = setTimeout(() => {
       labelingApi.feedback(s.drive.id, s.drive.nFrames).then(
         (f) => {
-          if (!stale) s.feedback.set(f);
+          if (stale) return;
+          s.feedback.set(f);
+          setFeedbackVersion((v) => v + 1);
         },
         () => {},
       );
@@ -129,5 +133,5 @@ export function useLabelingSession({ driveId, user, reviewOf, onOnline }: Option
     };
   }, [session, status.state]);
 
-  return { session, error, setError, settings, setSettings, status };
+  return { session, error, setError, settings, setSettings, status, feedbackVersion };
 }

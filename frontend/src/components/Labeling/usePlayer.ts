@@ -1,36 +1,18 @@
 // The labeling page's player: the engine (lib/labeling/engine.ts) and its frame cache,
-// created once the session and the canvas are there, and the view state the page renders
-// (refreshed at most 10 times a second; the wheel and the timeline cursor are updated every
-// animation frame through `onFrame`, outside component state).
+// created once the session and the canvas are there, and the engine's snapshot the page
+// renders (useEngineSnapshot: renewed when it changes, at most 10 times a second while
+// playing); the wheel and the timeline cursor are updated every animation frame through
+// `onFrame`, outside component state.
 
 import { useEffect, useRef, useState } from "preact/hooks";
 import { errorMessage } from "../../api/errors";
 import type { DriveInfo } from "../../lib/labeling/api";
 import { labelingApi } from "../../lib/labeling/client";
-import { type EngineView, LabelingEngine, type Range } from "../../lib/labeling/engine";
+import { type EngineView, LabelingEngine } from "../../lib/labeling/engine";
 import { FrameCache } from "../../lib/labeling/frames";
 import type { Sample } from "../../lib/labeling/sampler";
+import { useEngineSnapshot } from "./useEngineSnapshot";
 import type { Session } from "./useLabelingSession";
-
-export interface ViewState {
-  frame: number;
-  playing: boolean;
-  speed: number;
-  recording: boolean;
-  range: Range | null;
-  source: string;
-  buffering: boolean;
-}
-
-const INITIAL_VIEW: ViewState = {
-  frame: 0,
-  playing: false,
-  speed: 1,
-  recording: true,
-  range: null,
-  source: "none",
-  buffering: false,
-};
 
 function drawNoImage(drive: DriveInfo) {
   return (ctx: CanvasRenderingContext2D, frame: number) => {
@@ -59,8 +41,8 @@ interface Options {
 }
 
 export function usePlayer({ session, canvas, onSamples, reviewOf, onFrame, onError }: Options) {
-  const [view, setView] = useState<ViewState>(INITIAL_VIEW);
-  const [ready, setReady] = useState(false);
+  /** The engine as state (the snapshot hook subscribes to it); `engine` for callbacks. */
+  const [player, setPlayer] = useState<LabelingEngine | null>(null);
   const engine = useRef<LabelingEngine | null>(null);
   const frameCache = useRef<FrameCache | null>(null);
   const frameHook = useRef(onFrame);
@@ -75,7 +57,6 @@ export function usePlayer({ session, canvas, onSamples, reviewOf, onFrame, onErr
     if (!s || !c) return;
     let frames: FrameCache | null = null;
     let disposed = false;
-    let lastUi = 0;
     const create = (cache: FrameCache | null) => {
       const e = new LabelingEngine({
         drive: {
@@ -89,31 +70,13 @@ export function usePlayer({ session, canvas, onSamples, reviewOf, onFrame, onErr
         canvas: c,
         onSamples,
         drawPlaceholder: drawNoImage(s.drive),
-        onFrame: (v) => {
-          frameHook.current(v, s);
-          const t = performance.now();
-          if (t - lastUi > 100) {
-            lastUi = t;
-            const next: ViewState = {
-              frame: v.frame,
-              playing: v.playing,
-              speed: v.speed,
-              recording: v.recording,
-              range: v.range,
-              source: v.input.source,
-              buffering: v.buffering,
-            };
-            setView((old) =>
-              (Object.keys(next) as (keyof ViewState)[]).every((k) => old[k] === next[k]) ? old : next,
-            );
-          }
-        },
+        onFrame: (v) => frameHook.current(v, s),
       });
       engine.current = e;
       if (reviewOf) e.setRecording(false);
       e.start();
       e.seek(0);
-      setReady(true);
+      setPlayer(e);
     };
     if (s.drive.hasImages) {
       void labelingApi.chunkIndex(s.drive.id).then(
@@ -137,9 +100,10 @@ export function usePlayer({ session, canvas, onSamples, reviewOf, onFrame, onErr
       engine.current?.destroy();
       engine.current = null;
       frameCache.current = null;
-      setReady(false);
+      setPlayer(null);
     };
   }, [session, onSamples]);
 
-  return { engine, frameCache, ready, view };
+  const snapshot = useEngineSnapshot(player);
+  return { engine, frameCache, ready: player !== null, snapshot };
 }

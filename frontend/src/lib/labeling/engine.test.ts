@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { droppedFrames, LabelingEngine } from "./engine";
+import { droppedFrames, LabelingEngine, SNAPSHOT_MS } from "./engine";
 import { FrameCache } from "./frames";
 import type { Sample } from "./sampler";
 
@@ -207,5 +207,49 @@ describe("LabelingEngine on a display that drops frames", () => {
     expect(samples.every((s) => s.drawn === true && drawn.has(s.frame))).toBe(true);
     expect(engine.stats.lastTake.interpolated).toBe(0);
     expect(droppedFrames(engine.stats.lastTake).warn).toBe(false);
+  });
+});
+
+// The page renders from the snapshot: it must hear of every change (a pause, the samples of
+// a take) and of nothing else, so an idle page does not re-render at all.
+describe("LabelingEngine.subscribe", () => {
+  it("tells the page of each change, at most every SNAPSHOT_MS while playing, and never while idle", async () => {
+    const { engine } = setup();
+    let calls = 0;
+    const unsubscribe = engine.subscribe(() => calls++);
+    let now = 1000;
+    engine.tick(now);
+    await settle(20);
+    engine.tick(now);
+    const idle = engine.getSnapshot();
+    const before = calls;
+    for (let i = 0; i < 60; i++) engine.tick((now += 1000 / 60)); // paused, nothing changes
+    expect(calls).toBe(before);
+    expect(engine.getSnapshot()).toBe(idle);
+
+    engine.play();
+    const playStart = calls;
+    for (let i = 0; i < 60; i++) {
+      engine.tick((now += 1000 / 60)); // one second at 60 Hz
+      await settle(1);
+    }
+    const whilePlaying = calls - playStart;
+    expect(whilePlaying).toBeGreaterThan(3);
+    expect(whilePlaying).toBeLessThanOrEqual(1000 / SNAPSHOT_MS + 1);
+
+    engine.pause();
+    engine.tick(now);
+    const paused = engine.getSnapshot();
+    expect(paused.playing).toBe(false);
+    expect(paused.samples.recorded).toBe(engine.stats.samples.recorded);
+    expect(paused.samples.recorded).toBeGreaterThan(0);
+    expect(paused.frame).toBe(engine.frame);
+
+    unsubscribe();
+    engine.seek(3);
+    const after = calls;
+    engine.tick(now);
+    expect(calls).toBe(after);
+    expect(engine.getSnapshot().frame).toBe(3);
   });
 });

@@ -1,7 +1,9 @@
 // The labeling player: one requestAnimationFrame loop that reads the clock,
 // polls the input, feeds the per-frame sampler (sampler.ts) and draws the
-// frame on the canvas. It lives outside component state; the page subscribes
-// to `onFrame` and updates the DOM it needs (wheel, cursor) without re-rendering.
+// frame on the canvas. It lives outside component state: the page updates the DOM it
+// needs every animation frame (wheel, cursor) through `onFrame`, without re-rendering, and
+// renders the rest from `getSnapshot()` through `subscribe()` (snapshot.ts), which tells it
+// only when the snapshot changed: at most every SNAPSHOT_MS while playing, at once otherwise.
 //
 // The picture never runs behind the clock: when the frame due is not decoded
 // (chunks slow or failing), playback waits on the frame on screen ("buffering":
@@ -14,6 +16,10 @@ import { PlaybackClock, stepSpeed } from "./clock";
 import type { FrameCache } from "./frames";
 import { type InputState, pollInput } from "./input";
 import { FrameSampler, type Sample } from "./sampler";
+import { type EngineSnapshot, INITIAL_SNAPSHOT, sameSnapshot, takeSnapshot } from "./snapshot";
+
+/** While playing, the page's snapshot is renewed at most this often (the frame counter moves every frame). */
+export const SNAPSHOT_MS = 100;
 
 export interface DriveTrack {
   nFrames: number;
@@ -129,6 +135,9 @@ export class LabelingEngine {
   private lastTick = 0;
   private resumeFrame = -1;
   private take = 0;
+  private snapshot: EngineSnapshot = INITIAL_SNAPSHOT;
+  private lastPublished = Number.NEGATIVE_INFINITY;
+  private readonly listeners = new Set<() => void>();
 
   constructor(private readonly o: EngineOptions) {
     this.clock = new PlaybackClock(o.drive.times);
@@ -158,7 +167,17 @@ export class LabelingEngine {
     this.raf = requestAnimationFrame(loop);
   }
 
+  /** Calls `listener` whenever getSnapshot() changed; returns the unsubscribe (for useSyncExternalStore). */
+  readonly subscribe = (listener: () => void): (() => void) => {
+    this.listeners.add(listener);
+    return () => this.listeners.delete(listener);
+  };
+
+  /** The view and the stats as one immutable object (the same object until one of them changes). */
+  readonly getSnapshot = (): EngineSnapshot => this.snapshot;
+
   destroy(): void {
+    this.listeners.clear();
     cancelAnimationFrame(this.raf);
     this.sampler.end();
     this.o.frames?.dispose();
@@ -313,6 +332,16 @@ export class LabelingEngine {
       this.o.frames.prefetch(frame, ahead);
     }
     this.o.onFrame?.(this.view);
+    this.publish(now);
+  }
+
+  private publish(now: number): void {
+    if (this.view.playing && now - this.lastPublished < SNAPSHOT_MS) return;
+    const next = takeSnapshot(this.view, this.stats, this.o.frames?.health ?? null);
+    if (sameSnapshot(this.snapshot, next)) return;
+    this.snapshot = next;
+    this.lastPublished = now;
+    for (const listener of this.listeners) listener();
   }
 
   /**
