@@ -9,7 +9,10 @@ RUN apt-get update && apt-get install -y --no-install-recommends libgl1 libglib2
     && rm -rf /var/lib/apt/lists/*
 WORKDIR /app
 RUN pip install --no-cache-dir "torch==${TORCH_VERSION}" ${TORCH_INDEX_URL:+--index-url "$TORCH_INDEX_URL"}
+# Two distributions of one checkout: the core (backseat/) and the service, backseat-server
+# (server/pyproject.toml: backend/ and worker/, and the entry point that adds `backseat serve`, ...)
 COPY pyproject.toml README.md ./
+COPY server/pyproject.toml server/
 COPY backseat backseat
 COPY backend backend
 COPY worker worker
@@ -17,7 +20,9 @@ COPY worker worker
 COPY deploy/donkeycar deploy/donkeycar
 COPY migrations migrations
 COPY alembic.ini ./
-RUN pip install --no-cache-dir ".[s3]"
+# Editable, as `make install` does: the service reads alembic.ini, migrations/ and frontend/dist
+# beside backend/ in /app (a copy in site-packages would look for them there).
+RUN pip install --no-cache-dir -e ".[s3]" -e ./server
 COPY frontend frontend
 RUN cd frontend && npm ci && npm run build && rm -rf node_modules
 RUN useradd --create-home backseat && mkdir -p /data && chown backseat /data

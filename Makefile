@@ -65,14 +65,17 @@ $(VENV)/.torch: | $(PY)
 	@$(PIP) install --quiet $(TORCH_ARGS) "$(TORCH_SPEC)"
 	@touch $@
 
-# The core alone is `pip install .`; the service needs the server extra.
-$(VENV)/.installed: pyproject.toml $(VENV)/.torch
-	@echo "installing backseat[server] into $(VENV)"
-	@$(PIP) install --quiet -e ".[server]"
+# Two distributions from this one checkout: the core, backseat (`pip install .`: backseat/
+# alone), and the service, backseat-server (server/pyproject.toml: backend/ and worker/, whose
+# entry point adds `serve`, `setup`, ... to the CLI), which the server extra requires. Editable:
+# the service reads alembic.ini, migrations/ and frontend/dist from the checkout.
+$(VENV)/.installed: pyproject.toml server/pyproject.toml $(VENV)/.torch
+	@echo "installing backseat[server] and backseat-server (server/) into $(VENV)"
+	@$(PIP) install --quiet -e ".[server]" -e ./server
 	@touch $@
 
-$(VENV)/.installed-test: pyproject.toml $(VENV)/.installed
-	$(PIP) install --quiet -e ".[server,test]"
+$(VENV)/.installed-test: pyproject.toml server/pyproject.toml $(VENV)/.installed
+	$(PIP) install --quiet -e ".[server,test]" -e ./server
 	@touch $@
 
 frontend: frontend/dist/index.html

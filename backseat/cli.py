@@ -3,12 +3,14 @@
 heavy ones lazily so ``backseat --help`` stays fast.
 
 The server's commands (``serve``, ``setup``, ``admin``, ``db``, ...) are not part of the
-core: they live in the modules named in :data:`EXTENSIONS` and are added only where they
-can be imported, i.e. where ``backseat[server]`` is installed."""
+core: another distribution adds them through an entry point of the :data:`COMMANDS_GROUP`
+group (backseat-server, ``server/pyproject.toml``, installed by ``backseat[server]``). The core
+never names the modules that provide them."""
 
 from __future__ import annotations
 
 import importlib
+from importlib.metadata import EntryPoint, entry_points
 
 import typer
 
@@ -25,9 +27,9 @@ _SUBAPPS = [
     ("sim", "sim"),
 ]
 
-EXTENSIONS = ("backend.cli",)
-"""Modules outside the core, each with ``register(app)``, loaded by name (the core never
-imports them); one whose package or third-party stack is missing is left out."""
+COMMANDS_GROUP = "backseat.commands"
+"""Entry-point group: each entry names a ``register(app: typer.Typer)`` function that adds
+commands to this CLI."""
 
 for _module, _name in _SUBAPPS:
     try:
@@ -48,26 +50,33 @@ def _missing_server() -> None:
     raise typer.Exit(1)
 
 
-def _load_extensions(cli: typer.Typer) -> list[str]:
-    """Register every importable extension; returns the ones left out."""
-    left_out = []
-    for name in EXTENSIONS:
+def _left_out(entry: EntryPoint, exc: ModuleNotFoundError) -> bool:
+    """Whether an entry point that failed to import is absent rather than broken: its package
+    or a third-party package it needs is not installed (an entry left behind, a stack not
+    installed). A module missing inside its own package is a bug, and is raised."""
+    package = entry.module.split(".")[0]
+    missing = exc.name or ""
+    return not (missing.startswith(package + ".") and not entry.module.startswith(missing))
+
+
+def load_plugins(cli: typer.Typer) -> list[str]:
+    """Register every installed entry point of :data:`COMMANDS_GROUP` on ``cli``; returns the
+    names of those registered (one left out is not an error: the core works without it)."""
+    loaded = []
+    for entry in entry_points(group=COMMANDS_GROUP):
         try:
-            ext = importlib.import_module(name)
+            register = entry.load()
         except ModuleNotFoundError as exc:
-            # Not installed (the package or a third-party dependency) means left out; a module
-            # missing inside the extension's own package is a bug and is raised.
-            package = name.split(".")[0]
-            missing = exc.name or ""
-            if missing.startswith(package + ".") and not name.startswith(missing):
-                raise
-            left_out.append(name)
-            continue
-        ext.register(cli)
-    return left_out
+            if _left_out(entry, exc):
+                continue
+            raise
+        register(cli)
+        loaded.append(entry.name)
+    return loaded
 
 
-if _load_extensions(app):
+load_plugins(app)
+if "serve" not in {command.name for command in app.registered_commands}:
     app.command("serve", hidden=True)(_missing_server)
 
 
