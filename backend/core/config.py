@@ -68,6 +68,9 @@ class Settings(BaseSettings):
     """Largest request body for routes that take files (drive uploads), multipart overhead
     included. Checked from Content-Length before a byte is read, and counted as it streams."""
     frontend_dir: Path = Path(__file__).resolve().parents[2] / "frontend" / "dist"
+    drive_resume_s: float = Field(60.0, ge=0, le=3600)
+    """A drive-along whose socket drops is kept this long for its driver to reconnect and go on
+    (backend/services/drive_parking.py); then it is saved as it stands. 0: saved at once."""
     broker_visibility_timeout_s: int = 12 * 3600
     """Redis only: longer than the longest job, so an unacked job is redelivered only if its worker died."""
 

@@ -19,6 +19,7 @@ import pytest
 from sqlalchemy import select
 
 from backend.models import Correction, DatasetSnapshot, Drive, LabelingPass, Role, Round, TrainedModel
+from backend.services.drive_parking import PARKING
 from backseat.sim.camera import CameraParams
 from tests.backend.test_car_rounds import _round_with_a_model, _sim_drive
 from tests.backend.test_drive_sim import Socket, _close_code, _url
@@ -33,6 +34,13 @@ THETA_MAX = 50.0
 SEED = 10
 """A start on the easy track where the model's near-straight driving and the script's
 takeover stay on the road for 90 steps (checked offline with DriveAlong)."""
+
+
+@pytest.fixture(autouse=True)
+def _end_parked_sessions(app):  # type: ignore[no-untyped-def]
+    """Sessions a test's sockets left waiting for a reconnect end with the test, before its app."""
+    yield
+    PARKING.expire_all()
 
 
 def constant_model(out: Path, steer: float = MODEL_STEER) -> Path:
@@ -291,22 +299,92 @@ def test_takeover_settings_are_validated_naming_the_field(admin):
     assert {k: got[k] for k in body} == body
 
 
-def test_a_drive_along_whose_connection_closes_unsaved_is_kept(admin, db, settings, exported):
-    model_id = _model(db, settings, admin.project_id, exported)
-    with admin.websocket_connect(_url(admin.project_id, seed=SEED, model_id=model_id)) as ws:
+def _drive_then_drop(s: Socket, *, takeover_at: int, drop_at: int) -> tuple[str, int]:
+    """Start, take over at frame ``takeover_at``; the connection goes away once frame
+    ``drop_at`` is shown. The session's token and the last frame seen."""
+    hello = s.next()
+    s.until("state", "ready")
+    s.send(type="start")
+    s.until("state", "running")
+    while s.until("frame")["k"] < takeover_at:  # the model drives a little
+        pass
+    s.send(type="steer", value=0.5, seq=1)  # the person takes over, then the tab closes
+    while (m := s.next())["type"] != "state" and not (m["type"] == "frame" and m["k"] >= drop_at):
+        pass
+    assert m["type"] == "frame", m
+    return str(hello["session"]), int(m["k"])
+
+
+def test_a_dropped_drive_along_resumes_where_it_was_for_its_driver_alone(
+    admin, login, db, settings, exported, monkeypatch
+):
+    monkeypatch.setattr(settings, "drive_resume_s", 30.0)
+    pid = admin.project_id
+    model_id = _model(db, settings, pid, exported)
+    url = _url(pid, seed=SEED, model_id=model_id)
+    with admin.websocket_connect(url) as ws:
+        token, last = _drive_then_drop(Socket(ws), takeover_at=3, drop_at=10)
+    # the session waits for its driver: nothing saved yet
+    assert admin.get(f"/api/projects/{pid}/drives").json()["items"] == []
+
+    # one person drives a session: another admin of the project, a viewer, a wrong token
+    other = login("bob", Role.admin)
+    viewer = login("vic", Role.viewer)
+    uid = next(u["id"] for u in admin.get("/api/users").json()["items"] if u["username"] == "vic")
+    admin.put(f"/api/projects/{pid}/members", json={"user_id": uid, "role": "viewer"})
+    code, err = _close_code(other, f"{url}&session={token}")
+    assert (
+        code == 4403
+        and "another person's" in err["message"]
+        and err["details"][0]["field"] == "query.session"
+    )
+    assert _close_code(viewer, f"{url}&session={token}")[0] == 4403
+    assert _close_code(admin, f"{url}&session=nope")[0] == 4404
+
+    # its driver reconnects: the same simulator state and records, paused where it stopped
+    with admin.websocket_connect(f"{url}&session={token}") as ws:
         s = Socket(ws)
-        s.until("state", "ready")
-        s.send(type="start")
+        hello = s.next()
+        assert hello["resumed"] is True and hello["session"] == token
+        frame = s.until("frame")
+        stopped = s.until("state")
+        assert stopped["state"] == "paused" and frame["k"] == stopped["n_frames"] >= last
+        assert frame["who"] == "person", "the frame it stopped on, made by the person's takeover"
+        # the same person in a second connection meanwhile: refused, this one goes on
+        assert _close_code(admin, f"{url}&session={token}")[0] == 4409
+        s.send(type="resume")  # the stick is at rest after the drop: the model steers again
         s.until("state", "running")
-        while s.until("frame")["k"] < 3:  # the model drives a little
-            pass
-        s.send(type="steer", value=0.5, seq=1)  # the person takes over, then the tab closes
-        while (m := s.next())["type"] != "state" and not (m["type"] == "frame" and m["k"] >= 8):
-            pass
-    # the browser went away mid-drive: the drive and the person's labels are kept
+        while (f := s.until("frame"))["k"] < frame["k"] + 20:
+            assert f["k"] > frame["k"], "it goes on from the frame it stopped on"
+        s.send(type="pause")
+        n = s.until("state", "paused")["n_frames"]
+        s.send(type="save", name="resumed")
+        drive = s.until("state", "saved")["drive"]
+
+    (listed,) = admin.get(f"/api/projects/{pid}/drives").json()["items"]  # one drive, not two
+    assert listed["id"] == drive["id"] and drive["n_frames"] == n > frame["k"]
+    meta = admin.get(f"/api/drives/{drive['id']}").json()["meta"]
+    assert meta["interventions"]["count"] == 1  # the takeover before the drop, in the same drive
+    (a, b) = meta["interventions"]["spans"][0]
+    assert 3 <= a < last and frame["k"] <= b < n, "the person steered up to the drop, then the model"
+    labels = admin.get(f"/api/drives/{drive['id']}/labels").json()["annotators"]["root"]
+    assert len(labels) == n
+
+
+def test_a_drive_along_whose_connection_closes_unsaved_is_kept_when_not_resumed(
+    admin, db, settings, exported, monkeypatch
+):
+    monkeypatch.setattr(settings, "drive_resume_s", 0.5)
+    model_id = _model(db, settings, admin.project_id, exported)
+    url = _url(admin.project_id, seed=SEED, model_id=model_id)
+    with admin.websocket_connect(url) as ws:
+        token, _ = _drive_then_drop(Socket(ws), takeover_at=3, drop_at=8)
+    # nobody reconnected in time: the drive and the person's labels are kept
     items = wait_until(lambda: admin.get(f"/api/projects/{admin.project_id}/drives").json()["items"])
     (drive,) = items
     assert drive["name"].endswith("(kept when the connection closed)") and drive["n_frames"] >= 2
     assert drive["meta"]["interventions"]["count"] == 1
     labels = admin.get(f"/api/drives/{drive['id']}/labels").json()["annotators"]["root"]
     assert len(labels) == drive["n_frames"]
+    code, err = _close_code(admin, f"{url}&session={token}")  # too late to resume
+    assert code == 4404 and "time ran out" in err["message"]

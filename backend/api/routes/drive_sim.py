@@ -72,13 +72,15 @@ from backend.models import DriveAlongTask, Role, User
 from backend.schemas.base import Id
 from backend.services import access, drive_along, drive_along_tasks, users
 from backend.services import sim_drives as service
+from backend.services.drive_parking import PARKING
 from backend.services.sim_drives import COUNTDOWN_S, MAX_DRIVE_S, DriveSession
 from backseat.sim.drive_along import StepRecord
 from backseat.sim.dynamics import VehicleParams
 from backseat.sim.env import FPS
 from backseat.sim.live import DRIVE_KINDS, TRACKS
 
-router = APIRouter(tags=["drive_sim"])
+# a server shutting down saves the drive-alongs waiting for their driver to reconnect
+router = APIRouter(tags=["drive_sim"], on_shutdown=[PARKING.expire_all])
 log = logging.getLogger(__name__)
 
 CATCH_UP_S = 0.25
@@ -191,24 +193,53 @@ def _error(e: ApiError) -> dict[str, Any]:
     return {"type": "error", "code": e.code, "message": e.message, "details": e.details, "status": e.status}
 
 
+def _resume(ws: WebSocket, project_id: Id, token: str) -> _Driver:
+    """The parked drive-along ``token`` for the person who opened it (``&session=``): their
+    rights are checked again (one made a viewer since cannot drive on), and so is the task it
+    drives for; then it is theirs on this connection (drive_parking.Parking.claim)."""
+    with session_factory(ws.app.state.engine, write=False)() as db:
+        user = _socket_user(ws, db)
+        driver = PARKING.peek(token, user_id=user.id, project_id=project_id)
+        assert isinstance(driver, _Driver) and driver.along is not None
+        access.require_project(db, user, project_id, Role.admin if driver.task_id is None else Role.annotator)
+        if driver.task_id is not None:
+            s = driver.along
+            drive_along_tasks.check_task(
+                db, user, driver.task_id, model_id=s.pilot.model_id, track=s.track, seed=s.seed
+            )
+    claimed = PARKING.claim(token, user_id=user.id, project_id=project_id)
+    assert claimed is driver
+    return driver
+
+
 @router.websocket("/projects/{project_id}/sim-drive")
 async def drive_socket(ws: WebSocket, project_id: Id) -> None:
     await ws.accept()
+    token = ws.query_params.get("session") or None  # resuming a drive-along whose socket dropped
     try:
-        user_id, username, session, task_id = await run_in_threadpool(_open, ws, project_id)
+        if token is not None:
+            driver = await run_in_threadpool(_resume, ws, project_id, token)
+            driver.attach(ws)
+        else:
+            user_id, username, session, task_id = await run_in_threadpool(_open, ws, project_id)
+            driver = _Driver(
+                ws, session, project_id=project_id, user_id=user_id, username=username, task_id=task_id
+            )
     except ApiError as e:
         await ws.send_json(_error(e))
         await ws.close(code=4000 + e.status, reason=e.message[:120])
         return
-    driver = _Driver(ws, session, project_id=project_id, user_id=user_id, username=username, task_id=task_id)
     try:
-        await driver.run()
+        await driver.run(resumed=token is not None)
     finally:
         # shielded: a connection's task can be cancelled as it closes (a server shutting down,
         # a test client), and what was driven must still be kept before the files go
         with anyio.CancelScope(shield=True):
             await driver.stop()
-            await run_in_threadpool(driver.finish)
+            # a drive-along waits for its driver to reconnect (then it is saved, as below)
+            resume_s = float(ws.app.state.settings.drive_resume_s)
+            if driver.token is None or not PARKING.park(driver.token, resume_s, driver.finish):
+                await run_in_threadpool(driver.finish)
 
 
 class _Driver:
@@ -233,12 +264,22 @@ class _Driver:
         self._clock: asyncio.Task[None] | None = None
         self._send_lock = asyncio.Lock()
         self.along = session if isinstance(session, drive_along.DriveAlongSession) else None
+        self.token: str | None = None
+        """A drive-along's session token: its driver resumes it with it when the socket drops."""
+        if self.along is not None:
+            self.token = PARKING.add(self, owner_id=user_id, project_id=project_id)
+        self._saved: dict[str, Any] | None = None
         self._last_step: StepRecord | None = None
         self._last_ms: float | None = None
         # The model's forward for the frame shown now, started as soon as that frame is sent so
         # that a step waits only for the clock (on its own thread: torch off the event loop)
         self._forward: asyncio.Future[float] | None = None
         self._model_thread = ThreadPoolExecutor(1, thread_name_prefix="drive-along") if self.along else None
+
+    def attach(self, ws: WebSocket) -> None:
+        """A resumed session's new connection (its asyncio objects belong to this one's loop)."""
+        self.ws, self._send_lock = ws, asyncio.Lock()
+        self.seq = 0  # the new connection numbers its steer messages from 1 again
 
     # ---- sending ---------------------------------------------------------------------------
     async def _send_text(self, msg: dict[str, Any]) -> None:
@@ -345,7 +386,7 @@ class _Driver:
             self._clock = None
 
     # ---- the browser's messages ------------------------------------------------------------
-    async def run(self) -> None:
+    async def run(self, *, resumed: bool = False) -> None:
         s = self.session
         await self._send_text(
             {
@@ -356,10 +397,18 @@ class _Driver:
                 "countdown_s": COUNTDOWN_S,
                 "max_seconds": s.max_s,
                 **self._pilot_hello(),
+                "session": self.token,
+                "resume_s": float(self.ws.app.state.settings.drive_resume_s) if self.token else None,
+                "resumed": resumed,
             }
         )
-        await self._send_frame()
-        await self._set_state("ready")
+        await self._send_frame()  # resumed: the frame it stopped on
+        extra: dict[str, Any] = {}
+        if self.state == "ended":
+            extra["reason"] = s.live.reason
+        if self.state == "saved":
+            extra["drive"] = self._saved
+        await self._set_state(self.state, **extra)
         while True:
             try:
                 text = await self.ws.receive_text()
@@ -431,6 +480,7 @@ class _Driver:
             await self._send_text(_error(err))  # the error first, then the state it leaves
             await self._set_state(before, reason=self.session.live.reason)
             return
+        self._saved = drive
         await self._set_state("saved", drive=drive)
 
     def _save_sync(self, kind: str, name: str) -> dict[str, Any]:
@@ -465,6 +515,8 @@ class _Driver:
         except Exception:
             log.exception("keeping a drive-along whose connection closed failed")
         finally:
+            if self._model_thread is not None:
+                self._model_thread.shutdown(wait=True)
             self.session.close()
 
     async def _settle_forward(self) -> None:
@@ -475,7 +527,10 @@ class _Driver:
             self._forward = None
 
     async def stop(self) -> None:
+        """The connection is over: the clock stops where it is (a drive-along may be resumed
+        from there), and the person's hand is no longer on the stick."""
         await self._stop_clock()
         await self._settle_forward()
-        if self._model_thread is not None:
-            self._model_thread.shutdown(wait=True)
+        if self.state in ("countdown", "running"):
+            self.state = "ended" if self.session.ended else "paused"
+        self.steer, self.button = 0.0, False
