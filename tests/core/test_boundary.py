@@ -195,8 +195,8 @@ CORE_ONLY = textwrap.dedent(
     env.reset(seed=0)
     _, _, terminated, truncated, info = env.step(np.zeros(1, np.float32))
 
-    # The backend package is there (pip install . ships it) but not its stack: the CLI leaves
-    # the server's commands out.
+    # The backend package is there (this venv has backseat-server) but not its stack: its entry
+    # point fails to load and the CLI leaves the server's commands out.
     BLOCKED.discard("backend")
     from typer.testing import CliRunner
     from backseat.cli import app
