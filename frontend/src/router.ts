@@ -2,6 +2,7 @@
 // component that calls useLocation() re-renders on navigation. FastAPI serves
 // index.html for every non-/api path, so deep links work on reload.
 import { useEffect, useState } from "preact/hooks";
+import { API_PREFIX } from "./api/client";
 
 export interface Location {
   path: string;
@@ -47,6 +48,6 @@ export function isUnder(path: string, prefix: string): boolean {
 
 /** A path to come back to after logging in, or "/" if `next` is missing or points off-site. */
 export function safeNext(next: string | null): string {
-  if (!next || !next.startsWith("/") || next.startsWith("//") || next.startsWith("/api/")) return "/";
+  if (!next || !next.startsWith("/") || next.startsWith("//") || next.startsWith(API_PREFIX)) return "/";
   return next;
 }

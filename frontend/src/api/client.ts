@@ -1,5 +1,7 @@
 // The typed API client. Every request in the app goes through `api`, so the
-// CSRF header and the 401/403 handling live in one place (middleware.ts).
+// CSRF header and the 401/403 handling live in one place (middleware.ts). The paths are
+// written only in the resource modules beside this one (drives.ts, jobs.ts, ...: one per
+// resource, typed from schema.d.ts); components call those (src/architecture.test.ts checks).
 import createClient from "openapi-fetch";
 import { createAuthMiddleware } from "./middleware";
 import type { components, paths } from "./schema";
@@ -8,6 +10,17 @@ export type UserPublic = components["schemas"]["UserPublic"];
 export type Health = components["schemas"]["HealthPublic"];
 
 export const api = createClient<paths>({ baseUrl: "", credentials: "same-origin" });
+
+/** Where the API's paths start (the router never sends a login back into the API). */
+export const API_PREFIX = "/api/";
+
+type Operation<P extends keyof paths, M extends keyof paths[P]> = paths[P][M];
+/** An operation's query parameters, e.g. QueryOf<"/api/jobs", "get">. */
+export type QueryOf<P extends keyof paths, M extends keyof paths[P]> =
+  Operation<P, M> extends { parameters: { query?: infer Q } } ? NonNullable<Q> : never;
+/** An operation's JSON body, e.g. BodyOf<"/api/jobs", "post">. */
+export type BodyOf<P extends keyof paths, M extends keyof paths[P]> =
+  Operation<P, M> extends { requestBody?: { content: { "application/json": infer B } } } ? B : never;
 
 type Listener = () => void;
 const listeners = new Set<Listener>();

@@ -3,7 +3,8 @@
 import type { ComponentChildren } from "preact";
 import { createContext } from "preact";
 import { useCallback, useContext, useEffect, useMemo, useState } from "preact/hooks";
-import { api, onSessionLost, type UserPublic } from "../api/client";
+import { onSessionLost, type UserPublic } from "../api/client";
+import { authApi } from "../api/auth";
 import { errorMessage } from "../api/errors";
 import { CSRF_COOKIE, readCookie } from "../api/middleware";
 import { navigate } from "../router";
@@ -36,7 +37,7 @@ export function SessionProvider({ children }: { children: ComponentChildren }) {
       setState({ status: "anonymous" });
       return;
     }
-    const { data } = await api.GET("/api/auth/me");
+    const { data } = await authApi.me();
     setState(data ? { status: "authenticated", user: data } : { status: "anonymous" });
   }, []);
 
@@ -49,7 +50,7 @@ export function SessionProvider({ children }: { children: ComponentChildren }) {
   }, [refresh]);
 
   const login = useCallback(async (username: string, password: string) => {
-    const { data, error, response } = await api.POST("/api/auth/login", { body: { username, password } });
+    const { data, error, response } = await authApi.login(username, password);
     if (data) {
       setState({ status: "authenticated", user: data });
       return null;
@@ -60,7 +61,7 @@ export function SessionProvider({ children }: { children: ComponentChildren }) {
   }, []);
 
   const logout = useCallback(async () => {
-    await api.POST("/api/auth/logout");
+    await authApi.logout();
     setState({ status: "anonymous" });
     navigate("/login", { replace: true });
   }, []);

@@ -1,4 +1,4 @@
-import { api } from "../api/client";
+import { projectsApi } from "../api/projects";
 import type { components } from "../api/schema";
 import { useLocation } from "../router";
 import { useLoad } from "./useLoad";
@@ -13,7 +13,7 @@ export function useProject(): {
   loading: boolean;
 } {
   const { query } = useLocation();
-  const { data, error, loading } = useLoad(() => api.GET("/api/projects"), []);
+  const { data, error, loading } = useLoad(() => projectsApi.list(), []);
   const projects = data?.items ?? [];
   const wanted = Number(query.get("project"));
   const project = projects.find((p) => p.id === wanted) ?? projects[0] ?? null;

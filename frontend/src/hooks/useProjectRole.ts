@@ -1,4 +1,4 @@
-import { api } from "../api/client";
+import { projectsApi } from "../api/projects";
 import { projectRole, type Role } from "../lib/roles";
 import { useLoad } from "./useLoad";
 import { useSession } from "./session";
@@ -14,9 +14,7 @@ export function useProjectRole(projectId: number | null | undefined): Role | nul
   const needMembers = !!user && user.role !== "admin" && !!projectId;
   const members = useLoad(
     async () =>
-      needMembers && projectId
-        ? api.GET("/api/projects/{project_id}/members", { params: { path: { project_id: projectId } } })
-        : { data: undefined, error: undefined },
+      needMembers && projectId ? projectsApi.members(projectId) : { data: undefined, error: undefined },
     [needMembers, projectId],
   );
   if (!user || !projectId) return undefined;

@@ -1,5 +1,6 @@
 import { useState } from "preact/hooks";
-import { api } from "../api/client";
+import { projectsApi } from "../api/projects";
+import { usersApi } from "../api/users";
 import { errorMessage } from "../api/errors";
 import { Members } from "../components/Admin/Members";
 import { Tokens } from "../components/Admin/Tokens";
@@ -12,13 +13,13 @@ import "../components/Dashboard/dashboard.css";
 /** Users and roles, project members and drive assignments, API tokens. */
 export function Admin() {
   const { projects, project } = useProject();
-  const users = useLoad(() => api.GET("/api/users"), []);
+  const users = useLoad(() => usersApi.list(), []);
   const [name, setName] = useState("");
   const [failure, setFailure] = useState<string | null>(null);
 
   const createProject = async (e: Event) => {
     e.preventDefault();
-    const { error } = await api.POST("/api/projects", { body: { name, description: "" } });
+    const { error } = await projectsApi.create({ name, description: "" });
     if (error) return setFailure(errorMessage(error));
     setFailure(null);
     setName("");

@@ -1,5 +1,6 @@
 import { useMemo } from "preact/hooks";
-import { api } from "../api/client";
+import { projectsApi } from "../api/projects";
+import { roundsApi } from "../api/rounds";
 import { ChartCard, HBarList, LineChart } from "../components/Charts/charts";
 import { AgreementPanel } from "../components/Dashboard/Agreement";
 import { ProjectPicker, Status } from "../components/Dashboard/project";
@@ -21,18 +22,12 @@ export function Dashboard() {
     error,
     loading,
   } = useLoad(
-    async () =>
-      project
-        ? api.GET("/api/projects/{project_id}/team", { params: { path: { project_id: project.id } } })
-        : { data: undefined, error: undefined },
+    async () => (project ? projectsApi.team(project.id) : { data: undefined, error: undefined }),
     [project?.id],
     15_000,
   );
   const { data: rounds } = useLoad(
-    async () =>
-      project
-        ? api.GET("/api/projects/{project_id}/rounds", { params: { path: { project_id: project.id } } })
-        : { data: undefined, error: undefined },
+    async () => (project ? roundsApi.list(project.id) : { data: undefined, error: undefined }),
     [project?.id],
     15_000,
   );

@@ -1,4 +1,4 @@
-import { api } from "../api/client";
+import { datasetsApi } from "../api/datasets";
 import { ProjectPicker, Status } from "../components/Dashboard/project";
 import { useProject } from "../hooks/useProject";
 import { useLoad } from "../hooks/useLoad";
@@ -19,21 +19,13 @@ export function Datasets() {
   const role = useProjectRole(project?.id);
   const cannotSnapshot = role === undefined ? null : deniedReason(role, "snapshot");
   const list = useLoad(
-    async () =>
-      project
-        ? api.GET("/api/projects/{project_id}/datasets", { params: { path: { project_id: project.id } } })
-        : { data: undefined, error: undefined },
+    async () => (project ? datasetsApi.list(project.id) : { data: undefined, error: undefined }),
     [project?.id],
   );
   const items = [...(list.data?.items ?? [])].reverse();
   const selected = Number(query.get("dataset")) || items[0]?.id || null;
   const hist = useLoad(
-    async () =>
-      selected
-        ? api.GET("/api/datasets/{dataset_id}/histogram", {
-            params: { path: { dataset_id: selected }, query: { bins: 40 } },
-          })
-        : { data: undefined, error: undefined },
+    async () => (selected ? datasetsApi.histogram(selected, 40) : { data: undefined, error: undefined }),
     [selected],
   );
   const select = (id: number) => {

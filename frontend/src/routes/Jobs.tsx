@@ -1,4 +1,5 @@
-import { api } from "../api/client";
+import { datasetsApi } from "../api/datasets";
+import { jobsApi } from "../api/jobs";
 import { ProjectPicker, Status } from "../components/Dashboard/project";
 import { useProject } from "../hooks/useProject";
 import { useLoad } from "../hooks/useLoad";
@@ -20,18 +21,13 @@ export function Jobs() {
   // links within the page keep its project: without it the page would show the first project
   const inProject = project ? `?project=${project.id}` : "";
   const datasets = useLoad(
-    async () =>
-      project
-        ? api.GET("/api/projects/{project_id}/datasets", { params: { path: { project_id: project.id } } })
-        : { data: undefined, error: undefined },
+    async () => (project ? datasetsApi.list(project.id) : { data: undefined, error: undefined }),
     [project?.id],
   );
   // the page's project's jobs only, like its snapshots (the API lists every project's otherwise)
   const jobs = useLoad(
     async () =>
-      project
-        ? api.GET("/api/jobs", { params: { query: { limit: 50, project_id: project.id } } })
-        : { data: undefined, error: undefined },
+      project ? jobsApi.list({ limit: 50, project_id: project.id }) : { data: undefined, error: undefined },
     [project?.id],
     2000,
   );

@@ -1,5 +1,5 @@
 import { useMemo, useState } from "preact/hooks";
-import { api } from "../api/client";
+import { modelsApi } from "../api/models";
 import { ChartCard, ErrorBarChart } from "../components/Charts/charts";
 import { Status } from "../components/Dashboard/project";
 import { useLoad } from "../hooks/useLoad";
@@ -16,7 +16,7 @@ import { navigate, useLocation } from "../router";
 /** The leaderboard: evaluation results per model and track, as the paper's bar charts. */
 export function Models() {
   const { query } = useLocation();
-  const board = useLoad(() => api.GET("/api/leaderboard"), [], 5000);
+  const board = useLoad(() => modelsApi.leaderboard(), [], 5000);
   const tracks = board.data?.tracks ?? [];
   const track = query.get("track") ?? tracks[0] ?? "";
   const rows = useMemo(

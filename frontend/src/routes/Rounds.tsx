@@ -1,4 +1,4 @@
-import { api } from "../api/client";
+import { roundsApi } from "../api/rounds";
 import { ProjectPicker, Status } from "../components/Dashboard/project";
 import { RoundsChart } from "../components/Rounds/RoundsChart";
 import { RoundsTable } from "../components/Rounds/RoundsTable";
@@ -14,16 +14,13 @@ export function Rounds() {
   const { state } = useSession();
   const isAdmin = state.status === "authenticated" && state.user.role === "admin";
   const { data, error, loading, reload } = useLoad(
-    async () =>
-      project
-        ? api.GET("/api/projects/{project_id}/rounds", { params: { path: { project_id: project.id } } })
-        : { data: undefined, error: undefined },
+    async () => (project ? roundsApi.list(project.id) : { data: undefined, error: undefined }),
     [project?.id],
     5_000,
   );
   const rounds = data?.items ?? [];
   const cancel = async (id: number) => {
-    await api.POST("/api/rounds/{round_id}/cancel", { params: { path: { round_id: id } } });
+    await roundsApi.cancel(id);
     await reload();
   };
   return (

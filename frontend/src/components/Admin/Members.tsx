@@ -1,5 +1,7 @@
 import { useState } from "preact/hooks";
-import { api, type UserPublic } from "../../api/client";
+import { type UserPublic } from "../../api/client";
+import { drivesApi } from "../../api/drives";
+import { projectsApi } from "../../api/projects";
 import { errorMessage } from "../../api/errors";
 import { Status } from "../Dashboard/project";
 import { useLoad } from "../../hooks/useLoad";
@@ -8,14 +10,8 @@ type Role = UserPublic["role"];
 
 /** Who is in the project with which role, and which drives each annotator is assigned. */
 export function Members({ projectId, users }: { projectId: number; users: UserPublic[] }) {
-  const members = useLoad(
-    () => api.GET("/api/projects/{project_id}/members", { params: { path: { project_id: projectId } } }),
-    [projectId],
-  );
-  const drives = useLoad(
-    () => api.GET("/api/projects/{project_id}/drives", { params: { path: { project_id: projectId } } }),
-    [projectId],
-  );
+  const members = useLoad(() => projectsApi.members(projectId), [projectId]);
+  const drives = useLoad(() => drivesApi.list(projectId), [projectId]);
   const [userId, setUserId] = useState<number | null>(null);
   const [role, setRole] = useState<Role>("annotator");
   const [driveId, setDriveId] = useState<number | null>(null);
@@ -23,10 +19,7 @@ export function Members({ projectId, users }: { projectId: number; users: UserPu
   const [failure, setFailure] = useState<string | null>(null);
   const drive = driveId ?? drives.data?.items[0]?.id ?? null;
   const assignments = useLoad(
-    async () =>
-      drive
-        ? api.GET("/api/drives/{drive_id}/assignments", { params: { path: { drive_id: drive } } })
-        : { data: undefined, error: undefined },
+    async () => (drive ? drivesApi.assignments(drive) : { data: undefined, error: undefined }),
     [drive],
   );
   const memberList = members.data?.items ?? [];
@@ -35,34 +28,24 @@ export function Members({ projectId, users }: { projectId: number; users: UserPu
   const assignId = assignee ?? memberList.find((m) => m.role !== "viewer")?.user_id ?? null;
 
   const upsert = async (uid: number, r: Role) => {
-    const { error } = await api.PUT("/api/projects/{project_id}/members", {
-      params: { path: { project_id: projectId } },
-      body: { user_id: uid, role: r },
-    });
+    const { error } = await projectsApi.setMember(projectId, { user_id: uid, role: r });
     setFailure(error ? errorMessage(error) : null);
     void members.reload();
   };
   const remove = async (uid: number) => {
-    const { error } = await api.DELETE("/api/projects/{project_id}/members/{user_id}", {
-      params: { path: { project_id: projectId, user_id: uid } },
-    });
+    const { error } = await projectsApi.removeMember(projectId, uid);
     setFailure(error ? errorMessage(error) : null);
     void members.reload();
   };
   const assign = async () => {
     if (!drive || !assignId) return;
-    const { error } = await api.POST("/api/drives/{drive_id}/assignments", {
-      params: { path: { drive_id: drive } },
-      body: { user_id: assignId },
-    });
+    const { error } = await drivesApi.assign(drive, assignId);
     setFailure(error ? errorMessage(error) : null);
     void assignments.reload();
   };
   const unassign = async (uid: number) => {
     if (!drive) return;
-    const { error } = await api.DELETE("/api/drives/{drive_id}/assignments/{user_id}", {
-      params: { path: { drive_id: drive, user_id: uid } },
-    });
+    const { error } = await drivesApi.unassign(drive, uid);
     setFailure(error ? errorMessage(error) : null);
     void assignments.reload();
   };

@@ -1,12 +1,12 @@
 import { useState } from "preact/hooks";
-import { api } from "../../api/client";
+import { tokensApi } from "../../api/users";
 import { errorMessage } from "../../api/errors";
 import { Status } from "../Dashboard/project";
 import { useLoad } from "../../hooks/useLoad";
 
 /** The caller's API tokens for scripts: create (shown once) and revoke. */
 export function Tokens() {
-  const tokens = useLoad(() => api.GET("/api/tokens"), []);
+  const tokens = useLoad(() => tokensApi.list(), []);
   const [name, setName] = useState("");
   const [days, setDays] = useState("90");
   const [created, setCreated] = useState<string | null>(null);
@@ -15,9 +15,7 @@ export function Tokens() {
   const create = async (e: Event) => {
     e.preventDefault();
     // Left empty: the server's maximum lifetime (every token expires).
-    const { data, error } = await api.POST("/api/tokens", {
-      body: days ? { name, expires_in_days: Number(days) } : { name },
-    });
+    const { data, error } = await tokensApi.create(days ? { name, expires_in_days: Number(days) } : { name });
     if (error || !data) return setFailure(errorMessage(error));
     setFailure(null);
     setCreated(data.token);
@@ -25,7 +23,7 @@ export function Tokens() {
     void tokens.reload();
   };
   const revoke = async (id: number) => {
-    const { error } = await api.DELETE("/api/tokens/{token_id}", { params: { path: { token_id: id } } });
+    const { error } = await tokensApi.remove(id);
     setFailure(error ? errorMessage(error) : null);
     void tokens.reload();
   };

@@ -1,5 +1,6 @@
 import { useState } from "preact/hooks";
-import { api, type UserPublic } from "../../api/client";
+import { type UserPublic } from "../../api/client";
+import { usersApi } from "../../api/users";
 import { errorMessage } from "../../api/errors";
 import { Status } from "../Dashboard/project";
 import type { Loaded } from "../../hooks/useLoad";
@@ -16,14 +17,14 @@ export function Users({ users }: { users: Loaded<{ items: UserPublic[] }> }) {
   const create = async (e: Event) => {
     e.preventDefault();
     setFailure(null);
-    const { error } = await api.POST("/api/users", { body: { username, password, role } });
+    const { error } = await usersApi.create({ username, password, role });
     if (error) return setFailure(errorMessage(error));
     setUsername("");
     setPassword("");
     void users.reload();
   };
   const update = async (id: number, body: { role?: UserPublic["role"]; is_active?: boolean }) => {
-    const { error } = await api.PATCH("/api/users/{user_id}", { params: { path: { user_id: id } }, body });
+    const { error } = await usersApi.update(id, body);
     setFailure(error ? errorMessage(error) : null);
     void users.reload();
   };

@@ -1,5 +1,5 @@
 import { useState } from "preact/hooks";
-import { api } from "../../api/client";
+import { projectsApi } from "../../api/projects";
 import { errorMessage } from "../../api/errors";
 import type { components } from "../../api/schema";
 import { Status } from "../Dashboard/project";
@@ -13,10 +13,7 @@ type Drive = components["schemas"]["DrivePublic"];
  * still has to label.
  */
 export function BulkAssign({ projectId, drives }: { projectId: number; drives: Drive[] }) {
-  const members = useLoad(
-    () => api.GET("/api/projects/{project_id}/members", { params: { path: { project_id: projectId } } }),
-    [projectId],
-  );
+  const members = useLoad(() => projectsApi.members(projectId), [projectId]);
   const people = (members.data?.items ?? []).filter((m) => m.role === "annotator" || m.role === "admin");
   const [pickedDrives, setPickedDrives] = useState<number[]>([]);
   const [pickedPeople, setPickedPeople] = useState<number[]>([]);
@@ -31,9 +28,10 @@ export function BulkAssign({ projectId, drives }: { projectId: number; drives: D
     e.preventDefault();
     setBusy(true);
     setResult(null);
-    const r = await api.POST("/api/projects/{project_id}/assignments", {
-      params: { path: { project_id: projectId } },
-      body: { drive_ids: pickedDrives, user_ids: pickedPeople, k: Number(k) },
+    const r = await projectsApi.assign(projectId, {
+      drive_ids: pickedDrives,
+      user_ids: pickedPeople,
+      k: Number(k),
     });
     setBusy(false);
     if (!r.data) {

@@ -1,5 +1,5 @@
 import { useMemo } from "preact/hooks";
-import { api } from "../../api/client";
+import { drivesApi } from "../../api/drives";
 import type { components } from "../../api/schema";
 import { num, PALETTE, pct } from "../../lib/charts";
 import { ChartCard, LineChart } from "../Charts/charts";
@@ -13,13 +13,7 @@ const mmss = (s: number) => `${Math.floor(s / 60)}:${String(Math.floor(s % 60)).
 
 /** Pairwise agreement of a drive's annotators and where on the drive they disagree. */
 export function AgreementPanel({ driveId }: { driveId: number }) {
-  const { data, error, loading } = useLoad(
-    () =>
-      api.GET("/api/drives/{drive_id}/agreement", {
-        params: { path: { drive_id: driveId }, query: { max_points: 240 } },
-      }),
-    [driveId],
-  );
+  const { data, error, loading } = useLoad(() => drivesApi.agreement(driveId, 240), [driveId]);
   return (
     <section class="section" aria-labelledby="agreement-title">
       <h2 id="agreement-title">Agreement{data ? ` on ${data.name}` : ""}</h2>

@@ -1,10 +1,6 @@
 import { useState } from "preact/hooks";
-import type { operations } from "../../api/schema";
+import { type ExportFormat as Format, type ExportRows as Rows, exportUrl } from "../../api/projects";
 import "./datasets.css";
-
-type Query = NonNullable<operations["export-export_project"]["parameters"]["query"]>;
-type Format = NonNullable<Query["format"]>;
-type Rows = NonNullable<Query["rows"]>;
 
 /** The export's formats (GET /api/projects/{id}/export?format=…), in the README's order. */
 export const FORMATS: { id: Format; label: string; perAnnotator: boolean }[] = [
@@ -14,13 +10,6 @@ export const FORMATS: { id: Format; label: string; perAnnotator: boolean }[] = [
   // a WebDataset shard holds one example (image + row) per frame
   { id: "webdataset", label: "WebDataset (.tar with images)", perAnnotator: false },
 ];
-
-/** The download address of a snapshot's export: a plain GET, so the browser streams it to disk. */
-export function exportUrl(projectId: number, datasetId: number, format: Format, rows: Rows): string {
-  const q = new URLSearchParams({ dataset_id: String(datasetId), format });
-  if (rows !== "aggregated") q.set("rows", rows);
-  return `/api/projects/${projectId}/export?${q.toString()}`;
-}
 
 /** Download buttons for a ready snapshot, one per format, with the choice of rows. */
 export function ExportLinks({

@@ -1,5 +1,7 @@
 import { useState } from "preact/hooks";
-import { api } from "../../api/client";
+import { datasetsApi } from "../../api/datasets";
+import { drivesApi } from "../../api/drives";
+import { projectsApi } from "../../api/projects";
 import { errorMessage } from "../../api/errors";
 import type { components } from "../../api/schema";
 import { Status } from "../Dashboard/project";
@@ -37,17 +39,8 @@ export function SnapshotForm({
   projectId: number;
   onCreated: (d: Dataset) => void;
 }) {
-  const drives = useLoad(
-    () => api.GET("/api/projects/{project_id}/drives", { params: { path: { project_id: projectId } } }),
-    [projectId],
-  );
-  const settings = useLoad(
-    () =>
-      api.GET("/api/projects/{project_id}/feedback-settings", {
-        params: { path: { project_id: projectId } },
-      }),
-    [projectId],
-  );
+  const drives = useLoad(() => drivesApi.list(projectId), [projectId]);
+  const settings = useLoad(() => projectsApi.feedbackSettings(projectId), [projectId]);
   const [name, setName] = useState("");
   const [picked, setPicked] = useState<number[] | null>(null);
   const [setting, setSetting] = useState("default@");
@@ -55,16 +48,10 @@ export function SnapshotForm({
   const [valFrac, setValFrac] = useState("0.15");
   const [review, setReview] = useState<Review>("all");
   const [annotators, setAnnotators] = useState<number[] | null>(null);
-  const members = useLoad(
-    () => api.GET("/api/projects/{project_id}/members", { params: { path: { project_id: projectId } } }),
-    [projectId],
-  );
+  const members = useLoad(() => projectsApi.members(projectId), [projectId]);
   const people = (members.data?.items ?? []).filter((m) => m.role !== "viewer");
   // The synthetic backseat driver is an annotator of its own, left out unless ticked.
-  const team = useLoad(
-    () => api.GET("/api/projects/{project_id}/team", { params: { path: { project_id: projectId } } }),
-    [projectId],
-  );
+  const team = useLoad(() => projectsApi.team(projectId), [projectId]);
   const synthetic = (team.data?.annotators ?? []).filter((a) => a.synthetic);
   // Ticked from the start only where nobody else has labeled anything (the Demo), and says so.
   const onlySynthetic =
@@ -85,19 +72,14 @@ export function SnapshotForm({
   const preview = useLoad(
     async () =>
       chosen.length
-        ? api.GET("/api/projects/{project_id}/feedback-histogram", {
-            params: {
-              path: { project_id: projectId },
-              query: {
-                drive_ids: chosen,
-                setting: settingName,
-                version,
-                bins: 40,
-                review,
-                include_synthetic: includeSynthetic,
-                ...(labelIds ? { annotator_ids: labelIds } : {}),
-              },
-            },
+        ? projectsApi.feedbackHistogram(projectId, {
+            drive_ids: chosen,
+            setting: settingName,
+            version,
+            bins: 40,
+            review,
+            include_synthetic: includeSynthetic,
+            ...(labelIds ? { annotator_ids: labelIds } : {}),
           })
         : { data: undefined, error: { error: { message: "Choose at least one drive." } } },
     [projectId, chosen.join(","), setting, review, labelIds?.join(",") ?? "all", includeSynthetic],
@@ -122,17 +104,14 @@ export function SnapshotForm({
     e.preventDefault();
     setBusy(true);
     setFailure(null);
-    const { data, error } = await api.POST("/api/projects/{project_id}/datasets", {
-      params: { path: { project_id: projectId } },
-      body: {
-        name,
-        drive_ids: chosen,
-        feedback_setting: settingName,
-        feedback_version: version ?? null,
-        fps: fps === "" ? null : Number(fps),
-        split: { val_frac: Number(valFrac), how: "blocks", seed: 0 },
-        labels: { review, annotator_ids: labelIds, include_synthetic: includeSynthetic },
-      },
+    const { data, error } = await datasetsApi.create(projectId, {
+      name,
+      drive_ids: chosen,
+      feedback_setting: settingName,
+      feedback_version: version ?? null,
+      fps: fps === "" ? null : Number(fps),
+      split: { val_frac: Number(valFrac), how: "blocks", seed: 0 },
+      labels: { review, annotator_ids: labelIds, include_synthetic: includeSynthetic },
     });
     setBusy(false);
     if (data) {

@@ -1,5 +1,6 @@
 import { describe, expect, it } from "vitest";
-import { exportUrl, FORMATS } from "./ExportLinks";
+import { exportUrl } from "../../api/projects";
+import { FORMATS } from "./ExportLinks";
 
 describe("snapshot export links", () => {
   it("asks the export for the snapshot's rows in each format", () => {

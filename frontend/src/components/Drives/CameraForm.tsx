@@ -1,5 +1,5 @@
 import { useEffect, useState } from "preact/hooks";
-import { api } from "../../api/client";
+import { projectsApi } from "../../api/projects";
 import { errorMessage } from "../../api/errors";
 import type { components } from "../../api/schema";
 
@@ -45,8 +45,8 @@ export function CameraForm({ projectId }: { projectId: number }) {
   };
 
   useEffect(() => {
-    void api
-      .GET("/api/projects/{project_id}/settings", { params: { path: { project_id: projectId } } })
+    void projectsApi
+      .settings(projectId)
       .then(({ data, error: e }) => (data ? show(data) : setError(errorMessage(e))));
   }, [projectId]);
 
@@ -54,9 +54,8 @@ export function CameraForm({ projectId }: { projectId: number }) {
     setBusy(true);
     setError("");
     setSaved("");
-    const { data, error: e } = await api.PATCH("/api/projects/{project_id}/settings", {
-      params: { path: { project_id: projectId } },
-      body: { camera: camera as Settings["camera"] },
+    const { data, error: e } = await projectsApi.updateSettings(projectId, {
+      camera: camera as Settings["camera"],
     });
     setBusy(false);
     if (!data) return setError(errorMessage(e));

@@ -1,5 +1,5 @@
-// The drive page's server calls, over the shared typed client (CSRF and 401 in middleware.ts).
-import { api } from "../../api/client";
+// The drive page's server calls, over the drives client (src/api/drives.ts).
+import { drivesApi } from "../../api/drives";
 import { errorMessage } from "../../api/errors";
 import {
   type DrivePublic,
@@ -31,7 +31,7 @@ export function uploadForm(o: UploadOptions): FormData {
 
 /** The import formats and options (the server's registry). */
 export async function listFormats(): Promise<DriveFormats> {
-  const r = await api.GET("/api/drive-formats");
+  const r = await drivesApi.formats();
   if (!r.data) throw new Error(errorMessage(r.error, `HTTP ${r.response.status}`));
   return r.data;
 }
@@ -49,14 +49,7 @@ export async function uploadDrive(
   signal?: AbortSignal,
 ): Promise<DrivePublic> {
   const form = uploadForm(o);
-  const r = await api.POST("/api/projects/{project_id}/drives", {
-    params: { path: { project_id: projectId }, query: { stream: true } },
-    body: form as never,
-    bodySerializer: (b) => b as unknown as FormData,
-    parseAs: "stream",
-    fetch: xhrFetch(form, onUpload),
-    signal,
-  });
+  const r = await drivesApi.upload(projectId, form, xhrFetch(form, onUpload), signal);
   if (r.error !== undefined || !r.data)
     throw new Error(importErrorText(r.error ?? `HTTP ${r.response.status}`));
   const last = await readProgress(r.data as unknown as ReadableStream<Uint8Array>, onLine);
@@ -66,20 +59,18 @@ export async function uploadDrive(
 }
 
 export async function listDrives(projectId: number, includeDeleted: boolean) {
-  return api.GET("/api/projects/{project_id}/drives", {
-    params: { path: { project_id: projectId }, query: { include_deleted: includeDeleted } },
-  });
+  return drivesApi.list(projectId, { include_deleted: includeDeleted });
 }
 
 /** "soft" (restorable) or "hard" (had no labels: removed). */
 export async function deleteDrive(driveId: number): Promise<"soft" | "hard"> {
-  const r = await api.DELETE("/api/drives/{drive_id}", { params: { path: { drive_id: driveId } } });
+  const r = await drivesApi.remove(driveId);
   if (!r.data) throw new Error(errorMessage(r.error, `HTTP ${r.response.status}`));
   return r.data.deleted;
 }
 
 export async function restoreDrive(driveId: number): Promise<DrivePublic> {
-  const r = await api.POST("/api/drives/{drive_id}/restore", { params: { path: { drive_id: driveId } } });
+  const r = await drivesApi.restore(driveId);
   if (!r.data) throw new Error(errorMessage(r.error, `HTTP ${r.response.status}`));
   return r.data;
 }

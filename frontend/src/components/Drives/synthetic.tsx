@@ -1,6 +1,6 @@
 // The synthetic backseat driver as an annotator: the drive list's button and the badge that
 // marks its labels wherever they show (queue, team dashboard, agreement, users).
-import { api } from "../../api/client";
+import { drivesApi } from "../../api/drives";
 import { errorMessage } from "../../api/errors";
 import type { DrivePublic } from "../../lib/drives/upload";
 
@@ -11,9 +11,7 @@ export function isSimulated(d: DrivePublic): boolean {
 
 /** Has the synthetic backseat driver label every frame; resolves with its pass, throws the server's reason. */
 export async function labelWithSyntheticDriver(driveId: number): Promise<{ id: number }> {
-  const r = await api.POST("/api/drives/{drive_id}/synthetic-labels", {
-    params: { path: { drive_id: driveId } },
-  });
+  const r = await drivesApi.syntheticLabels(driveId);
   if (!r.data) throw new Error(errorMessage(r.error, `HTTP ${r.response.status}`));
   return r.data;
 }

@@ -1,5 +1,6 @@
 import { useCallback, useEffect, useState } from "preact/hooks";
-import { api, type Health } from "../../api/client";
+import { type Health } from "../../api/client";
+import { healthApi } from "../../api/health";
 import { errorMessage } from "../../api/errors";
 
 const REFRESH_MS = 15_000;
@@ -18,7 +19,7 @@ export function HealthPanel({ compact = false }: { compact?: boolean }) {
 
   const load = useCallback(async () => {
     try {
-      const { data, error } = await api.GET("/api/health");
+      const { data, error } = await healthApi.get();
       // A degraded service may answer 503 with the same body.
       const body: unknown = data ?? error;
       if (isHealth(body)) {

@@ -1,4 +1,4 @@
-import { api } from "../../api/client";
+import { meApi } from "../../api/me";
 import type { components } from "../../api/schema";
 import { useLoad } from "../../hooks/useLoad";
 import { Link } from "../Link/Link";
@@ -21,7 +21,7 @@ function taskStatus(t: Task): string {
 /** The caller's drive-along tasks of live rounds (GET /api/me/drive-along-tasks): each opens the
  * Drive page preset with its model, track and seed (the task's url). Nothing when there are none. */
 export function DriveAlongTasks() {
-  const { data, error } = useLoad(() => api.GET("/api/me/drive-along-tasks"), [], 10_000);
+  const { data, error } = useLoad(() => meApi.driveAlongTasks(), [], 10_000);
   const items = data?.items ?? [];
   if (error)
     return (

@@ -1,6 +1,7 @@
 import { useEffect, useRef, useState } from "preact/hooks";
 import { type InputSettings, mapAxis } from "../../lib/labeling/mapping";
 import { setInputSettings } from "../../lib/labeling/input";
+import { Meter } from "./InputMeter";
 import { useInputSnapshot } from "./useInputSnapshot";
 
 interface Props {
@@ -25,30 +26,6 @@ const STEPS: Record<Exclude<Step, null>, string> = {
   left: "Hold it fully to the LEFT, then press Next.",
   right: "Hold it fully to the RIGHT, then press Finish.",
 };
-
-function Meter({ value, label }: { value: number; label: string }) {
-  const pct = ((value + 1) / 2) * 100;
-  return (
-    <>
-      {/* Its own class names: the dashboard's .meter (a small coverage bar) is global CSS too. */}
-      <div class="input-meter__label" aria-hidden="true">
-        <span>{label}</span>
-        <span class="input-meter__text">{value.toFixed(2)}</span>
-      </div>
-      <div
-        class="input-meter"
-        role="meter"
-        aria-label={label}
-        aria-valuemin={-1}
-        aria-valuemax={1}
-        aria-valuenow={value}
-      >
-        <div class="input-meter__zero" />
-        <div class="input-meter__mark" style={{ left: `${pct}%` }} />
-      </div>
-    </>
-  );
-}
 
 /** Choose the device and axis, invert, dead zone, gain and range; calibrate; saved per annotator on the server. */
 export function InputSettingsDialog({ open, settings, onClose, onSave, takeover = false }: Props) {

@@ -1,7 +1,9 @@
 import { useEffect, useRef, useState } from "preact/hooks";
 import type { Range } from "../../lib/labeling/engine";
-import { type ThumbStrip, thumbTiles } from "../../lib/labeling/thumbnails";
+import type { ThumbStrip } from "../../lib/labeling/thumbnails";
 import { markersInView, type Span } from "./interventions";
+import { COLORS, drawThumbs, drawTraces } from "./timelineDraw";
+import { Readout } from "./TimelineReadout";
 import { follow, frameAt as frameInView, pan, type View, whole, xOf, zoomAt } from "./timelineView";
 
 export interface TimelineHandle {
@@ -12,7 +14,7 @@ export interface TimelineHandle {
   reset(): void;
 }
 
-interface Props {
+export interface TimelineProps {
   nFrames: number;
   fps: number;
   /** θ per frame in [-1, 1]. */
@@ -36,64 +38,12 @@ interface Props {
   interventions?: Span[];
 }
 
-const HEIGHT = 120;
-const THUMB_HEIGHT = 40;
-const COLORS = {
-  theta: "#1d5fd1",
-  correction: "#d1461d",
-  feedback: "#1f7a3d",
-  range: "rgba(229,161,0,0.18)",
-};
-
-function drawTrace(
-  ctx: CanvasRenderingContext2D,
-  values: ArrayLike<number>,
-  view: View,
-  width: number,
-  color: string,
-  dashed = false,
-): void {
-  const n = Math.min(values.length, view.end + 1) - view.start; // the frames in view
-  if (n <= 0) return;
-  ctx.strokeStyle = color;
-  ctx.lineWidth = 1.5;
-  ctx.setLineDash(dashed ? [4, 3] : []);
-  ctx.beginPath();
-  let pen = false;
-  // One point per pixel column (the mean of its frames) keeps long drives cheap to draw.
-  const cols = Math.min(n, Math.max(1, Math.floor(width)));
-  for (let col = 0; col < cols; col++) {
-    const a = Math.floor((col * n) / cols);
-    const b = Math.max(a + 1, Math.floor(((col + 1) * n) / cols));
-    let sum = 0;
-    let k = 0;
-    for (let i = a; i < b; i++) {
-      const v = values[view.start + i] as number;
-      if (!Number.isNaN(v)) {
-        sum += v;
-        k++;
-      }
-    }
-    if (k === 0) {
-      pen = false;
-      continue;
-    }
-    const x = xOf(view, view.start + ((col + 0.5) / cols) * (n - 1), width);
-    const y = HEIGHT / 2 - (sum / k) * (HEIGHT / 2 - 6);
-    if (pen) ctx.lineTo(x, y);
-    else ctx.moveTo(x, y);
-    pen = true;
-  }
-  ctx.stroke();
-  ctx.setLineDash([]);
-}
-
 /**
  * θ, correction and feedback over the drive; click to seek, shift-drag to select a range;
  * wheel (or a trackpad pinch) zooms around the pointer, shift-wheel pans, and the hover
  * readout gives the frame's θ, correction and feedback.
  */
-export function Timeline(props: Props) {
+export function Timeline(props: TimelineProps) {
   const { nFrames, fps, theta, correction, feedback, version, range, handle, onSeek, onSelect, thumbnails } =
     props;
   const [view, setView] = useState<View>(() => whole(nFrames));
@@ -179,32 +129,7 @@ export function Timeline(props: Props) {
     const c = canvas.current;
     const w = wrap.current;
     if (!c || !w) return;
-    const draw = () => {
-      const width = w.clientWidth || 800;
-      const dpr = window.devicePixelRatio || 1;
-      c.width = Math.round(width * dpr);
-      c.height = Math.round(HEIGHT * dpr);
-      c.style.height = `${HEIGHT}px`;
-      const ctx = c.getContext("2d");
-      if (!ctx) return;
-      ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
-      ctx.clearRect(0, 0, width, HEIGHT);
-      if (range) {
-        const x0 = xOf(view, range.start, width);
-        const x1 = xOf(view, range.end, width);
-        ctx.fillStyle = COLORS.range;
-        ctx.fillRect(x0, 0, Math.max(2, x1 - x0), HEIGHT);
-      }
-      ctx.strokeStyle = "#d8dde4";
-      ctx.lineWidth = 1;
-      ctx.beginPath();
-      ctx.moveTo(0, HEIGHT / 2);
-      ctx.lineTo(width, HEIGHT / 2);
-      ctx.stroke();
-      drawTrace(ctx, theta, view, width, COLORS.theta);
-      drawTrace(ctx, feedback, view, width, COLORS.feedback, true);
-      drawTrace(ctx, correction, view, width, COLORS.correction);
-    };
+    const draw = () => drawTraces(c, w.clientWidth || 800, { theta, correction, feedback, range, view });
     draw();
     const ro = new ResizeObserver(draw);
     ro.observe(w);
@@ -217,30 +142,7 @@ export function Timeline(props: Props) {
     const w = wrap.current;
     if (!c || !w || !thumbnails) return;
     let img: HTMLImageElement | null = null;
-    const draw = () => {
-      const width = w.clientWidth || 800;
-      const dpr = window.devicePixelRatio || 1;
-      c.width = Math.round(width * dpr);
-      c.height = Math.round(THUMB_HEIGHT * dpr);
-      c.style.height = `${THUMB_HEIGHT}px`;
-      const ctx = c.getContext("2d");
-      if (!ctx || !img) return;
-      ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
-      ctx.clearRect(0, 0, width, THUMB_HEIGHT);
-      for (const t of thumbTiles(thumbnails, nFrames, width, THUMB_HEIGHT, viewRef.current)) {
-        ctx.drawImage(
-          img,
-          t.k * thumbnails.width,
-          0,
-          thumbnails.width,
-          thumbnails.height,
-          t.x,
-          0,
-          t.w + 0.5,
-          THUMB_HEIGHT,
-        );
-      }
-    };
+    const draw = () => drawThumbs(c, w.clientWidth || 800, img, thumbnails, nFrames, viewRef.current);
     const image = new Image();
     image.decoding = "async";
     image.onload = () => {
@@ -388,28 +290,5 @@ export function Timeline(props: Props) {
         )}
       </ul>
     </div>
-  );
-}
-
-/** The hovered frame's θ, correction and feedback (what the traces show there, in numbers). */
-function Readout({
-  frame,
-  fps,
-  theta,
-  correction,
-  feedback,
-  thetaMaxDeg,
-  rangeDeg,
-}: Props & { frame: number | null }) {
-  if (frame === null)
-    return <span class="timeline__readout muted">Hover the timeline for a frame's θ, c and f</span>;
-  const c = correction[frame] as number;
-  const f = feedback[frame] as number;
-  const th = ((theta[frame] as number) ?? 0) * thetaMaxDeg;
-  return (
-    <output class="timeline__readout" aria-label="Frame readout">
-      frame {frame} · {(frame / fps).toFixed(2)} s · θ {th.toFixed(1)}° · c{" "}
-      {Number.isNaN(c) ? "–" : `${(c * rangeDeg).toFixed(1)}°`} · f {Number.isNaN(f) ? "–" : f.toFixed(2)}
-    </output>
   );
 }

@@ -1,6 +1,4 @@
-import type { operations } from "../../api/schema";
-
-type Format = NonNullable<NonNullable<operations["models-export_model"]["parameters"]["query"]>["format"]>;
+import { type CarFormat as Format, carExportUrl } from "../../api/models";
 
 /** What GET /api/models/{id}/export?format=… gives, in the order a car owner needs them. */
 export const CAR_FORMATS: { id: Format; label: string; hint: string }[] = [
@@ -8,11 +6,6 @@ export const CAR_FORMATS: { id: Format; label: string; hint: string }[] = [
   { id: "donkeycar-part", label: "Donkeycar part", hint: "backseat_pilot.py, runs the ONNX" },
   { id: "torchscript", label: "TorchScript", hint: "a .zip: the .ts (torch.jit.load) and its sidecar" },
 ];
-
-/** The download address of a model's export for a car: a plain GET the browser saves. */
-export function carExportUrl(modelId: number, format: Format): string {
-  return `/api/models/${modelId}/export?${new URLSearchParams({ format }).toString()}`;
-}
 
 /** Downloads of the model for a car's computer (see the README's Donkeycar section). */
 export function CarExport({ modelId }: { modelId: number }) {

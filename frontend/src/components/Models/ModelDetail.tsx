@@ -1,5 +1,5 @@
 import { useState } from "preact/hooks";
-import { api } from "../../api/client";
+import { artifactUrl, modelsApi } from "../../api/models";
 import { num } from "../../lib/charts";
 import { Status } from "../Dashboard/project";
 import { useLoad } from "../../hooks/useLoad";
@@ -13,15 +13,8 @@ import "../Driving/driving.css";
 
 /** One model: its config, its evaluations per track, every trial and the trials' videos. */
 export function ModelDetail({ modelId }: { modelId: number }) {
-  const model = useLoad(
-    () => api.GET("/api/models/{model_id}", { params: { path: { model_id: modelId } } }),
-    [modelId],
-  );
-  const evals = useLoad(
-    () => api.GET("/api/models/{model_id}/evaluations", { params: { path: { model_id: modelId } } }),
-    [modelId],
-    5000,
-  );
+  const model = useLoad(() => modelsApi.get(modelId), [modelId]);
+  const evals = useLoad(() => modelsApi.evaluations(modelId), [modelId], 5000);
   const [video, setVideo] = useState<{ url: string; title: string } | null>(null);
   const m = model.data;
   return (
@@ -36,7 +29,7 @@ export function ModelDetail({ modelId }: { modelId: number }) {
             <span class="muted">{configLabel(m.config)}</span>
             <span class="spacer" />
             {m.job_id && <Link href={`/jobs/${m.job_id}`}>training job #{m.job_id}</Link>}
-            <a class="button button--quiet button--small" href={`/api/models/${m.id}/artifact`}>
+            <a class="button button--quiet button--small" href={artifactUrl(m.id)}>
               Download
             </a>
           </div>

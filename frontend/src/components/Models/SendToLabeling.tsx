@@ -1,5 +1,5 @@
 import { useState } from "preact/hooks";
-import { api } from "../../api/client";
+import { modelsApi } from "../../api/models";
 import { errorMessage } from "../../api/errors";
 
 /** An evaluation's trials saved as drives of the project for labeling (worker/rollouts.py). */
@@ -13,10 +13,7 @@ export function SendToLabeling({ evaluationId, trials }: { evaluationId: number;
     e.preventDefault();
     setNote(null);
     setFailure(null);
-    const r = await api.POST("/api/evaluations/{evaluation_id}/rollouts", {
-      params: { path: { evaluation_id: evaluationId } },
-      body: { trials: n, max_minutes: minutes, round },
-    });
+    const r = await modelsApi.rollouts(evaluationId, { trials: n, max_minutes: minutes, round });
     if (r.data)
       setNote(
         `Queued: ${r.data.trials} trial(s) will appear in the project's drives (round ${r.data.round}).`,

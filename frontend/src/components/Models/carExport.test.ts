@@ -1,5 +1,6 @@
 import { describe, expect, it } from "vitest";
-import { CAR_FORMATS, carExportUrl } from "./CarExport";
+import { carExportUrl } from "../../api/models";
+import { CAR_FORMATS } from "./CarExport";
 
 describe("car export links", () => {
   it("offers every export format the API serves, each once", () => {

@@ -1,5 +1,11 @@
 import { useEffect, useState } from "preact/hooks";
-import { api, type UserPublic } from "../../api/client";
+import { type UserPublic } from "../../api/client";
+import { datasetsApi } from "../../api/datasets";
+import { drivesApi } from "../../api/drives";
+import { modelsApi } from "../../api/models";
+import { passesApi } from "../../api/passes";
+import { projectsApi } from "../../api/projects";
+import { roundsApi } from "../../api/rounds";
 import type { QueueItem } from "../../lib/labeling/api";
 import { labelingApi } from "../../lib/labeling/client";
 import { quoted } from "../../lib/quote";
@@ -19,17 +25,17 @@ function useAdminSteps(): Step[] | null {
   useEffect(() => {
     let stale = false;
     (async () => {
-      const projects = (await api.GET("/api/projects")).data?.items ?? [];
+      const projects = (await projectsApi.list()).data?.items ?? [];
       const p = projects[0];
       const [members, drives, datasets, reviews, models, rounds, team] = p
         ? await Promise.all([
-            api.GET("/api/projects/{project_id}/members", { params: { path: { project_id: p.id } } }),
-            api.GET("/api/projects/{project_id}/drives", { params: { path: { project_id: p.id } } }),
-            api.GET("/api/projects/{project_id}/datasets", { params: { path: { project_id: p.id } } }),
-            api.GET("/api/projects/{project_id}/reviews", { params: { path: { project_id: p.id } } }),
-            api.GET("/api/models", { params: { query: { project_id: p.id } } }),
-            api.GET("/api/projects/{project_id}/rounds", { params: { path: { project_id: p.id } } }),
-            api.GET("/api/projects/{project_id}/team", { params: { path: { project_id: p.id } } }),
+            projectsApi.members(p.id),
+            drivesApi.list(p.id),
+            datasetsApi.list(p.id),
+            passesApi.reviews(p.id),
+            modelsApi.list(p.id),
+            roundsApi.list(p.id),
+            projectsApi.team(p.id),
           ])
         : [null, null, null, null, null, null, null];
       const annotators = (members?.data?.items ?? []).filter((m) => m.role === "annotator").length;

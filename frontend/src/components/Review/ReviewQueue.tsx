@@ -1,5 +1,5 @@
 import { useState } from "preact/hooks";
-import { api } from "../../api/client";
+import { passesApi } from "../../api/passes";
 import { errorMessage } from "../../api/errors";
 import type { components } from "../../api/schema";
 import { Status } from "../Dashboard/project";
@@ -22,10 +22,7 @@ export function ReviewQueue({ projectId }: { projectId: number }) {
   // The synthetic backseat driver's passes are not people's work: left out unless asked for.
   const [synthetic, setSynthetic] = useState(false);
   const list = useLoad(
-    () =>
-      api.GET("/api/projects/{project_id}/reviews", {
-        params: { path: { project_id: projectId }, query: { status: filter, synthetic } },
-      }),
+    () => passesApi.reviews(projectId, { status: filter, synthetic }),
     [projectId, filter, synthetic],
   );
   const items = list.data?.items ?? [];
@@ -91,10 +88,7 @@ function ReviewRow({ item, onDone }: { item: Item; onDone: () => void }) {
   const send = async (status: "approved" | "rejected") => {
     setBusy(true);
     setError(null);
-    const r = await api.POST("/api/passes/{pass_id}/review", {
-      params: { path: { pass_id: item.pass_id } },
-      body: { status, comment },
-    });
+    const r = await passesApi.review(item.pass_id, { status, comment });
     setBusy(false);
     if (r.error) setError(errorMessage(r.error, "Could not save the review."));
     else onDone();
@@ -102,10 +96,7 @@ function ReviewRow({ item, onDone }: { item: Item; onDone: () => void }) {
   const reopen = async () => {
     setBusy(true);
     setError(null);
-    const r = await api.POST("/api/passes/{pass_id}/reopen", {
-      params: { path: { pass_id: item.pass_id } },
-      body: { comment: "" },
-    });
+    const r = await passesApi.reopen(item.pass_id, { comment: "" });
     setBusy(false);
     if (r.error) setError(errorMessage(r.error, "Could not reopen the pass."));
     else onDone();
@@ -205,10 +196,7 @@ function ReviewRow({ item, onDone }: { item: Item; onDone: () => void }) {
 function History({ passId, who }: { passId: number; who: string }) {
   const [open, setOpen] = useState(false);
   const history = useLoad(
-    async () =>
-      open
-        ? api.GET("/api/passes/{pass_id}/history", { params: { path: { pass_id: passId } } })
-        : { data: undefined, error: undefined },
+    async () => (open ? passesApi.history(passId) : { data: undefined, error: undefined }),
     [passId, open],
   );
   return (

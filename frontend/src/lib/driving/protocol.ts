@@ -2,6 +2,8 @@
 // protocol and why the server runs the simulator): pure functions and a small client over
 // any WebSocket-like object, so the rules are testable without a browser.
 
+import { simDriveSocketUrl } from "../../api/simDrive";
+
 export type DriveState =
   "connecting" | "ready" | "countdown" | "running" | "paused" | "ended" | "saving" | "saved" | "closed";
 
@@ -94,11 +96,10 @@ export function driveUrl(
   modelId: number | null = null,
   taskId: number | null = null,
 ): string {
-  const scheme = loc.protocol === "https:" ? "wss" : "ws";
   const q = new URLSearchParams({ track, seed: String(seed) });
   if (modelId !== null) q.set("model_id", String(modelId));
   if (taskId !== null) q.set("task", String(taskId));
-  return `${scheme}://${loc.host}/api/projects/${projectId}/sim-drive?${q.toString()}`;
+  return simDriveSocketUrl(loc, projectId, q);
 }
 
 /** Whether the person's input asks for the wheel (the server's rule, backseat/sim/drive_along.py:

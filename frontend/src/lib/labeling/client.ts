@@ -1,8 +1,11 @@
-// The labeling app's server calls over the typed client (src/api/client.ts):
-// the only module of the feature that knows URLs and response shapes.
+// The labeling app's server calls over the resource clients (src/api/drives.ts, passes.ts,
+// me.ts): the only module of the feature that knows response shapes.
 
 import { interventionSpans } from "../../components/Labeling/interventions";
-import { api } from "../../api/client";
+import { drivesApi } from "../../api/drives";
+import { meApi } from "../../api/me";
+import { passesApi } from "../../api/passes";
+import { projectsApi } from "../../api/projects";
 import { errorCode, errorMessage } from "../../api/errors";
 import type { ChunkIndex, DriveInfo, LabelingApi, PassInfo, QueueItem } from "./api";
 import { splitChunk } from "./api";
@@ -64,7 +67,7 @@ export const labelingApi: LabelingApi & {
   ): Promise<PassInfo>;
 } = {
   async queue(): Promise<QueueItem[]> {
-    const [queue, projects] = await Promise.all([api.GET("/api/me/queue"), api.GET("/api/projects")]);
+    const [queue, projects] = await Promise.all([meApi.queue(), projectsApi.list()]);
     const names = new Map((projects.data?.items ?? []).map((p) => [p.id, p.name]));
     return must(queue, "your queue").items.map((item) => ({
       driveId: item.drive.id,
@@ -82,20 +85,12 @@ export const labelingApi: LabelingApi & {
   },
 
   async drive(driveId: number): Promise<DriveInfo> {
-    const d = must(
-      await api.GET("/api/drives/{drive_id}", { params: { path: { drive_id: driveId } } }),
-      `drive ${driveId}`,
-    );
+    const d = must(await drivesApi.get(driveId), `drive ${driveId}`);
     const times = new Float64Array(d.n_frames);
     const theta = new Float32Array(d.n_frames);
     const page = 20000;
     for (let start = 0; start < d.n_frames; start += page) {
-      const r = must(
-        await api.GET("/api/drives/{drive_id}/frames", {
-          params: { path: { drive_id: driveId }, query: { start, count: page } },
-        }),
-        `drive ${driveId} telemetry`,
-      );
+      const r = must(await drivesApi.frames(driveId, start, page), `drive ${driveId} telemetry`);
       for (const f of r.items) {
         times[f.index] = f.t;
         theta[f.index] = f.theta;
@@ -116,10 +111,7 @@ export const labelingApi: LabelingApi & {
   },
 
   async chunkIndex(driveId: number): Promise<ChunkIndex> {
-    const r = must(
-      await api.GET("/api/drives/{drive_id}/chunks", { params: { path: { drive_id: driveId } } }),
-      "frame index",
-    );
+    const r = must(await drivesApi.chunks(driveId), "frame index");
     return {
       chunkFrames: r.chunk_frames,
       chunks: r.chunks.map((c) => ({ index: c.index, start: c.start, count: c.count, offsets: c.offsets })),
@@ -129,11 +121,7 @@ export const labelingApi: LabelingApi & {
   async chunk(driveId: number, chunk: number, index: ChunkIndex, signal: AbortSignal): Promise<Blob[]> {
     const meta = index.chunks[chunk];
     if (!meta) throw new Error(`chunk ${chunk} is not in the index`);
-    const r = await api.GET("/api/drives/{drive_id}/chunks/{chunk}", {
-      params: { path: { drive_id: driveId, chunk } },
-      parseAs: "arrayBuffer",
-      signal,
-    });
+    const r = await drivesApi.chunk(driveId, chunk, signal);
     if (!r.response.ok || !r.data) throw new Error(`chunk ${chunk}: HTTP ${r.response.status}`);
     return splitChunk(r.data as ArrayBuffer, meta.offsets);
   },
@@ -144,10 +132,7 @@ export const labelingApi: LabelingApi & {
         typeof toServerInput
       >,
     };
-    const p = must(
-      await api.POST("/api/drives/{drive_id}/passes", { params: { path: { drive_id: driveId } }, body }),
-      "start a labeling pass",
-    );
+    const p = must(await drivesApi.openPass(driveId, body), "start a labeling pass");
     return { passId: p.id, nextSeq: 0, rangeDeg: p.range_deg ?? rangeDeg };
   },
 
@@ -161,45 +146,32 @@ export const labelingApi: LabelingApi & {
     s: InputSettings,
     knows: (passId: number) => Promise<boolean>,
   ): Promise<PassInfo> {
-    const list = must(
-      await api.GET("/api/drives/{drive_id}/passes", {
-        params: { path: { drive_id: driveId }, query: { mine: true } },
-      }),
-      "your passes",
-    );
+    const list = must(await drivesApi.myPasses(driveId), "your passes");
     const range = toServerInput(s).range_deg;
     const open = list.items
       .filter((p) => p.completed_at === null && p.source === "app" && p.range_deg === range)
       .at(-1);
     if (open && (await knows(open.id))) return { passId: open.id, nextSeq: 0, rangeDeg: range };
-    const p = must(
-      await api.POST("/api/drives/{drive_id}/passes", {
-        params: { path: { drive_id: driveId } },
-        body: { device: toServerInput(s) },
-      }),
-      "start a labeling pass",
-    );
+    const p = must(await drivesApi.openPass(driveId, { device: toServerInput(s) }), "start a labeling pass");
     return { passId: p.id, nextSeq: 0, rangeDeg: p.range_deg ?? range };
   },
 
   async postBatch(batch: Batch, signal?: AbortSignal): Promise<PostResult> {
-    const { response, error } = await api.POST("/api/passes/{pass_id}/batches", {
-      params: { path: { pass_id: batch.passId } },
-      signal,
-      body: {
+    const { response, error } = await passesApi.postBatch(
+      batch.passId,
+      {
         batch_id: batch.clientBatchId,
         seq: batch.seq,
         take: batch.take ?? null,
         samples: batch.samples.map((x) => ({ frame: x.frame, c_deg: x.c, client_t: x.t / 1000 })),
       },
-    });
+      signal,
+    );
     return classify(response.status, error, batch);
   },
 
   async corrections(driveId: number, nFrames: number, username: string): Promise<Float32Array> {
-    const labels = await api.GET("/api/drives/{drive_id}/labels", {
-      params: { path: { drive_id: driveId } },
-    });
+    const labels = await drivesApi.labels(driveId);
     const out = new Float32Array(nFrames).fill(Number.NaN);
     const mine = must(labels, "your labels").annotators[username] ?? [];
     mine.forEach((c, i) => {
@@ -210,16 +182,13 @@ export const labelingApi: LabelingApi & {
 
   async feedback(driveId: number, nFrames: number): Promise<Float32Array> {
     const out = new Float32Array(nFrames).fill(Number.NaN);
-    const r = await api.GET("/api/drives/{drive_id}/feedback", { params: { path: { drive_id: driveId } } });
+    const r = await drivesApi.feedback(driveId);
     for (const item of r.data?.items ?? []) if (item.frame < nFrames) out[item.frame] = item.f;
     return out;
   },
 
   async loadSettings(): Promise<unknown> {
-    const [input, extra] = await Promise.all([
-      api.GET("/api/me/input-settings"),
-      api.GET("/api/me/settings"),
-    ]);
+    const [input, extra] = await Promise.all([meApi.inputSettings(), meApi.settings()]);
     const i: ServerInput = input.data ?? {};
     const labeling = ((extra.data?.settings ?? {}) as Record<string, unknown>).labeling ?? {};
     return normalizeSettings({
@@ -237,14 +206,12 @@ export const labelingApi: LabelingApi & {
 
   async saveSettings(settings: unknown): Promise<void> {
     const s = normalizeSettings(settings);
-    must(await api.PUT("/api/me/input-settings", { body: toServerInput(s) }), "save input settings");
+    must(await meApi.saveInputSettings(toServerInput(s)), "save input settings");
     // What the server's input schema has no field for: the calibration, the chosen device and the key ramp.
     must(
-      await api.PUT("/api/me/settings", {
-        body: {
-          settings: {
-            labeling: { deviceId: s.deviceId, calibration: s.calibration, keyRampPerS: s.keyRampPerS },
-          },
+      await meApi.saveSettings({
+        settings: {
+          labeling: { deviceId: s.deviceId, calibration: s.calibration, keyRampPerS: s.keyRampPerS },
         },
       }),
       "save calibration",
@@ -264,10 +231,7 @@ export const labelEdits = {
   /** Revert (each frame back to its previous label) or clear the caller's labels on [start, end]. */
   async edit(driveId: number, kind: "revert" | "clear", start: number, end: number): Promise<LabelEdit> {
     const r = must(
-      await api.POST("/api/drives/{drive_id}/labels/edits", {
-        params: { path: { drive_id: driveId } },
-        body: { kind, start, end },
-      }),
+      await drivesApi.editLabels(driveId, { kind, start, end }),
       kind === "clear" ? "clear the range" : "undo",
     );
     return { kind: r.kind, start: r.start, end: r.end, changedFrames: r.changed_frames };
@@ -278,20 +242,14 @@ export const labelEdits = {
    * record of the batches each take sent), or null: rebuilds "Undo last take" after a reload.
    */
   async lastTake(driveId: number): Promise<{ take: number; start: number; end: number } | null> {
-    const r = must(
-      await api.GET("/api/drives/{drive_id}/labels/takes", { params: { path: { drive_id: driveId } } }),
-      "your takes",
-    );
+    const r = must(await drivesApi.takes(driveId), "your takes");
     const t = r.items.find((x) => x.current_frames > 0);
     return t ? { take: t.take, start: t.start, end: t.end } : null;
   },
 
   /** Undo the caller's last revert or clear on the drive. */
   async undo(driveId: number): Promise<LabelEdit> {
-    const r = must(
-      await api.POST("/api/drives/{drive_id}/labels/undo", { params: { path: { drive_id: driveId } } }),
-      "undo",
-    );
+    const r = must(await drivesApi.undoEdit(driveId), "undo");
     return { kind: r.kind, start: r.start, end: r.end, changedFrames: r.changed_frames };
   },
 };
@@ -300,7 +258,7 @@ export const labelEdits = {
 
 /** The drive's thumbnail strip from its chunk index (null: telemetry-only or no strip). */
 export async function thumbnailStrip(driveId: number): Promise<ThumbStrip | null> {
-  const r = await api.GET("/api/drives/{drive_id}/chunks", { params: { path: { drive_id: driveId } } });
+  const r = await drivesApi.chunks(driveId);
   const t = r.data?.thumbnails;
   return t && t.count > 0
     ? { url: t.url, every: t.every, count: t.count, width: t.width, height: t.height }
@@ -309,16 +267,14 @@ export async function thumbnailStrip(driveId: number): Promise<ThumbStrip | null
 
 /** When the caller last completed a pass of this drive (ISO time), or null. */
 export async function completedAt(driveId: number): Promise<string | null> {
-  const r = await api.GET("/api/drives/{drive_id}/passes", {
-    params: { path: { drive_id: driveId }, query: { mine: true } },
-  });
+  const r = await drivesApi.myPasses(driveId);
   const done = (r.data?.items ?? []).map((p) => p.completed_at).filter((t): t is string => !!t);
   return done.sort().at(-1) ?? null;
 }
 
 /** Marks the pass complete: the drive counts as done in the queue and on the team dashboard. */
 export async function completePass(passId: number): Promise<string> {
-  const r = await api.POST("/api/passes/{pass_id}/complete", { params: { path: { pass_id: passId } } });
+  const r = await passesApi.complete(passId);
   if (!r.data) throw new Error(errorMessage(r.error, `HTTP ${r.response.status}`));
   return r.data.completed_at ?? new Date().toISOString();
 }
