@@ -198,8 +198,7 @@ class _Trial:
                     str(info.get("reason") or "off_road"),
                 )
             if self.interventions and hasattr(self.base, "intervene") and self.t < self.limit - 1e-9:
-                self.base.intervene()
-                self.obs = self.base._obs
+                self.obs = self.base.intervene()
                 self._write_frame()
                 return
             self.reason = self.first_fail[3]

@@ -30,7 +30,8 @@ PALETTE = [
 FONT = cv2.FONT_HERSHEY_SIMPLEX
 
 
-def _bgr(rgb: tuple[int, int, int]) -> tuple[int, int, int]:
+def bgr(rgb: tuple[int, int, int]) -> tuple[int, int, int]:
+    """An RGB colour (``PALETTE``) in OpenCV's channel order."""
     return (rgb[2], rgb[1], rgb[0])
 
 
@@ -44,7 +45,7 @@ def nice_ticks(vmax: float, n: int = 6) -> list[float]:
     return [i * step for i in range(int(math.ceil(vmax / step)) + 1)]
 
 
-def _text(
+def text(
     img: np.ndarray,
     s: str,
     org: tuple[int, int],
@@ -53,6 +54,7 @@ def _text(
     thick: int = 1,
     anchor: str = "left",
 ) -> None:
+    """Draw ``s`` at ``org`` (its vertical middle), anchored left, center or right."""
     (w, h), _ = cv2.getTextSize(s, FONT, scale, thick)
     x, y = org
     if anchor == "center":
@@ -109,13 +111,13 @@ def bar_chart(
     def ypx(v: float) -> int:
         return int(round(top + ph * (1 - max(0.0, min(v, ymax)) / ymax)))
 
-    _text(img, title, (width // 2, 22), 0.6, thick=2, anchor="center")
+    text(img, title, (width // 2, 22), 0.6, thick=2, anchor="center")
     if note:
-        _text(img, note, (width // 2, 44), 0.42, (90, 90, 90), anchor="center")
+        text(img, note, (width // 2, 44), 0.42, (90, 90, 90), anchor="center")
     for tv in ticks:
         y = ypx(tv)
         cv2.line(img, (left, y), (left + pw, y), (225, 225, 225), 1)
-        _text(img, f"{tv:g}", (left - 8, y), 0.42, anchor="right")
+        text(img, f"{tv:g}", (left - 8, y), 0.42, anchor="right")
     cv2.line(img, (left, top), (left, top + ph), (60, 60, 60), 1)
     cv2.line(img, (left, top + ph), (left + pw, top + ph), (60, 60, 60), 1)
     # y label, rotated
@@ -129,11 +131,11 @@ def bar_chart(
     bw = int(min(90, slot * 0.6))
     for i in range(n):
         cx = int(left + slot * (i + 0.5))
-        colour = _bgr(PALETTE[i % len(PALETTE)])
+        colour = bgr(PALETTE[i % len(PALETTE)])
         if math.isfinite(vals[i]):
             cv2.rectangle(img, (cx - bw // 2, ypx(vals[i])), (cx + bw // 2, top + ph), colour, -1)
             top_v = max(vals[i], hi[i]) if math.isfinite(hi[i]) else vals[i]
-            _text(img, f"{vals[i]:.1f}", (cx, ypx(top_v) - 12), 0.42, anchor="center")
+            text(img, f"{vals[i]:.1f}", (cx, ypx(top_v) - 12), 0.42, anchor="center")
         if math.isfinite(lo[i]) and math.isfinite(hi[i]) and hi[i] > lo[i]:
             cv2.line(img, (cx, ypx(lo[i])), (cx, ypx(hi[i])), (20, 20, 20), 2)
             for v in (lo[i], hi[i]):
@@ -144,16 +146,16 @@ def bar_chart(
                     cv2.circle(img, (cx + 14 + 6 * (k % 3), ypx(v)), 4, (255, 255, 255), -1)
                     cv2.circle(img, (cx + 14 + 6 * (k % 3), ypx(v)), 4, (20, 20, 20), 1)
         for k, line in enumerate(_wrap(labels[i])[:3]):
-            _text(img, line, (cx, top + ph + 16 + 16 * k), 0.42, anchor="center")
+            text(img, line, (cx, top + ph + 16 + 16 * k), 0.42, anchor="center")
     for hv, name in hlines:
         if not math.isfinite(hv):
             continue
         y = ypx(hv)
         for x in range(left, left + pw, 14):
             cv2.line(img, (x, y), (min(x + 7, left + pw), y), (90, 90, 90), 1)
-        _text(img, name, (left + pw + 6, y), 0.4, (90, 90, 90))
+        text(img, name, (left + pw + 6, y), 0.4, (90, 90, 90))
     legend = "bar: mean over training seeds; whisker: min-max over seeds; dots: each seed"
-    _text(img, legend, (width // 2, height - 14), 0.4, (90, 90, 90), anchor="center")
+    text(img, legend, (width // 2, height - 14), 0.4, (90, 90, 90), anchor="center")
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     if not cv2.imwrite(str(out), img):

@@ -52,8 +52,7 @@ def _step(envs: list[Any], actions: Any, out: Any) -> None:
     for i, (env, a) in enumerate(zip(envs, actions, strict=True)):
         obs, _, terminated, _, _ = env.step(np.array([a], np.float32))
         if terminated:
-            env.intervene()
-            obs = env._obs
+            obs = env.intervene()
         out[i] = obs
 
 

@@ -26,10 +26,10 @@ from typing import Any
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from backseat.experiments.results import write_results  # noqa: E402
 from bench.charts import bar_chart  # noqa: E402
 from bench.demo_service import PASSWORD, DemoService, demo_service  # noqa: E402
 from bench.machine import ROOT, machine  # noqa: E402
-from bench.results_file import write_results  # noqa: E402
 
 DEMO_SECONDS = 20.0
 TRACKS_PER_KIND = 1

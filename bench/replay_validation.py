@@ -40,18 +40,19 @@ import torch  # noqa: E402
 
 from backseat.drive import Drive  # noqa: E402
 from backseat.evaluate import evaluate  # noqa: E402
+from backseat.experiments.demos import PAPER_MINUTES, record_demo_mix  # noqa: E402
+from backseat.experiments.parts import Part, Render, feedback_parts  # noqa: E402
+from backseat.experiments.results import write_results  # noqa: E402
 from backseat.replay import RecordedDrive, ViewSynthesizer, pool, replay  # noqa: E402
 from backseat.sim.camera import Camera, CameraParams  # noqa: E402
-from backseat.sim.demonstrators import OptimalDriver, make_driver  # noqa: E402
+from backseat.sim.demonstrators import OptimalDriver  # noqa: E402
 from backseat.sim.env import LaneFollowEnv  # noqa: E402
-from backseat.sim.labeler import Annotator  # noqa: E402
 from backseat.sim.record import record  # noqa: E402
-from bench.charts import PALETTE, _bgr, _text, nice_ticks  # noqa: E402
+from bench.charts import PALETTE, bgr, nice_ticks, text  # noqa: E402
 from bench.machine import ROOT, machine  # noqa: E402
-from bench.reproduce import datasets, feedback_parts, make_policy, train_run  # noqa: E402
+from bench.reproduce import datasets, make_policy, train_run  # noqa: E402
 from bench.reproduce_protocol import MODES as REPRODUCE_MODES  # noqa: E402
-from bench.reproduce_protocol import PAPER_MINUTES, TEST_PRESET, TEST_SEED, VARIANTS  # noqa: E402
-from bench.results_file import write_results  # noqa: E402
+from bench.reproduce_protocol import TEST_PRESET, TEST_SEED, VARIANTS  # noqa: E402
 from bench.stats import spearman  # noqa: E402
 
 # ---- the test conditions, fixed before the first run ------------------------------------------
@@ -143,34 +144,16 @@ def render_jittered(env: LaneFollowEnv, drive: Drive, idx: np.ndarray, jitter: n
     return out
 
 
-def record_training(mode: Mode) -> list[Any]:
-    """The paper's drive mix with CAMERA, labeled by the synthetic backseat driver."""
-    raw = []
+def record_training(mode: Mode) -> list[Part]:
+    """The paper's drive mix with CAMERA, labeled by the synthetic backseat driver; each
+    segment's frames rendered with its own pitch jitter."""
+
+    def jittered(env: LaneFollowEnv, d: Drive, n: int) -> Render:
+        jit = pitch_jitter(len(d), env.fps, seed=10_000 + n)
+        return lambda dr, idx: render_jittered(env, dr, idx, jit)
+
     scale = mode.train_minutes / sum(PAPER_MINUTES.values())
-    n = 0
-    for j, (kind, paper_min) in enumerate(PAPER_MINUTES.items()):
-        total = paper_min * 60.0 * scale
-        n_seg = max(1, int(round(total / mode.segment_s)))
-        for s in range(n_seg):
-            n += 1
-            env = LaneFollowEnv(
-                track=TEST_PRESET,
-                track_seed=1000 * (j + 1) + s,
-                time_limit_s=total / n_seg + 1,
-                camera=CAMERA,
-            )
-            name, _, side = kind.rpartition("_") if kind != "optimal" else ("optimal", "", "")
-            driver = OptimalDriver() if kind == "optimal" else make_driver(name, side)
-            d = record(driver, env=env, seconds=total / n_seg, seed=n, frames=False)
-            assert env.track is not None
-            c = (
-                np.zeros(len(d), np.float32)
-                if kind == "optimal"
-                else Annotator(seed=n).label(d, env.track, env.vehicle)
-            )
-            jit = pitch_jitter(len(d), env.fps, seed=10_000 + n)
-            raw.append((kind, d, c, lambda dr, idx, env=env, jit=jit: render_jittered(env, dr, idx, jit)))
-    return feedback_parts(raw)
+    return feedback_parts(record_demo_mix(scale, mode.segment_s, camera=CAMERA, render=jittered))
 
 
 @dataclass
@@ -331,7 +314,7 @@ def scatter(path: Path, models: dict[str, Any], cap_s: float, rho: float | None)
         return int(left + pw * x / xt[-1]), int(top + ph * (1 - y / 100.0))
 
     title = "Replay autonomy vs closed-loop time lasted"
-    _text(
+    text(
         img,
         title + (f"  (Spearman rho = {rho:.2f})" if rho is not None else ""),
         (w // 2, 22),
@@ -342,25 +325,25 @@ def scatter(path: Path, models: dict[str, Any], cap_s: float, rho: float | None)
     for v in xt:
         x, _ = px(v, 0)
         cv2.line(img, (x, top), (x, top + ph), (230, 230, 230), 1)
-        _text(img, f"{v:g}", (x, top + ph + 14), 0.42, anchor="center")
+        text(img, f"{v:g}", (x, top + ph + 14), 0.42, anchor="center")
     for v in yt:
         _, y = px(0, v)
         cv2.line(img, (left, y), (left + pw, y), (230, 230, 230), 1)
-        _text(img, f"{v:g}", (left - 8, y), 0.42, anchor="right")
+        text(img, f"{v:g}", (left - 8, y), 0.42, anchor="right")
     cv2.rectangle(img, (left, top), (left + pw, top + ph), (60, 60, 60), 1)
-    _text(
+    text(
         img,
         "time lasted in the simulator, mean over trials (s)",
         (left + pw // 2, hgt - 22),
         0.45,
         anchor="center",
     )
-    _text(img, "replay autonomy (%)", (8, top - 20), 0.45)
+    text(img, "replay autonomy (%)", (8, top - 20), 0.45)
     for k, (name, m) in enumerate(models.items()):
-        colour = _bgr(PALETTE[k % len(PALETTE)])
+        colour = bgr(PALETTE[k % len(PALETTE)])
         x, y = px(m["closed_loop"]["time_lasted_mean_s"], m["replay"]["autonomy_pct"])
         cv2.circle(img, (x, y), 6, colour, -1, cv2.LINE_AA)
-        _text(img, name, (left + pw + 14, top + 10 + 18 * k), 0.4, colour)
+        text(img, name, (left + pw + 14, top + 10 + 18 * k), 0.4, colour)
         cv2.circle(img, (left + pw + 8, top + 10 + 18 * k), 4, colour, -1, cv2.LINE_AA)
     cv2.imwrite(str(path), img)
 

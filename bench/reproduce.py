@@ -24,12 +24,11 @@ by ``bench/reproduce_report.py``.
 from __future__ import annotations
 
 import argparse
-import functools
 import json
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -40,23 +39,29 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
-from backseat.datasets import PREPROCESS, FeedbackDataset, subsample_indices  # noqa: E402
+from backseat.datasets import PREPROCESS, FeedbackDataset  # noqa: E402
 from backseat.drive import Drive  # noqa: E402
 from backseat.evaluate import EvaluationResult, evaluate  # noqa: E402
-from backseat.feedback import compute_feedback, feedback_summary  # noqa: E402
-from backseat.interventions import approved_mask  # noqa: E402
+from backseat.experiments.demos import record_demo_mix  # noqa: E402
+from backseat.experiments.parts import (  # noqa: E402
+    LabeledDrive,
+    Part,
+    describe_parts,
+    feedback_parts,
+    subsample_drive,
+)
+from backseat.experiments.report import fmt  # noqa: E402
+from backseat.experiments.results import RunState, read_results, rewrite_report  # noqa: E402
 from backseat.policy import Policy  # noqa: E402
 from backseat.sim.conditions import CONDITIONS  # noqa: E402
-from backseat.sim.demonstrators import OptimalDriver, make_driver, optimal_theta  # noqa: E402
+from backseat.sim.demonstrators import OptimalDriver, optimal_theta  # noqa: E402
 from backseat.sim.env import LaneFollowEnv, make_track  # noqa: E402
 from backseat.sim.labeler import LABELER_PRESETS, Annotator  # noqa: E402
 from backseat.sim.record import record  # noqa: E402
 from backseat.sim.track import Track  # noqa: E402
 from backseat.train import TrainConfig, Trainer  # noqa: E402
-from bench.machine import machine  # noqa: E402
 from bench.reproduce_protocol import (  # noqa: E402
     MODES,
-    PAPER_MINUTES,
     TEST_PRESET,
     TEST_SEED,
     TUNE_SEED,
@@ -64,138 +69,42 @@ from bench.reproduce_protocol import (  # noqa: E402
     VARIANTS,
     Mode,
 )
-from bench.reproduce_report import fmt, write_report  # noqa: E402
-from bench.results_file import write_results  # noqa: E402
+from bench.reproduce_report import write_report  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 # ---- bookkeeping ------------------------------------------------------------------------------
-class State:
-    """Everything measured so far; saved after every step as results.json."""
+class State(RunState):
+    """Everything measured so far (``experiments``, ``references``); saved after every step as
+    results.json, with the report."""
 
     def __init__(self, out: Path, mode: Mode, args: dict[str, Any]) -> None:
-        self.out = out
-        self.doc: dict[str, Any] = {
-            "format": "backseat-reproduce/1",
-            "mode": mode.name,
-            "mode_config": asdict(mode),
-            "args": args,
-            "machine": machine(),
-            "started": time.strftime("%Y-%m-%d %H:%M:%S"),
-            "complete": False,
-            "experiments": {},
-            "references": {},
-        }
-        self.t0 = time.perf_counter()
+        super().__init__(
+            out,
+            format="backseat-reproduce/1",
+            mode=mode,
+            args=args,
+            report=write_report,
+            sections={"experiments": {}, "references": {}},
+        )
 
     def exp(self, name: str) -> dict[str, Any]:
-        return self.doc["experiments"].setdefault(
+        return self.doc["experiments"].setdefault(  # type: ignore[no-any-return]
             name, {"data": {}, "runs": [], "selected_lr": {}, "skipped": None}
         )
 
-    def save(self) -> None:
-        self.doc["elapsed_s"] = round(time.perf_counter() - self.t0, 1)
-        write_results(self.out, self.doc)
-        write_report(self.out, self.doc)
-
 
 # ---- data -------------------------------------------------------------------------------------
-@dataclass
-class Part:
-    """One recorded (or replayed) drive at 2 fps with frames, feedback and corrections."""
-
-    kind: str
-    drive: Drive
-    f: np.ndarray
-    c: np.ndarray
-    stats: dict[str, Any] = field(default_factory=dict)
-    approved: np.ndarray | None = None
-    """Frames a drive-along's person let be (:func:`backseat.interventions.approved_mask`)."""
-
-
-def _subsample(drive: Drive, frames: np.ndarray | None, idx: np.ndarray) -> Drive:
-    """The drive's frames ``idx`` with these images (None: telemetry only)."""
-    return Drive(
-        theta=drive.theta[idx],
-        t=drive.t[idx],
-        speed=drive.speed[idx],
-        pose=drive.pose[idx],
-        frames=frames,
-        theta_max_deg=drive.theta_max_deg,
-        meta=drive.meta,
-    )
-
-
-def _render(env: LaneFollowEnv, drive: Drive, idx: np.ndarray) -> np.ndarray:
-    p = env.camera_params
-    out = np.empty((len(idx), p.height, p.width, 3), np.uint8)
-    for k, i in enumerate(idx):
-        x, y, yaw = (float(v) for v in drive.pose[i])
-        out[k] = env.render_pose(x, y, yaw)
-    return out
-
-
-def feedback_parts(
-    raw: list[tuple[str, Drive, np.ndarray, Callable[[Drive, np.ndarray], np.ndarray]]], fps: float = 2.0
-) -> list[Part]:
-    """Feedback over the labeled drives (one normalization scope: all of them; the optimal
-    drives get f = 1 as in the paper), then 2 fps subsampling and frames."""
-    labeled = [(d, c) for kind, d, c, _ in raw if kind != "optimal"]
-    f_all = (
-        compute_feedback(
-            np.concatenate([d.theta for d, _ in labeled]),
-            np.concatenate([c for _, c in labeled]),
-            eps_deg=5.0,
-            normalize="max",
-        )
-        if labeled
-        else np.zeros(0, np.float32)
-    )
-    parts, k = [], 0
-    for kind, d, c, render in raw:
-        if kind == "optimal":
-            f = np.ones(len(d), np.float32)
-        else:
-            f = np.asarray(f_all[k : k + len(d)], np.float32)
-            k += len(d)
-        idx = subsample_indices(d.t, fps)
-        frames = render(d, idx)
-        ok = approved_mask(d.meta, c)[idx]  # before subsampling: the meta's spans are frame indices
-        parts.append(Part(kind, _subsample(d, frames, idx), f[idx], c[idx].astype(np.float32), approved=ok))
-    return parts
-
-
 def record_synthetic(mode: Mode, log: Callable[[str], None], labeler: Annotator) -> list[Part]:
-    """The paper's drives from the scripted demonstrators on training-split tracks, labeled by
-    the synthetic backseat driver ``labeler`` (one of ``LABELER_PRESETS``)."""
-    raw: list[tuple[str, Drive, np.ndarray, Callable[[Drive, np.ndarray], np.ndarray]]] = []
-    jobs = []
-    for j, (kind, minutes) in enumerate(PAPER_MINUTES.items()):
-        total = minutes * 60.0 * mode.scale
-        n_seg = max(1, int(round(total / mode.segment_s)))
-        for s in range(n_seg):
-            jobs.append((j, kind, s, total / n_seg))
-    for seg_seed, (j, kind, s, seconds) in enumerate(
-        tqdm(jobs, desc="record", mininterval=5, file=sys.stderr), start=1
-    ):
-        track_seed = 1000 * (j + 1) + s
-        env = LaneFollowEnv(track=TEST_PRESET, track_seed=track_seed, time_limit_s=seconds + 1)
-        name, _, side = kind.rpartition("_") if kind != "optimal" else ("optimal", "", "")
-        driver = OptimalDriver() if kind == "optimal" else make_driver(name, side)
-        d = record(driver, env=env, seconds=seconds, seed=seg_seed, frames=False)
-        d.meta["name"] = f"{kind}-{s}"
-        if d.meta.get("reason") == "off_road":
-            log(f"  note: {kind} segment {s} left the road after {d.duration_s:.0f} s (kept)")
-        assert env.track is not None
-        c = (
-            np.zeros(len(d), np.float32)
-            if kind == "optimal"
-            else replace(labeler, seed=seg_seed).label(d, env.track, env.vehicle)
-        )
+    """The paper's drives from the scripted demonstrators on training-split tracks
+    (``mode.scale`` x its minutes), labeled by the synthetic backseat driver ``labeler`` (one of
+    ``LABELER_PRESETS``), as training parts."""
 
-        raw.append((kind, d, c, functools.partial(_render, env)))
-    return feedback_parts(raw)
+    def bar(jobs: Any) -> Any:
+        return tqdm(jobs, desc="record", mininterval=5, file=sys.stderr)
+
+    return feedback_parts(record_demo_mix(mode.scale, mode.segment_s, labeler=labeler, log=log, progress=bar))
 
 
 def authors_parts(mode: Mode, log: Callable[[str], None]) -> list[Part]:
@@ -206,11 +115,11 @@ def authors_parts(mode: Mode, log: Callable[[str], None]) -> list[Part]:
 
     drives = load_authors_drives()
     env = LaneFollowEnv(track="reneg-unity", speed=UNITY_SPEED_MPS)
-    raw: list[tuple[str, Drive, np.ndarray, Callable[[Drive, np.ndarray], np.ndarray]]] = []
+    raw: list[LabeledDrive] = []
 
     def render(drive: Drive, idx: np.ndarray) -> np.ndarray:
         env.reset(seed=0)
-        return _render(env, drive, idx)
+        return env.render_poses(drive.pose[idx])
 
     for name in DRIVE_FILES:
         a = drives[name]
@@ -219,43 +128,21 @@ def authors_parts(mode: Mode, log: Callable[[str], None]) -> list[Part]:
         c = a.correction_deg[keep].astype(np.float32)
         if mode.authors_rows is not None:
             n = mode.authors_rows
-            d = _subsample(d, None, np.arange(min(n, len(d))))
+            d = subsample_drive(d, np.arange(min(n, len(d))))
             c = c[:n]
-        raw.append((name, d, c, render))
+        raw.append(LabeledDrive(name, d, c, render))
     n_seg = max(1, int(round(mode.authors_optimal_s / 120.0)))
     for s in range(n_seg):
         seg = mode.authors_optimal_s / n_seg
         renv = LaneFollowEnv(track="reneg-unity", speed=UNITY_SPEED_MPS, time_limit_s=seg + 1)
         d = record(OptimalDriver(), env=renv, seconds=seg, seed=100 + s, frames=False)
         d.meta["name"] = f"optimal-{s}"
-        raw.append(("optimal", d, np.zeros(len(d), np.float32), render))
+        raw.append(LabeledDrive("optimal", d, np.zeros(len(d), np.float32), render))
     log(
         f"  authors' data: {sum(len(d) for k, d, _, _ in raw if k != 'optimal')} logged rows, "
         f"{mode.authors_optimal_s:.0f} s of scripted optimal driving on reneg-unity"
     )
     return feedback_parts(raw)
-
-
-def describe_parts(parts: list[Part]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for kind in dict.fromkeys(p.kind for p in parts):
-        ps = [p for p in parts if p.kind == kind]
-        f = np.concatenate([p.f for p in ps])
-        th = np.concatenate([p.drive.theta for p in ps])
-        c = np.concatenate([p.c for p in ps])
-        out[kind] = {
-            "frames_2fps": int(len(f)),
-            "minutes": round(sum(p.drive.duration_s for p in ps) / 60, 2),
-            **{k: round(v, 4) for k, v in feedback_summary(f).items()},
-            "mean_abs_theta_deg": round(float(np.abs(th).mean() * 50), 2) if len(th) else 0.0,
-            "mean_abs_correction_deg": round(float(np.abs(c).mean()), 2) if len(c) else 0.0,
-            # positive only because the driver already steers the way the correction says:
-            # under-correcting frames, which thresholding (behavioral cloning) weighs as fully good
-            "positive_but_corrected": round(float(np.mean((f > 0) & (np.abs(c) > 5.0))), 4)
-            if len(f)
-            else 0.0,
-        }
-    return out
 
 
 def datasets(parts: list[Part], names: set[str]) -> dict[str, tuple[FeedbackDataset, FeedbackDataset]]:
@@ -736,7 +623,7 @@ def main(argv: list[str] | None = None) -> int:
     labeled_by = "" if args.labeler == "calibrated" else f"-{args.labeler}"
     out = args.out or ROOT / "bench" / "results" / f"reproduce-{mode.name}{labeled_by}"
     if args.report:
-        write_report(out, json.loads((out / "results.json").read_text()))
+        rewrite_report(out, write_report)
         print(f"wrote {out / 'report.md'}")
         return 0
     torch.set_num_threads(max(1, args.threads))
@@ -768,7 +655,7 @@ def main(argv: list[str] | None = None) -> int:
         return run_jobs(mode, args, out, state, log)
     parts_wanted = args.parts.split(",")
     if args.resume and (out / "results.json").is_file():
-        old = json.loads((out / "results.json").read_text())
+        old = read_results(out)
         for k, v in old.get("experiments", {}).items():
             if k not in parts_wanted:
                 state.doc["experiments"][k] = v

@@ -10,13 +10,6 @@ from typing import Any
 
 from backseat.losses import BEHAVIORAL_CLONING
 
-PAPER_MINUTES = {
-    "optimal": 20.0,
-    "swerve_left": 10.0,
-    "swerve_right": 10.0,
-    "lane_change_left": 10.0,
-    "lane_change_right": 10.0,
-}
 TEST_PRESET = "paper-like"
 TEST_SEED = 20_190_115
 """Seed of the test trials (tracks, starts, disturbances); tuning uses another."""

@@ -79,9 +79,6 @@ Writes ``results.json``, ``report.md`` and ``rounds.png`` into ``--out`` (defaul
 from __future__ import annotations
 
 import argparse
-import functools
-import json
-import math
 import sys
 import time
 from collections.abc import Callable
@@ -97,37 +94,41 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from backseat.drive import Drive  # noqa: E402
+from backseat.experiments.demos import PAPER_MINUTES, record_demo_mix  # noqa: E402
+from backseat.experiments.machine import cpu_text  # noqa: E402
+from backseat.experiments.parts import (  # noqa: E402
+    LabeledDrive,
+    Part,
+    describe_parts,
+    feedback_parts,
+    minutes_of,
+    rendered_by,
+    subsample_drive,
+)
+from backseat.experiments.report import fmt, interpretation, write_markdown  # noqa: E402
+from backseat.experiments.results import RunState, read_results, rewrite_report  # noqa: E402
 from backseat.nets import NET_DEFAULTS  # noqa: E402
-from backseat.sim.demonstrators import OptimalDriver, make_driver, optimal_theta  # noqa: E402
+from backseat.sim.demonstrators import optimal_theta  # noqa: E402
 from backseat.sim.drive_along import TakeoverSettings  # noqa: E402
 from backseat.sim.env import LaneFollowEnv  # noqa: E402
 from backseat.sim.intervener import INTERVENER_PRESETS  # noqa: E402
 from backseat.sim.labeler import Annotator  # noqa: E402
 from backseat.sim.live import LiveDrive  # noqa: E402
-from backseat.sim.record import record  # noqa: E402
+from backseat.sim.rollout import rollout as drive_with_interventions  # noqa: E402
 from backseat.train import TrainConfig, Trainer  # noqa: E402
-from bench.charts import PALETTE, _bgr, _text, nice_ticks  # noqa: E402
-from bench.machine import cpu_text  # noqa: E402
+from bench.charts import PALETTE, bgr, nice_ticks, text  # noqa: E402
 from bench.reproduce import (  # noqa: E402
     MODES as REPRODUCE_MODES,
 )
 from bench.reproduce import (  # noqa: E402
-    PAPER_MINUTES,
     TEST_PRESET,
     TEST_SEED,
     VARIANTS,
-    Part,
-    _render,
-    _subsample,
     datasets,
-    describe_parts,
-    feedback_parts,
-    machine,
     make_policy,
     run_eval,
     train_run,
 )
-from bench.results_file import write_results  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -243,7 +244,7 @@ DEFAULT_ARMS = ("feedback", "bc", "dagger", "demos")
 OFFLINE_BEST = {"time_s": 119.3, "minutes": 10.0}
 """The best offline result the target refers to (bench/reproduce.py --standard: the
 corrected target, 16 held-out tracks, 120 s cap)."""
-Raw = tuple[str, Drive, np.ndarray, Callable[[Drive, np.ndarray], np.ndarray]]
+Raw = LabeledDrive
 
 
 @dataclass(frozen=True)
@@ -362,47 +363,16 @@ seed ``ROLLOUT_TRACKS + 1000 * round + segment + RESTART_TRACKS * j`` (j-th rest
 def record_demos(
     minutes: float, segment_s: float, track_base: int, seed_base: int, log: Callable[[str], None]
 ) -> list[Raw]:
-    """Scripted demonstrations in the paper's kind mix, labeled by the synthetic backseat driver.
-
-    Copied from bench/reproduce.py's ``record_synthetic`` (which fixes its track seeds and
-    minutes) with the seeds and the total minutes as arguments, so BC's extra drives are on new
-    tracks; round 0 uses reproduce's seeds (track 1000 * (kind + 1) + segment)."""
-    raw: list[Raw] = []
-    scale = minutes / sum(PAPER_MINUTES.values())
-    n = 0
-    for j, (kind, paper_min) in enumerate(PAPER_MINUTES.items()):
-        total = paper_min * 60.0 * scale
-        n_seg = max(1, int(round(total / segment_s)))
-        for s in range(n_seg):
-            n += 1
-            seconds = total / n_seg
-            track_seed = DEMO_TRACKS * (j + 1) + s if track_base == DEMO_TRACKS else track_base + 100 * j + s
-            env = LaneFollowEnv(track=TEST_PRESET, track_seed=track_seed, time_limit_s=seconds + 1)
-            name, _, side = kind.rpartition("_") if kind != "optimal" else ("optimal", "", "")
-            driver = OptimalDriver() if kind == "optimal" else make_driver(name, side)
-            d = record(driver, env=env, seconds=seconds, seed=seed_base + n, frames=False)
-            d.meta["name"] = f"{kind}-{track_seed}"
-            if d.meta.get("reason") == "off_road":
-                log(f"  note: {kind} on track {track_seed} left the road after {d.duration_s:.0f} s (kept)")
-            assert env.track is not None
-            c = (
-                np.zeros(len(d), np.float32)
-                if kind == "optimal"
-                else Annotator(seed=seed_base + n).label(d, env.track, env.vehicle)
-            )
-            raw.append((kind, d, c, functools.partial(_render, env)))
-    return raw
-
-
-def _drive(rows: list[tuple[float, float, float, tuple[float, float, float]]], env: LaneFollowEnv) -> Drive:
-    theta, t, speed, pose = zip(*rows, strict=True)
-    return Drive(
-        theta=np.asarray(theta),
-        t=np.asarray(t),
-        speed=np.asarray(speed),
-        pose=np.asarray(pose),
-        theta_max_deg=env.vehicle.theta_max_deg,
-        meta={**env.config(), "driver": "policy"},
+    """``minutes`` of scripted demonstrations in the paper's kind mix, labeled by the synthetic
+    backseat driver (``backseat.experiments.demos.record_demo_mix``): round 0 on reproduce's
+    tracks (``track_base`` ``DEMO_TRACKS``: 1000 * (kind + 1) + segment), BC's extra drives on
+    ``track_base + 100 * kind + segment``."""
+    return record_demo_mix(
+        minutes / sum(PAPER_MINUTES.values()),
+        segment_s,
+        track_base=None if track_base == DEMO_TRACKS else track_base,
+        seed_base=seed_base,
+        log=log,
     )
 
 
@@ -410,31 +380,11 @@ def rollout(
     policy: Any, track_seed: int, seconds: float, seed: int
 ) -> tuple[list[Drive], LaneFollowEnv, int]:
     """Drive ``policy`` for ``seconds`` on one training track, putting the car back on the road
-    after each failure. Returns the drives (the rollout cut at its interventions), the
-    environment (for labels and frames) and the number of interventions."""
+    after each failure (``backseat.sim.rollout``). Returns the drives (the rollout cut at its
+    interventions), the environment (for labels and frames) and the number of interventions."""
     env = LaneFollowEnv(track=TEST_PRESET, split="train", track_seed=track_seed, time_limit_s=seconds + 1)
-    obs, info = env.reset(seed=seed)
-    drives: list[Drive] = []
-    rows: list[tuple[float, float, float, tuple[float, float, float]]] = []
-    failures = 0
-    for _ in range(int(round(seconds * env.fps))):
-        car = env.car
-        pose, speed, t = (car.x, car.y, car.yaw), car.speed, env.time_s
-        action = float(np.clip(policy(obs), -1.0, 1.0))
-        obs, _, terminated, _, info = env.step(np.array([action], np.float32))
-        rows.append((info["theta"], t, speed, pose))
-        if terminated:
-            failures += 1
-            if len(rows) >= 2:
-                drives.append(_drive(rows, env))
-            rows = []
-            env.intervene()
-            obs = env._obs  # the frame after the intervention (as evaluate() reads it)
-    if len(rows) >= 2:
-        drives.append(_drive(rows, env))
-    for k, d in enumerate(drives):
-        d.meta["name"] = f"rollout-{track_seed}-{k}"
-    return drives, env, failures
+    r = drive_with_interventions(policy, env, seconds, seed, name=f"rollout-{track_seed}")
+    return r.drives, env, r.interventions
 
 
 def expert_corrections(drive: Drive, env: LaneFollowEnv) -> np.ndarray:
@@ -455,7 +405,7 @@ def align_to_reaction(drive: Drive, c: np.ndarray, delay_s: float) -> tuple[Driv
     answer in it, so they are dropped."""
     n = int(np.searchsorted(drive.t, drive.t[-1] - delay_s + 1e-9))
     answered = np.interp(drive.t[:n] + delay_s, drive.t, c).astype(np.float32)
-    return _subsample(drive, None, np.arange(n)), answered
+    return subsample_drive(drive, np.arange(n)), answered
 
 
 def record_rollouts(
@@ -492,7 +442,7 @@ def record_rollouts(
                 dropped += n - len(d)
                 if len(d) < 2:
                     continue
-            raw.append(("rollout", d, c, functools.partial(_render, env)))
+            raw.append(LabeledDrive("rollout", d, c, rendered_by(env)))
     minutes = frames / 20.0 / 60.0
     stats = {
         "minutes": round(minutes, 3),
@@ -543,7 +493,7 @@ def record_drive_alongs(
             # how right the approvals were: the expert's correction on the frames let be
             ok = np.asarray(da.kinds()) == "approved"
             approved_gap += np.abs(expert_corrections(d, live.env)[ok]).tolist()
-            render = functools.partial(_render, live.env)
+            render = rendered_by(live.env)
             if takeovers_only:
                 for a, b in (d.meta.get("interventions") or {}).get("spans", []):
                     if b - a >= 2:
@@ -551,11 +501,11 @@ def record_drive_alongs(
                         idx = np.arange(a, b)
                         # a span alone: its frames are renumbered, so the drive-along's meta
                         # (frame indices of the whole drive) stays behind
-                        span = replace(_subsample(d, None, idx), meta={"name": d.meta["name"]})
-                        raw.append(("rollout", span, da.labels()[idx], render))
+                        span = replace(subsample_drive(d, idx), meta={"name": d.meta["name"]})
+                        raw.append(LabeledDrive("rollout", span, da.labels()[idx], render))
                 dropped += n
             elif n >= 2:
-                raw.append(("rollout", d, da.labels(), render))
+                raw.append(LabeledDrive("rollout", d, da.labels(), render))
             j += 1
     minutes = frames / 20.0 / 60.0
     stats = {
@@ -582,40 +532,20 @@ def record_drive_alongs(
     return raw, stats
 
 
-def minutes_of(raw: list[Raw]) -> float:
-    return sum(len(d) for _, d, _, _ in raw) / 20.0 / 60.0
-
-
 # ---- bookkeeping ------------------------------------------------------------------------------
-class State:
-    def __init__(self, out: Path, mode: Mode, args: dict[str, Any], old: dict[str, Any] | None) -> None:
-        self.out = out
-        self.doc: dict[str, Any] = {
-            "format": "backseat-rounds/1",
-            "mode": mode.name,
-            "mode_config": asdict(mode),
-            "args": args,
-            "machine": machine(),
-            "started": time.strftime("%Y-%m-%d %H:%M:%S"),
-            "complete": False,
-            "models": {},
-        }
-        if old is not None:
-            self.doc["models"] = old.get("models", {})
-            self.doc["started"] = old.get("started", self.doc["started"])
-            self.doc["resumed"] = time.strftime("%Y-%m-%d %H:%M:%S")
-        self.t0 = time.perf_counter()
-        self.elapsed0 = float(old.get("elapsed_s", 0.0)) if old else 0.0
-
-    def save(self) -> None:
-        self.doc["elapsed_s"] = round(self.elapsed0 + time.perf_counter() - self.t0, 1)
-        write_results(self.out, self.doc)
-        write_report(self.out, self.doc)
+def new_state(out: Path, mode: Mode, args: dict[str, Any], old: dict[str, Any] | None) -> RunState:
+    """The run's results document (``models``), going on from ``old`` when resumed."""
+    state = RunState(
+        out, format="backseat-rounds/1", mode=mode, args=args, report=write_report, sections={"models": {}}
+    )
+    if old is not None:
+        state.resume(old, keep=("models",))
+    return state
 
 
 # ---- training ---------------------------------------------------------------------------------
 def train_model(
-    state: State,
+    state: RunState,
     name: str,
     arm: str,
     round_k: int,
@@ -693,7 +623,7 @@ def round0_training(arm: str) -> dict[str, Any]:
     return train
 
 
-def run(mode: Mode, state: State, device: str, log: Callable[[str], None]) -> None:
+def run(mode: Mode, state: RunState, device: str, log: Callable[[str], None]) -> None:
     t0 = time.perf_counter()
     demos = record_demos(mode.demo_minutes, mode.demo_segment_s, DEMO_TRACKS, 0, log)
     state.doc["demo_record_s"] = round(time.perf_counter() - t0, 1)
@@ -777,7 +707,7 @@ def line_chart(
             int(round(top + ph * (1 - max(0.0, min(y, yt[-1])) / yt[-1]))),
         )
 
-    _text(
+    text(
         img,
         "On-policy rounds: time lasted vs minutes of labeled driving",
         (width // 2, 22),
@@ -785,7 +715,7 @@ def line_chart(
         thick=2,
         anchor="center",
     )
-    _text(
+    text(
         img,
         subtitle
         or f"{doc['mode_config']['trials']} held-out eval-split paper-like tracks, cap {cap:g} s; "
@@ -798,27 +728,27 @@ def line_chart(
     for tv in yt:
         y = px(0, tv)[1]
         cv2.line(img, (left, y), (left + pw, y), (225, 225, 225), 1)
-        _text(img, f"{tv:g}", (left - 8, y), 0.42, anchor="right")
+        text(img, f"{tv:g}", (left - 8, y), 0.42, anchor="right")
     for tv in xt:
         x = px(tv, 0)[0]
         cv2.line(img, (x, top), (x, top + ph), (235, 235, 235), 1)
-        _text(img, f"{tv:g}", (x, top + ph + 14), 0.42, anchor="center")
+        text(img, f"{tv:g}", (x, top + ph + 14), 0.42, anchor="center")
     cv2.line(img, (left, top), (left, top + ph), (60, 60, 60), 1)
     cv2.line(img, (left, top + ph), (left + pw, top + ph), (60, 60, 60), 1)
-    _text(
+    text(
         img,
         "minutes of driving in the training data (demonstrations + rollouts)",
         (left + pw // 2, top + ph + 36),
         0.45,
         anchor="center",
     )
-    _text(img, "time lasted (s)", (10, top - 16), 0.45)
+    text(img, "time lasted (s)", (10, top - 16), 0.45)
     y = px(0, cap)[1]
     for x in range(left, left + pw, 14):
         cv2.line(img, (x, y), (min(x + 7, left + pw), y), (90, 90, 90), 1)
-    _text(img, f"cap {cap:g} s", (left + pw - 4, y - 9), 0.4, (90, 90, 90), anchor="right")
+    text(img, f"cap {cap:g} s", (left + pw - 4, y - 9), 0.4, (90, 90, 90), anchor="right")
     for i, (arm, ms) in enumerate(ser.items()):
-        colour = _bgr(PALETTE[i])
+        colour = bgr(PALETTE[i])
         off = (i - 1) * 4  # a few pixels apart so overlapping points stay visible
         pts = [(px(m["minutes"], m["time_mean"])[0] + off, px(m["minutes"], m["time_mean"])[1]) for m in ms]
         for a, b in zip(pts, pts[1:], strict=False):
@@ -830,7 +760,7 @@ def line_chart(
             cv2.circle(img, p, 5, colour, -1)
         ly = height - 14 - 18 * (len(ser) - 1 - i)
         cv2.line(img, (left + 10, ly), (left + 40, ly), colour, 2)
-        _text(img, ARMS[arm].label, (left + 48, ly), 0.45)
+        text(img, ARMS[arm].label, (left + 48, ly), 0.45)
     path.parent.mkdir(parents=True, exist_ok=True)
     if not cv2.imwrite(str(path), img):
         raise OSError(f"{path}: could not write the PNG")
@@ -894,7 +824,7 @@ def write_report(out: Path, doc: dict[str, Any]) -> None:
             same = f" (= {m['same_as']})" if m.get("same_as") else ""
             lines.append(
                 f"| {ARMS[arm].label} | {m['round']}{same} | {m['minutes']:.2f} | {tr['train_examples']} | "
-                f"{tr['steps']} ({tr['best_step']}) | {_fmt(tr['val_loss'], 4)} | {m['time_mean']:.1f} ± "
+                f"{tr['steps']} ({tr['best_step']}) | {fmt(tr['val_loss'], 4)} | {m['time_mean']:.1f} ± "
                 f"{m['time_std']:.1f} | {m['share_at_cap']:.0%} | "
                 f"{m['test']['summary']['mean_abs_lateral_m']['mean']:.2f} | "
                 f"{m['test']['summary']['smoothness']['mean']:.4f} | "
@@ -936,10 +866,7 @@ def write_report(out: Path, doc: dict[str, Any]) -> None:
                 f"{best['minutes']:.2f} min — target not met."
             )
     lines.append("")
-    notes = out / "interpretation.md"
-    if notes.is_file():
-        lines += ["## Interpretation", "", notes.read_text().strip(), ""]
-    (out / "report.md").write_text("\n".join(lines) + "\n")
+    write_markdown(out / "report.md", lines + interpretation(out))
 
 
 def _rollout_cell(ro: dict[str, Any] | None) -> str:
@@ -951,10 +878,6 @@ def _rollout_cell(ro: dict[str, Any] | None) -> str:
         f"{ro['interventions_per_min']} (takeovers {ro['takeovers_per_min']}/min, "
         f"{ro['takeover_share']:.0%} of frames steered by the intervener)"
     )
-
-
-def _fmt(v: Any, nd: int = 1) -> str:
-    return "–" if v is None or not math.isfinite(float(v)) else f"{float(v):.{nd}f}"
 
 
 # ---- main -------------------------------------------------------------------------------------
@@ -989,18 +912,14 @@ def main(argv: list[str] | None = None) -> int:
         mode = replace(mode, arms=arms)
     out = args.out or ROOT / "bench" / "results" / "rounds"
     if args.report:
-        write_report(out, json.loads((out / "results.json").read_text()))
+        rewrite_report(out, write_report)
         return 0
     # 1 thread: the machine has 2 cores shared with other benchmarks
     torch.set_num_threads(1)
     cv2.setNumThreads(1)
     device = "cuda" if torch.cuda.is_available() else "cpu"
-    old = (
-        json.loads((out / "results.json").read_text())
-        if args.resume and (out / "results.json").is_file()
-        else None
-    )
-    state = State(out, mode, {k: str(v) for k, v in vars(args).items()}, old)
+    old = read_results(out) if args.resume and (out / "results.json").is_file() else None
+    state = new_state(out, mode, {k: str(v) for k, v in vars(args).items()}, old)
     state.doc["mode_config"] = asdict(mode)
     # resumed with other --arms: the arms already in results.json stay in the report
     kept = [a for a in (old or {}).get("mode_config", {}).get("arms", []) if a not in mode.arms]

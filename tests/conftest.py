@@ -63,7 +63,7 @@ def wait_until(
         time.sleep(every)
 
 
-def _port_open(host: str, port: int) -> bool:
+def port_open(host: str, port: int) -> bool:
     try:
         with socket.create_connection((host, port), timeout=0.5):
             return True
@@ -79,7 +79,7 @@ def free_port() -> int:
 
 @pytest.fixture(scope="session")
 def postgres_admin_url() -> str:
-    need(_port_open("127.0.0.1", 5432), "PostgreSQL is not running on 127.0.0.1:5432")
+    need(port_open("127.0.0.1", 5432), "PostgreSQL is not running on 127.0.0.1:5432")
     return PG_ADMIN_URL
 
 
@@ -110,7 +110,7 @@ def postgres_url(postgres_admin_url: str) -> Iterator[str]:
 @pytest.fixture
 def redis_url() -> Iterator[str]:
     """A Redis db number of this test's own (flushed before and after): one per pytest worker."""
-    need(_port_open(REDIS_HOST, REDIS_PORT), "Redis is not running on 127.0.0.1:6379")
+    need(port_open(REDIS_HOST, REDIS_PORT), "Redis is not running on 127.0.0.1:6379")
     import redis
 
     db = 13 - WORKER_INDEX

@@ -248,9 +248,10 @@ class CarRacingFourWheel(gym.Env):
         """Simulated seconds since reset."""
         return self._t
 
-    def intervene(self) -> None:
+    def intervene(self) -> np.ndarray:
         """Put the car back on the centreline where it is, pointing along the road, at rest
-        (a safety driver taking over); the episode clock and distance go on."""
+        (a safety driver taking over); the episode clock and distance go on. Returns the
+        observation from the new pose."""
         assert self.track is not None
         from gymnasium.envs.box2d.car_dynamics import Car
 
@@ -263,9 +264,8 @@ class CarRacingFourWheel(gym.Env):
         self._reason = None
         self._progress = ProgressWindow(self._t, self._distance)
         if self.observation == "front":
-            self._observe(None)
-        else:
-            self._observe(cr._render("state_pixels"))
+            return self._observe(None)
+        return self._observe(cr._render("state_pixels"))
 
     def render_pose(self, x: float, y: float, yaw: float) -> np.ndarray:
         """The front camera's frame at an arbitrary pose on the current track."""

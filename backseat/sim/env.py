@@ -283,7 +283,7 @@ class LaneFollowEnv(gym.Env):
         self._reason: str | None = None
         return self._observe(), self._info()
 
-    def step(self, action):
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         assert self.track is not None, "call reset() first"
         a = min(max(float(np.asarray(action, dtype=np.float64).reshape(-1)[0]), -1.0), 1.0)
         d, dt, rng = self.disturbances, self.dt, self.np_random
@@ -336,9 +336,10 @@ class LaneFollowEnv(gym.Env):
         """Index of the centreline segment nearest the car (a search hint for projections)."""
         return self._hint
 
-    def intervene(self) -> None:
+    def intervene(self) -> np.ndarray:
         """Put the car back on the centreline where it is, pointing along the road (a safety
-        driver taking over); the episode clock and distance go on."""
+        driver taking over); the episode clock and distance go on. Returns the observation
+        from the new pose (the next ``step``'s input)."""
         assert self.track is not None
         x, y, h = self.track.point_at(self._s, 0.0)
         self.car = CarState(x=x, y=y, yaw=h, speed=self.car.speed, theta=0.0)
@@ -348,12 +349,21 @@ class LaneFollowEnv(gym.Env):
         self._hint, self._s, self._lateral, self._wheels_off = self._project_car()
         self._reason = None
         self._progress = ProgressWindow(self._t, self._distance)
-        self._observe()
+        return self._observe()
 
     def render_pose(self, x: float, y: float, yaw: float) -> np.ndarray:
         """The camera frame at an arbitrary pose (to give logged drives images)."""
         assert self.camera is not None, "call reset() first"
         return self.camera.render(x, y, yaw)
+
+    def render_poses(self, poses: np.ndarray) -> np.ndarray:
+        """The camera frames at these ``(N, 3)`` poses ``(x, y, yaw)``: images for a drive
+        logged without them (``drive.pose[idx]``)."""
+        p = self.camera_params
+        out = np.empty((len(poses), p.height, p.width, 3), np.uint8)
+        for k, (x, y, yaw) in enumerate(poses):
+            out[k] = self.render_pose(float(x), float(y), float(yaw))
+        return out
 
     def config(self) -> dict[str, Any]:
         """The parameters that define this environment's behaviour (for a drive's meta)."""

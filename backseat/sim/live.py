@@ -79,9 +79,7 @@ class LiveDrive:
         self._speed.append(info["speed"])
         self._t.append(info["t"])
         a = float(np.clip(steer, -1.0, 1.0)) if np.isfinite(steer) else 0.0
-        self.obs, _, terminated, truncated, self._info = self.env.step(  # type: ignore[no-untyped-call]
-            np.array([a], np.float32)
-        )
+        self.obs, _, terminated, truncated, self._info = self.env.step(np.array([a], np.float32))
         self._theta.append(self._info["theta"])
         if terminated or truncated:
             self.reason = self._info["reason"]

@@ -6,12 +6,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from tests.conftest import REDIS_HOST, REDIS_PORT, _port_open, need
+from tests.conftest import REDIS_HOST, REDIS_PORT, need, port_open
 
 
 def test_load_smoke(tmp_path: Path) -> None:
-    need(_port_open("127.0.0.1", 5432), "PostgreSQL is not running on 127.0.0.1:5432")
-    need(_port_open(REDIS_HOST, REDIS_PORT), "Redis is not running on 127.0.0.1:6379")
+    need(port_open("127.0.0.1", 5432), "PostgreSQL is not running on 127.0.0.1:5432")
+    need(port_open(REDIS_HOST, REDIS_PORT), "Redis is not running on 127.0.0.1:6379")
     from bench.load_test import main
 
     r = main(
