@@ -30,11 +30,19 @@ from backend.models import (
 )
 from backend.services import drive_along_tasks
 from backend.services import labels as label_service
+from backend.services.drive_parking import PARKING
 from backend.services.drives import ingest
 from backend.storage import Storage
 from backseat.sim.drive_along import DriveAlong
 from backseat.sim.live import LiveDrive
 from tests.backend.test_round_chain import _as_if_trained_and_evaluated, _sim_drive, _steer
+
+
+@pytest.fixture(autouse=True)
+def _end_parked_sessions(app):  # type: ignore[no-untyped-def]
+    """Drive-alongs a test's sockets left waiting for a reconnect end with the test."""
+    yield
+    PARKING.expire_all()
 
 
 @pytest.fixture
@@ -318,7 +326,8 @@ def test_a_persons_drive_along_over_the_drive_pages_socket_completes_their_task(
     """The Drive page's save path: an annotator opens the socket for their task (the task's
     model, track and seed), drives along, takes over, saves; the drive counts toward the task
     in the same transaction and the round is done. Someone else's task, a mismatched seed and
-    a viewer are refused at connect."""
+    a viewer are refused at connect. Bob's socket drops mid-drive: Ann cannot take his session
+    over; Bob resumes it and his saved drive-along completes the round."""
     import shutil
 
     from tests.backend.test_drive_along import constant_model
@@ -358,13 +367,32 @@ def test_a_persons_drive_along_over_the_drive_pages_socket_completes_their_task(
     code, _ = _close_code(ann, _url(pid, track=mine["track"], seed=mine["seed"], model_id=mine["model_id"]))
     assert code == 4403  # without a task an annotator does not drive here
 
-    def drive(client, task: dict) -> dict:
+    def drive(client, task: dict, *, drop_at: int | None = None) -> dict:
         qq = {**q, "seed": task["seed"], "task": task["id"]}
         with client.websocket_connect(_url(pid, **qq)) as ws:
             s = Socket(ws)
-            assert s.next()["type"] == "hello"
+            token = s.next()["session"]
             s.send(type="start")
             s.until("state", "running")
+            while (m := s.next())["type"] != "state" or m["state"] != "ended":
+                if m["type"] == "frame" and m["k"] == drop_at:
+                    break  # the connection goes away mid-drive
+                if m["type"] == "frame" and m["k"] == 5:
+                    s.send(type="steer", value=0.0, seq=1, button=True)  # take the wheel
+                if m["type"] == "frame" and m["k"] == 10:
+                    s.send(type="steer", value=0.0, seq=2, button=False)
+            else:
+                assert m["reason"] == "time_limit"  # the task's minutes end the recording
+                s.send(type="save", name="")
+                return s.until("state", "saved")["drive"]
+        # one person drives a session: the other annotator of the round cannot take it over
+        code, err = _close_code(ann, _url(pid, **qq, session=token))
+        assert code == 4403 and "another person's" in err["message"]
+        with client.websocket_connect(_url(pid, **qq, session=token)) as ws:
+            s = Socket(ws)
+            assert s.next()["resumed"] is True
+            assert s.until("state")["state"] == "paused"
+            s.send(type="resume")
             while (m := s.next())["type"] != "state" or m["state"] != "ended":
                 if m["type"] == "frame" and m["k"] == 5:
                     s.send(type="steer", value=0.0, seq=1, button=True)  # take the wheel
@@ -378,7 +406,7 @@ def test_a_persons_drive_along_over_the_drive_pages_socket_completes_their_task(
     got = ann.get(f"/api/drive-along-tasks/{mine['id']}").json()
     assert got["completed_at"] and got["drive_ids"] == [saved["id"]]
     assert project.get(f"/api/rounds/{rid}").json()["status"] == "running"  # bob's is open
-    drive(bob, bobs)
+    drive(bob, bobs, drop_at=8)
     done = project.get(f"/api/rounds/{rid}").json()
     assert (done["status"], done["step"]) == ("succeeded", "done"), done["message"]
     assert len(done["drive_ids"]) == 2 and done["interventions"] == 2
