@@ -179,9 +179,9 @@ export function StartRound({
             Minutes each
             <input
               type="number"
-              min={0.1}
+              min={0.05}
               max={30}
-              step={0.1}
+              step={0.05}
               value={alongMinutes}
               onInput={(e) => setAlongMinutes(Number((e.target as HTMLInputElement).value))}
             />
