@@ -54,6 +54,18 @@ SEED_DEMO = (
 )
 
 
+TRACK_SOCKETS = """
+(() => {
+  const Native = window.WebSocket;
+  window.__sockets = [];
+  window.WebSocket = class extends Native {
+    constructor(...args) { super(...args); window.__sockets.push(this); }
+  };
+})();
+"""
+"""Keeps the page's sockets, so that the test can drop the drive's connection as a network would."""
+
+
 def set_axis(page: Any, v: float) -> None:
     page.evaluate("v => { window.__fakePad.axes[1] = v; }", v)
 
@@ -70,6 +82,7 @@ def test_a_live_round_driven_along_with_a_gamepad_trains_the_next_model(
 ) -> None:
     url = live_server.url
     page.add_init_script(FAKE_GAMEPAD)
+    page.add_init_script(TRACK_SOCKETS)
     log_in(page, live_server)
     api = Api(page, url)
     pid = demo_project(api, live_server, frontend_dist)
@@ -155,6 +168,33 @@ def test_a_live_round_driven_along_with_a_gamepad_trains_the_next_model(
     form.get_by_label("At most (minutes in all)").fill("0.1")
     form.get_by_label("Also train behavioral cloning on the same data").uncheck()
     form.get_by_role("button", name="Start next round").click()
+    expect(rounds.get_by_role("row", name=re.compile(r"^2 "))).to_be_visible()
+
+    # meanwhile, a drive-along whose socket drops: the page reconnects to the same session
+    model_id = rd1["model"]["model_id"]
+    page.goto(f"{url}/drive?project={pid}&model={model_id}&track=easy&seed=10")
+    page.get_by_role("form", name="Choose a track").get_by_role("button", name="Drive along").click()
+    page.get_by_role("button", name="Start driving").click()
+    frame = page.get_by_label("Frame", exact=True)
+    expect(state).to_have_text("running", timeout=15_000)
+    expect(frame).to_have_text(re.compile(r"^([1-9]\d+)$"))  # 10 frames or more
+    page.evaluate("() => window.__sockets.at(-1).close()")
+    notice = page.get_by_role("status", name="Connection")
+    expect(notice).to_contain_text("Reconnected", timeout=15_000)
+    expect(state).to_have_text("paused")
+    before = int(frame.inner_text())
+    assert before >= 10, "the frame it stopped on, not a new drive's first"
+    page.keyboard.press("Space")  # resume where it was
+    expect(state).to_have_text("running", timeout=15_000)
+    expect(frame).not_to_have_text(str(before))
+    page.keyboard.press("Space")
+    expect(state).to_have_text(re.compile("paused|ended"))
+    page.get_by_role("form", name="Save the drive").get_by_role("button", name="Save drive").click()
+    expect(page.get_by_label("Saved drive")).to_contain_text("with your labels", timeout=30_000)
+    along = [d for d in api.call("GET", f"/api/projects/{pid}/drives")["items"] if "easy #10" in d["name"]]
+    assert len(along) == 1 and along[0]["n_frames"] > before, along  # one drive, all of it
+
+    page.goto(f"{url}/rounds?project={pid}")
     chart = page.get_by_text(re.compile(r"trained on \(rounds 1, 2\)"))
     expect(chart).to_be_visible(timeout=300_000)
     rd2 = next(r for r in api.call("GET", f"/api/projects/{pid}/rounds")["items"] if r["number"] == 2)

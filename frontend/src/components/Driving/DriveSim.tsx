@@ -19,6 +19,7 @@ import {
   driveUrl,
   endReason,
   type FrameHeader,
+  type Hello,
   parseFrame,
   type Pilot,
   type ServerMessage,
@@ -49,6 +50,23 @@ declare global {
     /** The running drive's numbers, for bench/browser_drive_latency.py. */
     __backseatDrive?: DriveStats;
   }
+}
+
+/** A drive-along's hello also names its session, which a dropped socket reconnects to
+ * (backend/services/drive_parking.py), and whether this connection resumed it. */
+type SessionHello = Hello & { session?: string | null; resume_s?: number | null; resumed?: boolean };
+
+/** A dropped drive-along's reconnection: its token, how long the server keeps it, since when it is lost. */
+interface Resume {
+  token: string;
+  resumeS: number;
+  lostAt: number | null;
+  tries: number;
+}
+
+/** Milliseconds before reconnection try `n` (1, 2, ...): quick at first, at most 4 s apart. */
+export function retryDelay(n: number): number {
+  return Math.min(4000, 250 * 2 ** (n - 1));
 }
 
 function steererText(who: Steerer | null | undefined): string {
@@ -119,6 +137,10 @@ export function DriveSim({
   const steererEl = useRef<HTMLElement>(null);
   const shiftHeld = useRef(false);
   const along = modelId !== null;
+  // A drive-along whose socket drops reconnects to the same session: bumping `link` reopens it.
+  const resume = useRef<Resume | null>(null);
+  const [link, setLink] = useState(0);
+  const [notice, setNotice] = useState<string | null>(null);
 
   const send = (msg: object) => {
     const ws = socket.current;
@@ -141,10 +163,13 @@ export function DriveSim({
     const st = new DriveStats(1000 / options.fps);
     stats.current = st;
     window.__backseatDrive = st;
-    const ws = new WebSocket(driveUrl(window.location, projectId, track, seed, modelId, taskId));
+    const back = resume.current?.lostAt != null ? resume.current : null;
+    const url = driveUrl(window.location, projectId, track, seed, modelId, taskId);
+    const ws = new WebSocket(back ? `${url}&session=${encodeURIComponent(back.token)}` : url);
     ws.binaryType = "arraybuffer";
     socket.current = ws;
     let drawn = -1;
+    let retry = 0;
     ws.onmessage = (ev: MessageEvent) => {
       if (ev.data instanceof ArrayBuffer) {
         const { header, jpeg } = parseFrame(ev.data);
@@ -172,6 +197,12 @@ export function DriveSim({
       if (msg.type === "hello") {
         setPilot(msg.model);
         rule.current = msg.takeover;
+        const h = msg as SessionHello;
+        resume.current = h.session
+          ? { token: h.session, resumeS: h.resume_s ?? 0, lostAt: null, tries: 0 }
+          : null;
+        if (h.resumed)
+          setNotice("Reconnected: the drive goes on from where it stopped. It is paused: Space resumes.");
         return;
       }
       setError(null);
@@ -183,21 +214,43 @@ export function DriveSim({
       if (msg.state === "countdown") {
         setReason(null);
         setSaved(null);
+        setNotice(null);
       }
       if (msg.state === "saved" && msg.drive) setSaved(msg.drive);
     };
     ws.onclose = (ev: CloseEvent) => {
+      const r = resume.current;
+      // lost: not a refusal (4000 + HTTP status), or the server still holds the old connection
+      const lost = ev.code < 4000 || (r?.lostAt != null && ev.code === 4409);
+      if (r && lost && r.resumeS > 0) {
+        r.lostAt ??= performance.now();
+        if (performance.now() - r.lostAt < r.resumeS * 1000) {
+          r.tries += 1;
+          setNotice(`Connection lost: reconnecting to the same drive (try ${r.tries})…`);
+          stateRef.current = "connecting";
+          setState("connecting");
+          retry = window.setTimeout(() => setLink((n) => n + 1), retryDelay(r.tries));
+          return;
+        }
+      }
+      if (r?.lostAt != null) {
+        resume.current = null;
+        setNotice(
+          "The connection was lost and the drive could not be resumed; what you drove was saved as it was.",
+        );
+      }
       stateRef.current = "closed";
       setState("closed");
       if (ev.code >= 4000)
         setError((prev) => prev ?? (ev.reason || `The server closed the drive (${ev.code}).`));
     };
     return () => {
+      window.clearTimeout(retry);
       ws.onclose = null;
       ws.close();
       socket.current = null;
     };
-  }, [projectId, track, seed, options.fps, modelId, taskId]);
+  }, [projectId, track, seed, options.fps, modelId, taskId, link]);
 
   // Every animation frame: read the stick (gamepad, else arrow keys) and send it when it moved.
   useEffect(() => {
@@ -207,8 +260,13 @@ export function DriveSim({
     let lastButton = false;
     let asked = false;
     let lastHud = 0;
+    let lastSocket: WebSocket | null = null;
     const loop = (now: number) => {
       raf = requestAnimationFrame(loop);
+      if (socket.current !== lastSocket) {
+        lastSocket = socket.current; // a reconnected socket: the server has the stick at rest
+        lastSent = null;
+      }
       const input = pollInput(now);
       const value = input.value;
       const button = !!input.buttons[getInputSettings().takeoverButton] || shiftHeld.current;
@@ -312,7 +370,9 @@ export function DriveSim({
     <section class="drive" aria-label="Driving">
       <div class="drive__screen">
         <canvas ref={canvas} width={640} height={480} class="drive__canvas" aria-label="Front camera" />
-        {state === "connecting" && <div class="drive__overlay">Connecting…</div>}
+        {state === "connecting" && (
+          <div class="drive__overlay">{resume.current?.lostAt != null ? "Reconnecting…" : "Connecting…"}</div>
+        )}
         {state === "ready" && (
           <div class="drive__overlay">
             <button type="button" class="button" onClick={() => send({ type: "start" })}>
@@ -427,6 +487,11 @@ export function DriveSim({
           </button>
           {!canSave && !saved && <span class="muted">Pause or finish the drive to save it.</span>}
         </form>
+        {notice && (
+          <p role="status" aria-label="Connection">
+            {notice}
+          </p>
+        )}
         {saved && (
           <p role="status" aria-label="Saved drive">
             Saved as drive #{saved.id} “{saved.name}” ({saved.n_frames} frames
