@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from backseat.drive import Drive
+from backseat.feedback import DEFAULT_THETA_MAX_DEG
 
 N_COLUMNS = 15
 COLUMNS = (
@@ -75,7 +76,7 @@ class AuthorsDrive:
     rotation: np.ndarray
     """(N, 4) quaternion w, x, y, z."""
     image_names: list[str]
-    theta_max_deg: float = 50.0
+    theta_max_deg: float = DEFAULT_THETA_MAX_DEG
     dropped: list[tuple[int, str]] = field(default_factory=list)
     """(line number, reason) of rows left out."""
 
@@ -132,7 +133,7 @@ def _records(reader: Any, p: Path) -> Iterator[tuple[int, list[str]]]:
 def read_authors_csv(
     path: str | Path,
     *,
-    theta_max_deg: float = 50.0,
+    theta_max_deg: float = DEFAULT_THETA_MAX_DEG,
     drop_bogus_last_row: bool = True,
     max_jump: float = 20.0,
 ) -> AuthorsDrive:

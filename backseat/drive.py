@@ -23,6 +23,8 @@ from typing import Any, Literal
 
 import numpy as np
 
+from backseat.feedback import DEFAULT_THETA_MAX_DEG
+
 FORMAT = "backseat-drive/1"
 TELEMETRY_FIELDS = ("t", "theta", "speed", "x", "y", "yaw")
 
@@ -46,7 +48,7 @@ class Drive:
     frames: np.ndarray | LazyFrames | None = None
     """(N, H, W, 3) uint8 RGB front-camera frames (in memory, or decoded on access by
     :class:`LazyFrames`), or None for telemetry-only drives."""
-    theta_max_deg: float = 50.0
+    theta_max_deg: float = DEFAULT_THETA_MAX_DEG
     """The vehicle's maximum steering angle: theta = 1 means this many degrees."""
     meta: dict[str, Any] = field(default_factory=dict)
     """Free-form metadata (demonstrator, track seed, simulator, ...)."""
@@ -138,7 +140,7 @@ class Drive:
             raise DriveFormatError(
                 f"{doc_path}: field 'format' is {doc.get('format')!r}, expected {FORMAT!r}"
             )
-        theta_max = doc.get("theta_max_deg", 50.0)
+        theta_max = doc.get("theta_max_deg", DEFAULT_THETA_MAX_DEG)
         if isinstance(theta_max, bool) or not isinstance(theta_max, int | float) or not 0 < theta_max <= 90:
             raise DriveFormatError(
                 f"{doc_path}: field 'theta_max_deg' is {theta_max!r}, expected degrees in (0, 90]"

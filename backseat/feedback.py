@@ -23,9 +23,12 @@ actually used, so a dataset snapshot can freeze them and recompute later.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
+
+from backseat.fields import setting
 
 DEFAULT_THETA_MAX_DEG = 50.0
 """The paper's maximum steering angle: theta = 1 is 50 degrees."""
@@ -44,6 +47,41 @@ AUTHORS_VARIANT: dict[str, Any] = {
 
 FEEDBACK_VERSION = 1
 """Bump when the feedback procedure changes, so stored feedback can be recomputed."""
+
+
+Normalize = Literal["max", "authors"] | float
+
+
+@dataclass(frozen=True)
+class FeedbackParams:
+    """How feedback is computed from corrections: declared once here, read by
+    :func:`compute_feedback`'s defaults, the CLI and the API's feedback settings."""
+
+    eps_deg: float = setting(5.0, help="tolerance in degrees", ge=0)
+    normalize: Normalize = setting(
+        "max",
+        help="'max' (largest |c| in the scope), 'authors' (fixed 22°) or degrees",
+        gt=0,  # a number of degrees
+    )
+    scope: Literal["dataset", "drive", "annotator"] = setting(
+        "dataset", help="what 'max' normalizes over: the whole data set, each drive or each annotator"
+    )
+    aggregate: Literal["mean", "median"] = setting(
+        "mean", help="how the corrections of several annotators of a frame are combined"
+    )
+
+    @staticmethod
+    def parse_normalize(text: str) -> Normalize:
+        """A command line's ``--normalize``: 'max', 'authors' or a number of degrees."""
+        if text in ("max", "authors"):
+            return text  # type: ignore[return-value]
+        try:
+            return float(text)
+        except ValueError:
+            raise FeedbackError(f"normalize={text!r}: expected 'max', 'authors' or degrees") from None
+
+
+DEFAULT_FEEDBACK = FeedbackParams()
 
 
 class FeedbackError(ValueError):
@@ -98,8 +136,8 @@ def compute_feedback(
     theta: Any,
     correction_deg: Any,
     *,
-    eps_deg: float = 5.0,
-    normalize: Literal["max", "authors"] | float = "max",
+    eps_deg: float = DEFAULT_FEEDBACK.eps_deg,
+    normalize: Normalize = DEFAULT_FEEDBACK.normalize,
     groups: Sequence[Any] | np.ndarray | None = None,
     over_range_feedback: float | None = None,
 ) -> FeedbackArray:
@@ -225,8 +263,8 @@ def disagreement(
     corrections: Any,
     *,
     theta: Any = None,
-    eps_deg: float = 5.0,
-    normalize: Literal["max", "authors"] | float = "max",
+    eps_deg: float = DEFAULT_FEEDBACK.eps_deg,
+    normalize: Normalize = DEFAULT_FEEDBACK.normalize,
 ) -> dict[str, Any]:
     """How much annotators of the same frames disagree.
 

@@ -13,10 +13,13 @@ default floor 1e-2 a negative example's exponential loss is at most
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 import torch
+
+from backseat.feedback import DEFAULT_THETA_MAX_DEG
+from backseat.fields import setting
 
 D_FLOOR = 1e-2
 """Floor on D for the exponential and inverse losses (in normalized-theta units)."""
@@ -90,39 +93,81 @@ def corrected_loss(
 
 
 @dataclass(frozen=True)
+class Hyperparam:
+    """A loss hyperparameter: the loss function's keyword ``kw``, the flat
+    :class:`backseat.train.TrainConfig` field that sets it (flat, so the job configs stored in
+    the database keep their names), its default, help and bounds."""
+
+    kw: str
+    field: str
+    default: float
+    help: str
+    ge: float | None = None
+    gt: float | None = None
+    le: float | None = None
+
+    def setting(self, group: str) -> Any:
+        """The TrainConfig field declaring it (see :func:`backseat.fields.setting`)."""
+        return setting(self.default, help=self.help, group=group, ge=self.ge, gt=self.gt, le=self.le)
+
+
+@dataclass(frozen=True)
 class LossSpec:
     """A policy-network loss and the hyperparameters it reads.
 
-    ``hyperparams`` maps the loss function's keyword to the :class:`backseat.train.TrainConfig`
-    field that sets it: the trainer, the CLI and the web's job form all read this table, so a
-    new loss with a hyperparameter is one entry here plus its TrainConfig field.
+    Each :class:`Hyperparam` is declared here once; TrainConfig's field for it is made from
+    this declaration (:func:`hyperparam_setting`), and the trainer, the CLI and the web's job
+    form read this table, so a new loss with a hyperparameter is one entry here plus the
+    one-line TrainConfig field that names it.
     """
 
     fn: Callable[..., torch.Tensor]
     summary: str
-    hyperparams: dict[str, str] = field(default_factory=dict)
+    hyperparams: tuple[Hyperparam, ...] = ()
     needs_correction: bool = False
     """The batch's corrections are passed as ``correction`` (the loss regresses toward them)."""
 
+    @property
+    def fields(self) -> tuple[str, ...]:
+        """The TrainConfig fields this loss reads."""
+        return tuple(h.field for h in self.hyperparams)
 
+
+_D_FLOOR = Hyperparam(
+    "d_floor", "d_floor", D_FLOOR, "floor on D for the exponential / inverse losses", gt=0, le=1
+)
 REGISTRY: dict[str, LossSpec] = {
     "scalar": LossSpec(scalar_loss, "f·D²: the paper's best; MSE when f = 1"),
-    "exponential": LossSpec(exponential_loss, "D^(2f)", {"d_floor": "d_floor"}),
-    "inverse": LossSpec(inverse_loss, "|f|·D^(2 sign f) (appendix)", {"d_floor": "d_floor"}),
+    "exponential": LossSpec(exponential_loss, "D^(2f)", (_D_FLOOR,)),
+    "inverse": LossSpec(inverse_loss, "|f|·D^(2 sign f) (appendix)", (_D_FLOOR,)),
     "absolute": LossSpec(absolute_loss, "f·D (appendix)"),
     "weighted": LossSpec(
         weighted_loss,
         "min(exp(f/β), w_max)·D² (AWR-style)",
-        {"beta": "weighted_beta", "w_max": "weighted_w_max"},
+        (
+            Hyperparam("beta", "weighted_beta", 1.0, "'weighted' loss temperature beta", gt=0, le=100),
+            Hyperparam("w_max", "weighted_w_max", 20.0, "'weighted' loss weight cap", ge=1, le=1e6),
+        ),
     ),
     "corrected": LossSpec(
         corrected_loss,
         "(clip(θ + k·c) − θ̂)²: regress toward the corrected steering (D-COACH-style)",
-        {"k": "corrected_k"},
+        (Hyperparam("k", "corrected_k", 1.0, "'corrected' loss gain k on the correction", ge=0, le=10),),
         needs_correction=True,
     ),
 }
 """Policy-network losses by name (FNet, trained on f itself, is the trainer's 'fnet')."""
+
+
+def hyperparam_setting(field_name: str) -> Any:
+    """TrainConfig's field for the hyperparameter ``field_name``, from the losses declaring it
+    (grouped under the first of them, e.g. 'loss: weighted')."""
+    for name, spec in REGISTRY.items():
+        for h in spec.hyperparams:
+            if h.field == field_name:
+                return h.setting(group=f"loss: {name}")
+    raise KeyError(f"no loss declares the hyperparameter field {field_name!r}")
+
 
 FNET_HYPERPARAMS = ("fnet_angles_deg",)
 """The TrainConfig fields an FNet reads besides the shared ones."""
@@ -177,7 +222,7 @@ def batch_mean(per_example: torch.Tensor, weight: torch.Tensor | None = None) ->
 
 
 def cloning_error_deg(
-    pred: torch.Tensor, theta: torch.Tensor, f: torch.Tensor, theta_max_deg: float = 50.0
+    pred: torch.Tensor, theta: torch.Tensor, f: torch.Tensor, theta_max_deg: float = DEFAULT_THETA_MAX_DEG
 ) -> torch.Tensor:
     """Mean |theta_hat - theta| * theta_max over the frames with f > 0 (NaN if none)."""
     pos = f > 0

@@ -69,3 +69,13 @@ PRESETS: dict[str, TrainingPreset] = {
 }
 DEFAULT_PRESET = "backseat"
 """The preset a new job starts from (the job form's first choice)."""
+
+
+def train_settings(preset: str | None, values: dict[str, Any], given: set[str]) -> dict[str, Any]:
+    """``values`` (TrainConfig settings) with the preset's training fields filling those not
+    ``given``: what ``--preset`` means on the command line and ``preset`` in the REST API."""
+    if not preset:
+        return dict(values)
+    if preset not in PRESETS:
+        raise KeyError(f"preset {preset!r} is not one of {sorted(PRESETS)}")
+    return {**values, **{k: v for k, v in PRESETS[preset].train.items() if k not in given}}

@@ -32,6 +32,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from backseat.feedback import DEFAULT_THETA_MAX_DEG
 from backseat.interventions import approved_mask
 
 FORMAT = "backseat-snapshot/1"
@@ -57,7 +58,7 @@ class SnapshotDrive:
     """(K,) float32 correction in degrees (aggregated over annotators)."""
     f: np.ndarray
     """(K,) float32 feedback in [-1, 1]."""
-    theta_max_deg: float = 50.0
+    theta_max_deg: float = DEFAULT_THETA_MAX_DEG
     n_frames: int = 0
     """Frames in the whole drive (0: unknown, taken as max(frames) + 1)."""
     id: int | str | None = None
@@ -325,7 +326,7 @@ def load_snapshot(path: str | Path, drive_root: str | Path | None = None) -> Sna
             drives.append(
                 SnapshotDrive(
                     path=entry["path"],
-                    theta_max_deg=float(entry.get("theta_max_deg", 50.0)),
+                    theta_max_deg=float(entry.get("theta_max_deg", DEFAULT_THETA_MAX_DEG)),
                     n_frames=int(entry.get("n_frames", 0)),
                     id=entry.get("id"),
                     name=entry.get("name", ""),

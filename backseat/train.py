@@ -24,6 +24,9 @@ import torch
 
 from backseat import losses
 from backseat.datasets import FeedbackDataset, num_batches
+from backseat.feedback import DEFAULT_THETA_MAX_DEG
+from backseat.fields import check as check_settings
+from backseat.fields import setting, setting_names
 from backseat.nets import NET_DEFAULTS, build_net
 
 CHECKPOINT_FORMAT = "backseat-checkpoint/1"
@@ -35,118 +38,125 @@ def default_fnet_angles() -> list[float]:
     return [float(a) for a in np.linspace(-15.0, 15.0, 21)]
 
 
-def _opt(doc: str, **bounds: float) -> dict[str, Any]:
-    """Field metadata: the help text and bounds the CLI and the web's job form read."""
-    return {"doc": doc, **bounds}
-
-
 @dataclass
 class TrainConfig:
-    """Everything a training run depends on; stored in checkpoints and exports.
+    """Everything a training run depends on; stored in checkpoints, exports and job rows.
 
-    Each field's ``metadata`` holds its help text (``doc``) and bounds (``ge``, ``gt``, ``le``):
-    the web's job config is built from these fields (``backend.schemas.jobs.TrainJobConfig``), so a
-    field added here with metadata is settable from the web and the CLI without a second list.
-    Fields without metadata (threads, checkpointing, theta_max_deg) belong to the process
-    running the job, not to the job.
+    Fields declared with :func:`backseat.fields.setting` (help, bounds, group) are what a job
+    sets: the API's job config (``backend.schemas.jobs.TrainJobConfig``), ``backseat train``'s
+    options and the web's job form are all made from them, so a field added here is settable
+    everywhere without a second list. A loss's hyperparameters are declared on its
+    :class:`backseat.losses.LossSpec`. Plain fields (threads, checkpointing, theta_max_deg)
+    belong to the process running the job, not to the job.
     """
 
-    loss: str = field(default="corrected", metadata=_opt("a loss in backseat.losses.REGISTRY, or 'fnet'"))
-    alpha: float = field(
-        default=1.0,
-        metadata=_opt("negative-feedback scale: f := max(f, alpha*f), after thresholding", ge=0, le=1),
+    loss: str = setting(
+        "corrected",
+        help="a loss in backseat.losses.REGISTRY, or 'fnet'",
+        choices=(*losses.REGISTRY, "fnet"),
+        group="loss",
     )
-    threshold: bool = field(
-        default=False, metadata=_opt("f := sign(f) first (threshold + alpha 0 = behavioral cloning)")
+    alpha: float = setting(
+        1.0,
+        help="negative-feedback scale: f := max(f, alpha*f), after thresholding",
+        ge=0,
+        le=1,
+        group="loss",
     )
-    lr: float | None = field(
-        default=None,
-        metadata=_opt(
-            "Adam learning rate; empty: the network's default (backseat.nets.NET_DEFAULTS)", gt=0, le=1
-        ),
+    threshold: bool = setting(
+        False, help="f := sign(f) first (threshold + alpha 0 = behavioral cloning)", group="loss"
     )
-    weight_decay: float = field(default=0.0, metadata=_opt("Adam weight decay", ge=0, le=1))
-    batch_size: int = field(default=32, metadata=_opt("examples per optimizer step", ge=1, le=4096))
-    epochs: int = field(
-        default=30,
-        metadata=_opt(
-            "at most this many passes over the flip-augmented training set (early stopping may end sooner)",
-            ge=1,
-            le=1000,
-        ),
+    lr: float | None = setting(
+        None,
+        help="Adam learning rate; empty: the network's default (backseat.nets.NET_DEFAULTS)",
+        gt=0,
+        le=1,
+        group="optimizer",
     )
-    min_steps: int = field(
-        default=0,
-        metadata=_opt(
-            "train at least this many optimizer steps (more epochs on small data sets)", ge=0, le=10**6
-        ),
+    weight_decay: float = setting(0.0, help="Adam weight decay", ge=0, le=1, group="optimizer")
+    batch_size: int = setting(32, help="examples per optimizer step", ge=1, le=4096, group="optimizer")
+    epochs: int = setting(
+        30,
+        help="at most this many passes over the flip-augmented training set (early stopping may end sooner)",
+        ge=1,
+        le=1000,
+        group="schedule",
     )
-    patience: int | None = field(
-        default=5,
-        metadata=_opt(
-            "stop when the validation loss has not improved for this many validations (empty: never)",
-            ge=1,
-            le=1000,
-        ),
+    min_steps: int = setting(
+        0,
+        help="train at least this many optimizer steps (more epochs on small data sets)",
+        ge=0,
+        le=10**6,
+        group="schedule",
     )
-    keep_best: bool = field(
-        default=True, metadata=_opt("end with the weights of the best validation loss, not the last")
+    patience: int | None = setting(
+        5,
+        help="stop when the validation loss has not improved for this many validations (empty: never)",
+        ge=1,
+        le=1000,
+        group="schedule",
     )
-    grad_clip: float | None = field(
-        default=1.0, metadata=_opt("clip the gradient norm to this (empty: no clipping)", gt=0, le=1000)
+    keep_best: bool = setting(
+        True, help="end with the weights of the best validation loss, not the last", group="schedule"
     )
-    net: str = field(
-        default="pilotnet", metadata=_opt("'pilotnet' (default on CPU) or 'inception' (the paper's)")
+    grad_clip: float | None = setting(
+        1.0, help="clip the gradient norm to this (empty: no clipping)", gt=0, le=1000, group="optimizer"
+    )
+    net: str = setting(
+        "pilotnet",
+        help="'pilotnet' (default on CPU) or 'inception' (the paper's)",
+        choices=tuple(NET_DEFAULTS),
+        group="network",
     )
     net_kwargs: dict[str, Any] = field(default_factory=dict)
     """Extra constructor arguments, e.g. {'freeze_trunk': True, 'pool': 5}."""
-    seed: int = field(
-        default=0, metadata=_opt("seeds python, numpy, torch and the data order", ge=0, le=2**31 - 1)
+    seed: int = setting(
+        0, help="seeds python, numpy, torch and the data order", ge=0, le=2**31 - 1, group="run"
     )
-    device: str = field(default="auto", metadata=_opt("'auto' (cuda, then mps, then cpu), or a torch device"))
-    mixed_precision: bool = field(
-        default=True, metadata=_opt("on CUDA: bf16 autocast and channels_last (ignored elsewhere)")
+    device: str = setting(
+        "auto",
+        help="'auto' (cuda, then mps, then cpu), or a torch device",
+        pattern=r"^(auto|cpu|mps|cuda(:\d+)?)$",
+        group="run",
+    )
+    mixed_precision: bool = setting(
+        True, help="on CUDA: bf16 autocast and channels_last (ignored elsewhere)", group="run"
     )
     threads: int | None = None
     """torch CPU threads; None leaves torch's default."""
-    theta_max_deg: float = 50.0
+    theta_max_deg: float = DEFAULT_THETA_MAX_DEG
     """Degrees of steering at theta = 1 (for the cloning error); the data set's."""
-    d_floor: float = field(
-        default=losses.D_FLOOR, metadata=_opt("floor on D for the exponential / inverse losses", gt=0, le=1)
+    d_floor: float = losses.hyperparam_setting("d_floor")
+    weighted_beta: float = losses.hyperparam_setting("weighted_beta")
+    weighted_w_max: float = losses.hyperparam_setting("weighted_w_max")
+    corrected_k: float = losses.hyperparam_setting("corrected_k")
+    approved_weight: float = setting(
+        0.0,
+        help="weight of the drive-along frames a person watched and let the model drive (c = 0), "
+        "against 1 for every other frame; 0 trains a drive-along on its takeovers and nudges "
+        "alone (the approvals of a model's own steering taught it its errors in bench/rounds.py "
+        "--weak-start-live)",
+        ge=0,
+        le=1,
+        group="loss",
     )
-    weighted_beta: float = field(default=1.0, metadata=_opt("'weighted' loss temperature beta", gt=0, le=100))
-    weighted_w_max: float = field(default=20.0, metadata=_opt("'weighted' loss weight cap", ge=1, le=1e6))
-    corrected_k: float = field(
-        default=1.0, metadata=_opt("'corrected' loss gain k on the correction", ge=0, le=10)
-    )
-    approved_weight: float = field(
-        default=0.0,
-        metadata=_opt(
-            "weight of the drive-along frames a person watched and let the model drive (c = 0), "
-            "against 1 for every other frame; 0 trains a drive-along on its takeovers and nudges "
-            "alone (the approvals of a model's own steering taught it its errors in bench/rounds.py "
-            "--weak-start-live)",
-            ge=0,
-            le=1,
-        ),
-    )
-    fnet_angles_deg: list[float] = field(
+    fnet_angles_deg: list[float] = setting(
+        help="candidate angles (degrees) an FNet policy chooses among",
         default_factory=default_fnet_angles,
-        metadata=_opt("candidate angles (degrees) an FNet policy chooses among"),
+        group="loss: fnet",
     )
-    collapse_restarts: int = field(
-        default=2,
-        metadata=_opt(
-            "when the network collapses to a constant output, start again from fresh weights at "
-            "half the lr, at most this many times (0: never)",
-            ge=0,
-            le=10,
-        ),
+    collapse_restarts: int = setting(
+        2,
+        help="when the network collapses to a constant output, start again from fresh weights at "
+        "half the lr, at most this many times (0: never)",
+        ge=0,
+        le=10,
+        group="schedule",
     )
     checkpoint_every: int = 0
     """Save a checkpoint every this many steps (0: only at epoch ends and the end)."""
-    max_steps: int | None = field(
-        default=None, metadata=_opt("stop after this many optimizer steps in total (empty: no cap)", ge=1)
+    max_steps: int | None = setting(
+        None, help="stop after this many optimizer steps in total (empty: no cap)", ge=1, group="schedule"
     )
 
     def __post_init__(self) -> None:
@@ -181,11 +191,23 @@ class TrainConfig:
         return {
             "threshold": self.threshold,
             "alpha": self.alpha,
-            **{kw: getattr(self, name) for kw, name in spec.hyperparams.items()},
+            **{h.kw: getattr(self, h.field) for h in spec.hyperparams},
         }
+
+    def check(self) -> None:
+        """Refuse a setting outside its declared bounds (``backseat.fields.SettingError``, naming
+        the field): what the API's and the CLI's validation enforce. Not done on construction,
+        so code and tests may go beyond a form's bounds (``epochs=0`` to export untrained)."""
+        check_settings(self)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+    def settings_dict(self) -> dict[str, Any]:
+        """The settings a job sets, resolved (``lr`` is the rate it trains at): what a job
+        row stores, read back with :meth:`from_dict`."""
+        doc = self.to_dict()
+        return {k: doc[k] for k in JOB_FIELDS}
 
     @classmethod
     def from_dict(cls, doc: dict[str, Any]) -> TrainConfig:
@@ -204,7 +226,7 @@ ELU trunk can saturate, after which no gradient reaches it and training never re
 initialized PilotNet spreads ~1e-3 on simulator frames, a trained one ~0.1."""
 COLLAPSE_LR_FACTOR = 0.5
 
-JOB_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(TrainConfig) if "doc" in f.metadata)
+JOB_FIELDS: tuple[str, ...] = setting_names(TrainConfig)
 """The fields a training job sets (the others belong to the process that runs it)."""
 
 
@@ -286,6 +308,8 @@ class Trainer:
         self.val_ds = None if val_ds is None else _weighted_rows(val_ds, config.approved_weight, "validation")
         self.restarts: list[dict[str, float]] = []
         self._val_target_std: float | None = None
+        self.shard = (0, 1)
+        """(rank, world size): this process's share of each batch (backseat.distributed)."""
         self._start(config.seed, config.learning_rate)
 
     def _start(self, seed: int, lr: float) -> None:
@@ -297,6 +321,7 @@ class Trainer:
         ).to(self.device)
         if self.fast_cuda:
             self.net = self.net.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
+        self.train_net = self.wrap_for_training(self.net)
         params = [p for p in self.net.parameters() if p.requires_grad]
         self.optimizer = torch.optim.Adam(params, lr=lr, weight_decay=config.weight_decay)
         self.step = 0
@@ -337,13 +362,19 @@ class Trainer:
             return None
         return torch.where(approved, self.config.approved_weight, 1.0).to(batch["theta"].dtype)
 
+    def wrap_for_training(self, net: torch.nn.Module) -> torch.nn.Module:
+        """The module training steps call (a distributed run wraps the network to average its
+        gradients over the ranks); checkpoints and exports keep ``self.net`` itself."""
+        return net
+
     def _compute_loss(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
         img, theta, f = batch["image"], batch["theta"], batch["f"]
         weight = self.example_weights(batch)
+        net = self.train_net if self.net.training else self.net
         if self.config.is_fnet:
-            pred = self.net(img, theta)
+            pred = net(img, theta)
             return losses.fnet_loss(pred, f, weight=weight), pred
-        pred = self.net(img)
+        pred = net(img)
         kw = self.config.loss_kwargs()
         if losses.REGISTRY[self.config.loss].needs_correction:
             kw["correction"] = batch["correction"]
@@ -464,6 +495,7 @@ class Trainer:
                 seed=self.config.seed,
                 epoch=epoch,
                 start=start,
+                shard=self.shard,
             ):
                 if should_cancel is not None and should_cancel():
                     cancelled = True

@@ -21,6 +21,7 @@ from backend.schemas.jobs import EvalSpec
 from backend.services.jobs import create_eval_job, dispatch
 from backend.services.project_camera import project_camera
 from backend.storage import Storage
+from backseat.feedback import DEFAULT_THETA_MAX_DEG
 from worker.jobs import Claim, JobCancelled
 from worker.version import code_version
 
@@ -67,7 +68,7 @@ def load_dataset(
     if keep is not None:
         ds = ds.subset(keep)
     train_ds, val_ds = ds.split(**snap.split_params)
-    theta_max = snap.drives[0].theta_max_deg if snap.drives else 50.0
+    theta_max = snap.drives[0].theta_max_deg if snap.drives else DEFAULT_THETA_MAX_DEG
     return train_ds, val_ds, theta_max
 
 
@@ -94,7 +95,8 @@ def run_train(claim: Claim, sender: Any) -> dict[str, Any]:
         job.message = "loading the dataset"
     train_ds, val_ds, theta_max = load_dataset(storage, prefix, cfg, camera=camera)
     claim.check()
-    tc = TrainConfig(**{k: cfg[k] for k in JOB_FIELDS if k in cfg}, theta_max_deg=theta_max)
+    # the row holds the config resolved when the job was created (TrainConfig.settings_dict)
+    tc = TrainConfig.from_dict({**{k: cfg[k] for k in JOB_FIELDS if k in cfg}, "theta_max_deg": theta_max})
     trainer = Trainer(tc, train_ds, val_ds)
     work = Path(tempfile.mkdtemp(prefix=f"backseat-job-{claim.job_id}-"))
     try:

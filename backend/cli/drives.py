@@ -48,7 +48,7 @@ def _option_parameters() -> list[inspect.Parameter]:
         ),
     ]
     for f in OPTION_FIELDS:
-        kind = f.metadata["kind"]
+        kind = f.kind
         if kind == "number":
             typ: Any = Optional[float] if f.default is None else float  # noqa: UP045 - typer
         else:
@@ -57,7 +57,7 @@ def _option_parameters() -> list[inspect.Parameter]:
             inspect.Parameter(
                 f.name,
                 kw,
-                default=typer.Option(f.default, cli_name(f.name), help=f.metadata["help"]),
+                default=typer.Option(f.default, cli_name(f.name), help=f.setting.help),
                 annotation=typ,
             )
         )

@@ -14,6 +14,8 @@ from typing import Literal
 from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from backseat.feedback import DEFAULT_THETA_MAX_DEG
+
 PLACEHOLDER_SECRET = "change-me"
 
 
@@ -36,7 +38,7 @@ class Settings(BaseSettings):
     """Extra fsspec options, e.g. {"endpoint_url": "http://minio:9000"} as JSON."""
     secret_key: str = PLACEHOLDER_SECRET
     """Signs nothing reversible today but keys CSRF/session derivations; must be set in production."""
-    theta_max_deg: float = Field(50.0, gt=0, le=90)
+    theta_max_deg: float = Field(DEFAULT_THETA_MAX_DEG, gt=0, le=90)
     """Default maximum steering angle for new drives (each drive keeps its own)."""
     log_level: str = "INFO"
     cookie_secure: bool = True

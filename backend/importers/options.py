@@ -7,12 +7,12 @@ from __future__ import annotations
 
 import typing
 from collections.abc import Callable
-from dataclasses import MISSING
 from typing import TYPE_CHECKING, Any, Literal
 
 from pydantic import BaseModel, Field, ValidationError, create_model, field_validator
 from pydantic_core import PydanticCustomError
 
+from backend.schemas.fields import field_kwargs
 from backseat.formats import DEFAULT_FORMAT, FORMAT_NAMES, OPTION_FIELDS, ImportOptions
 
 _HINTS = typing.get_type_hints(ImportOptions)
@@ -37,21 +37,9 @@ def _build() -> type[BaseModel]:
     }
     validators: dict[str, Any] = {}
     for f in OPTION_FIELDS:
-        md = f.metadata
-        kw: dict[str, Any] = {"description": md["help"]}
-        for key, arg in (
-            ("minimum", "ge"),
-            ("exclusive_minimum", "gt"),
-            ("maximum", "le"),
-            ("max_length", "max_length"),
-        ):
-            if key in md:
-                kw[arg] = md[key]
-        typ = _HINTS[f.name]
-        if md["kind"] == "sign":  # an int of a few values: checked here with a plain message
-            validators[f"check_{f.name}"] = _choices_validator(f.name, md["choices"])
-        assert f.default is not MISSING
-        fields[f.name] = (typ, Field(f.default, **kw))
+        if f.kind == "sign":  # an int of a few values: checked here with a plain message
+            validators[f"check_{f.name}"] = _choices_validator(f.name, f.choices or ())
+        fields[f.name] = (_HINTS[f.name], Field(**field_kwargs(f)))
     return create_model("DriveImportForm", __validators__=validators, **fields)
 
 

@@ -43,20 +43,19 @@ class DriveFormatsPublic(BaseModel):
 def served() -> DriveFormatsPublic:
     options = []
     for f in OPTION_FIELDS:
-        md = f.metadata
-        choices = md.get("choices")
+        s = f.setting
         options.append(
             ImportOptionPublic(
                 name=f.name,
-                label=md["label"],
-                help=md["help"],
-                kind=md["kind"],
+                label=s.label,
+                help=s.help,
+                kind=f.kind,
                 default=f.default,
-                choices=list(choices) if choices is not None else None,
-                minimum=md.get("minimum"),
-                exclusive_minimum=md.get("exclusive_minimum"),
-                maximum=md.get("maximum"),
-                max_length=md.get("max_length"),
+                choices=list(f.choices) if f.choices is not None else None,
+                minimum=s.ge,
+                exclusive_minimum=s.gt,
+                maximum=s.le,
+                max_length=s.max_length,
             )
         )
     items = [

@@ -3,25 +3,44 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, create_model
 
 from backend.schemas.base import Input, Public
+from backend.schemas.fields import model_fields
+from backseat import feedback as _core
 
 
-class FeedbackParams(Input):
-    """How feedback is computed from corrections: the one model the API, the feedback service
-    and snapshots validate with."""
-
+class _ForbidExtra(Input):
     model_config = ConfigDict(extra="forbid")
 
-    eps_deg: float = Field(5.0, ge=0, description="tolerance in degrees")
-    normalize: Literal["max", "authors"] | Annotated[float, Field(gt=0, strict=True)] = Field(
-        "max", description="'max' (largest |c| in the scope), 'authors' (fixed 22°) or degrees"
+
+if TYPE_CHECKING:  # built at run time from backseat.feedback.FeedbackParams
+    _CORE: Any = None  # each default is the core's
+
+    class FeedbackParams(Input):
+        eps_deg: float = _CORE
+        normalize: str | float = _CORE
+        scope: str = _CORE
+        aggregate: str = _CORE
+
+    FeedbackParamsPublic = FeedbackParams
+
+else:
+    FeedbackParams = create_model(
+        "FeedbackParams",
+        __base__=_ForbidExtra,
+        __doc__="How feedback is computed from corrections (backseat.feedback.FeedbackParams): the one "
+        "model the API, the feedback service and snapshots validate with.",
+        **model_fields(_core.FeedbackParams),
     )
-    scope: Literal["dataset", "drive", "annotator"] = "dataset"
-    aggregate: Literal["mean", "median"] = "mean"
+    FeedbackParamsPublic = create_model(
+        "FeedbackParamsPublic",
+        __base__=Public,
+        __doc__="A feedback setting's parameters, as stored (see FeedbackParams).",
+        **model_fields(_core.FeedbackParams, stored=True),
+    )
 
 
 class FeedbackSettingCreate(Input):
@@ -34,7 +53,7 @@ class FeedbackSettingPublic(Public):
     project_id: int
     name: str
     version: int
-    params: dict[str, Any]
+    params: FeedbackParamsPublic
     created_at: datetime | None
 
 

@@ -7,17 +7,27 @@ from datetime import datetime
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from annotated_types import Ge, Le
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, create_model, field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Tag,
+    ValidationInfo,
+    create_model,
+    field_validator,
+)
 
-from backend.schemas.base import INT64_MAX, INT64_MIN, Id, Index, Input, Public
+from backend.schemas.base import INT64_MAX, Id, Input, Public
+from backend.schemas.fields import model_fields
 from backseat import losses as _losses
 from backseat import nets as _nets
 from backseat import presets as _presets
+from backseat.eval_spec import RECORDED_SIMULATORS as RECORDED_SIMULATORS
+from backseat.eval_spec import EvalSettings, Simulator
 from backseat.sim import tracks as _tracks
+from backseat.train import JOB_FIELDS, TrainConfig
 
-Simulator = Literal["auto", "lanefollow", "carracing", "offline", "replay"]
-RECORDED_SIMULATORS = ("offline", "replay")
-"""Evaluations on a snapshot's recorded drives instead of a simulator (backseat.recorded_eval)."""
 TRACKS = _tracks.track_names()
 """Tracks of the built-in simulator (backseat.sim.env.make_track)."""
 if TYPE_CHECKING:  # built at run time from the track registry; to mypy a str
@@ -26,55 +36,10 @@ else:
     TrackName = Literal[tuple([*TRACKS, "carracing"])]
 
 
-class EvalSpec(Input):
-    """Where and how long to evaluate a model."""
-
+class _EvalSpecBase(Input):
     model_config = ConfigDict(extra="forbid")
 
-    simulator: Simulator = Field(
-        "auto",
-        description=(
-            "auto: what fits the training data (the built-in simulator for drives recorded in it; "
-            "offline and replay for any other drives; all three for a mix); lanefollow: the "
-            "built-in LaneFollow-v0; carracing: CarRacing-v3 (Box2D); offline: the model's "
-            "steering against the labels of a snapshot's recorded drives; replay: DAVE-2's "
-            "closed loop on those drives (needs drives whose camera is known)"
-        ),
-    )
-    track: TrackName = Field(
-        "paper-like",
-        validate_default=True,
-        description=f"built-in simulator: one of {', '.join(TRACKS)}; CarRacing: 'carracing'",
-    )
-    track_seed: Index | None = Field(
-        None, description="a fixed track; null: a new eval-split track per trial"
-    )
-    trials: int = Field(8, ge=1, le=100, description="independent trials (the paper: 8)")
-    seed: Index = Field(0, description="spawns the per-trial seeds")
-    max_seconds: float | None = Field(None, gt=0, le=3600, description="cap on each trial (s)")
-    snapshot_id: Id | None = Field(
-        None,
-        description="offline / replay: the snapshot whose recorded drives to use; empty: the model's own",
-    )
-    split: Literal["validation", "all"] = Field(
-        "validation",
-        description=(
-            "offline / replay: the frames the model held out when it trained on the snapshot "
-            "(validation), or every labeled frame (all: for a snapshot of held-out drives)"
-        ),
-    )
-    video: bool = Field(True, description="record VP8 .webm videos (of the first video_trials trials)")
-    video_trials: int = Field(
-        1,
-        ge=0,
-        le=100,
-        description=(
-            "how many trials get a video, from the first: encoding is most of an evaluation's "
-            "time (8 videos made it 3-6x slower on 2 cores)"
-        ),
-    )
-
-    @field_validator("track")
+    @field_validator("track", check_fields=False)
     @classmethod
     def _check_track(cls, track: str, info: ValidationInfo) -> str:
         simulator = info.data.get("simulator", "lanefollow")
@@ -85,37 +50,36 @@ class EvalSpec(Input):
         return track
 
 
-def _train_job_fields() -> dict[str, Any]:
-    """TrainJobConfig's fields, read from backseat.train.TrainConfig: its defaults, help texts
-    and bounds. The loss and network fields accept the names the core's registries hold."""
-    import dataclasses
-    import typing
-
-    from backseat.train import JOB_FIELDS, TrainConfig
-
-    hints = typing.get_type_hints(TrainConfig)
-    types: dict[str, Any] = {"loss": TrainLoss, "net": NetName}
-    out: dict[str, Any] = {}
-    for f in dataclasses.fields(TrainConfig):
-        if f.name not in JOB_FIELDS:
-            continue
-        meta = dict(f.metadata)
-        kw: dict[str, Any] = {k: meta[k] for k in ("ge", "gt", "le") if k in meta}
-        kw["description"] = meta["doc"]
-        if f.name == "device":
-            kw["pattern"] = r"^(auto|cpu|mps|cuda(:\d+)?)$"
-        typ = types.get(f.name, hints[f.name])
-        if typ in (int, int | None):  # bounded to int64 in the OpenAPI, as in the database
-            gt = kw.pop("gt", None)
-            lo = kw.pop("ge", INT64_MIN if gt is None else int(gt) + 1)
-            bounded = Annotated[int, Ge(int(lo)), Le(int(kw.pop("le", INT64_MAX)))]
-            typ = bounded if typ is int else bounded | None
-        if f.default_factory is not dataclasses.MISSING:
-            kw["default_factory"] = f.default_factory
-        else:
-            kw["default"] = f.default
-        out[f.name] = (typ, Field(**kw))
+def _eval_fields() -> dict[str, Any]:
+    out = model_fields(EvalSettings)
+    typ, info = out["track"]
+    info.validate_default = True  # "paper-like" checked like a given track
+    out["track"] = (TrackName, info)
     return out
+
+
+if TYPE_CHECKING:  # built at run time from backseat.eval_spec.EvalSettings
+    _CORE: Any = None  # each default is the core's
+
+    class EvalSpec(Input):
+        simulator: Simulator = _CORE
+        track: str = _CORE
+        track_seed: int | None = _CORE
+        trials: int = _CORE
+        seed: int = _CORE
+        max_seconds: float | None = _CORE
+        snapshot_id: int | None = _CORE
+        split: Literal["validation", "all"] = _CORE
+        video: bool = _CORE
+        video_trials: int = _CORE
+
+else:
+    EvalSpec = create_model(
+        "EvalSpec",
+        __base__=_EvalSpecBase,
+        __doc__="Where and how long to evaluate a model.",
+        **_eval_fields(),
+    )
 
 
 TrainLoss = Literal[tuple([*_losses.REGISTRY, "fnet"])]  # type: ignore[valid-type]
@@ -129,12 +93,18 @@ if TYPE_CHECKING:  # built at run time from TrainConfig; mypy sees its job-level
         snapshot_id: int
         max_frames: int | None
 
+        def train_config(self) -> TrainConfig: ...
         def __getattr__(self, name: str) -> Any: ...
 
 else:
 
     class _TrainJobBase(Input):
         model_config = ConfigDict(extra="forbid")
+
+        def train_config(self) -> TrainConfig:
+            """The core's config of these settings: the one place the learning rate's default
+            (the network's) is resolved; a job row stores its ``settings_dict()``."""
+            return TrainConfig.from_dict(self.model_dump(include=set(JOB_FIELDS)))
 
     TrainJobConfig = create_model(
         "TrainJobConfig",
@@ -145,7 +115,7 @@ else:
             Annotated[int, Ge(10), Le(INT64_MAX)] | None,
             Field(None, description="use at most this many snapshot frames"),
         ),
-        **_train_job_fields(),
+        **model_fields(TrainConfig, JOB_FIELDS),
     )
 
 
@@ -163,13 +133,80 @@ class JobCreate(Input):
     evaluate: list[EvalSpec] = Field(default_factory=list, max_length=20)
 
 
+def _recorded_eval_fields() -> dict[str, Any]:
+    """An EvalSpec as a job row holds it: the track is also a recorded one
+    ('snapshot-5-validation'), so any text."""
+    return model_fields(EvalSettings, stored=True)
+
+
+if TYPE_CHECKING:  # built at run time like TrainJobConfig and EvalSpec
+
+    class EvalRecord(EvalSpec): ...
+
+    class TrainJobRecord(TrainJobConfig):
+        evaluate: list[EvalRecord]
+
+    class EvalJobRecord(EvalSpec):
+        model_id: int
+        evaluation_id: int | None
+        max_frames: int | None
+        camera_warnings: dict[str, str]
+
+else:
+    EvalRecord = create_model(
+        "EvalRecord",
+        __base__=Public,
+        __doc__="An evaluation a training job queues when it succeeds (an EvalSpec as stored).",
+        **_recorded_eval_fields(),
+    )
+    TrainJobRecord = create_model(
+        "TrainJobRecord",
+        __base__=Public,
+        __doc__=(
+            "A training job's stored config: its TrainConfig settings resolved when it was created "
+            "(lr is the rate it trains at, the preset applied), its data and its evaluations."
+        ),
+        # every field has a default: a row made outside the service may hold an empty config
+        snapshot_id=(int | None, Field(None, description="the dataset snapshot it trains on")),
+        max_frames=(int | None, Field(None, description="use at most this many snapshot frames")),
+        **model_fields(TrainConfig, JOB_FIELDS, stored=True),
+        evaluate=(list[EvalRecord], Field(default_factory=list)),
+    )
+    EvalJobRecord = create_model(
+        "EvalJobRecord",
+        __base__=Public,
+        __doc__="An evaluation job's stored config: the model, the evaluation row and its EvalSpec.",
+        model_id=(int, Field(description="the model evaluated")),
+        evaluation_id=(int | None, Field(None, description="the evaluation row it fills")),
+        **_recorded_eval_fields(),
+        max_frames=(int | None, Field(None, description="offline / replay: the cap of the model's job")),
+        camera_warnings=(
+            dict[str, str],
+            Field(default_factory=dict, description="drive id -> a camera the model was not trained on"),
+        ),
+    )
+
+
+def _config_kind(v: Any) -> str:
+    """Which record a job's config is: an evaluation's names its model."""
+    if isinstance(v, dict):
+        return "evaluate" if "model_id" in v else "train"
+    return "evaluate" if isinstance(v, EvalJobRecord) else "train"
+
+
+JobConfig = Annotated[
+    Annotated[TrainJobRecord, Tag("train")] | Annotated[EvalJobRecord, Tag("evaluate")],
+    Discriminator(_config_kind),
+]
+
+
 class JobPublic(Public):
     id: int
     project_id: int
     kind: str
     status: str
     name: str
-    config: dict[str, object]
+    config: JobConfig
     snapshot_id: int | None
     grid_id: int | None
     parent_id: int | None

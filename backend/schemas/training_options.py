@@ -30,14 +30,18 @@ class TrainingNetPublic(BaseModel):
 
 
 class TrainingFieldPublic(BaseModel):
+    """A TrainConfig setting as the core declares it (backseat.fields.describe)."""
+
     name: str
     description: str
-    kind: Literal["number", "integer", "boolean", "text", "list"]
+    group: str = Field("", description="where the form shows it: 'loss', 'optimizer', 'loss: weighted', ...")
+    kind: Literal["number", "integer", "boolean", "text", "list", "choice"]
     default: Any = None
     optional: bool = Field(description="empty means 'none' / the default rule in the description")
     minimum: float | None = None
     exclusive_minimum: float | None = None
     maximum: float | None = None
+    choices: list[str] | None = Field(None, description="kind 'choice': the values it may take")
 
 
 class TrainingOptionsPublic(BaseModel):

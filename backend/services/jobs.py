@@ -33,7 +33,6 @@ from backend.models import (
 from backend.schemas.grids import GridCreate
 from backend.schemas.jobs import RECORDED_SIMULATORS, EvalSpec, TrainJobConfig
 from backend.services import recorded_evaluations
-from backseat.nets import NET_DEFAULTS
 from backseat.presets import PRESETS
 
 log = logging.getLogger(__name__)
@@ -105,8 +104,8 @@ def create_train_job(
                 max_frames=config.max_frames,
                 field=f"body.evaluate.{k}",
             )
-    doc = config.model_dump()
-    doc["lr"] = config_lr(config)  # stored as the rate the job will use, not as "the default"
+    # the core's config, resolved once (lr: the rate the job will use, not "the default")
+    doc = {**config.model_dump(), **config.train_config().settings_dict()}
     doc["evaluate"] = [s.model_dump() for s in evaluate]
     job = Job(
         kind=JobKind.train,
@@ -129,7 +128,7 @@ def create_train_job(
 
 def config_lr(config: TrainJobConfig) -> float:
     """The job's learning rate: its own, or its network's default."""
-    return float(config.lr if config.lr is not None else NET_DEFAULTS[config.net].lr)
+    return config.train_config().learning_rate
 
 
 def default_train_name(config: TrainJobConfig) -> str:

@@ -2,11 +2,17 @@
 
 from __future__ import annotations
 
+import inspect
 import json
 from pathlib import Path
-from typing import Any
+from typing import Any, Optional
 
 import typer
+
+from backseat.feedback import DEFAULT_FEEDBACK, FeedbackParams
+from backseat.fields import cli_help, settings
+
+_FEEDBACK_HELP = {f.name: cli_help(f) for f in settings(FeedbackParams)}
 
 
 def register(app: typer.Typer) -> None:
@@ -14,41 +20,85 @@ def register(app: typer.Typer) -> None:
     app.command("feedback")(feedback)
 
 
-def train(
-    drives: list[Path] = typer.Option(
-        ..., "--drives", help="Drive directories (with frames and labels.csv)."
-    ),
-    out: Path = typer.Option(Path("runs/model"), "--out", help="Export directory (model.pt + config.json)."),
-    loss: str = typer.Option(
-        "scalar", help="scalar, exponential, inverse, absolute, weighted, corrected, fnet."
-    ),
-    alpha: float = typer.Option(1.0, help="Negative-feedback scale (after thresholding)."),
-    threshold: bool = typer.Option(False, help="Replace f by sign(f)."),
-    bc: bool = typer.Option(False, "--bc", help="Behavioral cloning preset: scalar, threshold, alpha 0."),
-    lr: float = typer.Option(1e-5),
-    batch_size: int = typer.Option(100),
-    epochs: int = typer.Option(5),
-    net: str = typer.Option("pilotnet", help="pilotnet or inception."),
-    seed: int = typer.Option(0),
-    device: str = typer.Option("auto"),
-    threads: int = typer.Option(0, help="torch CPU threads (0: torch's default)."),
-    fps: float = typer.Option(2.0, help="Subsample drives to about this many frames/s (0: all)."),
-    eps_deg: float = typer.Option(5.0, help="Feedback tolerance in degrees."),
-    normalize: str = typer.Option("max", help="'max', 'authors' or a number of degrees."),
-    split: str = typer.Option("blocks", help="blocks (contiguous time blocks) or random."),
-    max_steps: int = typer.Option(0, help="Stop after this many steps (0: all epochs)."),
-    resume: Path | None = typer.Option(None, help="Checkpoint to resume from."),
-) -> None:
-    """Train a policy (or FNet) on labeled drives with a ReNeg loss."""
+_KW = inspect.Parameter.KEYWORD_ONLY
+FEEDBACK_OPTIONS = ("eps_deg", "normalize")
+"""The feedback settings ``backseat train`` and ``backseat feedback`` take (one group: the
+drives; the scope and the annotators' aggregate are the server's)."""
+
+
+def _parameters() -> list[inspect.Parameter]:
+    """``backseat train``'s options: its own (the data, the output, the process), then every
+    TrainConfig setting and the feedback settings, generated (backseat.fields.cli_parameters)."""
+    from backseat.feedback import FeedbackParams
+    from backseat.fields import cli_parameters
+    from backseat.presets import DEFAULT_PRESET, PRESETS
+    from backseat.train import TrainConfig
+
+    def own(name: str, annotation: Any, default: Any, *decls: str, help: str) -> inspect.Parameter:
+        return inspect.Parameter(
+            name, _KW, default=typer.Option(default, *decls, help=help), annotation=annotation
+        )
+
+    return [
+        inspect.Parameter("ctx", inspect.Parameter.POSITIONAL_OR_KEYWORD, annotation=typer.Context),
+        own("drives", list[Path], ..., "--drives", help="Drive directories (with frames and labels.csv)."),
+        own("out", Path, Path("runs/model"), "--out", help="Export directory (model.pt + config.json)."),
+        own(
+            "preset",
+            Optional[str],  # noqa: UP045 (typer reads Optional)
+            DEFAULT_PRESET,
+            "--preset",
+            help=f"fills the settings not given: {' | '.join(PRESETS)} (backseat.presets; the job "
+            "form's choices). Its data and evaluation parts are the server's.",
+        ),
+        *cli_parameters(TrainConfig),
+        *cli_parameters(FeedbackParams, FEEDBACK_OPTIONS),
+        own("threads", int, 0, "--threads", help="torch CPU threads (0: torch's default)."),
+        own("fps", float, 2.0, "--fps", help="Subsample drives to about this many frames/s (0: all)."),
+        own("split", str, "blocks", "--split", help="blocks (contiguous time blocks) or random."),
+        own("resume", Optional[Path], None, "--resume", help="Checkpoint to resume from."),  # noqa: UP045
+    ]
+
+
+def _train_config(ctx: typer.Context, given: dict[str, Any]) -> Any:
+    """The TrainConfig of the command line: the preset fills what was not typed, then the core
+    resolves the rest (the network's learning rate) and checks every bound."""
+    from backseat.fields import SettingError
+    from backseat.presets import train_settings
+    from backseat.train import JOB_FIELDS, TrainConfig
+
+    # by name: typer carries its own copy of click, whose enum is not click's
+    typed = {n for n in JOB_FIELDS if getattr(ctx.get_parameter_source(n), "name", "") == "COMMANDLINE"}
+    try:
+        values = train_settings(given.get("preset"), {k: given[k] for k in JOB_FIELDS}, typed)
+        cfg = TrainConfig.from_dict({**values, "threads": given["threads"] or None})
+        cfg.check()
+    except SettingError as e:
+        raise typer.BadParameter(e.message, param_hint="--" + e.field.replace("_", "-")) from None
+    except (KeyError, ValueError) as e:
+        raise typer.BadParameter(str(e)) from None
+    return cfg
+
+
+def train(ctx: typer.Context, **given: Any) -> None:
+    """Train a policy (or FNet) on labeled drives with a ReNeg loss. The options are
+    TrainConfig's settings, with the defaults and bounds of the web's job form."""
     from tqdm import tqdm
 
     from backseat.datasets import FeedbackDataset, preprocess_for, read_labels
     from backseat.drive import Drive
-    from backseat.feedback import compute_feedback
+    from backseat.feedback import FeedbackError, FeedbackParams, compute_feedback
     from backseat.interventions import approved_mask
-    from backseat.train import Progress, TrainConfig, Trainer
+    from backseat.train import Progress, Trainer
 
-    norm: Any = normalize if normalize in ("max", "authors") else float(normalize)
+    cfg = _train_config(ctx, given)
+    drives: list[Path] = given["drives"]
+    out: Path = given["out"]
+    try:
+        norm = FeedbackParams.parse_normalize(given["normalize"])
+    except FeedbackError as e:
+        raise typer.BadParameter(str(e), param_hint="--normalize") from None
+    eps_deg = given["eps_deg"]
     loaded, fbs, corrs, masks = [], [], [], []
     for d in drives:
         drive = Drive.load(d, frames="lazy")  # decode only the frames the 2 fps sampling keeps
@@ -81,30 +131,15 @@ def train(
         corrections_deg=corrs,
         masks=masks,
         approved=[approved_mask(dr.meta, c) for dr, c in zip(loaded, corrs, strict=True)],
-        preprocess=preprocess_for(net),
-        fps=fps or None,
+        preprocess=preprocess_for(cfg.net),
+        fps=given["fps"] or None,
     )
     if ds.n_frames == 0:
         raise typer.BadParameter("no labeled frames in these drives", param_hint="--drives")
-    train_ds, val_ds = ds.split(how=split, seed=seed)  # type: ignore[arg-type]
-    if bc:
-        loss, threshold, alpha = "scalar", True, 0.0
-    cfg = TrainConfig(
-        loss=loss,
-        alpha=alpha,
-        threshold=threshold,
-        lr=lr,
-        batch_size=batch_size,
-        epochs=epochs,
-        net=net,
-        seed=seed,
-        device=device,
-        threads=threads or None,
-        max_steps=max_steps or None,
-    )
+    train_ds, val_ds = ds.split(how=given["split"], seed=cfg.seed)
     trainer = Trainer(cfg, train_ds, val_ds)
-    if resume is not None:
-        trainer.load_checkpoint(resume)
+    if given["resume"] is not None:
+        trainer.load_checkpoint(given["resume"])
     typer.echo(
         f"{train_ds.n_frames} train / {val_ds.n_frames} validation frames "
         f"(x2 with flips); feedback {fb.describe() if fb is not None else {}}"
@@ -124,10 +159,14 @@ def train(
     typer.echo(f"exported {out} after {result.step} steps")
 
 
+train.__signature__ = inspect.Signature(_parameters())  # type: ignore[attr-defined]
+train.__annotations__ = {p.name: p.annotation for p in _parameters()} | {"return": None}
+
+
 def feedback(
     files: list[Path] = typer.Argument(..., help="Authors' CSV files (15 columns)."),
-    eps_deg: float = typer.Option(5.0),
-    normalize: str = typer.Option("max", help="'max', 'authors' or a number of degrees."),
+    eps_deg: float = typer.Option(DEFAULT_FEEDBACK.eps_deg, help=_FEEDBACK_HELP["eps_deg"]),
+    normalize: str = typer.Option(str(DEFAULT_FEEDBACK.normalize), help=_FEEDBACK_HELP["normalize"]),
     second_pass: list[Path] = typer.Option(
         [], "--second-pass", help="A second labeling pass per file, for agreement."
     ),
@@ -137,9 +176,9 @@ def feedback(
     import numpy as np
 
     from backseat.authors_csv import pair_passes, read_authors_csv
-    from backseat.feedback import compute_feedback, disagreement, feedback_summary
+    from backseat.feedback import FeedbackParams, compute_feedback, disagreement, feedback_summary
 
-    norm: Any = normalize if normalize in ("max", "authors") else float(normalize)
+    norm = FeedbackParams.parse_normalize(normalize)
     if second_pass and len(second_pass) != len(files):
         raise typer.BadParameter(
             f"{len(files)} files but {len(second_pass)} second passes", param_hint="--second-pass"

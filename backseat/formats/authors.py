@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from backseat.authors_csv import AuthorsCsvError, AuthorsDrive, read_authors_csv
+from backseat.feedback import DEFAULT_THETA_MAX_DEG
 from backseat.formats.base import DriveFormat, Imported, Source
 from backseat.formats.errors import ImportFailed
 from backseat.formats.options import ImportOptions
@@ -17,7 +18,7 @@ from backseat.formats.progress import Progress
 from backseat.formats.telemetry import refuse_if, write_drive
 
 
-def _read(path: Path, name: str, theta_max_deg: float = 50.0) -> AuthorsDrive:
+def _read(path: Path, name: str, theta_max_deg: float = DEFAULT_THETA_MAX_DEG) -> AuthorsDrive:
     try:
         return read_authors_csv(path, theta_max_deg=theta_max_deg)
     except AuthorsCsvError as e:

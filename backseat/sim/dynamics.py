@@ -16,11 +16,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from backseat.feedback import DEFAULT_THETA_MAX_DEG
+
 WHEELBASE_M = 2.6
 """Distance between the axles (a mid-size car)."""
 TRACK_WIDTH_M = 1.6
 """Distance between the left and right wheels' contact patches."""
-THETA_MAX_DEG = 50.0
+THETA_MAX_DEG = DEFAULT_THETA_MAX_DEG
 """Steering angle at θ = ±1 (the paper's Unity setting)."""
 STEER_RATE_DEG_S = 120.0
 """Fastest change of the road-wheel angle; full lock in ~0.4 s."""

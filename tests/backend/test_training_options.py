@@ -65,8 +65,9 @@ def test_a_loss_hyperparameter_set_on_the_web_reaches_the_trainer(client):
     assert r.status_code == 201, r.text
     stored = r.json()["config"]
     assert stored["weighted_beta"] == 2.5 and stored["lr"] == nets.NET_DEFAULTS["pilotnet"].lr
-    # the worker builds its TrainConfig from the stored job fields (worker/training.py)
-    cfg = TrainConfig(**{k: stored[k] for k in JOB_FIELDS if k in stored})
+    # the row holds the core's config resolved once; the worker reads it back (worker/training.py)
+    cfg = TrainConfig.from_dict({k: stored[k] for k in JOB_FIELDS})
+    assert cfg.settings_dict() == {k: stored[k] for k in JOB_FIELDS}
     assert cfg.loss_kwargs()["beta"] == 2.5
     bad = client.post("/api/jobs", json={"config": {"snapshot_id": client.snapshot_id, "weighted_beta": 0}})
     assert (

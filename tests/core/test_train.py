@@ -204,7 +204,9 @@ def test_cli_train_and_feedback(tmp_path):
     )
     assert r.exit_code == 0, r.output
     doc = json.loads((out / "config.json").read_text())
-    assert doc["step"] == 2 and doc["config"]["loss"] == "scalar"
+    # the settings not typed are TrainConfig's (the job form's), the typed ones as given
+    assert doc["step"] == 2 and doc["config"]["loss"] == TrainConfig().loss
+    assert (doc["config"]["lr"], doc["config"]["batch_size"]) == (1e-4, 8)
 
     csv = tmp_path / "a.csv"
     csv.write_text(

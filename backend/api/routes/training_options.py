@@ -5,8 +5,6 @@ the web without a second list."""
 
 from __future__ import annotations
 
-import dataclasses
-
 from fastapi import APIRouter
 
 from backend.api.deps import CurrentUser
@@ -19,38 +17,15 @@ from backend.schemas.training_options import (
     TrainingPresetPublic,
 )
 from backseat import losses, nets, presets
+from backseat.fields import describe
 from backseat.train import JOB_FIELDS, TrainConfig
 
 router = APIRouter(tags=["jobs"])
 
 
-def _kind(annotation: str) -> str:
-    for word, kind in (("bool", "boolean"), ("list", "list"), ("int", "integer"), ("float", "number")):
-        if word in annotation:
-            return kind
-    return "text"
-
-
 def _fields() -> list[TrainingFieldPublic]:
-    out = []
-    for f in dataclasses.fields(TrainConfig):
-        if f.name not in JOB_FIELDS:
-            continue
-        ann = str(f.type)
-        default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
-        out.append(
-            TrainingFieldPublic(
-                name=f.name,
-                description=f.metadata["doc"],
-                kind=_kind(ann),
-                default=default,
-                optional="None" in ann,
-                minimum=f.metadata.get("ge"),
-                exclusive_minimum=f.metadata.get("gt"),
-                maximum=f.metadata.get("le"),
-            )
-        )
-    return out
+    """TrainConfig's settings as the core describes them (backseat.fields.describe)."""
+    return [TrainingFieldPublic.model_validate(doc) for doc in describe(TrainConfig, JOB_FIELDS)]
 
 
 @router.get("/training-options", response_model=TrainingOptionsPublic)
@@ -73,7 +48,7 @@ def training_options(_: CurrentUser) -> TrainingOptionsPublic:
             for p in [presets.PRESETS[n]]
         ],
         losses=[
-            TrainingLossPublic(name=name, summary=spec.summary, hyperparams=list(spec.hyperparams.values()))
+            TrainingLossPublic(name=name, summary=spec.summary, hyperparams=list(spec.fields))
             for name, spec in losses.REGISTRY.items()
         ]
         + [

@@ -2495,6 +2495,154 @@ export interface components {
             error: components["schemas"]["ErrorDetail"];
         };
         /**
+         * EvalJobRecord
+         * @description An evaluation job's stored config: the model, the evaluation row and its EvalSpec.
+         */
+        EvalJobRecord: {
+            /**
+             * Camera Warnings
+             * @description drive id -> a camera the model was not trained on
+             */
+            camera_warnings?: {
+                [key: string]: string;
+            };
+            /**
+             * Evaluation Id
+             * @description the evaluation row it fills
+             */
+            evaluation_id?: number | null;
+            /**
+             * Max Frames
+             * @description offline / replay: the cap of the model's job
+             */
+            max_frames?: number | null;
+            /**
+             * Max Seconds
+             * @description cap on each trial (s)
+             */
+            max_seconds?: number | null;
+            /**
+             * Model Id
+             * @description the model evaluated
+             */
+            model_id: number;
+            /**
+             * Seed
+             * @description spawns the per-trial seeds
+             * @default 0
+             */
+            seed: number;
+            /**
+             * Simulator
+             * @description auto: what fits the training data (the built-in simulator for drives recorded in it; offline and replay for any other drives; all three for a mix); lanefollow: the built-in LaneFollow-v0; carracing: CarRacing-v3 (Box2D); offline: the model's steering against the labels of a snapshot's recorded drives; replay: DAVE-2's closed loop on those drives (needs drives whose camera is known)
+             * @default auto
+             */
+            simulator: string;
+            /**
+             * Snapshot Id
+             * @description offline / replay: the snapshot whose recorded drives to use; empty: the model's own
+             */
+            snapshot_id?: number | null;
+            /**
+             * Split
+             * @description offline / replay: the frames the model held out when it trained on the snapshot (validation), or every labeled frame (all: for a snapshot of held-out drives)
+             * @default validation
+             */
+            split: string;
+            /**
+             * Track
+             * @description built-in simulator: one of easy, paper-like, hard, reneg-unity; CarRacing: 'carracing'
+             * @default paper-like
+             */
+            track: string;
+            /**
+             * Track Seed
+             * @description a fixed track; null: a new eval-split track per trial
+             */
+            track_seed?: number | null;
+            /**
+             * Trials
+             * @description independent trials (the paper: 8)
+             * @default 8
+             */
+            trials: number;
+            /**
+             * Video
+             * @description record VP8 .webm videos (of the first video_trials trials)
+             * @default true
+             */
+            video: boolean;
+            /**
+             * Video Trials
+             * @description how many trials get a video, from the first: encoding is most of an evaluation's time (8 videos made it 3-6x slower on 2 cores)
+             * @default 1
+             */
+            video_trials: number;
+        };
+        /**
+         * EvalRecord
+         * @description An evaluation a training job queues when it succeeds (an EvalSpec as stored).
+         */
+        EvalRecord: {
+            /**
+             * Max Seconds
+             * @description cap on each trial (s)
+             */
+            max_seconds?: number | null;
+            /**
+             * Seed
+             * @description spawns the per-trial seeds
+             * @default 0
+             */
+            seed: number;
+            /**
+             * Simulator
+             * @description auto: what fits the training data (the built-in simulator for drives recorded in it; offline and replay for any other drives; all three for a mix); lanefollow: the built-in LaneFollow-v0; carracing: CarRacing-v3 (Box2D); offline: the model's steering against the labels of a snapshot's recorded drives; replay: DAVE-2's closed loop on those drives (needs drives whose camera is known)
+             * @default auto
+             */
+            simulator: string;
+            /**
+             * Snapshot Id
+             * @description offline / replay: the snapshot whose recorded drives to use; empty: the model's own
+             */
+            snapshot_id?: number | null;
+            /**
+             * Split
+             * @description offline / replay: the frames the model held out when it trained on the snapshot (validation), or every labeled frame (all: for a snapshot of held-out drives)
+             * @default validation
+             */
+            split: string;
+            /**
+             * Track
+             * @description built-in simulator: one of easy, paper-like, hard, reneg-unity; CarRacing: 'carracing'
+             * @default paper-like
+             */
+            track: string;
+            /**
+             * Track Seed
+             * @description a fixed track; null: a new eval-split track per trial
+             */
+            track_seed?: number | null;
+            /**
+             * Trials
+             * @description independent trials (the paper: 8)
+             * @default 8
+             */
+            trials: number;
+            /**
+             * Video
+             * @description record VP8 .webm videos (of the first video_trials trials)
+             * @default true
+             */
+            video: boolean;
+            /**
+             * Video Trials
+             * @description how many trials get a video, from the first: encoding is most of an evaluation's time (8 videos made it 3-6x slower on 2 cores)
+             * @default 1
+             */
+            video_trials: number;
+        };
+        /**
          * EvalSpec
          * @description Where and how long to evaluate a model.
          */
@@ -2746,12 +2894,12 @@ export interface components {
         };
         /**
          * FeedbackParams
-         * @description How feedback is computed from corrections: the one model the API, the feedback service
-         *     and snapshots validate with.
+         * @description How feedback is computed from corrections (backseat.feedback.FeedbackParams): the one model the API, the feedback service and snapshots validate with.
          */
         FeedbackParams: {
             /**
              * Aggregate
+             * @description how the corrections of several annotators of a frame are combined
              * @default mean
              * @enum {string}
              */
@@ -2770,10 +2918,41 @@ export interface components {
             normalize: ("max" | "authors") | number;
             /**
              * Scope
+             * @description what 'max' normalizes over: the whole data set, each drive or each annotator
              * @default dataset
              * @enum {string}
              */
             scope: "dataset" | "drive" | "annotator";
+        };
+        /**
+         * FeedbackParamsPublic
+         * @description A feedback setting's parameters, as stored (see FeedbackParams).
+         */
+        FeedbackParamsPublic: {
+            /**
+             * Aggregate
+             * @description how the corrections of several annotators of a frame are combined
+             * @default mean
+             */
+            aggregate: string;
+            /**
+             * Eps Deg
+             * @description tolerance in degrees
+             * @default 5
+             */
+            eps_deg: number;
+            /**
+             * Normalize
+             * @description 'max' (largest |c| in the scope), 'authors' (fixed 22°) or degrees
+             * @default max
+             */
+            normalize: string | number;
+            /**
+             * Scope
+             * @description what 'max' normalizes over: the whole data set, each drive or each annotator
+             * @default dataset
+             */
+            scope: string;
         };
         /** FeedbackSettingCreate */
         FeedbackSettingCreate: {
@@ -2792,10 +2971,7 @@ export interface components {
             id: number | null;
             /** Name */
             name: string;
-            /** Params */
-            params: {
-                [key: string]: unknown;
-            };
+            params: components["schemas"]["FeedbackParamsPublic"];
             /** Project Id */
             project_id: number;
             /** Version */
@@ -3106,9 +3282,7 @@ export interface components {
             /** Checkpoint Step */
             checkpoint_step: number | null;
             /** Config */
-            config: {
-                [key: string]: unknown;
-            };
+            config: components["schemas"]["TrainJobRecord"] | components["schemas"]["EvalJobRecord"];
             /**
              * Created At
              * Format: date-time
@@ -4228,8 +4402,31 @@ export interface components {
             /**
              * Fnet Angles Deg
              * @description candidate angles (degrees) an FNet policy chooses among
+             * @default [
+             *       -15,
+             *       -13.5,
+             *       -12,
+             *       -10.5,
+             *       -9,
+             *       -7.5,
+             *       -6,
+             *       -4.5,
+             *       -3,
+             *       -1.5,
+             *       0,
+             *       1.5,
+             *       3,
+             *       4.5,
+             *       6,
+             *       7.5,
+             *       9,
+             *       10.5,
+             *       12,
+             *       13.5,
+             *       15
+             *     ]
              */
-            fnet_angles_deg?: number[];
+            fnet_angles_deg: number[];
             /**
              * Grad Clip
              * @description clip the gradient norm to this (empty: no clipping)
@@ -4325,8 +4522,192 @@ export interface components {
              */
             weighted_w_max: number;
         };
-        /** TrainingFieldPublic */
+        /**
+         * TrainJobRecord
+         * @description A training job's stored config: its TrainConfig settings resolved when it was created (lr is the rate it trains at, the preset applied), its data and its evaluations.
+         */
+        TrainJobRecord: {
+            /**
+             * Alpha
+             * @description negative-feedback scale: f := max(f, alpha*f), after thresholding
+             * @default 1
+             */
+            alpha: number;
+            /**
+             * Approved Weight
+             * @description weight of the drive-along frames a person watched and let the model drive (c = 0), against 1 for every other frame; 0 trains a drive-along on its takeovers and nudges alone (the approvals of a model's own steering taught it its errors in bench/rounds.py --weak-start-live)
+             * @default 0
+             */
+            approved_weight: number;
+            /**
+             * Batch Size
+             * @description examples per optimizer step
+             * @default 32
+             */
+            batch_size: number;
+            /**
+             * Collapse Restarts
+             * @description when the network collapses to a constant output, start again from fresh weights at half the lr, at most this many times (0: never)
+             * @default 2
+             */
+            collapse_restarts: number;
+            /**
+             * Corrected K
+             * @description 'corrected' loss gain k on the correction
+             * @default 1
+             */
+            corrected_k: number;
+            /**
+             * D Floor
+             * @description floor on D for the exponential / inverse losses
+             * @default 0.01
+             */
+            d_floor: number;
+            /**
+             * Device
+             * @description 'auto' (cuda, then mps, then cpu), or a torch device
+             * @default auto
+             */
+            device: string;
+            /**
+             * Epochs
+             * @description at most this many passes over the flip-augmented training set (early stopping may end sooner)
+             * @default 30
+             */
+            epochs: number;
+            /** Evaluate */
+            evaluate?: components["schemas"]["EvalRecord"][];
+            /**
+             * Fnet Angles Deg
+             * @description candidate angles (degrees) an FNet policy chooses among
+             * @default [
+             *       -15,
+             *       -13.5,
+             *       -12,
+             *       -10.5,
+             *       -9,
+             *       -7.5,
+             *       -6,
+             *       -4.5,
+             *       -3,
+             *       -1.5,
+             *       0,
+             *       1.5,
+             *       3,
+             *       4.5,
+             *       6,
+             *       7.5,
+             *       9,
+             *       10.5,
+             *       12,
+             *       13.5,
+             *       15
+             *     ]
+             */
+            fnet_angles_deg: number[];
+            /**
+             * Grad Clip
+             * @description clip the gradient norm to this (empty: no clipping)
+             * @default 1
+             */
+            grad_clip: number | null;
+            /**
+             * Keep Best
+             * @description end with the weights of the best validation loss, not the last
+             * @default true
+             */
+            keep_best: boolean;
+            /**
+             * Loss
+             * @description a loss in backseat.losses.REGISTRY, or 'fnet'
+             * @default corrected
+             */
+            loss: string;
+            /**
+             * Lr
+             * @description Adam learning rate; empty: the network's default (backseat.nets.NET_DEFAULTS)
+             */
+            lr?: number | null;
+            /**
+             * Max Frames
+             * @description use at most this many snapshot frames
+             */
+            max_frames?: number | null;
+            /**
+             * Max Steps
+             * @description stop after this many optimizer steps in total (empty: no cap)
+             */
+            max_steps?: number | null;
+            /**
+             * Min Steps
+             * @description train at least this many optimizer steps (more epochs on small data sets)
+             * @default 0
+             */
+            min_steps: number;
+            /**
+             * Mixed Precision
+             * @description on CUDA: bf16 autocast and channels_last (ignored elsewhere)
+             * @default true
+             */
+            mixed_precision: boolean;
+            /**
+             * Net
+             * @description 'pilotnet' (default on CPU) or 'inception' (the paper's)
+             * @default pilotnet
+             */
+            net: string;
+            /**
+             * Patience
+             * @description stop when the validation loss has not improved for this many validations (empty: never)
+             * @default 5
+             */
+            patience: number | null;
+            /**
+             * Seed
+             * @description seeds python, numpy, torch and the data order
+             * @default 0
+             */
+            seed: number;
+            /**
+             * Snapshot Id
+             * @description the dataset snapshot it trains on
+             */
+            snapshot_id?: number | null;
+            /**
+             * Threshold
+             * @description f := sign(f) first (threshold + alpha 0 = behavioral cloning)
+             * @default false
+             */
+            threshold: boolean;
+            /**
+             * Weight Decay
+             * @description Adam weight decay
+             * @default 0
+             */
+            weight_decay: number;
+            /**
+             * Weighted Beta
+             * @description 'weighted' loss temperature beta
+             * @default 1
+             */
+            weighted_beta: number;
+            /**
+             * Weighted W Max
+             * @description 'weighted' loss weight cap
+             * @default 20
+             */
+            weighted_w_max: number;
+        };
+        /**
+         * TrainingFieldPublic
+         * @description A TrainConfig setting as the core declares it (backseat.fields.describe).
+         */
         TrainingFieldPublic: {
+            /**
+             * Choices
+             * @description kind 'choice': the values it may take
+             */
+            choices?: string[] | null;
             /** Default */
             default?: unknown;
             /** Description */
@@ -4334,10 +4715,16 @@ export interface components {
             /** Exclusive Minimum */
             exclusive_minimum?: number | null;
             /**
+             * Group
+             * @description where the form shows it: 'loss', 'optimizer', 'loss: weighted', ...
+             * @default
+             */
+            group: string;
+            /**
              * Kind
              * @enum {string}
              */
-            kind: "number" | "integer" | "boolean" | "text" | "list";
+            kind: "number" | "integer" | "boolean" | "text" | "list" | "choice";
             /** Maximum */
             maximum?: number | null;
             /** Minimum */

@@ -12,6 +12,7 @@ import { evaluatingText } from "../Models/evaluating";
 import { meanStd } from "../Models/labels";
 
 type Job = components["schemas"]["JobPublic"];
+type TrainRecord = components["schemas"]["TrainJobRecord"];
 type Metric = components["schemas"]["JobMetricPublic"];
 
 export const TERMINAL = ["succeeded", "failed", "cancelled"];
@@ -120,6 +121,7 @@ export function JobDetail({ jobId, onStatus }: { jobId: number; onStatus?: (stat
             )}
           </div>
           <JobProgress job={j} />
+          {j.kind === "train" && "loss" in j.config && <TrainSettings config={j.config} />}
           {cancelError && (
             <p role="alert" class="error">
               {cancelError}
@@ -174,6 +176,19 @@ export function JobDetail({ jobId, onStatus }: { jobId: number; onStatus?: (stat
         </>
       )}
     </section>
+  );
+}
+
+/** What the job trains with, as stored when it was queued: the learning rate is the one the
+ * optimizer gets (the network's default resolved by the server, not by the form). */
+function TrainSettings({ config: c }: { config: TrainRecord }) {
+  const bc = c.threshold && c.alpha === 0;
+  return (
+    <p class="muted" aria-label="Training settings" style={{ margin: "0.35rem 0 0", fontSize: "0.85rem" }}>
+      {c.loss}
+      {bc ? " (behavioral cloning)" : ` · α ${c.alpha}`} · lr {c.lr ?? "the network's default"} · batch{" "}
+      {c.batch_size} · up to {c.epochs} epochs · seed {c.seed}
+    </p>
   );
 }
 
