@@ -40,7 +40,7 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
   const timeline = useRef<TimelineHandle | null>(null);
   const cache = useRef<FrameCache | null>(null);
 
-  const { session, error, setError, settings, setSettings, status, feedbackVersion } = useLabelingSession({
+  const { session, error, setError, settings, setSettings, feedbackVersion } = useLabelingSession({
     driveId,
     user,
     reviewOf,
@@ -127,7 +127,6 @@ export function LabelDrive({ driveId, user, reviewOf = null }: Props) {
       engine={engine.current}
       ready={ready}
       reviewOf={reviewOf}
-      status={status}
       canvas={canvas}
       wheel={(h) => (wheel.current = h)}
       timeline={(h) => (timeline.current = h)}

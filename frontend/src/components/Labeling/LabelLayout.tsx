@@ -1,7 +1,6 @@
 import type { ComponentChildren, RefObject } from "preact";
 import type { LabelingEngine } from "../../lib/labeling/engine";
 import { droppedFrames } from "../../lib/labeling/engine";
-import type { SenderStatus } from "../../lib/labeling/sender";
 import type { EngineSnapshot } from "../../lib/labeling/snapshot";
 import type { ThumbStrip } from "../../lib/labeling/thumbnails";
 import { quoted } from "../../lib/quote";
@@ -24,7 +23,6 @@ interface Props {
   engine: LabelingEngine | null;
   ready: boolean;
   reviewOf: string | null;
-  status: SenderStatus;
   canvas: RefObject<HTMLCanvasElement>;
   wheel: (h: WheelHandle | null) => void;
   timeline: (h: TimelineHandle | null) => void;
@@ -61,7 +59,7 @@ export function LabelLayout(props: Props) {
             <Link href={`/review?project=${drive.projectId}`}>Back to the review queue</Link>
           </p>
         ) : (
-          <SaveIndicator status={props.status} />
+          <SaveIndicator sender={session.sender} />
         )}
       </header>
       <FramesBanner buffering={view.buffering} health={view.frames} frame={view.frame} />

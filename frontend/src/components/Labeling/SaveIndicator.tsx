@@ -1,8 +1,9 @@
+import { useSyncExternalStore } from "preact/compat";
 import { useSecondsLeft } from "../../hooks/useSecondsLeft";
-import type { SenderStatus } from "../../lib/labeling/sender";
+import type { SampleSender, SenderStatus } from "../../lib/labeling/sender";
 
 interface Props {
-  status: SenderStatus;
+  sender: SampleSender;
 }
 
 const wallNow = () => Date.now(); // the sender's retryAt clock
@@ -34,7 +35,8 @@ export function saveText(status: SenderStatus, now: number): { text: string; bad
 }
 
 /** Whether every correction reached the server; "Unsaved" while the buffer waits for a retry. */
-export function SaveIndicator({ status }: Props) {
+export function SaveIndicator({ sender }: Props) {
+  const status = useSyncExternalStore(sender.subscribe, sender.getSnapshot);
   useSecondsLeft(status.state === "unsaved" ? status.retryAt : null, wallNow); // the retry countdown
   const { text, bad, ok } = saveText(status, Date.now());
   const cls = `badge${bad ? " badge--bad" : ""}${ok ? " badge--ok" : ""}`;

@@ -23,15 +23,6 @@ export interface Session {
   feedback: Float32Array;
 }
 
-// Not "saved" before the sender has looked in the buffer (see saveText).
-const INITIAL_STATUS: SenderStatus = {
-  buffered: 0,
-  state: "saving",
-  reason: null,
-  retryAt: null,
-  failures: 0,
-};
-
 interface Options {
   driveId: number;
   user: UserPublic;
@@ -45,7 +36,10 @@ export function useLabelingSession({ driveId, user, reviewOf, onOnline }: Option
   const [session, setSession] = useState<Session | null>(null);
   const [error, setError] = useState<string | null>(null);
   const [settings, setSettings] = useState<InputSettings>(DEFAULT_SETTINGS);
-  const [status, setStatus] = useState<SenderStatus>(INITIAL_STATUS);
+  // The sender's state only ("saved" fetches the feedback below): the save badge reads the
+  // full status from the sender itself, so the page does not re-render for each sample added.
+  // Not "saved" before the sender has looked in the buffer (see saveText).
+  const [saveState, setSaveState] = useState<SenderStatus["state"]>("saving");
   /** Bumped when the server's feedback was written into session.feedback (the timeline redraws it). */
   const [feedbackVersion, setFeedbackVersion] = useState(0);
   const online = useRef(onOnline);
@@ -84,7 +78,7 @@ export function useLabelingSession({ driveId, user, reviewOf, onOnline }: Option
         const sender = new SampleSender({
           store,
           post: (b, signal) => labelingApi.postBatch(b, signal),
-          onStatus: setStatus,
+          onStatus: (st) => setSaveState(st.state),
         });
         if (cancelled) {
           store.close();
@@ -115,7 +109,7 @@ export function useLabelingSession({ driveId, user, reviewOf, onOnline }: Option
   // Once everything is saved, the server's feedback for the new labels (the timeline's feedback trace).
   useEffect(() => {
     const s = session;
-    if (!s || status.state !== "saved") return;
+    if (!s || saveState !== "saved") return;
     let stale = false;
     const id = setTimeout(() => {
       labelingApi.feedback(s.drive.id, s.drive.nFrames).then(
@@ -131,7 +125,7 @@ export function useLabelingSession({ driveId, user, reviewOf, onOnline }: Option
       stale = true;
       clearTimeout(id);
     };
-  }, [session, status.state]);
+  }, [session, saveState]);
 
-  return { session, error, setError, settings, setSettings, status, feedbackVersion };
+  return { session, error, setError, settings, setSettings, feedbackVersion };
 }

@@ -161,6 +161,31 @@ describe("SampleSender", () => {
     sender.stop();
   });
 
+  // The save badge renders from subscribe/getSnapshot: told of each change, and only then.
+  it("tells its subscribers when the status changed, and not otherwise", async () => {
+    const store = await newStore();
+    const { timers, advance } = fakeTimers();
+    const { post } = recordingPost([]);
+    const sender = new SampleSender({ store, post, timers, newId: () => "b" });
+    const seen: SenderStatus[] = [];
+    const unsubscribe = sender.subscribe(() => seen.push(sender.getSnapshot()));
+    sender.start();
+    await advance(1000);
+    expect(seen.at(-1)).toMatchObject({ state: "saved", buffered: 0 });
+    const quiet = seen.length;
+    await advance(3000); // nothing buffered: each tick finds the same status
+    expect(seen).toHaveLength(quiet);
+    await store.add(scope, samples(0, 9));
+    sender.added(10);
+    expect(seen.at(-1)).toMatchObject({ buffered: 10 });
+    await advance(1000);
+    expect(seen.at(-1)).toMatchObject({ state: "saved", buffered: 0 });
+    unsubscribe();
+    sender.added(5);
+    expect(seen.at(-1)).toMatchObject({ buffered: 0 });
+    sender.stop();
+  });
+
   it("keeps the batch on failure and retries the same batch id with backoff", async () => {
     const store = await newStore();
     const { timers, advance } = fakeTimers();

@@ -83,6 +83,7 @@ export class SampleSender {
   // Not "saved" until the first flush has looked in the buffer: after a reload or a new login
   // it may still hold samples of the last session, and the page must not say all is saved.
   private status: SenderStatus = { buffered: 0, state: "saving", reason: null, retryAt: null, failures: 0 };
+  private readonly listeners = new Set<() => void>();
   /** Calls of added(): a count of the buffer read before the last one may miss its samples. */
   private adds = 0;
   /** Samples given to add() not yet written to the buffer, per scope and frame (the newest wins). */
@@ -112,6 +113,17 @@ export class SampleSender {
   get current(): SenderStatus {
     return this.status;
   }
+
+  /**
+   * Calls `listener` when the status changed (for useSyncExternalStore with getSnapshot): the
+   * save badge re-renders on its own, not the page around it, as samples are added.
+   */
+  readonly subscribe = (listener: () => void): (() => void) => {
+    this.listeners.add(listener);
+    return () => this.listeners.delete(listener);
+  };
+
+  readonly getSnapshot = (): SenderStatus => this.status;
 
   /** Starts sending: at once (a reload resends what the last page left), then every interval. */
   start(): void {
@@ -335,7 +347,10 @@ export class SampleSender {
   }
 
   private update(patch: Partial<SenderStatus>): void {
-    this.status = { ...this.status, ...patch };
+    const old = this.status;
+    this.status = { ...old, ...patch };
     this.o.onStatus?.(this.status);
+    const changed = (Object.keys(patch) as (keyof SenderStatus)[]).some((k) => old[k] !== patch[k]);
+    if (changed) for (const listener of this.listeners) listener();
   }
 }
