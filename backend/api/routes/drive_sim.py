@@ -25,9 +25,16 @@ URL): the caller's own task, still open, with the query's model, track and seed;
 may then drive, a recording ends when the task has its minutes, and a saved drive-along
 counts toward the task in the transaction that saves it.
 
+A drive-along's socket that drops is not the end of it (:mod:`backend.services.drive_parking`):
+its clock stops, the stick is let go, and the session waits ``drive_resume_s`` (a setting)
+for the person who opened it to reconnect with ``&session=TOKEN``; the new connection gets
+the hello (``resumed`` true), the frame it stopped on and its state (paused), and goes on. When
+the time runs out (or the server shuts down) it is saved as it stands. Anyone else's
+``session=`` is a 4403, a second connection while one is open a 4409, an expired token a 4404.
+
 - server → browser, text: ``{"type": "hello", ..., "model", "takeover"}`` once (``model``
   ``{"id", "name", "round"}`` and ``takeover`` the person's takeover settings in a
-  drive-along, else null); ``{"type": "state", "state":
+  drive-along, else null; ``session`` its token, ``resume_s``, ``resumed``); ``{"type": "state", "state":
   ready|countdown|running|paused|ended|saving|saved, ...}`` on every change (``count``
   during the countdown, ``reason`` once ended, ``drive`` once saved); ``{"type": "error",
   "code", "message", "details"}`` (the socket closes after an error at connect, code
