@@ -84,6 +84,35 @@ def test_bad_live_rounds_are_refused_naming_the_field(project, login):
     assert project.get(f"/api/projects/{pid}/datasets").json()["items"] == []
 
 
+def test_a_global_admin_who_is_not_a_member_may_drive_along_for_a_live_round(project, db, app):
+    """A global admin's role is admin in every project (access.project_role), member or not:
+    a live round may name them (Start next round offers them), and the task is in their queue."""
+    from worker.rounds import advance
+
+    pid = project.project_id
+    me = project.get("/api/auth/me").json()
+    assert me["role"] == "admin"
+    members = project.get(f"/api/projects/{pid}/members").json()["items"]
+    assert me["id"] not in [m["user_id"] for m in members]
+    body = {
+        "preset": "smoke",
+        "labeler": "live",
+        "annotator_ids": [me["id"]],
+        "drive_along_minutes": 0.05,
+        "labels": {"include_synthetic": True},
+    }
+    rd = project.post(f"/api/projects/{pid}/rounds", json=body)
+    assert rd.status_code == 201, rd.text
+    _as_if_trained_and_evaluated(db, rd.json()["id"])
+    storage = Storage.from_settings(app.state.settings)
+    assert (
+        advance(rd.json()["id"], policy=_steer(0.0), storage=storage, engine=app.state.engine)
+        == "drive-along"
+    )
+    (task,) = project.get("/api/me/drive-along-tasks").json()["items"]
+    assert (task["user_id"], task["round"], task["minutes"]) == (me["id"], 1, 0.05)
+
+
 def _expert(live: LiveDrive) -> float:
     from backseat.sim.demonstrators import pure_pursuit
 
