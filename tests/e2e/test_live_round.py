@@ -7,6 +7,9 @@ wheel twice (past the threshold, then released), the recording ends with the tas
 is saved. Through the API the stored drive says who steered each frame (two takeover spans)
 and carries the person's correction c = (θ_person − θ_model)·θ_max on the takeover frames and
 approvals (0) elsewhere; the round is done with it, and round 2 trains on it and is charted.
+While round 2 trains, a drive-along with round 1's model loses its socket (closed under the
+page, as a network would): the page reconnects to the same session, paused on the frame it
+stopped on, drives on and saves one drive with all of it.
 
 The Demo is seeded here as ``backseat setup`` seeds it, with shorter drives (smoke-sized:
 the model's quality is not what this checks)."""
