@@ -16,8 +16,28 @@ _FEEDBACK_HELP = {f.name: cli_help(f) for f in settings(FeedbackParams)}
 
 
 def register(app: typer.Typer) -> None:
-    app.command("train")(train)
+    # `train` hands its arguments to the real command, made on first use: its options come
+    # from TrainConfig, whose module imports torch, which `backseat --help` should not wait for
+    app.command(
+        "train",
+        context_settings={"allow_extra_args": True, "ignore_unknown_options": True},
+        add_help_option=False,
+        help=_TRAIN_HELP + " Options: backseat train --help.",
+    )(_train_entry)
     app.command("feedback")(feedback)
+
+
+def _train_entry(ctx: typer.Context) -> None:
+    train_command().main(list(ctx.args), prog_name=ctx.command_path)
+
+
+def train_command() -> Any:
+    """The click command of ``backseat train``, its options generated from TrainConfig."""
+    train.__signature__ = inspect.Signature(_parameters())  # type: ignore[attr-defined]
+    train.__annotations__ = {p.name: p.annotation for p in _parameters()} | {"return": None}
+    single = typer.Typer(add_completion=False)
+    single.command(help=_TRAIN_HELP)(train)
+    return typer.main.get_command(single)
 
 
 _KW = inspect.Parameter.KEYWORD_ONLY
@@ -80,9 +100,14 @@ def _train_config(ctx: typer.Context, given: dict[str, Any]) -> Any:
     return cfg
 
 
+_TRAIN_HELP = (
+    "Train a policy (or FNet) on labeled drives with a ReNeg loss. The options are TrainConfig's "
+    "settings, with the defaults and bounds of the web's job form."
+)
+
+
 def train(ctx: typer.Context, **given: Any) -> None:
-    """Train a policy (or FNet) on labeled drives with a ReNeg loss. The options are
-    TrainConfig's settings, with the defaults and bounds of the web's job form."""
+    """See ``_TRAIN_HELP``."""
     from tqdm import tqdm
 
     from backseat.datasets import FeedbackDataset, preprocess_for, read_labels
@@ -157,10 +182,6 @@ def train(ctx: typer.Context, **given: Any) -> None:
     bar.close()
     trainer.export(out)
     typer.echo(f"exported {out} after {result.step} steps")
-
-
-train.__signature__ = inspect.Signature(_parameters())  # type: ignore[attr-defined]
-train.__annotations__ = {p.name: p.annotation for p in _parameters()} | {"return": None}
 
 
 def feedback(

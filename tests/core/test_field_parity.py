@@ -85,11 +85,8 @@ def _check_api_model(
             assert set(_flat(prop)["enum"]) == set(f.choices), (model, f.name)
 
 
-def _cli_options(register: Any, command: str) -> dict[str, Any]:
-    app = typer.Typer()
-    register(app)
-    sub = typer.main.get_command(app).commands[command]  # type: ignore[attr-defined]
-    return {p.name: p for p in sub.params if p.param_type_name == "option" and p.name}
+def _cli_options(command: Any) -> dict[str, Any]:
+    return {p.name: p for p in command.params if p.param_type_name == "option" and p.name}
 
 
 def _check_cli(cls: type, options: dict[str, Any], only: tuple[str, ...] | None = None) -> None:
@@ -108,9 +105,9 @@ def _check_cli(cls: type, options: dict[str, Any], only: tuple[str, ...] | None 
 
 
 def test_backseat_train_has_every_trainconfig_setting_with_its_default_and_bounds():
-    from backseat.commands.train import FEEDBACK_OPTIONS, register
+    from backseat.commands.train import FEEDBACK_OPTIONS, train_command
 
-    options = _cli_options(register, "train")
+    options = _cli_options(train_command())
     _check_cli(TrainConfig, options)
     _check_cli(FeedbackParams, options, FEEDBACK_OPTIONS)
     assert {n for n in options if n in {f.name for f in fields.settings(TrainConfig)}} == set(JOB_FIELDS)
@@ -186,13 +183,10 @@ def test_the_import_options_served_and_on_the_cli_are_the_core_declarations():
 
 
 def test_a_preset_fills_what_the_command_line_leaves_out_and_bounds_are_refused():
-    from backseat.commands.train import register
+    from backseat.commands.train import _train_config, train_command
     from backseat.presets import PRESETS
 
-    app = typer.Typer()
-    register(app)
-    train = typer.main.get_command(app).commands["train"]  # type: ignore[attr-defined]
-    from backseat.commands.train import _train_config
+    train = train_command()
 
     def config(*args: str) -> TrainConfig:
         ctx = train.make_context("train", ["--drives", "x", *args])
