@@ -43,6 +43,7 @@ from backseat.evaluate import evaluate  # noqa: E402
 from backseat.experiments.demos import PAPER_MINUTES, record_demo_mix  # noqa: E402
 from backseat.experiments.parts import Part, Render, feedback_parts  # noqa: E402
 from backseat.experiments.results import write_results  # noqa: E402
+from backseat.experiments.training import policy_of  # noqa: E402
 from backseat.replay import RecordedDrive, ViewSynthesizer, pool, replay  # noqa: E402
 from backseat.sim.camera import Camera, CameraParams  # noqa: E402
 from backseat.sim.demonstrators import OptimalDriver  # noqa: E402
@@ -50,7 +51,7 @@ from backseat.sim.env import LaneFollowEnv  # noqa: E402
 from backseat.sim.record import record  # noqa: E402
 from bench.charts import PALETTE, bgr, nice_ticks, text  # noqa: E402
 from bench.machine import ROOT, machine  # noqa: E402
-from bench.reproduce import datasets, make_policy, train_run  # noqa: E402
+from bench.reproduce import datasets, train_run  # noqa: E402
 from bench.reproduce_protocol import MODES as REPRODUCE_MODES  # noqa: E402
 from bench.reproduce_protocol import TEST_PRESET, TEST_SEED, VARIANTS  # noqa: E402
 from bench.stats import spearman  # noqa: E402
@@ -260,7 +261,7 @@ def measure_model(spec: ModelSpec, data: Any, held: list[HeldOut], mode: Mode, o
     weights.parent.mkdir(parents=True, exist_ok=True)
     (weights.parent / ".gitignore").write_text("*\n")
     torch.save(trainer.net.state_dict(), weights)
-    policy = make_policy(trainer)
+    policy = policy_of(trainer)
     train_s = time.perf_counter() - t0
     ev = evaluate(
         policy,

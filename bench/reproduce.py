@@ -41,8 +41,8 @@ from tqdm import tqdm  # noqa: E402
 
 from backseat.datasets import PREPROCESS, FeedbackDataset  # noqa: E402
 from backseat.drive import Drive  # noqa: E402
-from backseat.evaluate import EvaluationResult, evaluate  # noqa: E402
 from backseat.experiments.demos import record_demo_mix  # noqa: E402
+from backseat.experiments.evaluation import run_eval  # noqa: E402
 from backseat.experiments.parts import (  # noqa: E402
     LabeledDrive,
     Part,
@@ -52,12 +52,12 @@ from backseat.experiments.parts import (  # noqa: E402
 )
 from backseat.experiments.report import fmt  # noqa: E402
 from backseat.experiments.results import RunState, read_results, rewrite_report  # noqa: E402
-from backseat.policy import Policy  # noqa: E402
-from backseat.sim.conditions import CONDITIONS  # noqa: E402
+from backseat.experiments.training import fit_recorded, policy_of  # noqa: E402
 from backseat.sim.demonstrators import OptimalDriver, optimal_theta  # noqa: E402
-from backseat.sim.env import LaneFollowEnv, make_track  # noqa: E402
+from backseat.sim.env import LaneFollowEnv  # noqa: E402
 from backseat.sim.labeler import LABELER_PRESETS, Annotator  # noqa: E402
 from backseat.sim.record import record  # noqa: E402
+from backseat.sim.reneg_unity import UNITY_SPEED_MPS  # noqa: E402
 from backseat.sim.track import Track  # noqa: E402
 from backseat.train import TrainConfig, Trainer  # noqa: E402
 from bench.reproduce_protocol import (  # noqa: E402
@@ -65,7 +65,6 @@ from bench.reproduce_protocol import (  # noqa: E402
     TEST_PRESET,
     TEST_SEED,
     TUNE_SEED,
-    UNITY_SPEED_MPS,
     VARIANTS,
     Mode,
 )
@@ -198,111 +197,8 @@ def train_run(
     """One model, trained as the workers train it: the core Trainer, until the validation loss
     stops improving (``mode.patience``) or ``mode.max_steps``, ending with its best weights."""
     trainer = make_trainer(variant, lr, seed, data, mode, device)
-    tr, va = trainer.train_ds, trainer.val_ds
-    assert va is not None
-    bar = tqdm(
-        total=trainer.total_steps,
-        desc=f"train {variant} lr={lr:g} seed={seed}",
-        leave=False,
-        mininterval=10,
-        file=sys.stderr,
-    )
-
-    def progress(p: Any) -> None:
-        if p.kind == "step":
-            bar.update(1)
-
-    t0 = time.perf_counter()
-    res = trainer.fit(progress=progress)
-    bar.close()
-    wall = time.perf_counter() - t0
-    best = next(
-        (r for r in res.history if r.get("step") == res.best_step), res.history[-1] if res.history else {}
-    )
-    rec = {
-        "variant": variant,
-        "lr": lr,
-        "seed": seed,
-        "steps": res.step,
-        "best_step": res.best_step,
-        "stopped_early": res.stopped_early,
-        "restarts": res.restarts,
-        "train_s": round(wall, 1),
-        "samples_per_s": round(res.step * mode.batch_size / max(wall, 1e-9), 1),
-        "train_examples": len(tr),
-        # approved drive-along frames the config weighs 0 (TrainConfig.approved_weight)
-        "approved_examples_left_out": len(data[VARIANTS[variant].data][0]) - len(tr),
-        "val_frames": va.n_frames,
-        "val_loss": best.get("val_loss"),
-        "cloning_error_deg": best.get("cloning_error_deg"),
-        "history": res.history,
-    }
-    return trainer, rec
-
-
-def _smoothed_curvature(track: Track, window_m: float = 10.0) -> np.ndarray:
-    k = max(1, int(round(window_m / float(np.median(track.seg_len)))))
-    c = np.concatenate([track.curvature[-k:], track.curvature, track.curvature[:k]])
-    return np.convolve(c, np.ones(k) / k, mode="same")[k:-k]
-
-
-_TRACKS: dict[tuple[str, int], tuple[Track, np.ndarray]] = {}
-
-
-def failure_location(trial: dict[str, Any], reneg_track: Track | None) -> str:
-    """Where a failure happened: 'corner, outside' (under-steered: ran wide),
-    'corner, inside' (over-steered), 'straight', or the failure reason."""
-    if trial["reason"] == "time_limit":
-        return "none"
-    if trial["reason"] != "off_road":
-        return str(trial["reason"])
-    key = (str(trial.get("track")), int(trial.get("track_seed") or 0))
-    if key not in _TRACKS:
-        track = reneg_track if key[0] == "reneg-unity" and reneg_track is not None else make_track(*key)
-        _TRACKS[key] = (track, _smoothed_curvature(track))
-    track, curv = _TRACKS[key]
-    p = track.project(np.array([trial["end_xy"]], dtype=np.float64))
-    i = int(p.index[0])
-    back = int(round(20.0 / float(np.median(track.seg_len))))
-    window = curv[(i - np.arange(back)) % len(curv)]
-    kmax = window[np.argmax(np.abs(window))]
-    if abs(kmax) < 1.0 / 40.0:  # no corner tighter than 40 m radius in the last 20 m
-        return "straight"
-    # left turn (k > 0): running wide means ending right of the road (lateral > 0)
-    outside = (kmax > 0) == (float(p.lateral[0]) > 0)
-    return "corner, outside" if outside else "corner, inside"
-
-
-def summarize_eval(res: EvaluationResult, reneg_track: Track | None) -> dict[str, Any]:
-    d = res.to_dict()
-    for t in d["trials"]:
-        t["location"] = failure_location(t, reneg_track)
-    return d
-
-
-def run_eval(
-    policy: Any, where: str, trials: int, seed: int, cap: float, reneg_track: Track | None
-) -> dict[str, Any]:
-    """``where``: 'reneg-unity', the test preset, or '<preset>@<condition>' (a covariate-shift
-    condition of backseat.sim.conditions on the test preset's tracks)."""
-    if where == "reneg-unity":
-        res = evaluate(
-            policy,
-            lambda: LaneFollowEnv(track="reneg-unity", speed=UNITY_SPEED_MPS, time_limit_s=cap),
-            trials=trials,
-            seed=seed,
-        )
-    else:
-        preset, _, condition = where.partition("@")
-        extra = {"disturbances": CONDITIONS[condition].disturbances} if condition else {}
-        res = evaluate(
-            policy, trials=trials, seed=seed, track=preset, split="eval", time_limit_s=cap, **extra
-        )
-    return summarize_eval(res, reneg_track)
-
-
-def make_policy(trainer: Trainer) -> Policy:
-    return Policy(trainer.net, trainer.config, PREPROCESS["pilotnet"], device=trainer.device)
+    label = f"train {variant} lr={lr:g} seed={seed}"
+    return trainer, {"variant": variant, **fit_recorded(trainer, data[VARIANTS[variant].data][0], label)}
 
 
 def _tune_score(ev: dict[str, Any]) -> tuple[float, float]:
@@ -374,7 +270,7 @@ def run_experiment(
                     assert rec is not None
                     if tune_where == "tune":
                         ev = run_eval(
-                            make_policy(trainer),
+                            policy_of(trainer),
                             TEST_PRESET,
                             mode.tune_trials,
                             TUNE_SEED,
@@ -383,7 +279,7 @@ def run_experiment(
                         )
                     else:
                         ev = run_eval(
-                            make_policy(trainer),
+                            policy_of(trainer),
                             "reneg-unity",
                             mode.tune_trials,
                             TUNE_SEED,
@@ -407,7 +303,7 @@ def run_experiment(
             trainer, rec = trained(v, lr, seed)
             assert rec is not None
             rec["phase"] = "sweep+final" if rec.get("phase") == "sweep" else "final"
-            policy = make_policy(trainer)
+            policy = policy_of(trainer)
             tests = {}
             for where, trials, cap in test_where:
                 if trials > 0:

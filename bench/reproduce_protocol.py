@@ -14,8 +14,6 @@ TEST_PRESET = "paper-like"
 TEST_SEED = 20_190_115
 """Seed of the test trials (tracks, starts, disturbances); tuning uses another."""
 TUNE_SEED = 777
-UNITY_SPEED_MPS = 15.2 * 0.44704
-"""The authors drove at 15.2 mph; reneg-unity episodes use that speed."""
 
 
 @dataclass(frozen=True)

@@ -3,14 +3,14 @@ alone (so ``reproduce.py --report`` rewrites them without running anything)."""
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from backseat.experiments.machine import cpu_text
+from backseat.experiments.report import fmt, interpretation, write_markdown
 from bench.charts import bar_chart
-from bench.machine import cpu_text
 from bench.reproduce_protocol import TEST_PRESET, VARIANTS
 from bench.stats import paired
 
@@ -61,12 +61,6 @@ def aggregate(exp: dict[str, Any], variant: str, where: str) -> dict[str, Any] |
             for i in range(min(len(r["test"][where]["trials"]) for r in runs))
         ],
     }
-
-
-def fmt(v: Any, nd: int = 1) -> str:
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return "–"
-    return f"{v:.{nd}f}"
 
 
 def _cap(mode: dict[str, Any], where: str) -> float:
@@ -300,7 +294,4 @@ def write_report(out: Path, doc: dict[str, Any]) -> None:
         note="Figure 5 of the paper: 3 training runs x 8 trials; whiskers as published",
     )
     lines += ["For comparison, the paper's Figure 5 redrawn: ![paper](paper.png)", ""]
-    notes = out / "interpretation.md"
-    if notes.is_file():
-        lines += ["## Interpretation", "", notes.read_text().strip(), ""]
-    (out / "report.md").write_text("\n".join(lines) + "\n")
+    write_markdown(out / "report.md", lines + interpretation(out))

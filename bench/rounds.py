@@ -82,7 +82,7 @@ import argparse
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
@@ -95,7 +95,7 @@ import torch  # noqa: E402
 
 from backseat.drive import Drive  # noqa: E402
 from backseat.experiments.demos import PAPER_MINUTES, record_demo_mix  # noqa: E402
-from backseat.experiments.machine import cpu_text  # noqa: E402
+from backseat.experiments.evaluation import run_eval  # noqa: E402
 from backseat.experiments.parts import (  # noqa: E402
     LabeledDrive,
     Part,
@@ -105,8 +105,8 @@ from backseat.experiments.parts import (  # noqa: E402
     rendered_by,
     subsample_drive,
 )
-from backseat.experiments.report import fmt, interpretation, write_markdown  # noqa: E402
 from backseat.experiments.results import RunState, read_results, rewrite_report  # noqa: E402
+from backseat.experiments.training import policy_of  # noqa: E402
 from backseat.nets import NET_DEFAULTS  # noqa: E402
 from backseat.sim.demonstrators import optimal_theta  # noqa: E402
 from backseat.sim.drive_along import TakeoverSettings  # noqa: E402
@@ -116,7 +116,6 @@ from backseat.sim.labeler import Annotator  # noqa: E402
 from backseat.sim.live import LiveDrive  # noqa: E402
 from backseat.sim.rollout import rollout as drive_with_interventions  # noqa: E402
 from backseat.train import TrainConfig, Trainer  # noqa: E402
-from bench.charts import PALETTE, bgr, nice_ticks, text  # noqa: E402
 from bench.reproduce import (  # noqa: E402
     MODES as REPRODUCE_MODES,
 )
@@ -125,238 +124,22 @@ from bench.reproduce import (  # noqa: E402
     TEST_SEED,
     VARIANTS,
     datasets,
-    make_policy,
-    run_eval,
     train_run,
 )
+from bench.rounds_protocol import (  # noqa: E402
+    ARMS,
+    DEMO_TRACKS,
+    EXTRA_DEMO_TRACKS,
+    MODES,
+    PROMPT,
+    RESTART_TRACKS,
+    ROLLOUT_TRACKS,
+    Mode,
+    Raw,
+)
+from bench.rounds_report import write_report  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-@dataclass(frozen=True)
-class Arm:
-    label: str
-    variant: str
-    """The bench/reproduce.py variant that trains the arm's models."""
-    protocol: str
-    """How its rollouts or extra data are labeled, for the report."""
-    rollouts: str | None = None
-    """Who labels its rollouts: ``annotator`` the calibrated synthetic backseat driver;
-    ``expert`` the privileged expert's steering; ``prompt`` the same driver without its reaction
-    delay and smoothing (``PROMPT``); ``aligned`` the calibrated driver's labels, each moved back
-    by its reaction delay to the frame it answers (``align_to_reaction``), what a product could do
-    with people's labels; ``live:<preset>`` drive-alongs with that synthetic intervener (the model
-    drives, the intervener takes over; labeled by the drive-along itself). None: the arm adds
-    scripted demonstrations instead of rollouts."""
-
-
-ARMS = {
-    "feedback": Arm(
-        "Rounds + synthetic backseat driver (corrected)",
-        "corrected",
-        "the synthetic backseat driver labels the rollouts (corrected loss)",
-        "annotator",
-    ),
-    "bc": Arm(
-        "BC on more demonstrations",
-        "bc",
-        "more scripted demonstrations instead of rollouts, behavioral cloning (threshold + α 0)",
-    ),
-    "dagger": Arm(
-        "DAgger, expert labels (corrected)",
-        "corrected",
-        "the rollouts labeled with the privileged expert's steering (`optimal_theta`), corrected "
-        "loss, i.e. regression toward the expert (the upper bound a perfect critic gives)",
-        "expert",
-    ),
-    "demos": Arm(
-        "Corrected on more demonstrations",
-        "corrected",
-        "the corrected loss on the bc arm's data (more demonstrations instead of rollouts), so "
-        "feedback vs demos isolates on-policy data from more data under the same loss",
-    ),
-    "feedback-prompt": Arm(
-        "Rounds + prompt backseat driver (corrected)",
-        "corrected",
-        "the feedback arm's driver without its 0.8 s reaction delay and 0.3 s smoothing labels the "
-        "rollouts (corrected loss)",
-        "prompt",
-    ),
-    "feedback-aligned": Arm(
-        "Rounds + synthetic driver, labels moved 0.8 s earlier",
-        "corrected",
-        "the feedback arm's driver labels the rollouts, and each correction is moved back 0.8 s (its "
-        "reaction delay) to the frame it answers; a drive's last 0.8 s have no answer and are "
-        "dropped from training but counted in the minutes (corrected loss)",
-        "aligned",
-    ),
-    "live-human-like": Arm(
-        "Live rounds + human-like intervener (corrected)",
-        "corrected_approvals",
-        "drive-alongs of model k−1 with the human-like synthetic intervener (takes over past 1 m or "
-        "10° after a 0.5–0.8 s reaction, steers like the expert, hands back when recovered), labeled "
-        "by the drive-along: takeover frames the person's steering, approved frames 0 (corrected loss); "
-        "minutes are the whole drive-along",
-        "live:human-like",
-    ),
-    "live-nudging": Arm(
-        "Live rounds + human-like intervener that nudges (corrected)",
-        "corrected_approvals",
-        "the live-human-like arm with the intervener also nudging on the frames it lets the model "
-        "drive, as the calibrated synthetic backseat driver would label them (gain 1.3, 0.8 s late, "
-        "0.3 s smoothing, within the takeover threshold; recorded, not applied); added after "
-        "live-human-like's first two seeds, before its own first run",
-        "live:human-like-nudging",
-    ),
-    "live-takeovers": Arm(
-        "Live rounds + human-like intervener, takeover frames only (corrected)",
-        "corrected",
-        "drive-alongs as in live-human-like (of this arm's model k−1), trained on their takeover frames "
-        "alone (HG-DAgger): "
-        "the frames the intervener let be are dropped from training but counted in the minutes; "
-        "added after the live-human-like and live-nudging runs, before its own first run",
-        "live-takeovers:human-like",
-    ),
-    "live-default": Arm(
-        "Live rounds + human-like intervener, the product's training (corrected)",
-        "corrected",
-        "drive-alongs as in live-human-like, trained as a Backseat job trains them: the corrected "
-        "loss with TrainConfig.approved_weight at its default 0, so the frames the intervener let "
-        "be weigh nothing (found by backseat.interventions.approved_mask from the saved drive-along) "
-        "and its takeovers and nudges train; minutes are the whole drive-along. Added with that "
-        "default, after the live-takeovers arm pointed to it, and run on six new training seeds "
-        "(6-11) beside demos and dagger in --weak-start-live-default",
-        "live:human-like",
-    ),
-    "live-prompt": Arm(
-        "Live rounds + prompt intervener (corrected)",
-        "corrected_approvals",
-        "the live-human-like arm with the intervener reacting at once (no reaction delay)",
-        "live:prompt",
-    ),
-}
-"""Every arm a mode can run. ``demos`` was added to ``--standard`` after its first (seed 0) run.
-The last two are the rollouts of arm (a) labeled another way."""
-PROMPT = replace(Annotator(), delay_s=0.0, smoothing_s=0.0)
-"""The calibrated synthetic backseat driver without its 0.8 s reaction delay and 0.3 s
-smoothing (gain and noise kept)."""
-DEFAULT_ARMS = ("feedback", "bc", "dagger", "demos")
-OFFLINE_BEST = {"time_s": 119.3, "minutes": 10.0}
-"""The best offline result the target refers to (bench/reproduce.py --standard: the
-corrected target, 16 held-out tracks, 120 s cap)."""
-Raw = LabeledDrive
-
-
-@dataclass(frozen=True)
-class Mode:
-    name: str
-    demo_minutes: float
-    """Minutes of round-0 demonstrations (the paper's kind mix)."""
-    demo_segment_s: float
-    """Demonstrations are recorded in segments of this long, each on its own track."""
-    rounds: int
-    """Rounds after round 0."""
-    rollout_minutes: float
-    """Minutes of rollout (or, for BC, of extra demonstrations) per round."""
-    rollout_segment_s: float
-    """Each rollout drives one track for this long (a new track seed per segment)."""
-    batch_size: int = 32
-    epochs: int = 30
-    max_steps: int | None = 600
-    patience: int | None = 4
-    seed: int = 0
-    trials: int = 8
-    cap_s: float = 120.0
-    arms: tuple[str, ...] = DEFAULT_ARMS
-    """The arms this mode runs (keys of ``ARMS``). Model 0 is always trained, as
-    ``feedback-r0`` (the feedback arm's round 0), whether or not the feedback arm runs."""
-
-
-MODES = {
-    "quick": Mode(
-        "quick",
-        demo_minutes=0.25,
-        demo_segment_s=5.0,
-        rounds=1,
-        rollout_minutes=5 / 60,
-        rollout_segment_s=5.0,
-        batch_size=16,
-        epochs=1,
-        max_steps=2,
-        trials=1,
-        cap_s=3.0,
-    ),
-    "standard": Mode(
-        "standard",
-        demo_minutes=5.0,
-        demo_segment_s=50.0,
-        rounds=3,
-        rollout_minutes=1.5,
-        rollout_segment_s=30.0,
-    ),
-    # Fixed 2026-12-20 after --standard showed its model 0 never left the road in a rollout (so
-    # its rounds had no recoveries to label) and before any run of this mode: a smaller start
-    # whose models should fail in their rollouts, ending at the target's 5 minutes.
-    "weak-start": Mode(
-        "weak-start",
-        demo_minutes=2.0,
-        demo_segment_s=20.0,
-        rounds=3,
-        rollout_minutes=1.0,
-        rollout_segment_s=30.0,
-    ),
-    # Fixed 2026-12-20 (evening) before any run of this mode, after --weak-start's synthetic-
-    # driver rounds fell short of DAgger's: is the driver's late, smoothed answer the reason?
-    # The same sizes and rollouts as --weak-start, labeled three ways: the calibrated driver
-    # (the same-run control), the driver without delay or smoothing, and the calibrated
-    # driver's labels moved 0.8 s earlier.
-    "weak-start-labelers": Mode(
-        "weak-start-labelers",
-        demo_minutes=2.0,
-        demo_segment_s=20.0,
-        rounds=3,
-        rollout_minutes=1.0,
-        rollout_segment_s=30.0,
-        arms=("feedback", "feedback-prompt", "feedback-aligned"),
-    ),
-    # Fixed 2026-12-22 before any run of this mode: --weak-start's sizes, seeds and model 0 with
-    # rounds of live interventions by each synthetic intervener preset (issue: live rounds with
-    # the human-like intervener at >= 90% of trials at the cap with <= 5 engaged minutes, and
-    # ahead of more demonstrations with an interval excluding 0; compared per seed with the
-    # committed --weak-start runs by bench/rounds_summary.py --with).
-    "weak-start-live": Mode(
-        "weak-start-live",
-        demo_minutes=2.0,
-        demo_segment_s=20.0,
-        rounds=3,
-        rollout_minutes=1.0,
-        rollout_segment_s=30.0,
-        arms=("live-human-like", "live-nudging", "live-prompt", "live-takeovers"),
-    ),
-    # Fixed 2026-12-22 12:30 before any run of this mode or arm: the product's default training
-    # of drive-alongs (TrainConfig.approved_weight 0), chosen after the exploratory live-takeovers
-    # arm, tested on six new training seeds (6-11; the tracks, intervener seeds and test tracks
-    # are --weak-start's) beside the two arms it is compared with, run in the same processes.
-    "weak-start-live-default": Mode(
-        "weak-start-live-default",
-        demo_minutes=2.0,
-        demo_segment_s=20.0,
-        rounds=3,
-        rollout_minutes=1.0,
-        rollout_segment_s=30.0,
-        arms=("demos", "dagger", "live-default"),
-    ),
-}
-
-DEMO_TRACKS = 1000
-"""Track seeds of the round-0 demonstrations: bench/reproduce.py's (1000 * (kind + 1) + segment)."""
-EXTRA_DEMO_TRACKS = 300_000
-"""Track seeds of BC's extra demonstrations: 300000 + 1000 * round + 100 * kind + segment."""
-ROLLOUT_TRACKS = 200_000
-"""Track seeds of the rollouts: 200000 + 1000 * round + segment (the same for arms a and c)."""
-RESTART_TRACKS = 500
-"""A drive-along the car left the road in goes on, for the segment's remaining time, on track
-seed ``ROLLOUT_TRACKS + 1000 * round + segment + RESTART_TRACKS * j`` (j-th restart)."""
 
 
 # ---- data -------------------------------------------------------------------------------------
@@ -578,10 +361,10 @@ def train_model(
         trainer = Trainer(TrainConfig(**v.train, lr=lr, seed=mode.seed, device=device), tr, None)
         trainer.net.load_state_dict(torch.load(weights, map_location=device))
         log(f"  {name}: kept from results.json ({done['time_mean']:.1f} s)")
-        return make_policy(trainer)
+        return policy_of(trainer)
     t0 = time.perf_counter()
     trainer, rec = train_run(variant, lr, mode.seed, data, rmode, device)
-    policy = make_policy(trainer)
+    policy = policy_of(trainer)
     weights.parent.mkdir(parents=True, exist_ok=True)
     (weights.parent / ".gitignore").write_text("*\n")
     torch.save(trainer.net.state_dict(), weights)
@@ -670,214 +453,6 @@ def run(mode: Mode, state: RunState, device: str, log: Callable[[str], None]) ->
             for arm in demo_arms:
                 data[arm] += extra_demos
                 train_model(state, f"{arm}-r{k}", arm, k, data[arm], mode, device, log, {})
-
-
-# ---- report -----------------------------------------------------------------------------------
-def series(doc: dict[str, Any]) -> dict[str, list[dict[str, Any]]]:
-    arms = doc["mode_config"].get("arms", DEFAULT_ARMS)
-    out: dict[str, list[dict[str, Any]]] = {arm: [] for arm in arms}
-    for m in doc["models"].values():
-        if m["arm"] in out:  # feedback-r0 is every mode's model 0, also where feedback does not run
-            out[m["arm"]].append(m)
-    for arm in out:
-        out[arm].sort(key=lambda m: m["round"])
-    return out
-
-
-def line_chart(
-    path: Path, doc: dict[str, Any], width: int = 900, height: int = 580, subtitle: str | None = None
-) -> None:
-    """Time lasted per round against minutes of driving, one line per arm (mean, whisker ±
-    std over trials unless ``subtitle`` says otherwise), with the episode cap dashed."""
-    cap = float(doc["mode_config"]["cap_s"])
-    ser = series(doc)
-    xs = [m["minutes"] for ms in ser.values() for m in ms]
-    xmax = max(xs) * 1.05 if xs else 1.0
-    xt = nice_ticks(xmax, 8)
-    yt = nice_ticks(cap * 1.05)
-    extra = 18 * max(0, len(ser) - 4)  # room for a longer legend below the axis label
-    height += extra
-    img = np.full((height, width, 3), 255, np.uint8)
-    left, right, top, bottom = 80, 30, 60, 130 + extra
-    pw, ph = width - left - right, height - top - bottom
-
-    def px(x: float, y: float) -> tuple[int, int]:
-        return (
-            int(round(left + pw * x / xt[-1])),
-            int(round(top + ph * (1 - max(0.0, min(y, yt[-1])) / yt[-1]))),
-        )
-
-    text(
-        img,
-        "On-policy rounds: time lasted vs minutes of labeled driving",
-        (width // 2, 22),
-        0.6,
-        thick=2,
-        anchor="center",
-    )
-    text(
-        img,
-        subtitle
-        or f"{doc['mode_config']['trials']} held-out eval-split paper-like tracks, cap {cap:g} s; "
-        "whisker: +/- std over trials",
-        (width // 2, 44),
-        0.42,
-        (90, 90, 90),
-        anchor="center",
-    )
-    for tv in yt:
-        y = px(0, tv)[1]
-        cv2.line(img, (left, y), (left + pw, y), (225, 225, 225), 1)
-        text(img, f"{tv:g}", (left - 8, y), 0.42, anchor="right")
-    for tv in xt:
-        x = px(tv, 0)[0]
-        cv2.line(img, (x, top), (x, top + ph), (235, 235, 235), 1)
-        text(img, f"{tv:g}", (x, top + ph + 14), 0.42, anchor="center")
-    cv2.line(img, (left, top), (left, top + ph), (60, 60, 60), 1)
-    cv2.line(img, (left, top + ph), (left + pw, top + ph), (60, 60, 60), 1)
-    text(
-        img,
-        "minutes of driving in the training data (demonstrations + rollouts)",
-        (left + pw // 2, top + ph + 36),
-        0.45,
-        anchor="center",
-    )
-    text(img, "time lasted (s)", (10, top - 16), 0.45)
-    y = px(0, cap)[1]
-    for x in range(left, left + pw, 14):
-        cv2.line(img, (x, y), (min(x + 7, left + pw), y), (90, 90, 90), 1)
-    text(img, f"cap {cap:g} s", (left + pw - 4, y - 9), 0.4, (90, 90, 90), anchor="right")
-    for i, (arm, ms) in enumerate(ser.items()):
-        colour = bgr(PALETTE[i])
-        off = (i - 1) * 4  # a few pixels apart so overlapping points stay visible
-        pts = [(px(m["minutes"], m["time_mean"])[0] + off, px(m["minutes"], m["time_mean"])[1]) for m in ms]
-        for a, b in zip(pts, pts[1:], strict=False):
-            cv2.line(img, a, b, colour, 2, cv2.LINE_AA)
-        for m, p in zip(ms, pts, strict=True):
-            lo = px(0, m["time_mean"] - m["time_std"])[1]
-            hi = px(0, m["time_mean"] + m["time_std"])[1]
-            cv2.line(img, (p[0], lo), (p[0], hi), colour, 1)
-            cv2.circle(img, p, 5, colour, -1)
-        ly = height - 14 - 18 * (len(ser) - 1 - i)
-        cv2.line(img, (left + 10, ly), (left + 40, ly), colour, 2)
-        text(img, ARMS[arm].label, (left + 48, ly), 0.45)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if not cv2.imwrite(str(path), img):
-        raise OSError(f"{path}: could not write the PNG")
-
-
-def write_report(out: Path, doc: dict[str, Any]) -> None:
-    mode = doc["mode_config"]
-    cap = float(mode["cap_s"])
-    ser = series(doc)
-    line_chart(out / "rounds.png", doc)
-    lines = [
-        f"# On-policy rounds (`bench/rounds.py --{doc['mode']}`)",
-        "",
-        f"Started {doc['started']}; {doc.get('elapsed_s', 0) / 60:.1f} min so far"
-        + ("" if doc.get("complete") else " (**incomplete**: the run is still going or was interrupted)")
-        + f". Machine: {cpu_text(doc['machine'])}, {doc['machine'].get('cpu_count')} cores "
-        f"(shared), torch {doc['machine'].get('torch')} on {doc['machine'].get('torch_threads')} thread(s).",
-        "",
-        "Commands (in order): " + "; ".join(f"`{c}`" for c in doc.get("commands", [])) + ".",
-        "",
-        "## Protocol (fixed before the run)",
-        "",
-        f"- Round 0: {mode['demo_minutes']:g} min of scripted demonstrations (optimal, swerve and "
-        "lane-change drives in the paper's proportions) on training-split `paper-like` tracks, "
-        "labeled by the synthetic backseat driver; model 0 trained with the `corrected` loss.",
-        f"- {mode['rounds']} rounds after it. Round k rolls out model k−1 for "
-        f"{mode['rollout_minutes']:.3g} min on new training-split tracks "
-        f"({mode['rollout_segment_s']:g} s per track), the car put back on the road after each "
-        "failure; the rollouts join the data and "
-        "the model is retrained from scratch on every round so far.",
-        "- Arms at the same minutes per round: "
-        + "; ".join(f"**{arm}**: {ARMS[arm].protocol}" for arm in mode.get("arms", DEFAULT_ARMS))
-        + ". Every corrected arm's round 0 is the feedback arm's model 0."
-        + (
-            " **demos** was added after the first (seed 0) run, as a control."
-            if mode["name"] == "standard"
-            else " All fixed before the run."
-        ),
-        f"- Training: core `Trainer`, PilotNet, lr {NET_DEFAULTS['pilotnet'].lr:g} (the network's "
-        f"default, no sweep), batch {mode['batch_size']}, at most {mode['epochs']} epochs / "
-        f"{mode['max_steps']} steps, patience {mode['patience']}, best weights kept; one training "
-        f"seed ({mode['seed']}).",
-        f"- Test: {mode['trials']} trials on held-out evaluation-split `paper-like` tracks, cap "
-        f"{cap:g} s, seed {TEST_SEED} (the same tracks, starts and disturbances for every model).",
-        f"- Target: ≥ 90% of trials at the cap with ≤ {OFFLINE_BEST['minutes'] / 2:g} min of driving "
-        f"(half of the ~{OFFLINE_BEST['minutes']:g} min of the offline benchmark, whose best model "
-        f"lasted {OFFLINE_BEST['time_s']} s).",
-        "",
-        "## Results",
-        "",
-        "![rounds](rounds.png)",
-        "",
-        "| arm | round | minutes of driving | train examples | steps (best) | val loss | time lasted (s) "
-        "| at cap | mean abs lateral (m) | smoothness | rollout interventions / min | train + eval (s) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for arm, ms in ser.items():
-        for m in ms:
-            tr = m["train"]
-            ro = m.get("rollout")
-            same = f" (= {m['same_as']})" if m.get("same_as") else ""
-            lines.append(
-                f"| {ARMS[arm].label} | {m['round']}{same} | {m['minutes']:.2f} | {tr['train_examples']} | "
-                f"{tr['steps']} ({tr['best_step']}) | {fmt(tr['val_loss'], 4)} | {m['time_mean']:.1f} ± "
-                f"{m['time_std']:.1f} | {m['share_at_cap']:.0%} | "
-                f"{m['test']['summary']['mean_abs_lateral_m']['mean']:.2f} | "
-                f"{m['test']['summary']['smoothness']['mean']:.4f} | "
-                f"{_rollout_cell(ro)} | "
-                f"{m['train_wall_s']:.0f} + {m['eval_wall_s']:.0f} |"
-            )
-    lines += [
-        "",
-        "Time lasted: mean ± std over the test trials (one training seed per model). Smoothness: "
-        "mean |Δθ̂| per step. Rollout interventions / min: how often model k−1 left the road "
-        "while its round-k data was recorded; for live rounds also the intervener's takeovers per "
-        "minute and the share of frames it steered (minutes of driving: every engaged minute, the "
-        "whole drive-along).",
-        "",
-        "Time lasted per test trial (s):",
-        "",
-    ]
-    for arm, ms in ser.items():
-        for m in ms:
-            per = ", ".join(f"{t['time_lasted_s']:.1f}" for t in m["test"]["trials"])
-            lines.append(f"- {arm} round {m['round']}: {per}")
-    lines.append("")
-    lines += ["## Target", ""]
-    for arm, ms in ser.items():
-        hit = [m for m in ms if m["share_at_cap"] >= 0.9]
-        if hit:
-            m = min(hit, key=lambda m: m["minutes"])
-            ok = m["minutes"] <= OFFLINE_BEST["minutes"] / 2
-            lines.append(
-                f"- {ARMS[arm].label}: first ≥ 90% at cap at round {m['round']} with {m['minutes']:.2f} min "
-                f"({m['time_mean']:.1f} s) — target "
-                f"{'met' if ok else 'not met (more than half the minutes)'}."
-            )
-        elif ms:
-            best = max(ms, key=lambda m: m["time_mean"])
-            lines.append(
-                f"- {ARMS[arm].label}: never ≥ 90% at cap; best {best['time_mean']:.1f} s "
-                f"({best['share_at_cap']:.0%} at cap) at round {best['round']} with "
-                f"{best['minutes']:.2f} min — target not met."
-            )
-    lines.append("")
-    write_markdown(out / "report.md", lines + interpretation(out))
-
-
-def _rollout_cell(ro: dict[str, Any] | None) -> str:
-    if not ro:
-        return "–"
-    if "takeovers_per_min" not in ro:
-        return str(ro["interventions_per_min"])
-    return (
-        f"{ro['interventions_per_min']} (takeovers {ro['takeovers_per_min']}/min, "
-        f"{ro['takeover_share']:.0%} of frames steered by the intervener)"
-    )
 
 
 # ---- main -------------------------------------------------------------------------------------

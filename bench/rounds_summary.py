@@ -33,7 +33,8 @@ import numpy as np
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.rounds import ARMS, DEFAULT_ARMS, line_chart  # noqa: E402
+from bench.rounds_protocol import ARMS, DEFAULT_ARMS  # noqa: E402
+from bench.rounds_report import line_chart  # noqa: E402
 
 
 def load_runs(dirs: list[Path]) -> list[dict[str, Any]]:

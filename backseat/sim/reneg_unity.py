@@ -38,6 +38,8 @@ if TYPE_CHECKING:  # the environment builds this track through backseat.sim.trac
 TRACK_NAME = "reneg-unity"
 MPH = 0.44704
 """Metres per second per mph (the logs' speed unit)."""
+UNITY_SPEED_MPS = 15.2 * MPH
+"""The authors drove at 15.2 mph; reneg-unity episodes use that speed."""
 DRIVE_FILES = ("swerve_left", "swerve_right", "lane_change_left", "lane_change_right")
 """The four distinct drives (the ``no_eps_*`` files repeat their poses)."""
 CAR_HALF_WIDTH_M = 0.8
