@@ -35,8 +35,6 @@ const LENGTH_EXCEPTIONS: Record<string, string> = {
 const PATH_EXCEPTIONS: Record<string, string> = {
   "components/Jobs/JobForm.tsx": "to convert to jobsApi: owned by another task this session",
   "components/Jobs/JobDetail.tsx": "to convert to jobsApi/modelsApi: owned by another task this session",
-  "components/Rounds/StartRound.tsx": "to convert to roundsApi/jobsApi: owned by another task this session",
-  "routes/Drive.tsx": "to convert to simDriveApi/modelsApi: owned by another task this session",
 };
 
 /** The string and template literals of a file's code (not its comments, not its types) that hold "/api/". */

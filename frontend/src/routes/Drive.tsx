@@ -1,5 +1,6 @@
 import { useState } from "preact/hooks";
-import { api } from "../api/client";
+import { modelsApi } from "../api/models";
+import { simDriveApi } from "../api/simDrive";
 import { ProjectPicker, Status } from "../components/Dashboard/project";
 import { useLoad } from "../hooks/useLoad";
 import { useProject } from "../hooks/useProject";
@@ -30,18 +31,12 @@ export function Drive() {
   const { query } = useLocation();
   const taskId = queryNumber(query, "task");
   const task = useLoad(
-    async () =>
-      taskId !== null
-        ? api.GET("/api/drive-along-tasks/{task_id}", { params: { path: { task_id: taskId } } })
-        : { data: undefined, error: undefined },
+    async () => (taskId !== null ? simDriveApi.task(taskId) : { data: undefined, error: undefined }),
     [taskId],
   );
-  const options = useLoad(() => api.GET("/api/sim-drive/options"), []);
+  const options = useLoad(() => simDriveApi.options(), []);
   const models = useLoad(
-    () =>
-      project
-        ? api.GET("/api/models", { params: { query: { project_id: project.id } } })
-        : Promise.resolve({ data: { items: [] } }),
+    () => (project ? modelsApi.list(project.id) : Promise.resolve({ data: { items: [] } })),
     [project?.id],
   );
   const [modelId, setModelId] = useState<number | null>(() => queryNumber(query, "model"));

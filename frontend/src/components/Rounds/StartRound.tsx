@@ -1,5 +1,7 @@
 import { useState } from "preact/hooks";
-import { api } from "../../api/client";
+import { jobsApi } from "../../api/jobs";
+import { projectsApi } from "../../api/projects";
+import { roundsApi } from "../../api/rounds";
 import type { components } from "../../api/schema";
 import { errorMessage } from "../../api/errors";
 import { useLoad } from "../../hooks/useLoad";
@@ -48,11 +50,8 @@ export function StartRound({
   const [withSynthetic, setWithSynthetic] = useState(false);
   const [failure, setFailure] = useState<string | null>(null);
   const [busy, setBusy] = useState(false);
-  const { data: options } = useLoad(() => api.GET("/api/training-options"), []);
-  const { data: members } = useLoad(
-    () => api.GET("/api/projects/{project_id}/members", { params: { path: { project_id: projectId } } }),
-    [projectId],
-  );
+  const { data: options } = useLoad(() => jobsApi.trainingOptions(), []);
+  const { data: members } = useLoad(() => projectsApi.members(projectId), [projectId]);
   const { state: session } = useSession();
   const choices = roundPeople(members?.items ?? [], session.status === "authenticated" ? session.user : null);
   const presetName = preset || options?.presets.find((p) => p.default)?.name || "backseat";
@@ -62,21 +61,18 @@ export function StartRound({
     e.preventDefault();
     setFailure(null);
     setBusy(true);
-    const r = await api.POST("/api/projects/{project_id}/rounds", {
-      params: { path: { project_id: projectId } },
-      body: {
-        preset: presetName,
-        rounds: chosen,
-        labeler,
-        annotator_ids: labeler === "annotators" || (labeler === "live" && !intervener) ? people : [],
-        intervener: labeler === "live" ? intervener : null,
-        drive_along_minutes: alongMinutes,
-        labels: { review: "all", annotator_ids: null, include_synthetic: withSynthetic },
-        trials,
-        max_minutes: minutes,
-        compare_bc: compareBc,
-        fps: 2,
-      },
+    const r = await roundsApi.start(projectId, {
+      preset: presetName,
+      rounds: chosen,
+      labeler,
+      annotator_ids: labeler === "annotators" || (labeler === "live" && !intervener) ? people : [],
+      intervener: labeler === "live" ? intervener : null,
+      drive_along_minutes: alongMinutes,
+      labels: { review: "all", annotator_ids: null, include_synthetic: withSynthetic },
+      trials,
+      max_minutes: minutes,
+      compare_bc: compareBc,
+      fps: 2,
     });
     setBusy(false);
     if (r.data) {
