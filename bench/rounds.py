@@ -116,16 +116,9 @@ from backseat.sim.labeler import Annotator  # noqa: E402
 from backseat.sim.live import LiveDrive  # noqa: E402
 from backseat.sim.rollout import rollout as drive_with_interventions  # noqa: E402
 from backseat.train import TrainConfig, Trainer  # noqa: E402
-from bench.reproduce import (  # noqa: E402
-    MODES as REPRODUCE_MODES,
-)
-from bench.reproduce import (  # noqa: E402
-    TEST_PRESET,
-    TEST_SEED,
-    VARIANTS,
-    datasets,
-    train_run,
-)
+from bench.reproduce import datasets, train_run  # noqa: E402
+from bench.reproduce_protocol import MODES as REPRODUCE_MODES  # noqa: E402
+from bench.reproduce_protocol import TEST_PRESET, TEST_SEED, VARIANTS  # noqa: E402
 from bench.rounds_protocol import (  # noqa: E402
     ARMS,
     DEMO_TRACKS,
