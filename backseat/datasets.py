@@ -302,16 +302,20 @@ class FeedbackDataset:
         seed: int = 0,
         epoch: int = 0,
         start: int = 0,
+        shard: tuple[int, int] = (0, 1),
     ) -> Iterator[dict[str, torch.Tensor]]:
         """Batches of one epoch; the order depends only on (seed, epoch).
-        ``start`` skips that many batches (to resume mid-epoch)."""
+        ``start`` skips that many batches (to resume mid-epoch). ``shard`` (rank, world size):
+        this process's share of each batch (every rank draws the same order), so the ranks of
+        a distributed run together see exactly the batches one process would."""
         if shuffle:
             g = torch.Generator().manual_seed(int(seed) * 100_003 + int(epoch))
             order = torch.randperm(len(self), generator=g)
         else:
             order = torch.arange(len(self))
+        rank, size = shard
         chunks = [
-            order[b * batch_size : (b + 1) * batch_size]
+            order[b * batch_size : (b + 1) * batch_size][rank::size]
             for b in range(start, num_batches(len(self), batch_size))
         ]
         if not self.on_disk:

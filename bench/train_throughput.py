@@ -1,6 +1,7 @@
 """Training throughput and inference latency of PilotNet (the default policy network).
 
     .venv/bin/python bench/train_throughput.py [--seconds 5] [--device auto|cpu|cuda] [--json PATH]
+    .venv/bin/python bench/train_throughput.py --nproc 2 [--steps 300] [--json PATH]
 
 CPU: training samples/s (batch 100, Adam, scalar loss through the core's Trainer.train_step)
 at 1 and 2 torch threads, end to end (batches drawn, flipped and assembled from the dataset
@@ -9,6 +10,11 @@ difference is what data loading costs; the paper's Inception-v3 trunk at 299x299
 way (batch 8; it is meant for GPUs); and single-frame inference latency (what the
 evaluation loop pays per step). CUDA, when a GPU is present: the same with bf16 autocast and channels_last.
 With ``--device cuda`` on a machine without a GPU it says so and exits cleanly (status 0).
+
+``--nproc N``: one training job (PilotNet, batch 32, a 400-frame snapshot) on N processes with
+DistributedDataParallel (:mod:`backseat.distributed`, torchrun; gloo on the CPU, one thread a
+process) beside the same job on 1 process through the same launcher: samples/s of each, from
+rank 0's progress (the whole fit, its validations included), and the ratio.
 """
 
 from __future__ import annotations
@@ -106,13 +112,80 @@ class _Null:
         return None
 
 
+def distributed_rates(nproc: int, steps: int, device: str) -> dict[str, Any]:
+    """Samples/s of one job on 1 and on ``nproc`` processes (the same snapshot, config and steps)."""
+    import tempfile
+
+    from backseat.datasets import PREPROCESS
+    from backseat.distributed import RunSpec, launch
+    from backseat.drive import Drive
+    from backseat.snapshot import SnapshotDrive, write_snapshot
+
+    out: dict[str, Any] = {"nproc": nproc, "steps": steps, "batch_size": 32}
+    with tempfile.TemporaryDirectory(prefix="backseat-ddp-") as tmp:
+        root = Path(tmp)
+        rng = np.random.default_rng(0)
+        n = 400
+        drive = Drive(
+            theta=rng.uniform(-0.5, 0.5, n),
+            t=np.arange(n) / 20.0,
+            speed=np.full(n, 5.0),
+            pose=np.zeros((n, 3)),
+            frames=rng.integers(0, 256, (n, 66, 200, 3), dtype=np.uint8),
+        )
+        drive.save(root / "drives" / "1")
+        c = rng.uniform(-10, 10, n).astype(np.float32)
+        sd = SnapshotDrive("drives/1", np.arange(n), drive.theta, c, rng.uniform(-1, 1, n), id=1)
+        snap = write_snapshot(root / "snap", [sd], feedback_params={}, normalizer_deg=10.0, fps=None)
+        cfg = TrainConfig(batch_size=32, epochs=1000, max_steps=steps, patience=None, device=device)
+        for k in (1, nproc):
+            last: dict[str, Any] = {}
+
+            def on_event(e: dict[str, Any], last: dict[str, Any] = last) -> None:
+                if e["kind"] == "step":
+                    last.update(e)
+
+            spec = RunSpec(
+                config={**cfg.to_dict(), "threads": 1},
+                snapshot_dir=str(snap),
+                drive_root=str(root),
+                preprocess=PREPROCESS["pilotnet"].__dict__,
+                work_dir=str(root / f"work{k}"),
+                cache=str(root / "cache.npy"),
+            )
+            t0 = time.perf_counter()
+            launch(spec, k, on_event=on_event)
+            out[f"{k}proc_samples_per_s"] = round(float(last["samples_per_s"]), 1)
+            out[f"{k}proc_wall_s"] = round(time.perf_counter() - t0, 1)
+    out["speedup"] = round(out[f"{nproc}proc_samples_per_s"] / out["1proc_samples_per_s"], 2)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seconds", type=float, default=5.0, help="wall seconds per measurement")
     ap.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
     ap.add_argument("--json", type=Path, default=None, help="also write the figures here")
+    ap.add_argument("--nproc", type=int, default=0, help="compare one job on N processes with 1 (DDP)")
+    ap.add_argument("--steps", type=int, default=300, help="optimizer steps of each --nproc run")
     args = ap.parse_args(argv)
     cuda = torch.cuda.is_available()
+    if args.nproc:
+        dev = "cpu" if args.device == "cpu" or not cuda else "cuda"
+        res = {"torch": torch.__version__, "device": dev, **distributed_rates(args.nproc, args.steps, dev)}
+        from bench.machine import machine
+
+        res["machine"] = machine()
+        print(
+            f"PilotNet on {dev}, batch 32, {args.steps} steps: "
+            f"1 process {res['1proc_samples_per_s']} samples/s, "
+            f"{args.nproc} processes {res[f'{args.nproc}proc_samples_per_s']} samples/s "
+            f"({res['speedup']}x)"
+        )
+        if args.json:
+            args.json.parent.mkdir(parents=True, exist_ok=True)
+            args.json.write_text(json.dumps(res, indent=2))
+        return 0
     if args.device == "cuda" and not cuda:
         print("train_throughput: --device cuda, but torch sees no CUDA GPU on this machine; skipped.")
         return 0
