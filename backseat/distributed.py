@@ -93,7 +93,7 @@ class DistributedTrainer(Trainer):
         from torch.nn.parallel import DistributedDataParallel
 
         if self.device.type == "cuda":
-            net = torch.nn.SyncBatchNorm.convert_sync_batchnorm(net)
+            net = torch.nn.SyncBatchNorm.convert_sync_batchnorm(net)  # type: ignore[no-untyped-call]
             return DistributedDataParallel(net, device_ids=[self.device.index])
         return DistributedDataParallel(net)
 
@@ -158,7 +158,7 @@ def launch(
                 break
             if should_cancel is not None and should_cancel():
                 (work / CANCEL).touch()
-    done = next((e for e in reversed(events) if e.get("kind") == "done"), None)
+    done: dict[str, Any] | None = next((e for e in reversed(events) if e.get("kind") == "done"), None)
     if rc != 0 or done is None:
         raise DistributedError(f"training on {nproc} processes failed: {_failure(events, work / LOG, rc)}")
     return done
@@ -210,7 +210,8 @@ def load_datasets(spec: RunSpec) -> tuple[FeedbackDataset, FeedbackDataset]:
     keep = capped_rows(ds.n_frames, spec.max_frames)
     if keep is not None:
         ds = ds.subset(keep)
-    return ds.split(**snap.split_params)
+    train_ds, val_ds = ds.split(**snap.split_params)
+    return train_ds, val_ds
 
 
 def main(spec_path: str) -> int:
