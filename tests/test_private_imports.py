@@ -8,7 +8,9 @@ The rule, precisely:
 - Its *owner* is the package it lives in: for ``a.b.c._x`` (``_x`` defined in module
   ``a.b.c``) that is ``a.b``; for the module ``a.b._m`` it is ``a.b`` too.
 - A module's *own package* is the folder it is in (``a/b/c.py`` and ``a/b/__init__.py`` are
-  both in ``a.b``); subpackages and parents are other packages.
+  both in ``a.b``); subpackages and parents are other packages. ``bench/`` is a folder of
+  entry points, not one package: each of its modules is a package of its own there (a helper
+  two scripts share is public, or lives in the core).
 - A module may reach a private name only when the name's owner is its own package: by
   ``from M import _x``, ``from M._m import x``, ``import M._m`` (relative imports resolved
   first), or by an attribute of an imported module (``import a.b.c as m; m._x``). Anything
@@ -29,6 +31,8 @@ from pathlib import Path
 from tests.conftest import ROOT
 
 PACKAGES = ("backseat", "backend", "worker", "server", "bench", "tests", "migrations")
+ENTRY_POINTS = ("bench",)
+"""Folders of scripts whose modules share nothing private with each other."""
 
 KNOWN_EXCEPTIONS: dict[tuple[str, str], str] = {
     ("backend/importers/archive.py", "zipfile._EndRecData"): "the zip's member count from its end "
@@ -53,6 +57,8 @@ def _module_of(path: Path) -> tuple[str, str]:
     parts = list(path.relative_to(ROOT).with_suffix("").parts)
     if parts[-1] == "__init__":
         parts = parts[:-1]
+        return ".".join(parts), ".".join(parts)
+    if parts[0] in ENTRY_POINTS:
         return ".".join(parts), ".".join(parts)
     return ".".join(parts), ".".join(parts[:-1])
 
@@ -154,23 +160,28 @@ def test_nothing_imports_a_private_name_from_another_package() -> None:
     assert not stale, f"fixed: take them off KNOWN_EXCEPTIONS: {stale}"
 
 
-def test_the_rule_catches_what_it_should(tmp_path: Path) -> None:
+def test_the_rule_catches_what_it_should() -> None:
     """The rule on snippets, so a change to the check cannot make it pass everything."""
 
-    def reached(src: str, importer: str = "bench.rounds", package: str = "bench") -> set[str]:
+    def reached(src: str, path: str) -> set[str]:
+        importer, package = _module_of(ROOT / path)
         return {t for _, t in _reached(ast.parse(src), importer, package) if _owner(t) not in (None, package)}
 
-    assert reached("from bench.reproduce import _render") == set()  # a sibling: same package
-    assert reached("from backseat.evaluate import _open_video") == {"backseat.evaluate._open_video"}
-    assert reached("from tests.conftest import _port_open", "tests.bench.x", "tests.bench") == {
+    sim = "backseat/sim/track.py"
+    assert reached("from backseat.sim.env import _x", sim) == set()  # a sibling: same package
+    assert reached("from . import _x", sim) == set()
+    assert reached("from .._x import y", sim) == {"backseat._x.y"}  # the parent is another package
+    assert reached("from backseat.evaluate import _open_video", sim) == {"backseat.evaluate._open_video"}
+    assert reached("import backseat.evaluate as ev\nev._open_video", sim) == {"backseat.evaluate._open_video"}
+    assert reached("from backseat import evaluate\nevaluate._Trial", sim) == {"backseat.evaluate._Trial"}
+    assert reached("from backseat.sim import env\nenv.__name__", sim) == set()  # a dunder is public
+    assert reached("from torch._C import x", sim) == {"torch._C.x"}  # a library's private module
+    assert reached("from tests.conftest import _port_open", "tests/bench/test_x.py") == {
         "tests.conftest._port_open"
     }
-    assert reached("import backseat.evaluate as ev\nev._open_video") == {"backseat.evaluate._open_video"}
-    assert reached("from backseat import evaluate\nevaluate._Trial") == {"backseat.evaluate._Trial"}
-    assert reached("from torch._C import x") == {"torch._C.x"}
-    assert reached("from . import _x", "backseat.sim.env", "backseat.sim") == set()
-    assert reached("from .._x import y", "backseat.sim.env", "backseat.sim") == {"backseat._x.y"}
-    assert reached("from backseat.sim import env\nenv.__name__") == set()
+    # bench/ is entry points: even a sibling script's private name is off-limits
+    assert reached("from bench.reproduce import _render", "bench/rounds.py") == {"bench.reproduce._render"}
+    assert reached("from bench.charts import bar_chart", "bench/rounds.py") == set()
 
 
 def test_nothing_outside_the_simulator_reads_its_observation() -> None:
