@@ -27,6 +27,7 @@ import {
   type TakeoverRule,
 } from "../../lib/driving/protocol";
 import { InputSettingsDialog } from "../Labeling/InputSettingsDialog";
+import { afterClose, type Resume } from "./reconnect";
 import { Link } from "../Link/Link";
 import "./driving.css";
 
@@ -55,19 +56,6 @@ declare global {
 /** A drive-along's hello also names its session, which a dropped socket reconnects to
  * (backend/services/drive_parking.py), and whether this connection resumed it. */
 type SessionHello = Hello & { session?: string | null; resume_s?: number | null; resumed?: boolean };
-
-/** A dropped drive-along's reconnection: its token, how long the server keeps it, since when it is lost. */
-interface Resume {
-  token: string;
-  resumeS: number;
-  lostAt: number | null;
-  tries: number;
-}
-
-/** Milliseconds before reconnection try `n` (1, 2, ...): quick at first, at most 4 s apart. */
-export function retryDelay(n: number): number {
-  return Math.min(4000, 250 * 2 ** (n - 1));
-}
 
 function steererText(who: Steerer | null | undefined): string {
   return who === "person" ? "You" : who === "model" ? "Model" : "–";
@@ -220,20 +208,15 @@ export function DriveSim({
     };
     ws.onclose = (ev: CloseEvent) => {
       const r = resume.current;
-      // lost: not a refusal (4000 + HTTP status), or the server still holds the old connection
-      const lost = ev.code < 4000 || (r?.lostAt != null && ev.code === 4409);
-      if (r && lost && r.resumeS > 0) {
-        r.lostAt ??= performance.now();
-        if (performance.now() - r.lostAt < r.resumeS * 1000) {
-          r.tries += 1;
-          setNotice(`Connection lost: reconnecting to the same drive (try ${r.tries})…`);
-          stateRef.current = "connecting";
-          setState("connecting");
-          retry = window.setTimeout(() => setLink((n) => n + 1), retryDelay(r.tries));
-          return;
-        }
+      const next = afterClose(r, ev.code, performance.now());
+      if (next.retryMs !== null) {
+        setNotice(`Connection lost: reconnecting to the same drive (try ${next.tries})…`);
+        stateRef.current = "connecting";
+        setState("connecting");
+        retry = window.setTimeout(() => setLink((n) => n + 1), next.retryMs);
+        return;
       }
-      if (r?.lostAt != null) {
+      if (next.resumeFailed) {
         resume.current = null;
         setNotice(
           "The connection was lost and the drive could not be resumed; what you drove was saved as it was.",
