@@ -21,9 +21,6 @@ from collections.abc import Callable, Iterable
 from dataclasses import MISSING, dataclass
 from typing import Any, Literal
 
-KINDS = ("number", "integer", "boolean", "text", "list", "choice")
-"""What input a form shows for a setting (from its type unless declared)."""
-
 
 @dataclass(frozen=True)
 class Setting:
@@ -34,7 +31,8 @@ class Setting:
     group: str = ""
     """Where a form or ``--help`` shows it (e.g. 'optimizer', a loss's name)."""
     kind: str = ""
-    """A form's input when the type alone does not say (e.g. 'sign', 'flag'); empty: from the type."""
+    """A form's input when the type alone does not say (e.g. 'sign', 'flag'); empty: from the
+    type (number, integer, boolean, text, list, choice)."""
     ge: float | None = None
     gt: float | None = None
     le: float | None = None
