@@ -22,8 +22,6 @@ const MAX_COMPONENT_LINES = 300;
 
 /** Files exempt from MAX_COMPONENT_LINES for now, with why: remove the entry once split. */
 const LENGTH_EXCEPTIONS: Record<string, string> = {
-  "components/Driving/DriveSim.tsx":
-    "to split: owned by another task this session (the Drive page's keyboard and socket)",
   "components/Jobs/JobForm.tsx": "to split: owned by another task this session (the typed training options)",
   "components/Jobs/JobDetail.tsx": "to split: owned by another task this session (the typed job config)",
 };
