@@ -202,15 +202,13 @@ def _read_events(
 
 # ---- one rank (a torchrun child) ----------------------------------------------------------------
 def load_datasets(spec: RunSpec) -> tuple[FeedbackDataset, FeedbackDataset]:
-    from backseat.datasets import Preprocess, capped_rows
+    from backseat.datasets import Preprocess
     from backseat.snapshot import load_snapshot
 
     snap = load_snapshot(spec.snapshot_dir, spec.drive_root)
-    ds = snap.dataset(preprocess=Preprocess(**spec.preprocess), workers=1, cache=spec.cache)
-    keep = capped_rows(ds.n_frames, spec.max_frames)
-    if keep is not None:
-        ds = ds.subset(keep)
-    train_ds, val_ds = ds.split(**snap.split_params)
+    train_ds, val_ds = snap.training_sets(
+        Preprocess(**spec.preprocess), cache=spec.cache, max_frames=spec.max_frames
+    )
     return train_ds, val_ds
 
 
@@ -257,6 +255,8 @@ def _train_rank(
         trainer.load_checkpoint(work / CHECKPOINT)
 
     def progress(p: Progress) -> None:
+        if p.kind == "epoch":  # the checkpoint of this epoch is on disk when its event is read
+            trainer.save_checkpoint(work / CHECKPOINT)
         emit(asdict(p))
 
     result = trainer.fit(

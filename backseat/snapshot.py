@@ -226,6 +226,20 @@ class Snapshot:
         return ds
 
 
+    def training_sets(
+        self, preprocess: Any, *, cache: str | Path | None = None, max_frames: int | None = None
+    ) -> tuple[Any, Any]:
+        """The (train, validation) sets a job trains on: the snapshot's dataset at its sampling
+        rate, capped to ``max_frames`` (evenly spread), split as the snapshot says."""
+        from backseat.datasets import capped_rows
+
+        ds = self.dataset(preprocess=preprocess, workers=1, cache=cache)
+        keep = capped_rows(ds.n_frames, max_frames)
+        if keep is not None:
+            ds = ds.subset(keep)
+        return ds.split(**self.split_params)
+
+
 def _jsonable(v: Any) -> Any:
     if isinstance(v, dict):
         return {str(k): _jsonable(x) for k, x in v.items()}

@@ -11,6 +11,7 @@ import logging
 import math
 import shutil
 import tempfile
+from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
@@ -43,9 +44,11 @@ def cache_dir() -> Path:
 def load_dataset(
     storage: Storage, snapshot_prefix: str, config: dict[str, Any], *, camera: Any = None
 ) -> Any:
-    """The snapshot's train and validation sets; ``camera``: the project's camera
-    (:class:`backseat.cameras.ProjectCamera`), whose crop replaces the network's where it sets one."""
-    from backseat.datasets import capped_rows, preprocess_for
+    """The snapshot's train and validation sets, θ_max, and where they come from on this
+    machine (a :class:`backseat.distributed.RunSpec`'s data fields, for a run on several
+    processes); ``camera``: the project's camera (:class:`backseat.cameras.ProjectCamera`),
+    whose crop replaces the network's where it sets one."""
+    from backseat.datasets import preprocess_for
     from backseat.snapshot import load_snapshot
 
     cache = cache_dir()
@@ -63,13 +66,28 @@ def load_dataset(
     # (named by a hash of the snapshot's manifest, not its id: a database may reuse a deleted id)
     digest = hashlib.sha256(json.dumps(snap.doc, sort_keys=True, default=str).encode()).hexdigest()[:16]
     key = f"{digest}-{pre.height}x{pre.width}-crop{pre.crop_top:g},{pre.crop_bottom:g}-{snap.fps or 'all'}fps"
-    ds = snap.dataset(preprocess=pre, workers=1, cache=cache / "datasets" / f"snapshot-{key}.npy")
-    keep = capped_rows(ds.n_frames, config.get("max_frames"))
-    if keep is not None:
-        ds = ds.subset(keep)
-    train_ds, val_ds = ds.split(**snap.split_params)
+    frames_cache = str(cache / "datasets" / f"snapshot-{key}.npy")
+    max_frames = config.get("max_frames")
+    source = {
+        "snapshot_dir": str(snap_dir),
+        "drive_root": str(snap.drive_root),
+        "preprocess": dict(pre.__dict__),
+        "cache": frames_cache,
+        "max_frames": max_frames,
+    }
+    train_ds, val_ds = snap.training_sets(pre, cache=frames_cache, max_frames=max_frames)
     theta_max = snap.drives[0].theta_max_deg if snap.drives else DEFAULT_THETA_MAX_DEG
-    return train_ds, val_ds, theta_max
+    return train_ds, val_ds, theta_max, source
+
+
+PROGRESS_KINDS = ("step", "epoch", "restart")
+
+
+def progress_of(event: dict[str, Any]) -> Any:
+    """The :class:`backseat.train.Progress` a distributed run's event reports."""
+    from backseat.train import Progress
+
+    return Progress(**{f.name: event[f.name] for f in fields(Progress)})
 
 
 def _finite(metrics: dict[str, Any]) -> dict[str, Any]:
@@ -78,7 +96,8 @@ def _finite(metrics: dict[str, Any]) -> dict[str, Any]:
 
 
 def run_train(claim: Claim, sender: Any) -> dict[str, Any]:
-    from backseat.train import JOB_FIELDS, Progress, TrainConfig, Trainer
+    from backseat.distributed import CHECKPOINT, RunSpec, launch
+    from backseat.train import JOB_FIELDS, FitResult, Progress, TrainConfig, Trainer
 
     settings = get_settings()
     storage = Storage.from_settings(settings)
@@ -93,7 +112,7 @@ def run_train(claim: Claim, sender: Any) -> dict[str, Any]:
         prefix = snap_row.storage_prefix or f"snapshots/{snap_row.id}/"
         camera = project_camera(db.get(Project, snap_row.project_id))
         job.message = "loading the dataset"
-    train_ds, val_ds, theta_max = load_dataset(storage, prefix, cfg, camera=camera)
+    train_ds, val_ds, theta_max, source = load_dataset(storage, prefix, cfg, camera=camera)
     claim.check()
     # the row holds the config resolved when the job was created (TrainConfig.settings_dict)
     tc = TrainConfig.from_dict({**{k: cfg[k] for k in JOB_FIELDS if k in cfg}, "theta_max_deg": theta_max})
@@ -116,6 +135,16 @@ def run_train(claim: Claim, sender: Any) -> dict[str, Any]:
             result={"train_frames": train_ds.n_frames, "val_frames": val_ds.n_frames},
         )
 
+        processes = int(cfg.get("processes") or 1)
+        ranks_dir = work / "ranks"  # a run on several processes: its files (backseat.distributed)
+        if processes > 1 and resumed is not None:
+            ranks_dir.mkdir()
+            shutil.copyfile(work / "resume.pt", ranks_dir / CHECKPOINT)
+
+        def checkpoint() -> Path:
+            """This epoch's checkpoint on disk (the ranks' rank 0 wrote it before its event)."""
+            return ranks_dir / CHECKPOINT if processes > 1 else trainer.save_checkpoint(work / "last.pt")
+
         def on_progress(p: Progress) -> None:
             frac = p.step / p.total_steps if p.total_steps else 1.0
             eta = p.eta_s if math.isfinite(p.eta_s) else None
@@ -133,7 +162,7 @@ def run_train(claim: Claim, sender: Any) -> dict[str, Any]:
             elif p.kind == "epoch":
                 # Trainer.fit saves its own checkpoint right after this call; save here so the
                 # upload and the row saying which step it holds are written together.
-                ckpt = trainer.save_checkpoint(work / "last.pt")
+                ckpt = checkpoint()
                 storage.write_bytes(checkpoint_key(claim.job_id), ckpt.read_bytes())
                 claim.report(
                     force=True,
@@ -159,12 +188,25 @@ def run_train(claim: Claim, sender: Any) -> dict[str, Any]:
                     eta_s=eta,
                 )
 
-        result = trainer.fit(progress=on_progress, should_cancel=claim.should_stop)
+        if processes > 1:
+            spec = RunSpec(config=tc.to_dict(), work_dir=str(ranks_dir), resume=resumed is not None, **source)
+            done = launch(
+                spec,
+                processes,
+                on_event=lambda e: on_progress(progress_of(e)) if e["kind"] in PROGRESS_KINDS else None,
+                should_cancel=claim.should_stop,
+            )
+            result = FitResult(**{f.name: done[f.name] for f in fields(FitResult)})
+            model_dir, world_size = ranks_dir / "model", int(done["world_size"])
+        else:
+            result = trainer.fit(progress=on_progress, should_cancel=claim.should_stop)
+            model_dir, world_size = work / "model", 1
         claim.check()
         if result.cancelled:  # should_stop said so, but neither flag is set: cannot happen
             raise JobCancelled(f"job {claim.job_id} stopped")
-        trainer.export(work / "model")
-        storage.put_dir(work / "model", model_key(claim.job_id))
+        if processes == 1:
+            trainer.export(model_dir)
+        storage.put_dir(model_dir, model_key(claim.job_id))
         history = [_finite(r) for r in result.history]
         # the metrics of the weights the model keeps (the best validation row with keep_best)
         final = next(
@@ -218,7 +260,12 @@ def run_train(claim: Claim, sender: Any) -> dict[str, Any]:
             job.step = result.step
             job.eta_s = 0.0
             job.message = f"model {model.id} registered"
-            job.result = {**(job.result or {}), "model_id": model.id, "final": final}
+            job.result = {
+                **(job.result or {}),
+                "model_id": model.id,
+                "final": final,
+                "processes": world_size,  # the ranks that trained it, as they reported
+            }
             model_id = model.id
         dispatch(sender, to_send)
         return {"job_id": claim.job_id, "model_id": model_id, "steps": result.step}

@@ -16,6 +16,7 @@ from pydantic import (
     ValidationInfo,
     create_model,
     field_validator,
+    model_validator,
 )
 
 from backend.schemas.base import INT64_MAX, Id, Input, Public
@@ -92,6 +93,7 @@ if TYPE_CHECKING:  # built at run time from TrainConfig; mypy sees its job-level
     class TrainJobConfig(BaseModel):
         snapshot_id: int
         max_frames: int | None
+        processes: int
 
         def train_config(self) -> TrainConfig: ...
         def __getattr__(self, name: str) -> Any: ...
@@ -106,6 +108,15 @@ else:
             (the network's) is resolved; a job row stores its ``settings_dict()``."""
             return TrainConfig.from_dict(self.model_dump(include=set(JOB_FIELDS)))
 
+        @model_validator(mode="after")
+        def _batch_splits(self) -> Any:
+            if self.batch_size % self.processes:
+                raise ValueError(
+                    f"processes={self.processes} must divide batch_size={self.batch_size}: each "
+                    "process takes an equal share of every batch"
+                )
+            return self
+
     TrainJobConfig = create_model(
         "TrainJobConfig",
         __base__=_TrainJobBase,
@@ -114,6 +125,14 @@ else:
         max_frames=(
             Annotated[int, Ge(10), Le(INT64_MAX)] | None,
             Field(None, description="use at most this many snapshot frames"),
+        ),
+        processes=(
+            Annotated[int, Ge(1), Le(64)],
+            Field(
+                1,
+                description="train on this many processes (one per GPU where the worker has GPUs), "
+                "with PyTorch DistributedDataParallel; each takes an equal share of every batch",
+            ),
         ),
         **model_fields(TrainConfig, JOB_FIELDS),
     )
@@ -169,6 +188,7 @@ else:
         # every field has a default: a row made outside the service may hold an empty config
         snapshot_id=(int | None, Field(None, description="the dataset snapshot it trains on")),
         max_frames=(int | None, Field(None, description="use at most this many snapshot frames")),
+        processes=(int, Field(1, description="the processes it trains on (DistributedDataParallel)")),
         **model_fields(TrainConfig, JOB_FIELDS, stored=True),
         evaluate=(list[EvalRecord], Field(default_factory=list)),
     )

@@ -197,3 +197,28 @@ def test_killed_worker_job_resumes_from_checkpoint_via_sweep(api, settings, star
     assert [int(h["epoch"]) for h in model["metrics"]["history"]] == list(range(3))
     assert model["metrics"]["steps"] == done["total_steps"]
     stop(second)
+
+
+@pytest.mark.parametrize("broker", ["filesystem"], indirect=True)
+def test_a_job_on_two_processes_trains_and_registers_its_model(api, settings, start_worker):
+    """``processes: 2``: the worker trains through torchrun (two gloo ranks) and the job reads
+    like any other: its epochs' metrics, a checkpoint per epoch, the registered model."""
+    snapshot_id = make_snapshot(api.app_state.engine, settings.storage_url)
+    uneven = {"snapshot_id": snapshot_id, "batch_size": 15, "processes": 2}
+    r = api.post("/api/jobs", json={"config": uneven})
+    assert r.status_code == 422 and "processes=2 must divide batch_size=15" in r.text
+    worker = start_worker(settings, env=FAST)
+    config = {"snapshot_id": snapshot_id, "epochs": 2, "batch_size": 16, "patience": None, "processes": 2}
+    r = api.post("/api/jobs", json={"config": config})
+    assert r.status_code == 201, r.text
+    assert r.json()["config"]["processes"] == 2
+    done = wait_status(api, r.json()["id"], timeout=300)
+    assert done["status"] == "succeeded", done
+    assert done["step"] == done["total_steps"] > 0 and done["checkpoint_step"] == done["step"]
+    assert done["result"]["processes"] == 2  # the world size the ranks reported
+    metrics = api.get(f"/api/jobs/{done['id']}/metrics").json()["items"]
+    assert [m["epoch"] for m in metrics if m["kind"] == "epoch"] == [0, 1]
+    model = api.get(f"/api/models/{done['model_id']}").json()
+    assert len(model["metrics"]["history"]) == 2
+    assert api.get(f"/api/models/{model['id']}/artifact").status_code == 200
+    stop(worker)

@@ -4487,6 +4487,12 @@ export interface components {
              */
             patience: number | null;
             /**
+             * Processes
+             * @description train on this many processes (one per GPU where the worker has GPUs), with PyTorch DistributedDataParallel; each takes an equal share of every batch
+             * @default 1
+             */
+            processes: number;
+            /**
              * Seed
              * @description seeds python, numpy, torch and the data order
              * @default 0
@@ -4662,6 +4668,12 @@ export interface components {
              * @default 5
              */
             patience: number | null;
+            /**
+             * Processes
+             * @description the processes it trains on (DistributedDataParallel)
+             * @default 1
+             */
+            processes: number;
             /**
              * Seed
              * @description seeds python, numpy, torch and the data order
