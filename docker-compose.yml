@@ -1,5 +1,5 @@
 # Production: PostgreSQL, Redis, S3-compatible storage (MinIO), the API behind a TLS
-# proxy, a GPU-capable train worker and a CPU eval worker. Scale workers with
+# proxy, a train worker (on GPUs with --profile gpu) and a CPU eval worker. Scale workers with
 #   docker compose up -d --scale worker-eval=4
 # and run more train workers on other GPU machines pointing at the same services.
 # Required secrets come from the environment (an .env file beside this one):
@@ -71,10 +71,6 @@ services:
 
   worker-train:
     <<: *backseat-image
-    build:
-      context: .
-      args:
-        TORCH_INDEX_URL: ${TORCH_CUDA_INDEX_URL:-}
     command: ["celery", "-A", "worker.celery_app", "worker", "-Q", "train", "-n", "train@%h", "-c", "1", "--loglevel", "INFO"]
     environment: *backseat-env
     depends_on:
@@ -82,6 +78,29 @@ services:
         condition: service_healthy
     healthcheck:
       test: ["CMD", "celery", "-A", "worker.celery_app", "inspect", "ping", "-d", "train@$$HOSTNAME", "--timeout", "5"]
+      interval: 30s
+      timeout: 10s
+      retries: 3
+
+  # The GPU training worker: `docker compose --profile gpu up -d` on a machine with the NVIDIA
+  # container toolkit (scale the CPU one to 0 there: --scale worker-train=0). A job with
+  # "processes": N trains on N of its GPUs with DistributedDataParallel (NCCL, one rank a GPU);
+  # NCCL's ranks talk through shared memory, which Docker's default 64 MB would choke.
+  worker-train-gpu:
+    <<: *backseat-image
+    profiles: ["gpu"]
+    build:
+      context: .
+      args:
+        TORCH_INDEX_URL: ${TORCH_CUDA_INDEX_URL:-}
+    command: ["celery", "-A", "worker.celery_app", "worker", "-Q", "train", "-n", "train-gpu@%h", "-c", "1", "--loglevel", "INFO"]
+    environment: *backseat-env
+    shm_size: 8gb
+    depends_on:
+      api:
+        condition: service_healthy
+    healthcheck:
+      test: ["CMD", "celery", "-A", "worker.celery_app", "inspect", "ping", "-d", "train-gpu@$$HOSTNAME", "--timeout", "5"]
       interval: 30s
       timeout: 10s
       retries: 3

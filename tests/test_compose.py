@@ -46,15 +46,16 @@ def test_secrets_are_required_not_defaulted(compose):
     assert int(env["BACKSEAT_BROKER_VISIBILITY_TIMEOUT_S"]) >= 12 * 3600
 
 
-def test_train_worker_can_use_a_gpu(compose):
-    devices = compose["services"]["worker-train"]["deploy"]["resources"]["reservations"]["devices"]
-    assert any("gpu" in d["capabilities"] for d in devices)
-    assert (
-        compose["services"]["worker-train"]["command"][
-            compose["services"]["worker-train"]["command"].index("-Q") + 1
-        ]
-        == "train"
-    )
+def test_the_gpu_profile_adds_a_train_worker_on_every_gpu(compose):
+    services = compose["services"]
+    gpu = services["worker-train-gpu"]
+    assert gpu["profiles"] == ["gpu"] and "profiles" not in services["worker-train"]
+    devices = gpu["deploy"]["resources"]["reservations"]["devices"]
+    assert any("gpu" in d["capabilities"] and d["count"] == "all" for d in devices)
+    assert "shm_size" in gpu  # NCCL ranks need more shared memory than Docker's default
+    for name in ("worker-train", "worker-train-gpu"):
+        command = services[name]["command"]
+        assert command[command.index("-Q") + 1] == "train"
 
 
 def test_proxy_terminates_tls_in_front_of_the_api(compose):
