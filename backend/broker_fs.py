@@ -20,8 +20,9 @@ from kombu.transport import filesystem
 from kombu.utils.encoding import str_to_bytes
 from kombu.utils.json import dumps
 
-# Celery's ``broker_transport`` for ``filesystem://`` URLs (see worker.celery_app).
-TRANSPORT = "worker.broker_fs:Transport"
+# Celery's ``broker_transport`` for ``filesystem://`` URLs (see backend.queue): the API sends
+# through it as the workers receive.
+TRANSPORT = "backend.broker_fs:Transport"
 
 
 class Channel(filesystem.Channel):

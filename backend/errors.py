@@ -3,7 +3,12 @@
     {"error": {"code": "not_found", "message": "drive 7 not found", "details": [...]}}
 
 ``details`` lists field errors as {"field": "body.epochs", "message": "..."} so a
-client can point at the exact input."""
+client can point at the exact input.
+
+Services raise :mod:`backend.domain_errors`; this module is the one place they become HTTP:
+a status per kind, and their fields (paths into the service's arguments, which the routes
+pass from the request body) named ``body.<path>``. Routes may still raise :class:`ApiError`
+for what only HTTP knows (a path parameter, a header)."""
 
 from __future__ import annotations
 
@@ -16,6 +21,18 @@ from fastapi.responses import JSONResponse
 from sqlalchemy.exc import DataError, OperationalError
 from sqlalchemy.exc import TimeoutError as PoolTimeout
 from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from backend.domain_errors import (
+    Conflict,
+    DomainError,
+    Forbidden,
+    Invalid,
+    Malformed,
+    NotFound,
+    RateLimited,
+    TooLarge,
+    Unauthenticated,
+)
 
 
 class ApiError(Exception):
@@ -38,6 +55,48 @@ class ApiError(Exception):
 
 def not_found(what: str) -> ApiError:
     return ApiError(404, "not_found", f"{what} not found")
+
+
+def validation_error(field: str, message: str) -> ApiError:
+    """A 422 naming ``field`` exactly as the client sent it (``query.seed``, a message's ``kind``)."""
+    return ApiError(
+        422, "validation_error", f"{field}: {message}", details=[{"field": field, "message": message}]
+    )
+
+
+STATUS_OF: dict[type[DomainError], int] = {
+    Malformed: 400,
+    Unauthenticated: 401,
+    Forbidden: 403,
+    NotFound: 404,
+    Conflict: 409,
+    TooLarge: 413,
+    Invalid: 422,
+    RateLimited: 429,
+}
+"""The HTTP status of each kind of domain error (the nearest listed base class decides)."""
+
+
+def status_of(e: DomainError) -> int:
+    for cls in type(e).__mro__:
+        if cls in STATUS_OF:
+            return STATUS_OF[cls]
+    return 500
+
+
+def api_error(e: DomainError, *, prefix: str = "body.") -> ApiError:
+    """The API's answer to a domain error. ``prefix``: where the service's arguments came
+    from in the request (``body.`` for a JSON body, ``query.`` for a socket's query)."""
+
+    def name(field: str) -> str:
+        return prefix + field
+
+    headers: dict[str, str] | None = None
+    if isinstance(e, RateLimited):
+        headers = {"Retry-After": str(e.retry_after_s)}
+    elif isinstance(e, Unauthenticated) and e.token:
+        headers = {"WWW-Authenticate": "Bearer"}
+    return ApiError(status_of(e), e.code, e.text(name), details=e.details(name), headers=headers)
 
 
 def disk_full(exc: BaseException) -> ApiError | None:
@@ -80,6 +139,11 @@ _STATUS_CODES = {
 
 
 def install_error_handlers(app: FastAPI) -> None:
+    @app.exception_handler(DomainError)
+    async def _domain_error(_req: Request, exc: DomainError) -> JSONResponse:
+        e = api_error(exc)
+        return JSONResponse(error_body(e.code, e.message, e.details), e.status, headers=e.headers)
+
     @app.exception_handler(ApiError)
     async def _api_error(_req: Request, exc: ApiError) -> JSONResponse:
         return JSONResponse(error_body(exc.code, exc.message, exc.details), exc.status, headers=exc.headers)

@@ -81,8 +81,8 @@ def _install_routing_errors(app: FastAPI) -> None:
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
+    from backend.queue import make_celery
     from backseat import __version__
-    from worker.celery_app import make_celery
 
     settings = settings or get_settings()
     logging.basicConfig(level=settings.log_level.upper())

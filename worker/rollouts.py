@@ -30,6 +30,7 @@ from backend.core.config import get_settings
 from backend.db import get_engine, read_session, write_session
 from backend.importers import ImportOptions
 from backend.models import Drive, EvalTrial, Evaluation, Job, Project, TrainedModel
+from backend.queue import ROLLOUTS
 from backend.services.drives import ingest_in_steps
 from backend.services.rounds import ROUND_KEY
 from backend.storage import Storage
@@ -201,7 +202,7 @@ def save_rollouts(
     return ids
 
 
-@app.task(name="backseat.rollouts")
+@app.task(name=ROLLOUTS.name)
 def rollouts(evaluation_id: int, trials: int, max_minutes: float, round: int) -> dict[str, Any]:  # noqa: A002
     """Save an evaluation's trials as drives (see the module docstring)."""
     ids = save_rollouts(evaluation_id=evaluation_id, trials=trials, max_minutes=max_minutes, round_=round)

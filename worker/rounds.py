@@ -15,6 +15,7 @@ assigned once).
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import tempfile
 from datetime import timedelta
@@ -26,7 +27,7 @@ from sqlalchemy import Engine, select
 
 from backend.core.config import get_settings
 from backend.db import read_session, write_session
-from backend.errors import ApiError
+from backend.domain_errors import Conflict
 from backend.models import (
     TERMINAL_JOB_STATUSES,
     Drive,
@@ -38,10 +39,11 @@ from backend.models import (
     TrainedModel,
     utcnow,
 )
+from backend.queue import ROUND, RoundMessage, Sender
+from backend.queue import send as send_message
 from backend.services import drive_along_tasks
 from backend.services.assignments import bulk_assign
 from backend.services.car_rounds import DRIVEN_BY
-from backend.services.jobs import Sender
 from backend.services.round_chain import finish, model_result
 from backend.services.synthetic import label_drive
 from backend.storage import Storage
@@ -51,7 +53,6 @@ from worker.rollouts import Policy, ingest_rollout, record_rollout, saved_rollou
 
 log = logging.getLogger(__name__)
 
-TASK = "backseat.round"
 LEASE_S = 900.0
 """How long one worker may hold a round while it drives and labels (minutes of rollouts take
 seconds to record); a worker that died holding it lets the next sweep's message take over."""
@@ -63,7 +64,7 @@ def rollout_seed(number: int, trial: int) -> int:
 
 
 def send(sender: Sender, round_id: int) -> None:
-    sender.send_task(TASK, kwargs={"round_id": round_id}, queue="eval")
+    send_message(sender, ROUND, RoundMessage(round_id=round_id))
 
 
 def notify_for_evaluation(sender: Sender, job_id: int) -> None:
@@ -385,11 +386,8 @@ def label_rollouts(db: Any, todo: dict[str, Any]) -> str:
     length = f"{seconds / 60:.1f} min" if seconds >= 60 else f"{seconds:.0f} s"
     if spec["labeler"] == "synthetic":
         for d in drives:
-            try:
+            with contextlib.suppress(Conflict):  # labeled by an earlier delivery
                 label_drive(db, drive=d)
-            except ApiError as e:
-                if e.status != 409:  # 409: labeled by an earlier delivery
-                    raise
         return f"{len(drives)} rollouts ({length}) labeled by the synthetic backseat driver"
     project = db.get(Project, todo["project_id"])
     people = spec["annotator_ids"]
@@ -397,7 +395,7 @@ def label_rollouts(db: Any, todo: dict[str, Any]) -> str:
     return f"{len(drives)} rollouts ({length}) queued for labeling by {len(people)} annotators"
 
 
-@app.task(name=TASK)
+@app.task(name=ROUND.name)
 def advance_round(round_id: int) -> dict[str, Any]:
     """Move the round along (see the module docstring)."""
     return {"round_id": round_id, "step": advance(round_id)}

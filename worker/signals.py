@@ -15,11 +15,12 @@ from typing import Any
 
 from celery import signals
 
+from backend.queue import EVALUATE, TRAIN
 from worker.jobs import Claim, JobCancelled, LeaseLost, claim, dispose_engine, fail
 
 log = logging.getLogger(__name__)
 
-JOB_TASKS = {"backseat.train": "train", "backseat.evaluate": "evaluate"}
+JOB_TASKS = {TRAIN.name: "train", EVALUATE.name: "evaluate"}
 CLAIMS: dict[str, Claim] = {}
 """Claims of the tasks running in this process, by Celery task id."""
 _sweeper: Any = None

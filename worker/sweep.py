@@ -23,7 +23,8 @@ from sqlalchemy import Engine, func, or_, select
 from backend.core.config import get_settings
 from backend.db import write_session
 from backend.models import Job, JobStatus, utcnow
-from backend.services.jobs import Sender, dispatch, requeue
+from backend.queue import Sender
+from backend.services.jobs import dispatch, requeue
 
 log = logging.getLogger(__name__)
 

@@ -15,12 +15,13 @@ import time
 from typing import Any
 
 from backend.models import JobStatus
+from backend.queue import EVALUATE, PING, TRAIN
 from worker import signals
 from worker.celery_app import app
 from worker.jobs import JobCancelled, LeaseLost
 
 
-@app.task(name="backseat.ping")
+@app.task(name=PING.name)
 def ping(payload: str = "ping") -> dict[str, object]:
     """Round-trips through a worker; used by health checks and tests."""
     return {"pong": payload, "host": socket.gethostname(), "pid": os.getpid(), "at": time.time()}
@@ -40,7 +41,7 @@ def _run(task_id: str | None, job_id: int, body: Any) -> dict[str, Any]:
         return {"job_id": job_id, "lost": True}
 
 
-@app.task(name="backseat.train", bind=True, acks_late=True, reject_on_worker_lost=True)
+@app.task(name=TRAIN.name, bind=True, acks_late=True, reject_on_worker_lost=True)
 def train(self: Any, job_id: int) -> dict[str, Any]:
     """Train the job's config on its snapshot; resume from its checkpoint if it has one."""
     from worker.training import run_train
@@ -48,7 +49,7 @@ def train(self: Any, job_id: int) -> dict[str, Any]:
     return _run(self.request.id, job_id, lambda claim: run_train(claim, app))
 
 
-@app.task(name="backseat.evaluate", bind=True, acks_late=True, reject_on_worker_lost=True)
+@app.task(name=EVALUATE.name, bind=True, acks_late=True, reject_on_worker_lost=True)
 def evaluate(self: Any, job_id: int) -> dict[str, Any]:
     """Evaluate the job's model on its simulator and track, or on a snapshot's recorded drives
     (offline, replay)."""

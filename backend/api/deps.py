@@ -18,6 +18,7 @@ from backend.core.security import CSRF_COOKIE as CSRF_COOKIE
 from backend.core.security import CSRF_HEADER as CSRF_HEADER
 from backend.core.security import SESSION_COOKIE as SESSION_COOKIE
 from backend.db import session_factory
+from backend.domain_errors import DomainError
 from backend.errors import ApiError
 from backend.models import Role, User
 from backend.services import users
@@ -80,7 +81,7 @@ async def write_step(request: Request, work: Callable[[Session], T]) -> T:
     """``work(db)`` in a short writing transaction of its own, in the process's writer turn,
     on the threadpool: for an async route whose slow part (a password check) must hold
     neither the turn nor SQLite's write lock (a route with SessionDep holds both from its
-    first query to its end, so such a route must not call this). An ApiError commits what
+    first query to its end, so such a route must not call this). An ApiError or domain error commits what
     ``work`` wrote before it propagates (a login's throttle counts are kept); any other error
     rolls back."""
 
@@ -88,7 +89,7 @@ async def write_step(request: Request, work: Callable[[Session], T]) -> T:
         with session_factory(request.app.state.engine, write=True)() as db:
             try:
                 result = work(db)
-            except ApiError:
+            except (ApiError, DomainError):
                 db.commit()
                 raise
             except BaseException:

@@ -19,9 +19,10 @@ def create_user(
     password: str = typer.Option(None, help="default: generate and print one"),
 ) -> None:
     """Create a user."""
+    from backend.cli.errors import cli_message
     from backend.core.security import generate_password
     from backend.db import write_session
-    from backend.errors import ApiError
+    from backend.domain_errors import DomainError
     from backend.models import Role
     from backend.services import users
 
@@ -33,8 +34,8 @@ def create_user(
     try:
         with write_session() as db:
             users.create_user(db, username=username, password=pw, role=role_value)
-    except ApiError as exc:
-        typer.echo(f"error: {exc.message}", err=True)
+    except DomainError as exc:
+        typer.echo(f"error: {cli_message(exc)}", err=True)
         raise typer.Exit(1) from None
     typer.echo(f"created {role_value.value} {username!r}" + ("" if password else f" with password: {pw}"))
 

@@ -12,14 +12,10 @@ from typing import Any, Optional
 
 import typer
 
+from backend.cli.errors import cli_message, cli_name
 from backseat.formats import DEFAULT_FORMAT, FORMAT_NAMES, OPTION_FIELDS
 
 app = typer.Typer(help="Import and list drives.", no_args_is_help=True)
-
-
-def cli_name(field: str) -> str:
-    """A form field as the CLI spells its option: ``steering_units`` -> ``--steering-units``."""
-    return "--" + field.replace("_", "-")
 
 
 _TYPES: dict[str, Any] = {"choice": Optional[str], "sign": int, "text": str, "flag": bool}  # noqa: UP045 - typer
@@ -64,14 +60,6 @@ def _option_parameters() -> list[inspect.Parameter]:
     return params
 
 
-def _api_error_text(e: Any) -> str:
-    """An ApiError's message, form fields (``body.fps``) named as the CLI's options."""
-    fields = [d for d in e.details if str(d.get("field", "")).startswith("body.")]
-    if e.code == "validation_error" and fields:
-        return "; ".join(f"{cli_name(d['field'][5:])}: {d['message']}" for d in fields)
-    return str(e.message)
-
-
 def import_drive(**given: Any) -> None:
     """Import one drive atomically, with a progress bar; errors name the file, row and field."""
     from sqlalchemy import select
@@ -79,7 +67,7 @@ def import_drive(**given: Any) -> None:
 
     from backend.core.config import get_settings
     from backend.db import get_engine, read_session, write_session
-    from backend.errors import ApiError
+    from backend.domain_errors import DomainError
     from backend.importers import ImportFailed, OptionRefused, check_options
     from backend.importers.options import InvalidOptions, to_core, validate
     from backend.models import Drive, Project
@@ -137,10 +125,10 @@ def import_drive(**given: Any) -> None:
             drive = db.get(Drive, drive_id)
             assert drive is not None
             summary = f"drive {drive.id} {drive.name!r}: {drive.n_frames} frames, {drive.duration_s:.1f} s"
-    except ApiError as e:
+    except DomainError as e:
         for bar in bars.values():
             bar.close()
-        typer.secho(f"import failed: {_api_error_text(e)}", fg="red", err=True)
+        typer.secho(f"import failed: {cli_message(e)}", fg="red", err=True)
         raise typer.Exit(1) from None
     for bar in bars.values():
         bar.close()

@@ -37,7 +37,8 @@ from starlette.exceptions import HTTPException
 from starlette.routing import Match
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from backend.errors import ApiError, database_unavailable, error_body
+from backend.domain_errors import DomainError
+from backend.errors import ApiError, api_error, database_unavailable, error_body
 
 
 @dataclass(frozen=True)
@@ -201,6 +202,8 @@ def _check_credentials(app: Any, scope: Scope) -> ApiError | None:
             users.user_for_credentials(db, **credentials_of(request), settings=app.state.settings)
     except ApiError as e:
         return e
+    except DomainError as e:
+        return api_error(e)
     except (OperationalError, PoolTimeout):
         # Outside the app's exception handlers here: answer what they would.
         return database_unavailable()

@@ -9,7 +9,7 @@ from typing import Any
 from sqlalchemy import ColumnElement, select
 from sqlalchemy.orm import Session
 
-from backend.errors import ApiError, not_found
+from backend.domain_errors import Forbidden, NotFound
 from backend.models import (
     DatasetSnapshot,
     Drive,
@@ -41,11 +41,9 @@ def require_project(db: Session, user: User, project_id: int, minimum: Role = Ro
     project = db.get(Project, project_id)
     role = project_role(db, user, project_id) if project is not None else None
     if project is None or role is None:
-        raise not_found(f"project {project_id}")
+        raise NotFound(f"project {project_id} not found")
     if RANK[role] < RANK[minimum]:
-        raise ApiError(
-            403,
-            "forbidden",
+        raise Forbidden(
             f"needs the {minimum.value} role in project {project.name!r} (you are {role.value})",
         )
     return project
@@ -56,9 +54,9 @@ def require_drive(
 ) -> Drive:
     drive = db.get(Drive, drive_id)
     if drive is None or project_role(db, user, drive.project_id) is None:
-        raise not_found(f"drive {drive_id}")
+        raise NotFound(f"drive {drive_id} not found")
     if drive.deleted_at is not None and (not include_deleted or drive.meta.get("importing")):
-        raise not_found(f"drive {drive_id}")  # an importing drive is hidden like a deleted one
+        raise NotFound(f"drive {drive_id} not found")  # an importing drive is hidden like a deleted one
     require_project(db, user, drive.project_id, minimum)
     return drive
 
@@ -76,19 +74,19 @@ def can_label(db: Session, user: User, drive: Drive) -> bool:
 def require_labeler(db: Session, user: User, drive_id: int) -> Drive:
     drive = require_drive(db, user, drive_id)
     if not can_label(db, user, drive):
-        raise ApiError(403, "forbidden", f"drive {drive_id} is not assigned to you for labeling")
+        raise Forbidden(f"drive {drive_id} is not assigned to you for labeling")
     return drive
 
 
 def require_pass(db: Session, user: User, pass_id: int, *, own: bool = True) -> tuple[LabelingPass, Drive]:
     lp = db.get(LabelingPass, pass_id)
     if lp is None:
-        raise not_found(f"labeling pass {pass_id}")
+        raise NotFound(f"labeling pass {pass_id} not found")
     drive = db.get(Drive, lp.drive_id)
     if drive is None or project_role(db, user, drive.project_id) is None or drive.deleted_at is not None:
-        raise not_found(f"labeling pass {pass_id}")
+        raise NotFound(f"labeling pass {pass_id} not found")
     if own and lp.user_id != user.id:
-        raise ApiError(403, "forbidden", f"labeling pass {pass_id} belongs to another annotator")
+        raise Forbidden(f"labeling pass {pass_id} belongs to another annotator")
     return lp, drive
 
 
@@ -96,7 +94,7 @@ def require_snapshot(db: Session, user: User, snapshot_id: int) -> DatasetSnapsh
     snap = db.get(DatasetSnapshot, snapshot_id)
     # one being built is not there yet (datasets.create_snapshot_in_steps)
     if snap is None or project_role(db, user, snap.project_id) is None or snap.status == "building":
-        raise not_found(f"dataset {snapshot_id}")
+        raise NotFound(f"dataset {snapshot_id} not found")
     return snap
 
 
@@ -122,7 +120,7 @@ def project_scope(
 def _in_project(db: Session, user: User, project_id: int, minimum: Role, what: str) -> None:
     """404 (``what`` not found) unless a member; 403 if the role there is below ``minimum``."""
     if project_role(db, user, project_id) is None:
-        raise not_found(what)
+        raise NotFound(f"{what} not found")
     require_project(db, user, project_id, minimum)
 
 
@@ -134,7 +132,7 @@ def require_snapshot_for(
     snap = db.get(DatasetSnapshot, snapshot_id)
     if snap is None or project_role(db, user, snap.project_id) is None:
         msg = f"dataset snapshot {snapshot_id} not found"
-        raise ApiError(404, "not_found", f"{field}: {msg}", details=[{"field": field, "message": msg}])
+        raise NotFound(msg, field=field)
     require_project(db, user, snap.project_id, minimum)
     return snap
 
@@ -144,7 +142,7 @@ def require_job(
 ) -> Job:
     job = db.get(Job, job_id, with_for_update=for_update)
     if job is None:
-        raise not_found(f"job {job_id}")
+        raise NotFound(f"job {job_id} not found")
     _in_project(db, user, job.project_id, minimum, f"job {job_id}")
     return job
 
@@ -152,7 +150,7 @@ def require_job(
 def require_grid(db: Session, user: User, grid_id: int, minimum: Role = Role.viewer) -> Grid:
     grid = db.get(Grid, grid_id)
     if grid is None:
-        raise not_found(f"grid {grid_id}")
+        raise NotFound(f"grid {grid_id} not found")
     _in_project(db, user, grid.project_id, minimum, f"grid {grid_id}")
     return grid
 
@@ -160,7 +158,7 @@ def require_grid(db: Session, user: User, grid_id: int, minimum: Role = Role.vie
 def require_model(db: Session, user: User, model_id: int, minimum: Role = Role.viewer) -> TrainedModel:
     model = db.get(TrainedModel, model_id)
     if model is None:
-        raise not_found(f"model {model_id}")
+        raise NotFound(f"model {model_id} not found")
     _in_project(db, user, model.project_id, minimum, f"model {model_id}")
     return model
 
@@ -170,6 +168,6 @@ def require_evaluation(
 ) -> Evaluation:
     ev = db.get(Evaluation, evaluation_id)
     if ev is None:
-        raise not_found(f"evaluation {evaluation_id}")
+        raise NotFound(f"evaluation {evaluation_id} not found")
     _in_project(db, user, ev.project_id, minimum, f"evaluation {evaluation_id}")
     return ev

@@ -8,15 +8,13 @@ from typing import Any
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from backend.errors import ApiError
+from backend.domain_errors import Invalid
 from backend.models import Correction, Drive, DriveAssignment, LabelingPass, Project, User
 from backend.services import access
 
 
-def _bad(field: str, message: str) -> ApiError:
-    return ApiError(
-        422, "validation_error", f"{field}: {message}", details=[{"field": field, "message": message}]
-    )
+def _bad(field: str, message: str) -> Invalid:
+    return Invalid(field, message)
 
 
 def remaining_minutes(db: Session, user_ids: Sequence[int]) -> dict[int, float]:
@@ -58,12 +56,12 @@ def bulk_assign(
     """Returns (the assignments made, how many drives already had k of these annotators)."""
     users = list(dict.fromkeys(user_ids))
     if k > len(users):
-        raise _bad("body.k", f"k = {k} needs at least {k} annotators, got {len(users)}")
+        raise _bad("k", f"k = {k} needs at least {k} annotators, got {len(users)}")
     names: dict[int, str] = {}
     for uid in users:
         target = db.get(User, uid)
         if target is None or access.project_role(db, target, project.id) is None:
-            raise _bad("body.user_ids", f"user {uid} is not a member of project {project.name!r}")
+            raise _bad("user_ids", f"user {uid} is not a member of project {project.name!r}")
         names[uid] = target.username
     drives = list(
         db.scalars(
@@ -74,7 +72,7 @@ def bulk_assign(
     )
     missing = sorted(set(drive_ids) - {d.id for d in drives})
     if missing:
-        raise _bad("body.drive_ids", f"drive {missing[0]} is not a drive of project {project.name!r}")
+        raise _bad("drive_ids", f"drive {missing[0]} is not a drive of project {project.name!r}")
     have: dict[int, set[int]] = {}
     for d, u in db.execute(
         select(DriveAssignment.drive_id, DriveAssignment.user_id).where(

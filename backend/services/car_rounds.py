@@ -16,7 +16,7 @@ from typing import Any
 from sqlalchemy import or_, select
 from sqlalchemy.orm import Session
 
-from backend.errors import ApiError
+from backend.domain_errors import Invalid
 from backend.models import Drive, Project, Round, TrainedModel, User
 from backend.services.rounds import ROUND_KEY
 from backseat import interventions
@@ -26,10 +26,8 @@ DRIVEN_BY = "driven_by"
 """The drive meta field that names the model that drove it and its round."""
 
 
-def _bad(field: str, message: str) -> ApiError:
-    return ApiError(
-        422, "validation_error", f"{field}: {message}", details=[{"field": field, "message": message}]
-    )
+def _bad(field: str, message: str) -> Invalid:
+    return Invalid(field, message)
 
 
 def round_of_model(db: Session, model: TrainedModel) -> Round | None:
@@ -46,7 +44,7 @@ def round_of_model(db: Session, model: TrainedModel) -> Round | None:
 
 def driven_by(db: Session, project: Project, opts: ImportOptions) -> dict[str, Any] | None:
     """The import's tag ``{"model_id", "round"}``, checked against the project; None when
-    it names neither. Raises a 422 naming ``body.model_id`` or ``body.round``."""
+    it names neither. Raises a 422 naming ``model_id`` or ``round``."""
     if opts.model_id is None and opts.round is None:
         return None
     rounds = {r.number: r for r in db.scalars(select(Round).where(Round.project_id == project.id))}
@@ -55,22 +53,22 @@ def driven_by(db: Session, project: Project, opts: ImportOptions) -> dict[str, A
     if opts.model_id is not None:
         model = db.get(TrainedModel, opts.model_id)
         if model is None or model.project_id != project.id:
-            raise _bad("body.model_id", f"model {opts.model_id} is not a model of project {project.name!r}")
+            raise _bad("model_id", f"model {opts.model_id} is not a model of project {project.name!r}")
     from_model = round_of_model(db, model) if model is not None else None
     if opts.round is None:
         if from_model is None:
             raise _bad(
-                "body.round",
+                "round",
                 f"model {opts.model_id} was not trained by a round: name the round the drive belongs to "
                 f"(project {project.name!r} has {known})",
             )
         number = from_model.number
     else:
         if opts.round not in rounds:
-            raise _bad("body.round", f"project {project.name!r} has no round {opts.round} ({known})")
+            raise _bad("round", f"project {project.name!r} has no round {opts.round} ({known})")
         if from_model is not None and from_model.number != opts.round:
             raise _bad(
-                "body.round",
+                "round",
                 f"model {opts.model_id} is round {from_model.number}'s model, not round {opts.round}'s",
             )
         number = opts.round

@@ -19,7 +19,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from backend.db import session_factory
-from backend.errors import ApiError
+from backend.domain_errors import Conflict, Invalid
 from backend.models import DatasetSnapshot, Drive, Project, User
 from backend.services import feedback as feedback_service
 from backend.services.labels import LabelFilter
@@ -64,12 +64,7 @@ def _plan(
     if drive_ids is not None:
         missing = sorted(set(drive_ids) - {d.id for d in drives})
         if missing:
-            raise ApiError(
-                422,
-                "validation_error",
-                f"body.drive_ids: drive {missing[0]} is not a drive of project {project.name!r}",
-                details=[{"field": "body.drive_ids", "message": f"unknown drives {missing}"}],
-            )
+            raise Invalid("drive_ids", f"drives {missing} are not drives of project {project.name!r}")
     if rounds is not None:
         drives = [d for d in drives if drive_round(d.meta) in set(rounds)]
     if params is not None:
@@ -83,7 +78,7 @@ def _plan(
     result = feedback_service.compute(db, drives, p, labels)
     labeled = [d for d in drives if len(result.drives[d.id].frames)]
     if not labeled:
-        raise ApiError(422, "empty_dataset", f"none of the chosen drives has labels{labels.which()} yet")
+        raise Invalid(None, f"none of the chosen drives has labels{labels.which()} yet", code="empty_dataset")
     snap = DatasetSnapshot(
         project_id=project.id,
         name=name,
@@ -135,9 +130,7 @@ def _insert(db: Session, snap: DatasetSnapshot) -> None:
             db.add(snap)
             db.flush()
     except IntegrityError:
-        raise ApiError(
-            409, "conflict", f"a dataset named {snap.name!r} already exists in this project"
-        ) from None
+        raise Conflict(f"a dataset named {snap.name!r} already exists in this project") from None
     snap.storage_prefix = snapshot_prefix(snap.id)
 
 

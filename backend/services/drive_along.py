@@ -27,13 +27,13 @@ import numpy as np
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from backend.errors import ApiError
+from backend.errors import ApiError, validation_error
 from backend.importers import ImportOptions
 from backend.models import DatasetSnapshot, Drive, LabelingPass, Project, TrainedModel, User
 from backend.schemas.labels import InputSettings
 from backend.services import access, car_rounds
 from backend.services import labels as label_service
-from backend.services.sim_drives import MAX_DRIVE_S, DriveSession, Frame, validation_error
+from backend.services.sim_drives import MAX_DRIVE_S, DriveSession, Frame
 from backend.storage import Storage
 from backseat.cameras import GEOMETRY_FIELDS
 from backseat.drive import Drive as CoreDrive

@@ -42,7 +42,7 @@ from sqlalchemy import CursorResult, Engine, delete, func, insert, select
 from sqlalchemy.orm import Session
 
 from backend.db import session_factory
-from backend.errors import ApiError
+from backend.domain_errors import Conflict, DomainError, Invalid, Malformed, NotFound, TooLarge
 from backend.importers import (
     Imported,
     ImportFailed,
@@ -50,12 +50,12 @@ from backend.importers import (
     OptionRefused,
     Source,
     Ticker,
-    TooLarge,
     UnsafeUpload,
     is_archive,
     open_archive,
     read_drive,
 )
+from backend.importers import TooLarge as ImportTooLarge
 from backend.models import Correction, Drive, Frame, LabelingPass, Project, Role, User, utcnow
 from backend.services import car_rounds
 from backend.services import labels as label_service
@@ -80,29 +80,24 @@ def drive_prefix(drive_id: int) -> str:
     return f"drives/{drive_id}"
 
 
-def import_failed_to_api(e: ImportFailed) -> ApiError:
-    """The API's answer to a core import error: 400 for an upload that cannot be opened
-    safely, 413 for one too large, 422 for a drive that is invalid or an option refused."""
+def import_refused(e: ImportFailed) -> DomainError:
+    """A core import error as a domain error: Malformed for an upload that cannot be opened
+    safely, TooLarge for one too large, Invalid for a drive that is invalid (naming the file
+    and row) or an option refused (naming each option)."""
     if isinstance(e, OptionRefused):
-        return option_refused_to_api(e)
+        return option_refused(e)
+    where = e.location or "file"
     if isinstance(e, UnsafeUpload):
-        status, code = 400, "bad_request"
-    elif isinstance(e, TooLarge):
-        status, code = 413, "too_large"
-    else:
-        status, code = 422, "invalid_drive"
-    return ApiError(status, code, str(e), details=[{"field": e.location or "file", "message": str(e)}])
+        return Malformed(str(e), field=where, exact=True, summary=str(e))
+    if isinstance(e, ImportTooLarge):
+        return TooLarge(str(e), field=where, exact=True, summary=str(e))
+    return Invalid(where, str(e), code="invalid_drive", exact=True, summary=str(e))
 
 
-def option_refused_to_api(e: OptionRefused) -> ApiError:
-    """422 validation_error naming each refused form field, like FastAPI's own."""
-    refused = [(f"body.{name}", why) for name, why in e.refused]
-    return ApiError(
-        422,
-        "validation_error",
-        "; ".join(f"{f}: {why}" for f, why in refused),
-        details=[{"field": f, "message": why} for f, why in refused],
-    )
+def option_refused(e: OptionRefused) -> Invalid:
+    """Invalid naming each refused import option."""
+    (name, why), *rest = e.refused
+    return Invalid(name, why, more=rest)
 
 
 def build_chunks(drive_dir: Path, n: int, progress: Progress | None = None) -> dict[str, Any]:
@@ -200,7 +195,7 @@ def ingest(
     """Import ``source`` (an archive, a folder, or a single CSV) as a new drive of ``project``.
     Every path the drive names must resolve inside ``source`` (a folder) or its folder.
     ``name``: the upload's name, for a drive named after nothing better (default: the
-    source's). Raises ApiError (4xx naming file/row/field) and leaves nothing behind."""
+    source's). Raises a domain error (4xx naming file/row/field) and leaves nothing behind."""
     report = progress or (lambda stage, done, total: None)
     tag = car_rounds.driven_by(db, project, options)
     with _read_import(source, options, report, name, camera=project_camera(project)) as imp:
@@ -240,7 +235,7 @@ def _read_import(
                 file=source.name if source.is_file() else (name or source.name),
             )
         except ImportFailed as e:
-            raise import_failed_to_api(e) from None
+            raise import_refused(e) from None
         yield imp
 
 
@@ -493,13 +488,13 @@ def delete_drive(db: Session, storage: Storage, drive: Drive) -> str:
 
 def restore_drive(drive: Drive) -> None:
     if drive.deleted_at is None:
-        raise ApiError(409, "conflict", f"drive {drive.id} is not deleted")
+        raise Conflict(f"drive {drive.id} is not deleted")
     drive.deleted_at = None
 
 
 def chunk_index(storage: Storage, drive: Drive) -> dict[str, Any]:
     if not drive.has_images:
-        raise ApiError(404, "no_frames", f"drive {drive.id} is telemetry-only: it has no frames to serve")
+        raise NotFound(f"drive {drive.id} is telemetry-only: it has no frames to serve", code="no_frames")
     data: dict[str, Any] = json.loads(storage.read_bytes(f"{drive.storage_prefix}/chunks/index.json"))
     return data
 
@@ -514,19 +509,13 @@ def copy_to_tmp(upload_file: Any, limit: int, dest: Path) -> Path:
                 break
             total += len(block)
             if total > limit:
-                raise ApiError(
-                    413,
-                    "too_large",
-                    f"the upload is larger than {limit} bytes",
-                    details=[{"field": "file", "message": "too large"}],
+                raise TooLarge(
+                    "too large", field="file", exact=True, summary=f"the upload is larger than {limit} bytes"
                 )
             out.write(block)
     if total == 0:
-        raise ApiError(
-            422,
-            "invalid_drive",
-            "the uploaded file is empty (0 bytes)",
-            details=[{"field": "file", "message": "empty"}],
+        raise Invalid(
+            "file", "empty", code="invalid_drive", exact=True, summary="the uploaded file is empty (0 bytes)"
         )
     return dest
 

@@ -22,7 +22,7 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from backend.db import fetch_tuples
-from backend.errors import ApiError, not_found
+from backend.domain_errors import Invalid, NotFound
 from backend.models import Drive, FeedbackSetting, Frame, Project, User
 from backend.schemas.feedback import FeedbackParams
 from backend.services import labels as label_service
@@ -40,16 +40,15 @@ DEFAULT_NAME = "default"
 
 def check_params(params: dict[str, Any]) -> dict[str, Any]:
     """Stored or requested parameters, validated by the one model (backend.schemas.feedback.FeedbackParams)
-    that also types the API; a 422 names each bad field."""
+    that also types the API; Invalid names each bad field (``params.<name>``)."""
     try:
         return FeedbackParams.model_validate(params).model_dump()
     except ValidationError as e:
         by_field: dict[str, str] = {}
         for err in e.errors():  # one message per field (a union reports each branch)
-            by_field.setdefault("body.params." + str(err["loc"][0]), err["msg"])
-        errs = [{"field": f, "message": m} for f, m in by_field.items()]
-        msg = f"{errs[0]['field']}: {errs[0]['message']}"
-        raise ApiError(422, "validation_error", msg, details=errs) from None
+            by_field.setdefault("params." + str(err["loc"][0]), err["msg"])
+        problems = list(by_field.items())
+        raise Invalid(*problems[0], more=problems[1:]) from None
 
 
 def get_setting(
@@ -65,7 +64,9 @@ def get_setting(
             return FeedbackSetting(
                 project_id=project.id, name=DEFAULT_NAME, version=0, params=dict(DEFAULT_PARAMS)
             )
-        raise not_found(f"feedback setting {name!r}" + (f" version {version}" if version else ""))
+        raise NotFound(
+            f"feedback setting {name!r}" + (f" version {version}" if version else "") + " not found"
+        )
     return setting
 
 
@@ -159,7 +160,7 @@ def _feedback(theta: np.ndarray, c: np.ndarray, p: dict[str, Any], normalize: An
     try:
         return np.asarray(compute_feedback(theta, c, eps_deg=float(p["eps_deg"]), normalize=normalize))
     except FeedbackError as e:
-        raise ApiError(422, "feedback_error", str(e)) from None
+        raise Invalid(None, str(e), code="feedback_error") from None
 
 
 def _scan(df: DriveFeedback, p: dict[str, Any], maxima: dict[str, float]) -> None:

@@ -11,14 +11,14 @@ import itertools
 import logging
 import uuid
 from collections.abc import Iterable, Sequence
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 from pydantic import ValidationError
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from backend.errors import ApiError
+from backend.domain_errors import Conflict, Invalid, NotFound
 from backend.models import (
     TERMINAL_JOB_STATUSES,
     DatasetSnapshot,
@@ -30,20 +30,16 @@ from backend.models import (
     TrainedModel,
     utcnow,
 )
-from backend.schemas.grids import GridCreate
+from backend.queue import EVALUATE, TRAIN, JobMessage, Sender, send
 from backend.schemas.jobs import RECORDED_SIMULATORS, EvalSpec, TrainJobConfig
 from backend.services import recorded_evaluations
 from backseat.presets import PRESETS
 
 log = logging.getLogger(__name__)
 
-TASK_FOR_KIND = {JobKind.train: "backseat.train", JobKind.evaluate: "backseat.evaluate"}
-QUEUE_FOR_KIND = {JobKind.train: "train", JobKind.evaluate: "eval"}
+TASK_FOR_KIND = {JobKind.train: TRAIN, JobKind.evaluate: EVALUATE}
+QUEUE_FOR_KIND = {kind: task.queue for kind, task in TASK_FOR_KIND.items()}
 DEFAULT_MAX_ATTEMPTS = 3
-
-
-class Sender(Protocol):
-    def send_task(self, name: str, *args: Any, **kwargs: Any) -> Any: ...
 
 
 # -- configs -------------------------------------------------------------------------------
@@ -64,18 +60,16 @@ def apply_eval_preset(spec: EvalSpec, preset: str | None) -> EvalSpec:
     return spec.model_copy(update=values)
 
 
-def check_snapshot(
-    db: Session, snapshot_id: int, *, field: str = "body.config.snapshot_id"
-) -> DatasetSnapshot:
+def check_snapshot(db: Session, snapshot_id: int, *, field: str = "config.snapshot_id") -> DatasetSnapshot:
     """The snapshot exists and is ready. Who may use it is the caller's check
     (:func:`backend.services.access.require_snapshot_for`), which answers the same 404."""
     snap = db.get(DatasetSnapshot, snapshot_id)
     if snap is None:
         msg = f"dataset snapshot {snapshot_id} not found"
-        raise ApiError(404, "not_found", f"{field}: {msg}", details=[{"field": field, "message": msg}])
+        raise NotFound(msg, field=field)
     if snap.status != "ready":
         msg = f"dataset snapshot {snapshot_id} is {snap.status}, not ready"
-        raise ApiError(422, "validation_error", f"{field}: {msg}", details=[{"field": field, "message": msg}])
+        raise Invalid(field, msg)
     return snap
 
 
@@ -102,7 +96,7 @@ def create_train_job(
                 project_id=snap.project_id,
                 own_snapshot_id=snap.id,
                 max_frames=config.max_frames,
-                field=f"body.evaluate.{k}",
+                field=f"evaluate.{k}",
             )
     # the core's config, resolved once (lr: the rate the job will use, not "the default")
     doc = {**config.model_dump(), **config.train_config().settings_dict()}
@@ -191,12 +185,8 @@ def create_eval_job(
 def dispatch(sender: Sender, jobs: Iterable[Job]) -> None:
     """Send the Celery message of each (committed) queued job. Tasks take only the job id."""
     for job in jobs:
-        sender.send_task(
-            TASK_FOR_KIND[JobKind(job.kind)],
-            kwargs={"job_id": job.id},
-            queue=job.queue,
-            task_id=job.celery_task_id,
-        )
+        task = TASK_FOR_KIND[JobKind(job.kind)]
+        send(sender, task, JobMessage(job_id=job.id), task_id=job.celery_task_id)
 
 
 def requeue(db: Session, job: Job, *, message: str) -> Job:
@@ -214,7 +204,7 @@ def cancel_job(db: Session, job: Job, *, sender: Any = None) -> Job:
     """A queued job is cancelled at once; a running one gets the flag its task checks between
     steps (through its heartbeat) and ends as cancelled within a heartbeat."""
     if job.status in TERMINAL_JOB_STATUSES:
-        raise ApiError(409, "conflict", f"job {job.id} is already {job.status.value}")
+        raise Conflict(f"job {job.id} is already {job.status.value}")
     job.cancel_requested = True
     if job.status == JobStatus.queued:
         job.status = JobStatus.cancelled
@@ -234,9 +224,12 @@ def cancel_job(db: Session, job: Job, *, sender: Any = None) -> Job:
 GRID_AXES = ("loss", "alpha", "lr", "threshold", "seed")
 
 
-def grid_configs(body: GridCreate) -> list[TrainJobConfig]:
-    base = apply_preset(body.base, body.preset)
-    axes = {a: getattr(body.axes, a) for a in GRID_AXES if getattr(body.axes, a)}
+def grid_configs(
+    base: TrainJobConfig, axes: dict[str, list[Any]], preset: str | None = None
+) -> list[TrainJobConfig]:
+    """Every combination of the (non-empty) axes over ``base``; Invalid names ``axes.<axis>``."""
+    base = apply_preset(base, preset)
+    axes = {a: axes[a] for a in GRID_AXES if axes.get(a)}
     names = list(axes)
     out = []
     for combo in itertools.product(*(axes[n] for n in names)):
@@ -245,35 +238,42 @@ def grid_configs(body: GridCreate) -> list[TrainJobConfig]:
                 TrainJobConfig.model_validate({**base.model_dump(), **dict(zip(names, combo, strict=True))})
             )
         except ValidationError as exc:  # an axis value the config refuses, e.g. alpha 2
-            details = [
-                {"field": f"body.axes.{'.'.join(str(p) for p in e['loc'])}", "message": e["msg"]}
-                for e in exc.errors()
-            ]
-            raise ApiError(
-                422, "validation_error", f"{details[0]['field']}: {details[0]['message']}", details=details
-            ) from None
+            problems = [(f"axes.{'.'.join(str(p) for p in e['loc'])}", e["msg"]) for e in exc.errors()]
+            raise Invalid(*problems[0], more=problems[1:]) from None
     return out
 
 
 def create_grid(
     db: Session,
     *,
-    body: GridCreate,
+    base: TrainJobConfig,
+    axes: dict[str, list[Any]],
+    evaluate: Sequence[EvalSpec],
+    preset: str | None = None,
+    name: str = "",
+    max_jobs: int = 200,
     user_id: int | None = None,
     max_attempts: int = DEFAULT_MAX_ATTEMPTS,
 ) -> tuple[Grid, list[Job]]:
-    configs = grid_configs(body)
-    if len(configs) > body.max_jobs:
-        msg = f"the grid has {len(configs)} jobs, more than max_jobs={body.max_jobs}"
-        raise ApiError(
-            422, "validation_error", f"body.axes: {msg}", details=[{"field": "body.axes", "message": msg}]
-        )
-    snap = check_snapshot(db, body.base.snapshot_id, field="body.base.snapshot_id")
-    specs = [apply_eval_preset(s, body.preset) for s in body.evaluate]
+    """One training job per combination of ``axes`` (each of :data:`GRID_AXES` to a list of
+    values; empty: not varied) over ``base``, each evaluated on ``evaluate``."""
+    configs = grid_configs(base, axes, preset)
+    if len(configs) > max_jobs:
+        raise Invalid("axes", f"the grid has {len(configs)} jobs, more than max_jobs={max_jobs}")
+    snap = check_snapshot(db, base.snapshot_id, field="base.snapshot_id")
+    specs = [apply_eval_preset(s, preset) for s in evaluate]
+    spec = {  # the grid as asked for, which its results are grouped by
+        "name": name,
+        "preset": preset,
+        "base": base.model_dump(mode="json"),
+        "axes": {a: list(axes.get(a) or []) for a in GRID_AXES},
+        "evaluate": [s.model_dump(mode="json") for s in evaluate],
+        "max_jobs": max_jobs,
+    }
     grid = Grid(
         project_id=snap.project_id,
-        name=body.name or f"grid of {len(configs)}",
-        spec=body.model_dump(mode="json"),
+        name=name or f"grid of {len(configs)}",
+        spec=spec,
         created_by_id=user_id,
     )
     db.add(grid)

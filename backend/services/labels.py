@@ -23,7 +23,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from backend.db import fetch_tuples
-from backend.errors import ApiError
+from backend.domain_errors import Conflict, Invalid, TooLarge
 from backend.models import (
     Correction,
     Drive,
@@ -73,7 +73,7 @@ def refuse_if_approved(db: Session, pass_ids: Sequence[int] | set[int], *, what:
         f"{what} would change its labels. Reopen it first (Review > Reopen, or "
         f"POST /api/passes/{pid}/reopen); that sends it back to review"
     )
-    raise ApiError(409, "pass_approved", msg, details=[{"field": "pass_id", "message": msg}])
+    raise Conflict(msg, field="pass_id", code="pass_approved", exact=True, summary=msg)
 
 
 @dataclass
@@ -116,29 +116,22 @@ def _digest(samples: Sequence[Sample]) -> str:
 
 
 def validate_samples(lp: LabelingPass, drive: Drive, samples: Sequence[Sample]) -> None:
-    errors = []
+    errors: list[tuple[str, str]] = []
     for k, s in enumerate(samples):
         if not 0 <= s.frame < drive.n_frames:
-            errors.append(
-                {"field": f"body.samples.{k}.frame", "message": f"{s.frame} is not in [0, {drive.n_frames})"}
-            )
+            errors.append((f"samples.{k}.frame", f"{s.frame} is not in [0, {drive.n_frames})"))
         if not math.isfinite(s.c_deg):
-            errors.append({"field": f"body.samples.{k}.c_deg", "message": "must be a finite number"})
+            errors.append((f"samples.{k}.c_deg", "must be a finite number"))
         elif lp.range_deg is not None and abs(s.c_deg) > lp.range_deg + 1e-9:
             errors.append(
-                {
-                    "field": f"body.samples.{k}.c_deg",
-                    "message": f"{s.c_deg} is outside the declared device range ±{lp.range_deg}°",
-                }
+                (f"samples.{k}.c_deg", f"{s.c_deg} is outside the declared device range ±{lp.range_deg}°")
             )
         if not math.isfinite(s.client_t):
-            errors.append({"field": f"body.samples.{k}.client_t", "message": "must be a finite number"})
+            errors.append((f"samples.{k}.client_t", "must be a finite number"))
         if len(errors) >= 20:
             break
     if errors:
-        raise ApiError(
-            422, "validation_error", f"{errors[0]['field']}: {errors[0]['message']}", details=errors
-        )
+        raise Invalid(*errors[0], more=errors[1:])
 
 
 def batch_result(
@@ -177,16 +170,9 @@ def add_batch(
     """Store one batch idempotently; returns the batch result (see module doc). ``take``: the
     client's id of the take (one press of play while recording) the batch belongs to."""
     if len(samples) > MAX_BATCH_SAMPLES:
-        raise ApiError(
-            413, "too_large", f"a batch holds at most {MAX_BATCH_SAMPLES} samples, got {len(samples)}"
-        )
+        raise TooLarge(f"a batch holds at most {MAX_BATCH_SAMPLES} samples, got {len(samples)}")
     if not 0 <= seq < (1 << _SEQ_BITS):
-        raise ApiError(
-            422,
-            "validation_error",
-            f"body.seq: {seq} is not in [0, {1 << _SEQ_BITS})",
-            details=[{"field": "body.seq", "message": "out of range"}],
-        )
+        raise Invalid("seq", f"{seq} is not in [0, {1 << _SEQ_BITS})")
     digest = _digest(samples)
     # One annotator's batches are stored one at a time (two tabs, a retry racing its
     # original): which sample is current, and the pass counters, are read-modify-write.
@@ -198,11 +184,10 @@ def add_batch(
     )
     if existing is not None:
         if existing.digest != digest or existing.seq != seq:
-            raise ApiError(
-                409,
-                "batch_conflict",
+            raise Conflict(
                 f"batch {client_batch_id!r} was already stored with different content or seq; "
                 "send new samples under a new batch id",
+                code="batch_conflict",
             )
         return batch_result(db, lp, existing, duplicate=True)
     refuse_if_approved(db, [lp.id], what=f"a batch of {len(samples)} samples")
@@ -232,8 +217,8 @@ def add_batch(
             other = db.scalar(
                 select(LabelBatch.client_batch_id).where(LabelBatch.pass_id == lp.id, LabelBatch.seq == seq)
             )
-            raise ApiError(
-                409, "seq_conflict", f"seq {seq} of pass {lp.id} was already used by batch {other!r}"
+            raise Conflict(
+                f"seq {seq} of pass {lp.id} was already used by batch {other!r}", code="seq_conflict"
             ) from None
         return batch_result(db, lp, existing, duplicate=True)
 
@@ -424,16 +409,11 @@ def review_pass(db: Session, *, lp: LabelingPass, reviewer: User, status: str, c
     """Approve or reject a completed pass. A rejected pass goes back to the annotator's queue
     with the comment; completing it (or a new pass) again submits it for review again."""
     if lp.completed_at is None:
-        raise ApiError(409, "not_completed", f"labeling pass {lp.id} is not marked complete yet")
+        raise Conflict(f"labeling pass {lp.id} is not marked complete yet", code="not_completed")
     comment = comment.strip()
     if status == "rejected" and not comment:
         msg = "say what to fix when rejecting a pass"
-        raise ApiError(
-            422,
-            "validation_error",
-            f"body.comment: {msg}",
-            details=[{"field": "body.comment", "message": msg}],
-        )
+        raise Invalid("comment", msg)
     lp.review_status = status
     lp.review_comment = comment
     lp.reviewed_by = reviewer.id
@@ -447,8 +427,8 @@ def reopen_pass(db: Session, *, lp: LabelingPass, user: User, comment: str = "")
     is logged with who did it, so the pass's history shows every change made after it."""
     if lp.review_status != "approved":
         state = lp.review_status or ("pending review" if lp.completed_at else "not completed")
-        raise ApiError(
-            409, "not_approved", f"labeling pass {lp.id} is {state}, not approved: nothing to reopen"
+        raise Conflict(
+            f"labeling pass {lp.id} is {state}, not approved: nothing to reopen", code="not_approved"
         )
     lp.review_status = None
     lp.review_comment = comment.strip()
@@ -630,9 +610,7 @@ def edit_labels(db: Session, *, drive: Drive, user: User, kind: str, start: int,
     had none) or clear (unlabeled) the caller's labels on a frame range."""
     if not 0 <= start <= end < drive.n_frames:
         msg = f"[{start}, {end}] is not a frame range of the drive (0 to {drive.n_frames - 1})"
-        raise ApiError(
-            422, "validation_error", f"body.start: {msg}", details=[{"field": "body.start", "message": msg}]
-        )
+        raise Invalid("start", msg)
     if db.get_bind().dialect.name != "sqlite":  # one writer per annotator, as for batches
         db.execute(select(User.id).where(User.id == user.id).with_for_update())
     rows = db.execute(
@@ -690,7 +668,7 @@ def undo_edit(db: Session, *, drive: Drive, user: User) -> LabelEdit:
         .limit(1)
     )
     if last is None:
-        raise ApiError(409, "nothing_to_undo", f"you have no undo or clear to undo on drive {drive.id}")
+        raise Conflict(f"you have no undo or clear to undo on drive {drive.id}", code="nothing_to_undo")
     made_on = [int(i) for i in last.changes.get("on", [])]
     made_off = [int(i) for i in last.changes.get("off", [])]
     still_on = list(

@@ -39,7 +39,7 @@ from sqlalchemy.dialects import postgresql, sqlite
 from sqlalchemy.orm import Session
 
 from backend.core.config import Settings
-from backend.errors import ApiError
+from backend.domain_errors import RateLimited
 from backend.models import LoginThrottle, utcnow
 
 
@@ -96,12 +96,7 @@ class Attempt:
         until = max((r.blocked_until for r in (self.pair, self.address) if r.blocked_until), default=None)
         if until is not None and until > self.now:
             wait = math.ceil((until - self.now).total_seconds())
-            raise ApiError(
-                429,
-                "rate_limited",
-                f"too many failed logins; try again in {wait} s",
-                headers={"Retry-After": str(wait)},
-            )
+            raise RateLimited(f"too many failed logins; try again in {wait} s", retry_after_s=wait)
 
     def count_failure(self) -> Counted:
         """Count the attempt as failed, before its password is checked."""

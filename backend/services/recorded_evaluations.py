@@ -13,7 +13,7 @@ from typing import Any
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from backend.errors import ApiError
+from backend.domain_errors import DomainError, Invalid, NotFound
 from backend.models import DatasetSnapshot, Drive, Job, TrainedModel
 from backend.schemas.jobs import RECORDED_SIMULATORS, EvalSpec
 
@@ -32,9 +32,8 @@ class DataSources:
     None: unknown (a snapshot with no drive rows; the worker reads its files)."""
 
 
-def _invalid(field: str, msg: str, status: int = 422) -> ApiError:
-    code = "not_found" if status == 404 else "validation_error"
-    return ApiError(status, code, f"{field}: {msg}", details=[{"field": field, "message": msg}])
+def _invalid(field: str, msg: str, status: int = 422) -> DomainError:
+    return NotFound(msg, field=field) if status == 404 else Invalid(field, msg)
 
 
 def data_sources(db: Session, snap: DatasetSnapshot) -> DataSources:
@@ -69,31 +68,31 @@ def resolve(
     project_id: int,
     own_snapshot_id: int | None,
     max_frames: int | None = None,
-    field: str = "body",
+    field: str = "",
 ) -> dict[str, Any]:
     """For an offline or replay spec of a model trained on ``own_snapshot_id`` (capped at
     ``max_frames``): the snapshot it runs on, checked, and what the evaluation row and the
-    worker need (``track``, ``snapshot_id``, ``split``, ``max_frames``)."""
+    worker need (``track``, ``snapshot_id``, ``split``, ``max_frames``). ``field``: where the
+    spec is among the caller's arguments (``evaluate.0``; empty: the spec is the argument)."""
+    field = f"{field}." if field else ""
     assert spec.simulator in RECORDED_SIMULATORS
     sid = spec.snapshot_id or own_snapshot_id
     if sid is None:
-        raise _invalid(f"{field}.snapshot_id", "the model has no training snapshot: name one")
+        raise _invalid(f"{field}snapshot_id", "the model has no training snapshot: name one")
     snap = db.get(DatasetSnapshot, sid)
     if snap is None or snap.project_id != project_id:
-        raise _invalid(
-            f"{field}.snapshot_id", f"dataset snapshot {sid} not found in the model's project", 404
-        )
+        raise _invalid(f"{field}snapshot_id", f"dataset snapshot {sid} not found in the model's project", 404)
     if snap.status != "ready":
-        raise _invalid(f"{field}.snapshot_id", f"dataset snapshot {sid} is {snap.status}, not ready")
+        raise _invalid(f"{field}snapshot_id", f"dataset snapshot {sid} is {snap.status}, not ready")
     if spec.split == "validation" and sid != own_snapshot_id:
         raise _invalid(
-            f"{field}.split",
+            f"{field}split",
             f"'validation' is the part of the model's own snapshot ({own_snapshot_id}) it held out; "
             f"on snapshot {sid} use 'all'",
         )
     if spec.simulator == "replay" and data_sources(db, snap).with_camera == 0:
         raise _invalid(
-            f"{field}.simulator",
+            f"{field}simulator",
             f"replay needs drives whose camera (height, pitch, field of view) is known; "
             f"no drive of snapshot {sid} has one: set the project's camera before importing",
         )

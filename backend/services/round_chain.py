@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from backend.errors import ApiError
+from backend.domain_errors import Conflict, DomainError, Invalid
 from backend.models import (
     TERMINAL_JOB_STATUSES,
     DatasetSnapshot,
@@ -51,9 +51,13 @@ from backseat.losses import BEHAVIORAL_CLONING
 from backseat.sim.live import TRACKS
 
 
-def _bad(field: str, message: str, status: int = 422) -> ApiError:
-    code = "validation_error" if status == 422 else "conflict"
-    return ApiError(status, code, f"{field}: {message}", details=[{"field": field, "message": message}])
+def _bad(field: str, message: str) -> DomainError:
+    return Invalid(field, message)
+
+
+def _busy(what: str, message: str) -> DomainError:
+    """409 naming the project or round (not an argument) that is in the way."""
+    return Conflict(message, field=what, exact=True)
 
 
 def _snapshot_name(db: Session, project: Project, number: int) -> str:
@@ -79,23 +83,23 @@ def start_round(
         select(Round).where(Round.project_id == project.id, Round.status.not_in(TERMINAL_JOB_STATUSES))
     )
     if active is not None:
-        raise _bad("project", f"round {active.number} is still {active.step}: wait for it or cancel it", 409)
+        raise _busy("project", f"round {active.number} is still {active.step}: wait for it or cancel it")
     number = int(db.scalar(select(func.max(Round.number)).where(Round.project_id == project.id)) or 0) + 1
     rounds = sorted(set(spec.rounds)) if spec.rounds is not None else list(range(number))
     if not rounds or rounds[-1] >= number or rounds[0] < 0:
-        raise _bad("body.rounds", f"round {number} trains on earlier rounds only (0 to {number - 1})")
+        raise _bad("rounds", f"round {number} trains on earlier rounds only (0 to {number - 1})")
     if spec.evaluate is not None and spec.evaluate.simulator not in ("lanefollow", "auto"):
         raise _bad(
-            "body.evaluate.simulator",
+            "evaluate.simulator",
             "a round drives its model in the built-in simulator (lanefollow): its rollouts become drives",
         )
     if spec.labeler == "annotators":
         if not spec.annotator_ids:
-            raise _bad("body.annotator_ids", "name at least one annotator, or choose the synthetic labeler")
+            raise _bad("annotator_ids", "name at least one annotator, or choose the synthetic labeler")
         for uid in spec.annotator_ids:
             target = db.get(User, uid)
             if target is None or access.project_role(db, target, project.id) is None:
-                raise _bad("body.annotator_ids", f"user {uid} is not a member of project {project.name!r}")
+                raise _bad("annotator_ids", f"user {uid} is not a member of project {project.name!r}")
     _check_live(db, project, spec)
     snap = dataset_service.create_snapshot(
         db,
@@ -127,7 +131,7 @@ def start_round(
     evaluate = [job_service.apply_eval_preset(round_eval, spec.preset)]
     if spec.labeler == "live" and evaluate[0].track not in TRACKS:
         raise _bad(
-            "body.evaluate.track",
+            "evaluate.track",
             f"a live round drives along on the model's track family, and {evaluate[0].track!r} is not "
             f"one a person can drive ({', '.join(TRACKS)})",
         )
@@ -165,31 +169,28 @@ def _check_live(db: Session, project: Project, spec: RoundCreate) -> None:
     intervener, never both; the intervener and the minutes belong to live rounds only."""
     if spec.labeler != "live":
         if spec.intervener is not None:
-            raise _bad(
-                "body.intervener", "the synthetic intervener drives along in a live round (labeler 'live')"
-            )
+            raise _bad("intervener", "the synthetic intervener drives along in a live round (labeler 'live')")
         return
     if spec.intervener is not None:
         if spec.annotator_ids:
             raise _bad(
-                "body.intervener",
+                "intervener",
                 "a live round is driven along by the chosen annotators or the synthetic intervener, not both",
             )
         return
     if not spec.annotator_ids:
         raise _bad(
-            "body.annotator_ids",
-            "name at least one annotator to drive along, or choose the synthetic intervener "
-            "(body.intervener)",
+            "annotator_ids",
+            "name at least one annotator to drive along, or choose the synthetic intervener (intervener)",
         )
     for uid in spec.annotator_ids:
         target = db.get(User, uid)
         role = access.project_role(db, target, project.id) if target is not None else None
         if target is None or role is None:
-            raise _bad("body.annotator_ids", f"user {uid} is not a member of project {project.name!r}")
+            raise _bad("annotator_ids", f"user {uid} is not a member of project {project.name!r}")
         if role not in (Role.annotator, Role.admin) or not target.is_active:
             why = "an inactive account" if not target.is_active else f"a {role.value}"
-            raise _bad("body.annotator_ids", f"user {uid} ({target.username}) is {why}: cannot drive along")
+            raise _bad("annotator_ids", f"user {uid} ({target.username}) is {why}: cannot drive along")
 
 
 def _span(rounds: Sequence[int]) -> str:
@@ -206,7 +207,7 @@ def cancel_round(db: Session, row: Round) -> Round:
     """Stop the round: its jobs still queued or running are cancelled; its rollouts so far
     stay drives of the project."""
     if row.status in TERMINAL_JOB_STATUSES:
-        raise _bad("round", f"round {row.number} is already {row.status.value}", 409)
+        raise _busy("round", f"round {row.number} is already {row.status.value}")
     for job_id in (row.train_job_id, row.bc_job_id):
         job = db.get(Job, job_id) if job_id is not None else None
         if job is not None and job.status not in TERMINAL_JOB_STATUSES:

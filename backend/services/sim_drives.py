@@ -22,7 +22,7 @@ from typing import Any
 
 from sqlalchemy.orm import Session
 
-from backend.errors import ApiError
+from backend.domain_errors import Conflict, Invalid
 from backend.importers import ImportOptions
 from backend.models import Drive, Project
 from backend.services.drives import ingest
@@ -42,17 +42,11 @@ MIN_FRAMES = 2
 MAX_SEED = 2**31 - 1
 
 
-def validation_error(field: str, message: str) -> ApiError:
-    return ApiError(
-        422, "validation_error", f"{field}: {message}", details=[{"field": field, "message": message}]
-    )
-
-
 def check_track(track: str, seed: int) -> None:
     if track not in TRACKS:
-        raise validation_error("query.track", f"{track!r} is not one of {', '.join(TRACKS)}")
+        raise Invalid("track", f"{track!r} is not one of {', '.join(TRACKS)}")
     if not 0 <= seed <= MAX_SEED:
-        raise validation_error("query.seed", f"{seed} is not in [0, {MAX_SEED}]")
+        raise Invalid("seed", f"{seed} is not in [0, {MAX_SEED}]")
 
 
 def encode_jpeg(rgb: Any) -> bytes:
@@ -141,14 +135,12 @@ class DriveSession:
         kind = self.check_kind(kind)
         name = name.strip()
         if len(name) > 200:
-            raise validation_error("name", "at most 200 characters")
+            raise Invalid("name", "at most 200 characters")
         if self.saved_drive_id is not None:
-            raise ApiError(409, "conflict", f"this recording is already saved as drive {self.saved_drive_id}")
+            raise Conflict(f"this recording is already saved as drive {self.saved_drive_id}")
         n = self.n_frames
         if n < MIN_FRAMES:
-            raise validation_error(
-                "recording", f"{n} frames recorded; drive at least {MIN_FRAMES} frames first"
-            )
+            raise Invalid("recording", f"{n} frames recorded; drive at least {MIN_FRAMES} frames first")
         assert self._spool is not None
         drive = self.core_drive(
             LazyFrames(self._spool, n),
@@ -163,7 +155,7 @@ class DriveSession:
     # What a drive-along (backend.services.drive_along) saves differently.
     def check_kind(self, kind: str) -> str:
         if kind not in DRIVE_KINDS:
-            raise validation_error("kind", f"{kind!r} is not one of {', '.join(DRIVE_KINDS)}")
+            raise Invalid("kind", f"{kind!r} is not one of {', '.join(DRIVE_KINDS)}")
         return kind
 
     def default_name(self, kind: str) -> str:

@@ -18,7 +18,7 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from backend.db import fetch_tuples
-from backend.errors import ApiError
+from backend.domain_errors import Conflict, Invalid
 from backend.models import Drive, Frame, LabelingPass, Role, User
 from backend.services import labels as label_service
 from backseat.drive import Drive as CoreDrive
@@ -63,9 +63,9 @@ def _core_drive(db: Session, drive: Drive) -> CoreDrive:
     )
 
 
-def _refuse(drive: Drive, why: str) -> ApiError:
+def _refuse(drive: Drive, why: str) -> Invalid:
     msg = f"drive {drive.id} cannot be labeled by the synthetic backseat driver: {why}"
-    return ApiError(422, "not_simulated", msg, details=[{"field": "drive_id", "message": why}])
+    return Invalid("drive_id", why, code="not_simulated", exact=True, summary=msg)
 
 
 def label_drive(db: Session, *, drive: Drive, annotator: Annotator | None = None) -> LabelingPass:
@@ -87,9 +87,7 @@ def label_drive(db: Session, *, drive: Drive, annotator: Annotator | None = None
         select(LabelingPass.id).where(LabelingPass.drive_id == drive.id, LabelingPass.user_id == user.id)
     )
     if earlier is not None:
-        raise ApiError(
-            409, "conflict", f"drive {drive.id} is already labeled by {user.username} (pass {earlier})"
-        )
+        raise Conflict(f"drive {drive.id} is already labeled by {user.username} (pass {earlier})")
     corrections = annotator.label(core, track).astype(np.float64)
     lp = label_service.import_labels(db, drive=drive, user=user, corrections_deg=corrections, source=SOURCE)
     lp.device = annotator.describe()

@@ -1,5 +1,5 @@
 """Users, logins, browser sessions and API tokens. Plain functions over a Session;
-they raise ApiError and know nothing of HTTP requests."""
+they raise backend.domain_errors and know nothing of HTTP requests."""
 
 from __future__ import annotations
 
@@ -11,18 +11,15 @@ from sqlalchemy.orm import Session
 
 from backend.core import security
 from backend.core.config import Settings, get_settings
-from backend.errors import ApiError
+from backend.domain_errors import Conflict, Forbidden, Invalid, NotFound, Unauthenticated
 from backend.models import ApiToken, BrowserSession, Role, User, utcnow
 from backend.services import login_throttle
 
 
 def create_user(db: Session, *, username: str, password: str, role: Role = Role.annotator) -> User:
     if db.scalar(select(User).where(User.username == username)) is not None:
-        raise ApiError(
-            409,
-            "conflict",
-            f"user {username!r} already exists",
-            details=[{"field": "username", "message": "already taken"}],
+        raise Conflict(
+            "already taken", field="username", exact=True, summary=f"user {username!r} already exists"
         )
     user = User(username=username, password_hash=security.hash_password(password), role=role)
     db.add(user)
@@ -83,7 +80,7 @@ def check_password(check: LoginCheck, password: str) -> None:
     """401 unless the password is right. No database: one argon2 verification, for an unknown
     username too (a dummy hash), so the time does not tell them apart."""
     if not security.verify_password(check.password_hash, password) or check.user_id is None:
-        raise ApiError(401, "unauthorized", "wrong username or password")
+        raise Unauthenticated("wrong username or password")
 
 
 def finish_login(db: Session, check: LoginCheck, *, settings: Settings) -> tuple[User, str, BrowserSession]:
@@ -92,10 +89,10 @@ def finish_login(db: Session, check: LoginCheck, *, settings: Settings) -> tuple
     account is disabled (the attempt is still forgiven: the password was right)."""
     user = db.get(User, check.user_id)
     if user is None or user.password_hash != check.password_hash:
-        raise ApiError(401, "unauthorized", "wrong username or password")
+        raise Unauthenticated("wrong username or password")
     login_throttle.forgive(db, check.counted)
     if not user.is_active:
-        raise ApiError(403, "forbidden", "this account is disabled")
+        raise Forbidden("this account is disabled")
     return (user, *start_session(db, user=user, settings=settings))
 
 
@@ -139,20 +136,15 @@ def user_for_credentials(
     if bearer is not None:
         user = user_for_api_token(db, bearer, settings=settings)
         if user is None:
-            raise ApiError(
-                401,
-                "unauthorized",
-                "invalid, expired or revoked API token",
-                headers={"WWW-Authenticate": "Bearer"},
-            )
+            raise Unauthenticated("invalid, expired or revoked API token", token=True)
         return user, None
     if not session_cookie:
-        raise ApiError(401, "unauthorized", "log in or send an API token")
+        raise Unauthenticated("log in or send an API token")
     session = session_for(db, session_cookie)
     if session is None:
-        raise ApiError(401, "unauthorized", "your session has expired; log in again")
+        raise Unauthenticated("your session has expired; log in again")
     if csrf_header is not None and not (csrf_header and security.same(csrf_header, session.csrf_token)):
-        raise ApiError(403, "csrf_failed", f"missing or wrong {security.CSRF_HEADER} header")
+        raise Forbidden(f"missing or wrong {security.CSRF_HEADER} header", code="csrf_failed")
     return session.user, session
 
 
@@ -177,12 +169,7 @@ def create_api_token(
             f"must be more than 0 and at most {max_days:g} days (BACKSEAT_API_TOKEN_MAX_DAYS); "
             "every token expires"
         )
-        raise ApiError(
-            422,
-            "validation_error",
-            f"body.expires_in_days: {message}",
-            details=[{"field": "body.expires_in_days", "message": message}],
-        )
+        raise Invalid("expires_in_days", message)
     token = security.new_token(security.API_TOKEN_PREFIX)
     row = ApiToken(
         user_id=user.id,
@@ -216,7 +203,7 @@ def user_for_api_token(db: Session, token: str, *, settings: Settings) -> User |
 def revoke_api_token(db: Session, *, user: User, token_id: int) -> ApiToken:
     row = db.get(ApiToken, token_id)
     if row is None or (row.user_id != user.id and user.role != Role.admin):
-        raise ApiError(404, "not_found", f"API token {token_id} not found")
+        raise NotFound(f"API token {token_id} not found")
     if row.revoked_at is None:
         row.revoked_at = utcnow()
     return row

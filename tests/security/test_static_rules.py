@@ -63,7 +63,7 @@ def test_nothing_unpickles():
 
 
 def test_celery_accepts_json_only():
-    from worker.celery_app import make_celery
+    from backend.queue import make_celery
 
     conf = make_celery().conf
     assert conf.accept_content == ["json"]

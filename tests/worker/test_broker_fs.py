@@ -15,9 +15,9 @@ import pytest
 from kombu import Connection
 from kombu.transport import filesystem
 
+from backend import broker_fs
 from backend.core.config import Settings
-from worker import broker_fs
-from worker.celery_app import broker_options, make_celery
+from backend.queue import broker_options, make_celery
 
 
 def _channel(tmp_path: Path, transport: Any) -> Any:

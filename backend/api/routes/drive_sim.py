@@ -74,7 +74,8 @@ from starlette.concurrency import run_in_threadpool
 from backend.api.deps import SESSION_COOKIE, CurrentUser
 from backend.api.routes.drives import public, storage_of
 from backend.db import session_factory
-from backend.errors import ApiError
+from backend.domain_errors import DomainError
+from backend.errors import ApiError, api_error, validation_error
 from backend.models import DriveAlongTask, Role, User
 from backend.schemas.base import Id
 from backend.services import access, drive_along, drive_along_tasks, users
@@ -149,9 +150,9 @@ def _int_param(ws: WebSocket, name: str, default: int | None) -> int | None:
     try:
         value = int(raw)
     except ValueError:
-        raise service.validation_error(f"query.{name}", f"{raw!r} is not an integer") from None
+        raise validation_error(f"query.{name}", f"{raw!r} is not an integer") from None
     if not 0 <= value <= service.MAX_SEED:
-        raise service.validation_error(f"query.{name}", f"{value} is not in [0, {service.MAX_SEED}]")
+        raise validation_error(f"query.{name}", f"{value} is not in [0, {service.MAX_SEED}]")
     return value
 
 
@@ -173,11 +174,9 @@ def _open(ws: WebSocket, project_id: Id) -> tuple[int, str, DriveSession, int | 
         service.check_track(track, seed)
         if model_id is None:
             if task_id is not None:
-                raise service.validation_error("query.model_id", "a drive-along task names its model")
+                raise validation_error("query.model_id", "a drive-along task names its model")
             if round_ is not None:
-                raise service.validation_error(
-                    "query.round", "a round needs the model that drives (model_id)"
-                )
+                raise validation_error("query.round", "a round needs the model that drives (model_id)")
             return user_id, username, DriveSession(track=track, seed=seed), None
         max_s = MAX_DRIVE_S
         if task_id is not None:
@@ -196,7 +195,14 @@ def _open(ws: WebSocket, project_id: Id) -> tuple[int, str, DriveSession, int | 
     return user_id, username, session, task_id
 
 
-def _error(e: ApiError) -> dict[str, Any]:
+def _http(e: ApiError | DomainError, prefix: str = "") -> ApiError:
+    """A service's domain error as the socket reports it: the connection's own fields are its
+    query's (``query.track``), a message's are that message's keys (``kind``)."""
+    return e if isinstance(e, ApiError) else api_error(e, prefix=prefix)
+
+
+def _error(e: ApiError | DomainError) -> dict[str, Any]:
+    e = _http(e)
     return {"type": "error", "code": e.code, "message": e.message, "details": e.details, "status": e.status}
 
 
@@ -232,7 +238,8 @@ async def drive_socket(ws: WebSocket, project_id: Id) -> None:
             driver = _Driver(
                 ws, session, project_id=project_id, user_id=user_id, username=username, task_id=task_id
             )
-    except ApiError as e:
+    except (ApiError, DomainError) as exc:
+        e = _http(exc, "query.")
         await ws.send_json(_error(e))
         await ws.close(code=4000 + e.status, reason=e.message[:120])
         return
@@ -426,11 +433,11 @@ class _Driver:
                 if not isinstance(msg, dict):
                     raise ValueError
             except ValueError:
-                await self._send_text(_error(service.validation_error("message", "not a JSON object")))
+                await self._send_text(_error(validation_error("message", "not a JSON object")))
                 continue
             try:
                 await self._handle(msg)
-            except ApiError as e:
+            except (ApiError, DomainError) as e:
                 await self._send_text(_error(e))
 
     def _pilot_hello(self) -> dict[str, Any]:
@@ -447,10 +454,10 @@ class _Driver:
         if kind == "steer":
             value, seq = msg.get("value"), msg.get("seq")
             if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-                raise service.validation_error("value", f"{value!r} is not a number in [-1, 1]")
+                raise validation_error("value", f"{value!r} is not a number in [-1, 1]")
             button = msg.get("button", False)
             if not isinstance(button, bool):
-                raise service.validation_error("button", f"{button!r} is not true or false")
+                raise validation_error("button", f"{button!r} is not true or false")
             self.steer, self.button = max(-1.0, min(1.0, float(value))), button
             if isinstance(seq, int) and not isinstance(seq, bool):
                 self.seq = seq
@@ -473,7 +480,7 @@ class _Driver:
         elif kind in ("start", "pause", "resume", "restart", "save"):
             raise ApiError(409, "conflict", f"cannot {kind} while {self.state}")
         else:
-            raise service.validation_error("type", f"{kind!r} is not a message this socket takes")
+            raise validation_error("type", f"{kind!r} is not a message this socket takes")
 
     async def _save(self, kind: str, name: str) -> None:
         before = self.state
@@ -481,9 +488,13 @@ class _Driver:
         try:
             drive = await run_in_threadpool(self._save_sync, kind, name)
         except Exception as e:
-            if not isinstance(e, ApiError):
+            if not isinstance(e, ApiError | DomainError):
                 log.exception("saving a driven drive failed")
-            err = e if isinstance(e, ApiError) else ApiError(500, "error", "the drive could not be saved")
+            err = (
+                e
+                if isinstance(e, ApiError | DomainError)
+                else ApiError(500, "error", "the drive could not be saved")
+            )
             await self._send_text(_error(err))  # the error first, then the state it leaves
             await self._set_state(before, reason=self.session.live.reason)
             return

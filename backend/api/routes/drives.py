@@ -16,7 +16,8 @@ from sqlalchemy import select
 
 from backend.api.deps import CurrentUser, SessionDep, end_write_turn
 from backend.db import session_factory
-from backend.errors import ApiError, disk_full, not_found
+from backend.domain_errors import DomainError
+from backend.errors import ApiError, api_error, disk_full, not_found
 from backend.importers import ImportFailed, ImportOptions, OptionRefused, authors_labels_for, check_options
 from backend.importers.options import DriveImportForm, to_core
 from backend.importers.registry import DriveFormatsPublic, served
@@ -176,9 +177,9 @@ def upload_drive(
     try:
         check_options(opts)
     except OptionRefused as e:
-        raise drive_service.option_refused_to_api(e) from None
+        raise drive_service.option_refused(e) from None
     except ImportFailed as e:
-        raise drive_service.import_failed_to_api(e) from None
+        raise drive_service.import_refused(e) from None
     storage = storage_of(request)
     # The import commits in short transactions of its own: other writers go ahead meanwhile.
     end_write_turn(request, db)
@@ -247,8 +248,9 @@ def _stream_import(
                     drive = db.get(Drive, drive_id)
                     assert drive is not None
                     events.put(DriveImportProgress(stage="done", done=1, total=1, drive=public(drive)))
-                except ApiError as e:
+                except (ApiError, DomainError) as exc:
                     db.rollback()
+                    e = exc if isinstance(exc, ApiError) else api_error(exc)
                     events.put(
                         DriveImportProgress(
                             stage="error",
@@ -332,7 +334,7 @@ def import_drive_labels(
         try:
             corr = authors_labels_for(float(drive.meta["timestamp0"]), t, path, sign=steering_sign)
         except ImportFailed as e:
-            raise drive_service.import_failed_to_api(e) from None
+            raise drive_service.import_refused(e) from None
     lp = label_service.import_labels(
         db, drive=drive, user=drive_service.annotator_user(db, annotator), corrections_deg=corr
     )

@@ -30,10 +30,18 @@ def grid_public(db: SessionDep, grid: Grid, *, details: bool = True) -> GridPubl
 def create_grid(body: GridCreate, request: Request, db: SessionDep, user: AnnotatorUser) -> GridPublic:
     """Needs the annotator role in the base snapshot's project; the grid belongs to it."""
     access.require_snapshot_for(
-        db, user, body.base.snapshot_id, field="body.base.snapshot_id", minimum=Role.annotator
+        db, user, body.base.snapshot_id, field="base.snapshot_id", minimum=Role.annotator
     )
     grid, jobs = service.create_grid(
-        db, body=body, user_id=user.id, max_attempts=request.app.state.settings.job_max_attempts
+        db,
+        base=body.base,
+        axes=body.axes.model_dump(mode="json"),
+        evaluate=body.evaluate,
+        preset=body.preset,
+        name=body.name,
+        max_jobs=body.max_jobs,
+        user_id=user.id,
+        max_attempts=request.app.state.settings.job_max_attempts,
     )
     queue_committed(request, db, jobs)
     return grid_public(db, grid)

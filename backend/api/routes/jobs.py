@@ -50,7 +50,7 @@ def create_job(body: JobCreate, request: Request, db: SessionDep, user: Annotato
     """Queue a training job; the evaluations in ``evaluate`` are queued when it succeeds.
     Needs the annotator role in the snapshot's project; the job belongs to that project."""
     access.require_snapshot_for(
-        db, user, body.config.snapshot_id, field="body.config.snapshot_id", minimum=Role.annotator
+        db, user, body.config.snapshot_id, field="config.snapshot_id", minimum=Role.annotator
     )
     config = service.apply_preset(body.config, body.preset)
     specs = [service.apply_eval_preset(s, body.preset) for s in body.evaluate]

@@ -5,16 +5,16 @@ from __future__ import annotations
 from fastapi import APIRouter, Request
 from sqlalchemy import func, select
 
+from backend import queue
 from backend.api.deps import CurrentUser, SessionDep
 from backend.errors import ApiError
 from backend.models import EvalTrial, Role
+from backend.queue import RolloutsMessage
 from backend.schemas.base import Id
 from backend.schemas.rollouts import RolloutsCreate, RolloutsQueued
 from backend.services import access
 
 router = APIRouter(tags=["rollouts"])
-
-ROLLOUTS_TASK = "backseat.rollouts"
 
 
 @router.post("/evaluations/{evaluation_id}/rollouts", response_model=RolloutsQueued, status_code=202)
@@ -37,14 +37,8 @@ def send_to_labeling(
     if n == 0:
         raise ApiError(409, "conflict", f"evaluation {ev.id} has no finished trials yet")
     trials = min(body.trials, n)
-    request.app.state.celery.send_task(
-        ROLLOUTS_TASK,
-        kwargs={
-            "evaluation_id": ev.id,
-            "trials": trials,
-            "max_minutes": body.max_minutes,
-            "round": body.round,
-        },
-        queue="eval",
+    message = RolloutsMessage(
+        evaluation_id=ev.id, trials=trials, max_minutes=body.max_minutes, round=body.round
     )
+    queue.send(request.app.state.celery, queue.ROLLOUTS, message)
     return RolloutsQueued(evaluation_id=ev.id, trials=trials, max_minutes=body.max_minutes, round=body.round)
