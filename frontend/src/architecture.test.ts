@@ -20,20 +20,12 @@ const SOURCES: Record<string, string> = Object.fromEntries(
 /** A component file (src/components, src/routes) may have at most this many lines. */
 const MAX_COMPONENT_LINES = 300;
 
-/** Files exempt from MAX_COMPONENT_LINES for now, with why: remove the entry once split. */
-const LENGTH_EXCEPTIONS: Record<string, string> = {
-  "components/Jobs/JobForm.tsx": "to split: owned by another task this session (the typed training options)",
-  "components/Jobs/JobDetail.tsx": "to split: owned by another task this session (the typed job config)",
-};
+/** Files exempt from MAX_COMPONENT_LINES for now, by path, with why (none left): remove an entry once split. */
+const LENGTH_EXCEPTIONS: Record<string, string> = {};
 
-/**
- * Files that still write API paths, to be moved onto the resource clients in src/api/ (the
- * functions they need are there: jobsApi, roundsApi, simDriveApi, modelsApi, projectsApi).
- */
-const PATH_EXCEPTIONS: Record<string, string> = {
-  "components/Jobs/JobForm.tsx": "to convert to jobsApi: owned by another task this session",
-  "components/Jobs/JobDetail.tsx": "to convert to jobsApi/modelsApi: owned by another task this session",
-};
+/** Files that still write API paths, by path, with why (none left): to be moved onto the
+ * resource clients in src/api/. */
+const PATH_EXCEPTIONS: Record<string, string> = {};
 
 /** The string and template literals of a file's code (not its comments, not its types) that hold "/api/". */
 export function apiPathLiterals(file: string, text: string): string[] {
