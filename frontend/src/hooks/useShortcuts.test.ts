@@ -34,4 +34,11 @@ describe("isTyping", () => {
       expect(isTyping(target)).toBe(true);
     }
   });
+
+  it("counts a select as typing only where the page asks (the Drive page: its arrows steer)", () => {
+    expect(isTyping(el("SELECT"))).toBe(false);
+    expect(isTyping(el("SELECT"), { selectsKeepKeys: true })).toBe(true);
+    expect(isTyping(el("INPUT", "checkbox"), { selectsKeepKeys: true })).toBe(false);
+    expect(isTyping(el("BUTTON"), { selectsKeepKeys: true })).toBe(false);
+  });
 });

@@ -1,4 +1,4 @@
-// Who has the wheel, as the Drive page shows it, and the keys it leaves to form fields.
+// Who has the wheel, as the Drive page shows it.
 import type { Steerer } from "../../lib/driving/protocol";
 
 export function steererText(who: Steerer | null | undefined): string {
@@ -15,12 +15,4 @@ export function drawSteerer(ctx: CanvasRenderingContext2D, who: Steerer | null |
   ctx.fillRect(10, 10, w, 34);
   ctx.fillStyle = "#fff";
   ctx.fillText(text, 20, 35);
-}
-
-export function isTyping(target: EventTarget | null): boolean {
-  return (
-    target instanceof HTMLInputElement ||
-    target instanceof HTMLSelectElement ||
-    target instanceof HTMLTextAreaElement
-  );
 }

@@ -1,14 +1,9 @@
 // The Drive page's input: the stick (gamepad, else arrow keys) read on every animation frame and
-// sent when it moves, and the keyboard (Space starts, pauses, resumes; Shift is the takeover button).
-import { type MutableRef, useEffect } from "preact/hooks";
-import {
-  getInputSettings,
-  inputState,
-  keyDown,
-  keyUp,
-  pollInput,
-  releaseAll,
-} from "../../lib/labeling/input";
+// sent when it moves, and the keyboard (Space starts, pauses, resumes; Shift is the takeover button)
+// on the shared shortcut hook.
+import { type MutableRef, useEffect, useRef } from "preact/hooks";
+import { type ShortcutMap, type ShortcutOptions, useShortcuts } from "../../hooks/useShortcuts";
+import { getInputSettings, inputState, keyDown, pollInput } from "../../lib/labeling/input";
 import {
   asksForWheel,
   changed,
@@ -17,7 +12,6 @@ import {
   type FrameHeader,
   type TakeoverRule,
 } from "../../lib/driving/protocol";
-import { isTyping } from "./steerer";
 
 /** What the HUD shows, refreshed at most every 100 ms. */
 export interface Hud {
@@ -123,48 +117,37 @@ export function useDriveInput({
     // eslint-disable-next-line react-hooks/exhaustive-deps
   }, []);
 
-  // Keyboard: arrows steer (the labeling fallback), Space starts / pauses / resumes.
-  useEffect(() => {
-    const togglePause = () => {
-      const s = stateRef.current;
-      if (s === "ready") send({ type: "start" });
-      else if (s === "running" || s === "countdown") send({ type: "pause" });
-      else if (s === "paused") send({ type: "resume" });
-    };
-    const down = (e: KeyboardEvent) => {
-      if (isTyping(e.target) || inputOpen || e.ctrlKey || e.metaKey || e.altKey) return;
-      if (e.key === "Shift") {
-        shiftHeld.current = true; // the keyboard's takeover button
-        return;
-      }
-      if (keyDown(e.key)) {
-        e.preventDefault();
-        return;
-      }
-      if (e.key === " ") {
-        e.preventDefault();
-        if (!e.repeat) togglePause();
-      }
-    };
-    const up = (e: KeyboardEvent) => {
-      if (e.key === "Shift") shiftHeld.current = false;
-      if (keyUp(e.key)) e.preventDefault();
-      else if (e.key === " " && !isTyping(e.target)) e.preventDefault();
-    };
-    const blur = () => {
-      releaseAll();
-      shiftHeld.current = false;
-    };
-    window.addEventListener("keydown", down);
-    window.addEventListener("keyup", up);
-    window.addEventListener("blur", blur);
-    return () => {
-      window.removeEventListener("keydown", down);
-      window.removeEventListener("keyup", up);
-      window.removeEventListener("blur", blur);
-      releaseAll();
-      shiftHeld.current = false;
-    };
-    // eslint-disable-next-line react-hooks/exhaustive-deps -- as above
-  }, [inputOpen]);
+  // Keyboard: arrows steer (the labeling fallback), Space starts / pauses / resumes, Shift is the
+  // takeover button. A focused select keeps its keys: the save form's Kind is chosen with the
+  // arrows, and steering from it would change the kind instead of (or as well as) the car.
+  const keys = useRef<ShortcutMap>({ down: {} });
+  keys.current = driveKeys(stateRef, shiftHeld, send);
+  useShortcuts(keys, inputOpen, DRIVE_SHORTCUTS);
+}
+
+/** How the Drive page's shortcuts treat focus: a select keeps its keys (see above). */
+export const DRIVE_SHORTCUTS: ShortcutOptions = { selectsKeepKeys: true };
+
+/** The Drive page's keys, for useShortcuts. */
+export function driveKeys(
+  stateRef: MutableRef<DriveState>,
+  shiftHeld: MutableRef<boolean>,
+  send: (msg: object) => void,
+): ShortcutMap {
+  const togglePause = () => {
+    const s = stateRef.current;
+    if (s === "ready") send({ type: "start" });
+    else if (s === "running" || s === "countdown") send({ type: "pause" });
+    else if (s === "paused") send({ type: "resume" });
+  };
+  return {
+    down: {
+      ArrowLeft: () => keyDown("ArrowLeft"),
+      ArrowRight: () => keyDown("ArrowRight"),
+      Shift: () => (shiftHeld.current = true),
+      " ": togglePause,
+    },
+    up: { Shift: () => (shiftHeld.current = false) },
+    blur: () => (shiftHeld.current = false),
+  };
 }
