@@ -6,11 +6,18 @@ training and returns steering in [-1, 1] (normalized by theta_max).
 
 An FNet's policy is the argmax of its predicted feedback over the candidate
 angles in its config (default the authors' 21 angles within +-15 degrees).
+
+A scalar network's batched forward pass can run on onnxruntime (``inference="onnxruntime"``,
+or ``"auto"``: where onnx and onnxruntime are installed and the policy is on the CPU): the
+network alone is exported, preprocessing stays cv2's. On 2 loaded cores it was 1.3-2.7x
+faster than eager torch, with steering equal to ~3e-6 degrees (``bench/eval_speed.py``).
 """
 
 from __future__ import annotations
 
+import io
 import json
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +38,10 @@ class Policy:
         config: TrainConfig,
         preprocess: Preprocess,
         device: torch.device | str = "cpu",
+        inference: str = "torch",
     ) -> None:
+        if inference not in INFERENCE:
+            raise ValueError(f"inference={inference!r}: expected one of {', '.join(INFERENCE)}")
         self.device = torch.device(device)
         self.net = net.to(self.device).eval()
         self.config = config
@@ -44,6 +54,16 @@ class Policy:
         )
         if self.is_fnet and len(self.angles) == 0:
             raise ValueError("an FNet policy needs at least one candidate angle (fnet_angles_deg)")
+        if inference == "auto":
+            inference = (
+                "onnxruntime"
+                if self.device.type == "cpu" and not self.is_fnet and ort_available()
+                else "torch"
+            )
+        if inference == "onnxruntime" and (self.is_fnet or self.device.type != "cpu"):
+            raise ValueError("inference='onnxruntime' needs a scalar (non-FNet) network on the CPU")
+        self.inference = inference
+        self._session: Any = None  # built on the first batch: the weights are final by then
 
     def _input(self, obs: np.ndarray) -> torch.Tensor:
         return torch.from_numpy(self.preprocess(obs)).to(self.device)
@@ -51,12 +71,42 @@ class Policy:
     @torch.inference_mode()
     def steer_batch(self, obs: np.ndarray) -> np.ndarray:
         """(B, H, W, 3) uint8 RGB -> (B,) float32 steering in [-1, 1]."""
+        if self.inference == "onnxruntime":
+            y = self._ort().run(None, {"x": self.preprocess(obs)})[0].reshape(-1)
+            return np.clip(y, -1.0, 1.0).astype(np.float32)
         x = self._input(obs)
         if not self.is_fnet:
             return self.net(x).clamp(-1, 1).cpu().numpy().astype(np.float32)
         b, k = x.shape[0], len(self.angles)
         scores = self._scores(x).reshape(b, k)
         return self.angles[scores.argmax(dim=1)].clamp(-1, 1).cpu().numpy().astype(np.float32)
+
+    def _ort(self) -> Any:
+        """The network alone as an onnxruntime session, on torch's thread count; the weights
+        are read once, so a policy on onnxruntime must not be trained further."""
+        if self._session is None:
+            import onnxruntime as ort
+
+            example = torch.from_numpy(self.preprocess(np.zeros((1, 120, 160, 3), np.uint8)))
+            buf = io.BytesIO()
+            with warnings.catch_warnings():  # the TorchScript-based exporter; no onnxscript needed
+                warnings.simplefilter("ignore")
+                torch.onnx.export(
+                    self.net,
+                    (example,),
+                    buf,  # type: ignore[arg-type]  # the TorchScript exporter writes a BytesIO too
+                    dynamo=False,
+                    opset_version=17,
+                    input_names=["x"],
+                    output_names=["y"],
+                    dynamic_axes={"x": {0: "batch"}, "y": {0: "batch"}},
+                )
+            opts = ort.SessionOptions()
+            opts.intra_op_num_threads, opts.inter_op_num_threads = torch.get_num_threads(), 1
+            # no busy-waiting between batches: the simulator needs that core
+            opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
+            self._session = ort.InferenceSession(buf.getvalue(), opts, providers=["CPUExecutionProvider"])
+        return self._session
 
     def _scores(self, x: torch.Tensor) -> torch.Tensor:
         """An FNet's feedback for every (frame, candidate angle), frame-major. The trunk runs
@@ -79,6 +129,17 @@ class Policy:
         return float(self.steer_batch(arr[None])[0])
 
 
+INFERENCE = ("torch", "onnxruntime", "auto")
+"""How a policy runs its network's batched forward pass (``Policy(inference=...)``)."""
+
+
+def ort_available() -> bool:
+    """Whether onnxruntime and onnx (torch's exporter writes through it) are installed."""
+    import importlib.util
+
+    return all(importlib.util.find_spec(m) is not None for m in ("onnx", "onnxruntime"))
+
+
 def _preprocess_from(doc: Any, net: str, input_hw: Any) -> Preprocess:
     if isinstance(doc, dict):
         return Preprocess(**doc)
@@ -88,10 +149,12 @@ def _preprocess_from(doc: Any, net: str, input_hw: Any) -> Preprocess:
     return pre
 
 
-def load_policy(path: str | Path, *, device: str = "cpu") -> Policy:
+def load_policy(path: str | Path, *, device: str = "cpu", inference: str = "auto") -> Policy:
     """Load an exported model directory (model.pt + config.json, from
     ``Trainer.export``) or a training checkpoint file (``.pt``) as a Policy.
-    Weights are read with ``torch.load(weights_only=True)``."""
+    Weights are read with ``torch.load(weights_only=True)``. ``inference``: see
+    :class:`Policy` (default onnxruntime where it is installed, for a scalar network on the
+    CPU: the weights read from a file are final)."""
     p = Path(path)
     if p.is_dir():
         cfg_path = p / "config.json"
@@ -127,7 +190,7 @@ def load_policy(path: str | Path, *, device: str = "cpu") -> Policy:
         raise ValueError(
             f"{weights}: the weights do not fit the {config.net} network its config names ({detail})"
         ) from e
-    return Policy(net, config, pre, device=device)
+    return Policy(net, config, pre, device=device, inference=inference)
 
 
 def _read_weights(path: Path) -> Any:

@@ -28,20 +28,7 @@ if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench.machine import machine  # noqa: E402
-
-
-class Timed:
-    """A steer_batch, timed, keeping every batch it was given and its answers."""
-
-    def __init__(self, steer_batch) -> None:  # type: ignore[no-untyped-def]
-        self.steer, self.seconds, self.frames = steer_batch, 0.0, 0
-
-    def steer_batch(self, obs):  # type: ignore[no-untyped-def]
-        t0 = time.perf_counter()
-        out = self.steer(obs)
-        self.seconds += time.perf_counter() - t0
-        self.frames += len(obs)
-        return out
+from bench.timing import Timed  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
