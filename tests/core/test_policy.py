@@ -8,7 +8,7 @@ import torch
 
 from backseat.datasets import FeedbackDataset, Preprocess
 from backseat.drive import Drive
-from backseat.policy import load_policy
+from backseat.policy import load_policy, ort_available
 from backseat.train import TrainConfig, Trainer
 
 torch.set_num_threads(1)
@@ -105,3 +105,31 @@ def test_backseat_evaluate_cli_drives_an_exported_model(tmp_path):
     assert len(doc["trials"]) == 2 and 0 < doc["summary"]["time_lasted_s"]["max"] <= 2.0 + 1e-6
     r = CliRunner().invoke(app, ["evaluate", str(tmp_path / "model"), "--simulator", "gta"])
     assert r.exit_code != 0 and "gta" in str(r.exception or r.output)
+
+
+@pytest.mark.skipif(not ort_available(), reason="onnx and onnxruntime are not installed")
+def test_onnxruntime_inference_drives_the_same_trials_as_eager_torch(tmp_path):
+    from backseat.evaluate import evaluate
+
+    trainer = Trainer(TrainConfig(batch_size=6, epochs=1, threads=1), tiny_dataset())
+    trainer.fit()
+    trainer.export(tmp_path / "model")
+    fast = load_policy(tmp_path / "model")  # default: onnxruntime where it is installed
+    eager = load_policy(tmp_path / "model", inference="torch")
+    assert (fast.inference, eager.inference) == ("onnxruntime", "torch")
+    common = dict(trials=3, seed=0, max_seconds=3.0, interventions=True, track="easy")
+    a, b = evaluate(fast, **common), evaluate(eager, **common)
+    for ta, tb in zip(a.trials, b.trials, strict=True):
+        assert ta.steps == tb.steps and ta.interventions == tb.interventions
+        for m in ("time_lasted_s", "distance_m", "mean_abs_lateral_m", "smoothness"):
+            assert getattr(ta, m) == pytest.approx(getattr(tb, m), abs=1e-4)
+
+
+def test_onnxruntime_inference_needs_a_scalar_network_on_the_cpu(tmp_path):
+    trainer = Trainer(TrainConfig(loss="fnet", batch_size=6, epochs=0, threads=1), tiny_dataset())
+    trainer.export(tmp_path / "fnet")
+    assert load_policy(tmp_path / "fnet").inference == "torch"  # auto: an FNet stays on torch
+    with pytest.raises(ValueError, match="scalar"):
+        load_policy(tmp_path / "fnet", inference="onnxruntime")
+    with pytest.raises(ValueError, match="inference='tensorrt'"):
+        load_policy(tmp_path / "fnet", inference="tensorrt")
