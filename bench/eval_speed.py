@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shlex
 import sys
 import time
 from pathlib import Path
@@ -156,6 +157,7 @@ def main(argv: list[str] | None = None) -> int:
         "load_avg_1min": state_before["load_avg_1min"],
         "machine": machine(),
         "machine_state": {"before": state_before, "after": state_after},
+        "command": shlex.join(["bench/eval_speed.py", *(sys.argv[1:] if argv is None else argv)]),
         "args": vars(args) | {"out": str(args.out)},
         "runs": runs,
         "speedup": round(runs["side_by_side"]["steps_per_s"] / runs["one_at_a_time"]["steps_per_s"], 2),
