@@ -9,9 +9,9 @@ drive); the person's labels (takeover corrections, nudges, approvals as 0) are s
 same transaction as a completed labeling pass of that person, so the drive trains through
 the feedback path like a labeled replay.
 
-Errors name the socket's query field: ``query.model_id`` (unknown, another project's, a
-model whose artifact cannot be loaded, or one trained on another camera's frames than the
-simulator renders), ``query.round``.
+Errors name the session's inputs as the socket's query takes them (the socket adds ``query.``):
+``model_id`` (unknown, another project's, a model whose artifact cannot be loaded, or one
+trained on another camera's frames than the simulator renders), ``round``.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ import numpy as np
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from backend.errors import ApiError, validation_error
+from backend.domain_errors import Conflict, Invalid, Unauthenticated
 from backend.importers import ImportOptions
 from backend.models import DatasetSnapshot, Drive, LabelingPass, Project, TrainedModel, User
 from backend.schemas.labels import InputSettings
@@ -70,30 +70,18 @@ def takeover_settings(user: User) -> TakeoverSettings:
     )
 
 
-def _query_field(e: ApiError) -> ApiError:
-    """car_rounds names the import form's fields (body.*); the socket takes them as query.*."""
-    details = [{**d, "field": str(d.get("field", "")).replace("body.", "query.", 1)} for d in e.details or []]
-    return ApiError(e.status, e.code, e.message.replace("body.", "query.", 1), details=details)
-
-
 def check_model(
     db: Session, user: User, project: Project, model_id: int, round_: int | None
 ) -> tuple[TrainedModel, dict[str, Any] | None]:
     """The model a session is to drive with, and the drive's tag; 422 naming the field."""
     model = db.get(TrainedModel, model_id)
     if model is None or model.project_id != project.id:
-        raise validation_error(
-            "query.model_id", f"model {model_id} is not a model of project {project.name!r}"
-        )
+        raise Invalid("model_id", f"model {model_id} is not a model of project {project.name!r}")
     access.require_model(db, user, model_id)  # reading the model is the right to drive with it
     if round_ is None and car_rounds.round_of_model(db, model) is None:
         return model, None  # a model no round trained: the drive joins no round
-    try:
-        tag = car_rounds.driven_by(
-            db, project, ImportOptions(format="backseat", model_id=model_id, round=round_)
-        )
-    except ApiError as e:
-        raise _query_field(e) from None
+    # its errors name the import options model_id / round: the socket's query names them the same
+    tag = car_rounds.driven_by(db, project, ImportOptions(format="backseat", model_id=model_id, round=round_))
     return model, tag
 
 
@@ -110,7 +98,7 @@ def trained_camera(db: Session, model: TrainedModel) -> dict[str, Any] | None:
 
 
 def check_camera(pilot: Pilot, simulator: CameraParams) -> None:
-    """422 naming ``query.model_id`` when the model was trained on another camera's frames
+    """422 naming ``model_id`` when the model was trained on another camera's frames
     than the simulator renders (its steering would answer views it never saw)."""
     if pilot.camera is None:
         return
@@ -123,8 +111,8 @@ def check_camera(pilot: Pilot, simulator: CameraParams) -> None:
         ):
             differ.append(f"{name} {theirs} (the simulator's {sim[name]})")
     if differ:
-        raise validation_error(
-            "query.model_id",
+        raise Invalid(
+            "model_id",
             f"model {pilot.model_id} was trained on frames of another camera than the simulator's: "
             + ", ".join(differ)
             + "; drive along with a model trained on the simulator's drives",
@@ -151,7 +139,7 @@ def load_pilot(
     try:
         policy = load_policy(storage.local_dir(model.artifact_key, cache))
     except (FileNotFoundError, KeyError, ValueError, RuntimeError, OSError) as e:
-        raise validation_error("query.model_id", f"model {model.id} cannot be loaded ({e})") from None
+        raise Invalid("model_id", f"model {model.id} cannot be loaded ({e})") from None
     return Pilot(
         model_id=model.id, name=model.name or f"model {model.id}", policy=policy, tag=tag, camera=camera
     )
@@ -177,7 +165,7 @@ class DriveAlongSession(DriveSession):
         super().__init__(track=track, seed=seed, max_s=max_s)
         try:
             check_camera(pilot, self.live.env.camera_params)
-        except ApiError:
+        except Invalid:
             self.close()
             raise
 
@@ -203,7 +191,7 @@ class DriveAlongSession(DriveSession):
     # ---- saving (the hooks of DriveSession.save) -------------------------------------------
     def check_kind(self, kind: str) -> str:
         if kind not in ("", KIND):
-            raise validation_error("kind", f"a drive-along is tagged {KIND!r}, not {kind!r}")
+            raise Invalid("kind", f"a drive-along is tagged {KIND!r}, not {kind!r}")
         return KIND
 
     def default_name(self, kind: str) -> str:
@@ -227,7 +215,7 @@ class DriveAlongSession(DriveSession):
         try:
             person = db.get(User, self.person_id)
             if person is None:
-                raise ApiError(401, "unauthorized", "your account is no longer active")
+                raise Unauthenticated("your account is no longer active")
             store_labels(db, drive=row, user=person, labels=self.along.labels(), settings=self.settings)
         except BaseException:
             self.saved_drive_id = None
@@ -251,7 +239,7 @@ def store_labels(
         )
     )
     if earlier is not None:
-        raise ApiError(409, "conflict", f"drive {drive.id} already has {user.username}'s drive-along labels")
+        raise Conflict(f"drive {drive.id} already has {user.username}'s drive-along labels")
     lp = label_service.import_labels(db, drive=drive, user=user, corrections_deg=labels, source=SOURCE)
     lp.device = {
         "device": SOURCE,

@@ -32,7 +32,7 @@ import numpy as np
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from backend.errors import ApiError, not_found
+from backend.domain_errors import Conflict, Forbidden, Invalid, NotFound
 from backend.models import (
     TERMINAL_JOB_STATUSES,
     Drive,
@@ -58,11 +58,6 @@ SLACK_S = 1.0
 drive's time is counted in frames; the last step of a recording is never a frame)."""
 STEP = "drive-along"
 """The live round's step while it waits for its tasks."""
-
-
-def _bad(field: str, message: str, status: int = 422) -> ApiError:
-    code = "validation_error" if status == 422 else "conflict"
-    return ApiError(status, code, f"{field}: {message}", details=[{"field": field, "message": message}])
 
 
 def task_seed(round_number: int, position: int) -> int:
@@ -144,7 +139,7 @@ def get_task(db: Session, user: User, task_id: int) -> DriveAlongTask:
     """A task the caller may see (a member of its project); 404 otherwise."""
     task = db.get(DriveAlongTask, task_id)
     if task is None or access.project_role(db, user, task.project_id) is None:
-        raise not_found(f"drive-along task {task_id}")
+        raise NotFound(f"drive-along task {task_id} not found")
     return task
 
 
@@ -155,23 +150,24 @@ def check_task(
     socket calls this before it starts): the caller's own, still open, its round still
     running, and the session's model, track and seed are the task's. 404 for a task the
     caller cannot see; 403 for another's; 409 for one that is complete or whose round has
-    ended; 422 naming ``query.model_id`` / ``query.track`` / ``query.seed`` for a mismatch."""
+    ended (naming ``task``); 422 naming ``model_id`` / ``track`` / ``seed`` for a mismatch.
+    Fields are the session's inputs as the socket's query names them (``query.task``)."""
     task = get_task(db, user, task_id)
     if task.user_id != user.id:
-        raise ApiError(403, "forbidden", f"drive-along task {task.id} is not yours to drive")
+        raise Forbidden(f"drive-along task {task.id} is not yours to drive")
     if task.completed_at is not None:
-        raise _bad("query.task", f"drive-along task {task.id} is already complete", 409)
+        raise Conflict(f"drive-along task {task.id} is already complete", field="task")
     row = db.get(Round, task.round_id)
     if row is None or row.status in TERMINAL_JOB_STATUSES:
         state = row.status.value if row is not None else "deleted"
-        raise _bad("query.task", f"the round of drive-along task {task.id} is {state}", 409)
+        raise Conflict(f"the round of drive-along task {task.id} is {state}", field="task")
     for field, asked, want in (
         ("model_id", model_id, task.model_id),
         ("track", track, task.track),
         ("seed", seed, task.seed),
     ):
         if asked != want:
-            raise _bad(f"query.{field}", f"drive-along task {task.id} drives {field} {want}, not {asked}")
+            raise Invalid(field, f"drive-along task {task.id} drives {field} {want}, not {asked}")
     return task
 
 
@@ -181,9 +177,10 @@ def complete_task(db: Session, task: DriveAlongTask, drive: Drive, *, last: bool
     task is complete once it has its minutes — or at once with ``last`` (the driver has no
     more to drive: the synthetic intervener's attempt ended early, and the same seed would
     end the same way). The round is settled when that was its last open task. A drive
-    counted already is not counted twice; 422 ``drive_id`` for a drive of another project."""
+    counted already is not counted twice; 422 ``drive_id`` (exact: the drive, not an input of
+    the caller's request) for a drive of another project."""
     if drive.project_id != task.project_id:
-        raise _bad("drive_id", f"drive {drive.id} is not a drive of the task's project")
+        raise Invalid("drive_id", f"drive {drive.id} is not a drive of the task's project", exact=True)
     # the round first: two people saving their last drive-alongs at once settle it one after
     # the other, the second seeing the first's task complete
     row = db.get(Round, task.round_id, with_for_update=True)

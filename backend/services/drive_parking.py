@@ -9,7 +9,8 @@ is refused (one person drives a session), and so is a second connection while on
 
 The registry is in-process (a session lives in the API process that steps it) and knows
 nothing about sockets; its timers are threads, so the event loop a connection ran on may be
-gone when a session expires (each test client connection has a loop of its own).
+gone when a session expires (each test client connection has a loop of its own). Its refusals
+name the field ``session`` (the token, as the socket's query takes it: ``query.session``).
 """
 
 from __future__ import annotations
@@ -20,13 +21,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from backend.errors import ApiError
+from backend.domain_errors import Conflict, Forbidden, NotFound
 
-
-def _field_error(status: int, code: str, message: str) -> ApiError:
-    return ApiError(
-        status, code, f"query.session: {message}", details=[{"field": "query.session", "message": message}]
-    )
+SESSION = "session"
+"""The field a refused token is named by: the socket's ``session`` query parameter."""
 
 
 @dataclass
@@ -71,17 +69,16 @@ class Parking:
     def _find(self, token: str, user_id: int, project_id: int) -> _Entry:
         entry = self._entries.get(token)
         if entry is None or entry.project_id != project_id:
-            raise _field_error(
-                404,
-                "not_found",
+            raise NotFound(
                 "no drive-along session to resume: its time ran out (what was driven was saved)",
+                field=SESSION,
             )
         if entry.owner_id != user_id:
-            raise _field_error(
-                403, "forbidden", "this drive-along session is another person's: one person drives a session"
+            raise Forbidden(
+                "this drive-along session is another person's: one person drives a session", field=SESSION
             )
         if entry.attached:
-            raise _field_error(409, "conflict", "this drive-along session is open in another connection")
+            raise Conflict("this drive-along session is open in another connection", field=SESSION)
         return entry
 
     def peek(self, token: str, *, user_id: int, project_id: int) -> Any:

@@ -16,15 +16,11 @@ from tests.conftest import ROOT
 
 SERVICES = ROOT / "backend" / "services"
 
-NOT_YET_CONVERTED = {"drive_along.py", "drive_along_tasks.py", "drive_parking.py"}
-"""The drive-along socket's services, which still raise ApiError with the socket's
-``query.*`` names; they are converted to domain errors next. The list only shrinks."""
-
 HTTP_PACKAGES = ("fastapi", "starlette")
 
 
 def _services() -> list[Path]:
-    return sorted(p for p in SERVICES.glob("*.py") if p.name not in NOT_YET_CONVERTED)
+    return sorted(SERVICES.glob("*.py"))
 
 
 def _imported(tree: ast.AST) -> list[tuple[int, str]]:

@@ -234,7 +234,8 @@ def test_a_live_round_with_people_queues_their_tasks_waits_and_completes(project
 
 
 def test_check_task_guards_who_drives_what(project, login, db, app):
-    from backend.errors import ApiError
+    from backend.domain_errors import DomainError
+    from backend.errors import api_error
     from worker.rounds import advance
 
     pid = project.project_id
@@ -257,11 +258,12 @@ def test_check_task_guards_who_drives_what(project, login, db, app):
 
     def refused(task_id: int, status: int, field: str | None = None, **kw) -> None:
         args = {"model_id": t_ann.model_id, "track": t_ann.track, "seed": t_ann.seed, **kw}
-        with pytest.raises(ApiError) as e:
+        with pytest.raises(DomainError) as e:
             drive_along_tasks.check_task(db, u_ann, task_id, **args)
-        assert e.value.status == status, e.value.message
+        err = api_error(e.value, prefix="query.")  # as the socket answers it at connect
+        assert err.status == status, err.message
         if field:
-            assert e.value.details[0]["field"] == field
+            assert err.details[0]["field"] == field
 
     refused(t_bob.id, 403)  # bob's
     refused(99999, 404)
