@@ -12,7 +12,9 @@ export const modelsApi = {
   list: (projectId: number) => api.GET("/api/models", { params: { query: { project_id: projectId } } }),
   get: (modelId: number) => api.GET("/api/models/{model_id}", model(modelId)),
   evaluations: (modelId: number) => api.GET("/api/models/{model_id}/evaluations", model(modelId)),
-  leaderboard: () => api.GET("/api/leaderboard"),
+  /** The leaderboard of one project, or of every project the user is a member of. */
+  leaderboard: (projectId?: number) =>
+    api.GET("/api/leaderboard", { params: { query: projectId ? { project_id: projectId } : {} } }),
   /** Drives the model's evaluation trials into the project's drives (to label). */
   rollouts: (evaluationId: number, body: BodyOf<"/api/evaluations/{evaluation_id}/rollouts", "post">) =>
     api.POST("/api/evaluations/{evaluation_id}/rollouts", {

@@ -16,7 +16,9 @@ import { navigate, useLocation } from "../router";
 /** The leaderboard: evaluation results per model and track, as the paper's bar charts. */
 export function Models() {
   const { query } = useLocation();
-  const board = useLoad(() => modelsApi.leaderboard(), [], 5000);
+  // ?project= (the links from a project's pages) scopes it to that project; else every project
+  const projectId = Number(query.get("project")) || undefined;
+  const board = useLoad(() => modelsApi.leaderboard(projectId), [projectId], 5000);
   const tracks = board.data?.tracks ?? [];
   const track = query.get("track") ?? tracks[0] ?? "";
   const rows = useMemo(
