@@ -149,12 +149,13 @@ def _preprocess_from(doc: Any, net: str, input_hw: Any) -> Preprocess:
     return pre
 
 
-def load_policy(path: str | Path, *, device: str = "cpu", inference: str = "auto") -> Policy:
+def load_policy(path: str | Path, *, device: str = "cpu", inference: str = "torch") -> Policy:
     """Load an exported model directory (model.pt + config.json, from
     ``Trainer.export``) or a training checkpoint file (``.pt``) as a Policy.
     Weights are read with ``torch.load(weights_only=True)``. ``inference``: see
-    :class:`Policy` (default onnxruntime where it is installed, for a scalar network on the
-    CPU: the weights read from a file are final)."""
+    :class:`Policy`; evaluations ask for ``"auto"`` (onnxruntime where it is installed, for a
+    scalar network on the CPU). Torch stays the default where a first step must not wait for
+    the ONNX export (driving along) or where the network itself is checked (a car export)."""
     p = Path(path)
     if p.is_dir():
         cfg_path = p / "config.json"

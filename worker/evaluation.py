@@ -58,7 +58,7 @@ def run_evaluate(claim: Claim) -> dict[str, Any]:
         artifact = model.artifact_key
     model_dir = storage.local_dir(artifact, cache_dir())
     device = resolve_device("auto")
-    policy = load_policy(model_dir, device=str(device))
+    policy = load_policy(model_dir, device=str(device), inference="auto")
     claim.report(
         force=True, message=f"evaluating on {cfg['simulator']}/{cfg['track']}", total_steps=cfg["trials"]
     )

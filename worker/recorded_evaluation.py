@@ -75,7 +75,9 @@ def run_recorded(claim: Claim) -> dict[str, Any]:
             raise ValueError(f"dataset snapshot {cfg['snapshot_id']} no longer exists")
         artifact = model.artifact_key
         prefix = snap_row.storage_prefix or f"snapshots/{snap_row.id}/"
-    policy = load_policy(storage.local_dir(artifact, cache_dir()), device=str(resolve_device("auto")))
+    policy = load_policy(
+        storage.local_dir(artifact, cache_dir()), device=str(resolve_device("auto")), inference="auto"
+    )
     claim.report(force=True, message=f"{kind} evaluation on snapshot {cfg['snapshot_id']}: loading drives")
     snap = _load_snapshot(storage, prefix)
     checked = CheckedPolicy(policy, claim)

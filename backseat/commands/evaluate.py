@@ -32,7 +32,7 @@ def evaluate_model(
     from backseat.evaluate import env_factory, evaluate
     from backseat.policy import load_policy
 
-    policy = load_policy(model, device=device)
+    policy = load_policy(model, device=device, inference="auto")
     with tqdm(total=trials, unit="trial", desc=f"{simulator}/{track}") as bar:
         result = evaluate(
             policy,

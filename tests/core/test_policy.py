@@ -114,8 +114,8 @@ def test_onnxruntime_inference_drives_the_same_trials_as_eager_torch(tmp_path):
     trainer = Trainer(TrainConfig(batch_size=6, epochs=1, threads=1), tiny_dataset())
     trainer.fit()
     trainer.export(tmp_path / "model")
-    fast = load_policy(tmp_path / "model")  # default: onnxruntime where it is installed
-    eager = load_policy(tmp_path / "model", inference="torch")
+    fast = load_policy(tmp_path / "model", inference="auto")  # onnxruntime where it is installed
+    eager = load_policy(tmp_path / "model")
     assert (fast.inference, eager.inference) == ("onnxruntime", "torch")
     common = dict(trials=3, seed=0, max_seconds=3.0, interventions=True, track="easy")
     a, b = evaluate(fast, **common), evaluate(eager, **common)
@@ -128,7 +128,7 @@ def test_onnxruntime_inference_drives_the_same_trials_as_eager_torch(tmp_path):
 def test_onnxruntime_inference_needs_a_scalar_network_on_the_cpu(tmp_path):
     trainer = Trainer(TrainConfig(loss="fnet", batch_size=6, epochs=0, threads=1), tiny_dataset())
     trainer.export(tmp_path / "fnet")
-    assert load_policy(tmp_path / "fnet").inference == "torch"  # auto: an FNet stays on torch
+    assert load_policy(tmp_path / "fnet", inference="auto").inference == "torch"  # an FNet stays
     with pytest.raises(ValueError, match="scalar"):
         load_policy(tmp_path / "fnet", inference="onnxruntime")
     with pytest.raises(ValueError, match="inference='tensorrt'"):
