@@ -225,7 +225,6 @@ class Snapshot:
         }
         return ds
 
-
     def training_sets(
         self, preprocess: Any, *, cache: str | Path | None = None, max_frames: int | None = None
     ) -> tuple[Any, Any]:
