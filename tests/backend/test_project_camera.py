@@ -244,7 +244,9 @@ def test_the_training_job_crops_by_the_project_camera(app, settings, db, tmp_pat
     monkeypatch.setattr(training, "cache_dir", lambda: tmp_path / "cache")
     storage = Storage.from_settings(settings)
     cfg = {"net": "pilotnet"}
-    cropped, _, _ = training.load_dataset(storage, snap.storage_prefix, cfg, camera=project_camera(project))
+    cropped, _, _, _ = training.load_dataset(
+        storage, snap.storage_prefix, cfg, camera=project_camera(project)
+    )
     assert (cropped.meta["preprocess"]["crop_top"], cropped.meta["preprocess"]["crop_bottom"]) == (0.4, 0.05)
-    plain, _, _ = training.load_dataset(storage, snap.storage_prefix, cfg)
+    plain, _, _, _ = training.load_dataset(storage, snap.storage_prefix, cfg)
     assert plain.meta["preprocess"]["crop_top"] == preprocess_for("pilotnet").crop_top

@@ -48,7 +48,7 @@ def test_served_options_are_the_core_registries(client):
 def test_job_config_schema_is_derived_from_trainconfig(app):
     schema = app.openapi()["components"]["schemas"]["TrainJobConfig"]
     props = schema["properties"]
-    assert set(props) == {*JOB_FIELDS, "snapshot_id", "max_frames"}
+    assert set(props) == {*JOB_FIELDS, "snapshot_id", "max_frames", "processes"}
     assert set(props["loss"]["enum"]) == {*losses.REGISTRY, "fnet"}
     assert set(props["net"]["enum"]) == set(nets.NET_DEFAULTS)
     for f in dataclasses.fields(TrainConfig):
@@ -87,9 +87,13 @@ def test_presets_fill_what_the_request_leaves_out(client):
 
 
 def test_the_job_form_keeps_no_list_of_its_own():
-    source = (ROOT / "frontend/src/components/Jobs/JobForm.tsx").read_text()
-    for name in [*losses.REGISTRY, *(p.title for p in presets.PRESETS.values())]:
-        assert not re.search(rf'"{re.escape(name)}"', source), (
-            f"JobForm.tsx names {name!r}: read it from the API"
-        )
-    assert "/api/training-options" in source
+    jobs = ROOT / "frontend/src/components/Jobs"
+    for path in sorted([*jobs.glob("*.ts"), *jobs.glob("*.tsx")]):
+        source = path.read_text()
+        for name in [*losses.REGISTRY, *(p.title for p in presets.PRESETS.values())]:
+            assert not re.search(rf'"{re.escape(name)}"', source), (
+                f"{path.name} names {name!r}: read it from the API"
+            )
+    # the form reads the options from the server, through the jobs client
+    assert "jobsApi.trainingOptions" in (jobs / "JobForm.tsx").read_text()
+    assert '"/api/training-options"' in (ROOT / "frontend/src/api/jobs.ts").read_text()
